@@ -1,0 +1,40 @@
+# Per-target warnings and sanitizers: never global flags.
+function(telementor_add_warnings target)
+  get_target_property(type ${target} TYPE)
+  if(type STREQUAL "INTERFACE_LIBRARY")
+    return()
+  endif()
+  target_compile_features(${target} PUBLIC cxx_std_20)
+  target_compile_options(${target} PRIVATE -Wall -Wextra -Wpedantic)
+  if(TELEMENTOR_WERROR)
+    target_compile_options(${target} PRIVATE -Werror)
+  endif()
+  telementor_add_sanitizers(${target})
+endfunction()
+
+# Sanitizer flags go on every telementor target (and test), compile and link, so a
+# sanitized tree is consistent without touching CMAKE_CXX_FLAGS.
+function(telementor_add_sanitizers target)
+  if(TELEMENTOR_SANITIZE STREQUAL "address")
+    target_compile_options(${target} PRIVATE -fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+    target_link_options(${target} PRIVATE -fsanitize=address,undefined)
+  elseif(TELEMENTOR_SANITIZE STREQUAL "thread")
+    target_compile_options(${target} PRIVATE -fsanitize=thread -fno-omit-frame-pointer)
+    target_link_options(${target} PRIVATE -fsanitize=thread)
+  elseif(NOT TELEMENTOR_SANITIZE STREQUAL "")
+    message(FATAL_ERROR "TELEMENTOR_SANITIZE must be '', 'address' or 'thread', not '${TELEMENTOR_SANITIZE}'")
+  endif()
+endfunction()
+
+# A test executable from sources, linked to gtest_main and the given libraries,
+# registered with CTest through gtest_discover_tests (one CTest entry per TEST).
+function(telementor_add_test name)
+  cmake_parse_arguments(ARG "" "" "SOURCES;LIBS;LABELS" ${ARGN})
+  add_executable(${name} ${ARG_SOURCES})
+  target_link_libraries(${name} PRIVATE ${ARG_LIBS} GTest::gtest_main GTest::gmock)
+  telementor_add_warnings(${name})
+  target_compile_definitions(${name} PRIVATE
+    TELEMENTOR_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+    TELEMENTOR_BINARY_DIR="${PROJECT_BINARY_DIR}")
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS "${ARG_LABELS}")
+endfunction()

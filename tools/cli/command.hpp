@@ -1,0 +1,34 @@
+#pragma once
+// The telementor CLI's subcommand registry. Each cli/<name>.cpp registers itself with
+//   static const bool registered = telementor::cli::register_command({"name", "what it does", setup});
+// where setup(CLI::App& sub) declares the subcommand's options and returns the function
+// that runs it (returning the process exit code).
+
+#include <CLI/CLI.hpp>
+#include <functional>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+namespace telementor::cli {
+
+/// Thrown by a command for bad input: printed as "telementor <cmd>: <what>", exit code 2.
+struct UsageError : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
+using Runner = std::function<int()>;
+
+struct Command {
+  std::string name;
+  std::string description;
+  std::function<Runner(CLI::App& sub)> setup;
+};
+
+/// Adds a subcommand; call from a static initializer. Returns true.
+bool register_command(Command command);
+
+/// All registered subcommands, in name order.
+const std::vector<Command>& commands();
+
+}  // namespace telementor::cli
