@@ -23,30 +23,30 @@ class Clock {
 /// constant offset so two processes on one host can pretend to have unrelated clocks.
 class SteadyClock final : public Clock {
  public:
-  explicit SteadyClock(Nanos offset = Nanos{0}) noexcept : offset_(offset) {}
+  explicit SteadyClock(Nanos offset = Nanos{0}) noexcept : offset_ns_(offset.count()) {}
   [[nodiscard]] Nanos now() const noexcept override {
     return std::chrono::duration_cast<Nanos>(std::chrono::steady_clock::now().time_since_epoch()) +
-           offset_.load(std::memory_order_relaxed);
+           Nanos{offset_ns_.load(std::memory_order_relaxed)};
   }
   /// Steps the clock (fault injection: "the peer's clock stepped by 1 s").
-  void step(Nanos by) noexcept { offset_.fetch_add(by, std::memory_order_relaxed); }
+  void step(Nanos by) noexcept { offset_ns_.fetch_add(by.count(), std::memory_order_relaxed); }
 
  private:
-  std::atomic<Nanos> offset_;
+  std::atomic<std::int64_t> offset_ns_;
 };
 
 /// Simulated time: only moves when told to. Thread-safe (atomic), real-time safe.
 class SimulatedClock final : public Clock {
  public:
-  explicit SimulatedClock(Nanos start = Nanos{0}) noexcept : now_(start) {}
-  [[nodiscard]] Nanos now() const noexcept override { return now_.load(std::memory_order_acquire); }
+  explicit SimulatedClock(Nanos start = Nanos{0}) noexcept : now_ns_(start.count()) {}
+  [[nodiscard]] Nanos now() const noexcept override { return Nanos{now_ns_.load(std::memory_order_acquire)}; }
   /// Moves time forward by dt (dt >= 0).
-  void advance(Nanos dt) noexcept { now_.fetch_add(dt, std::memory_order_acq_rel); }
+  void advance(Nanos dt) noexcept { now_ns_.fetch_add(dt.count(), std::memory_order_acq_rel); }
   /// Sets the time; callers keep it monotonic.
-  void set(Nanos t) noexcept { now_.store(t, std::memory_order_release); }
+  void set(Nanos t) noexcept { now_ns_.store(t.count(), std::memory_order_release); }
 
  private:
-  std::atomic<Nanos> now_;
+  std::atomic<std::int64_t> now_ns_;
 };
 
 /// A view of another clock shifted by a constant offset (a remote site's clock in tests).
