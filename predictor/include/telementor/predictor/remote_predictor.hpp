@@ -11,20 +11,11 @@
 #include <string_view>
 #include <optional>
 
+#include "telementor/predictor/motion_state.hpp"
+
 namespace telementor::predictor {
 
-using Vec3 = Eigen::Vector3d;
-
-/// Names of the kinematic state indices, per axis.
-enum StateIndex : int { kPosition = 0, kVelocity = 1, kAcceleration = 2, kJerk = 3 };
-
-/// One device's kinematic state in Cartesian space (device frame), per axis.
-struct MotionState {
-  Vec3 position_mm = Vec3::Zero();
-  Vec3 velocity_mm_s = Vec3::Zero();
-  Vec3 acceleration_mm_s2 = Vec3::Zero();
-  Vec3 jerk_mm_s3 = Vec3::Zero();
-};
+// Vec3, StateIndex and MotionState live in motion_state.hpp (shared with the estimators).
 
 /// Receive-side prediction methods (configurable, switchable at run time).
 enum class Method : std::uint8_t {
