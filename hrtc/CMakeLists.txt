@@ -1,5 +1,6 @@
 # hrtc/: the Haptic Real-Time Controller.
 #   telementor::hrtc_base  the seams: clock, datagram transport, in-memory transport
+#   telementor::security   datagram authentication, replay window, key files (src/security/)
 #   telementor::link       wire codec, UDP channel, clock sync, jitter buffer (src/link/)
 #   telementor::hrtc       servo thread, devices, hands, controller, config (src/servo/)
 #   hrtc                   the executable (app/)
@@ -13,6 +14,16 @@ target_include_directories(telementor_hrtc_base PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)
 target_link_libraries(telementor_hrtc_base PUBLIC Threads::Threads)
 telementor_add_warnings(telementor_hrtc_base)
+
+file(GLOB TELEMENTOR_SECURITY_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/security/*.cpp)
+if(TELEMENTOR_SECURITY_SOURCES)
+  find_package(PkgConfig REQUIRED)
+  pkg_check_modules(SODIUM REQUIRED IMPORTED_TARGET libsodium)
+  add_library(telementor_security ${TELEMENTOR_SECURITY_SOURCES})
+  add_library(telementor::security ALIAS telementor_security)
+  target_link_libraries(telementor_security PUBLIC telementor::hrtc_base PRIVATE PkgConfig::SODIUM)
+  telementor_add_warnings(telementor_security)
+endif()
 
 file(GLOB TELEMENTOR_LINK_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/link/*.cpp)
 if(TELEMENTOR_LINK_SOURCES)
