@@ -1,0 +1,106 @@
+#pragma once
+// Clock synchronisation and latency monitoring between two HRTCs (Appendix C.2 item 4):
+// periodic NTP-style four-timestamp exchanges, filtered over a sliding window.
+//
+// Conventions: offset = remote clock - local clock (a remote time r happened at local time
+// r - offset); rtt = (t4 - t1) - (t3 - t2), the network round trip without the
+// responder's hold time.
+//
+// Filters (ClockSyncConfig::filter):
+//  - min_rtt: NTP's clock filter: the offset of the window's sample with the smallest rtt.
+//  - min_one_way (default): the minimum-delay filter applied per direction: offset =
+//    (min(t2 - t1) - min(t4 - t3)) / 2 over the window. Each minimum converges to the
+//    fixed path delay independently, whereas for independent jitter in the two
+//    directions the rtt and the offset error of a sample are (for Gaussian jitter exactly)
+//    uncorrelated, so picking the min-rtt sample helps little. Both assume symmetric fixed
+//    delays, as any two-way method must.
+//
+// Pure logic driven by explicit times; noexcept and allocation-free after construction.
+
+#include <array>
+#include <cstddef>
+#include <cstdint>
+#include <optional>
+
+#include "telementor/hrtc/clock.hpp"
+#include "telementor/hrtc/link_codec.hpp"
+
+namespace telementor::link {
+
+enum class OffsetFilter : std::uint8_t { min_rtt, min_one_way };
+
+struct ClockSyncConfig {
+  Nanos interval{std::chrono::milliseconds(50)};       ///< exchange period once synchronised
+  Nanos fast_interval{std::chrono::milliseconds(10)};  ///< period until `window` samples are in
+  std::size_t window = 64;                             ///< samples in the sliding window (1..kMaxWindow)
+  OffsetFilter filter = OffsetFilter::min_one_way;
+  /// Replies whose rtt exceeds this are discarded (stale or crossed exchanges).
+  Nanos max_rtt{std::chrono::seconds(2)};
+  /// Throws std::invalid_argument naming the field.
+  void validate() const;
+  static constexpr std::size_t kMaxWindow = 1024;
+};
+
+/// One completed exchange, all four timestamps.
+struct SyncSample {
+  Nanos t1{0}, t2{0}, t3{0}, t4{0};
+  [[nodiscard]] Nanos offset() const noexcept { return ((t2 - t1) + (t3 - t4)) / 2; }
+  [[nodiscard]] Nanos rtt() const noexcept { return (t4 - t1) - (t3 - t2); }
+};
+
+/// The requester side and the estimator (the responder side is the static make_reply).
+class ClockSync {
+ public:
+  explicit ClockSync(const ClockSyncConfig& config = {});
+
+  /// A request to send now, if one is due (stamps t1 = now). Call at least every interval.
+  [[nodiscard]] std::optional<SyncRequestMessage> poll(Nanos now) noexcept;
+  /// When poll() will next return a request.
+  [[nodiscard]] Nanos next_request_time() const noexcept { return next_request_; }
+
+  /// Feeds a reply that arrived at local time t4. Returns false for replies to no request of
+  /// ours, out-of-order stamps or rtt beyond max_rtt (counted in rejected()).
+  bool on_reply(const SyncReplyMessage& reply, Nanos t4) noexcept;
+
+  /// The responder's answer: t2 = when the request arrived, t3 = now (responder's clock).
+  [[nodiscard]] static SyncReplyMessage make_reply(const SyncRequestMessage& request, Nanos t2,
+                                                   Nanos t3) noexcept {
+    return {request.exchange_id, request.t1_origin, t2, t3};
+  }
+
+  /// True once at least one sample is in the window.
+  [[nodiscard]] bool valid() const noexcept { return count_ > 0; }
+  /// Filtered estimate of remote - local, ns (0 until valid).
+  [[nodiscard]] Nanos offset() const noexcept { return offset_; }
+  /// Smallest rtt in the window (0 until valid).
+  [[nodiscard]] Nanos rtt() const noexcept { return rtt_; }
+  /// The most recent sample (valid() only).
+  [[nodiscard]] const SyncSample& last_sample() const noexcept { return last_; }
+  /// Local time of a remote timestamp: remote - offset().
+  [[nodiscard]] Nanos to_local(Nanos remote_time) const noexcept { return remote_time - offset_; }
+
+  [[nodiscard]] std::uint64_t samples() const noexcept { return total_; }
+  [[nodiscard]] std::uint64_t rejected() const noexcept { return rejected_; }
+  [[nodiscard]] std::uint64_t requests() const noexcept { return requests_; }
+
+  /// Forgets every sample (after the link was down: the peer may have restarted).
+  /// The next poll() sends a request at once.
+  void reset() noexcept;
+
+ private:
+  void recompute() noexcept;
+
+  ClockSyncConfig config_;
+  std::array<SyncSample, ClockSyncConfig::kMaxWindow> window_{};
+  std::size_t next_ = 0, count_ = 0;
+  Nanos offset_{0}, rtt_{0};
+  SyncSample last_;
+  Nanos next_request_{Nanos::min()};
+  std::uint32_t next_id_ = 1;
+  // Outstanding requests: id -> t1, a small ring (replies to older ones are rejected).
+  static constexpr std::size_t kOutstanding = 64;
+  std::array<std::pair<std::uint32_t, Nanos>, kOutstanding> outstanding_{};
+  std::uint64_t total_ = 0, rejected_ = 0, requests_ = 0;
+};
+
+}  // namespace telementor::link

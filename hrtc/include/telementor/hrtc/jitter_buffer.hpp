@@ -1,0 +1,185 @@
+#pragma once
+// The receive side's jitter buffer and delay compensation (Appendix C.4, after Caradima).
+//
+// Every sample k sent at remote time s_k is played out at local time
+//     due_k = s_k - offset + T_d^max        (offset = remote - local, from ClockSync)
+// carrying the remote state predicted to remote time s_k + T_d^max, so the consumer sees a
+// constant delay T_d^max that the prediction then cancels:
+//  Case I   a sample that arrives before due_k waits in the playout buffer (out-of-order
+//           arrivals are put back in sequence order) and is fed to the predictor at due_k;
+//  Case II  no sample: each missing slot is extrapolated from the last observed state; once
+//           the newest sample is more than M·T_s past its own due time the link is declared
+//           down: the sink is told, the buffer and predictor are cleared, and playout stays
+//           stopped until start() is called again (after a fresh handshake);
+//  Case III gaps from loss are filled as in Case II; a sample arriving after due_k is
+//           discarded and counted as late.
+// T_d^max is preset (= N·T_s) or measured online: the configured percentile of the one-way
+// delay over a sliding window plus a margin, rounded up to whole sample periods, changed
+// only when it must grow or can shrink by more than the hysteresis; each change is
+// reported to the sink and counted.
+//
+// Pure logic driven by explicit times (Nanos now); single-threaded; noexcept and
+// allocation-free after construction, so it runs unchanged in simulated and real time.
+
+#include <cstddef>
+#include <cstdint>
+#include <vector>
+
+#include "telementor/hrtc/clock.hpp"
+#include "telementor/hrtc/link_codec.hpp"
+#include "telementor/hrtc/link_stats.hpp"
+#include "telementor/hrtc/state_predictor.hpp"
+
+namespace telementor::link {
+
+enum class DelayBudgetMode : std::uint8_t { preset, measured };
+
+struct JitterBufferConfig {
+  Nanos sample_period{std::chrono::milliseconds(1)};       ///< T_s
+  DelayBudgetMode mode = DelayBudgetMode::measured;
+  /// T_d^max in preset mode, and the starting value in measured mode (rounded up to N·T_s).
+  Nanos preset_max_delay{std::chrono::milliseconds(100)};
+  double percentile = 0.99;                                ///< measured mode: delay quantile
+  Nanos margin{std::chrono::milliseconds(3)};              ///< added to the quantile
+  Nanos hysteresis{std::chrono::milliseconds(5)};          ///< shrink only by more than this
+  std::size_t window = 2000;                               ///< one-way delays in the window
+  std::size_t min_samples = 200;                           ///< before the first measured value
+  Nanos update_interval{std::chrono::milliseconds(250)};   ///< how often to re-evaluate
+  Nanos min_max_delay{std::chrono::milliseconds(1)};       ///< clamp of T_d^max
+  Nanos max_max_delay{std::chrono::seconds(1)};
+  int max_missing_steps = 50;                              ///< M (Case II)
+  std::size_t capacity = 4096;  ///< playout slots; must cover (max_max_delay + M·T_s) / T_s
+  /// Throws std::invalid_argument naming the field.
+  void validate() const;
+};
+
+/// What one playout slot delivers to the consumer.
+struct PlayoutFrame {
+  enum class Source : std::uint8_t { received, concealed };
+  std::uint64_t sequence = 0;
+  Source source = Source::received;
+  Nanos send_time{0};      ///< remote clock: the sample's stamp (estimated for concealed slots)
+  Nanos due_time{0};       ///< local clock: send_time - offset + T_d^max
+  Nanos release_time{0};   ///< local clock: when advance() released it (>= due_time)
+  Nanos max_delay{0};      ///< T_d^max used
+  MotionState state;       ///< remote state predicted to send_time + max_delay (remote clock)
+  Vec3 force_n = Vec3::Zero();  ///< of the newest observed sample
+  std::uint32_t flags = 0;
+};
+
+/// Receives the buffer's output. Called from advance(); must be real-time safe.
+class PlayoutSink {
+ public:
+  virtual ~PlayoutSink() = default;
+  virtual void on_frame(const PlayoutFrame& frame) noexcept = 0;
+  virtual void on_max_delay_changed(Nanos old_value, Nanos new_value, Nanos now) noexcept {
+    (void)old_value, (void)new_value, (void)now;
+  }
+  /// Case II timeout: the buffer has been cleared and playout stopped.
+  virtual void on_link_down(Nanos now) noexcept { (void)now; }
+};
+
+/// Receive-side counters, exact. Duplicates and late samples are in `received` too.
+struct JitterCounters {
+  std::uint64_t received = 0;   ///< sample datagrams that passed the codec
+  std::uint64_t unique = 0;     ///< distinct sequence numbers among them
+  std::uint64_t duplicate = 0;  ///< copies of a sequence already received
+  std::uint64_t reordered = 0;  ///< arrived after a higher sequence (whether or not in time)
+  std::uint64_t late = 0;       ///< arrived after its playout time (discarded)
+  std::uint64_t overrun = 0;    ///< too far ahead for the buffer (discarded)
+  std::uint64_t idle = 0;       ///< arrived while playout was stopped (not played)
+  std::uint64_t played = 0;     ///< frames released from received samples
+  std::uint64_t concealed = 0;  ///< frames filled by extrapolation (Case II/III)
+  std::uint64_t first_sequence = 0, highest_sequence = 0;
+  std::uint64_t max_delay_changes = 0;
+  std::uint64_t down_events = 0;
+  /// Sequences in [first, highest] never received (trailing losses count once the highest
+  /// sent sequence is known, see note_last_sent()).
+  [[nodiscard]] std::uint64_t lost() const noexcept {
+    if (highest_sequence == 0) return 0;
+    const std::uint64_t span = highest_sequence - first_sequence + 1;
+    return span > unique ? span - unique : 0;
+  }
+};
+
+class JitterBuffer {
+ public:
+  JitterBuffer(const JitterBufferConfig& config, StatePredictor& predictor);
+
+  /// Starts (or restarts) playout: samples from now on are scheduled. Clears the buffer.
+  void start(Nanos now) noexcept;
+  /// Stops playout and clears the buffer and predictor (as on a Case II timeout, unreported).
+  void stop() noexcept;
+  [[nodiscard]] bool playing() const noexcept { return playing_; }
+
+  /// The clock-sync estimate (remote - local) used to schedule playout.
+  void set_clock_offset(Nanos remote_minus_local) noexcept { offset_ = remote_minus_local; }
+  /// Whether set_clock_offset has been given a real estimate (delays are measured only then).
+  void set_clock_offset_valid(bool valid) noexcept { offset_valid_ = valid; }
+
+  enum class Arrival : std::uint8_t { buffered, duplicate, late, overrun, idle };
+  /// One sample that passed the codec, arrived at local time rx_time.
+  Arrival on_sample(const SampleMessage& sample, Nanos rx_time) noexcept;
+
+  /// The highest sequence the sender sent (from its Bye): trailing losses become countable.
+  void note_last_sent(std::uint64_t sequence) noexcept;
+
+  /// Releases every slot due at or before now to the sink (and handles the Case II timeout).
+  void advance(Nanos now, PlayoutSink& sink) noexcept;
+  /// Local time of the next slot or timeout; Nanos::max() when nothing is scheduled.
+  [[nodiscard]] Nanos next_due() const noexcept;
+
+  [[nodiscard]] Nanos max_delay() const noexcept { return max_delay_; }
+  [[nodiscard]] const JitterCounters& counters() const noexcept { return counters_; }
+  /// One-way delays of first copies (arrival - (send - offset)); only while the offset is valid.
+  [[nodiscard]] const DurationHistogram& delay() const noexcept { return delay_; }
+  /// release_time - due_time of every released frame.
+  [[nodiscard]] const DurationHistogram& playout_error() const noexcept { return playout_error_; }
+  [[nodiscard]] const InterarrivalJitter& jitter() const noexcept { return jitter_; }
+  [[nodiscard]] const JitterBufferConfig& config() const noexcept { return config_; }
+
+ private:
+  struct Slot {
+    std::uint64_t sequence = 0;  // 0 = empty
+    SampleMessage sample;
+  };
+  [[nodiscard]] Nanos round_up_to_period(Nanos d) const noexcept;
+  [[nodiscard]] Nanos due_of_send(Nanos send_time) const noexcept { return send_time - offset_ + max_delay_; }
+  [[nodiscard]] Nanos next_send_time() const noexcept;  // of next_sequence_, actual or estimated
+  [[nodiscard]] bool seen(std::uint64_t seq) const noexcept;
+  void mark_seen(std::uint64_t seq) noexcept;
+  void advance_highest(std::uint64_t sequence) noexcept;
+  void update_max_delay(Nanos now, PlayoutSink& sink) noexcept;
+  [[nodiscard]] double relative_seconds(Nanos send_time) const noexcept;
+  void clear_playout() noexcept;
+
+  JitterBufferConfig config_;
+  StatePredictor& predictor_;
+  std::vector<Slot> slots_;
+  // Duplicate detection: one bit per sequence over the last kSeenBits sequences.
+  static constexpr std::uint64_t kSeenBits = 1 << 16;
+  std::vector<std::uint64_t> seen_bits_;
+
+  bool playing_ = false;
+  bool started_ = false;           // first sample since start() scheduled
+  bool released_any_ = false;
+  std::uint64_t next_sequence_ = 0;
+  Nanos reference_send_{0};        // send time of reference_sequence_ (last observed)
+  std::uint64_t reference_sequence_ = 0;
+  Nanos newest_send_{0};           // newest buffered/played sample's send time
+  Nanos epoch_{0};                 // send-time origin for the predictor's seconds
+  bool have_epoch_ = false;
+  Nanos offset_{0};
+  bool offset_valid_ = false;
+  Nanos max_delay_{0};
+  Nanos next_budget_update_{Nanos::min()};
+  SampleMessage last_observed_;
+
+  JitterCounters counters_;
+  DurationHistogram delay_;
+  DurationHistogram playout_error_;
+  SlidingWindow delay_window_;
+  InterarrivalJitter jitter_;
+};
+
+}  // namespace telementor::link

@@ -1,0 +1,232 @@
+#include "telementor/hrtc/jitter_buffer.hpp"
+
+#include <algorithm>
+#include <stdexcept>
+#include <string>
+
+namespace telementor::link {
+
+void JitterBufferConfig::validate() const {
+  const auto fail = [](const std::string& what) { throw std::invalid_argument("jitter_buffer." + what); };
+  if (sample_period <= Nanos{0}) fail("sample_period must be > 0");
+  if (preset_max_delay < Nanos{0}) fail("preset_max_delay must be >= 0");
+  if (!(percentile > 0.0 && percentile <= 1.0)) fail("percentile must be in (0, 1]");
+  if (margin < Nanos{0}) fail("margin must be >= 0");
+  if (hysteresis < Nanos{0}) fail("hysteresis must be >= 0");
+  if (window == 0) fail("window must be > 0");
+  if (min_samples == 0 || min_samples > window) fail("min_samples must be in 1..window");
+  if (update_interval <= Nanos{0}) fail("update_interval must be > 0");
+  if (min_max_delay < Nanos{0} || max_max_delay < min_max_delay) fail("min_max_delay..max_max_delay is empty");
+  if (max_missing_steps < 0) fail("max_missing_steps (M) must be >= 0");
+  const auto needed = static_cast<std::size_t>((max_max_delay + sample_period * (max_missing_steps + 2)) /
+                                               sample_period);
+  if (capacity < needed) {
+    fail("capacity must be >= (max_max_delay + (M+2)·T_s) / T_s = " + std::to_string(needed) + ", got " +
+         std::to_string(capacity));
+  }
+}
+
+JitterBuffer::JitterBuffer(const JitterBufferConfig& config, StatePredictor& predictor)
+    : config_(config),
+      predictor_(predictor),
+      slots_((config.validate(), config.capacity)),
+      seen_bits_(kSeenBits / 64, 0),
+      delay_window_(config.window) {
+  max_delay_ = std::clamp(round_up_to_period(config_.preset_max_delay), config_.min_max_delay, config_.max_max_delay);
+}
+
+Nanos JitterBuffer::round_up_to_period(Nanos d) const noexcept {
+  const Nanos ts = config_.sample_period;
+  if (d <= Nanos{0}) return Nanos{0};
+  return ((d + ts - Nanos{1}) / ts) * ts;
+}
+
+void JitterBuffer::clear_playout() noexcept {
+  for (Slot& s : slots_) s.sequence = 0;
+  predictor_.reset();
+  started_ = false;
+  released_any_ = false;
+  have_epoch_ = false;
+}
+
+void JitterBuffer::start(Nanos now) noexcept {
+  clear_playout();
+  playing_ = true;
+  next_budget_update_ = now;
+}
+
+void JitterBuffer::stop() noexcept {
+  clear_playout();
+  playing_ = false;
+}
+
+bool JitterBuffer::seen(std::uint64_t seq) const noexcept {
+  if (counters_.highest_sequence == 0 || seq > counters_.highest_sequence) return false;
+  const std::uint64_t bit = seq % kSeenBits;
+  return (seen_bits_[bit / 64] >> (bit % 64)) & 1U;
+}
+
+void JitterBuffer::mark_seen(std::uint64_t seq) noexcept {
+  const std::uint64_t bit = seq % kSeenBits;
+  seen_bits_[bit / 64] |= std::uint64_t{1} << (bit % 64);
+}
+
+void JitterBuffer::note_last_sent(std::uint64_t sequence) noexcept {
+  // Sequences start at 1: with nothing received, every one of them was lost.
+  if (counters_.first_sequence == 0 && sequence > 0) counters_.first_sequence = 1;
+  advance_highest(sequence);
+}
+
+void JitterBuffer::advance_highest(std::uint64_t sequence) noexcept {
+  std::uint64_t& highest = counters_.highest_sequence;
+  if (sequence <= highest) return;
+  // The bits about to be reused for (highest, sequence] belong to sequences long gone.
+  if (sequence - highest >= kSeenBits) {
+    std::fill(seen_bits_.begin(), seen_bits_.end(), 0);
+  } else {
+    for (std::uint64_t s = highest + 1; s <= sequence; ++s) {
+      const std::uint64_t bit = s % kSeenBits;
+      seen_bits_[bit / 64] &= ~(std::uint64_t{1} << (bit % 64));
+    }
+  }
+  highest = sequence;
+}
+
+JitterBuffer::Arrival JitterBuffer::on_sample(const SampleMessage& sample, Nanos rx_time) noexcept {
+  ++counters_.received;
+  const std::uint64_t seq = sample.sequence;
+  JitterCounters& c = counters_;
+  if (c.highest_sequence >= kSeenBits && seq <= c.highest_sequence - kSeenBits) {
+    ++c.late;  // too old to tell a duplicate from a first copy: certainly past its playout
+    return Arrival::late;
+  }
+  if (seen(seq)) {
+    ++c.duplicate;
+    return Arrival::duplicate;
+  }
+  const bool first_ever = c.highest_sequence == 0;
+  if (seq < c.highest_sequence) {
+    ++c.reordered;
+  } else {
+    advance_highest(seq);
+  }
+  mark_seen(seq);
+  ++c.unique;
+  if (first_ever || seq < c.first_sequence) c.first_sequence = seq;
+
+  jitter_.add(sample.send_time, rx_time);
+  if (offset_valid_) {
+    const Nanos delay = rx_time - (sample.send_time - offset_);
+    delay_.add(delay);
+    delay_window_.add(delay);
+  }
+  if (!playing_) {
+    ++c.idle;
+    return Arrival::idle;
+  }
+  const Nanos due = due_of_send(sample.send_time);
+  if (!started_) {
+    started_ = true;
+    next_sequence_ = seq;
+    reference_sequence_ = seq;
+    reference_send_ = sample.send_time;
+    newest_send_ = sample.send_time;
+    epoch_ = sample.send_time;
+    have_epoch_ = true;
+  } else if (!released_any_ && seq < next_sequence_ && due >= rx_time) {
+    // The very first arrival was itself out of order: start from this earlier one.
+    next_sequence_ = seq;
+    reference_sequence_ = seq;
+    reference_send_ = sample.send_time;
+  }
+  if (seq < next_sequence_ || rx_time > due) {
+    ++c.late;
+    return Arrival::late;
+  }
+  if (seq - next_sequence_ >= slots_.size()) {
+    ++c.overrun;
+    return Arrival::overrun;
+  }
+  Slot& slot = slots_[seq % slots_.size()];
+  slot.sequence = seq;
+  slot.sample = sample;
+  newest_send_ = std::max(newest_send_, sample.send_time);
+  return Arrival::buffered;
+}
+
+Nanos JitterBuffer::next_send_time() const noexcept {
+  const Slot& slot = slots_[next_sequence_ % slots_.size()];
+  if (slot.sequence == next_sequence_) return slot.sample.send_time;
+  return reference_send_ + config_.sample_period * static_cast<std::int64_t>(next_sequence_ - reference_sequence_);
+}
+
+double JitterBuffer::relative_seconds(Nanos send_time) const noexcept {
+  return have_epoch_ ? to_seconds(send_time - epoch_) : 0.0;
+}
+
+Nanos JitterBuffer::next_due() const noexcept {
+  if (!playing_ || !started_) return Nanos::max();
+  return due_of_send(next_send_time());
+}
+
+void JitterBuffer::update_max_delay(Nanos now, PlayoutSink& sink) noexcept {
+  if (config_.mode != DelayBudgetMode::measured || now < next_budget_update_) return;
+  next_budget_update_ = now + config_.update_interval;
+  if (delay_window_.size() < config_.min_samples) return;
+  const Nanos target = std::clamp(round_up_to_period(delay_window_.quantile(config_.percentile) + config_.margin),
+                                  config_.min_max_delay, config_.max_max_delay);
+  // Grow at once (late samples are lost samples); shrink only past the hysteresis.
+  if (target > max_delay_ || target < max_delay_ - config_.hysteresis) {
+    const Nanos old = max_delay_;
+    max_delay_ = target;
+    ++counters_.max_delay_changes;
+    sink.on_max_delay_changed(old, target, now);
+  }
+}
+
+void JitterBuffer::advance(Nanos now, PlayoutSink& sink) noexcept {
+  if (!playing_) return;
+  update_max_delay(now, sink);
+  if (!started_) return;
+  const Nanos down_after = config_.sample_period * config_.max_missing_steps;
+  for (;;) {
+    const Nanos send = next_send_time();
+    const Nanos due = due_of_send(send);
+    if (due > now) break;
+    Slot& slot = slots_[next_sequence_ % slots_.size()];
+    PlayoutFrame frame;
+    frame.sequence = next_sequence_;
+    if (slot.sequence == next_sequence_) {
+      predictor_.observe(relative_seconds(send), slot.sample.state);
+      last_observed_ = slot.sample;
+      reference_sequence_ = next_sequence_;
+      reference_send_ = send;
+      slot.sequence = 0;
+      frame.source = PlayoutFrame::Source::received;
+      ++counters_.played;
+    } else {
+      // Case II: nothing newer to play for M steps past the newest sample's own slot.
+      if (send > newest_send_ + down_after) {
+        ++counters_.down_events;
+        stop();
+        sink.on_link_down(now);
+        return;
+      }
+      frame.source = PlayoutFrame::Source::concealed;
+      ++counters_.concealed;
+    }
+    frame.send_time = send;
+    frame.due_time = due;
+    frame.release_time = now;
+    frame.max_delay = max_delay_;
+    frame.state = predictor_.predict(relative_seconds(send + max_delay_));
+    frame.force_n = last_observed_.force_n;
+    frame.flags = last_observed_.flags;
+    playout_error_.add(now - due);
+    released_any_ = true;
+    ++next_sequence_;
+    sink.on_frame(frame);
+  }
+}
+
+}  // namespace telementor::link

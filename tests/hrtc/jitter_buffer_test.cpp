@@ -1,0 +1,306 @@
+// The jitter buffer's cases I, II and III in simulated time (Appendix C.4).
+#include "telementor/hrtc/jitter_buffer.hpp"
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <map>
+#include <random>
+#include <vector>
+
+namespace telementor::link {
+namespace {
+
+using std::chrono::microseconds;
+using std::chrono::milliseconds;
+
+// Test double of the predictor: records what it is fed and extrapolates p + v·τ, so the
+// tests can tell exactly which sample and horizon the buffer used.
+class FirstOrderDouble final : public StatePredictor {
+ public:
+  void reset() noexcept override {
+    ready = false;
+    ++resets;
+  }
+  void observe(double t_s, const MotionState& s) noexcept override {
+    EXPECT_TRUE(!ready || t_s > last_t) << "observe() out of order";
+    last_t = t_s;
+    last = s;
+    ready = true;
+    ++observed;
+  }
+  MotionState predict(double t_s) const noexcept override {
+    MotionState out = last;
+    out.position_mm = last.position_mm + last.velocity_mm_s * (t_s - last_t);
+    return out;
+  }
+  bool ready = false;
+  double last_t = 0;
+  MotionState last;
+  int observed = 0, resets = 0;
+};
+
+struct RecordingSink final : PlayoutSink {
+  void on_frame(const PlayoutFrame& f) noexcept override { frames.push_back(f); }
+  void on_max_delay_changed(Nanos old_value, Nanos new_value, Nanos) noexcept override {
+    changes.emplace_back(old_value, new_value);
+  }
+  void on_link_down(Nanos now) noexcept override { downs.push_back(now); }
+  std::vector<PlayoutFrame> frames;
+  std::vector<std::pair<Nanos, Nanos>> changes;
+  std::vector<Nanos> downs;
+};
+
+// Sample k sent at remote time k ms (+ remote offset), moving along x at 100 mm/s.
+SampleMessage make_sample(std::uint64_t k, Nanos remote_offset = Nanos{0}) {
+  SampleMessage s;
+  s.sequence = k;
+  s.send_time = milliseconds(static_cast<std::int64_t>(k)) + remote_offset;
+  s.state.position_mm = {0.1 * static_cast<double>(k), 0, 0};
+  s.state.velocity_mm_s = {100.0, 0, 0};
+  return s;
+}
+
+// Drives a buffer in simulated time: each arrival is delivered at its time, and advance()
+// runs every `step`.
+struct Harness {
+  explicit Harness(JitterBufferConfig c) : config(c), buffer(config, predictor) {}
+  void arrive(std::uint64_t k, Nanos local_arrival, Nanos remote_offset = Nanos{0}) {
+    arrivals.emplace(local_arrival, make_sample(k, remote_offset));
+  }
+  void run_until(Nanos end, Nanos step = microseconds(100)) {
+    for (; now <= end; now += step) {
+      while (!arrivals.empty() && arrivals.begin()->first <= now) {
+        verdicts.push_back(buffer.on_sample(arrivals.begin()->second, arrivals.begin()->first));
+        arrivals.erase(arrivals.begin());
+      }
+      buffer.advance(now, sink);
+    }
+  }
+  JitterBufferConfig config;
+  FirstOrderDouble predictor;
+  JitterBuffer buffer;
+  RecordingSink sink;
+  // Frames up to sequence `last` (after the last sample, the buffer conceals M more slots
+  // before declaring the link down).
+  [[nodiscard]] std::vector<PlayoutFrame> frames_upto(std::uint64_t last) const {
+    std::vector<PlayoutFrame> out;
+    for (const PlayoutFrame& f : sink.frames) {
+      if (f.sequence <= last) out.push_back(f);
+    }
+    return out;
+  }
+  std::multimap<Nanos, SampleMessage> arrivals;
+  std::vector<JitterBuffer::Arrival> verdicts;
+  Nanos now{0};
+};
+
+JitterBufferConfig preset(Nanos max_delay, int m = 20) {
+  JitterBufferConfig c;
+  c.mode = DelayBudgetMode::preset;
+  c.preset_max_delay = max_delay;
+  c.max_missing_steps = m;
+  return c;
+}
+
+TEST(JitterBuffer, CaseIVariableDelayBecomesConstant) {
+  Harness h(preset(milliseconds(40)));
+  h.buffer.set_clock_offset_valid(true);
+  h.buffer.start(Nanos{0});
+  std::mt19937_64 rng(1);
+  std::uniform_int_distribution<int> delay_us(10'000, 30'000);
+  for (std::uint64_t k = 1; k <= 500; ++k) {
+    h.arrive(k, milliseconds(static_cast<std::int64_t>(k)) + microseconds(delay_us(rng)));
+  }
+  h.run_until(milliseconds(540));  // the last sample's playout time
+  const auto frames = h.frames_upto(500);
+  ASSERT_EQ(frames.size(), 500U);
+  for (std::size_t i = 0; i < frames.size(); ++i) {
+    const PlayoutFrame& f = frames[i];
+    EXPECT_EQ(f.sequence, i + 1);
+    EXPECT_EQ(f.source, PlayoutFrame::Source::received);
+    EXPECT_EQ(f.due_time, f.send_time + milliseconds(40));  // constant delay T_d^max
+    EXPECT_GE(f.release_time, f.due_time);
+    EXPECT_LT(f.release_time - f.due_time, microseconds(100));  // one simulation step
+    // Predicted to send time + T_d^max: 40 ms ahead at 100 mm/s = +4 mm.
+    EXPECT_NEAR(f.state.position_mm.x(), 0.1 * static_cast<double>(i + 1) + 4.0, 1e-9);
+  }
+  const JitterCounters& c = h.buffer.counters();
+  EXPECT_EQ(c.received, 500U);
+  EXPECT_EQ(c.played, 500U);
+  EXPECT_EQ(c.concealed + c.late + c.lost() + c.duplicate, 0U);
+  EXPECT_GT(c.reordered, 0U);  // 1 ms spacing with ±10 ms jitter reorders plenty
+  EXPECT_EQ(h.predictor.observed, 500);
+  EXPECT_NEAR(static_cast<double>(h.buffer.delay().mean().count()), 20e6, 1e6);
+  EXPECT_LT(h.buffer.playout_error().max(), microseconds(100));
+}
+
+TEST(JitterBuffer, ClockOffsetMapsRemoteTimes) {
+  Harness h(preset(milliseconds(30)));
+  const Nanos remote_ahead = std::chrono::seconds(5);  // remote clock = local + 5 s
+  h.buffer.set_clock_offset(remote_ahead);
+  h.buffer.set_clock_offset_valid(true);
+  h.buffer.start(Nanos{0});
+  for (std::uint64_t k = 1; k <= 50; ++k) h.arrive(k, milliseconds(static_cast<std::int64_t>(k) + 20), remote_ahead);
+  h.run_until(milliseconds(100));
+  ASSERT_EQ(h.frames_upto(50).size(), 50U);
+  EXPECT_EQ(h.sink.frames[0].due_time, milliseconds(1 + 30));
+  EXPECT_EQ(h.buffer.delay().max(), milliseconds(20));
+  EXPECT_EQ(h.buffer.delay().min(), milliseconds(20));
+}
+
+TEST(JitterBuffer, CaseIIIOutOfOrderInTimeIsRestoredAndLateIsDropped) {
+  Harness h(preset(milliseconds(30)));
+  h.buffer.start(Nanos{0});
+  for (std::uint64_t k = 1; k <= 100; ++k) {
+    Nanos delay = milliseconds(10);
+    if (k == 20) delay = milliseconds(25);  // overtaken by 21..34, still in time (due 50 ms)
+    if (k == 40) delay = milliseconds(35);  // past its playout time (due 70 ms): late
+    h.arrive(k, milliseconds(static_cast<std::int64_t>(k)) + delay);
+  }
+  h.arrive(60, milliseconds(60 + 12));  // a duplicate
+  h.run_until(milliseconds(130));       // the last sample's playout time
+  ASSERT_EQ(h.frames_upto(100).size(), 100U);
+  for (std::size_t i = 0; i < 100; ++i) {
+    EXPECT_EQ(h.sink.frames[i].sequence, i + 1);
+    EXPECT_EQ(h.sink.frames[i].source,
+              i + 1 == 40 ? PlayoutFrame::Source::concealed : PlayoutFrame::Source::received)
+        << i + 1;
+  }
+  // The concealed slot is extrapolated from sample 39: 1 ms further along than it.
+  EXPECT_NEAR(h.sink.frames[39].state.position_mm.x(), 3.9 + 0.1 + 3.0, 1e-9);
+  const JitterCounters& c = h.buffer.counters();
+  EXPECT_EQ(c.received, 101U);
+  EXPECT_EQ(c.late, 1U);
+  EXPECT_EQ(c.duplicate, 1U);
+  EXPECT_EQ(c.reordered, 2U);  // 20 and 40 arrived after higher sequences
+  EXPECT_EQ(c.concealed, 1U);
+  EXPECT_EQ(c.lost(), 0U);     // 40 did arrive, if too late
+  EXPECT_EQ(c.played, 99U);
+}
+
+TEST(JitterBuffer, CaseIIILossGapsAreFilledByPrediction) {
+  Harness h(preset(milliseconds(20)));
+  h.buffer.start(Nanos{0});
+  for (std::uint64_t k = 1; k <= 100; ++k) {
+    if (k >= 30 && k < 35) continue;  // lost
+    if (k == 77) continue;
+    h.arrive(k, milliseconds(static_cast<std::int64_t>(k) + 5));
+  }
+  h.run_until(milliseconds(125));
+  ASSERT_EQ(h.frames_upto(100).size(), 100U);
+  int concealed = 0;
+  for (std::size_t i = 0; i < 100; ++i) {
+    EXPECT_EQ(h.sink.frames[i].sequence, i + 1);
+    if (h.sink.frames[i].source == PlayoutFrame::Source::concealed) {
+      ++concealed;
+      // Concealed slots keep the nominal schedule (send k ms + 20 ms).
+      EXPECT_EQ(h.sink.frames[i].due_time, milliseconds(static_cast<std::int64_t>(i + 1) + 20));
+    }
+  }
+  EXPECT_EQ(concealed, 6);
+  EXPECT_EQ(h.buffer.counters().lost(), 6U);
+  EXPECT_EQ(h.buffer.counters().concealed, 6U + 5U);  // + slots 101..105 by 125 ms
+  EXPECT_EQ(h.buffer.counters().late, 0U);
+  EXPECT_TRUE(h.sink.downs.empty());
+}
+
+TEST(JitterBuffer, CaseIIOutageDeclaresTheLinkDownAfterMSteps) {
+  const int m = 10;
+  Harness h(preset(milliseconds(20), m));
+  h.buffer.start(Nanos{0});
+  for (std::uint64_t k = 1; k <= 50; ++k) h.arrive(k, milliseconds(static_cast<std::int64_t>(k) + 5));
+  h.run_until(milliseconds(150));
+  // Samples 1..50 played, then exactly M slots extrapolated, then down at the (M+1)-th slot.
+  ASSERT_EQ(h.sink.frames.size(), 50U + m);
+  for (int i = 0; i < m; ++i) EXPECT_EQ(h.sink.frames[50 + i].source, PlayoutFrame::Source::concealed);
+  ASSERT_EQ(h.sink.downs.size(), 1U);
+  // Newest sample sent at 50 ms, due at 70 ms; down when slot 50+M+1 falls due.
+  EXPECT_GE(h.sink.downs[0], milliseconds(70) + milliseconds(m + 1));
+  EXPECT_LT(h.sink.downs[0], milliseconds(70) + milliseconds(m + 1) + microseconds(100));
+  EXPECT_FALSE(h.buffer.playing());
+  EXPECT_EQ(h.buffer.counters().down_events, 1U);
+  EXPECT_EQ(h.buffer.next_due(), Nanos::max());
+
+  // Traffic returning while down is counted but not played, until playout is restarted.
+  const std::size_t frames_before = h.sink.frames.size();
+  h.arrive(200, milliseconds(205));
+  h.run_until(milliseconds(210));
+  EXPECT_EQ(h.sink.frames.size(), frames_before);
+  EXPECT_EQ(h.buffer.counters().idle, 1U);
+  h.buffer.start(h.now);
+  for (std::uint64_t k = 250; k <= 260; ++k) h.arrive(k, milliseconds(static_cast<std::int64_t>(k) + 5));
+  h.run_until(milliseconds(300));
+  ASSERT_EQ(h.frames_upto(260).size(), frames_before + 11);
+  EXPECT_EQ(h.sink.frames[frames_before].sequence, 250U);
+  EXPECT_EQ(h.sink.frames[frames_before].source, PlayoutFrame::Source::received);
+}
+
+TEST(JitterBuffer, MeasuredBudgetFollowsTheDelayWithHysteresis) {
+  JitterBufferConfig c;
+  c.mode = DelayBudgetMode::measured;
+  c.preset_max_delay = milliseconds(100);
+  c.percentile = 0.99;
+  c.margin = milliseconds(2);
+  c.hysteresis = milliseconds(5);
+  c.window = 1000;
+  c.min_samples = 200;
+  c.update_interval = milliseconds(100);
+  Harness h(c);
+  h.buffer.set_clock_offset_valid(true);
+  h.buffer.start(Nanos{0});
+  std::mt19937_64 rng(3);
+  std::uniform_int_distribution<int> first_us(20'000, 30'000), second_us(25'000, 35'000), third_us(10'000, 20'000);
+  for (std::uint64_t k = 1; k <= 4500; ++k) {
+    const int d = k <= 1500 ? first_us(rng) : (k <= 3000 ? second_us(rng) : third_us(rng));
+    h.arrive(k, milliseconds(static_cast<std::int64_t>(k)) + microseconds(d));
+  }
+  h.run_until(milliseconds(1500));
+  // p99 of U(20, 30) ms ≈ 29.9 ms, + 2 ms margin, rounded up to whole ms: 32 ms.
+  EXPECT_EQ(h.buffer.max_delay(), milliseconds(32));
+  ASSERT_FALSE(h.sink.changes.empty());
+  EXPECT_EQ(h.sink.changes.front().first, milliseconds(100));
+  const std::size_t changes_in_first_phase = h.sink.changes.size();
+  EXPECT_LE(changes_in_first_phase, 2U);  // hysteresis: no flapping on noise
+  h.run_until(milliseconds(3000));
+  // Some samples of U(25, 35) are late for 32 ms until the budget grows to 35 + 2 ms.
+  EXPECT_EQ(h.buffer.max_delay(), milliseconds(37));
+  EXPECT_GT(h.buffer.counters().late, 0U);
+  EXPECT_TRUE(h.sink.downs.empty());
+  h.run_until(milliseconds(4500));
+  EXPECT_EQ(h.buffer.max_delay(), milliseconds(22));  // shrank: more than the hysteresis below
+  EXPECT_EQ(h.buffer.counters().max_delay_changes, h.sink.changes.size());
+  // Playout order survives the budget changes.
+  for (std::size_t i = 1; i < h.sink.frames.size(); ++i) {
+    ASSERT_EQ(h.sink.frames[i].sequence, h.sink.frames[i - 1].sequence + 1);
+    ASSERT_GE(h.sink.frames[i].release_time, h.sink.frames[i - 1].release_time);
+  }
+}
+
+TEST(JitterBuffer, TrailingLossesCountOnceTheLastSequenceIsKnown) {
+  Harness h(preset(milliseconds(20)));
+  h.buffer.start(Nanos{0});
+  for (std::uint64_t k = 1; k <= 10; ++k) h.arrive(k, milliseconds(static_cast<std::int64_t>(k) + 5));
+  h.run_until(milliseconds(20));
+  EXPECT_EQ(h.buffer.counters().lost(), 0U);
+  h.buffer.note_last_sent(13);
+  EXPECT_EQ(h.buffer.counters().lost(), 3U);
+}
+
+TEST(JitterBuffer, BadConfigIsRefusedWithTheField) {
+  JitterBufferConfig c;
+  c.capacity = 10;
+  FirstOrderDouble p;
+  try {
+    JitterBuffer b(c, p);
+    FAIL();
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("capacity"), std::string::npos);
+  }
+  c = {};
+  c.percentile = 1.5;
+  EXPECT_THROW(JitterBuffer(c, p), std::invalid_argument);
+}
+
+}  // namespace
+}  // namespace telementor::link
