@@ -1,0 +1,98 @@
+#pragma once
+// The telementoring controller (§3.6.2, Eq. 3.47): a PD guiding force pulling the local
+// stylus towards the (predicted) remote one,
+//     F = K_p (x_remote − x_local) + K_d (ẋ_remote − ẋ_local),
+// with K_p, K_d scheduled against the measured one-way delay (Appendix C.3: lower gains at
+// higher delay keep the loop stable) and a force envelope that ramps smoothly on start,
+// stop and stale data, and drops to zero within one tick when the link goes down.
+//
+// Units: mm, mm/s, N; K_p N/mm, K_d N·s/mm; delays ms in the schedule.
+// Real-time safety: compute() and the state queries are noexcept and allocation-free.
+
+#include <atomic>
+#include <vector>
+
+#include "telementor/hrtc/remote_link.hpp"
+
+namespace telementor::hrtc {
+
+/// PD gains at one point of the schedule.
+struct Gains {
+  double kp_n_mm = 0.0;    ///< N/mm
+  double kd_n_s_mm = 0.0;  ///< N·s/mm
+};
+
+/// One row of the gain schedule.
+struct GainPoint {
+  double delay_ms = 0.0;
+  Gains gains;
+};
+
+/// Gains against one-way delay: piecewise-linear through the rows, held flat beyond the
+/// first and last rows.
+class GainSchedule {
+ public:
+  /// Rows in strictly increasing delay_ms, gains ≥ 0, at least one row. Throws
+  /// std::invalid_argument naming the offending row otherwise.
+  explicit GainSchedule(std::vector<GainPoint> rows);
+  /// A sensible default: 0.20 N/mm, 0.0020 N·s/mm at 0 ms down to 0.05 N/mm, 0.0008 N·s/mm at 200 ms.
+  GainSchedule();
+  [[nodiscard]] Gains at(double delay_ms) const noexcept;
+  [[nodiscard]] const std::vector<GainPoint>& rows() const noexcept { return rows_; }
+
+ private:
+  std::vector<GainPoint> rows_;
+};
+
+/// The pure PD law of Eq. 3.47 (no scheduling, no envelope).
+[[nodiscard]] Vec3 guiding_force(const Gains& g, const MotionState& local, const MotionState& remote) noexcept;
+
+struct ControllerConfig {
+  GainSchedule schedule{};
+  double ramp_up_s = 0.5;        ///< envelope 0 → 1 on start and when the link returns
+  double ramp_down_s = 0.2;      ///< envelope 1 → 0 on stop and while the data is stale
+  double delay_filter_s = 0.25;  ///< time constant of the delay low-pass feeding the schedule
+};
+
+/// Why the envelope is where it is (for status reports).
+enum class EnvelopeState : std::uint8_t { off, ramping_up, on, ramping_down, stopped };
+
+/// Scheduled PD with a force envelope. One servo thread calls compute(); request_stop()
+/// may be called from any thread.
+class Controller {
+ public:
+  explicit Controller(ControllerConfig config = {});
+
+  /// The guiding force for this tick, N (not yet clamped: the device does that).
+  [[nodiscard]] Vec3 compute(Nanos now, const MotionState& local, const RemoteView& remote) noexcept;
+
+  /// Starts the stop ramp (any thread). stopped() turns true once the force is zero.
+  void request_stop() noexcept { stop_requested_.store(true, std::memory_order_release); }
+  [[nodiscard]] bool stop_requested() const noexcept { return stop_requested_.load(std::memory_order_acquire); }
+  [[nodiscard]] bool stopped() const noexcept { return stopped_.load(std::memory_order_acquire); }
+  /// Forgets the ramp and delay filter (a new session).
+  void reset() noexcept;
+
+  /// Envelope value applied to the last force, 0…1 (smoothstep of the linear ramp).
+  [[nodiscard]] double envelope() const noexcept { return envelope_; }
+  [[nodiscard]] EnvelopeState envelope_state() const noexcept { return state_; }
+  /// Gains used for the last force and the filtered delay they came from.
+  [[nodiscard]] const Gains& gains() const noexcept { return gains_; }
+  [[nodiscard]] double filtered_delay_ms() const noexcept { return delay_ms_; }
+  [[nodiscard]] const ControllerConfig& config() const noexcept { return config_; }
+
+ private:
+  ControllerConfig config_;
+  std::atomic<bool> stop_requested_{false};
+  std::atomic<bool> stopped_{false};
+  double ramp_ = 0.0;  // linear 0…1
+  double envelope_ = 0.0;
+  EnvelopeState state_ = EnvelopeState::off;
+  double delay_ms_ = 0.0;
+  bool have_delay_ = false;
+  bool have_time_ = false;
+  Nanos last_{0};
+  Gains gains_{};
+};
+
+}  // namespace telementor::hrtc

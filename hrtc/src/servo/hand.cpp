@@ -1,0 +1,181 @@
+#include "telementor/hrtc/hand.hpp"
+
+#include <algorithm>
+#include <cctype>
+#include <cmath>
+#include <map>
+#include <stdexcept>
+
+namespace telementor::hrtc {
+
+namespace {
+
+// Wraps a time into one pass of a repeating path (or clamps it into [0, d]).
+double wrap_time(double t_s, double duration_s, bool repeat) noexcept {
+  if (!(t_s > 0.0) || !(duration_s > 0.0)) return 0.0;
+  if (!repeat) return std::min(t_s, duration_s);
+  return std::fmod(t_s, duration_s);
+}
+
+}  // namespace
+
+StrokePath::StrokePath(std::vector<Vec3> points_mm, std::vector<double> durations_s, bool repeat)
+    : points_(std::move(points_mm)), repeat_(repeat) {
+  if (points_.size() < 2) throw std::invalid_argument("stroke path: needs at least 2 points");
+  if (durations_s.size() + 1 != points_.size())
+    throw std::invalid_argument("stroke path: needs one duration per segment");
+  times_s_.reserve(points_.size());
+  times_s_.push_back(0.0);
+  for (std::size_t i = 0; i < durations_s.size(); ++i) {
+    if (!(durations_s[i] > 0.0) || !std::isfinite(durations_s[i]))
+      throw std::invalid_argument("stroke path: segment " + std::to_string(i) + " duration must be > 0 s");
+    if (!points_[i].allFinite()) throw std::invalid_argument("stroke path: point " + std::to_string(i) + " not finite");
+    times_s_.push_back(times_s_.back() + durations_s[i]);
+  }
+  if (!points_.back().allFinite()) throw std::invalid_argument("stroke path: last point not finite");
+}
+
+StrokePath StrokePath::from_speed(std::vector<Vec3> points_mm, double mean_speed_mm_s, double min_segment_s,
+                                  bool repeat) {
+  if (!(mean_speed_mm_s > 0.0)) throw std::invalid_argument("stroke path: speed must be > 0 mm/s");
+  std::vector<double> durations;
+  for (std::size_t i = 1; i < points_mm.size(); ++i)
+    durations.push_back(std::max(min_segment_s, (points_mm[i] - points_mm[i - 1]).norm() / mean_speed_mm_s));
+  return StrokePath(std::move(points_mm), std::move(durations), repeat);
+}
+
+PathPoint StrokePath::at(double t_s) const noexcept {
+  const double t = wrap_time(t_s, duration_s(), repeat_);
+  const auto it = std::upper_bound(times_s_.begin(), times_s_.end(), t);
+  if (it == times_s_.end()) return {points_.back(), Vec3::Zero()};
+  const std::size_t i = static_cast<std::size_t>(it - times_s_.begin()) - 1;
+  const double T = times_s_[i + 1] - times_s_[i];
+  const double s = (t - times_s_[i]) / T;
+  const double s2 = s * s;
+  const double shape = s2 * s * (10.0 - 15.0 * s + 6.0 * s2);
+  const double dshape = 30.0 * s2 * (1.0 - 2.0 * s + s2) / T;
+  const Vec3 d = points_[i + 1] - points_[i];
+  return {points_[i] + shape * d, dshape * d};
+}
+
+SampledPath::SampledPath(std::vector<TrajectorySample> samples, bool repeat)
+    : samples_(std::move(samples)), repeat_(repeat) {
+  if (samples_.size() < 2) throw std::invalid_argument("sampled path: needs at least 2 samples");
+  for (std::size_t i = 1; i < samples_.size(); ++i)
+    if (!(samples_[i].t_s > samples_[i - 1].t_s))
+      throw std::invalid_argument("sampled path: time does not increase at sample " + std::to_string(i));
+}
+
+double SampledPath::duration_s() const noexcept { return samples_.back().t_s - samples_.front().t_s; }
+
+PathPoint SampledPath::at(double t_s) const noexcept {
+  const double t = samples_.front().t_s + wrap_time(t_s, duration_s(), repeat_);
+  const auto it = std::upper_bound(samples_.begin(), samples_.end(), t,
+                                   [](double x, const TrajectorySample& s) { return x < s.t_s; });
+  if (it == samples_.end()) return {samples_.back().position_mm, Vec3::Zero()};
+  if (it == samples_.begin()) return {samples_.front().position_mm, Vec3::Zero()};
+  const TrajectorySample& b = *it;
+  const TrajectorySample& a = *(it - 1);
+  const double dt = b.t_s - a.t_s;
+  const double w = (t - a.t_s) / dt;
+  return {a.position_mm + w * (b.position_mm - a.position_mm), (b.position_mm - a.position_mm) / dt};
+}
+
+TransformedPath::TransformedPath(std::shared_ptr<const ReferencePath> base, Vec3 offset_mm, double scale,
+                                 double lag_s, Vec3 pivot_mm)
+    : base_(std::move(base)), offset_mm_(offset_mm), scale_(scale), lag_s_(lag_s), pivot_mm_(pivot_mm) {
+  if (!base_) throw std::invalid_argument("transformed path: no base path");
+  if (!std::isfinite(scale) || !std::isfinite(lag_s) || !offset_mm.allFinite())
+    throw std::invalid_argument("transformed path: offset, scale and lag must be finite");
+}
+
+PathPoint TransformedPath::at(double t_s) const noexcept {
+  const PathPoint p = base_->at(t_s - lag_s_);
+  return {pivot_mm_ + scale_ * (p.position_mm - pivot_mm_) + offset_mm_, scale_ * p.velocity_mm_s};
+}
+
+namespace {
+
+using Stroke = std::vector<std::pair<double, double>>;  // (x, y) in letter units: width 0.6, height 1
+
+const std::map<char, std::vector<Stroke>>& letter_strokes() {
+  static const std::map<char, std::vector<Stroke>> table = {
+      {'C', {{{0.6, 0.85}, {0.4, 1.0}, {0.15, 0.95}, {0.0, 0.7}, {0.0, 0.3}, {0.15, 0.05}, {0.4, 0.0}, {0.6, 0.15}}}},
+      {'E', {{{0.6, 1.0}, {0.0, 1.0}, {0.0, 0.0}, {0.6, 0.0}}, {{0.0, 0.5}, {0.45, 0.5}}}},
+      {'F', {{{0.6, 1.0}, {0.0, 1.0}, {0.0, 0.0}}, {{0.0, 0.5}, {0.45, 0.5}}}},
+      {'H', {{{0.0, 1.0}, {0.0, 0.0}}, {{0.6, 1.0}, {0.6, 0.0}}, {{0.0, 0.5}, {0.6, 0.5}}}},
+      {'I', {{{0.3, 1.0}, {0.3, 0.0}}}},
+      {'L', {{{0.0, 1.0}, {0.0, 0.0}, {0.6, 0.0}}}},
+      {'M', {{{0.0, 0.0}, {0.0, 1.0}, {0.3, 0.4}, {0.6, 1.0}, {0.6, 0.0}}}},
+      {'N', {{{0.0, 0.0}, {0.0, 1.0}, {0.6, 0.0}, {0.6, 1.0}}}},
+      {'T', {{{0.0, 1.0}, {0.6, 1.0}}, {{0.3, 1.0}, {0.3, 0.0}}}},
+      {'V', {{{0.0, 1.0}, {0.3, 0.0}, {0.6, 1.0}}}},
+      {'W', {{{0.0, 1.0}, {0.15, 0.0}, {0.3, 0.6}, {0.45, 0.0}, {0.6, 1.0}}}},
+      {'Z', {{{0.0, 1.0}, {0.6, 1.0}, {0.0, 0.0}, {0.6, 0.0}}}},
+  };
+  return table;
+}
+
+}  // namespace
+
+StrokePath letters_script(const std::string& text, double height_mm, double speed_mm_s, double lift_mm,
+                          Vec3 centre_mm) {
+  if (!(height_mm > 0.0)) throw std::invalid_argument("letters script: height must be > 0 mm");
+  const double advance = 0.85;  // letter pitch in letter-height units
+  std::vector<Vec3> pts;
+  const double width_units = advance * static_cast<double>(text.size()) - (advance - 0.6);
+  const Vec3 origin = centre_mm - Vec3(0.5 * width_units * height_mm, 0.5 * height_mm, 0.0);
+  const Vec3 up(0.0, 0.0, lift_mm);
+  double pen_x = 0.0;
+  for (char raw : text) {
+    const char c = static_cast<char>(std::toupper(static_cast<unsigned char>(raw)));
+    if (c != ' ') {
+      const auto it = letter_strokes().find(c);
+      if (it == letter_strokes().end())
+        throw std::invalid_argument(std::string("letters script: cannot write '") + raw +
+                                    "' (known: CEFHILMNTVWZ and space)");
+      for (const Stroke& stroke : it->second) {
+        bool first = true;
+        for (const auto& [x, y] : stroke) {
+          const Vec3 p = origin + height_mm * Vec3(pen_x + x, y, 0.0);
+          if (first) {
+            pts.push_back(p + up);  // travel with the pen lifted, then put it down
+            first = false;
+          }
+          pts.push_back(p);
+        }
+        pts.push_back(pts.back() + up);
+      }
+    }
+    pen_x += advance;
+  }
+  if (pts.empty()) throw std::invalid_argument("letters script: nothing to write");
+  // Start and end lifted above the first stroke so the script repeats seamlessly.
+  pts.insert(pts.begin(), pts.front());
+  pts.push_back(pts.front());
+  // Drop zero-length segments (repeated points) that would only add pauses of min length.
+  std::vector<Vec3> cleaned;
+  for (const Vec3& p : pts)
+    if (cleaned.empty() || (p - cleaned.back()).norm() > 1e-9) cleaned.push_back(p);
+  if (cleaned.size() < 2) cleaned.push_back(cleaned.front() + up);
+  return StrokePath::from_speed(std::move(cleaned), speed_mm_s);
+}
+
+Hand::Hand(std::shared_ptr<const ReferencePath> path, HandImpedance impedance)
+    : path_(std::move(path)), impedance_(impedance) {
+  if (!path_) throw std::invalid_argument("hand: no path");
+  if (!(impedance.stiffness_n_mm >= 0.0) || !(impedance.damping_n_s_mm >= 0.0) || !(impedance.max_force_n >= 0.0))
+    throw std::invalid_argument("hand: stiffness, damping and max force must be >= 0");
+}
+
+PathPoint Hand::reference(double t_s) const noexcept { return path_->at(started_ ? t_s - start_s_ : 0.0); }
+
+Vec3 Hand::force_n(double t_s, const Vec3& position_mm, const Vec3& velocity_mm_s) noexcept {
+  if (!started_) start(t_s);
+  const PathPoint ref = reference(t_s);
+  const Vec3 f = impedance_.stiffness_n_mm * (ref.position_mm - position_mm) +
+                 impedance_.damping_n_s_mm * (ref.velocity_mm_s - velocity_mm_s);
+  return clamp_force(f, impedance_.max_force_n);
+}
+
+}  // namespace telementor::hrtc

@@ -1,0 +1,146 @@
+#include "telementor/hrtc/controller.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+using namespace telementor;
+using namespace telementor::hrtc;
+
+namespace {
+
+constexpr Nanos kTick = std::chrono::milliseconds(1);
+
+MotionState at(Vec3 p, Vec3 v = Vec3::Zero()) {
+  MotionState s;
+  s.position_mm = p;
+  s.velocity_mm_s = v;
+  return s;
+}
+
+RemoteView up(const MotionState& s, double delay_ms = 0.0) {
+  RemoteView r;
+  r.status = LinkStatus::up;
+  r.fresh = true;
+  r.state = s;
+  r.one_way_delay = from_seconds(delay_ms * 1e-3);
+  return r;
+}
+
+TEST(GuidingForce, MatchesEquation347) {
+  const Gains g{0.2, 0.003};
+  const MotionState local = at(Vec3(1, 2, 3), Vec3(10, 0, -5));
+  const MotionState remote = at(Vec3(4, 0, 3), Vec3(0, 20, 5));
+  const Vec3 f = guiding_force(g, local, remote);
+  // F = Kp (x_remote − x_local) + Kd (v_remote − v_local)
+  EXPECT_NEAR(f.x(), 0.2 * 3 + 0.003 * -10, 1e-15);
+  EXPECT_NEAR(f.y(), 0.2 * -2 + 0.003 * 20, 1e-15);
+  EXPECT_NEAR(f.z(), 0.0 + 0.003 * 10, 1e-15);
+}
+
+TEST(GainSchedule, InterpolatesLinearlyAndHoldsTheEnds) {
+  GainSchedule s({{10.0, {0.2, 0.002}}, {50.0, {0.1, 0.001}}, {150.0, {0.05, 0.0}}});
+  EXPECT_DOUBLE_EQ(s.at(0.0).kp_n_mm, 0.2);
+  EXPECT_DOUBLE_EQ(s.at(10.0).kp_n_mm, 0.2);
+  EXPECT_NEAR(s.at(30.0).kp_n_mm, 0.15, 1e-15);
+  EXPECT_NEAR(s.at(30.0).kd_n_s_mm, 0.0015, 1e-15);
+  EXPECT_NEAR(s.at(100.0).kp_n_mm, 0.075, 1e-15);
+  EXPECT_DOUBLE_EQ(s.at(1000.0).kp_n_mm, 0.05);
+  EXPECT_DOUBLE_EQ(s.at(std::nan("")).kp_n_mm, 0.2);
+  // Lower gains at higher delay in the default.
+  GainSchedule d;
+  for (double ms = 0; ms < 300; ms += 5) EXPECT_GE(d.at(ms).kp_n_mm, d.at(ms + 5).kp_n_mm);
+  EXPECT_THROW(GainSchedule(std::vector<GainPoint>{}), std::invalid_argument);
+  EXPECT_THROW(GainSchedule(std::vector<GainPoint>{{10.0, {0.1, 0}}, {10.0, {0.1, 0}}}), std::invalid_argument);
+  EXPECT_THROW(GainSchedule(std::vector<GainPoint>{{0.0, {-0.1, 0}}}), std::invalid_argument);
+}
+
+TEST(Controller, RampsUpSmoothlyOnStart) {
+  ControllerConfig cfg;
+  cfg.ramp_up_s = 0.1;
+  cfg.schedule = GainSchedule(std::vector<GainPoint>{{0.0, {0.2, 0.0}}});
+  Controller c(cfg);
+  const MotionState local = at(Vec3::Zero());
+  const RemoteView r = up(at(Vec3(10, 0, 0)));
+  double prev = 0.0;
+  Nanos t{0};
+  for (int i = 0; i <= 100; ++i, t += kTick) {
+    const Vec3 f = c.compute(t, local, r);
+    EXPECT_GE(f.x(), prev);
+    EXPECT_LE(f.x() - prev, 2.0 * 0.02 * 1.5 + 1e-12);  // smoothstep slope ≤ 1.5 × linear
+    prev = f.x();
+  }
+  EXPECT_NEAR(prev, 2.0, 1e-9);
+  EXPECT_EQ(c.envelope_state(), EnvelopeState::on);
+}
+
+TEST(Controller, LinkDownZeroesTheForceWithinOneTickAndRampsBackUp) {
+  ControllerConfig cfg;
+  cfg.ramp_up_s = 0.2;
+  Controller c(cfg);
+  const MotionState local = at(Vec3::Zero());
+  RemoteView r = up(at(Vec3(5, 5, 0)));
+  Nanos t{0};
+  for (int i = 0; i < 500; ++i, t += kTick) (void)c.compute(t, local, r);
+  ASSERT_GT(c.compute(t, local, r).norm(), 0.5);
+  r.status = LinkStatus::down;
+  t += kTick;
+  EXPECT_EQ(c.compute(t, local, r), Vec3::Zero());  // the very next tick
+  r.status = LinkStatus::handshaking;
+  t += kTick;
+  EXPECT_EQ(c.compute(t, local, r), Vec3::Zero());
+  r.status = LinkStatus::up;
+  t += kTick;
+  const double first = c.compute(t, local, r).norm();
+  EXPECT_GT(first, 0.0);
+  EXPECT_LT(first, 0.01);  // not a step back to full force
+  for (int i = 0; i < 250; ++i) (void)c.compute(t += kTick, local, r);
+  EXPECT_NEAR(c.envelope(), 1.0, 1e-12);
+}
+
+TEST(Controller, StaleDataRampsDownAndStopFinishesAtZero) {
+  ControllerConfig cfg;
+  cfg.ramp_up_s = 0.0;
+  cfg.ramp_down_s = 0.1;
+  Controller c(cfg);
+  const MotionState local = at(Vec3::Zero());
+  RemoteView r = up(at(Vec3(5, 0, 0)));
+  Nanos t{0};
+  (void)c.compute(t, local, r);
+  EXPECT_NEAR(c.envelope(), 1.0, 1e-12);
+  r.fresh = false;
+  (void)c.compute(t += 50 * kTick, local, r);
+  EXPECT_NEAR(c.envelope(), 0.5, 1e-9);
+  EXPECT_EQ(c.envelope_state(), EnvelopeState::ramping_down);
+  r.fresh = true;
+  (void)c.compute(t += kTick, local, r);
+  c.request_stop();
+  EXPECT_FALSE(c.stopped());
+  int ticks = 0;
+  while (!c.stopped() && ticks < 1000) {
+    (void)c.compute(t += kTick, local, r);
+    ++ticks;
+  }
+  EXPECT_TRUE(c.stopped());
+  EXPECT_LE(ticks, 101);
+  EXPECT_EQ(c.compute(t += kTick, local, r), Vec3::Zero());
+  EXPECT_EQ(c.envelope_state(), EnvelopeState::stopped);
+}
+
+TEST(Controller, GainsFollowTheFilteredDelay) {
+  ControllerConfig cfg;
+  cfg.delay_filter_s = 0.1;
+  cfg.schedule = GainSchedule({{0.0, {0.2, 0.002}}, {100.0, {0.1, 0.001}}});
+  Controller c(cfg);
+  Nanos t{0};
+  (void)c.compute(t, at(Vec3::Zero()), up(at(Vec3::Zero()), 20.0));
+  EXPECT_NEAR(c.gains().kp_n_mm, 0.18, 1e-12);
+  for (int i = 0; i < 1000; ++i) (void)c.compute(t += kTick, at(Vec3::Zero()), up(at(Vec3::Zero()), 80.0));
+  EXPECT_NEAR(c.filtered_delay_ms(), 80.0, 0.01);
+  EXPECT_NEAR(c.gains().kp_n_mm, 0.12, 1e-5);
+  // One outlier barely moves it.
+  (void)c.compute(t += kTick, at(Vec3::Zero()), up(at(Vec3::Zero()), 500.0));
+  EXPECT_LT(c.filtered_delay_ms(), 90.0);
+}
+
+}  // namespace
