@@ -1,0 +1,197 @@
+#pragma once
+// The haptic servo loop: one tick per servo period,
+//   read device → estimate p/v/a/j → push to the link → take the remote state →
+//   guiding force → clamp (in HapticDevice::write_force) → write,
+// plus the thread that runs it on absolute deadlines and measures itself, and a
+// simulated-time driver so tests run the very same tick deterministically.
+//
+// Real-time safety: ServoLoop::tick and ServoTiming::record are noexcept and do no heap
+// allocation, take no locks and do no I/O (tests/hrtc/servo_alloc_test.cpp counts
+// allocations over 10^4 ticks). Everything else here is setup or reporting.
+
+#include <array>
+#include <atomic>
+#include <cstdint>
+#include <functional>
+#include <memory>
+#include <string>
+#include <thread>
+
+#include "telementor/hrtc/controller.hpp"
+#include "telementor/hrtc/device.hpp"
+#include "telementor/hrtc/estimator.hpp"
+#include "telementor/hrtc/remote_link.hpp"
+
+namespace telementor::hrtc {
+
+/// Everything one tick saw and did (for observers and tests).
+struct TickState {
+  Nanos now{0};                ///< servo clock at the start of the tick
+  double dt_s = 0.0;           ///< since the previous tick (0 on the first)
+  Vec3 measured_mm = Vec3::Zero();  ///< device reading, device frame
+  MotionState local{};         ///< sender-side estimate that went to the link
+  RemoteView remote{};         ///< what the link returned
+  Vec3 commanded_n = Vec3::Zero();  ///< controller output before the clamp
+  Vec3 sent_n = Vec3::Zero();       ///< what the device actually got
+  double envelope = 0.0;       ///< controller envelope 0…1
+  std::uint64_t index = 0;     ///< tick number since start
+};
+
+/// Called at the end of every tick, on the servo thread. Implementations must be
+/// real-time safe (e.g. push into a boost::lockfree::spsc_queue and return).
+class TickObserver {
+ public:
+  virtual ~TickObserver() = default;
+  virtual void on_tick(const TickState& tick) noexcept = 0;
+};
+
+/// Counters of faults the loop contained instead of passing on.
+struct ServoFaults {
+  std::uint64_t bad_position = 0;  ///< non-finite device reading: estimator reset, force zero
+  std::uint64_t bad_estimate = 0;  ///< non-finite estimate: estimator reset, force zero
+};
+
+/// One site's servo loop. Not thread-safe: one thread ticks it (the servo thread or a
+/// simulated driver); other threads read only atomics (ticks()).
+class ServoLoop {
+ public:
+  ServoLoop(HapticDevice& device, MotionEstimator& estimator, RemoteLink& link, Controller& controller,
+            TickObserver* observer = nullptr) noexcept;
+
+  /// One servo tick at servo-clock time `now` (monotone). noexcept, allocation-, lock-
+  /// and I/O-free.
+  void tick(Nanos now) noexcept;
+
+  [[nodiscard]] const TickState& last() const noexcept { return last_; }
+  [[nodiscard]] std::uint64_t ticks() const noexcept { return ticks_.load(std::memory_order_relaxed); }
+  [[nodiscard]] const ServoFaults& faults() const noexcept { return faults_; }
+  [[nodiscard]] HapticDevice& device() noexcept { return device_; }
+  [[nodiscard]] Controller& controller() noexcept { return controller_; }
+  [[nodiscard]] RemoteLink& link() noexcept { return link_; }
+
+ private:
+  HapticDevice& device_;
+  MotionEstimator& estimator_;
+  RemoteLink& link_;
+  Controller& controller_;
+  TickObserver* observer_;
+  TickState last_{};
+  bool have_last_ = false;
+  ServoFaults faults_{};
+  std::atomic<std::uint64_t> ticks_{0};
+};
+
+/// Summary of a latency distribution, µs.
+struct LatencySummary {
+  std::uint64_t count = 0;
+  double mean_us = 0.0;
+  double p50_us = 0.0;
+  double p99_us = 0.0;
+  double p999_us = 0.0;
+  double max_us = 0.0;
+};
+
+/// A fixed-size histogram of durations: 1 µs bins up to 20 ms, one overflow bin, the
+/// exact maximum. record() is real-time safe; percentiles are the bins' upper edges.
+class LatencyHistogram {
+ public:
+  static constexpr std::size_t kBins = 20000;
+  static constexpr Nanos kBinWidth = std::chrono::microseconds(1);
+
+  void record(Nanos d) noexcept;
+  void clear() noexcept;
+  [[nodiscard]] std::uint64_t count() const noexcept { return count_; }
+  [[nodiscard]] Nanos max() const noexcept { return max_; }
+  /// Smallest duration d such that a fraction q (0…1) of samples are ≤ d.
+  [[nodiscard]] Nanos percentile(double q) const noexcept;
+  [[nodiscard]] LatencySummary summary() const noexcept;
+
+ private:
+  std::array<std::uint32_t, kBins + 1> bins_{};
+  std::uint64_t count_ = 0;
+  Nanos max_{0};
+  long double sum_ns_ = 0.0L;
+};
+
+/// A servo thread's own timing: period between wake-ups, compute time of the tick,
+/// lateness of the wake-up, and overruns (a tick that ended after the next deadline).
+class ServoTiming {
+ public:
+  /// One tick that was due at `deadline`, woke at `wake` and finished at `done`.
+  void record(Nanos deadline, Nanos wake, Nanos done, Nanos period) noexcept;
+  /// Counts deadlines skipped to catch up after an overrun.
+  void add_missed(std::uint64_t n) noexcept { missed_ += n; }
+
+  [[nodiscard]] const LatencyHistogram& period() const noexcept { return period_; }
+  [[nodiscard]] const LatencyHistogram& compute() const noexcept { return compute_; }
+  [[nodiscard]] const LatencyHistogram& lateness() const noexcept { return lateness_; }
+  [[nodiscard]] std::uint64_t ticks() const noexcept { return ticks_; }
+  [[nodiscard]] std::uint64_t overruns() const noexcept { return overruns_; }
+  [[nodiscard]] std::uint64_t missed() const noexcept { return missed_; }
+
+ private:
+  LatencyHistogram period_;
+  LatencyHistogram compute_;
+  LatencyHistogram lateness_;
+  Nanos last_wake_{0};
+  bool have_wake_ = false;
+  std::uint64_t ticks_ = 0;
+  std::uint64_t overruns_ = 0;
+  std::uint64_t missed_ = 0;
+};
+
+/// The deadline after `deadline` given that the tick finished at `done`: deadline +
+/// period, or, after an overrun, the first deadline on the same grid still in the future
+/// (the skipped ones are returned in `missed`). Shared by the real and simulated drivers.
+[[nodiscard]] Nanos next_deadline(Nanos deadline, Nanos done, Nanos period, std::uint64_t& missed) noexcept;
+
+/// Runs `ticks` servo ticks in simulated time: for each, sets the clock to the deadline,
+/// ticks, then calls `after(now)` (tests step fakes there; it may advance the clock to
+/// emulate compute time). Deadlines, overruns and timing as the real thread.
+void run_simulated(ServoLoop& loop, SimulatedClock& clock, Nanos period, std::uint64_t ticks,
+                   ServoTiming* timing = nullptr, const std::function<void(Nanos)>& after = {});
+
+struct ServoThreadConfig {
+  Nanos period = std::chrono::milliseconds(1);  ///< 1 kHz
+  bool realtime = true;     ///< try SCHED_FIFO at `priority`
+  int priority = 80;        ///< SCHED_FIFO priority 1…99
+  int cpu = -1;             ///< pin to this CPU (−1: no affinity)
+  bool lock_memory = true;  ///< try mlockall(MCL_CURRENT | MCL_FUTURE)
+};
+
+/// Runs a ServoLoop on its own thread at absolute deadlines (clock_nanosleep on
+/// CLOCK_MONOTONIC, TIMER_ABSTIME), with SCHED_FIFO, affinity and mlockall when
+/// permitted. The loop is ticked with `servo_clock.now()`.
+class ServoThread {
+ public:
+  explicit ServoThread(ServoThreadConfig config = {});
+  ~ServoThread();
+  ServoThread(const ServoThread&) = delete;
+  ServoThread& operator=(const ServoThread&) = delete;
+
+  /// Starts ticking; returns once the thread has applied its real-time settings.
+  void start(ServoLoop& loop, const Clock& servo_clock);
+  /// Stops after the current tick and joins. Idempotent.
+  void stop() noexcept;
+  [[nodiscard]] bool running() const noexcept { return running_.load(std::memory_order_acquire); }
+
+  /// One line on what real-time settings were applied and which were refused, e.g.
+  /// "servo: SCHED_FIFO 80 refused (Operation not permitted), cpu 1 ok, mlockall refused (...)".
+  [[nodiscard]] const std::string& realtime_report() const noexcept { return rt_report_; }
+  /// Timing; read it after stop() (the servo thread writes it while running).
+  [[nodiscard]] const ServoTiming& timing() const noexcept { return *timing_; }
+  [[nodiscard]] const ServoThreadConfig& config() const noexcept { return config_; }
+
+ private:
+  void run(ServoLoop& loop, const Clock& servo_clock) noexcept;
+
+  ServoThreadConfig config_;
+  std::unique_ptr<ServoTiming> timing_;  // ~240 KB: on the heap, allocated at setup
+  std::atomic<bool> stop_{false};
+  std::atomic<bool> go_{false};  // released once the real-time settings are applied
+  std::atomic<bool> running_{false};
+  std::string rt_report_;
+  std::thread thread_;
+};
+
+}  // namespace telementor::hrtc

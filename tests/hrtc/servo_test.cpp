@@ -1,0 +1,190 @@
+#include "telementor/hrtc/servo.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "fake_link.hpp"
+#include "telementor/hrtc/hand.hpp"
+
+using namespace telementor;
+using namespace telementor::hrtc;
+using std::chrono::microseconds;
+using std::chrono::milliseconds;
+
+namespace {
+
+TEST(LatencyHistogram, PercentilesOfAKnownDistribution) {
+  LatencyHistogram h;
+  for (int us = 1000; us >= 1; --us) h.record(microseconds(us));
+  const LatencySummary s = h.summary();
+  EXPECT_EQ(s.count, 1000u);
+  EXPECT_DOUBLE_EQ(s.p50_us, 500.0);
+  EXPECT_DOUBLE_EQ(s.p99_us, 990.0);
+  EXPECT_DOUBLE_EQ(s.p999_us, 999.0);
+  EXPECT_DOUBLE_EQ(s.max_us, 1000.0);
+  EXPECT_NEAR(s.mean_us, 500.5, 1e-9);
+  h.record(std::chrono::seconds(1));  // beyond the last bin: overflow, exact max kept
+  EXPECT_EQ(h.percentile(1.0), std::chrono::seconds(1));
+  h.clear();
+  EXPECT_EQ(h.summary().count, 0u);
+}
+
+// A device whose frame "takes" a scripted compute time on the simulated clock.
+class SlowDevice final : public HapticDevice {
+ public:
+  SlowDevice(SimulatedClock& c) : HapticDevice(3.3), clock_(c) {}
+  Workspace workspace() const noexcept override { return {}; }
+  std::string_view name() const noexcept override { return "slow"; }
+  int n = 0;
+
+ protected:
+  void do_begin_frame(Nanos) noexcept override {
+    clock_.advance(++n % 100 == 0 ? microseconds(2500) : microseconds(200));
+  }
+  Vec3 do_read_position() noexcept override { return Vec3::Zero(); }
+  void do_write_force(const Vec3&) noexcept override {}
+
+ private:
+  SimulatedClock& clock_;
+};
+
+TEST(ServoTiming, StatsAndOverrunsOnASimulatedClock) {
+  SimulatedClock clock;
+  SlowDevice dev(clock);
+  FiniteDifferenceEstimator est;
+  fakes::FakeLinkEnd wire;
+  Controller ctl;
+  ServoLoop loop(dev, est, wire, ctl);
+  ServoTiming timing;
+  run_simulated(loop, clock, milliseconds(1), 1000, &timing);
+  EXPECT_EQ(timing.ticks(), 1000u);
+  EXPECT_EQ(loop.ticks(), 1000u);
+  EXPECT_EQ(timing.overruns(), 10u);  // every 100th tick ran 2.5 ms past a 1 ms period
+  EXPECT_EQ(timing.missed(), 20u);    // ...and each skipped two deadlines to get back on the grid
+  const LatencySummary c = timing.compute().summary();
+  EXPECT_DOUBLE_EQ(c.p50_us, 200.0);
+  EXPECT_DOUBLE_EQ(c.max_us, 2500.0);
+  const LatencySummary p = timing.period().summary();
+  EXPECT_DOUBLE_EQ(p.p50_us, 1000.0);
+  EXPECT_DOUBLE_EQ(p.max_us, 3000.0);
+  EXPECT_EQ(timing.lateness().max(), Nanos{0});  // simulated wake-ups are exact
+}
+
+TEST(NextDeadline, StaysOnTheGrid) {
+  std::uint64_t missed = 9;
+  EXPECT_EQ(next_deadline(milliseconds(5), microseconds(5300), milliseconds(1), missed), milliseconds(6));
+  EXPECT_EQ(missed, 0u);
+  EXPECT_EQ(next_deadline(milliseconds(5), microseconds(7200), milliseconds(1), missed), milliseconds(8));
+  EXPECT_EQ(missed, 2u);
+}
+
+// Two simulated sites over the fake wire: the mentor writes, the passive trainee is guided.
+struct Site {
+  Site(std::shared_ptr<const ReferencePath> path, HandImpedance imp, ControllerConfig cc = {})
+      : hand(std::move(path), imp), device({}, nullptr, &hand), controller(cc),
+        loop(device, estimator, wire, controller) {}
+  Hand hand;
+  SimulatedDevice device;
+  FiniteDifferenceEstimator estimator;
+  fakes::FakeLinkEnd wire;
+  Controller controller;
+  ServoLoop loop;
+};
+
+double tracking_rmse_mm(double kp, bool cut_halfway = false) {
+  ControllerConfig cc;
+  cc.schedule = GainSchedule(std::vector<GainPoint>{{0.0, {kp, kp * 0.01}}});
+  auto script = std::make_shared<StrokePath>(letters_script("HI", 40.0, 60.0));
+  Site mentor(script, {0.5, 0.004, 15.0}, cc);
+  Site trainee(std::make_shared<RestPath>(), {0.01, 0.0005, 15.0}, cc);
+  fakes::connect(mentor.wire, trainee.wire);
+  SimulatedClock clock;
+  double sum = 0;
+  int n = 0;
+  run_simulated(mentor.loop, clock, milliseconds(1), 6000, nullptr, [&](Nanos now) {
+    trainee.loop.tick(now);
+    if (now > std::chrono::seconds(1)) {
+      sum += (mentor.device.true_position_mm() - trainee.device.true_position_mm()).squaredNorm();
+      ++n;
+    }
+    (void)cut_halfway;
+  });
+  return std::sqrt(sum / n);
+}
+
+TEST(ServoLoop, PassiveTraineeFollowsTheMentor) {
+  const double guided = tracking_rmse_mm(0.2);
+  const double unguided = tracking_rmse_mm(0.0);
+  RecordProperty("guided_rmse_mm", std::to_string(guided));
+  RecordProperty("unguided_rmse_mm", std::to_string(unguided));
+  EXPECT_LT(guided, 5.0);
+  EXPECT_GT(unguided, 10.0);
+  EXPECT_LT(guided, 0.3 * unguided);
+}
+
+TEST(ServoLoop, CutWireDrivesTheTraineeForceToZeroAndStatusDown) {
+  auto script = std::make_shared<StrokePath>(letters_script("HI"));
+  Site mentor(script, {0.5, 0.004, 15.0});
+  Site trainee(std::make_shared<RestPath>(), {0.01, 0.0005, 15.0});
+  fakes::connect(mentor.wire, trainee.wire);
+  SimulatedClock clock;
+  run_simulated(mentor.loop, clock, milliseconds(1), 3000, nullptr, [&](Nanos now) { trainee.loop.tick(now); });
+  ASSERT_EQ(trainee.loop.last().remote.status, LinkStatus::up);
+  ASSERT_GT(trainee.loop.last().sent_n.norm(), 0.0);
+  mentor.wire.cut = true;  // the mentor dies
+  const Nanos cut_at = clock.now();
+  Nanos zero_at{-1};
+  Nanos down_at{-1};
+  run_simulated(mentor.loop, clock, milliseconds(1), 500, nullptr, [&](Nanos now) {
+    trainee.loop.tick(now);
+    const TickState& s = trainee.loop.last();
+    if (zero_at < Nanos{0} && s.sent_n == Vec3::Zero()) zero_at = now;
+    if (down_at < Nanos{0} && s.remote.status == LinkStatus::down) down_at = now;
+    if (down_at >= Nanos{0}) {
+      EXPECT_EQ(s.sent_n, Vec3::Zero());
+    }
+  });
+  ASSERT_GE(down_at, Nanos{0});
+  // Zero on the very tick the link is declared down (here after the fake's 100 ms + the
+  // last sample's 20 ms delay), earlier if the stale ramp got there first.
+  EXPECT_LE(down_at - cut_at, trainee.wire.down_after + trainee.wire.delay + milliseconds(1));
+  EXPECT_LE(zero_at, down_at);
+  // The mentor comes back: the trainee follows again, ramping up.
+  mentor.wire.cut = false;
+  run_simulated(mentor.loop, clock, milliseconds(1), 2000, nullptr, [&](Nanos now) { trainee.loop.tick(now); });
+  EXPECT_EQ(trainee.loop.last().remote.status, LinkStatus::up);
+  EXPECT_NEAR(trainee.controller.envelope(), 1.0, 1e-12);
+}
+
+class NanDevice final : public HapticDevice {
+ public:
+  NanDevice() : HapticDevice(3.3) {}
+  Workspace workspace() const noexcept override { return {}; }
+  std::string_view name() const noexcept override { return "nan"; }
+  bool broken = false;
+
+ protected:
+  Vec3 do_read_position() noexcept override { return broken ? Vec3::Constant(std::nan("")) : Vec3(1, 2, 3); }
+  void do_write_force(const Vec3& f) noexcept override { EXPECT_TRUE(f.allFinite()); }
+};
+
+TEST(ServoLoop, ABrokenReadingNeverReachesThePeerOrTheMotors) {
+  NanDevice dev;
+  FiniteDifferenceEstimator est;
+  fakes::FakeLinkEnd wire, peer;
+  fakes::connect(wire, peer);
+  wire.deliver({Nanos{0}, Nanos{0}, MotionState{}, true});
+  Controller ctl(ControllerConfig{GainSchedule{}, 0.0, 0.2, 0.25});
+  ServoLoop loop(dev, est, wire, ctl);
+  SimulatedClock clock;
+  run_simulated(loop, clock, milliseconds(1), 10);
+  dev.broken = true;
+  const std::uint64_t sent = wire.remote(clock.now()).counters.sent;
+  run_simulated(loop, clock, milliseconds(1), 10);
+  EXPECT_EQ(loop.faults().bad_position, 10u);
+  EXPECT_EQ(loop.last().sent_n, Vec3::Zero());
+  EXPECT_EQ(wire.remote(clock.now()).counters.sent, sent);
+}
+
+}  // namespace
