@@ -7,7 +7,11 @@
 #include <array>
 #include <cstdint>
 
+#include <memory>
+
+#include "telementor/hrtc/hand.hpp"
 #include "telementor/hrtc/remote_link.hpp"
+#include "telementor/hrtc/servo.hpp"
 
 namespace telementor::hrtc::fakes {
 
@@ -92,5 +96,18 @@ inline void connect(FakeLinkEnd& a, FakeLinkEnd& b) noexcept {
   b.peer = &a;
   b.seed(2);
 }
+
+/// One simulated site: a hand on a simulated stylus, ticked by a servo loop over a fake wire.
+struct SimSite {
+  SimSite(std::shared_ptr<const ReferencePath> path, HandImpedance imp, ControllerConfig cc = {})
+      : hand(std::move(path), imp), device({}, nullptr, &hand), controller(std::move(cc)),
+        loop(device, estimator, wire, controller) {}
+  Hand hand;
+  SimulatedDevice device;
+  FiniteDifferenceEstimator estimator;
+  FakeLinkEnd wire;
+  Controller controller;
+  ServoLoop loop;
+};
 
 }  // namespace telementor::hrtc::fakes

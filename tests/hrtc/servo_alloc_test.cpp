@@ -57,21 +57,10 @@ using namespace telementor::hrtc;
 
 namespace {
 
-struct Site {
-  explicit Site(std::shared_ptr<const ReferencePath> path, HandImpedance imp)
-      : hand(std::move(path), imp), device({}, nullptr, &hand), loop(device, estimator, wire, controller) {}
-  Hand hand;
-  SimulatedDevice device;
-  FiniteDifferenceEstimator estimator;
-  fakes::FakeLinkEnd wire;
-  Controller controller;
-  ServoLoop loop;
-};
-
 TEST(ServoAlloc, TenThousandTicksAllocateNothing) {
   auto script = std::make_shared<StrokePath>(letters_script("HI"));
-  Site mentor(script, {0.5, 0.004, 15.0});
-  Site trainee(std::make_shared<RestPath>(), {0.02, 0.001, 15.0});
+  fakes::SimSite mentor(script, {0.5, 0.004, 15.0});
+  fakes::SimSite trainee(std::make_shared<RestPath>(), {0.02, 0.001, 15.0});
   fakes::connect(mentor.wire, trainee.wire);
   mentor.wire.jitter = trainee.wire.jitter = std::chrono::milliseconds(5);
   mentor.wire.loss = trainee.wire.loss = 0.02;

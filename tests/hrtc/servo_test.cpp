@@ -79,25 +79,12 @@ TEST(NextDeadline, StaysOnTheGrid) {
   EXPECT_EQ(missed, 2u);
 }
 
-// Two simulated sites over the fake wire: the mentor writes, the passive trainee is guided.
-struct Site {
-  Site(std::shared_ptr<const ReferencePath> path, HandImpedance imp, ControllerConfig cc = {})
-      : hand(std::move(path), imp), device({}, nullptr, &hand), controller(cc),
-        loop(device, estimator, wire, controller) {}
-  Hand hand;
-  SimulatedDevice device;
-  FiniteDifferenceEstimator estimator;
-  fakes::FakeLinkEnd wire;
-  Controller controller;
-  ServoLoop loop;
-};
-
 double tracking_rmse_mm(double kp, bool cut_halfway = false) {
   ControllerConfig cc;
   cc.schedule = GainSchedule(std::vector<GainPoint>{{0.0, {kp, kp * 0.01}}});
   auto script = std::make_shared<StrokePath>(letters_script("HI", 40.0, 60.0));
-  Site mentor(script, {0.5, 0.004, 15.0}, cc);
-  Site trainee(std::make_shared<RestPath>(), {0.01, 0.0005, 15.0}, cc);
+  fakes::SimSite mentor(script, {0.5, 0.004, 15.0}, cc);
+  fakes::SimSite trainee(std::make_shared<RestPath>(), {0.01, 0.0005, 15.0}, cc);
   fakes::connect(mentor.wire, trainee.wire);
   SimulatedClock clock;
   double sum = 0;
@@ -125,8 +112,8 @@ TEST(ServoLoop, PassiveTraineeFollowsTheMentor) {
 
 TEST(ServoLoop, CutWireDrivesTheTraineeForceToZeroAndStatusDown) {
   auto script = std::make_shared<StrokePath>(letters_script("HI"));
-  Site mentor(script, {0.5, 0.004, 15.0});
-  Site trainee(std::make_shared<RestPath>(), {0.01, 0.0005, 15.0});
+  fakes::SimSite mentor(script, {0.5, 0.004, 15.0});
+  fakes::SimSite trainee(std::make_shared<RestPath>(), {0.01, 0.0005, 15.0});
   fakes::connect(mentor.wire, trainee.wire);
   SimulatedClock clock;
   run_simulated(mentor.loop, clock, milliseconds(1), 3000, nullptr, [&](Nanos now) { trainee.loop.tick(now); });
