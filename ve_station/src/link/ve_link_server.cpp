@@ -119,6 +119,7 @@ struct VeLinkServer::Impl {
     status_period = std::chrono::nanoseconds(static_cast<std::int64_t>(period_s * 1e9));
     // Wake at twice the status rate (but at least every 5 ms) so replies and
     // timeouts are handled promptly and decimation sees every snapshot.
+    decimation_slack_ns = std::min<std::int64_t>(status_period.count() / 4, 500'000);
     tick_period = std::min<std::chrono::nanoseconds>(status_period / 2, std::chrono::milliseconds(5));
   }
 
@@ -142,8 +143,9 @@ struct VeLinkServer::Impl {
   // I/O-thread state.
   std::shared_ptr<Session> session;
   std::map<std::uint32_t, Clock::time_point> pending;  // forwarded command id → deadline
-  bool have_last_forwarded = false;
-  std::int64_t last_forwarded_ns = 0;
+  bool have_next_due = false;
+  std::int64_t next_due_ns = 0;
+  std::int64_t decimation_slack_ns = 0;
   proto::VeStatus status_msg;  // reused to keep allocations down
 
   void set_error(std::string e) {
@@ -420,11 +422,15 @@ struct VeLinkServer::Impl {
     // of the snapshots' own time line, so the feed rate and this timer never alias.
     StatusSnapshot snap;
     while (status_q.pop(snap)) {
-      const bool due = !have_last_forwarded || snap.hrtc_time_ns < last_forwarded_ns ||
-                       snap.hrtc_time_ns - last_forwarded_ns >= status_period.count() * 9 / 10;
+      const std::int64_t t = snap.hrtc_time_ns;
+      const std::int64_t period = status_period.count();
+      const bool due = !have_next_due || t >= next_due_ns - decimation_slack_ns || t < next_due_ns - 2 * period;
       if (!due) continue;
-      have_last_forwarded = true;
-      last_forwarded_ns = snap.hrtc_time_ns;
+      // Advance on the nominal grid so a feed at exactly the status rate, with some
+      // jitter in its stamps, is passed through one for one; resync after a gap.
+      next_due_ns = have_next_due ? next_due_ns + period : t + period;
+      if (next_due_ns <= t) next_due_ns = t + period;
+      have_next_due = true;
       if (session && session->handshaken) send_status(snap);
     }
     // Replies from the HRTC.
