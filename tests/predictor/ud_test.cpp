@@ -142,3 +142,32 @@ TEST(Ud, OneStepMatchesTextbook) {
 
 TEST(Ud, LongRunMatchesJosephJerk) { check_long_run_equivalence<4>(1234); }
 TEST(Ud, LongRunMatchesJosephAccel) { check_long_run_equivalence<3>(4321); }
+
+TEST(Ud, StructuredVariantsMatchGeneral) {
+  std::mt19937_64 rng(21);
+  std::normal_distribution<double> g;
+  for (int trial = 0; trial < 200; ++trial) {
+    const Eigen::Matrix4d p = random_spd<4>(rng);
+    const Eigen::Matrix4d q = random_spd<4>(rng) * 1e-3;
+    Eigen::Matrix4d phi = Eigen::Matrix4d::Zero();
+    for (int i = 0; i < 4; ++i)
+      for (int j = i; j < 4; ++j) phi(i, j) = g(rng);
+    Eigen::Vector4d x1(g(rng), g(rng), g(rng), g(rng));
+    Eigen::Vector4d x2 = x1;
+    auto f1 = tp::ud_factorize<4>(p);
+    auto f2 = f1;
+    const auto qf = tp::ud_factorize<4>(q);
+    tp::thornton_predict<4>(x1, f1, phi, qf.U, qf.d);
+    tp::thornton_predict_upper<4>(x2, f2, phi, qf.U, qf.d);
+    const Eigen::Matrix4d p1 = tp::ud_compose<4>(f1);
+    EXPECT_LT(scaled_error<4>(tp::ud_compose<4>(f2), p1), 1e-10);
+    EXPECT_LT((x1 - x2).norm(), 1e-12 * (1.0 + x1.norm()));
+    EXPECT_EQ(f2.U(1, 0), 0.0);
+    const double z = g(rng);
+    const auto i1 = tp::bierman_update<4>(x1, f1, Eigen::RowVector4d(1, 0, 0, 0), z, 0.3);
+    const auto i2 = tp::bierman_update_first<4>(x2, f2, z, 0.3);
+    EXPECT_NEAR(i1.innovation, i2.innovation, 1e-12 * (1.0 + std::abs(i1.innovation)));
+    EXPECT_NEAR(i1.variance, i2.variance, 1e-12 * i1.variance);
+    EXPECT_LT(scaled_error<4>(tp::ud_compose<4>(f2), tp::ud_compose<4>(f1)), 1e-10);
+  }
+}

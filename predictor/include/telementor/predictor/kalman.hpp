@@ -155,9 +155,9 @@ class KinematicKalmanFilter {
     if (samples_ < N - 1) return collect(z_mm, dt_s);
     if (dt_s > 0.0) {
       const double q = spectral_density(config_.alpha_per_s, sigma_);
-      thornton_predict<N>(x_, ud_, model.phi, model.unit_noise.U, q * model.unit_noise.d);
+      thornton_predict_upper<N>(x_, ud_, model.phi, model.unit_noise.U, q * model.unit_noise.d);
     }
-    const auto innovation = bierman_update<N>(x_, ud_, h(), z_mm, r_);
+    const auto innovation = bierman_update_first<N>(x_, ud_, z_mm, r_);
     last_innovation_mm_ = innovation.innovation;
     if (config_.adaptive) adapt(x_(0) - z_mm);
     return UpdateStatus::ok;
@@ -184,12 +184,6 @@ class KinematicKalmanFilter {
   [[nodiscard]] const Config& config() const noexcept { return config_; }
 
  private:
-  static Eigen::Matrix<double, 1, N> h() noexcept {
-    Eigen::Matrix<double, 1, N> row = Eigen::Matrix<double, 1, N>::Zero();
-    row(0) = 1.0;
-    return row;
-  }
-
   void adapt(double residual_mm) noexcept {
     // Fig. 3.8: a posterior outside the resolution band means σ is too small for the
     // transient; inside it, shrink σ toward the minimum-jerk (minimum-acceleration) prior.

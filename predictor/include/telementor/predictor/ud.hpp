@@ -79,6 +79,34 @@ inline ScalarInnovation bierman_update(Eigen::Matrix<double, N, 1>& x, UdFactors
   return {dz, alpha};
 }
 
+/// bierman_update for h = [1 0 … 0] (position measured): the same arithmetic without the
+/// products by h. Used by the kinematic filters.
+template <int N>
+inline ScalarInnovation bierman_update_first(Eigen::Matrix<double, N, 1>& x, UdFactors<N>& f, double z,
+                                             double r) noexcept {
+  // a = Uᵀh is U's first row.
+  Eigen::Matrix<double, N, 1> b;
+  for (int j = 0; j < N; ++j) b(j) = f.d(j) * f.U(0, j);
+  const double dz = z - x(0);
+  double alpha = r;
+  double gamma = 1.0 / alpha;
+  for (int j = 0; j < N; ++j) {
+    const double aj = f.U(0, j);
+    const double beta = alpha;
+    alpha += aj * b(j);
+    const double lambda = -aj * gamma;
+    gamma = 1.0 / alpha;
+    f.d(j) *= beta * gamma;
+    for (int i = 0; i < j; ++i) {
+      const double u = f.U(i, j);
+      f.U(i, j) = u + b(i) * lambda;
+      b(i) += b(j) * u;
+    }
+  }
+  x += (gamma * dz) * b;
+  return {dz, alpha};
+}
+
 /// Thornton's temporal update: x ← Φx, P ← ΦPΦᵀ + Q with Q = G_q·diag(d_q)·G_qᵀ
 /// (pass the UD factors of the full Q; G_q unit upper triangular).
 template <int N>
@@ -102,6 +130,55 @@ inline void thornton_predict(Eigen::Matrix<double, N, 1>& x, UdFactors<N>& f,
       const double uik = W.row(i).dot(wk) * inv;
       f.U(i, k) = uik;
       W.row(i) -= uik * W.row(k);
+    }
+  }
+}
+
+/// thornton_predict for an upper-triangular Φ (every integrator-chain model): W = [ΦU | G_q]
+/// is then "upper triangular in both halves" and stays so under the Gram–Schmidt sweeps, so
+/// only the columns ≥ k of each half take part in step k: same result, about a third of the
+/// arithmetic. Φ's lower triangle is not read.
+template <int N>
+inline void thornton_predict_upper(Eigen::Matrix<double, N, 1>& x, UdFactors<N>& f,
+                                   const Eigen::Matrix<double, N, N>& phi, const Eigen::Matrix<double, N, N>& Gq,
+                                   const Eigen::Matrix<double, N, 1>& dq) noexcept {
+  for (int i = 0; i < N; ++i) {
+    double s = 0.0;
+    for (int j = i; j < N; ++j) s += phi(i, j) * x(j);
+    x(i) = s;
+  }
+  double a[N][N];  // ΦU, upper triangular
+  double g[N][N];  // G_q rows, upper triangular
+  for (int i = 0; i < N; ++i) {
+    for (int j = 0; j < N; ++j) {
+      double s = 0.0;
+      for (int m = i; m <= j; ++m) s += phi(i, m) * f.U(m, j);
+      a[i][j] = j >= i ? s : 0.0;
+      g[i][j] = j >= i ? Gq(i, j) : 0.0;
+    }
+  }
+  const Eigen::Matrix<double, N, 1> d = f.d;
+  f.U.setIdentity();
+  for (int k = N - 1; k >= 0; --k) {
+    double wa[N];
+    double wg[N];
+    double sigma = 0.0;
+    for (int j = k; j < N; ++j) {
+      wa[j] = a[k][j] * d(j);
+      wg[j] = g[k][j] * dq(j);
+      sigma += wa[j] * a[k][j] + wg[j] * g[k][j];
+    }
+    f.d(k) = sigma > 0.0 ? sigma : 0.0;
+    const double inv = sigma > 0.0 ? 1.0 / sigma : 0.0;
+    for (int i = 0; i < k; ++i) {
+      double s = 0.0;
+      for (int j = k; j < N; ++j) s += a[i][j] * wa[j] + g[i][j] * wg[j];
+      const double uik = s * inv;
+      f.U(i, k) = uik;
+      for (int j = k; j < N; ++j) {
+        a[i][j] -= uik * a[k][j];
+        g[i][j] -= uik * g[k][j];
+      }
     }
   }
 }
