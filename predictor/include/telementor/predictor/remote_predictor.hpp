@@ -7,10 +7,12 @@
 // lock-free (fixed-size Eigen types, std::array history).
 
 #include <Eigen/Core>
+#include <cstddef>
 #include <cstdint>
 #include <string_view>
 #include <optional>
 
+#include "telementor/predictor/least_squares.hpp"
 #include "telementor/predictor/motion_state.hpp"
 
 namespace telementor::predictor {
@@ -31,24 +33,44 @@ enum class Method : std::uint8_t {
 [[nodiscard]] std::optional<Method> parse_method(std::string_view text) noexcept;
 
 /// Parameters of the adaptive switch of Eq. 3.49–3.50, thesis values as defaults.
+///
+/// The switch is a weight w ∈ [0, 1] (0 normal, 1 adaptive) per axis: on each received sample it
+/// moves toward 1 at the rate 1/blend_in_s while the condition of Eq. 3.49 holds and back toward 0
+/// at 1/blend_out_s otherwise (sender time between samples; a blend time of 0 is a hard switch).
+/// The prediction is (1 − w)·kf4 + w·(p + α·τ·v_LS), so it never jumps by more than the change of
+/// w times the gap between the two predictions.
 struct AdaptiveSwitchConfig {
   double speed_threshold_mm_s = 500.0;  ///< enter the adaptive state above this speed while decelerating
-  double gain = 0.75;                   ///< α of Eq. 3.50, 0.5 < α < 1
-  double blend_in_s = 0.02;             ///< time to blend normal → adaptive
-  double blend_out_s = 0.05;            ///< time to blend adaptive → normal
-  int ls_window = 10;                   ///< samples in the least-squares velocity fit (≥ 2)
+  double gain = 0.75;                   ///< α of Eq. 3.50, 0.5 ≤ α ≤ 1
+  double blend_in_s = 0.02;             ///< time to blend normal → adaptive (≥ 0)
+  double blend_out_s = 0.05;            ///< time to blend adaptive → normal (≥ 0)
+  int ls_window = 10;                   ///< received samples in the least-squares velocity fit (2..64)
+  /// true: Eq. 3.49 per Cartesian axis, |v_i| > threshold ∧ a_i·v_i < 0, each axis blends on its
+  /// own (the thesis runs its filters and the switch per axis). false: on the 3-D motion,
+  /// ‖v‖ > threshold ∧ a·v < 0, one weight for all axes (invariant to rotating the device frame).
+  bool per_axis = true;
 };
 
 struct RemotePredictorConfig {
   Method method = Method::adaptive;
   /// Maneuver rate α of the jerk model used in A(τ), 1/s (≥ 0; 0 = the αT → 0 limit).
   double jerk_rate_per_s = 0.0;
+  /// Longest extrapolation, s (> 0): past it the prediction holds at this horizon, so a stalled
+  /// link cannot run the cubic extrapolation away.
+  double max_horizon_s = 0.5;
   AdaptiveSwitchConfig adaptive;
 };
+
+/// Checks a configuration; throws std::invalid_argument naming the first bad field.
+void validate(const RemotePredictorConfig& config);
 
 /// Predicts a remote device from its received states. Per-axis, independent axes.
 class RemotePredictor {
  public:
+  /// Largest adaptive.ls_window (the history ring's capacity).
+  static constexpr std::size_t kMaxLsWindow = 64;
+
+  /// Validates config (std::invalid_argument, see validate()).
   explicit RemotePredictor(const RemotePredictorConfig& config = {});
 
   /// Forgets history (link down, new session). noexcept, no allocation.
@@ -56,9 +78,11 @@ class RemotePredictor {
   /// Switches method at run time; history is kept so the switch is seamless.
   void set_method(Method m) noexcept;
   [[nodiscard]] Method method() const noexcept;
+  [[nodiscard]] const RemotePredictorConfig& config() const noexcept { return config_; }
 
   /// Feeds one received sample stamped with the sender's time (s, sender's clock).
-  /// Samples must arrive in increasing t_s; older ones are ignored (returns false).
+  /// Samples must arrive in increasing t_s; older ones, and non-finite ones, are ignored
+  /// (returns false). The history and the switch are updated whatever the method.
   bool observe(double t_s, const MotionState& state) noexcept;
 
   /// True once at least one sample was observed since the last reset.
@@ -66,14 +90,27 @@ class RemotePredictor {
   /// Sender time of the newest observed sample, s.
   [[nodiscard]] double last_time_s() const noexcept;
 
-  /// The predicted state at sender time t_s (t_s ≥ last_time_s(); earlier → last state).
+  /// The predicted state at sender time t_s (t_s ≥ last_time_s(); earlier → last state;
+  /// before any sample → all zero). noexcept, no allocation.
   [[nodiscard]] MotionState predict(double t_s) const noexcept;
 
   /// True while the adaptive switch is (partly) in its adaptive state, for status reports.
   [[nodiscard]] bool adaptive_active() const noexcept;
+  /// The switch weight per axis, 0 (normal) .. 1 (adaptive); tracked whatever the method.
+  [[nodiscard]] Vec3 adaptive_weight() const noexcept { return weight_; }
+  /// v_LS of Eq. 3.50 from the newest received positions, mm/s.
+  [[nodiscard]] Vec3 ls_velocity_mm_s() const noexcept { return ls_velocity_mm_s_; }
 
  private:
-  // Implementation members (fixed-size: filters, std::array history, switch state).
+  void update_switch(double dt_s) noexcept;
+
+  RemotePredictorConfig config_;
+  RingBuffer<TimedPosition, kMaxLsWindow> history_;
+  MotionState last_;
+  double last_time_s_ = 0.0;
+  bool ready_ = false;
+  Vec3 weight_ = Vec3::Zero();
+  Vec3 ls_velocity_mm_s_ = Vec3::Zero();
 };
 
 }  // namespace telementor::predictor

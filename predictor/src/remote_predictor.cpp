@@ -1,0 +1,170 @@
+#include "telementor/predictor/remote_predictor.hpp"
+
+#include <Eigen/Core>
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+#include <string>
+
+namespace telementor::predictor {
+
+namespace {
+
+// Stand-in for models.hpp's jerk_transition() until it lands on main: the αT → 0 limit of
+// Eq. 3.37 (exact for jerk_rate_per_s = 0, the default).
+Eigen::Matrix4d transition(double tau_s, double /*alpha_per_s*/) noexcept {
+  const double t = tau_s;
+  Eigen::Matrix4d phi;
+  phi << 1.0, t, t * t / 2.0, t * t * t / 6.0,  //
+      0.0, 1.0, t, t * t / 2.0,                  //
+      0.0, 0.0, 1.0, t,                          //
+      0.0, 0.0, 0.0, 1.0;
+  return phi;
+}
+
+bool finite(const MotionState& s) noexcept {
+  return s.position_mm.allFinite() && s.velocity_mm_s.allFinite() && s.acceleration_mm_s2.allFinite() &&
+         s.jerk_mm_s3.allFinite();
+}
+
+void require(bool ok, const std::string& field, const std::string& expected, double got) {
+  if (!ok) throw std::invalid_argument("predictor config: " + field + " must be " + expected + ", got " + std::to_string(got));
+}
+
+// Moves w toward `target` (0 or 1) over dt at the rate 1/blend (blend 0: at once).
+double approach(double w, bool to_adaptive, double dt_s, double blend_s) noexcept {
+  if (to_adaptive) return blend_s > 0.0 ? std::min(1.0, w + dt_s / blend_s) : 1.0;
+  return blend_s > 0.0 ? std::max(0.0, w - dt_s / blend_s) : 0.0;
+}
+
+}  // namespace
+
+std::string_view to_string(Method m) noexcept {
+  switch (m) {
+    case Method::none:
+      return "none";
+    case Method::first_order:
+      return "first-order";
+    case Method::kf4:
+      return "kf4";
+    case Method::adaptive:
+      return "adaptive";
+  }
+  return "unknown";
+}
+
+std::optional<Method> parse_method(std::string_view text) noexcept {
+  for (const Method m : {Method::none, Method::first_order, Method::kf4, Method::adaptive})
+    if (text == to_string(m)) return m;
+  return std::nullopt;
+}
+
+void validate(const RemotePredictorConfig& c) {
+  const AdaptiveSwitchConfig& a = c.adaptive;
+  require(std::isfinite(c.jerk_rate_per_s) && c.jerk_rate_per_s >= 0.0, "jerk_rate_per_s", "finite and >= 0 1/s",
+          c.jerk_rate_per_s);
+  require(std::isfinite(c.max_horizon_s) && c.max_horizon_s > 0.0, "max_horizon_s", "finite and > 0 s",
+          c.max_horizon_s);
+  require(std::isfinite(a.speed_threshold_mm_s) && a.speed_threshold_mm_s >= 0.0, "adaptive.speed_threshold_mm_s",
+          "finite and >= 0 mm/s", a.speed_threshold_mm_s);
+  require(a.gain >= 0.5 && a.gain <= 1.0, "adaptive.gain", "in [0.5, 1] (alpha of Eq. 3.50)", a.gain);
+  require(std::isfinite(a.blend_in_s) && a.blend_in_s >= 0.0, "adaptive.blend_in_s", "finite and >= 0 s", a.blend_in_s);
+  require(std::isfinite(a.blend_out_s) && a.blend_out_s >= 0.0, "adaptive.blend_out_s", "finite and >= 0 s",
+          a.blend_out_s);
+  require(a.ls_window >= 2 && a.ls_window <= static_cast<int>(RemotePredictor::kMaxLsWindow), "adaptive.ls_window",
+          "in [2, " + std::to_string(RemotePredictor::kMaxLsWindow) + "] samples", a.ls_window);
+  require(parse_method(to_string(c.method)).has_value(), "method", "none, first-order, kf4 or adaptive",
+          static_cast<double>(c.method));
+}
+
+RemotePredictor::RemotePredictor(const RemotePredictorConfig& config) : config_(config) { validate(config_); }
+
+void RemotePredictor::reset() noexcept {
+  history_.clear();
+  last_ = MotionState{};
+  last_time_s_ = 0.0;
+  ready_ = false;
+  weight_.setZero();
+  ls_velocity_mm_s_.setZero();
+}
+
+void RemotePredictor::set_method(Method m) noexcept {
+  if (parse_method(to_string(m))) config_.method = m;
+}
+
+Method RemotePredictor::method() const noexcept { return config_.method; }
+
+bool RemotePredictor::ready() const noexcept { return ready_; }
+
+double RemotePredictor::last_time_s() const noexcept { return last_time_s_; }
+
+bool RemotePredictor::adaptive_active() const noexcept { return (weight_.array() > 0.0).any(); }
+
+bool RemotePredictor::observe(double t_s, const MotionState& state) noexcept {
+  if (!std::isfinite(t_s) || !finite(state)) return false;
+  if (ready_ && !(t_s > last_time_s_)) return false;
+  const double dt_s = ready_ ? t_s - last_time_s_ : 0.0;
+  last_ = state;
+  last_time_s_ = t_s;
+  ready_ = true;
+  history_.push({t_s, state.position_mm});
+  ls_velocity_mm_s_ = ls_velocity(history_, static_cast<std::size_t>(config_.adaptive.ls_window));
+  update_switch(dt_s);
+  return true;
+}
+
+void RemotePredictor::update_switch(double dt_s) noexcept {
+  const AdaptiveSwitchConfig& a = config_.adaptive;
+  const Vec3& v = last_.velocity_mm_s;
+  const Vec3& acc = last_.acceleration_mm_s2;
+  if (a.per_axis) {
+    for (int i = 0; i < 3; ++i) {
+      const bool enter = std::abs(v(i)) > a.speed_threshold_mm_s && acc(i) * v(i) < 0.0;
+      weight_(i) = approach(weight_(i), enter, dt_s, enter ? a.blend_in_s : a.blend_out_s);
+    }
+  } else {
+    const bool enter = v.norm() > a.speed_threshold_mm_s && acc.dot(v) < 0.0;
+    weight_.setConstant(approach(weight_(0), enter, dt_s, enter ? a.blend_in_s : a.blend_out_s));
+  }
+}
+
+MotionState RemotePredictor::predict(double t_s) const noexcept {
+  if (!ready_) return MotionState{};
+  const double tau = std::clamp(std::isfinite(t_s) ? t_s - last_time_s_ : 0.0, 0.0, config_.max_horizon_s);
+  MotionState out;
+  switch (config_.method) {
+    case Method::none:
+      return last_;
+    case Method::first_order:
+      out.position_mm = last_.position_mm + tau * last_.velocity_mm_s;
+      out.velocity_mm_s = last_.velocity_mm_s;
+      return out;
+    case Method::kf4:
+    case Method::adaptive:
+      break;
+  }
+  const Eigen::Matrix4d phi = transition(tau, config_.jerk_rate_per_s);
+  for (int i = 0; i < 3; ++i) {
+    const Eigen::Vector4d x(last_.position_mm(i), last_.velocity_mm_s(i), last_.acceleration_mm_s2(i),
+                            last_.jerk_mm_s3(i));
+    const Eigen::Vector4d y = phi * x;
+    out.position_mm(i) = y(kPosition);
+    out.velocity_mm_s(i) = y(kVelocity);
+    out.acceleration_mm_s2(i) = y(kAcceleration);
+    out.jerk_mm_s3(i) = y(kJerk);
+  }
+  if (config_.method == Method::kf4) return out;
+
+  // Eq. 3.50 over the horizon τ, blended per axis with the weight of the switch.
+  const double alpha = config_.adaptive.gain;
+  const Vec3 w = weight_;
+  const Vec3 keep = Vec3::Ones() - w;
+  out.position_mm = keep.cwiseProduct(out.position_mm) +
+                    w.cwiseProduct(last_.position_mm + alpha * tau * ls_velocity_mm_s_);
+  out.velocity_mm_s = keep.cwiseProduct(out.velocity_mm_s) + w.cwiseProduct(alpha * ls_velocity_mm_s_);
+  out.acceleration_mm_s2 = keep.cwiseProduct(out.acceleration_mm_s2);
+  out.jerk_mm_s3 = keep.cwiseProduct(out.jerk_mm_s3);
+  return out;
+}
+
+}  // namespace telementor::predictor
