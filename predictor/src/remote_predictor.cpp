@@ -1,5 +1,7 @@
 #include "telementor/predictor/remote_predictor.hpp"
 
+#include "telementor/predictor/models.hpp"
+
 #include <Eigen/Core>
 #include <algorithm>
 #include <cmath>
@@ -9,18 +11,6 @@
 namespace telementor::predictor {
 
 namespace {
-
-// Stand-in for models.hpp's jerk_transition() until it lands on main: the αT → 0 limit of
-// Eq. 3.37 (exact for jerk_rate_per_s = 0, the default).
-Eigen::Matrix4d transition(double tau_s, double /*alpha_per_s*/) noexcept {
-  const double t = tau_s;
-  Eigen::Matrix4d phi;
-  phi << 1.0, t, t * t / 2.0, t * t * t / 6.0,  //
-      0.0, 1.0, t, t * t / 2.0,                  //
-      0.0, 0.0, 1.0, t,                          //
-      0.0, 0.0, 0.0, 1.0;
-  return phi;
-}
 
 bool finite(const MotionState& s) noexcept {
   return s.position_mm.allFinite() && s.velocity_mm_s.allFinite() && s.acceleration_mm_s2.allFinite() &&
@@ -143,7 +133,7 @@ MotionState RemotePredictor::predict(double t_s) const noexcept {
     case Method::adaptive:
       break;
   }
-  const Eigen::Matrix4d phi = transition(tau, config_.jerk_rate_per_s);
+  const Eigen::Matrix4d phi = jerk_transition(tau, config_.jerk_rate_per_s);
   for (int i = 0; i < 3; ++i) {
     const Eigen::Vector4d x(last_.position_mm(i), last_.velocity_mm_s(i), last_.acceleration_mm_s2(i),
                             last_.jerk_mm_s3(i));

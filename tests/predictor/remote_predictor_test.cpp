@@ -133,6 +133,23 @@ TEST(RemotePredictor, Kf4IsExactOnACubic) {
   }
 }
 
+TEST(RemotePredictor, Kf4UsesTheExactJerkModelWithAManeuverRate) {
+  // dj/dt = −α j: the predicted jerk decays as e^{−ατ} and the position integrates it.
+  tp::RemotePredictorConfig c = with_method(Method::kf4);
+  c.jerk_rate_per_s = 10.0;
+  tp::RemotePredictor p(c);
+  MotionState s;
+  s.jerk_mm_s3 = Vec3(6000, 0, -3000);
+  p.observe(0.0, s);
+  const double tau = 0.1, a = 10.0;
+  const MotionState out = p.predict(tau);
+  EXPECT_NEAR(out.jerk_mm_s3.x(), 6000 * std::exp(-a * tau), 1e-9);
+  // p(τ) = j0 (α²τ²/2 − ατ + 1 − e^{−ατ}) / α³.
+  const double expected_p = 6000 * (a * a * tau * tau / 2 - a * tau + 1 - std::exp(-a * tau)) / (a * a * a);
+  EXPECT_NEAR(out.position_mm.x(), expected_p, 1e-9);
+  EXPECT_LT(out.position_mm.x(), 6000 * tau * tau * tau / 6) << "less than the constant-jerk limit";
+}
+
 TEST(RemotePredictor, HorizonIsCappedSoAStalledLinkCannotRunAway) {
   tp::RemotePredictorConfig c = with_method(Method::kf4);
   c.max_horizon_s = 0.2;
