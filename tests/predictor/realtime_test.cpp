@@ -1,0 +1,61 @@
+// The per-sample paths documented as real-time safe must not touch the heap: counted here by
+// replacing the global operator new for this test binary.
+#include <gtest/gtest.h>
+
+#include <atomic>
+#include <cmath>
+#include <cstdlib>
+#include <new>
+
+#include "telementor/predictor/least_squares.hpp"
+#include "telementor/predictor/remote_predictor.hpp"
+#include "telementor/predictor/sensor.hpp"
+#include "telementor/predictor/trajectory.hpp"
+
+namespace {
+std::atomic<long> g_allocations{0};
+}  // namespace
+
+void* operator new(std::size_t size) {
+  g_allocations.fetch_add(1, std::memory_order_relaxed);
+  if (void* p = std::malloc(size == 0 ? 1 : size)) return p;
+  throw std::bad_alloc();
+}
+// GCC cannot see that these pair with the malloc-based operator new above.
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Wmismatched-new-delete"
+void operator delete(void* p) noexcept { std::free(p); }
+void operator delete(void* p, std::size_t) noexcept { std::free(p); }
+#pragma GCC diagnostic pop
+
+namespace tp = telementor::predictor;
+using tp::Vec3;
+
+TEST(RealTime, PerSampleMethodsDoNotAllocate) {
+  const tp::MinimumJerkTrajectory traj(
+      std::vector<tp::ViaPoint>{{Vec3(0, 0, 0), 0.0}, {Vec3(150, 40, 20), 0.3}, {Vec3(0, 100, 0), 0.6}});
+  tp::RemotePredictor predictor;
+  tp::AdaptiveWindowVelocity<64> adaptive(tp::AdaptiveWindowConfig{});
+  tp::LsVelocity<32> ls(16);
+  tp::UniformLsVelocity<32> uniform(0.001, 16);
+  tp::UniformNoise noise(0.03, 1);
+  const tp::OmniKinematics omni;
+  double sink = 0.0;
+  const long before = g_allocations.load();
+  for (int k = 0; k < 600; ++k) {
+    const double t = k * 0.001;
+    const tp::MotionState s = traj.evaluate(t);
+    predictor.set_method(k % 200 < 100 ? tp::Method::adaptive : tp::Method::kf4);
+    predictor.observe(t, s);
+    sink += predictor.predict(t + 0.05).position_mm.x();
+    const Vec3 measured = s.position_mm + noise.vector();
+    adaptive.push(measured);
+    ls.push(t, measured);
+    uniform.push(measured);
+    sink += adaptive.velocity_mm_s().x() + ls.velocity_mm_s().y() + uniform.velocity_mm_s().z();
+    if (const auto q = omni.inverse(s.position_mm * 0.2)) sink += omni.measured_position(*q).x();
+  }
+  const long allocations = g_allocations.load() - before;
+  EXPECT_EQ(allocations, 0);
+  EXPECT_TRUE(std::isfinite(sink));
+}
