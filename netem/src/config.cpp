@@ -76,49 +76,53 @@ std::pair<std::string_view, std::string_view> split_number_unit(std::string_view
 
 bool starts_with_digit(std::string_view s) { return !s.empty() && std::isdigit(static_cast<unsigned char>(s[0])); }
 
-// Shortest decimal text that parses back to exactly `v`.
+// Shortest fixed-notation text that parses back to exactly `v` (no exponent: tc has none).
 std::string format_double(double v) {
-  std::array<char, 64> buf{};
-  for (int precision = 1; precision <= 17; ++precision) {
-    auto [end, ec] = std::to_chars(buf.data(), buf.data() + buf.size(), v, std::chars_format::fixed, precision);
-    (void)ec;
-    std::string s(buf.data(), end);
-    // Trim trailing zeros of the fraction.
-    if (s.find('.') != std::string::npos) {
-      while (s.back() == '0') s.pop_back();
-      if (s.back() == '.') s.pop_back();
-    }
-    double back = 0;
-    std::from_chars(s.data(), s.data() + s.size(), back);
-    if (back == v) return s;
-  }
-  auto [end, ec] = std::to_chars(buf.data(), buf.data() + buf.size(), v);
-  (void)ec;
+  std::array<char, 400> buf{};
+  const auto [end, ec] = std::to_chars(buf.data(), buf.data() + buf.size(), v, std::chars_format::fixed);
+  (void)ec;  // 400 characters hold any double in [0, 100]
   return std::string(buf.data(), end);
+}
+
+// Percent text <-> fraction by moving the decimal point in the text, not by dividing by
+// 100 in binary: the fraction is then the correctly rounded value of the decimal, and
+// every double survives to_string() -> parse() unchanged.
+std::string shift_point(std::string_view number, int places) {
+  std::string digits;
+  std::size_t point = number.find('.');
+  if (point == std::string_view::npos) point = number.size();
+  digits.append(number.substr(0, point));
+  if (point < number.size()) digits.append(number.substr(point + 1));
+  auto int_len = static_cast<std::ptrdiff_t>(point) + places;
+  if (int_len <= 0) {
+    digits.insert(0, static_cast<std::size_t>(1 - int_len), '0');
+    int_len = 1;
+  }
+  if (static_cast<std::size_t>(int_len) > digits.size()) digits.append(static_cast<std::size_t>(int_len) - digits.size(), '0');
+  std::string int_part = digits.substr(0, static_cast<std::size_t>(int_len));
+  std::string frac_part = digits.substr(static_cast<std::size_t>(int_len));
+  int_part.erase(0, std::min(int_part.find_first_not_of('0'), int_part.size() - 1));
+  while (!frac_part.empty() && frac_part.back() == '0') frac_part.pop_back();
+  return frac_part.empty() ? int_part : int_part + "." + frac_part;
 }
 
 double parse_percent_text(std::string_view s, bool& ok) {
   ok = false;
   if (!s.empty() && s.back() == '%') s.remove_suffix(1);
-  if (s.empty() || !(std::isdigit(static_cast<unsigned char>(s[0])) || s[0] == '.')) return 0;
+  if (s.empty() || s.find_first_not_of("0123456789.") != std::string_view::npos || s.find('.') != s.rfind('.') ||
+      s == ".") {
+    return 0;
+  }
+  const std::string fraction_text = shift_point(s, -2);
   double v = 0;
-  auto [end, ec] = std::from_chars(s.data(), s.data() + s.size(), v, std::chars_format::fixed);
-  if (ec != std::errc{} || end != s.data() + s.size() || !(v >= 0.0 && v <= 100.0)) return 0;
+  const auto [end, ec] = std::from_chars(fraction_text.data(), fraction_text.data() + fraction_text.size(), v,
+                                         std::chars_format::fixed);
+  if (ec != std::errc{} || end != fraction_text.data() + fraction_text.size() || !(v >= 0.0 && v <= 1.0)) return 0;
   ok = true;
-  return v / 100.0;
+  return v;
 }
 
-// Percent text for a fraction such that parse_percent_text() gives the fraction back exactly.
-std::string format_percent(double fraction) {
-  const double pct = fraction * 100.0;
-  for (double candidate : {pct, std::nextafter(pct, 0.0), std::nextafter(pct, 200.0)}) {
-    if (candidate < 0.0 || candidate > 100.0) continue;
-    std::string s = format_double(candidate);
-    bool ok = false;
-    if (parse_percent_text(s, ok) == fraction && ok) return s + "%";
-  }
-  return format_double(pct) + "%";
-}
+std::string format_percent(double fraction) { return shift_point(format_double(fraction), 2) + "%"; }
 
 std::string format_time(Nanos t) {
   const std::int64_t ns = t.count();
