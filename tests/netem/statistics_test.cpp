@@ -24,8 +24,8 @@ constexpr std::uint64_t kPackets = 100'000;
 struct Emulation {
   explicit Emulation(std::string_view profile, std::uint64_t packets = kPackets, std::uint64_t seed = 1,
                Nanos period = 1ms)
-      : sink(clock, 2 * packets + 16),
-        netem(sink, tn::NetemConfig::parse(profile), seed, clock, 65536, 2 * packets + 16) {
+      : sink(clock, packets * 5 / 4 + 16),
+        netem(sink, tn::NetemConfig::parse(profile), seed, clock, 65536, packets * 5 / 4 + 16) {
     drive(netem, clock, packets, period);
   }
   telementor::SimulatedClock clock;
@@ -343,27 +343,31 @@ TEST(NetemStatistics, RateGivesTheSerializationDelay) {
   EXPECT_EQ(netem.queued(), 0u);
 }
 
-TEST(NetemStatistics, RateWithJitterNeverReorders) {
-  Emulation run("delay 20ms 10ms rate 10mbit", 20'000);
+// Release times in submission order never decrease, and nothing was counted as reordered.
+static void expect_in_order(const tn::NetemTransport& netem) {
   Nanos last{0};
-  for (const auto& r : run.netem.log()) {
-    EXPECT_GE(r.release_time, last);
+  std::uint64_t backwards = 0;
+  for (const auto& r : netem.log()) {
+    backwards += r.release_time < last ? 1 : 0;
     last = r.release_time;
   }
-  EXPECT_EQ(run.netem.tally().reordered, 0u);
+  EXPECT_EQ(backwards, 0u);
+  EXPECT_EQ(netem.tally().reordered, 0u);
+}
+
+TEST(NetemStatistics, RateWithJitterNeverReorders) {
+  Emulation run("delay 20ms 10ms rate 10mbit", 20'000);
+  expect_in_order(run.netem);
 }
 
 TEST(NetemStatistics, NoReorderGivesNonDecreasingReleaseTimes) {
   Emulation jittery("delay 50ms 20ms", 20'000);
   EXPECT_GT(jittery.netem.tally().reordered, 1000u);  // tc's default: jitter reorders
   Emulation ordered("delay 50ms 20ms noreorder", 20'000);
-  Nanos last{0};
-  for (const auto& r : ordered.netem.log()) {
-    EXPECT_GE(r.release_time, last);
-    last = r.release_time;
-  }
-  EXPECT_EQ(ordered.netem.tally().reordered, 0u);
+  expect_in_order(ordered.netem);
   for (std::size_t i = 1; i < ordered.sink.arrivals.size(); ++i) {
     EXPECT_GT(ordered.sink.arrivals[i].seq, ordered.sink.arrivals[i - 1].seq);
   }
+  // The price of order: packets wait for their predecessors, so the mean delay grows.
+  EXPECT_GT(netem_test::mean_sd(netem_test::delays_ms(ordered.netem.log())).mean, 52.0);
 }
