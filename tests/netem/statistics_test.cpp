@@ -193,6 +193,19 @@ TEST(NetemStatistics, FourStateLossRateMatchesTheChain) {
   std::printf("[ stats    ] loss state 1%% 30%% 10%% 5%% 0.5%%: loss %.4f (chain %.4f)\n", measured, want);
 }
 
+TEST(NetemStatistics, TwoStateCornerOfTheFourStateModelHasGeometricBursts) {
+  // p32 = p14 = 0 leaves states 1 <-> 3 only: bursts have mean 1/p31, gaps mean 1/p13.
+  constexpr std::uint64_t kMany = 500'000;
+  Emulation run("loss state 2% 25%", kMany, 5, 1us);
+  const auto bursts = netem_test::loss_bursts(run.netem.log());
+  double sum = 0.0;
+  for (auto b : bursts) sum += static_cast<double>(b);
+  const double mean = sum / static_cast<double>(bursts.size());
+  EXPECT_NEAR(mean, 4.0, 0.12);
+  EXPECT_NEAR(rate(run.netem.tally().dropped, kMany), 0.02 / (0.02 + 0.25), 0.005);
+  std::printf("[ stats    ] loss state 2%% 25%%: mean burst %.3f (model 4)\n", mean);
+}
+
 TEST(NetemStatistics, GilbertElliottLossRateMatchesTheChain) {
   const double p = 0.01, r = 0.25, one_minus_h = 0.70, one_minus_k = 0.001;
   Emulation run("loss gemodel 1% 25% 70% 0.1%");

@@ -38,6 +38,30 @@ bool same_record(const tn::PacketRecord& a, const tn::PacketRecord& b) {
          a.forward_time == b.forward_time;
 }
 
+// Recounts the tally from the per-copy log.
+void expect_tally_matches_log(const tn::NetemTransport& n) {
+  tn::Tally c;
+  for (const auto& r : n.log()) {
+    if (r.copy == 0) ++c.submitted;
+    if (r.duplicated) ++c.duplicated;
+    if (r.corrupted) ++c.corrupted;
+    if (r.reordered) ++c.reordered;
+    if (r.fate == tn::Fate::delivered) ++c.delivered;
+    if (r.fate == tn::Fate::overflow) ++c.overflow;
+    if (r.fate == tn::Fate::inner_failed) ++c.inner_failed;
+    if (tn::is_model_loss(r.fate) || r.fate == tn::Fate::overflow || r.fate == tn::Fate::inner_failed) ++c.dropped;
+  }
+  const auto& t = n.tally();
+  EXPECT_EQ(c.submitted, t.submitted);
+  EXPECT_EQ(c.duplicated, t.duplicated);
+  EXPECT_EQ(c.corrupted, t.corrupted);
+  EXPECT_EQ(c.reordered, t.reordered);
+  EXPECT_EQ(c.delivered, t.delivered);
+  EXPECT_EQ(c.overflow, t.overflow);
+  EXPECT_EQ(c.inner_failed, t.inner_failed);
+  EXPECT_EQ(c.dropped, t.dropped);
+}
+
 void expect_identity(const tn::NetemTransport& n) {
   const auto& t = n.tally();
   EXPECT_EQ(t.submitted + t.duplicated, t.delivered + t.dropped + n.queued());
@@ -216,7 +240,7 @@ TEST(NetemTransport, SameSeedSameLogDifferentSeedDifferentLog) {
 TEST(NetemTransport, AccountingIdentityHoldsAtEveryStep) {
   telementor::SimulatedClock clock;
   Sink sink(clock, 0, /*fail_every=*/97);  // the wire refuses some datagrams too
-  tn::NetemTransport netem(sink, tn::NetemConfig::parse(kBusyProfile), 77, clock, 64, 0);
+  tn::NetemTransport netem(sink, tn::NetemConfig::parse(kBusyProfile), 77, clock, 64, 50'000);
   std::array<std::byte, 300> buf{};
   for (int i = 0; i < 20'000; ++i) {
     (void)netem.send({buf.data(), static_cast<std::size_t>(i % 300)});
@@ -238,6 +262,9 @@ TEST(NetemTransport, AccountingIdentityHoldsAtEveryStep) {
   EXPECT_GT(t.corrupted, 0u);
   EXPECT_GT(t.reordered, 0u);
   EXPECT_GT(t.dropped, t.overflow + t.inner_failed);  // the loss model dropped some as well
+  // The log tells the same story, copy by copy.
+  ASSERT_EQ(netem.log_overflow(), 0u);
+  expect_tally_matches_log(netem);
 }
 
 TEST(NetemTransport, QueueLimitOverflowsWithWouldBlock) {
