@@ -54,7 +54,7 @@ bool parse_scaled_decimal(std::string_view s, std::uint64_t scale, std::uint64_t
       continue;
     }
     if (c < '0' || c > '9') return false;
-    if (++digits > 30) return false;
+    if (++digits > 25) return false;  // 10^25 x 10^9 (the largest scale) still fits in 128 bits
     mantissa = mantissa * 10 + static_cast<unsigned>(c - '0');
     if (dot) ++frac_digits;
   }
@@ -436,6 +436,14 @@ void NetemConfig::validate() const {
   }
   if (gap > 0 && reorder == 0.0) {
     throw std::invalid_argument("netem: gap needs a reorder probability ('reorder PERCENT gap N'), as in tc");
+  }
+  if (trace && trace->entries.empty()) {
+    throw std::invalid_argument("netem: trace '" + trace->path + "' has no entries (load them with load_trace_csv)");
+  }
+  if (trace && (trace->path.empty() || std::any_of(trace->path.begin(), trace->path.end(), [](char ch) {
+                  return std::isspace(static_cast<unsigned char>(ch)) != 0;
+                }))) {
+    throw std::invalid_argument("netem: a trace path must be non-empty and without blanks (the profile is blank-separated)");
   }
   if (trace && (delay.count() != 0 || jitter.count() != 0)) {
     throw std::invalid_argument("netem: 'trace' replaces 'delay'; give one or the other");

@@ -271,6 +271,14 @@ TEST(NetemConfig, ValidateCatchesHandBuiltMistakes) {
   c = {};
   c.packet_overhead = 4;
   EXPECT_THROW(c.validate(), std::invalid_argument);
+  c = {};
+  c.trace = tn::TraceConfig{"x.csv", true, {}};
+  EXPECT_THROW(c.validate(), std::invalid_argument);
+  c.trace = tn::TraceConfig{"my trace.csv", true, {tn::TraceEntry{}}};
+  EXPECT_THROW(c.validate(), std::invalid_argument);
+  c.trace->path = "trace.csv";
+  EXPECT_NO_THROW(c.validate());
+  EXPECT_THROW(tn::NetemConfig::parse("delay 100000000000000000000000000s"), std::invalid_argument);
 }
 
 TEST(NetemConfig, PacketTimeMatchesKernelFormula) {
