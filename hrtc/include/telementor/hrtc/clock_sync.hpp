@@ -32,7 +32,7 @@ enum class OffsetFilter : std::uint8_t { min_rtt, min_one_way };
 struct ClockSyncConfig {
   Nanos interval{std::chrono::milliseconds(50)};       ///< exchange period once synchronised
   Nanos fast_interval{std::chrono::milliseconds(10)};  ///< period until `window` samples are in
-  std::size_t window = 64;                             ///< samples in the sliding window (1..kMaxWindow)
+  std::size_t window = 128;                            ///< samples in the sliding window (1..kMaxWindow)
   OffsetFilter filter = OffsetFilter::min_one_way;
   /// Replies whose rtt exceeds this are discarded (stale or crossed exchanges).
   Nanos max_rtt{std::chrono::seconds(2)};

@@ -1,0 +1,75 @@
+#include "telementor/hrtc/clock_sync.hpp"
+
+#include <algorithm>
+#include <stdexcept>
+#include <string>
+
+namespace telementor::link {
+
+void ClockSyncConfig::validate() const {
+  if (interval <= Nanos{0}) throw std::invalid_argument("clock_sync.interval must be > 0");
+  if (fast_interval <= Nanos{0}) throw std::invalid_argument("clock_sync.fast_interval must be > 0");
+  if (window == 0 || window > kMaxWindow) {
+    throw std::invalid_argument("clock_sync.window must be 1.." + std::to_string(kMaxWindow) + ", got " +
+                                std::to_string(window));
+  }
+  if (max_rtt <= Nanos{0}) throw std::invalid_argument("clock_sync.max_rtt must be > 0");
+}
+
+ClockSync::ClockSync(const ClockSyncConfig& config) : config_(config) { config_.validate(); }
+
+void ClockSync::reset() noexcept {
+  next_ = count_ = 0;
+  offset_ = rtt_ = Nanos{0};
+  next_request_ = Nanos::min();
+  outstanding_.fill({0, Nanos{0}});
+}
+
+std::optional<SyncRequestMessage> ClockSync::poll(Nanos now) noexcept {
+  if (now < next_request_) return std::nullopt;
+  const Nanos period = count_ < config_.window ? config_.fast_interval : config_.interval;
+  // Keep the cadence, but never build up a backlog after a pause.
+  next_request_ = (next_request_ == Nanos::min() || now - next_request_ > period) ? now + period
+                                                                                  : next_request_ + period;
+  const std::uint32_t id = next_id_++;
+  if (next_id_ == 0) next_id_ = 1;  // 0 marks a free slot
+  outstanding_[id % kOutstanding] = {id, now};
+  ++requests_;
+  return SyncRequestMessage{id, now};
+}
+
+bool ClockSync::on_reply(const SyncReplyMessage& reply, Nanos t4) noexcept {
+  auto& slot = outstanding_[reply.exchange_id % kOutstanding];
+  if (reply.exchange_id == 0 || slot.first != reply.exchange_id || slot.second != reply.t1_origin) {
+    ++rejected_;
+    return false;
+  }
+  slot = {0, Nanos{0}};  // each exchange counts once (duplicated replies are rejected)
+  const SyncSample s{reply.t1_origin, reply.t2_receive, reply.t3_transmit, t4};
+  if (s.t3 < s.t2 || s.t4 < s.t1 || s.rtt() < Nanos{0} || s.rtt() > config_.max_rtt) {
+    ++rejected_;
+    return false;
+  }
+  window_[next_] = s;
+  next_ = (next_ + 1) % config_.window;
+  count_ = std::min(count_ + 1, config_.window);
+  last_ = s;
+  ++total_;
+  recompute();
+  return true;
+}
+
+void ClockSync::recompute() noexcept {
+  const SyncSample* best = &window_[0];
+  Nanos min_forward = Nanos::max(), min_backward = Nanos::max();
+  for (std::size_t i = 0; i < count_; ++i) {
+    const SyncSample& s = window_[i];
+    if (s.rtt() < best->rtt()) best = &s;
+    min_forward = std::min(min_forward, s.t2 - s.t1);   // d_forward + offset
+    min_backward = std::min(min_backward, s.t4 - s.t3); // d_backward - offset
+  }
+  rtt_ = best->rtt();
+  offset_ = config_.filter == OffsetFilter::min_rtt ? best->offset() : (min_forward - min_backward) / 2;
+}
+
+}  // namespace telementor::link
