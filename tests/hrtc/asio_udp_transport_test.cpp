@@ -1,0 +1,129 @@
+// The real UDP transport on 127.0.0.1: delivery, peer learning, filtering, timestamps, wake-ups.
+#include "telementor/hrtc/asio_udp_transport.hpp"
+
+#include <gtest/gtest.h>
+
+#include <array>
+#include <thread>
+#include <vector>
+
+namespace telementor::link {
+namespace {
+
+using std::chrono::milliseconds;
+
+constexpr std::uint32_t kLoopback = 0x7f000001;
+
+// Waits (bounded) for one datagram.
+bool receive_one(AsioUdpTransport& t, std::span<std::byte> buf, DatagramInfo& info) {
+  for (int i = 0; i < 200; ++i) {
+    if (!t.receive(buf, info)) return true;
+    t.wait_readable(milliseconds(10));
+  }
+  return false;
+}
+
+TEST(AsioUdpTransport, FixedAndLearnedPeersExchangeDatagrams) {
+  SteadyClock clock;
+  AsioUdpTransport b(AsioUdpConfig{{kLoopback, 0}, std::nullopt}, clock);  // "any"
+  AsioUdpTransport a(AsioUdpConfig{{kLoopback, 0}, b.local_endpoint()}, clock);
+  EXPECT_NE(a.local_endpoint().port, 0);
+  EXPECT_FALSE(b.peer());
+  // b does not know its peer yet: it cannot send.
+  const std::array<std::byte, 3> hello{std::byte{1}, std::byte{2}, std::byte{3}};
+  EXPECT_EQ(b.send(hello), make_error_code(TransportErrc::would_block));
+
+  const Nanos before = clock.now();
+  ASSERT_FALSE(a.send(hello));
+  std::array<std::byte, kMaxDatagramBytes> buf{};
+  DatagramInfo info;
+  ASSERT_TRUE(receive_one(b, buf, info));
+  EXPECT_EQ(info.size, 3U);
+  EXPECT_EQ(buf[2], std::byte{3});
+  EXPECT_EQ(info.from, a.local_endpoint());
+  EXPECT_GE(info.rx_time, before);
+  EXPECT_LE(info.rx_time, clock.now());
+  ASSERT_TRUE(b.peer());
+  EXPECT_EQ(*b.peer(), a.local_endpoint());
+
+  // Now b answers.
+  ASSERT_FALSE(b.send(std::span(hello).first(2)));
+  ASSERT_TRUE(receive_one(a, buf, info));
+  EXPECT_EQ(info.size, 2U);
+  EXPECT_EQ(a.counters().sent, 1U);
+  EXPECT_EQ(a.counters().received, 1U);
+  EXPECT_EQ(b.counters().received, 1U);
+  EXPECT_EQ(b.counters().send_would_block, 1U);
+}
+
+TEST(AsioUdpTransport, DropsForeignSendersOnceThePeerIsLearned) {
+  SteadyClock clock;
+  AsioUdpTransport b(AsioUdpConfig{{kLoopback, 0}, std::nullopt}, clock);
+  AsioUdpTransport a(AsioUdpConfig{{kLoopback, 0}, b.local_endpoint()}, clock);
+  AsioUdpTransport stranger(AsioUdpConfig{{kLoopback, 0}, b.local_endpoint()}, clock);
+  const std::array<std::byte, 1> x{std::byte{7}};
+  ASSERT_FALSE(a.send(x));
+  std::array<std::byte, kMaxDatagramBytes> buf{};
+  DatagramInfo info;
+  ASSERT_TRUE(receive_one(b, buf, info));
+  ASSERT_FALSE(stranger.send(x));
+  ASSERT_FALSE(a.send(x));
+  ASSERT_TRUE(receive_one(b, buf, info));
+  EXPECT_EQ(info.from, a.local_endpoint());
+  EXPECT_EQ(b.counters().foreign, 1U);
+  EXPECT_EQ(b.counters().received, 2U);
+}
+
+TEST(AsioUdpTransport, RefusesOversizedAndCountsBurstsInOrder) {
+  SteadyClock clock;
+  AsioUdpTransport b(AsioUdpConfig{{kLoopback, 0}, std::nullopt, 2048}, clock);
+  AsioUdpTransport a(AsioUdpConfig{{kLoopback, 0}, b.local_endpoint()}, clock);
+  std::vector<std::byte> big(kMaxDatagramBytes + 1);
+  EXPECT_EQ(a.send(big), make_error_code(TransportErrc::too_large));
+  for (int i = 0; i < 500; ++i) {
+    const std::array<std::byte, 2> d{static_cast<std::byte>(i & 0xff), static_cast<std::byte>(i >> 8)};
+    ASSERT_FALSE(a.send(d));
+  }
+  std::array<std::byte, kMaxDatagramBytes> buf{};
+  DatagramInfo info;
+  for (int i = 0; i < 500; ++i) {
+    ASSERT_TRUE(receive_one(b, buf, info)) << i;
+    EXPECT_EQ(static_cast<int>(buf[0]) | (static_cast<int>(buf[1]) << 8), i);
+  }
+  EXPECT_EQ(b.counters().ring_overflow, 0U);
+}
+
+TEST(AsioUdpTransport, WaitReadableReturnsOnArrivalOrTimeout) {
+  SteadyClock clock;
+  AsioUdpTransport b(AsioUdpConfig{{kLoopback, 0}, std::nullopt}, clock);
+  AsioUdpTransport a(AsioUdpConfig{{kLoopback, 0}, b.local_endpoint()}, clock);
+  const Nanos t0 = clock.now();
+  b.wait_readable(milliseconds(20));
+  EXPECT_GE(clock.now() - t0, milliseconds(19));  // nothing came: slept the whole timeout
+  std::thread sender([&] {
+    std::this_thread::sleep_for(milliseconds(5));
+    const std::array<std::byte, 1> x{std::byte{1}};
+    (void)a.send(x);
+  });
+  const Nanos t1 = clock.now();
+  b.wait_readable(std::chrono::seconds(5));
+  EXPECT_LT(clock.now() - t1, std::chrono::seconds(4));  // woken by the datagram
+  sender.join();
+  std::array<std::byte, 8> buf{};
+  DatagramInfo info;
+  EXPECT_FALSE(b.receive(buf, info));
+}
+
+TEST(AsioUdpTransport, BindFailureNamesTheAddress) {
+  SteadyClock clock;
+  AsioUdpTransport a(AsioUdpConfig{{kLoopback, 0}, std::nullopt}, clock);
+  try {
+    AsioUdpTransport clash(AsioUdpConfig{a.local_endpoint(), std::nullopt}, clock);
+    FAIL() << "bound the same port twice";
+  } catch (const std::system_error& e) {
+    EXPECT_NE(std::string(e.what()).find(a.local_endpoint().to_string()), std::string::npos) << e.what();
+  }
+}
+
+}  // namespace
+}  // namespace telementor::link
