@@ -1,1 +1,1 @@
-telementor_add_tests_in_folder(LIBS telementor::link LABELS hrtc)
+telementor_add_tests_in_folder(LIBS telementor::hrtc telementor::link LABELS hrtc)
