@@ -127,7 +127,7 @@ TEST(ForceLimit, ClampFunctionEdgeCases) {
 }
 
 TEST(ReplayDevice, InterpolatesTheRecordingAtServoTime) {
-  std::vector<TrajectorySample> rec = {{10.0, Vec3(0, 0, 0)}, {10.1, Vec3(10, 0, 0)}, {10.3, Vec3(10, 20, 0)}};
+  predictor::PositionTrack rec{{10.0, 10.1, 10.3}, {Vec3(0, 0, 0), Vec3(10, 0, 0), Vec3(10, 20, 0)}};
   ReplayDevice dev(rec);
   const Nanos t0 = std::chrono::seconds(5);  // servo time is unrelated to recording time
   dev.begin_frame(t0);
@@ -139,12 +139,12 @@ TEST(ReplayDevice, InterpolatesTheRecordingAtServoTime) {
   dev.begin_frame(t0 + std::chrono::seconds(2));
   EXPECT_EQ(dev.read_position(), Vec3(10, 20, 0));  // holds the end
   EXPECT_LE(dev.write_force(Vec3(100, 0, 0)).norm(), 3.3);
-  EXPECT_THROW(ReplayDevice({}), std::invalid_argument);
-  EXPECT_THROW(ReplayDevice({{0.0, Vec3::Zero()}, {0.0, Vec3::Ones()}}), std::invalid_argument);
+  EXPECT_THROW(ReplayDevice(predictor::PositionTrack{}), std::invalid_argument);
+  EXPECT_THROW(ReplayDevice(predictor::PositionTrack{{0.0, 0.0}, {Vec3::Zero(), Vec3::Ones()}}), std::invalid_argument);
 }
 
 TEST(ReplayDevice, LoopsWhenAsked) {
-  ReplayDevice dev({{0.0, Vec3(0, 0, 0)}, {1.0, Vec3(10, 0, 0)}}, 3.3, true);
+  ReplayDevice dev(predictor::PositionTrack{{0.0, 1.0}, {Vec3(0, 0, 0), Vec3(10, 0, 0)}}, 3.3, true);
   dev.begin_frame(Nanos{0});
   dev.begin_frame(std::chrono::milliseconds(1250));
   EXPECT_NEAR(dev.read_position().x(), 2.5, 1e-9);

@@ -7,15 +7,15 @@ using namespace telementor::hrtc;
 
 namespace {
 
-TEST(StrokePath, PassesThroughItsViaPointsAtRest) {
+TEST(StrokePath, PassesThroughItsViaPointsOnTime) {
   StrokePath path({Vec3(0, 0, 0), Vec3(10, 0, 0), Vec3(10, 20, 5)}, {0.5, 1.0}, false);
   EXPECT_DOUBLE_EQ(path.duration_s(), 1.5);
-  EXPECT_NEAR((path.at(0.5).position_mm - Vec3(10, 0, 0)).norm(), 0.0, 1e-12);
-  EXPECT_NEAR(path.at(0.5).velocity_mm_s.norm(), 0.0, 1e-12);
-  EXPECT_NEAR((path.at(1.5).position_mm - Vec3(10, 20, 5)).norm(), 0.0, 1e-12);
-  // Minimum-jerk midpoint: half way, peak speed 1.875·distance/T.
-  EXPECT_NEAR(path.at(0.25).position_mm.x(), 5.0, 1e-12);
-  EXPECT_NEAR(path.at(0.25).velocity_mm_s.x(), 1.875 * 10.0 / 0.5, 1e-9);
+  EXPECT_NEAR((path.at(0.0).position_mm - Vec3(0, 0, 0)).norm(), 0.0, 1e-9);
+  EXPECT_NEAR((path.at(0.5).position_mm - Vec3(10, 0, 0)).norm(), 0.0, 1e-9);
+  EXPECT_NEAR((path.at(1.5).position_mm - Vec3(10, 20, 5)).norm(), 0.0, 1e-9);
+  EXPECT_NEAR(path.at(0.0).velocity_mm_s.norm(), 0.0, 1e-9);  // at rest at the ends
+  EXPECT_NEAR(path.at(1.5).velocity_mm_s.norm(), 0.0, 1e-9);
+  EXPECT_NEAR((path.at(2.0).position_mm - Vec3(10, 20, 5)).norm(), 0.0, 1e-9);  // holds the end
   // Velocity is the derivative of position.
   const double h = 1e-6;
   const Vec3 fd = (path.at(0.8 + h).position_mm - path.at(0.8 - h).position_mm) / (2 * h);
@@ -40,7 +40,7 @@ TEST(LettersScript, WritesKnownLettersInsideTheWorkspaceAndRejectsOthers) {
     max_speed = std::max(max_speed, p.velocity_mm_s.norm());
   }
   EXPECT_GT(max_speed, 80.0);
-  EXPECT_LT(max_speed, 400.0);
+  EXPECT_LT(max_speed, 600.0);
   // Continuous at the repeat.
   EXPECT_NEAR((s.at(0.0).position_mm - s.at(s.duration_s() - 1e-9).position_mm).norm(), 0.0, 1e-6);
   EXPECT_THROW(letters_script("Q"), std::invalid_argument);
@@ -68,7 +68,7 @@ TEST(TransformedPath, ScalesOffsetsAndLags) {
 }
 
 TEST(SampledPath, InterpolatesAndRepeats) {
-  SampledPath p({{1.0, Vec3(0, 0, 0)}, {2.0, Vec3(10, 0, 0)}}, true);
+  SampledPath p(predictor::PositionTrack{{1.0, 2.0}, {Vec3(0, 0, 0), Vec3(10, 0, 0)}}, true);
   EXPECT_NEAR(p.at(0.5).position_mm.x(), 5.0, 1e-12);
   EXPECT_NEAR(p.at(0.5).velocity_mm_s.x(), 10.0, 1e-12);
   EXPECT_NEAR(p.at(1.5).position_mm.x(), 5.0, 1e-12);

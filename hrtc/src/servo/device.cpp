@@ -116,42 +116,40 @@ void SimulatedDevice::advance_to(Nanos t) noexcept {
   time_ = t;
 }
 
-ReplayDevice::ReplayDevice(std::vector<TrajectorySample> samples, double force_limit_n, bool loop, std::string name)
-    : HapticDevice(force_limit_n), samples_(std::move(samples)), loop_(loop), name_(std::move(name)) {
-  if (samples_.empty()) throw std::invalid_argument("replay device: the recording has no samples");
-  workspace_.min_mm = workspace_.max_mm = samples_.front().position_mm;
-  for (std::size_t i = 0; i < samples_.size(); ++i) {
-    if (!std::isfinite(samples_[i].t_s) || !samples_[i].position_mm.allFinite())
+ReplayDevice::ReplayDevice(predictor::PositionTrack track, double force_limit_n, bool loop, std::string name)
+    : HapticDevice(force_limit_n), track_(std::move(track)), loop_(loop), name_(std::move(name)) {
+  if (track_.size() == 0) throw std::invalid_argument("replay device: the recording has no samples");
+  if (track_.position_mm.size() != track_.t_s.size())
+    throw std::invalid_argument("replay device: times and positions differ in number");
+  workspace_.min_mm = workspace_.max_mm = track_.position_mm.front();
+  for (std::size_t i = 0; i < track_.size(); ++i) {
+    if (!std::isfinite(track_.t_s[i]) || !track_.position_mm[i].allFinite())
       throw std::invalid_argument("replay device: sample " + std::to_string(i) + " is not finite");
-    if (i > 0 && !(samples_[i].t_s > samples_[i - 1].t_s))
+    if (i > 0 && !(track_.t_s[i] > track_.t_s[i - 1]))
       throw std::invalid_argument("replay device: time does not increase at sample " + std::to_string(i));
-    workspace_.min_mm = workspace_.min_mm.cwiseMin(samples_[i].position_mm);
-    workspace_.max_mm = workspace_.max_mm.cwiseMax(samples_[i].position_mm);
+    workspace_.min_mm = workspace_.min_mm.cwiseMin(track_.position_mm[i]);
+    workspace_.max_mm = workspace_.max_mm.cwiseMax(track_.position_mm[i]);
   }
-  current_mm_ = samples_.front().position_mm;
+  current_mm_ = track_.position_mm.front();
 }
 
-double ReplayDevice::duration_s() const noexcept { return samples_.back().t_s - samples_.front().t_s; }
+double ReplayDevice::duration_s() const noexcept { return track_.t_s.back() - track_.t_s.front(); }
 
 Vec3 ReplayDevice::position_at(double t_s) const noexcept {
-  if (t_s <= samples_.front().t_s) return samples_.front().position_mm;
-  if (t_s >= samples_.back().t_s) return samples_.back().position_mm;
-  // Monotone playback moves the cursor forward a step or two; anything else searches.
-  if (cursor_ + 1 >= samples_.size() || samples_[cursor_].t_s > t_s) cursor_ = 0;
-  if (samples_[cursor_ + 1].t_s < t_s) {
-    std::size_t probe = cursor_ + 1;
-    if (probe + 1 < samples_.size() && samples_[probe + 1].t_s >= t_s) {
-      cursor_ = probe;
+  const std::vector<double>& t = track_.t_s;
+  if (t_s <= t.front()) return track_.position_mm.front();
+  if (t_s >= t.back()) return track_.position_mm.back();
+  // Monotone playback moves the cursor forward a step; anything else searches.
+  if (cursor_ + 1 >= t.size() || t[cursor_] > t_s) cursor_ = 0;
+  if (t[cursor_ + 1] < t_s) {
+    if (cursor_ + 2 < t.size() && t[cursor_ + 2] >= t_s) {
+      ++cursor_;
     } else {
-      const auto it = std::upper_bound(samples_.begin(), samples_.end(), t_s,
-                                       [](double t, const TrajectorySample& s) { return t < s.t_s; });
-      cursor_ = static_cast<std::size_t>(it - samples_.begin()) - 1;
+      cursor_ = static_cast<std::size_t>(std::upper_bound(t.begin(), t.end(), t_s) - t.begin()) - 1;
     }
   }
-  const TrajectorySample& a = samples_[cursor_];
-  const TrajectorySample& b = samples_[cursor_ + 1];
-  const double w = (t_s - a.t_s) / (b.t_s - a.t_s);
-  return a.position_mm + w * (b.position_mm - a.position_mm);
+  const double w = (t_s - t[cursor_]) / (t[cursor_ + 1] - t[cursor_]);
+  return track_.position_mm[cursor_] + w * (track_.position_mm[cursor_ + 1] - track_.position_mm[cursor_]);
 }
 
 void ReplayDevice::do_begin_frame(Nanos now) noexcept {
@@ -162,7 +160,7 @@ void ReplayDevice::do_begin_frame(Nanos now) noexcept {
   double t = to_seconds(now - start_);
   const double d = duration_s();
   if (loop_ && d > 0.0) t = std::fmod(t, d);
-  current_mm_ = position_at(samples_.front().t_s + t);
+  current_mm_ = position_at(track_.t_s.front() + t);
 }
 
 }  // namespace telementor::hrtc

@@ -19,21 +19,27 @@ double wrap_time(double t_s, double duration_s, bool repeat) noexcept {
 
 }  // namespace
 
-StrokePath::StrokePath(std::vector<Vec3> points_mm, std::vector<double> durations_s, bool repeat)
-    : points_(std::move(points_mm)), repeat_(repeat) {
-  if (points_.size() < 2) throw std::invalid_argument("stroke path: needs at least 2 points");
-  if (durations_s.size() + 1 != points_.size())
+predictor::MinimumJerkTrajectory StrokePath::make(const std::vector<Vec3>& points_mm,
+                                                  const std::vector<double>& durations_s) {
+  if (points_mm.size() < 2) throw std::invalid_argument("stroke path: needs at least 2 points");
+  if (durations_s.size() + 1 != points_mm.size())
     throw std::invalid_argument("stroke path: needs one duration per segment");
-  times_s_.reserve(points_.size());
-  times_s_.push_back(0.0);
-  for (std::size_t i = 0; i < durations_s.size(); ++i) {
-    if (!(durations_s[i] > 0.0) || !std::isfinite(durations_s[i]))
-      throw std::invalid_argument("stroke path: segment " + std::to_string(i) + " duration must be > 0 s");
-    if (!points_[i].allFinite()) throw std::invalid_argument("stroke path: point " + std::to_string(i) + " not finite");
-    times_s_.push_back(times_s_.back() + durations_s[i]);
+  std::vector<predictor::ViaPoint> via;
+  via.reserve(points_mm.size());
+  double t = 0.0;
+  for (std::size_t i = 0; i < points_mm.size(); ++i) {
+    if (i > 0) {
+      if (!(durations_s[i - 1] > 0.0) || !std::isfinite(durations_s[i - 1]))
+        throw std::invalid_argument("stroke path: segment " + std::to_string(i - 1) + " duration must be > 0 s");
+      t += durations_s[i - 1];
+    }
+    via.push_back({points_mm[i], t});
   }
-  if (!points_.back().allFinite()) throw std::invalid_argument("stroke path: last point not finite");
+  return predictor::MinimumJerkTrajectory(via);
 }
+
+StrokePath::StrokePath(std::vector<Vec3> points_mm, std::vector<double> durations_s, bool repeat)
+    : trajectory_(make(points_mm, durations_s)), repeat_(repeat) {}
 
 StrokePath StrokePath::from_speed(std::vector<Vec3> points_mm, double mean_speed_mm_s, double min_segment_s,
                                   bool repeat) {
@@ -45,40 +51,32 @@ StrokePath StrokePath::from_speed(std::vector<Vec3> points_mm, double mean_speed
 }
 
 PathPoint StrokePath::at(double t_s) const noexcept {
-  const double t = wrap_time(t_s, duration_s(), repeat_);
-  const auto it = std::upper_bound(times_s_.begin(), times_s_.end(), t);
-  if (it == times_s_.end()) return {points_.back(), Vec3::Zero()};
-  const std::size_t i = static_cast<std::size_t>(it - times_s_.begin()) - 1;
-  const double T = times_s_[i + 1] - times_s_[i];
-  const double s = (t - times_s_[i]) / T;
-  const double s2 = s * s;
-  const double shape = s2 * s * (10.0 - 15.0 * s + 6.0 * s2);
-  const double dshape = 30.0 * s2 * (1.0 - 2.0 * s + s2) / T;
-  const Vec3 d = points_[i + 1] - points_[i];
-  return {points_[i] + shape * d, dshape * d};
+  const predictor::MotionState s = trajectory_.evaluate(wrap_time(t_s, duration_s(), repeat_));
+  return {s.position_mm, s.velocity_mm_s};
 }
 
-SampledPath::SampledPath(std::vector<TrajectorySample> samples, bool repeat)
-    : samples_(std::move(samples)), repeat_(repeat) {
-  if (samples_.size() < 2) throw std::invalid_argument("sampled path: needs at least 2 samples");
-  for (std::size_t i = 1; i < samples_.size(); ++i)
-    if (!(samples_[i].t_s > samples_[i - 1].t_s))
+SampledPath::SampledPath(predictor::PositionTrack track, bool repeat) : track_(std::move(track)), repeat_(repeat) {
+  if (track_.size() < 2 || track_.position_mm.size() != track_.size())
+    throw std::invalid_argument("sampled path: needs at least 2 samples with one position per time");
+  for (std::size_t i = 1; i < track_.size(); ++i)
+    if (!(track_.t_s[i] > track_.t_s[i - 1]))
       throw std::invalid_argument("sampled path: time does not increase at sample " + std::to_string(i));
 }
 
-double SampledPath::duration_s() const noexcept { return samples_.back().t_s - samples_.front().t_s; }
+double SampledPath::duration_s() const noexcept { return track_.t_s.back() - track_.t_s.front(); }
 
 PathPoint SampledPath::at(double t_s) const noexcept {
-  const double t = samples_.front().t_s + wrap_time(t_s, duration_s(), repeat_);
-  const auto it = std::upper_bound(samples_.begin(), samples_.end(), t,
-                                   [](double x, const TrajectorySample& s) { return x < s.t_s; });
-  if (it == samples_.end()) return {samples_.back().position_mm, Vec3::Zero()};
-  if (it == samples_.begin()) return {samples_.front().position_mm, Vec3::Zero()};
-  const TrajectorySample& b = *it;
-  const TrajectorySample& a = *(it - 1);
-  const double dt = b.t_s - a.t_s;
-  const double w = (t - a.t_s) / dt;
-  return {a.position_mm + w * (b.position_mm - a.position_mm), (b.position_mm - a.position_mm) / dt};
+  const std::vector<double>& ts = track_.t_s;
+  const double t = ts.front() + wrap_time(t_s, duration_s(), repeat_);
+  const auto it = std::upper_bound(ts.begin(), ts.end(), t);
+  if (it == ts.end()) return {track_.position_mm.back(), Vec3::Zero()};
+  if (it == ts.begin()) return {track_.position_mm.front(), Vec3::Zero()};
+  const auto i = static_cast<std::size_t>(it - ts.begin());
+  const Vec3& a = track_.position_mm[i - 1];
+  const Vec3& b = track_.position_mm[i];
+  const double dt = ts[i] - ts[i - 1];
+  const double w = (t - ts[i - 1]) / dt;
+  return {a + w * (b - a), (b - a) / dt};
 }
 
 TransformedPath::TransformedPath(std::shared_ptr<const ReferencePath> base, Vec3 offset_mm, double scale,

@@ -23,6 +23,7 @@
 #include <vector>
 
 #include "telementor/hrtc/clock.hpp"
+#include "telementor/predictor/csv.hpp"
 
 namespace telementor::hrtc {
 
@@ -186,19 +187,14 @@ class SimulatedDevice final : public HapticDevice {
   bool started_ = false;
 };
 
-/// One sample of a recorded trajectory: time s, position mm.
-struct TrajectorySample {
-  double t_s = 0.0;
-  Vec3 position_mm = Vec3::Zero();
-};
-
 /// Plays a recorded trajectory: the position at servo time t is the recording linearly
 /// interpolated at (t − t_start) + first sample time; it holds the last sample after the
 /// end (or loops). Forces are accepted (clamped, counted) and have no effect.
 class ReplayDevice final : public HapticDevice {
  public:
-  /// `samples` in strictly increasing time (throws std::invalid_argument otherwise or when empty).
-  ReplayDevice(std::vector<TrajectorySample> samples, double force_limit_n = 3.3, bool loop = false,
+  /// `track` (e.g. predictor::read_position_csv of a t,x,y,z file) in strictly increasing
+  /// time; throws std::invalid_argument otherwise or when empty.
+  ReplayDevice(predictor::PositionTrack track, double force_limit_n = 3.3, bool loop = false,
                std::string name = "replay");
 
   [[nodiscard]] Vec3 position_at(double t_s) const noexcept;  ///< recording time t_s
@@ -212,7 +208,7 @@ class ReplayDevice final : public HapticDevice {
   void do_write_force(const Vec3&) noexcept override {}
 
  private:
-  std::vector<TrajectorySample> samples_;
+  predictor::PositionTrack track_;
   bool loop_;
   std::string name_;
   Workspace workspace_;

@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "telementor/hrtc/device.hpp"
+#include "telementor/predictor/trajectory.hpp"
 
 namespace telementor::hrtc {
 
@@ -30,8 +31,9 @@ class ReferencePath {
   [[nodiscard]] virtual double duration_s() const noexcept = 0;
 };
 
-/// Via points joined by rest-to-rest minimum-jerk segments (Flash & Hogan's quintic
-/// 10s³ − 15s⁴ + 6s⁵ per segment), the path repeating after its last point.
+/// A minimum-jerk path through timed via points (predictor::MinimumJerkTrajectory, Flash
+/// & Hogan, Eq. 3.29–3.30): at rest at its first and last point, smooth through the others;
+/// repeating after its last point when asked (make the last point the first for a loop).
 class StrokePath final : public ReferencePath {
  public:
   /// points.size() ≥ 2; durations_s.size() == points.size() − 1, each > 0. Throws
@@ -42,12 +44,13 @@ class StrokePath final : public ReferencePath {
                                bool repeat = true);
 
   [[nodiscard]] PathPoint at(double t_s) const noexcept override;
-  [[nodiscard]] double duration_s() const noexcept override { return times_s_.back(); }
-  [[nodiscard]] const std::vector<Vec3>& points() const noexcept { return points_; }
+  [[nodiscard]] double duration_s() const noexcept override { return trajectory_.end_time_s(); }
+  [[nodiscard]] const predictor::MinimumJerkTrajectory& trajectory() const noexcept { return trajectory_; }
 
  private:
-  std::vector<Vec3> points_;
-  std::vector<double> times_s_;  // start time of each point; times_s_[0] == 0
+  static predictor::MinimumJerkTrajectory make(const std::vector<Vec3>& points_mm,
+                                               const std::vector<double>& durations_s);
+  predictor::MinimumJerkTrajectory trajectory_;
   bool repeat_;
 };
 
@@ -55,12 +58,13 @@ class StrokePath final : public ReferencePath {
 /// velocity from the segment slope; time starts at the first sample.
 class SampledPath final : public ReferencePath {
  public:
-  explicit SampledPath(std::vector<TrajectorySample> samples, bool repeat = true);
+  /// ≥ 2 samples in strictly increasing time (std::invalid_argument otherwise).
+  explicit SampledPath(predictor::PositionTrack track, bool repeat = true);
   [[nodiscard]] PathPoint at(double t_s) const noexcept override;
   [[nodiscard]] double duration_s() const noexcept override;
 
  private:
-  std::vector<TrajectorySample> samples_;
+  predictor::PositionTrack track_;
   bool repeat_;
 };
 
