@@ -1,0 +1,159 @@
+#pragma once
+// One site's configuration: plain structs with defaults, loaded from configs/*.yaml and
+// validated once at start-up. Every key is optional (the default applies); an unknown
+// key, a wrong type or an out-of-range value is a ConfigError naming the file, line,
+// column and key. Not real-time code.
+
+#include <filesystem>
+#include <optional>
+#include <stdexcept>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "telementor/hrtc/controller.hpp"
+#include "telementor/hrtc/device.hpp"
+#include "telementor/hrtc/hand.hpp"
+#include "telementor/hrtc/servo.hpp"
+#include "telementor/predictor/remote_predictor.hpp"
+
+namespace telementor::hrtc {
+
+/// A bad configuration. what(): "<file>:<line>:<column>: <key>: <problem>" (line/column
+/// 1-based, omitted when unknown).
+class ConfigError : public std::runtime_error {
+ public:
+  ConfigError(std::string file, int line, int column, std::string key, const std::string& problem);
+  [[nodiscard]] const std::string& file() const noexcept { return file_; }
+  [[nodiscard]] int line() const noexcept { return line_; }      ///< 1-based; 0 unknown
+  [[nodiscard]] int column() const noexcept { return column_; }  ///< 1-based; 0 unknown
+  [[nodiscard]] const std::string& key() const noexcept { return key_; }  ///< dotted path, e.g. "hand.stiffness_n_mm"
+
+ private:
+  std::string file_;
+  int line_;
+  int column_;
+  std::string key_;
+};
+
+enum class Role : std::uint8_t { mentor, trainee };
+[[nodiscard]] std::string_view to_string(Role r) noexcept;
+
+/// network: where this site listens and where its peer is.
+struct NetworkConfig {
+  std::string local = "127.0.0.1:47001";  ///< UDP bind address of the haptic channel
+  std::string peer = "127.0.0.1:47002";   ///< the other site's haptic channel
+  std::string ve_station = "";            ///< TCP address of the local VE station ("" = none; later issue)
+  double send_rate_hz = 1000.0;           ///< haptic samples per second (≤ servo rate)
+  double handshake_timeout_s = 0.5;       ///< hello retry interval
+  double clock_sync_interval_s = 1.0;     ///< how often to re-run clock sync
+};
+
+/// device: which stylus and its model.
+struct DeviceSection {
+  enum class Type : std::uint8_t { simulated, replay };
+  Type type = Type::simulated;
+  SimulatedDeviceConfig simulated{};
+  /// Simulated encoders: "omni" (Eq. 3.6 with Table 3.1 quantization), "ideal", "grid".
+  std::string sensor = "omni";
+  double grid_step_mm = 0.05;  ///< for sensor: grid
+  std::string replay_csv = ""; ///< for type: replay, a t,x,y,z file (relative to the config file)
+  bool replay_loop = true;
+};
+
+/// hand: the simulated person holding the stylus.
+struct HandSection {
+  enum class Mode : std::uint8_t {
+    none,     ///< nobody holds the stylus
+    scripted, ///< follows the script stiffly (the mentor)
+    passive,  ///< a soft hand at rest that lets itself be guided (a passive trainee)
+    active,   ///< its own, slightly wrong version of the script (an active trainee)
+  };
+  enum class Script : std::uint8_t { letters, via_points, csv };
+  Mode mode = Mode::scripted;
+  Script script = Script::letters;
+  std::string text = "HI";       ///< letters script
+  double height_mm = 40.0;       ///< letters script
+  double lift_mm = 10.0;         ///< pen lift between strokes
+  double speed_mm_s = 80.0;      ///< mean writing speed (letters, via_points)
+  std::vector<Vec3> via_points_mm{};  ///< via_points script (≥ 2), looped
+  std::string csv = "";          ///< csv script: t,x,y,z (relative to the config file)
+  Vec3 centre_mm = Vec3::Zero(); ///< where the script is centred in the device frame
+  HandImpedance impedance{};
+  // active mode: how the trainee's version differs from the script
+  Vec3 offset_mm{3.0, -2.0, 0.0};
+  double scale = 1.1;
+  double lag_s = 0.15;
+};
+
+/// predictor: the receive-side prediction of the remote device.
+struct PredictorSection {
+  predictor::RemotePredictorConfig config{};
+};
+
+/// jitter_buffer: playout of remote samples (Appendix C.4).
+struct JitterBufferSection {
+  bool measured = true;              ///< mode: measured (quantile of delays) or preset
+  double preset_max_delay_ms = 100.0;  ///< T_d^max in preset mode / start value in measured
+  double percentile = 0.99;
+  double margin_ms = 3.0;
+  double hysteresis_ms = 5.0;
+  int window = 2000;
+  int min_samples = 200;
+  double update_interval_ms = 250.0;
+  double min_max_delay_ms = 1.0;
+  double max_max_delay_ms = 1000.0;
+  int max_missing_steps = 50;        ///< M (Case II)
+  int capacity = 4096;
+};
+
+/// emulator: network impairment added in-process on this site's egress.
+struct EmulatorSection {
+  std::string netem = "";    ///< tc-netem syntax, e.g. "delay 50ms 10ms loss 2%"; "" = none
+  std::string profile = "";  ///< or a configs/netem/<profile>.yaml (its `netem` key)
+  std::uint64_t seed = 1;
+  /// The netem string in effect (netem, or the profile's, resolved at load time).
+  std::string resolved = "";
+};
+
+/// servo: the servo thread.
+struct ServoSection {
+  double rate_hz = 1000.0;
+  ServoThreadConfig thread{};
+  std::string estimator = "kf4";  ///< sender-side estimator: "kf4" (adaptive 4-state KF) or "finite-difference"
+};
+
+/// log: what the site records for offline comparison.
+struct LogSection {
+  std::string position_csv = "";  ///< t_s,x,y,z of the stylus (host monotonic time); "" = none
+  int every_n_ticks = 1;
+  std::string stats_json = "";     ///< stats at exit ("" = none; --stats-json overrides)
+};
+
+struct HrtcConfig {
+  Role role = Role::mentor;
+  std::string name = "";  ///< label in logs and stats (default: the role)
+  double duration_s = 0.0;  ///< stop by itself after this long (0 = until SIGINT/SIGTERM)
+  NetworkConfig network{};
+  DeviceSection device{};
+  HandSection hand{};
+  ControllerConfig controller{};
+  PredictorSection predictor{};
+  JitterBufferSection jitter_buffer{};
+  EmulatorSection emulator{};
+  ServoSection servo{};
+  LogSection log{};
+  std::string source = "";  ///< the file it came from
+};
+
+/// Parses YAML text; `source` names it in errors, `base_dir` resolves relative paths
+/// (netem profiles, CSV files). Throws ConfigError.
+[[nodiscard]] HrtcConfig parse_config(std::string_view yaml, const std::string& source,
+                                      const std::filesystem::path& base_dir = {});
+/// Reads and parses a config file; throws ConfigError (also for an unreadable file).
+[[nodiscard]] HrtcConfig load_config(const std::filesystem::path& path);
+
+/// Reads a netem profile file (configs/netem/<name>.yaml) and returns its netem string.
+[[nodiscard]] std::string load_netem_profile(const std::filesystem::path& path);
+
+}  // namespace telementor::hrtc

@@ -1,0 +1,145 @@
+#include "telementor/hrtc/config.hpp"
+
+#include <gtest/gtest.h>
+
+#include <filesystem>
+
+using namespace telementor;
+using namespace telementor::hrtc;
+
+namespace {
+
+const std::filesystem::path kConfigs = std::filesystem::path(TELEMENTOR_SOURCE_DIR) / "configs";
+
+ConfigError error_of(const std::string& yaml) {
+  try {
+    (void)parse_config(yaml, "test.yaml", kConfigs);
+  } catch (const ConfigError& e) {
+    return e;
+  }
+  ADD_FAILURE() << "no ConfigError for:\n" << yaml;
+  return ConfigError("", 0, 0, "", "");
+}
+
+TEST(Config, EmptyFileGivesTheDefaults) {
+  const HrtcConfig c = parse_config("", "empty.yaml");
+  EXPECT_EQ(c.role, Role::mentor);
+  EXPECT_EQ(c.name, "mentor");
+  EXPECT_EQ(c.servo.thread.period, std::chrono::milliseconds(1));
+  EXPECT_DOUBLE_EQ(c.device.simulated.force_limit_n, 3.3);
+  EXPECT_EQ(c.predictor.config.method, predictor::Method::adaptive);
+}
+
+TEST(Config, ShippedFilesLoadAndTheMentorFileStatesTheDefaults) {
+  const HrtcConfig m = load_config(kConfigs / "mentor.yaml");
+  const HrtcConfig d = parse_config("", "empty.yaml");
+  EXPECT_EQ(m.role, Role::mentor);
+  EXPECT_EQ(m.network.local, d.network.local);
+  EXPECT_EQ(m.device.simulated.mass_kg, d.device.simulated.mass_kg);
+  EXPECT_EQ(m.device.simulated.damping_kg_s, d.device.simulated.damping_kg_s);
+  EXPECT_EQ(m.hand.impedance.stiffness_n_mm, d.hand.impedance.stiffness_n_mm);
+  ASSERT_EQ(m.controller.schedule.rows().size(), d.controller.schedule.rows().size());
+  for (std::size_t i = 0; i < d.controller.schedule.rows().size(); ++i) {
+    EXPECT_EQ(m.controller.schedule.rows()[i].delay_ms, d.controller.schedule.rows()[i].delay_ms);
+    EXPECT_EQ(m.controller.schedule.rows()[i].gains.kp_n_mm, d.controller.schedule.rows()[i].gains.kp_n_mm);
+  }
+  EXPECT_EQ(m.jitter_buffer.max_missing_steps, d.jitter_buffer.max_missing_steps);
+  const HrtcConfig t = load_config(kConfigs / "trainee.yaml");
+  EXPECT_EQ(t.role, Role::trainee);
+  EXPECT_EQ(t.hand.mode, HandSection::Mode::passive);
+  EXPECT_EQ(t.network.local, m.network.peer);
+  EXPECT_EQ(t.network.peer, m.network.local);
+}
+
+TEST(Config, NetemProfilesLoad) {
+  int n = 0;
+  for (const auto& e : std::filesystem::directory_iterator(kConfigs / "netem")) {
+    if (e.path().extension() != ".yaml") continue;
+    EXPECT_FALSE(load_netem_profile(e.path()).empty()) << e.path();
+    ++n;
+  }
+  EXPECT_GE(n, 3);
+  const HrtcConfig c = parse_config("emulator:\n  profile: wan-50ms\n", "p.yaml", kConfigs);
+  EXPECT_EQ(c.emulator.resolved, "delay 50ms 10ms distribution normal loss random 2%");
+}
+
+TEST(ConfigErrors, UnknownKeyNamesFileLineAndKey) {
+  const ConfigError e = error_of("role: mentor\nhand:\n  mode: passive\n  stifness_n_mm: 0.1\n");
+  EXPECT_EQ(e.file(), "test.yaml");
+  EXPECT_EQ(e.line(), 4);
+  EXPECT_EQ(e.column(), 3);
+  EXPECT_EQ(e.key(), "hand.stifness_n_mm");
+  EXPECT_NE(std::string(e.what()).find("test.yaml:4:3: hand.stifness_n_mm: unknown key"), std::string::npos) << e.what();
+  EXPECT_NE(std::string(e.what()).find("stiffness_n_mm"), std::string::npos);  // lists what is known
+  EXPECT_EQ(error_of("colour: blue\n").key(), "colour");
+}
+
+TEST(ConfigErrors, WrongTypes) {
+  ConfigError e = error_of("servo:\n  rate_hz: fast\n");
+  EXPECT_EQ(e.line(), 2);
+  EXPECT_EQ(e.key(), "servo.rate_hz");
+  EXPECT_NE(std::string(e.what()).find("expected a finite number"), std::string::npos);
+  EXPECT_EQ(error_of("servo:\n  realtime: maybe\n").key(), "servo.realtime");
+  EXPECT_EQ(error_of("servo:\n  priority: 1.5\n").key(), "servo.priority");
+  EXPECT_EQ(error_of("device:\n  mass_kg: [1, 2]\n").key(), "device.mass_kg");
+  EXPECT_EQ(error_of("device:\n  mass_kg: 1\n").key(), "device.mass_kg");
+  EXPECT_EQ(error_of("hand: 3\n").key(), "hand");
+  EXPECT_EQ(error_of("network:\n  local: [1]\n").key(), "network.local");
+  EXPECT_EQ(error_of("servo:\n  rate_hz: .nan\n").key(), "servo.rate_hz");
+}
+
+TEST(ConfigErrors, OutOfRangeAndBadChoices) {
+  EXPECT_EQ(error_of("servo:\n  rate_hz: 0\n").key(), "servo.rate_hz");
+  EXPECT_EQ(error_of("servo:\n  rate_hz: -5\n").key(), "servo.rate_hz");
+  EXPECT_EQ(error_of("servo:\n  priority: 100\n").key(), "servo.priority");
+  EXPECT_EQ(error_of("device:\n  force_limit_n: 0\n").key(), "device.force_limit_n");
+  EXPECT_EQ(error_of("device:\n  workspace_min_mm: [0, 0, 0]\n  workspace_max_mm: [10, 0, 10]\n").key(),
+            "device.workspace_max_mm");
+  const ConfigError m = error_of("predictor:\n  method: psychic\n");
+  EXPECT_EQ(m.key(), "predictor.method");
+  EXPECT_NE(std::string(m.what()).find("none, first-order, kf4, adaptive"), std::string::npos) << m.what();
+  EXPECT_EQ(error_of("predictor:\n  gain: 1.5\n").key(), "predictor.gain");
+  EXPECT_EQ(error_of("role: observer\n").key(), "role");
+  EXPECT_EQ(error_of("network:\n  peer: localhost\n").key(), "network.peer");
+  EXPECT_EQ(error_of("network:\n  peer: 10.0.0.300:5\n").key(), "network.peer");
+  EXPECT_EQ(error_of("network:\n  send_rate_hz: 2000\n").key(), "network.send_rate_hz");
+  EXPECT_EQ(error_of("hand:\n  text: QQ\n").key(), "hand.text");
+  EXPECT_EQ(error_of("hand:\n  script: via_points\n").key(), "hand.via_points_mm");
+  EXPECT_EQ(error_of("hand:\n  script: csv\n  csv: nowhere.csv\n").key(), "hand.csv");
+  EXPECT_EQ(error_of("jitter_buffer:\n  percentile: 0\n").key(), "jitter_buffer.percentile");
+  EXPECT_EQ(error_of("emulator:\n  profile: atlantis\n").key(), "emulator.profile");
+  EXPECT_EQ(error_of("emulator:\n  profile: lan\n  netem: delay 1ms\n").key(), "emulator.profile");
+}
+
+TEST(ConfigErrors, GainSchedule) {
+  const ConfigError e = error_of(
+      "controller:\n  gain_schedule:\n    - {delay_ms: 50, kp_n_mm: 0.1, kd_n_s_mm: 0}\n"
+      "    - {delay_ms: 20, kp_n_mm: 0.1, kd_n_s_mm: 0}\n");
+  EXPECT_EQ(e.line(), 4);
+  EXPECT_EQ(e.key(), "controller.gain_schedule[1]");
+  EXPECT_EQ(error_of("controller:\n  gain_schedule:\n    - {delay_ms: 0, kp_n_mm: -1}\n").key(),
+            "controller.gain_schedule[0].kp_n_mm");
+  EXPECT_EQ(error_of("controller:\n  gain_schedule:\n    - {delay_ms: 0, kp: 1}\n").key(),
+            "controller.gain_schedule[0].kp");
+  EXPECT_EQ(error_of("controller:\n  gain_schedule: []\n").key(), "controller.gain_schedule");
+  const HrtcConfig c = parse_config(
+      "controller:\n  gain_schedule:\n    - {delay_ms: 0, kp_n_mm: 0.3, kd_n_s_mm: 0.003}\n"
+      "    - {delay_ms: 100, kp_n_mm: 0.1, kd_n_s_mm: 0.001}\n",
+      "ok.yaml");
+  EXPECT_NEAR(c.controller.schedule.at(50.0).kp_n_mm, 0.2, 1e-12);
+}
+
+TEST(ConfigErrors, SyntaxAndMissingFile) {
+  const ConfigError e = error_of("servo:\n  rate_hz: [1, 2\n");
+  EXPECT_GT(e.line(), 0);
+  EXPECT_NE(std::string(e.what()).find("not valid YAML"), std::string::npos);
+  try {
+    (void)load_config("/nonexistent/site.yaml");
+    FAIL();
+  } catch (const ConfigError& x) {
+    EXPECT_EQ(x.file(), "/nonexistent/site.yaml");
+    EXPECT_NE(std::string(x.what()).find("cannot open"), std::string::npos);
+  }
+}
+
+}  // namespace
