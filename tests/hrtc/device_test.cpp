@@ -89,6 +89,30 @@ TEST(SimulatedDevice, QuantizationIsVisibleThroughTheSensor) {
   EXPECT_GT(std::abs(dev.read_position().y() - travel), 0.0);
 }
 
+TEST(OmniSensor, ReportsEncoderStepsThroughTheKinematics) {
+  const OmniSensor omni;
+  // Sub-resolution motion: the reading moves in steps of the joints' encoders, not smoothly.
+  int changes = 0;
+  Vec3 last = omni.measure(Vec3(10, 5, 0));
+  double worst = 0.0;
+  for (int i = 1; i <= 1000; ++i) {
+    const Vec3 p(10.0 + 1e-3 * i, 5.0, 0.0);  // 1 mm in 1 µm steps
+    const Vec3 m = omni.measure(p);
+    worst = std::max(worst, (m - p).norm());
+    if (m != last) ++changes;
+    last = m;
+  }
+  EXPECT_GT(changes, 5);    // ~0.055 mm per count at 133 mm links: about 18 changes per mm
+  EXPECT_LT(changes, 100);
+  EXPECT_GT(worst, 0.01);   // the error is visible...
+  EXPECT_LT(worst, 0.25);   // ...and bounded by the encoder resolution
+  EXPECT_GT(omni.resolution_mm(), 0.02);
+  EXPECT_LT(omni.resolution_mm(), 0.2);
+  EXPECT_EQ(omni.unreachable(), 0u);
+  (void)omni.measure(Vec3(1000, 0, 0));  // out of reach: reported as is, counted
+  EXPECT_EQ(omni.unreachable(), 1u);
+}
+
 TEST(ForceLimit, NeverExceededWhateverIsCommanded) {
   SimulatedDevice dev;
   const double lim = dev.force_limit_n();

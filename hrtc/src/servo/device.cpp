@@ -48,6 +48,24 @@ Vec3 GridSensor::measure(const Vec3& p) const noexcept {
   return out;
 }
 
+OmniSensor::OmniSensor(const predictor::OmniGeometry& geometry, Vec3 resolution_rad)
+    : kinematics_(geometry), resolution_rad_(resolution_rad) {}
+
+Vec3 OmniSensor::measure(const Vec3& p) const noexcept {
+  const std::optional<Vec3> joints = kinematics_.inverse(p);
+  if (!joints) {
+    ++unreachable_;
+    return p;
+  }
+  return kinematics_.measured_position(*joints, resolution_rad_);
+}
+
+double OmniSensor::resolution_mm() const noexcept {
+  // std of a uniform ±Δ error is Δ/√3 (Eq. 3.4).
+  return kinematics_.position_std_mm(kinematics_.geometry().center_joint_rad, resolution_rad_).maxCoeff() *
+         std::sqrt(3.0);
+}
+
 SimulatedDevice::SimulatedDevice(const SimulatedDeviceConfig& config, const PositionSensor* sensor,
                                  ExternalForce* hand)
     : HapticDevice(config.force_limit_n),

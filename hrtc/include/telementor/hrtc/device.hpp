@@ -24,6 +24,7 @@
 
 #include "telementor/hrtc/clock.hpp"
 #include "telementor/predictor/csv.hpp"
+#include "telementor/predictor/sensor.hpp"
 
 namespace telementor::hrtc {
 
@@ -126,6 +127,29 @@ class GridSensor final : public PositionSensor {
 
  private:
   Vec3 step_mm_;
+};
+
+/// The PHANToM OMNI's encoders (§3.2): the true tip position goes through the inverse
+/// kinematics to joint angles, each joint is read by an incremental encoder of Table 3.1's
+/// resolution, and the readings go back through the forward kinematics of Eq. 3.6 — so the
+/// reported position moves in the workspace-dependent steps of a real OMNI. Device frame =
+/// predictor::OmniKinematics' centre-relative frame. Points out of the arm's reach are
+/// reported unquantized (and counted).
+class OmniSensor final : public PositionSensor {
+ public:
+  explicit OmniSensor(const predictor::OmniGeometry& geometry = {},
+                      Vec3 resolution_rad = predictor::omni_joint_resolution_rad());
+  [[nodiscard]] Vec3 measure(const Vec3& true_position_mm) const noexcept override;
+  [[nodiscard]] const predictor::OmniKinematics& kinematics() const noexcept { return kinematics_; }
+  /// Uniform-error half-width Δ (mm) equivalent to the encoders at the workspace centre,
+  /// the largest axis (what a filter's resolution_mm should be set to).
+  [[nodiscard]] double resolution_mm() const noexcept;
+  [[nodiscard]] std::uint64_t unreachable() const noexcept { return unreachable_; }
+
+ private:
+  predictor::OmniKinematics kinematics_;
+  Vec3 resolution_rad_;
+  mutable std::uint64_t unreachable_ = 0;
 };
 
 /// Parameters of the simulated stylus: a mass-damper per axis (device frame).
