@@ -129,6 +129,37 @@ TEST(ConfigErrors, GainSchedule) {
   EXPECT_NEAR(c.controller.schedule.at(50.0).kp_n_mm, 0.2, 1e-12);
 }
 
+TEST(Config, OverridesAreAppliedAndValidated) {
+  const HrtcConfig c = load_config(kConfigs / "trainee.yaml",
+                                   {{"network.peer", "127.0.0.1:5000"}, {"predictor.method", "kf4"},
+                                    {"duration_s", "7.5"}, {"log.position_csv", "/tmp/x.csv"}});
+  EXPECT_EQ(c.network.peer, "127.0.0.1:5000");
+  EXPECT_EQ(c.predictor.config.method, predictor::Method::kf4);
+  EXPECT_EQ(c.duration_s, 7.5);
+  EXPECT_EQ(c.role, Role::trainee);
+}
+
+TEST(ConfigErrors, BadOverridesNameTheOverride) {
+  try {
+    (void)load_config(kConfigs / "mentor.yaml", {{"servo.rate_hz", "-1"}});
+    FAIL();
+  } catch (const ConfigError& e) {
+    EXPECT_EQ(e.file(), "--set servo.rate_hz=-1");
+    EXPECT_EQ(e.key(), "servo.rate_hz");
+    EXPECT_EQ(e.line(), 0);
+    EXPECT_NE(std::string(e.what()).find("must be > 0"), std::string::npos) << e.what();
+  }
+  try {
+    (void)load_config(kConfigs / "mentor.yaml", {{"servo.colour", "blue"}});
+    FAIL();
+  } catch (const ConfigError& e) {
+    EXPECT_EQ(e.key(), "servo.colour");
+    EXPECT_EQ(e.file(), "--set servo.colour=blue");
+  }
+  EXPECT_THROW((void)load_config(kConfigs / "mentor.yaml", {{"role.x", "1"}}), ConfigError);
+  EXPECT_THROW((void)load_config(kConfigs / "mentor.yaml", {{"new.section.key", "1"}}), ConfigError);
+}
+
 TEST(ConfigErrors, SyntaxAndMissingFile) {
   const ConfigError e = error_of("servo:\n  rate_hz: [1, 2\n");
   EXPECT_GT(e.line(), 0);

@@ -146,12 +146,22 @@ struct HrtcConfig {
   std::string source = "";  ///< the file it came from
 };
 
+/// A command-line override of one key: `key` dotted ("network.peer"), `value` YAML
+/// ("127.0.0.1:5000", "50", "true", "[1, 2, 3]"). Validated like the file; an error in it
+/// names "--set key=value" instead of a file line.
+struct ConfigOverride {
+  std::string key;
+  std::string value;
+};
+
 /// Parses YAML text; `source` names it in errors, `base_dir` resolves relative paths
-/// (netem profiles, CSV files). Throws ConfigError.
+/// (netem profiles, CSV files). Overrides are applied before validation. Throws ConfigError.
 [[nodiscard]] HrtcConfig parse_config(std::string_view yaml, const std::string& source,
-                                      const std::filesystem::path& base_dir = {});
+                                      const std::filesystem::path& base_dir = {},
+                                      const std::vector<ConfigOverride>& overrides = {});
 /// Reads and parses a config file; throws ConfigError (also for an unreadable file).
-[[nodiscard]] HrtcConfig load_config(const std::filesystem::path& path);
+[[nodiscard]] HrtcConfig load_config(const std::filesystem::path& path,
+                                     const std::vector<ConfigOverride>& overrides = {});
 
 /// Reads a netem profile file (configs/netem/<name>.yaml) and returns its netem string.
 [[nodiscard]] std::string load_netem_profile(const std::filesystem::path& path);

@@ -61,3 +61,25 @@ class RemoteLink {
 };
 
 }  // namespace telementor::hrtc
+
+namespace telementor::hrtc {
+
+/// No peer at all (`hrtc --solo`: the servo runs alone, e.g. to measure its timing).
+/// Status is always down, so the guiding force is always zero.
+class NullLink final : public RemoteLink {
+ public:
+  void push_local(Nanos, const MotionState&) noexcept override { ++counters_.sent; }
+  [[nodiscard]] RemoteView remote(Nanos) noexcept override {
+    RemoteView v;
+    v.counters = counters_;
+    return v;
+  }
+  void set_method(predictor::Method m) noexcept override { method_ = m; }
+  [[nodiscard]] predictor::Method method() const noexcept override { return method_; }
+
+ private:
+  LinkCounters counters_{};
+  predictor::Method method_ = predictor::Method::none;
+};
+
+}  // namespace telementor::hrtc

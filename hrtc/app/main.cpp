@@ -1,0 +1,206 @@
+// hrtc: one telementoring site (mentor or trainee) — the servo thread driving the local
+// stylus, the haptic channel to the peer site, clock sync and the position log — until
+// SIGINT/SIGTERM (or --duration), then a clean stop: force ramped to zero, bye sent,
+// stats printed (and written as JSON with --stats-json).
+//
+//   hrtc --config configs/mentor.yaml
+//   hrtc --config configs/trainee.yaml --predictor kf4 --position-log /tmp/t.csv
+//
+// SIGUSR1 switches the receive-side predictor to the next method at run time
+// (none → first-order → kf4 → adaptive → none).
+
+#include <CLI/CLI.hpp>
+#include <pthread.h>
+#include <signal.h>
+
+#include <atomic>
+#include <chrono>
+#include <cstdio>
+#include <fstream>
+#include <iostream>
+#include <memory>
+#include <thread>
+
+#include "site_link.hpp"
+#include "telementor/hrtc/config.hpp"
+#include "telementor/hrtc/report.hpp"
+#include "telementor/hrtc/site.hpp"
+
+using namespace telementor;
+using namespace telementor::hrtc;
+
+namespace {
+
+predictor::Method next_method(predictor::Method m) {
+  switch (m) {
+    case predictor::Method::none: return predictor::Method::first_order;
+    case predictor::Method::first_order: return predictor::Method::kf4;
+    case predictor::Method::kf4: return predictor::Method::adaptive;
+    case predictor::Method::adaptive: return predictor::Method::none;
+  }
+  return predictor::Method::adaptive;
+}
+
+const char* method_name(predictor::Method m) {
+  switch (m) {
+    case predictor::Method::none: return "none";
+    case predictor::Method::first_order: return "first-order";
+    case predictor::Method::kf4: return "kf4";
+    case predictor::Method::adaptive: return "adaptive";
+  }
+  return "?";
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"hrtc: one haptic telementoring site (servo thread, haptic channel, clock sync)", "hrtc"};
+  std::string config_path;
+  std::vector<std::string> sets;
+  std::string role, local, peer, predictor_name, netem, position_log, stats_json, script, text;
+  double duration_s = -1.0;
+  bool solo = false;
+  app.add_option("-c,--config", config_path, "site configuration (YAML), e.g. configs/mentor.yaml")->check(CLI::ExistingFile);
+  app.add_option("--set", sets, "override a key: --set network.peer=127.0.0.1:47002 (repeatable)");
+  app.add_option("--role", role, "mentor | trainee (role)");
+  app.add_option("--local", local, "UDP bind address a.b.c.d:port (network.local)");
+  app.add_option("--peer", peer, "peer address a.b.c.d:port (network.peer)");
+  app.add_option("--predictor", predictor_name, "none | first-order | kf4 | adaptive (predictor.method)");
+  app.add_option("--netem", netem, "egress impairment, tc-netem syntax (emulator.netem)");
+  app.add_option("--duration", duration_s, "stop after this many seconds (duration_s; 0 = until a signal)");
+  app.add_option("--script", script, "letters | via_points | csv (hand.script)");
+  app.add_option("--text", text, "letters to write (hand.text)");
+  app.add_option("--position-log", position_log, "write t,x,y,z of the stylus here (log.position_csv)");
+  app.add_option("--stats-json", stats_json, "write the end-of-run stats as JSON here (log.stats_json)");
+  app.add_flag("--solo", solo, "no peer: run the servo alone (guiding force stays zero)");
+  CLI11_PARSE(app, argc, argv);
+
+  std::vector<ConfigOverride> overrides;
+  for (const std::string& s : sets) {
+    const auto eq = s.find('=');
+    if (eq == std::string::npos) {
+      std::cerr << "hrtc: --set " << s << ": expected key=value\n";
+      return 2;
+    }
+    overrides.push_back({s.substr(0, eq), s.substr(eq + 1)});
+  }
+  auto set = [&](const char* key, const std::string& v) {
+    if (!v.empty()) overrides.push_back({key, v});
+  };
+  set("role", role);
+  set("network.local", local);
+  set("network.peer", peer);
+  set("predictor.method", predictor_name);
+  if (!netem.empty()) overrides.push_back({"emulator.netem", "\"" + netem + "\""});
+  set("hand.script", script);
+  set("hand.text", text);
+  set("log.position_csv", position_log);
+  set("log.stats_json", stats_json);
+  if (duration_s >= 0.0) overrides.push_back({"duration_s", std::to_string(duration_s)});
+
+  HrtcConfig config;
+  try {
+    config = config_path.empty() ? parse_config("", "<defaults>", std::filesystem::current_path() / "configs", overrides)
+                                 : load_config(config_path, overrides);
+  } catch (const ConfigError& e) {
+    std::cerr << "hrtc: " << e.what() << "\n";
+    return 2;
+  }
+
+  // Signals are taken synchronously by this thread only: block them before any thread exists.
+  sigset_t signals;
+  sigemptyset(&signals);
+  sigaddset(&signals, SIGINT);
+  sigaddset(&signals, SIGTERM);
+  sigaddset(&signals, SIGUSR1);
+  pthread_sigmask(SIG_BLOCK, &signals, nullptr);
+
+  try {
+    SteadyClock clock;
+    std::unique_ptr<SiteLink> link = make_site_link(config, clock, solo);
+    std::unique_ptr<PositionLog> log;
+    if (!config.log.position_csv.empty())
+      log = std::make_unique<PositionLog>(config.log.position_csv, config.log.every_n_ticks, clock);
+    Site site(config, link->remote_link(), log.get());
+    ServoThread servo(config.servo.thread);
+
+    link->start();
+    const auto t0 = std::chrono::steady_clock::now();
+    servo.start(site.loop(), clock);
+    std::cout << config.name << ": " << servo.realtime_report() << "\n"
+              << config.name << ": " << to_string(config.role) << " on " << config.network.local << " -> "
+              << (solo ? std::string("(solo)") : config.network.peer) << ", predictor "
+              << method_name(link->remote_link().method())
+              << (config.emulator.resolved.empty() ? std::string() : ", netem \"" + config.emulator.resolved + "\"")
+              << std::endl;
+
+    const auto deadline = config.duration_s > 0.0 ? t0 + std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+                                                             std::chrono::duration<double>(config.duration_s))
+                                                   : std::chrono::steady_clock::time_point::max();
+    LinkStatus last_status = LinkStatus::down;
+    while (std::chrono::steady_clock::now() < deadline) {
+      const timespec wait{0, 100'000'000};
+      const int sig = sigtimedwait(&signals, nullptr, &wait);
+      if (sig == SIGINT || sig == SIGTERM) break;
+      if (sig == SIGUSR1) {
+        const predictor::Method m = next_method(link->remote_link().method());
+        link->remote_link().set_method(m);
+        std::cout << config.name << ": predictor -> " << method_name(m) << std::endl;
+      }
+      const LinkStatus s = link->status();
+      if (s != last_status) {
+        std::cout << config.name << ": link " << to_string(s) << std::endl;
+        last_status = s;
+      }
+    }
+
+    // Clean stop: ramp the force down (immediate if the link is down), then stop the servo.
+    site.controller().request_stop();
+    const auto ramp_deadline = std::chrono::steady_clock::now() + std::chrono::seconds(2);
+    while (!site.controller().stopped() && std::chrono::steady_clock::now() < ramp_deadline)
+      std::this_thread::sleep_for(std::chrono::milliseconds(2));
+    servo.stop();
+    const double ran_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    link->stop();  // says bye to the peer
+    if (log) log->close();
+
+    SiteReport r;
+    r.role = std::string(to_string(config.role));
+    r.name = config.name;
+    r.realtime = servo.realtime_report();
+    r.rate_hz = config.servo.rate_hz;
+    r.duration_s = ran_s;
+    r.period = servo.timing().period().summary();
+    r.compute = servo.timing().compute().summary();
+    r.lateness = servo.timing().lateness().summary();
+    r.ticks = servo.timing().ticks();
+    r.overruns = servo.timing().overruns();
+    r.missed = servo.timing().missed();
+    r.device = std::string(site.device().name());
+    r.force_limit_n = site.device().force_limit_n();
+    r.device_counters = site.device().counters();
+    r.faults = site.loop().faults();
+    r.predictor = method_name(link->remote_link().method());
+    r.link_status = std::string(to_string(site.loop().last().remote.status));
+    r.delay_ms = site.controller().filtered_delay_ms();
+    r.link = site.loop().last().remote.counters;
+    r.link_json = link->stats_json();
+    if (log) {
+      r.log_written = log->written();
+      r.log_dropped = log->dropped();
+    }
+    std::cout << to_text(r) << std::flush;
+    if (!config.log.stats_json.empty()) {
+      std::ofstream out(config.log.stats_json);
+      out << to_json(r) << "\n";
+      if (!out) {
+        std::cerr << "hrtc: cannot write " << config.log.stats_json << "\n";
+        return 1;
+      }
+    }
+    return 0;
+  } catch (const std::exception& e) {
+    std::cerr << "hrtc: " << config.name << ": " << e.what() << "\n";
+    return 1;
+  }
+}

@@ -1,0 +1,31 @@
+#pragma once
+// The app's view of a site's haptic link: the servo-facing RemoteLink plus the lifecycle
+// (I/O and clock-sync threads, bye on stop) and the link's own figures for the report.
+
+#include <memory>
+#include <string>
+
+#include "telementor/hrtc/config.hpp"
+#include "telementor/hrtc/remote_link.hpp"
+
+namespace telementor::hrtc {
+
+class SiteLink {
+ public:
+  virtual ~SiteLink() = default;
+  /// What the servo loop ticks against; lives as long as this object.
+  virtual RemoteLink& remote_link() noexcept = 0;
+  /// Starts the channel's threads (UDP I/O, clock sync). Throws on socket errors.
+  virtual void start() = 0;
+  /// Sends bye, stops and joins the threads. Idempotent.
+  virtual void stop() noexcept = 0;
+  /// Status for the console (any thread).
+  [[nodiscard]] virtual LinkStatus status() const noexcept = 0;
+  /// Extra figures as a JSON object, or "".
+  [[nodiscard]] virtual std::string stats_json() const { return ""; }
+};
+
+/// The link the config asks for; `solo` gives a link with no peer (status always down).
+[[nodiscard]] std::unique_ptr<SiteLink> make_site_link(const HrtcConfig& config, const Clock& clock, bool solo);
+
+}  // namespace telementor::hrtc

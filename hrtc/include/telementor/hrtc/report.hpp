@@ -1,0 +1,57 @@
+#pragma once
+// What a site reports when it stops (stdout text and JSON for `telementor pair`), and the
+// tracking comparison of two sites' position logs. Not real-time code.
+
+#include <string>
+
+#include "telementor/hrtc/servo.hpp"
+#include "telementor/predictor/csv.hpp"
+
+namespace telementor::hrtc {
+
+/// A site's end-of-run figures.
+struct SiteReport {
+  std::string role;
+  std::string name;
+  std::string realtime;      ///< ServoThread::realtime_report()
+  double rate_hz = 0.0;
+  double duration_s = 0.0;   ///< wall time the servo ran
+  LatencySummary period{};   ///< servo period between wake-ups, µs
+  LatencySummary compute{};  ///< tick compute time, µs
+  LatencySummary lateness{}; ///< wake-up after the deadline, µs
+  std::uint64_t ticks = 0;
+  std::uint64_t overruns = 0;
+  std::uint64_t missed = 0;
+  std::string device;
+  double force_limit_n = 0.0;
+  DeviceCounters device_counters{};
+  ServoFaults faults{};
+  std::string predictor;       ///< receive-side method at the end
+  std::string link_status;     ///< at the end
+  double delay_ms = 0.0;       ///< controller's filtered one-way delay at the end
+  LinkCounters link{};
+  std::string link_json = "";  ///< extra link figures as a JSON object ("" = none)
+  std::uint64_t log_written = 0;
+  std::uint64_t log_dropped = 0;
+};
+
+/// {"role":..,"servo":{"period_us":{"p50":..,"p99":..,"p999":..,"max":..,"mean":..},..},"link":{..},..}
+[[nodiscard]] std::string to_json(const SiteReport& r);
+/// A few human-readable lines.
+[[nodiscard]] std::string to_text(const SiteReport& r);
+[[nodiscard]] std::string_view to_string(LinkStatus s) noexcept;
+
+/// Per-axis RMSE of `follower` against `reference` (Eq. 3.51) on their common timeline:
+/// every reference sample from max(starts) + skip_s to min(ends), the follower linearly
+/// interpolated at its time.
+struct TrackingResult {
+  Vec3 rmse_mm = Vec3::Zero();
+  std::size_t samples = 0;
+  double from_s = 0.0;
+  double to_s = 0.0;
+};
+/// Throws std::invalid_argument when the logs do not overlap by more than skip_s.
+[[nodiscard]] TrackingResult tracking_rmse(const predictor::PositionTrack& reference,
+                                           const predictor::PositionTrack& follower, double skip_s);
+
+}  // namespace telementor::hrtc
