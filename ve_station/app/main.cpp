@@ -1,0 +1,179 @@
+// ve_station: a VE station (Appendix C.2) or a session observer.
+//   ve_station --hrtc 127.0.0.1:PORT --domain N --role mentor|trainee [--record FILE.csv]
+//   ve_station --observe --domain N [--record FILE.csv] [--stats]
+// Commands for the HRTC are read from stdin, one per line: start | stop |
+// predictor NAME | gains KP KD.
+#include <telementor/ve/pose_recorder.hpp>
+#include <telementor/ve/proto_convert.hpp>
+#include <telementor/ve/ve_station.hpp>
+
+#include <CLI/CLI.hpp>
+
+#include <poll.h>
+#include <unistd.h>
+
+#include <atomic>
+#include <chrono>
+#include <csignal>
+#include <cstdio>
+#include <iostream>
+#include <mutex>
+#include <thread>
+
+namespace tv = telementor::ve;
+
+namespace {
+
+std::atomic<bool> g_stop{false};
+extern "C" void on_signal(int) { g_stop.store(true); }
+
+void install_signal_handlers() {
+  struct sigaction sa {};
+  sa.sa_handler = on_signal;
+  sigemptyset(&sa.sa_mask);
+  sigaction(SIGINT, &sa, nullptr);
+  sigaction(SIGTERM, &sa, nullptr);
+  std::signal(SIGPIPE, SIG_IGN);
+}
+
+std::mutex g_out_mutex;
+void say(const std::string& text) {
+  std::lock_guard lock(g_out_mutex);
+  std::fprintf(stderr, "%s\n", text.c_str());
+}
+
+// Reads HRTC commands from stdin without blocking shutdown (poll with a timeout).
+void stdin_commands(tv::VeStation& station) {
+  std::string pending;
+  char buf[512];
+  while (!g_stop) {
+    pollfd p{STDIN_FILENO, POLLIN, 0};
+    const int r = ::poll(&p, 1, 100);
+    if (r <= 0) continue;
+    const ssize_t n = ::read(STDIN_FILENO, buf, sizeof buf);
+    if (n <= 0) return;  // EOF or closed: no more commands
+    pending.append(buf, static_cast<std::size_t>(n));
+    for (auto pos = pending.find('\n'); pos != std::string::npos; pos = pending.find('\n')) {
+      std::string line = pending.substr(0, pos);
+      pending.erase(0, pos + 1);
+      if (line.empty()) continue;
+      const auto err = station.submit(line, [](const std::string& result) { say("command " + result); });
+      if (!err.empty()) say("command refused: " + err);
+    }
+  }
+}
+
+void print_stats(const tv::VeStation& station) {
+  const auto lat = station.view().latency_report();
+  const auto rates = station.view().mean_rates_hz();
+  std::printf("DDS pose latency (source publish -> this station's take), per remote station:\n");
+  for (const auto& [id, entry] : lat) {
+    const auto& [role, s] = entry;
+    const auto r = rates.count(id) ? rates.at(id) : 0.0;
+    std::printf("  %-8s %016llx  n=%zu  rate=%.1f Hz  p50=%.3f ms  p99=%.3f ms  max=%.3f ms\n",
+                std::string(tv::to_string(tv::from_proto(role))).c_str(), static_cast<unsigned long long>(id), s.count, r,
+                s.p50_ms, s.p99_ms, s.max_ms);
+  }
+  const auto b = station.bus_stats();
+  std::printf("  poses received %llu, published %llu, bad samples %llu\n",
+              static_cast<unsigned long long>(b.poses_received), static_cast<unsigned long long>(b.poses_published),
+              static_cast<unsigned long long>(b.bad_samples));
+  std::fflush(stdout);
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"telementor VE station: talks TCP to its HRTC, shares the scene over Fast DDS"};
+  std::string hrtc;
+  std::string role = "mentor";
+  std::string view_mode = "auto";
+  double refresh_hz = 4.0;
+  double duration_s = 0.0;
+  bool stats = false;
+  tv::VeStationConfig cfg;
+  app.add_option("--hrtc", hrtc, "HRTC address HOST:PORT (IPv4 literal or name)");
+  app.add_option("--domain", cfg.bus.domain_id, "DDS domain id, one per session (0..232)")->required();
+  app.add_option("--role", role, "mentor | trainee")->check(CLI::IsMember({"mentor", "trainee"}));
+  app.add_flag("--observe", cfg.observe, "observer: no HRTC, watch the session");
+  app.add_option("--record", cfg.record_path, "write every received pose to this CSV");
+  app.add_option("--name", cfg.name, "station name shown to the others");
+  app.add_option("--dds-profile", cfg.bus.profile_file, "Fast DDS XML profile (default configs/dds_profile.xml)");
+  app.add_option("--dds-profile-name", cfg.bus.profile_name, "participant profile in that file");
+  app.add_option("--view", view_mode, "auto (ANSI on a TTY, lines otherwise) | ansi | plain | none")
+      ->check(CLI::IsMember({"auto", "ansi", "plain", "none"}));
+  app.add_option("--refresh-hz", refresh_hz, "view refresh rate")->check(CLI::Range(0.1, 30.0));
+  app.add_option("--duration", duration_s, "exit after this many seconds (0 = until SIGINT/SIGTERM)")
+      ->check(CLI::NonNegativeNumber);
+  app.add_flag("--stats", stats, "print DDS latency (p50/p99) and receive rates per station at exit");
+  CLI11_PARSE(app, argc, argv);
+
+  if (cfg.observe && !hrtc.empty()) {
+    std::fprintf(stderr, "ve_station: --observe takes no --hrtc\n");
+    return 2;
+  }
+  if (!cfg.observe) {
+    const auto colon = hrtc.rfind(':');
+    if (hrtc.empty() || colon == std::string::npos || colon == 0 || colon + 1 == hrtc.size()) {
+      std::fprintf(stderr, "ve_station: --hrtc HOST:PORT is required (got '%s')\n", hrtc.c_str());
+      return 2;
+    }
+    cfg.hrtc_host = hrtc.substr(0, colon);
+    try {
+      const long port = std::stol(hrtc.substr(colon + 1));
+      if (port < 1 || port > 65535) throw std::out_of_range("port");
+      cfg.hrtc_port = static_cast<std::uint16_t>(port);
+    } catch (const std::exception&) {
+      std::fprintf(stderr, "ve_station: --hrtc '%s': port must be 1..65535\n", hrtc.c_str());
+      return 2;
+    }
+    cfg.role = *tv::parse_role(role);
+  }
+
+  install_signal_handlers();
+  std::unique_ptr<tv::VeStation> station;
+  try {
+    station = std::make_unique<tv::VeStation>(cfg);
+  } catch (const std::invalid_argument& e) {
+    std::fprintf(stderr, "%s\n", e.what());
+    return 2;
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "ve_station: %s\n", e.what());
+    return 1;
+  }
+  station->start();
+  std::thread commands;
+  if (!cfg.observe) commands = std::thread([&] { stdin_commands(*station); });
+
+  const bool tty = ::isatty(STDOUT_FILENO) == 1;
+  const bool ansi = view_mode == "ansi" || (view_mode == "auto" && tty);
+  const bool show = view_mode != "none";
+  // Plain lines are for logs: one a second is plenty.
+  const auto view_period =
+      std::chrono::duration<double>(ansi ? 1.0 / refresh_hz : std::max(1.0, 1.0 / refresh_hz));
+  const auto start = std::chrono::steady_clock::now();
+  auto next_view = start;
+  auto next_beat = start + std::chrono::seconds(1);
+  while (!g_stop) {
+    const auto now = std::chrono::steady_clock::now();
+    if (duration_s > 0 && now - start >= std::chrono::duration<double>(duration_s)) break;
+    if (show && now >= next_view) {
+      const auto text = tv::render(station->snapshot(), station->title(), ansi);
+      std::lock_guard lock(g_out_mutex);
+      std::fputs(text.c_str(), stdout);
+      std::fflush(stdout);
+      next_view = now + std::chrono::duration_cast<std::chrono::steady_clock::duration>(view_period);
+    }
+    if (now >= next_beat) {
+      station->heartbeat();
+      next_beat = now + std::chrono::seconds(1);
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  g_stop = true;
+  if (commands.joinable()) commands.join();
+  station->stop();
+  if (stats) print_stats(*station);
+  station.reset();
+  return 0;
+}
