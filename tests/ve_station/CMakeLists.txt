@@ -9,3 +9,10 @@ endif()
 add_executable(ve_feed ve_feed.cpp)
 target_link_libraries(ve_feed PRIVATE telementor::ve_link)
 telementor_add_warnings(ve_feed)
+
+# Real processes on 127.0.0.1: 2 stations + 1 late observer, kill/restart, ~10 s.
+if(TARGET ve_station)
+  add_test(NAME ve_station_session_demo
+    COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/ve_session_demo.sh ${PROJECT_BINARY_DIR} ${CMAKE_CURRENT_BINARY_DIR}/session_demo)
+  set_tests_properties(ve_station_session_demo PROPERTIES LABELS "ve_station;integration" TIMEOUT 60)
+endif()

@@ -70,7 +70,7 @@ void print_stats(const tv::VeStation& station) {
   for (const auto& [id, entry] : lat) {
     const auto& [role, s] = entry;
     const auto r = rates.count(id) ? rates.at(id) : 0.0;
-    std::printf("  %-8s %016llx  n=%zu  rate=%.1f Hz  p50=%.3f ms  p99=%.3f ms  max=%.3f ms\n",
+    std::printf("  %-8s %llu  n=%zu  rate=%.1f Hz  p50=%.3f ms  p99=%.3f ms  max=%.3f ms\n",
                 std::string(tv::to_string(tv::from_proto(role))).c_str(), static_cast<unsigned long long>(id), s.count, r,
                 s.p50_ms, s.p99_ms, s.max_ms);
   }
