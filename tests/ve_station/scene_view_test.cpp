@@ -1,0 +1,125 @@
+#include <telementor/ve/pose_recorder.hpp>
+#include <telementor/ve/scene_view.hpp>
+
+#include <gtest/gtest.h>
+
+#include <cstdio>
+#include <fstream>
+#include <sstream>
+#include <unistd.h>
+
+namespace tv = telementor::ve;
+namespace tp = telementor::proto;
+
+namespace {
+tp::VePose pose(std::uint64_t id, tp::VeRole role, std::uint64_t seq, double x, std::int64_t t_ns) {
+  tp::VePose p;
+  p.set_station_id(id);
+  p.set_role(role);
+  p.set_station_name(role == tp::VE_ROLE_MENTOR ? "m" : "t");
+  p.set_seq(seq);
+  p.set_source_time_ns(t_ns);
+  p.mutable_tool()->mutable_position_mm()->set_x(x);
+  return p;
+}
+}  // namespace
+
+TEST(Summarize, NearestRankPercentiles) {
+  std::vector<double> v;
+  for (int i = 1; i <= 100; ++i) v.push_back(i);
+  const auto s = tv::summarize(v);
+  EXPECT_EQ(s.count, 100u);
+  EXPECT_DOUBLE_EQ(s.p50_ms, 50.0);
+  EXPECT_DOUBLE_EQ(s.p99_ms, 99.0);
+  EXPECT_DOUBLE_EQ(s.max_ms, 100.0);
+  EXPECT_EQ(tv::summarize({}).count, 0u);
+  EXPECT_DOUBLE_EQ(tv::summarize({7.0}).p99_ms, 7.0);
+}
+
+TEST(SceneView, TracksRatesGapsLatencyAndTrackingError) {
+  tv::SceneView view;
+  const std::int64_t ms = 1'000'000;
+  // 1 s of mentor poses at 100 Hz with seq 50 missing, 1 ms DDS latency; trainee 3 mm off in x.
+  for (std::uint64_t k = 1; k <= 100; ++k) {
+    const std::int64_t t = static_cast<std::int64_t>(k) * 10 * ms;
+    if (k != 50) view.on_pose(pose(1, tp::VE_ROLE_MENTOR, k, 10.0, t), t + ms);
+    view.on_pose(pose(2, tp::VE_ROLE_TRAINEE, k, 13.0, t), t + 2 * ms);
+  }
+  const auto s = view.snapshot(1000 * ms + 5 * ms);
+  ASSERT_EQ(s.participants.size(), 2u);
+  EXPECT_EQ(s.participants[0].pose.role(), tp::VE_ROLE_MENTOR);  // mentor listed first
+  EXPECT_EQ(s.participants[0].seq_gaps, 1u);
+  EXPECT_EQ(s.participants[0].received, 99u);
+  EXPECT_NEAR(s.participants[0].rate_hz, 99.0, 1.0);
+  EXPECT_NEAR(s.participants[0].latency_recent.p99_ms, 1.0, 1e-9);
+  EXPECT_NEAR(s.participants[1].latency_recent.p50_ms, 2.0, 1e-9);
+  ASSERT_TRUE(s.tracking_error_mm);
+  EXPECT_NEAR(*s.tracking_error_mm, 3.0, 1e-9);
+  const auto rates = view.mean_rates_hz();
+  EXPECT_NEAR(rates.at(2), 100.0, 0.5);
+  // Silent for 3 s: gone from the view.
+  EXPECT_TRUE(view.snapshot(5000 * ms).participants.empty());
+}
+
+TEST(SceneView, LocalPoseIsNotALatencySample) {
+  tv::SceneView view;
+  view.on_pose(pose(1, tp::VE_ROLE_MENTOR, 1, 0.0, 100), 100, /*local=*/true);
+  EXPECT_TRUE(view.latency_report().empty());
+}
+
+TEST(SceneView, SessionPicksNewestEntryPerRoleAndSkipsLeavers) {
+  tv::SceneView view;
+  tp::VeSessionState a;
+  a.set_station_id(1);
+  a.set_role(tp::VE_ROLE_TRAINEE);
+  a.set_station_name("old");
+  a.set_revision(5);
+  a.set_source_time_ns(100);
+  view.on_session(a);
+  a.set_leaving(true);
+  a.set_revision(6);
+  a.set_source_time_ns(200);
+  view.on_session(a);
+  tp::VeSessionState b;  // the restarted trainee, revision counting from 1 again
+  b.set_station_id(2);
+  b.set_role(tp::VE_ROLE_TRAINEE);
+  b.set_station_name("new");
+  b.set_revision(1);
+  b.set_source_time_ns(300);
+  view.on_session(b);
+  const auto s = view.snapshot(400);
+  ASSERT_TRUE(s.session.trainee);
+  EXPECT_EQ(s.session.trainee->station_name(), "new");
+  EXPECT_FALSE(s.session.mentor);
+}
+
+TEST(SceneView, RenderPlainAndAnsi) {
+  tv::SceneView view;
+  view.on_pose(pose(1, tp::VE_ROLE_MENTOR, 1, 12.5, 0), 1'000'000);
+  const auto snap = view.snapshot(2'000'000);
+  const auto plain = tv::render(snap, "title", false);
+  EXPECT_NE(plain.find("mentor m pos=(12.50"), std::string::npos) << plain;
+  EXPECT_EQ(plain.find('\x1b'), std::string::npos);
+  const auto ansi = tv::render(snap, "title", true);
+  EXPECT_EQ(ansi.rfind("\x1b[H\x1b[2J", 0), 0u);
+}
+
+TEST(PoseRecorder, WritesHeaderAndOneRowPerPoseWithUnits) {
+  const std::string path = std::string(TELEMENTOR_BINARY_DIR) + "/pose_recorder_test_" + std::to_string(::getpid()) + ".csv";
+  {
+    tv::PoseRecorder rec(path);
+    auto p = pose(7, tp::VE_ROLE_TRAINEE, 3, 1.25, 2'000'000'000);
+    p.set_station_name("evil,name\n");
+    rec.record(p, 2'001'500'000);
+    EXPECT_EQ(rec.rows(), 1u);
+  }
+  std::ifstream in(path);
+  std::string header, row, extra;
+  ASSERT_TRUE(std::getline(in, header));
+  ASSERT_TRUE(std::getline(in, row));
+  EXPECT_FALSE(std::getline(in, extra));
+  EXPECT_EQ(header.rfind("receive_time_s,station_id,role,station_name,seq,x_mm,y_mm,z_mm", 0), 0u);
+  EXPECT_EQ(row, "2.001500,7,trainee,evil_name_,3,1.2500,0.0000,0.0000,0.000,0.000,0.000,2.000000,1.5000");
+  std::remove(path.c_str());
+  EXPECT_THROW(tv::PoseRecorder("/nonexistent/dir/x.csv"), std::runtime_error);
+}
