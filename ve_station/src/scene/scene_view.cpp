@@ -150,8 +150,8 @@ std::string render(const SceneSnapshot& s, const std::string& title, bool ansi) 
   if (ansi) {
     out += "\x1b[H\x1b[2J";  // home + clear
     out += "\x1b[1m" + title + "\x1b[0m\n" + session_line() + "\n\n";
-    std::snprintf(line, sizeof line, "%-8s %-14s %9s %9s %9s %7s %8s %8s %-11s %8s %8s %7s %14s %9s\n", "role", "name",
-                  "x_mm", "y_mm", "z_mm", "Hz", "dds_p50", "dds_p99", "link", "delay_ms", "jitter", "lost",
+    std::snprintf(line, sizeof line, "%-8s %-14s %9s %9s %9s %7s %8s %8s %-11s %8s %8s %7s %-11s %14s %9s\n", "role", "name",
+                  "x_mm", "y_mm", "z_mm", "Hz", "dds_p50", "dds_p99", "link", "delay_ms", "jitter", "lost", "predictor",
                   "servo_us m/max", "overruns");
     out += line;
     for (const auto& p : s.participants) {
@@ -159,12 +159,12 @@ std::string render(const SceneSnapshot& s, const std::string& title, bool ansi) 
       const auto& pos = q.tool().position_mm();
       const char* colour = q.link_status() == proto::VE_LINK_UP ? "\x1b[32m" : "\x1b[33m";
       std::snprintf(line, sizeof line,
-                    "%-8s %-14.14s %9.2f %9.2f %9.2f %7.1f %8.3f %8.3f %s%-11s\x1b[0m %8.2f %8.2f %7llu %6.1f/%-7.1f %9llu\n",
+                    "%-8s %-14.14s %9.2f %9.2f %9.2f %7.1f %8.3f %8.3f %s%-11s\x1b[0m %8.2f %8.2f %7llu %-11s %6.1f/%-7.1f %9llu\n",
                     role_name(q.role()).c_str(), (q.station_name() + (p.local ? "*" : "")).c_str(), pos.x(), pos.y(),
                     pos.z(), p.rate_hz, p.latency_recent.p50_ms, p.latency_recent.p99_ms, colour,
                     link_name(q.link_status()).c_str(), q.link().delay_ms(), q.link().jitter_ms(),
-                    static_cast<unsigned long long>(q.link().packets_lost()), q.servo().tick_mean_us(),
-                    q.servo().tick_max_us(), static_cast<unsigned long long>(q.servo().overruns()));
+                    static_cast<unsigned long long>(q.link().packets_lost()), predictor_name(q.predictor()).c_str(),
+                    q.servo().tick_mean_us(), q.servo().tick_max_us(), static_cast<unsigned long long>(q.servo().overruns()));
       out += line;
     }
     if (s.participants.empty()) out += "(no participant seen yet)\n";
@@ -187,11 +187,11 @@ std::string render(const SceneSnapshot& s, const std::string& title, bool ansi) 
     const auto& pos = q.tool().position_mm();
     std::snprintf(line, sizeof line,
                   "  %s %s%s pos=(%.2f, %.2f, %.2f) mm rate=%.0f Hz dds_p99=%.3f ms link=%s delay=%.2f ms "
-                  "jitter=%.2f ms lost=%llu servo=%.1f/%.1f us overruns=%llu\n",
+                  "jitter=%.2f ms lost=%llu predictor=%s servo=%.1f/%.1f us overruns=%llu\n",
                   role_name(q.role()).c_str(), q.station_name().c_str(), p.local ? "*" : "", pos.x(), pos.y(), pos.z(),
                   p.rate_hz, p.latency_recent.p99_ms, link_name(q.link_status()).c_str(), q.link().delay_ms(),
                   q.link().jitter_ms(), static_cast<unsigned long long>(q.link().packets_lost()),
-                  q.servo().tick_mean_us(), q.servo().tick_max_us(), static_cast<unsigned long long>(q.servo().overruns()));
+                  predictor_name(q.predictor()).c_str(), q.servo().tick_mean_us(), q.servo().tick_max_us(), static_cast<unsigned long long>(q.servo().overruns()));
     out += line;
   }
   return out;
