@@ -11,6 +11,7 @@ BUILD=${1:?usage: ve_session_demo.sh BUILD_DIR [WORK_DIR]}
 WORK=${2:-$(mktemp -d /tmp/ve_demo.XXXXXX)}
 mkdir -p "$WORK"
 cd "$WORK"
+rm -f m.port t.port mentor.cmd obs.csv ./*.log ./*.err  # a previous run's leftovers
 FEED=$BUILD/tests/ve_station/ve_feed
 STATION=$BUILD/ve_station/ve_station
 DOMAIN=$(( 10 + $$ % 90 ))  # one domain per run, so parallel runs do not mix
