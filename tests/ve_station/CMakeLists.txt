@@ -17,3 +17,10 @@ if(TARGET ve_station)
     COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/ve_session_demo.sh ${PROJECT_BINARY_DIR} ${CMAKE_CURRENT_BINARY_DIR}/session_demo)
   set_tests_properties(ve_station_session_demo PROPERTIES LABELS "ve_station;integration" TIMEOUT 60)
 endif()
+
+# The DDS type's byte layout against eProsima's CDR encoder (fastcdr only, no Fast DDS headers).
+if(TARGET telementor_ve)
+  telementor_add_test(ve_station_opaque_cdr_test
+    SOURCES opaque_cdr_test.cpp ${PROJECT_SOURCE_DIR}/ve_station/src/dds/opaque_cdr.cpp LIBS fastcdr LABELS ve_station)
+  target_include_directories(ve_station_opaque_cdr_test PRIVATE ${PROJECT_SOURCE_DIR}/ve_station/src/dds)
+endif()
