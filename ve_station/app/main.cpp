@@ -74,6 +74,11 @@ void print_stats(const tv::VeStation& station) {
                 std::string(tv::to_string(tv::from_proto(role))).c_str(), static_cast<unsigned long long>(id), s.count, r,
                 s.p50_ms, s.p99_ms, s.max_ms);
   }
+  const auto first = station.first_session_after_ns();
+  if (first >= 0)
+    std::printf("  first session entry from another station %.1f ms after start\n", static_cast<double>(first) * 1e-6);
+  else
+    std::printf("  no session entry from another station received\n");
   const auto b = station.bus_stats();
   std::printf("  poses received %llu, published %llu, bad samples %llu\n",
               static_cast<unsigned long long>(b.poses_received), static_cast<unsigned long long>(b.poses_published),

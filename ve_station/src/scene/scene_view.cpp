@@ -57,9 +57,16 @@ void SceneView::on_session(const proto::VeSessionState& state) {
     sessions_[state.station_id()] = state;
 }
 
+void SceneView::on_hrtc_status(const proto::VeStatus& status, std::int64_t receive_ns) {
+  std::lock_guard lock(mutex_);
+  hrtc_ = status;
+  hrtc_receive_ns_ = receive_ns;
+}
+
 SceneSnapshot SceneView::snapshot(std::int64_t now_ns) const {
   std::lock_guard lock(mutex_);
   SceneSnapshot s;
+  if (hrtc_ && now_ns - hrtc_receive_ns_ <= stale_after_ns_) s.hrtc = hrtc_;
   for (const auto& [id, e] : entries_) {
     if (now_ns - e.view.last_receive_ns > stale_after_ns_) continue;
     ParticipantView v = e.view;
@@ -132,6 +139,23 @@ std::string predictor_name(proto::VePredictor p) {
   return v ? std::string(to_string(*v)) : "?";
 }
 std::string link_name(proto::VeLinkStatus s) { return std::string(to_string(from_proto(s))); }
+std::string ms3(double v) {
+  char b[32];
+  std::snprintf(b, sizeof b, "%.3f", v);
+  return b;
+}
+std::string hrtc_line(const proto::VeStatus& h) {
+  char b[400];
+  const auto& r = h.predicted_remote().position_mm();
+  const auto& f = h.guiding_force_n();
+  std::snprintf(b, sizeof b,
+                "HRTC: predicted remote (%.2f, %.2f, %.2f) mm | guiding force (%.2f, %.2f, %.2f) N | mentoring %s | "
+                "kp %.3g N/mm kd %.3g N*s/mm | T_d^max %.1f ms | late %llu | status drops %llu",
+                r.x(), r.y(), r.z(), f.x(), f.y(), f.z(), h.mentoring() ? "on" : "off", h.kp_n_mm(), h.kd_n_s_mm(),
+                h.link().td_max_ms(), static_cast<unsigned long long>(h.link().packets_late()),
+                static_cast<unsigned long long>(h.status_dropped()));
+  return b;
+}
 
 }  // namespace
 
@@ -159,9 +183,10 @@ std::string render(const SceneSnapshot& s, const std::string& title, bool ansi) 
       const auto& pos = q.tool().position_mm();
       const char* colour = q.link_status() == proto::VE_LINK_UP ? "\x1b[32m" : "\x1b[33m";
       std::snprintf(line, sizeof line,
-                    "%-8s %-14.14s %9.2f %9.2f %9.2f %7.1f %8.3f %8.3f %s%-11s\x1b[0m %8.2f %8.2f %7llu %-11s %6.1f/%-7.1f %9llu\n",
+                    "%-8s %-14.14s %9.2f %9.2f %9.2f %7.1f %8s %8s %s%-11s\x1b[0m %8.2f %8.2f %7llu %-11s %6.1f/%-7.1f %9llu\n",
                     role_name(q.role()).c_str(), (q.station_name() + (p.local ? "*" : "")).c_str(), pos.x(), pos.y(),
-                    pos.z(), p.rate_hz, p.latency_recent.p50_ms, p.latency_recent.p99_ms, colour,
+                    pos.z(), p.rate_hz, p.local ? "-" : ms3(p.latency_recent.p50_ms).c_str(),
+                    p.local ? "-" : ms3(p.latency_recent.p99_ms).c_str(), colour,
                     link_name(q.link_status()).c_str(), q.link().delay_ms(), q.link().jitter_ms(),
                     static_cast<unsigned long long>(q.link().packets_lost()), predictor_name(q.predictor()).c_str(),
                     q.servo().tick_mean_us(), q.servo().tick_max_us(), static_cast<unsigned long long>(q.servo().overruns()));
@@ -173,6 +198,7 @@ std::string render(const SceneSnapshot& s, const std::string& title, bool ansi) 
       std::snprintf(line, sizeof line, "tracking error |mentor - trainee|: %.2f mm\n", *s.tracking_error_mm);
       out += line;
     }
+    if (s.hrtc) out += hrtc_line(*s.hrtc) + "\n";
     out += "(* = this station's tool, from its HRTC)\n";
     return out;
   }
@@ -182,6 +208,7 @@ std::string render(const SceneSnapshot& s, const std::string& title, bool ansi) 
     out += line;
   }
   out += "\n";
+  if (s.hrtc) out += "  " + hrtc_line(*s.hrtc) + "\n";
   for (const auto& p : s.participants) {
     const auto& q = p.pose;
     const auto& pos = q.tool().position_mm();

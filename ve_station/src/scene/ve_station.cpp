@@ -27,7 +27,8 @@ std::uint64_t random_station_id() {
 }
 }  // namespace
 
-VeStation::VeStation(VeStationConfig config) : config_(std::move(config)), station_id_(random_station_id()) {
+VeStation::VeStation(VeStationConfig config)
+    : config_(std::move(config)), station_id_(random_station_id()), started_ns_(monotonic_now_ns()) {
   config_.validate();
   if (config_.observe) config_.role = Role::observer;
   if (config_.name.empty()) config_.name = std::string(to_string(config_.role)) + "-" + std::to_string(::getpid());
@@ -46,7 +47,12 @@ VeStation::VeStation(VeStationConfig config) : config_(std::move(config)), stati
         view_.on_pose(pose, receive_ns);
         if (recorder_) recorder_->record(pose, receive_ns);
       },
-      [this](const proto::VeSessionState& s, std::int64_t) { view_.on_session(s); });
+      [this](const proto::VeSessionState& s, std::int64_t receive_ns) {
+        if (s.station_id() == station_id_) return;
+        std::int64_t none = -1;
+        first_session_after_ns_.compare_exchange_strong(none, receive_ns - started_ns_);
+        view_.on_session(s);
+      });
 
   if (!config_.observe) {
     VeLinkClientConfig c;
@@ -80,6 +86,14 @@ void VeStation::stop() {
 
 bool VeStation::hrtc_connected() const noexcept { return client_ && client_->connected(); }
 
+std::string VeStation::last_link_error() const {
+  if (!client_) return "";
+  const auto e = client_->last_error();
+  return e.empty() ? "" : ": " + e;
+}
+
+std::int64_t VeStation::first_session_after_ns() const noexcept { return first_session_after_ns_.load(); }
+
 SceneBusStats VeStation::bus_stats() const { return bus_->stats(); }
 
 void VeStation::on_status(const proto::VeStatus& s) {
@@ -98,6 +112,7 @@ void VeStation::on_status(const proto::VeStatus& s) {
   pose.set_source_time_ns(monotonic_now_ns());
   bus_->publish_pose(pose);
   view_.on_pose(pose, pose.source_time_ns(), /*local=*/true);
+  view_.on_hrtc_status(s, pose.source_time_ns());
 
   bool changed = false;
   {
@@ -185,7 +200,7 @@ std::string VeStation::title() const {
                   "' domain " + std::to_string(config_.bus.domain_id);
   if (!config_.observe)
     t += " | HRTC " + config_.hrtc_host + ":" + std::to_string(config_.hrtc_port) +
-         (hrtc_connected() ? " connected" : " NOT connected (retrying)");
+         (hrtc_connected() ? " connected" : " NOT connected (retrying" + last_link_error() + ")");
   return t;
 }
 

@@ -47,6 +47,7 @@ struct SceneSnapshot {
   std::vector<ParticipantView> participants;  ///< mentor first, then trainee, then others
   SessionView session;
   std::optional<double> tracking_error_mm;    ///< |mentor − trainee| from the newest poses
+  std::optional<proto::VeStatus> hrtc;        ///< a station's newest report from its own HRTC
 };
 
 class SceneView {
@@ -57,6 +58,8 @@ class SceneView {
   /// A pose received over DDS (or the station's own, with local = true).
   void on_pose(const proto::VePose& pose, std::int64_t receive_ns, bool local = false);
   void on_session(const proto::VeSessionState& state);
+  /// The station's own HRTC report (predicted remote, guiding force, gains...).
+  void on_hrtc_status(const proto::VeStatus& status, std::int64_t receive_ns);
   [[nodiscard]] SceneSnapshot snapshot(std::int64_t now_ns) const;
 
   /// All latency samples of remote poses since start, per station (for the exit report).
@@ -76,6 +79,8 @@ class SceneView {
   mutable std::mutex mutex_;
   std::map<std::uint64_t, Entry> entries_;
   std::map<std::uint64_t, proto::VeSessionState> sessions_;
+  std::optional<proto::VeStatus> hrtc_;
+  std::int64_t hrtc_receive_ns_ = 0;
 };
 
 /// Renders a snapshot for the terminal. ansi = clear screen and colours (a TTY);

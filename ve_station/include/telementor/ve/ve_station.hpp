@@ -58,15 +58,21 @@ class VeStation {
   [[nodiscard]] const VeStationConfig& config() const noexcept { return config_; }
   [[nodiscard]] bool hrtc_connected() const noexcept;
   [[nodiscard]] SceneBusStats bus_stats() const;
+  /// Time from construction to the first session entry from another station, ns; -1 = none yet.
+  /// For a late joiner this shows the transient-local replay (no waiting for a heartbeat).
+  [[nodiscard]] std::int64_t first_session_after_ns() const noexcept;
   /// Title line for the view: who and where.
   [[nodiscard]] std::string title() const;
 
  private:
   void on_status(const proto::VeStatus& status);
   void publish_session_entry(bool leaving);
+  [[nodiscard]] std::string last_link_error() const;
 
   VeStationConfig config_;
   std::uint64_t station_id_;
+  std::int64_t started_ns_;
+  std::atomic<std::int64_t> first_session_after_ns_{-1};
   SceneView view_;
   std::unique_ptr<PoseRecorder> recorder_;
   std::unique_ptr<SceneBus> bus_;
