@@ -79,6 +79,8 @@ void print_stats(const tv::VeStation& station) {
     std::printf("  first session entry from another station %.1f ms after start\n", static_cast<double>(first) * 1e-6);
   else
     std::printf("  no session entry from another station received\n");
+  if (const auto fp = station.first_pose_after_ns(); fp >= 0)
+    std::printf("  first pose from another station %.1f ms after start\n", static_cast<double>(fp) * 1e-6);
   const auto b = station.bus_stats();
   std::printf("  poses received %llu, published %llu, bad samples %llu\n",
               static_cast<unsigned long long>(b.poses_received), static_cast<unsigned long long>(b.poses_published),

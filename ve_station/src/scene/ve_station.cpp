@@ -44,6 +44,8 @@ VeStation::VeStation(VeStationConfig config)
       config_.bus,
       [this](const proto::VePose& pose, std::int64_t receive_ns) {
         if (pose.station_id() == station_id_) return;  // our own sample, looped back
+        std::int64_t none = -1;
+        first_pose_after_ns_.compare_exchange_strong(none, receive_ns - started_ns_);
         view_.on_pose(pose, receive_ns);
         if (recorder_) recorder_->record(pose, receive_ns);
       },
@@ -93,6 +95,7 @@ std::string VeStation::last_link_error() const {
 }
 
 std::int64_t VeStation::first_session_after_ns() const noexcept { return first_session_after_ns_.load(); }
+std::int64_t VeStation::first_pose_after_ns() const noexcept { return first_pose_after_ns_.load(); }
 
 SceneBusStats VeStation::bus_stats() const { return bus_->stats(); }
 

@@ -61,6 +61,8 @@ class VeStation {
   /// Time from construction to the first session entry from another station, ns; -1 = none yet.
   /// For a late joiner this shows the transient-local replay (no waiting for a heartbeat).
   [[nodiscard]] std::int64_t first_session_after_ns() const noexcept;
+  /// Same for the first pose from another station (discovery time, for comparison).
+  [[nodiscard]] std::int64_t first_pose_after_ns() const noexcept;
   /// Title line for the view: who and where.
   [[nodiscard]] std::string title() const;
 
@@ -73,6 +75,7 @@ class VeStation {
   std::uint64_t station_id_;
   std::int64_t started_ns_;
   std::atomic<std::int64_t> first_session_after_ns_{-1};
+  std::atomic<std::int64_t> first_pose_after_ns_{-1};
   SceneView view_;
   std::unique_ptr<PoseRecorder> recorder_;
   std::unique_ptr<SceneBus> bus_;
