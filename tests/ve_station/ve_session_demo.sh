@@ -4,6 +4,7 @@
 #   - the mentor's station commands its HRTC (start, predictor kf4, an out-of-limits gain);
 #   - the observer joins late, receives the session state and records both poses;
 #   - the trainee's station is SIGKILLed and restarted, and reconnects to its HRTC;
+#   - the mentor's HRTC is stopped and restarted on its port; the station reconnects;
 #   - everything exits cleanly on SIGTERM.
 # Usage: ve_session_demo.sh BUILD_DIR [WORK_DIR]   (exit 0 = all checks passed)
 set -euo pipefail
@@ -51,10 +52,16 @@ sleep 0.5
 "$STATION" --hrtc 127.0.0.1:$TP --domain $DOMAIN --role trainee --name trainee-ve2 --view plain \
   < /dev/null > st_t2.log 2> st_t2.err & ST_T2=$!; PIDS+=($ST_T2)
 
+# The mentor's HRTC goes away and comes back on the same port: its station reconnects.
+kill -TERM $FEED_M; wait $FEED_M || fail "ve_feed (mentor) did not exit cleanly"
+sleep 0.3
+"$FEED" --role mentor --port $MP > feed_m2.log 2>&1 & FEED_M2=$!; PIDS+=($FEED_M2)
+
 wait $OBS || fail "observer exited with $?"
-for p in $ST_M $ST_T2 $FEED_M $FEED_T; do kill -TERM $p; done
+sleep 0.5
+for p in $ST_M $ST_T2 $FEED_M2 $FEED_T; do kill -TERM $p; done
 exec 3>&-
-for p in $ST_M $ST_T2 $FEED_M $FEED_T; do wait $p || fail "process $p did not exit cleanly (status $?)"; done
+for p in $ST_M $ST_T2 $FEED_M2 $FEED_T; do wait $p || fail "process $p did not exit cleanly (status $?)"; done
 PIDS=()
 
 echo "--- observer report"; cat obs.log | tail -5
@@ -64,6 +71,8 @@ grep -q "'predictor kf4': ok" st_m.err || fail "predictor switch not acknowledge
 grep -q "'gains 5 0': VE_RESULT_OUT_OF_LIMITS" st_m.err || fail "out-of-limits gain was not refused"
 grep -q "connections_accepted=2" feed_t.log || fail "restarted trainee station did not reconnect: $(cat feed_t.log)"
 grep -q "HRTC 127.0.0.1:$TP connected" st_t2.log || fail "restarted station never showed its HRTC connected"
+grep -q "connections_accepted=1 " feed_m2.log || fail "mentor station did not reconnect to its restarted HRTC: $(cat feed_m2.log)"
+grep -q "status_sent=[1-9]" feed_m2.log || fail "restarted mentor HRTC sent no status"
 
 # Rates from the record: per station_id, (rows-1)/(last-first receive time).
 awk -F, 'NR > 1 {
