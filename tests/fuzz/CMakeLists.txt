@@ -64,6 +64,17 @@ telementor_add_fuzzer(replay_window LIBS telementor::security)
 telementor_add_fuzzer(key_text LIBS telementor::security)
 telementor_add_fuzzer(ipv4_network LIBS telementor::security)
 
+# Decoders of the other components (each added once its library exists).
+if(TARGET telementor_link)
+  telementor_add_fuzzer(link_decoder LIBS telementor::link)
+endif()
+if(TARGET telementor_ve_link)
+  telementor_add_fuzzer(ve_frame_decoder LIBS telementor::ve_link)
+endif()
+if(TARGET telementor_netem)
+  telementor_add_fuzzer(netem_config LIBS telementor::netem)
+endif()
+
 # tools/fuzz.sh reads the list of fuzzers from here.
 list(JOIN TELEMENTOR_FUZZERS "\n" fuzzer_lines)
 file(WRITE ${CMAKE_CURRENT_BINARY_DIR}/fuzzers.txt "${fuzzer_lines}\n")
