@@ -1,11 +1,14 @@
 # tools/: the telementor CLI (cli/*.cpp, one file per subcommand) and benchmarks (bench/).
 find_package(CLI11 2 REQUIRED)
+if(TARGET telementor_hrtc AND TARGET telementor_link)
+  add_subdirectory(sweep)
+endif()
 
 file(GLOB TELEMENTOR_CLI_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cli/*.cpp)
 add_executable(telementor ${TELEMENTOR_CLI_SOURCES})
 target_link_libraries(telementor PRIVATE CLI11::CLI11 Threads::Threads)
 # The CLI drives every component that exists.
-foreach(lib predictor netem proto security link hrtc ve)
+foreach(lib predictor netem proto security link hrtc ve sweep)
   if(TARGET telementor_${lib})
     target_link_libraries(telementor PRIVATE telementor::${lib})
   endif()

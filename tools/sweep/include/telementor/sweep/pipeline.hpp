@@ -1,0 +1,48 @@
+#pragma once
+// The experiment's haptic path, one sender fanned out to one receiver per method (each its
+// own jitter buffer and predictor, all fed the same decoded datagrams), so every method sees
+// exactly the same sensor noise, estimator output and emulator decisions — a paired
+// comparison, and the same numbers as running each method on its own with the same seed.
+// Used by experiment.cpp; public so tests can look at the raw series.
+
+#include <cstdint>
+#include <vector>
+
+#include "telementor/sweep/experiment.hpp"
+
+namespace telementor::sweep {
+
+struct PipelineSetup {
+  const Trajectory* trajectory = nullptr;
+  const SweepConfig* config = nullptr;
+  double delay_ms = 0.0;
+  std::vector<MethodSpec> methods;
+  std::uint64_t seed = 1;  ///< sensor noise and emulator
+};
+
+/// One receiver's playout, indexed by the trajectory sample its frame is for.
+struct ReceiverOutput {
+  std::vector<Vec3> predicted_mm;  ///< predicted remote position for instant k / rate
+  std::vector<Vec3> truth_mm;      ///< the true position at the frame's exact instant
+  std::vector<std::uint8_t> have;  ///< 1 where a frame was played for sample k
+  std::uint64_t played = 0, concealed = 0, late = 0, lost = 0;
+};
+
+struct PipelineOutput {
+  std::vector<ReceiverOutput> receivers;  ///< in setup.methods order
+  std::uint64_t sent = 0;
+  double max_delay_ms = 0.0;  ///< T_d^max
+};
+
+/// Simulated time: SimulatedClock, MemoryTransport pair, NetemTransport on the sender's egress.
+[[nodiscard]] PipelineOutput run_offline(const PipelineSetup& setup);
+/// Real time: AsioUdpTransport pair on 127.0.0.1 (netem on the sender's egress), sender on
+/// its own thread. Takes the trajectory's duration plus T_d^max of wall time.
+[[nodiscard]] PipelineOutput run_loopback(const PipelineSetup& setup);
+
+/// Per-axis metrics of one receiver (see experiment.hpp for the definitions). `turns_truth`
+/// is the sampled true trajectory (turning points); `first` the first scored sample.
+[[nodiscard]] AxisMetrics score_axis(const std::vector<Vec3>& turns_truth, const ReceiverOutput& rx, std::size_t first,
+                                     int axis, double prominence_mm, std::uint64_t* scored = nullptr);
+
+}  // namespace telementor::sweep
