@@ -4,6 +4,7 @@
 #include <utility>  // before Asio: GCC 12 + Boost 1.74 need std::exchange declared first
 #include <boost/asio.hpp>
 
+#include <algorithm>
 #include <array>
 #include <atomic>
 #include <deque>
@@ -60,6 +61,7 @@ struct VeLinkClient::Impl {
   bool open = false;        // socket connected (maybe not handshaken)
   std::uint64_t generation = 0;  // bumps on every (re)connect so stale handlers bail out
   SteadyTime::time_point last_rx{};
+  std::chrono::milliseconds effective_silence{2000};
   SteadyTime::time_point handshake_deadline{};
   std::map<std::uint32_t, Pending> pending;
   std::thread thread;
@@ -197,6 +199,11 @@ struct VeLinkClient::Impl {
         drop("the HRTC refused the handshake: " + ack.reason());
         return false;
       }
+      // A slow status rate must not look like a dead HRTC: allow three status periods.
+      effective_silence = config.silence_timeout;
+      if (ack.status_rate_hz() > 0)
+        effective_silence = std::max(effective_silence, std::chrono::milliseconds(static_cast<std::int64_t>(
+                                                            3000.0 / ack.status_rate_hz())));
       up = true;
       connections.fetch_add(1, std::memory_order_relaxed);
       set_error("");
@@ -265,8 +272,8 @@ struct VeLinkClient::Impl {
       if (ec || !running) return;
       const auto now = SteadyTime::now();
       if (open && !up && now > handshake_deadline) drop("no hello_ack within " + std::to_string(config.handshake_timeout.count()) + " ms");
-      else if (open && up && now - last_rx > config.silence_timeout)
-        drop("no frame from the HRTC for " + std::to_string(config.silence_timeout.count()) + " ms");
+      else if (open && up && now - last_rx > effective_silence)
+        drop("no frame from the HRTC for " + std::to_string(effective_silence.count()) + " ms");
       for (auto it = pending.begin(); it != pending.end();) {
         if (it->second.deadline <= now) {
           proto::VeCommandReply r;

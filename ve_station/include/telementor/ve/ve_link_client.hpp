@@ -22,7 +22,8 @@ struct VeLinkClientConfig {
   Role role = Role::unspecified;   ///< claimed in VeHello; the HRTC refuses a mismatch
   std::chrono::milliseconds retry_interval{200};
   std::chrono::milliseconds handshake_timeout{2000};
-  /// No frame from the HRTC for this long while connected = dead link, reconnect.
+  /// No frame from the HRTC for this long while connected = dead link, reconnect
+  /// (raised to three status periods when the HRTC announces a slower status rate).
   std::chrono::milliseconds silence_timeout{2000};
   std::chrono::milliseconds command_timeout{2000};  ///< no reply by then = local timeout reply
   std::size_t max_payload_bytes = kDefaultMaxPayloadBytes;
