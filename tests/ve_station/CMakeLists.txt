@@ -4,6 +4,7 @@ telementor_add_test(ve_station_ve_link_server_test SOURCES ve_link_server_test.c
 if(TARGET telementor_ve AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/scene_bus_test.cpp)
   telementor_add_test(ve_station_scene_bus_test SOURCES scene_bus_test.cpp LIBS telementor::ve LABELS ve_station)
   telementor_add_test(ve_station_scene_view_test SOURCES scene_view_test.cpp LIBS telementor::ve LABELS ve_station)
+  telementor_add_test(ve_station_ve_station_test SOURCES ve_station_test.cpp LIBS telementor::ve LABELS ve_station)
 endif()
 
 # ve_feed: a stand-in HRTC (VeLinkServer + synthetic 1 kHz loop) until the real hrtc lands.
