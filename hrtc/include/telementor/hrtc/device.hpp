@@ -23,6 +23,8 @@
 #include <vector>
 
 #include "telementor/hrtc/clock.hpp"
+#include "telementor/predictor/csv.hpp"
+#include "telementor/predictor/sensor.hpp"
 
 namespace telementor::hrtc {
 
@@ -127,6 +129,29 @@ class GridSensor final : public PositionSensor {
   Vec3 step_mm_;
 };
 
+/// The PHANToM OMNI's encoders (§3.2): the true tip position goes through the inverse
+/// kinematics to joint angles, each joint is read by an incremental encoder of Table 3.1's
+/// resolution, and the readings go back through the forward kinematics of Eq. 3.6 — so the
+/// reported position moves in the workspace-dependent steps of a real OMNI. Device frame =
+/// predictor::OmniKinematics' centre-relative frame. Points out of the arm's reach are
+/// reported unquantized (and counted).
+class OmniSensor final : public PositionSensor {
+ public:
+  explicit OmniSensor(const predictor::OmniGeometry& geometry = {},
+                      Vec3 resolution_rad = predictor::omni_joint_resolution_rad());
+  [[nodiscard]] Vec3 measure(const Vec3& true_position_mm) const noexcept override;
+  [[nodiscard]] const predictor::OmniKinematics& kinematics() const noexcept { return kinematics_; }
+  /// Uniform-error half-width Δ (mm) equivalent to the encoders at the workspace centre,
+  /// the largest axis (what a filter's resolution_mm should be set to).
+  [[nodiscard]] double resolution_mm() const noexcept;
+  [[nodiscard]] std::uint64_t unreachable() const noexcept { return unreachable_; }
+
+ private:
+  predictor::OmniKinematics kinematics_;
+  Vec3 resolution_rad_;
+  mutable std::uint64_t unreachable_ = 0;
+};
+
 /// Parameters of the simulated stylus: a mass-damper per axis (device frame).
 struct SimulatedDeviceConfig {
   /// Effective tip mass, kg. x, y from Table 4.3 (x_w 0.2575, y_w 0.1825); z has no
@@ -186,19 +211,14 @@ class SimulatedDevice final : public HapticDevice {
   bool started_ = false;
 };
 
-/// One sample of a recorded trajectory: time s, position mm.
-struct TrajectorySample {
-  double t_s = 0.0;
-  Vec3 position_mm = Vec3::Zero();
-};
-
 /// Plays a recorded trajectory: the position at servo time t is the recording linearly
 /// interpolated at (t − t_start) + first sample time; it holds the last sample after the
 /// end (or loops). Forces are accepted (clamped, counted) and have no effect.
 class ReplayDevice final : public HapticDevice {
  public:
-  /// `samples` in strictly increasing time (throws std::invalid_argument otherwise or when empty).
-  ReplayDevice(std::vector<TrajectorySample> samples, double force_limit_n = 3.3, bool loop = false,
+  /// `track` (e.g. predictor::read_position_csv of a t,x,y,z file) in strictly increasing
+  /// time; throws std::invalid_argument otherwise or when empty.
+  ReplayDevice(predictor::PositionTrack track, double force_limit_n = 3.3, bool loop = false,
                std::string name = "replay");
 
   [[nodiscard]] Vec3 position_at(double t_s) const noexcept;  ///< recording time t_s
@@ -212,7 +232,7 @@ class ReplayDevice final : public HapticDevice {
   void do_write_force(const Vec3&) noexcept override {}
 
  private:
-  std::vector<TrajectorySample> samples_;
+  predictor::PositionTrack track_;
   bool loop_;
   std::string name_;
   Workspace workspace_;
