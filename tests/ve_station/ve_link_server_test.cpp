@@ -460,3 +460,39 @@ TEST(VeLinkServer, ClientCommandRoundTrip) {
   ASSERT_TRUE(wait_until([&] { return result.load() >= 0; }));
   EXPECT_EQ(result.load(), tp::VE_RESULT_OK);
 }
+
+TEST(VeLinkServer, AllowListTakesAddressesAndNetworks) {
+  auto bytes4 = [](std::uint8_t a, std::uint8_t b, std::uint8_t c, std::uint8_t d) {
+    return std::array<std::uint8_t, 16>{a, b, c, d};
+  };
+  const auto net = tv::parse_peer_network("10.1.0.0/16");
+  ASSERT_TRUE(net);
+  EXPECT_TRUE(net->contains(bytes4(10, 1, 200, 3), true));
+  EXPECT_FALSE(net->contains(bytes4(10, 2, 0, 1), true));
+  const auto host = tv::parse_peer_network("192.168.5.7");
+  ASSERT_TRUE(host);
+  EXPECT_TRUE(host->contains(bytes4(192, 168, 5, 7), true));
+  EXPECT_FALSE(host->contains(bytes4(192, 168, 5, 8), true));
+  const auto v6 = tv::parse_peer_network("fd00::/8");
+  ASSERT_TRUE(v6);
+  EXPECT_FALSE(v6->contains(bytes4(253, 0, 0, 0), true));  // an IPv4 address is never in a v6 network
+  for (const char* bad : {"10.0.0.1/8", "10.0.0.0/33", "10.0.0.0/", "localhost", "10.0.0.0/8x", ""})
+    EXPECT_FALSE(tv::parse_peer_network(bad)) << bad;
+  auto cfg = base_config();
+  cfg.allowed_peers = {"127.0.0.0/8", "10.0.0.1/8"};
+  try {
+    cfg.validate();
+    FAIL();
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("allowed_peers[1] '10.0.0.1/8'"), std::string::npos) << e.what();
+  }
+  // A listed loopback network lets the local VE station in.
+  cfg.allowed_peers = {"127.0.0.0/8"};
+  tv::VeLinkServer server(cfg);
+  server.start();
+  FakeVe ve(server.port());
+  ve.hello();
+  auto ack = ve.read_as<tp::VeHelloAck>(tv::FrameType::hello_ack);
+  ASSERT_TRUE(ack);
+  EXPECT_TRUE(ack->accepted());
+}

@@ -33,11 +33,14 @@
 #include <telementor/ve/frame_codec.hpp>
 #include <telementor/ve/ve_link_types.hpp>
 
+#include <array>
 #include <chrono>
 #include <cstddef>
 #include <cstdint>
 #include <memory>
+#include <optional>
 #include <string>
+#include <string_view>
 #include <vector>
 
 namespace telementor::ve {
@@ -50,10 +53,22 @@ struct GainLimits {
   double kd_max_n_s_mm = 0.02; ///< damping, N·s/mm
 };
 
+/// One allowed_peers entry, parsed: an IPv4 or IPv6 network.
+struct PeerNetwork {
+  bool v4 = true;
+  std::array<std::uint8_t, 16> bytes{};  ///< network address (IPv4 in the first 4 bytes)
+  int prefix_bits = 32;
+  /// Is the address (same layout) inside this network? noexcept, no allocation.
+  [[nodiscard]] bool contains(const std::array<std::uint8_t, 16>& addr_bytes, bool addr_v4) const noexcept;
+};
+/// Parses "a.b.c.d", "a.b.c.d/n", "x::y", "x::/n"; nullopt if malformed or host bits are set.
+[[nodiscard]] std::optional<PeerNetwork> parse_peer_network(std::string_view text);
+
 struct VeLinkServerConfig {
   std::string bind_address = "127.0.0.1";     ///< IPv4/IPv6 literal
   std::uint16_t port = 0;                     ///< 0 = any free port (see VeLinkServer::port())
-  /// Peer addresses allowed to connect (IP literals). Empty = loopback only.
+  /// Peers allowed to connect: addresses or networks ("10.1.2.3", "10.1.0.0/16",
+  /// "fd00::/8"). Empty = loopback only. Set bind_address too (e.g. "0.0.0.0").
   std::vector<std::string> allowed_peers;
   Role role = Role::unspecified;              ///< this HRTC's role; a VE station claiming another is refused
   double status_rate_hz = 100.0;              ///< max status frames per second to the VE station
