@@ -28,7 +28,8 @@
 // known dead). A slow VE station never blocks the producer: frames wait in a bounded
 // per-connection queue, and when it is full the oldest status frame is dropped and
 // counted (command replies are never dropped). Only loopback peers are accepted unless
-// allowed_peers names addresses. Bad frames close the connection with a logged reason.
+// allowed_peers names addresses or networks. Bad frames close the connection; the
+// reason is in last_error() and the counters in stats().
 
 #include <telementor/ve/frame_codec.hpp>
 #include <telementor/ve/ve_link_types.hpp>

@@ -55,7 +55,7 @@ struct ServoTiming {
 /// One HRTC → VE status report. Trivially copyable, 300-odd bytes.
 struct StatusSnapshot {
   std::uint64_t seq = 0;          ///< the HRTC's counter; the server does not alter it
-  std::int64_t hrtc_time_ns = 0;  ///< HRTC clock when sampled
+  std::int64_t hrtc_time_ns = 0;  ///< HRTC clock when sampled, monotonic ns: the server decimates on it
   Role role = Role::unspecified;
   ToolState local{};              ///< this site's tool
   ToolState predicted_remote{};   ///< the other site's tool as predicted now
