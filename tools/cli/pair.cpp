@@ -1,0 +1,343 @@
+// telementor pair: a mentor and a trainee hrtc process on 127.0.0.1, a scripted session
+// between them over an emulated network, then the trainee's tracking RMSE against the
+// mentor (per axis, on the common timeline), both directions' link counters and both
+// servo threads' timing.
+//
+//   telementor pair --delay 50ms --jitter 10ms --loss 1% --predictor adaptive --duration 20s
+//   telementor pair --netem "delay 30ms 5ms loss gemodel 1% 30%" --json
+
+#include <arpa/inet.h>
+#include <fcntl.h>
+#include <netinet/in.h>
+#include <signal.h>
+#include <spawn.h>
+#include <sys/socket.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <nlohmann/json.hpp>
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <sstream>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "command.hpp"
+#include "telementor/hrtc/report.hpp"
+#include "telementor/predictor/csv.hpp"
+
+extern char** environ;
+
+namespace telementor::cli {
+namespace {
+
+namespace fs = std::filesystem;
+
+// "50ms", "1.5s", "200us", "20" (seconds) → seconds.
+double parse_duration_s(const std::string& text, const char* flag) {
+  std::size_t used = 0;
+  double v = 0.0;
+  try {
+    v = std::stod(text, &used);
+  } catch (...) {
+    throw UsageError(std::string(flag) + ": expected a duration like 50ms or 20s, got '" + text + "'");
+  }
+  const std::string unit = text.substr(used);
+  double scale = 0.0;
+  if (unit == "s" || unit.empty()) scale = 1.0;
+  else if (unit == "ms") scale = 1e-3;
+  else if (unit == "us") scale = 1e-6;
+  else if (unit == "min") scale = 60.0;
+  else throw UsageError(std::string(flag) + ": unknown unit '" + unit + "' in '" + text + "' (s, ms, us, min)");
+  if (!std::isfinite(v) || v < 0.0) throw UsageError(std::string(flag) + ": must be >= 0, got '" + text + "'");
+  return v * scale;
+}
+
+// "1%", "1" → percent.
+double parse_percent(const std::string& text, const char* flag) {
+  std::size_t used = 0;
+  double v = 0.0;
+  try {
+    v = std::stod(text, &used);
+  } catch (...) {
+    throw UsageError(std::string(flag) + ": expected a percentage like 1%, got '" + text + "'");
+  }
+  const std::string rest = text.substr(used);
+  if (!(rest.empty() || rest == "%") || !(v >= 0.0 && v <= 100.0))
+    throw UsageError(std::string(flag) + ": expected a percentage in [0, 100], got '" + text + "'");
+  return v;
+}
+
+std::string ms_text(double s) {
+  std::ostringstream o;
+  o << s * 1e3 << "ms";
+  return o.str();
+}
+
+// A UDP port on 127.0.0.1 that was free a moment ago (the kernel picks it).
+std::uint16_t free_udp_port() {
+  const int fd = ::socket(AF_INET, SOCK_DGRAM, 0);
+  if (fd < 0) throw std::runtime_error("pair: socket() failed");
+  sockaddr_in a{};
+  a.sin_family = AF_INET;
+  a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  a.sin_port = 0;
+  socklen_t len = sizeof a;
+  if (::bind(fd, reinterpret_cast<sockaddr*>(&a), sizeof a) != 0 ||
+      ::getsockname(fd, reinterpret_cast<sockaddr*>(&a), &len) != 0) {
+    ::close(fd);
+    throw std::runtime_error("pair: cannot get a free UDP port");
+  }
+  ::close(fd);
+  return ntohs(a.sin_port);
+}
+
+fs::path self_dir() {
+  std::error_code ec;
+  const fs::path exe = fs::read_symlink("/proc/self/exe", ec);
+  return ec ? fs::current_path() : exe.parent_path();
+}
+
+fs::path find_hrtc(const std::string& given) {
+  if (!given.empty()) return given;
+  if (const char* env = std::getenv("TELEMENTOR_HRTC")) return env;
+  for (const fs::path& p : {self_dir() / ".." / "hrtc" / "hrtc", self_dir() / "hrtc"})
+    if (fs::exists(p)) return fs::weakly_canonical(p);
+  return "hrtc";  // PATH
+}
+
+fs::path find_configs(const std::string& given) {
+  if (!given.empty()) return given;
+  if (const char* env = std::getenv("TELEMENTOR_CONFIGS")) return env;
+  for (const fs::path& p : {fs::current_path() / "configs", self_dir() / ".." / ".." / "configs",
+                            self_dir() / ".." / "share" / "telementor" / "configs"})
+    if (fs::exists(p / "mentor.yaml")) return fs::weakly_canonical(p);
+  throw UsageError("cannot find configs/mentor.yaml: give --configs DIR or set TELEMENTOR_CONFIGS");
+}
+
+struct Child {
+  std::string name;
+  pid_t pid = -1;
+  int status = 0;
+  bool exited = false;
+};
+
+Child spawn(const std::string& name, const fs::path& exe, const std::vector<std::string>& args, const fs::path& out) {
+  std::vector<std::string> argv_s{exe.string()};
+  argv_s.insert(argv_s.end(), args.begin(), args.end());
+  std::vector<char*> argv;
+  for (std::string& s : argv_s) argv.push_back(s.data());
+  argv.push_back(nullptr);
+  posix_spawn_file_actions_t fa;
+  posix_spawn_file_actions_init(&fa);
+  posix_spawn_file_actions_addopen(&fa, STDOUT_FILENO, out.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+  posix_spawn_file_actions_adddup2(&fa, STDOUT_FILENO, STDERR_FILENO);
+  // The child must see SIGINT/SIGTERM even if our caller blocked them.
+  posix_spawnattr_t attr;
+  posix_spawnattr_init(&attr);
+  sigset_t none;
+  sigemptyset(&none);
+  posix_spawnattr_setsigmask(&attr, &none);
+  posix_spawnattr_setflags(&attr, POSIX_SPAWN_SETSIGMASK);
+  Child c;
+  c.name = name;
+  const int rc = posix_spawnp(&c.pid, argv[0], &fa, &attr, argv.data(), environ);
+  posix_spawn_file_actions_destroy(&fa);
+  posix_spawnattr_destroy(&attr);
+  if (rc != 0) throw std::runtime_error("pair: cannot start " + exe.string() + ": " + std::strerror(rc));
+  return c;
+}
+
+// Waits up to `timeout` for the child; true if it exited.
+bool wait_for(Child& c, std::chrono::milliseconds timeout) {
+  const auto until = std::chrono::steady_clock::now() + timeout;
+  while (!c.exited) {
+    const pid_t r = ::waitpid(c.pid, &c.status, WNOHANG);
+    if (r == c.pid) {
+      c.exited = true;
+      break;
+    }
+    if (std::chrono::steady_clock::now() >= until) return false;
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  return true;
+}
+
+std::string tail_of(const fs::path& p) {
+  std::ifstream in(p);
+  std::stringstream s;
+  s << in.rdbuf();
+  const std::string t = s.str();
+  return t.size() > 2000 ? t.substr(t.size() - 2000) : t;
+}
+
+nlohmann::json read_json(const fs::path& p, const Child& c, const fs::path& out) {
+  std::ifstream in(p);
+  if (!in) throw std::runtime_error("pair: " + c.name + " wrote no stats (" + p.string() + "); its output:\n" + tail_of(out));
+  try {
+    return nlohmann::json::parse(in);
+  } catch (const std::exception& e) {
+    throw std::runtime_error("pair: " + c.name + " stats " + p.string() + " are not JSON: " + e.what());
+  }
+}
+
+std::string fmt(double v, int prec = 3) {
+  char b[32];
+  std::snprintf(b, sizeof b, "%.*f", prec, v);
+  return b;
+}
+
+struct Options {
+  std::string delay = "0ms", jitter = "0ms", loss = "0%", netem, predictor = "adaptive", duration = "20s",
+              script = "letters", text, skip = "2s", hrtc, configs, out_dir, mentor_config, trainee_config;
+  std::vector<std::string> mentor_sets, trainee_sets;
+  bool json = false;
+  bool solo = false;
+};
+
+int run(const Options& o) {
+  const double delay_s = parse_duration_s(o.delay, "--delay");
+  const double jitter_s = parse_duration_s(o.jitter, "--jitter");
+  const double loss_pct = parse_percent(o.loss, "--loss");
+  const double duration_s = parse_duration_s(o.duration, "--duration");
+  const double skip_s = parse_duration_s(o.skip, "--skip");
+  if (duration_s <= skip_s) throw UsageError("--duration must be longer than --skip (" + o.skip + ")");
+  std::string netem = o.netem;
+  if (netem.empty()) {
+    if (delay_s > 0.0 || jitter_s > 0.0) netem = "delay " + ms_text(delay_s) + (jitter_s > 0.0 ? " " + ms_text(jitter_s) : "");
+    if (loss_pct > 0.0) netem += (netem.empty() ? "" : " ") + std::string("loss random ") + fmt(loss_pct, 4) + "%";
+  }
+  const fs::path hrtc = find_hrtc(o.hrtc);
+  const fs::path configs = find_configs(o.configs);
+  const fs::path mentor_cfg = o.mentor_config.empty() ? configs / "mentor.yaml" : fs::path(o.mentor_config);
+  const fs::path trainee_cfg = o.trainee_config.empty() ? configs / "trainee.yaml" : fs::path(o.trainee_config);
+
+  fs::path dir = o.out_dir;
+  if (dir.empty()) {
+    std::string tmpl = (fs::temp_directory_path() / "telementor-pair-XXXXXX").string();
+    if (::mkdtemp(tmpl.data()) == nullptr) throw std::runtime_error("pair: cannot make a temporary directory");
+    dir = tmpl;
+  } else {
+    fs::create_directories(dir);
+  }
+  const std::uint16_t pm = free_udp_port();
+  std::uint16_t pt = free_udp_port();
+  while (pt == pm) pt = free_udp_port();
+  const std::string am = "127.0.0.1:" + std::to_string(pm), at = "127.0.0.1:" + std::to_string(pt);
+
+  auto args = [&](const fs::path& cfg, const std::string& local, const std::string& peer, const std::string& who,
+                  const std::vector<std::string>& sets) {
+    std::vector<std::string> a{"--config", cfg.string(), "--local", local, "--peer", peer, "--predictor", o.predictor,
+                               "--position-log", (dir / (who + ".csv")).string(), "--stats-json",
+                               (dir / (who + ".json")).string(), "--duration", "0"};
+    if (!netem.empty()) a.insert(a.end(), {"--netem", netem});
+    if (o.solo) a.emplace_back("--solo");
+    for (const std::string& s : sets) a.insert(a.end(), {"--set", s});
+    return a;
+  };
+  std::vector<std::string> mentor_args = args(mentor_cfg, am, at, "mentor", o.mentor_sets);
+  mentor_args.insert(mentor_args.end(), {"--script", o.script});
+  if (!o.text.empty()) mentor_args.insert(mentor_args.end(), {"--text", o.text});
+
+  Child mentor = spawn("mentor", hrtc, mentor_args, dir / "mentor.out");
+  Child trainee = spawn("trainee", hrtc, args(trainee_cfg, at, am, "trainee", o.trainee_sets), dir / "trainee.out");
+  if (!o.json)
+    std::cout << "pair: mentor " << am << " <-> trainee " << at << (netem.empty() ? "" : ", netem \"" + netem + "\"")
+              << ", predictor " << o.predictor << ", " << fmt(duration_s, 1) << " s (logs in " << dir.string() << ")"
+              << std::endl;
+
+  // Run the session; a child that dies early ends it.
+  const auto until = std::chrono::steady_clock::now() + std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+                                                            std::chrono::duration<double>(duration_s));
+  while (std::chrono::steady_clock::now() < until) {
+    if (wait_for(mentor, std::chrono::milliseconds(0)) || wait_for(trainee, std::chrono::milliseconds(0))) break;
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  }
+  bool killed = false;
+  for (Child* c : {&mentor, &trainee}) {
+    if (!c->exited) ::kill(c->pid, SIGTERM);
+  }
+  for (Child* c : {&mentor, &trainee}) {
+    if (!wait_for(*c, std::chrono::seconds(5))) {
+      ::kill(c->pid, SIGKILL);
+      (void)wait_for(*c, std::chrono::seconds(5));
+      killed = true;
+    }
+  }
+  for (Child* c : {&mentor, &trainee}) {
+    const bool ok = c->exited && WIFEXITED(c->status) && WEXITSTATUS(c->status) == 0;
+    if (!ok)
+      throw std::runtime_error("pair: " + c->name + " did not stop cleanly (" +
+                               (killed ? std::string("killed after SIGTERM timeout") : "status " + std::to_string(c->status)) +
+                               "); its output:\n" + tail_of(dir / (c->name + ".out")));
+  }
+
+  const nlohmann::json jm = read_json(dir / "mentor.json", mentor, dir / "mentor.out");
+  const nlohmann::json jt = read_json(dir / "trainee.json", trainee, dir / "trainee.out");
+  const predictor::PositionTrack track_m = predictor::read_position_csv(dir / "mentor.csv");
+  const predictor::PositionTrack track_t = predictor::read_position_csv(dir / "trainee.csv");
+  const hrtc::TrackingResult r = hrtc::tracking_rmse(track_m, track_t, skip_s);
+
+  if (o.json) {
+    nlohmann::json out;
+    out["tracking_rmse_mm"] = {{"x", r.rmse_mm.x()}, {"y", r.rmse_mm.y()}, {"z", r.rmse_mm.z()}};
+    out["samples"] = r.samples;
+    out["window_s"] = r.to_s - r.from_s;
+    out["predictor"] = o.predictor;
+    out["netem"] = netem;
+    out["duration_s"] = duration_s;
+    out["logs"] = dir.string();
+    out["mentor"] = jm;
+    out["trainee"] = jt;
+    std::cout << out.dump() << std::endl;
+    return 0;
+  }
+  std::cout << "tracking RMSE trainee vs mentor (mm, " << r.samples << " samples over " << fmt(r.to_s - r.from_s, 1)
+            << " s): x " << fmt(r.rmse_mm.x()) << "  y " << fmt(r.rmse_mm.y()) << "  z " << fmt(r.rmse_mm.z()) << "\n";
+  for (const auto* j : {&jm, &jt}) {
+    const nlohmann::json& s = (*j)["servo"];
+    const nlohmann::json& l = (*j)["link"];
+    std::cout << (*j)["name"].get<std::string>() << ": servo period p50 " << s["period_us"]["p50"] << " us, p99 "
+              << s["period_us"]["p99"] << ", p99.9 " << s["period_us"]["p999"] << ", max " << s["period_us"]["max"]
+              << "; compute p99 " << s["compute_us"]["p99"] << " us; overruns " << s["overruns"] << "\n"
+              << "  link (received from the peer): received " << l["received"] << ", lost " << l["lost"] << ", late "
+              << l["late"] << ", duplicates " << l["duplicates"] << ", held " << l["held"] << "; sent " << l["sent"]
+              << "; delay " << l["delay_ms"] << " ms\n";
+  }
+  return 0;
+}
+
+const bool registered = register_command({"pair", "run a mentor and a trainee hrtc on 127.0.0.1 and report tracking and timing",
+                                          [](CLI::App& sub) -> Runner {
+  auto o = std::make_shared<Options>();
+  sub.add_option("--delay", o->delay, "one-way delay added on each site's egress (e.g. 50ms)");
+  sub.add_option("--jitter", o->jitter, "delay jitter (e.g. 10ms)");
+  sub.add_option("--loss", o->loss, "random loss on each direction (e.g. 1%)");
+  sub.add_option("--netem", o->netem, "full tc-netem profile for both directions (overrides delay/jitter/loss)");
+  sub.add_option("--predictor", o->predictor, "receive-side predictor: none | first-order | kf4 | adaptive");
+  sub.add_option("--duration", o->duration, "session length (e.g. 20s)");
+  sub.add_option("--skip", o->skip, "initial time left out of the RMSE (handshake, ramp-up)");
+  sub.add_option("--script", o->script, "mentor's script: letters | via_points | csv");
+  sub.add_option("--text", o->text, "letters the mentor writes");
+  sub.add_option("--mentor-set", o->mentor_sets, "extra --set key=value for the mentor");
+  sub.add_option("--trainee-set", o->trainee_sets, "extra --set key=value for the trainee");
+  sub.add_option("--mentor-config", o->mentor_config, "mentor YAML (default configs/mentor.yaml)");
+  sub.add_option("--trainee-config", o->trainee_config, "trainee YAML (default configs/trainee.yaml)");
+  sub.add_option("--configs", o->configs, "directory with mentor.yaml, trainee.yaml and netem/");
+  sub.add_option("--hrtc", o->hrtc, "the hrtc executable (default: next to this one, then PATH)");
+  sub.add_option("--out-dir", o->out_dir, "keep logs and stats here (default: a new temporary directory)");
+  sub.add_flag("--solo", o->solo, "start both sites without a link (process and timing check only)");
+  sub.add_flag("--json", o->json, "print one JSON object instead of text");
+  return [o] { return run(*o); };
+}});
+
+}  // namespace
+}  // namespace telementor::cli
