@@ -19,10 +19,10 @@ class SiteLink {
   virtual void start() = 0;
   /// Sends bye, stops and joins the threads. Idempotent.
   virtual void stop() noexcept = 0;
-  /// Status for the console (any thread).
-  [[nodiscard]] virtual LinkStatus status() const noexcept = 0;
-  /// Extra figures as a JSON object, or "".
-  [[nodiscard]] virtual std::string stats_json() const { return ""; }
+  /// Status for the console (the one monitoring thread: main).
+  [[nodiscard]] virtual LinkStatus status() noexcept = 0;
+  /// Extra figures as a JSON object, or "" (the monitoring thread).
+  [[nodiscard]] virtual std::string stats_json() { return ""; }
 };
 
 /// The link the config asks for; `solo` gives a link with no peer (status always down).
