@@ -103,6 +103,9 @@ struct PositionLog::Ring {
   struct Sample {
     double t_s;
     double x, y, z;
+    double fx, fy, fz;
+    int status;
+    double envelope;
   };
   boost::lockfree::spsc_queue<Sample, boost::lockfree::capacity<1 << 16>> queue;
 };
@@ -111,7 +114,9 @@ PositionLog::PositionLog(const std::string& path, int every_n, const Clock& log_
     : every_n_(every_n < 1 ? 1 : every_n), clock_(log_clock), ring_(std::make_unique<Ring>()) {
   file_ = std::fopen(path.c_str(), "w");
   if (file_ == nullptr) throw std::runtime_error("position log: cannot open " + path + ": " + std::strerror(errno));
-  std::fputs("t,x,y,z\n", file_);
+  // t,x,y,z is what pair and predictor::read_position_csv read; the rest is for the
+  // link-down checks (force sent, link status 0 down/1 handshaking/2 up, envelope).
+  std::fputs("t,x,y,z,fx,fy,fz,status,envelope\n", file_);
   writer_ = std::thread([this] {
     while (!stop_.load(std::memory_order_acquire)) {
       drain();
@@ -125,14 +130,17 @@ PositionLog::~PositionLog() { close(); }
 
 void PositionLog::on_tick(const TickState& tick) noexcept {
   if (file_ == nullptr || tick.index % static_cast<std::uint64_t>(every_n_) != 0) return;
-  const Ring::Sample s{to_seconds(clock_.now()), tick.measured_mm.x(), tick.measured_mm.y(), tick.measured_mm.z()};
+  const Ring::Sample s{to_seconds(clock_.now()), tick.measured_mm.x(), tick.measured_mm.y(), tick.measured_mm.z(),
+                       tick.sent_n.x(), tick.sent_n.y(), tick.sent_n.z(), static_cast<int>(tick.remote.status),
+                       tick.envelope};
   if (!ring_->queue.push(s)) dropped_.fetch_add(1, std::memory_order_relaxed);
 }
 
 void PositionLog::drain() {
   Ring::Sample s{};
   while (ring_->queue.pop(s)) {
-    std::fprintf(file_, "%.9f,%.6f,%.6f,%.6f\n", s.t_s, s.x, s.y, s.z);
+    std::fprintf(file_, "%.9f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%d,%.4f\n", s.t_s, s.x, s.y, s.z, s.fx, s.fy, s.fz, s.status,
+                 s.envelope);
     written_.fetch_add(1, std::memory_order_relaxed);
   }
 }

@@ -125,7 +125,7 @@ struct ServoSection {
 
 /// log: what the site records for offline comparison.
 struct LogSection {
-  std::string position_csv = "";  ///< t_s,x,y,z of the stylus (host monotonic time); "" = none
+  std::string position_csv = "";  ///< t,x,y,z,fx,fy,fz,status,envelope per logged tick (host monotonic s); "" = none
   int every_n_ticks = 1;
   std::string stats_json = "";     ///< stats at exit ("" = none; --stats-json overrides)
 };
