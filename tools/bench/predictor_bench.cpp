@@ -79,44 +79,35 @@ class CovarianceFilter3 {
   std::array<tp::CovarianceKalmanFilter<N>, 3> axes_{};
 };
 
+// Steps `filter` through the input, one 3-axis update + predict per iteration.
+template <typename Filter>
+void run_steps(benchmark::State& state, Filter& filter, const Input& in) {
+  std::size_t k = 0;
+  for (auto _ : state) {
+    filter.update(in.z[k], in.dt[k]);
+    benchmark::DoNotOptimize(filter.predict(kHorizonS));
+    k = (k + 1) % kSamples;
+  }
+}
+
 template <int N>
 void BM_Ud(benchmark::State& state) {
-  const Input in = make_input(state.range(0) != 0);
   tp::KinematicFilterConfig<N> cfg;
   cfg.adaptive = false;  // same arithmetic as the covariance form
   tp::KinematicKalmanFilter3<N> f(cfg);
-  for (int k = 0; k < N; ++k) f.update(in.z[static_cast<std::size_t>(k)], in.dt[static_cast<std::size_t>(k)]);
-  std::size_t k = 0;
-  for (auto _ : state) {
-    f.update(in.z[k], in.dt[k]);
-    benchmark::DoNotOptimize(f.predict(kHorizonS));
-    k = (k + 1) % kSamples;
-  }
+  run_steps(state, f, make_input(state.range(0) != 0));
 }
 
 template <int N>
 void BM_UdAdaptive(benchmark::State& state) {
-  const Input in = make_input(state.range(0) != 0);
   tp::KinematicKalmanFilter3<N> f;
-  std::size_t k = 0;
-  for (auto _ : state) {
-    f.update(in.z[k], in.dt[k]);
-    benchmark::DoNotOptimize(f.predict(kHorizonS));
-    k = (k + 1) % kSamples;
-  }
+  run_steps(state, f, make_input(state.range(0) != 0));
 }
 
 template <int N>
 void BM_Covariance(benchmark::State& state) {
-  const Input in = make_input(state.range(0) != 0);
-  tp::KinematicFilterConfig<N> cfg;
-  CovarianceFilter3<N> f(cfg);
-  std::size_t k = 0;
-  for (auto _ : state) {
-    f.update(in.z[k], in.dt[k]);
-    benchmark::DoNotOptimize(f.predict(kHorizonS));
-    k = (k + 1) % kSamples;
-  }
+  CovarianceFilter3<N> f(tp::KinematicFilterConfig<N>{});
+  run_steps(state, f, make_input(state.range(0) != 0));
 }
 
 }  // namespace

@@ -53,14 +53,12 @@ struct ScalarInnovation {
   double variance = 0.0;    ///< h·P⁻·hᵀ + r
 };
 
-/// Bierman's observational update of x and (U, d) for a scalar measurement z = h·x + e,
-/// var(e) = r > 0. h is a row vector (the filters use h = [1 0 … 0]).
+namespace detail {
+// Bierman's sweep given a = Uᵀhᵀ and the innovation dz.
 template <int N>
-inline ScalarInnovation bierman_update(Eigen::Matrix<double, N, 1>& x, UdFactors<N>& f,
-                                       const Eigen::Matrix<double, 1, N>& h, double z, double r) noexcept {
-  const Eigen::Matrix<double, N, 1> a = f.U.transpose() * h.transpose();
+inline ScalarInnovation bierman_sweep(Eigen::Matrix<double, N, 1>& x, UdFactors<N>& f,
+                                      const Eigen::Matrix<double, N, 1>& a, double dz, double r) noexcept {
   Eigen::Matrix<double, N, 1> b = f.d.cwiseProduct(a);
-  const double dz = z - h.dot(x);
   double alpha = r;
   double gamma = 1.0 / alpha;
   for (int j = 0; j < N; ++j) {
@@ -78,6 +76,16 @@ inline ScalarInnovation bierman_update(Eigen::Matrix<double, N, 1>& x, UdFactors
   x += (gamma * dz) * b;
   return {dz, alpha};
 }
+}  // namespace detail
+
+/// Bierman's observational update of x and (U, d) for a scalar measurement z = h·x + e,
+/// var(e) = r > 0. h is a row vector (the filters use h = [1 0 … 0]).
+template <int N>
+inline ScalarInnovation bierman_update(Eigen::Matrix<double, N, 1>& x, UdFactors<N>& f,
+                                       const Eigen::Matrix<double, 1, N>& h, double z, double r) noexcept {
+  const Eigen::Matrix<double, N, 1> a = f.U.transpose() * h.transpose();
+  return detail::bierman_sweep<N>(x, f, a, z - h.dot(x), r);
+}
 
 /// bierman_update for h = [1 0 … 0] (position measured): the same arithmetic without the
 /// products by h. Used by the kinematic filters.
@@ -85,26 +93,8 @@ template <int N>
 inline ScalarInnovation bierman_update_first(Eigen::Matrix<double, N, 1>& x, UdFactors<N>& f, double z,
                                              double r) noexcept {
   // a = Uᵀh is U's first row.
-  Eigen::Matrix<double, N, 1> b;
-  for (int j = 0; j < N; ++j) b(j) = f.d(j) * f.U(0, j);
-  const double dz = z - x(0);
-  double alpha = r;
-  double gamma = 1.0 / alpha;
-  for (int j = 0; j < N; ++j) {
-    const double aj = f.U(0, j);
-    const double beta = alpha;
-    alpha += aj * b(j);
-    const double lambda = -aj * gamma;
-    gamma = 1.0 / alpha;
-    f.d(j) *= beta * gamma;
-    for (int i = 0; i < j; ++i) {
-      const double u = f.U(i, j);
-      f.U(i, j) = u + b(i) * lambda;
-      b(i) += b(j) * u;
-    }
-  }
-  x += (gamma * dz) * b;
-  return {dz, alpha};
+  const Eigen::Matrix<double, N, 1> a = f.U.row(0).transpose();
+  return detail::bierman_sweep<N>(x, f, a, z - x(0), r);
 }
 
 /// Thornton's temporal update: x ← Φx, P ← ΦPΦᵀ + Q with Q = G_q·diag(d_q)·G_qᵀ
