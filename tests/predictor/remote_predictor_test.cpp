@@ -6,6 +6,7 @@
 #include <array>
 #include <cstdio>
 #include <functional>
+#include <memory>
 #include <vector>
 
 #include "telementor/predictor/sensor.hpp"
@@ -301,7 +302,12 @@ using Truth = std::function<MotionState(double)>;
 // derivatives plus small uniform noise: ±0.03 mm, ±2 mm/s, ±100 mm/s², ±5000 mm/s³, standing in
 // for a good sender-side estimator); every 13th packet is lost. The receiver sees each packet
 // `delay_s` later and predicts the present; RMSE per axis (Eq. 3.51) over the whole run.
-Rmse delay_experiment(const Truth& truth, double end_s, double delay_s, double gain) {
+// With `sender` set, the sender instead ships what that estimator makes of its noisy (±0.03 mm)
+// positions, as the real system does.
+using SenderEstimator = std::function<MotionState(const Vec3& measured_mm, double dt_s)>;
+
+Rmse delay_experiment(const Truth& truth, double end_s, double delay_s, double gain,
+                      const SenderEstimator& sender = {}) {
   tp::UniformNoise np(0.03, 1), nv(2.0, 2), na(100.0, 3), nj(5000.0, 4);
   struct Packet {
     double t;
@@ -312,10 +318,14 @@ Rmse delay_experiment(const Truth& truth, double end_s, double delay_s, double g
   for (int k = 0; k <= n; ++k) {
     const double t = k * 0.001;
     MotionState s = truth(t);
-    s.position_mm += np.vector();
-    s.velocity_mm_s += nv.vector();
-    s.acceleration_mm_s2 += na.vector();
-    s.jerk_mm_s3 += nj.vector();
+    if (sender) {
+      s = sender(s.position_mm + np.vector(), 0.001);
+    } else {
+      s.position_mm += np.vector();
+      s.velocity_mm_s += nv.vector();
+      s.acceleration_mm_s2 += na.vector();
+      s.jerk_mm_s3 += nj.vector();
+    }
     if (k % 13 != 5) packets.push_back({t, s});
   }
   Rmse out;
@@ -375,12 +385,14 @@ double peak_speed(const Truth& truth, double end_s) {
 
 void print(const char* label, const Vec3& v) { std::printf("  %-12s x %8.3f  y %8.3f  z %8.3f mm\n", label, v.x(), v.y(), v.z()); }
 
-std::array<Rmse, 3> run_and_print(const char* name, const Truth& truth, double end_s, double gain) {
+std::array<Rmse, 3> run_and_print(const char* name, const Truth& truth, double end_s, double gain,
+                                  const std::function<SenderEstimator()>& make_sender = {}) {
   std::printf("%s: peak speed %.0f mm/s, adaptive gain %.2f\n", name, peak_speed(truth, end_s), gain);
   std::array<Rmse, 3> out;
   const double delays[] = {0.02, 0.05, 0.1};
   for (int d = 0; d < 3; ++d) {
-    out[static_cast<std::size_t>(d)] = delay_experiment(truth, end_s, delays[d], gain);
+    out[static_cast<std::size_t>(d)] =
+        delay_experiment(truth, end_s, delays[d], gain, make_sender ? make_sender() : SenderEstimator{});
     const Rmse& r = out[static_cast<std::size_t>(d)];
     std::printf(" delay %.0f ms, position RMSE per axis:\n", delays[d] * 1000);
     print("none", r.none);
@@ -398,6 +410,9 @@ std::array<Rmse, 3> run_and_print(const char* name, const Truth& truth, double e
 // the adaptive switch only costs accuracy, at every delay. On the stop-at-every-corner strokes the
 // switch pays off at 100 ms on every axis only with a gain near the low end of the thesis' range
 // (α = 0.6 here; with the default 0.75 the x axis is ~7% worse than kf4), and by a few percent.
+// With a real sender-side estimator (the jerk KF, last test, active once kalman.hpp is present),
+// the thesis' ordering mostly appears: kf4 best at 20 ms, the switch beats kf4 at 100 ms with the
+// default α on every axis; but first-order is better still at 100 ms there.
 TEST(RemotePredictor, DelayExperimentSmoothViaPointPath) {
   const tp::MinimumJerkTrajectory traj(kZigZag);
   const Truth truth = [&traj](double t) { return traj.evaluate(t); };
@@ -424,3 +439,34 @@ TEST(RemotePredictor, DelayExperimentStrokesWithSharpTurns) {
   }
   (void)run_and_print("stop-at-corner strokes, thesis default gain", truth, end, 0.75);
 }
+
+#if __has_include("telementor/predictor/kalman.hpp")
+#include "telementor/predictor/kalman.hpp"
+
+// The closest to the thesis' setting: the sender estimates [p, v, a, j] with the adaptive
+// jerk-constrained 4-state Kalman filter from its noisy positions. Its estimates lag at the abrupt
+// starts and stops, which is where kf4's cubic overshoots and the switch earns its keep.
+TEST(RemotePredictor, DelayExperimentStrokesWithASenderSideKalmanFilter) {
+  const Strokes strokes;
+  const Truth truth = [&strokes](double t) { return strokes(t); };
+  const double end = kZigZag.back().t_s;
+  auto make_sender = [] {
+    auto filter = std::make_shared<tp::KinematicKalmanFilter3<4>>();
+    return SenderEstimator([filter](const Vec3& z, double dt) {
+      filter->update(z, dt);
+      const auto e = filter->state();
+      MotionState s;
+      s.position_mm = e.position_mm;
+      s.velocity_mm_s = e.velocity_mm_s;
+      s.acceleration_mm_s2 = e.acceleration_mm_s2;
+      s.jerk_mm_s3 = e.jerk_mm_s3;
+      return s;
+    });
+  };
+  const auto r = run_and_print("stop-at-corner strokes, sender-side jerk KF", truth, end, 0.75, make_sender);
+  for (int i = 0; i < 3; ++i) {
+    EXPECT_LT(r[0].kf4(i), r[0].first_order(i)) << "20 ms, axis " << i;
+    EXPECT_LT(r[2].adaptive(i), r[2].kf4(i)) << "100 ms, axis " << i;
+  }
+}
+#endif
