@@ -89,6 +89,8 @@ CsvColumns parse_csv_columns(std::string_view text, std::string_view source,
   bool have_header = false;
   std::size_t line_no = 0;
   std::size_t pos = 0;
+  // Spreadsheet exports often start with a UTF-8 byte-order mark; it is not part of the first name.
+  if (text.substr(0, 3) == "\xEF\xBB\xBF") pos = 3;
   while (pos < text.size()) {
     std::size_t end = text.find('\n', pos);
     if (end == std::string_view::npos) end = text.size();

@@ -49,6 +49,12 @@ TEST(Csv, ToleratesCrLfSpacesSignsExponentsAndBlankLines) {
   EXPECT_DOUBLE_EQ(track.t_s[1], 0.001);
 }
 
+TEST(Csv, SkipsAUtf8ByteOrderMark) {
+  const auto track = tp::parse_position_csv("\xEF\xBB\xBFt,x,y,z\n0,1,2,3\n", "mem");
+  ASSERT_EQ(track.size(), 1U);
+  EXPECT_EQ(track.position_mm[0], tp::Vec3(1, 2, 3));
+}
+
 TEST(Csv, MissingColumnNamesItAndTheHeader) {
   const auto e = position_error("t,x,z\n0,1,2\n");
   EXPECT_EQ(e.line(), 1U);
