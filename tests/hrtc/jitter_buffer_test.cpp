@@ -239,7 +239,7 @@ TEST(JitterBuffer, CaseIIOutageDeclaresTheLinkDownAfterMSteps) {
 TEST(JitterBuffer, MeasuredBudgetFollowsTheDelayWithHysteresis) {
   JitterBufferConfig c;
   c.mode = DelayBudgetMode::measured;
-  c.preset_max_delay = milliseconds(100);
+  c.preset_max_delay = milliseconds(40);
   c.percentile = 0.99;
   c.margin = milliseconds(2);
   c.hysteresis = milliseconds(5);
@@ -259,9 +259,10 @@ TEST(JitterBuffer, MeasuredBudgetFollowsTheDelayWithHysteresis) {
   // p99 of U(20, 30) ms ≈ 29.9 ms, + 2 ms margin, rounded up to whole ms: 32 ms.
   EXPECT_EQ(h.buffer.max_delay(), milliseconds(32));
   ASSERT_FALSE(h.sink.changes.empty());
-  EXPECT_EQ(h.sink.changes.front().first, milliseconds(100));
-  const std::size_t changes_in_first_phase = h.sink.changes.size();
-  EXPECT_LE(changes_in_first_phase, 2U);  // hysteresis: no flapping on noise
+  EXPECT_EQ(h.sink.changes.front().first, milliseconds(40));
+  // Slewed down one T_s per step, monotonically: no flapping on noise (hysteresis).
+  EXPECT_EQ(h.sink.changes.size(), 8U);
+  for (const auto& [from, to] : h.sink.changes) EXPECT_EQ(from - to, milliseconds(1));
   h.run_until(milliseconds(3000));
   // Some samples of U(25, 35) are late for 32 ms until the budget grows to 35 + 2 ms.
   EXPECT_EQ(h.buffer.max_delay(), milliseconds(37));

@@ -1,6 +1,7 @@
 #include "telementor/hrtc/clock_sync.hpp"
 
 #include <algorithm>
+#include <cmath>
 #include <stdexcept>
 #include <string>
 
@@ -14,6 +15,9 @@ void ClockSyncConfig::validate() const {
                                 std::to_string(window));
   }
   if (max_rtt <= Nanos{0}) throw std::invalid_argument("clock_sync.max_rtt must be > 0");
+  if (!(outlier_fence > 0.0)) {
+    throw std::invalid_argument("clock_sync.outlier_fence must be > 0, got " + std::to_string(outlier_fence));
+  }
 }
 
 ClockSync::ClockSync(const ClockSyncConfig& config) : config_(config) { config_.validate(); }
@@ -59,17 +63,33 @@ bool ClockSync::on_reply(const SyncReplyMessage& reply, Nanos t4) noexcept {
   return true;
 }
 
+Nanos ClockSync::robust_min(std::size_t count) noexcept {
+  const auto begin = scratch_.begin();
+  const auto end = begin + static_cast<std::ptrdiff_t>(count);
+  std::sort(begin, end);
+  if (count < 8) return *begin;
+  const Nanos median = scratch_[count / 2];
+  const Nanos quartile = scratch_[count / 4];
+  const auto spread = static_cast<double>((median - quartile).count());
+  const Nanos fence = median - Nanos{static_cast<std::int64_t>(config_.outlier_fence * spread)};
+  return *std::lower_bound(begin, end, fence);  // exists: the median itself is >= fence
+}
+
 void ClockSync::recompute() noexcept {
   const SyncSample* best = &window_[0];
-  Nanos min_forward = Nanos::max(), min_backward = Nanos::max();
   for (std::size_t i = 0; i < count_; ++i) {
-    const SyncSample& s = window_[i];
-    if (s.rtt() < best->rtt()) best = &s;
-    min_forward = std::min(min_forward, s.t2 - s.t1);   // d_forward + offset
-    min_backward = std::min(min_backward, s.t4 - s.t3); // d_backward - offset
+    if (window_[i].rtt() < best->rtt()) best = &window_[i];
   }
   rtt_ = best->rtt();
-  offset_ = config_.filter == OffsetFilter::min_rtt ? best->offset() : (min_forward - min_backward) / 2;
+  if (config_.filter == OffsetFilter::min_rtt) {
+    offset_ = best->offset();
+    return;
+  }
+  for (std::size_t i = 0; i < count_; ++i) scratch_[i] = window_[i].t2 - window_[i].t1;  // d_forward + offset
+  const Nanos forward = robust_min(count_);
+  for (std::size_t i = 0; i < count_; ++i) scratch_[i] = window_[i].t4 - window_[i].t3;  // d_backward - offset
+  const Nanos backward = robust_min(count_);
+  offset_ = (forward - backward) / 2;
 }
 
 }  // namespace telementor::link

@@ -16,6 +16,8 @@ void JitterBufferConfig::validate() const {
   if (window == 0) fail("window must be > 0");
   if (min_samples == 0 || min_samples > window) fail("min_samples must be in 1..window");
   if (update_interval <= Nanos{0}) fail("update_interval must be > 0");
+  if (shrink_step_interval <= Nanos{0}) fail("shrink_step_interval must be > 0");
+  if (offset_slew_per_s < Nanos{0}) fail("offset_slew_per_s must be >= 0");
   if (min_max_delay < Nanos{0} || max_max_delay < min_max_delay) fail("min_max_delay..max_max_delay is empty");
   if (max_missing_steps < 0) fail("max_missing_steps (M) must be >= 0");
   const auto needed = static_cast<std::size_t>((max_max_delay + sample_period * (max_missing_steps + 2)) /
@@ -49,10 +51,28 @@ void JitterBuffer::clear_playout() noexcept {
   have_epoch_ = false;
 }
 
+void JitterBuffer::set_clock_offset(Nanos remote_minus_local) noexcept {
+  offset_target_ = remote_minus_local;
+  if (!playing_ || !started_) offset_ = remote_minus_local;  // nothing scheduled yet: jump
+}
+
+void JitterBuffer::slew_offset(Nanos now) noexcept {
+  if (last_slew_ == Nanos::min() || now < last_slew_) last_slew_ = now;
+  const double elapsed_s = to_seconds(now - last_slew_);
+  last_slew_ = now;
+  if (offset_ == offset_target_) return;
+  const auto max_step = static_cast<std::int64_t>(elapsed_s * static_cast<double>(config_.offset_slew_per_s.count()));
+  const std::int64_t want = (offset_target_ - offset_).count();
+  offset_ += Nanos{std::clamp(want, -max_step, max_step)};
+}
+
 void JitterBuffer::start(Nanos now) noexcept {
   clear_playout();
   playing_ = true;
+  offset_ = offset_target_;
+  last_slew_ = now;
   next_budget_update_ = now;
+  shrink_target_ = Nanos::max();
 }
 
 void JitterBuffer::stop() noexcept {
@@ -116,7 +136,7 @@ JitterBuffer::Arrival JitterBuffer::on_sample(const SampleMessage& sample, Nanos
 
   jitter_.add(sample.send_time, rx_time);
   if (offset_valid_) {
-    const Nanos delay = rx_time - (sample.send_time - offset_);
+    const Nanos delay = rx_time - (sample.send_time - offset_target_);
     delay_.add(delay);
     delay_window_.add(delay);
   }
@@ -170,22 +190,39 @@ Nanos JitterBuffer::next_due() const noexcept {
 }
 
 void JitterBuffer::update_max_delay(Nanos now, PlayoutSink& sink) noexcept {
-  if (config_.mode != DelayBudgetMode::measured || now < next_budget_update_) return;
-  next_budget_update_ = now + config_.update_interval;
-  if (delay_window_.size() < config_.min_samples) return;
-  const Nanos target = std::clamp(round_up_to_period(delay_window_.quantile(config_.percentile) + config_.margin),
-                                  config_.min_max_delay, config_.max_max_delay);
-  // Grow at once (late samples are lost samples); shrink only past the hysteresis.
-  if (target > max_delay_ || target < max_delay_ - config_.hysteresis) {
+  if (config_.mode != DelayBudgetMode::measured) return;
+  const auto change = [&](Nanos value) {
     const Nanos old = max_delay_;
-    max_delay_ = target;
+    max_delay_ = value;
     ++counters_.max_delay_changes;
-    sink.on_max_delay_changed(old, target, now);
+    sink.on_max_delay_changed(old, value, now);
+  };
+  if (now >= next_budget_update_) {
+    next_budget_update_ = now + config_.update_interval;
+    if (delay_window_.size() >= config_.min_samples) {
+      const Nanos target =
+          std::clamp(round_up_to_period(delay_window_.quantile(config_.percentile) + config_.margin),
+                     config_.min_max_delay, config_.max_max_delay);
+      // Grow at once (late samples are lost samples); shrink only past the hysteresis.
+      if (target > max_delay_) {
+        shrink_target_ = Nanos::max();
+        change(target);
+      } else if (target < max_delay_ - config_.hysteresis) {
+        shrink_target_ = target;
+      }
+    }
+  }
+  // Shrinking all at once would release every buffered frame in one burst, late;
+  // one T_s per step keeps each release within T_s of its due time.
+  if (shrink_target_ < max_delay_ && now >= next_shrink_step_) {
+    next_shrink_step_ = now + config_.shrink_step_interval;
+    change(std::max(shrink_target_, max_delay_ - config_.sample_period));
   }
 }
 
 void JitterBuffer::advance(Nanos now, PlayoutSink& sink) noexcept {
   if (!playing_) return;
+  slew_offset(now);
   update_max_delay(now, sink);
   if (!started_) return;
   const Nanos down_after = config_.sample_period * config_.max_missing_steps;

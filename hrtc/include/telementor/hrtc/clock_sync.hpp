@@ -10,10 +10,14 @@
 //  - min_rtt: NTP's clock filter: the offset of the window's sample with the smallest rtt.
 //  - min_one_way (default): the minimum-delay filter applied per direction: offset =
 //    (min(t2 - t1) - min(t4 - t3)) / 2 over the window. Each minimum converges to the
-//    fixed path delay independently, whereas for independent jitter in the two
-//    directions the rtt and the offset error of a sample are (for Gaussian jitter exactly)
-//    uncorrelated, so picking the min-rtt sample helps little. Both assume symmetric fixed
-//    delays, as any two-way method must.
+//    fixed path delay independently, whereas for independent jitter in the two directions
+//    the rtt and the offset error of a sample are (for Gaussian jitter exactly)
+//    uncorrelated, so picking the min-rtt sample helps little. Values below a robust fence
+//    (median - outlier_fence · (median - lower quartile)) are ignored: tc-netem's `reorder`
+//    sends a packet at once, with no delay at all, which would otherwise pull one
+//    direction's minimum to 0 and bias the offset by half the path delay.
+//  Both assume symmetric fixed delays, as any two-way method must; under wide Gaussian
+//  jitter (σ = 10 ms) the minimum is noisy and the offset error is a few ms.
 //
 // Pure logic driven by explicit times; noexcept and allocation-free after construction.
 
@@ -34,6 +38,8 @@ struct ClockSyncConfig {
   Nanos fast_interval{std::chrono::milliseconds(10)};  ///< period until `window` samples are in
   std::size_t window = 128;                            ///< samples in the sliding window (1..kMaxWindow)
   OffsetFilter filter = OffsetFilter::min_one_way;
+  /// min_one_way: one-way values below median - fence·(median - lower quartile) are outliers (> 0).
+  double outlier_fence = 4.0;
   /// Replies whose rtt exceeds this are discarded (stale or crossed exchanges).
   Nanos max_rtt{std::chrono::seconds(2)};
   /// Throws std::invalid_argument naming the field.
@@ -89,9 +95,11 @@ class ClockSync {
 
  private:
   void recompute() noexcept;
+  [[nodiscard]] Nanos robust_min(std::size_t count) noexcept;  // of scratch_[0, count)
 
   ClockSyncConfig config_;
   std::array<SyncSample, ClockSyncConfig::kMaxWindow> window_{};
+  std::array<Nanos, ClockSyncConfig::kMaxWindow> scratch_{};
   std::size_t next_ = 0, count_ = 0;
   Nanos offset_{0}, rtt_{0};
   SyncSample last_;

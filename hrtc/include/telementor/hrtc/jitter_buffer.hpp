@@ -15,8 +15,9 @@
 //           discarded and counted as late.
 // T_d^max is preset (= N·T_s) or measured online: the configured percentile of the one-way
 // delay over a sliding window plus a margin, rounded up to whole sample periods, changed
-// only when it must grow or can shrink by more than the hysteresis; each change is
-// reported to the sink and counted.
+// only when it must grow (at once: the output pauses, nothing is late) or can shrink by more
+// than the hysteresis (slewed one T_s per shrink_step_interval, so a shrink never releases a
+// frame more than T_s after its due time); each change is reported to the sink and counted.
 //
 // Pure logic driven by explicit times (Nanos now); single-threaded; noexcept and
 // allocation-free after construction, so it runs unchanged in simulated and real time.
@@ -45,6 +46,9 @@ struct JitterBufferConfig {
   std::size_t window = 2000;                               ///< one-way delays in the window
   std::size_t min_samples = 200;                           ///< before the first measured value
   Nanos update_interval{std::chrono::milliseconds(250)};   ///< how often to re-evaluate
+  Nanos shrink_step_interval{std::chrono::milliseconds(20)};  ///< one T_s shrink step per this
+  /// How fast the scheduling clock offset may follow the clock-sync estimate, per second.
+  Nanos offset_slew_per_s{std::chrono::milliseconds(20)};
   Nanos min_max_delay{std::chrono::milliseconds(1)};       ///< clamp of T_d^max
   Nanos max_max_delay{std::chrono::seconds(1)};
   int max_missing_steps = 50;                              ///< M (Case II)
@@ -112,8 +116,10 @@ class JitterBuffer {
   void stop() noexcept;
   [[nodiscard]] bool playing() const noexcept { return playing_; }
 
-  /// The clock-sync estimate (remote - local) used to schedule playout.
-  void set_clock_offset(Nanos remote_minus_local) noexcept { offset_ = remote_minus_local; }
+  /// The clock-sync estimate (remote - local). Delays are measured with it at once; the
+  /// offset that schedules playout follows it at most offset_slew_per_s (jumps only while
+  /// nothing is scheduled), so estimate updates never shift a due time by more than a sliver.
+  void set_clock_offset(Nanos remote_minus_local) noexcept;
   /// Whether set_clock_offset has been given a real estimate (delays are measured only then).
   void set_clock_offset_valid(bool valid) noexcept { offset_valid_ = valid; }
 
@@ -152,6 +158,7 @@ class JitterBuffer {
   void update_max_delay(Nanos now, PlayoutSink& sink) noexcept;
   [[nodiscard]] double relative_seconds(Nanos send_time) const noexcept;
   void clear_playout() noexcept;
+  void slew_offset(Nanos now) noexcept;
 
   JitterBufferConfig config_;
   StatePredictor& predictor_;
@@ -169,10 +176,14 @@ class JitterBuffer {
   Nanos newest_send_{0};           // newest buffered/played sample's send time
   Nanos epoch_{0};                 // send-time origin for the predictor's seconds
   bool have_epoch_ = false;
-  Nanos offset_{0};
+  Nanos offset_{0};         // schedules playout (slewed)
+  Nanos offset_target_{0};  // the latest estimate (measures delays)
+  Nanos last_slew_{Nanos::min()};
   bool offset_valid_ = false;
   Nanos max_delay_{0};
   Nanos next_budget_update_{Nanos::min()};
+  Nanos shrink_target_{Nanos::max()};
+  Nanos next_shrink_step_{Nanos::min()};
   SampleMessage last_observed_;
 
   JitterCounters counters_;
