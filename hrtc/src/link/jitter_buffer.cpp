@@ -170,6 +170,7 @@ JitterBuffer::Arrival JitterBuffer::on_sample(const SampleMessage& sample, Nanos
   Slot& slot = slots_[seq % slots_.size()];
   slot.sequence = seq;
   slot.sample = sample;
+  slot.rx_time = rx_time;
   newest_send_ = std::max(newest_send_, sample.send_time);
   return Arrival::buffered;
 }
@@ -240,6 +241,7 @@ void JitterBuffer::advance(Nanos now, PlayoutSink& sink) noexcept {
       reference_send_ = send;
       slot.sequence = 0;
       frame.source = PlayoutFrame::Source::received;
+      frame.one_way_delay = slot.rx_time - (send - offset_target_);
       ++counters_.played;
     } else {
       // Case II: nothing newer to play for M steps past the newest sample's own slot.

@@ -66,6 +66,7 @@ struct PlayoutFrame {
   Nanos due_time{0};       ///< local clock: send_time - offset + T_d^max
   Nanos release_time{0};   ///< local clock: when advance() released it (>= due_time)
   Nanos max_delay{0};      ///< T_d^max used
+  Nanos one_way_delay{0};  ///< received: arrival - (send - offset); concealed: 0
   MotionState state;       ///< remote state predicted to send_time + max_delay (remote clock)
   Vec3 force_n = Vec3::Zero();  ///< of the newest observed sample
   std::uint32_t flags = 0;
@@ -148,6 +149,7 @@ class JitterBuffer {
   struct Slot {
     std::uint64_t sequence = 0;  // 0 = empty
     SampleMessage sample;
+    Nanos rx_time{0};
   };
   [[nodiscard]] Nanos round_up_to_period(Nanos d) const noexcept;
   [[nodiscard]] Nanos due_of_send(Nanos send_time) const noexcept { return send_time - offset_ + max_delay_; }

@@ -1,0 +1,121 @@
+// HapticLink in real time: two sites on 127.0.0.1 over real UDP sockets, the servo-facing API.
+#include "telementor/hrtc/haptic_link.hpp"
+
+#include <gtest/gtest.h>
+
+#include <atomic>
+#include <cmath>
+#include <cstdlib>
+#include <new>
+#include <thread>
+
+#include "telementor/hrtc/asio_udp_transport.hpp"
+
+// Counts allocations made by the calling thread only (the servo thread in the test).
+namespace {
+thread_local std::uint64_t t_allocations = 0;
+}
+void* operator new(std::size_t n) {
+  ++t_allocations;
+  if (void* p = std::malloc(n == 0 ? 1 : n)) return p;
+  throw std::bad_alloc();
+}
+void* operator new[](std::size_t n) { return operator new(n); }
+void operator delete(void* p) noexcept { std::free(p); }
+void operator delete[](void* p) noexcept { std::free(p); }
+void operator delete(void* p, std::size_t) noexcept { std::free(p); }
+void operator delete[](void* p, std::size_t) noexcept { std::free(p); }
+
+namespace telementor::link {
+namespace {
+
+using std::chrono::milliseconds;
+
+MotionState circle(double t) {
+  MotionState s;
+  s.position_mm = {40 * std::cos(t), 40 * std::sin(t), 0};
+  s.velocity_mm_s = {-40 * std::sin(t), 40 * std::cos(t), 0};
+  s.acceleration_mm_s2 = {-40 * std::cos(t), -40 * std::sin(t), 0};
+  return s;
+}
+
+TEST(HapticLink, TwoSitesOverLoopbackUdpComeUpAndTrackEachOther) {
+  SteadyClock clock;
+  AsioUdpTransport udp_trainee(AsioUdpConfig{{0x7f000001, 0}, std::nullopt}, clock);
+  AsioUdpTransport udp_mentor(AsioUdpConfig{{0x7f000001, 0}, udp_trainee.local_endpoint()}, clock);
+  HapticLinkConfig mentor_cfg;
+  mentor_cfg.channel.role = Role::mentor;
+  mentor_cfg.channel.jitter.mode = DelayBudgetMode::preset;
+  mentor_cfg.channel.jitter.preset_max_delay = milliseconds(5);
+  mentor_cfg.predictor.method = predictor::Method::first_order;
+  HapticLinkConfig trainee_cfg = mentor_cfg;
+  trainee_cfg.channel.role = Role::trainee;
+  HapticLink mentor(udp_mentor, clock, mentor_cfg, &udp_mentor.doorbell());
+  HapticLink trainee(udp_trainee, clock, trainee_cfg, &udp_trainee.doorbell());
+  mentor.start();
+  trainee.start();
+
+  // Mentor's servo thread: push at 1 kHz, and read the remote view each tick.
+  std::uint64_t servo_allocations = 0;
+  const Nanos start = clock.now();
+  Nanos next = start;
+  std::uint64_t ticks = 0;
+  while (clock.now() - start < milliseconds(1500)) {
+    std::this_thread::sleep_until(std::chrono::steady_clock::time_point(next));
+    const Nanos now = clock.now();
+    const double t = to_seconds(now - start);
+    const std::uint64_t before = t_allocations;
+    mentor.push_local(now, circle(t));
+    trainee.push_local(now, circle(t + 1.0));
+    const hrtc::RemoteView mv = mentor.remote(now);
+    const hrtc::RemoteView tv = trainee.remote(now);
+    servo_allocations += t_allocations - before;
+    (void)mv;
+    (void)tv;
+    next += milliseconds(1);
+    ++ticks;
+  }
+  EXPECT_EQ(servo_allocations, 0U);  // the servo-facing calls never allocate
+
+  const Nanos now = clock.now();
+  const hrtc::RemoteView v = trainee.remote(now);
+  ASSERT_EQ(v.status, hrtc::LinkStatus::up);
+  EXPECT_GT(v.counters.received, ticks / 2);
+  // The trainee sees the mentor's circle; first-order prediction over T_d^max = 5 ms and
+  // the playout phase keep it within a fraction of a mm of where the mentor is now.
+  const MotionState truth = circle(to_seconds(now - start));
+  EXPECT_LT((v.state.position_mm - truth.position_mm).norm(), 1.0);
+  const RemoteSnapshot& snap = trainee.latest();
+  EXPECT_EQ(snap.max_delay, milliseconds(5));
+  EXPECT_EQ(snap.state, LinkState::up);
+
+  mentor.stop();  // sends bye
+  std::this_thread::sleep_for(milliseconds(30));
+  trainee.stop();
+  const ChannelStatus s = trainee.status();
+  EXPECT_GE(s.counters.byes_received, 1U);
+  EXPECT_EQ(s.counters.malformed + s.counters.rejected, 0U);
+  EXPECT_LT(s.one_way_delay.p50, milliseconds(2));  // loopback, same clock
+  EXPECT_LT(std::abs(to_seconds(s.clock_offset)), 0.001);
+  EXPECT_EQ(mentor.dropped_pushes(), 0U);
+}
+
+TEST(HapticLink, SetMethodIsAppliedAndReported) {
+  SteadyClock clock;
+  AsioUdpTransport udp(AsioUdpConfig{{0x7f000001, 0}, std::nullopt}, clock);
+  HapticLinkConfig cfg;
+  HapticLink link(udp, clock, cfg, &udp.doorbell());
+  link.start();
+  EXPECT_EQ(link.method(), predictor::Method::adaptive);
+  link.set_method(predictor::Method::kf4);
+  EXPECT_EQ(link.method(), predictor::Method::kf4);
+  // No peer: the link handshakes forever and says so.
+  std::this_thread::sleep_for(milliseconds(50));
+  EXPECT_EQ(link.remote(clock.now()).status, hrtc::LinkStatus::handshaking);
+  EXPECT_FALSE(link.remote(clock.now()).fresh);
+  EXPECT_GT(link.loops(), 0U);
+  link.stop();
+}
+
+}  // namespace
+}  // namespace telementor::link
