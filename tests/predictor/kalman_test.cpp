@@ -37,10 +37,10 @@ TEST(Kalman, InitializesExactlyFromSamplesOfAQuadratic) {
   t += 2.5e-3;  // uneven spacing on purpose
   EXPECT_EQ(f.update(c.p(t), 2.5e-3), tp::UpdateStatus::initialized);
   ASSERT_TRUE(f.initialized());
-  EXPECT_NEAR(f.state()(tp::state::position), c.p(t), 1e-9);
-  EXPECT_NEAR(f.state()(tp::state::velocity), c.v(t), 1e-6);
-  EXPECT_NEAR(f.state()(tp::state::acceleration), c.a(t), 1e-3);
-  EXPECT_EQ(f.state()(tp::state::jerk), 0.0);
+  EXPECT_NEAR(f.state()(tp::kPosition), c.p(t), 1e-9);
+  EXPECT_NEAR(f.state()(tp::kVelocity), c.v(t), 1e-6);
+  EXPECT_NEAR(f.state()(tp::kAcceleration), c.a(t), 1e-3);
+  EXPECT_EQ(f.state()(tp::kJerk), 0.0);
   // The covariance is the exact one of the estimate: symmetric positive definite.
   const Eigen::Matrix4d P = f.covariance();
   EXPECT_LT((P - P.transpose()).norm(), 1e-12 * P.norm());
@@ -62,10 +62,10 @@ TEST(Kalman, TracksAConstantJerkMotionThroughIrregularSteps) {
     t += dt;
     f.update(c.p(t) + noise(rng), dt);
   }
-  EXPECT_NEAR(f.state()(tp::state::position), c.p(t), 0.01);
-  EXPECT_NEAR(f.state()(tp::state::velocity), c.v(t), 0.5);
-  EXPECT_NEAR(f.state()(tp::state::acceleration), c.a(t), 50.0);
-  EXPECT_NEAR(f.state()(tp::state::jerk), c.j0, 1500.0);
+  EXPECT_NEAR(f.state()(tp::kPosition), c.p(t), 0.01);
+  EXPECT_NEAR(f.state()(tp::kVelocity), c.v(t), 0.5);
+  EXPECT_NEAR(f.state()(tp::kAcceleration), c.a(t), 50.0);
+  EXPECT_NEAR(f.state()(tp::kJerk), c.j0, 1500.0);
 }
 
 TEST(Kalman, PredictExtrapolatesWithoutChangingTheState) {
@@ -79,7 +79,7 @@ TEST(Kalman, PredictExtrapolatesWithoutChangingTheState) {
   EXPECT_EQ(f.predict(-1.0), before);
   EXPECT_EQ(f.predict(0.0), before);
   // Extrapolating a cubic is exact up to what the filter knows.
-  EXPECT_NEAR(ahead(tp::state::position), c.p(0.199 + 0.05), 0.05);
+  EXPECT_NEAR(ahead(tp::kPosition), c.p(0.199 + 0.05), 0.05);
 }
 
 TEST(Kalman, RejectsBadInputAndKeepsItsState) {
@@ -132,7 +132,7 @@ TEST(Kalman, AdaptiveSigmaGrowsOnATransientAndDecaysAtRest) {
   EXPECT_LE(peak, cfg.sigma_max);
   for (int k = 0; k < 2000; ++k) f.update(2.0, 1e-3);
   EXPECT_EQ(f.sigma(), cfg.sigma_min);
-  EXPECT_NEAR(f.state()(tp::state::position), 2.0, 1e-3);
+  EXPECT_NEAR(f.state()(tp::kPosition), 2.0, 1e-3);
 
   cfg.adaptive = false;
   tp::JerkKalmanFilter fixed(cfg);

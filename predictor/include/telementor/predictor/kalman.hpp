@@ -28,17 +28,18 @@ namespace telementor::predictor {
 /// 100 Hz–1 kHz, ±0.01–0.1 mm; see tests/predictor/estimator_defaults_test.cpp and
 /// `telementor estimate-bench`). σ in mm/s^(N-1). With α = 1/s the jerk (acceleration) is
 /// nearly a random walk over a servo period, so q = 2ασ² is what the data pin down: the
-/// error optimum in q is flat and about the same at every rate and noise level tried.
+/// error optimum in q is flat; it moves with how fast the hand moves (slow 100 Hz motion
+/// prefers σ_j ≈ 3e3, fast 1 kHz reaches 3e4), much less with the rate or the noise.
 /// (The thesis' Table 3.4 ranges, "0.5~2.0 m/s²" and "40~50 m/s³", read as hints only.)
 template <int N>
 struct KinematicDefaults;
 template <>
 struct KinematicDefaults<4> {
   static constexpr double alpha_per_s = 1.0;
-  static constexpr double sigma_min = 3.0e4;    ///< mm/s³; the best fixed σ on typical reaches
+  static constexpr double sigma_min = 2.0e4;    ///< mm/s³; near the best fixed σ on fast reaches
   static constexpr double sigma_max = 3.0e5;    ///< mm/s³; room for abrupt starts and stops
   static constexpr double sigma_step = 1.0e3;   ///< mm/s³ per update
-  static constexpr double sigma_fixed = 3.0e4;  ///< mm/s³ when not adaptive
+  static constexpr double sigma_fixed = 2.0e4;  ///< mm/s³ when not adaptive
 };
 template <>
 struct KinematicDefaults<3> {
@@ -260,13 +261,9 @@ class KinematicKalmanFilter {
 using JerkKalmanFilter = KinematicKalmanFilter<4>;
 using AccelKalmanFilter = KinematicKalmanFilter<3>;
 
-/// Position, velocity, acceleration and jerk of three axes (device frame).
-struct Kinematics3 {
-  Eigen::Vector3d position_mm = Eigen::Vector3d::Zero();
-  Eigen::Vector3d velocity_mm_s = Eigen::Vector3d::Zero();
-  Eigen::Vector3d acceleration_mm_s2 = Eigen::Vector3d::Zero();
-  Eigen::Vector3d jerk_mm_s3 = Eigen::Vector3d::Zero();  ///< zero for the 3-state model
-};
+/// Position, velocity, acceleration and jerk of three axes (device frame); jerk is zero for
+/// the 3-state model.
+using Kinematics3 = MotionState;
 
 /// Three independent per-axis filters (x, y, z) sharing one step model per dt.
 template <int N>
@@ -316,10 +313,10 @@ class KinematicKalmanFilter3 {
     Kinematics3 k;
     for (int i = 0; i < 3; ++i) {
       const StateVector<N> s = per_axis(i);
-      k.position_mm(i) = s(state::position);
-      k.velocity_mm_s(i) = s(state::velocity);
-      k.acceleration_mm_s2(i) = s(state::acceleration);
-      if constexpr (N > 3) k.jerk_mm_s3(i) = s(state::jerk);
+      k.position_mm(i) = s(kPosition);
+      k.velocity_mm_s(i) = s(kVelocity);
+      k.acceleration_mm_s2(i) = s(kAcceleration);
+      if constexpr (N > 3) k.jerk_mm_s3(i) = s(kJerk);
     }
     return k;
   }

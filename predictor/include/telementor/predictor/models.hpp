@@ -22,16 +22,12 @@
 #include <array>
 #include <cmath>
 
+#include "telementor/predictor/motion_state.hpp"
+
 namespace telementor::predictor {
 
-/// State indices of the 4-state jerk model (and, minus kJerk, of the 3-state model).
-/// Same values as StateIndex in remote_predictor.hpp; kept separate so both headers coexist.
-namespace state {
-inline constexpr int position = 0;
-inline constexpr int velocity = 1;
-inline constexpr int acceleration = 2;
-inline constexpr int jerk = 3;
-}  // namespace state
+// State indices: StateIndex (kPosition, kVelocity, kAcceleration, kJerk) of motion_state.hpp;
+// the 3-state model uses the first three.
 
 template <int N>
 using StateVector = Eigen::Matrix<double, N, 1>;

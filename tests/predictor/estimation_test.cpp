@@ -1,0 +1,156 @@
+// The offline estimators behind `telementor estimate`, and the §3.6.1 comparison behind
+// `telementor estimate-bench`: Table 3.4's targets asserted on the bench's own computation.
+#include "telementor/predictor/estimation.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+namespace tp = telementor::predictor;
+
+namespace {
+
+const tp::MethodErrors& find(const tp::EstimateBenchResult& r, std::string_view name) {
+  for (const auto& m : r.methods)
+    if (m.name == name) return m;
+  ADD_FAILURE() << "no method " << name;
+  return r.methods.front();
+}
+
+}  // namespace
+
+TEST(EstimateBench, MeetsTheThesisTargets) {
+  const tp::EstimateBenchResult r = tp::run_estimate_bench();
+  ASSERT_EQ(r.samples_per_run, 1001u);
+  const auto& kf4 = find(r, "kf4-adaptive");
+  const auto& kf3 = find(r, "kf3-adaptive");
+  const auto& ls = find(r, "ls M=30");
+  // Adaptive 4-state at or below the thesis' Table 3.4.
+  EXPECT_LE(kf4.velocity.std, 1.153);
+  EXPECT_LE(kf4.acceleration.std, 131.5);
+  // 4-state beats 3-state on acceleration; both beat LS (M = 30).
+  EXPECT_LT(kf4.acceleration.rmse, kf3.acceleration.rmse);
+  EXPECT_LT(kf4.velocity.rmse, ls.velocity.rmse);
+  EXPECT_LT(kf3.velocity.rmse, ls.velocity.rmse);
+  EXPECT_LT(kf4.acceleration.rmse, ls.acceleration.rmse);
+  EXPECT_LT(kf3.acceleration.rmse, ls.acceleration.rmse);
+  ASSERT_TRUE(kf4.thesis.has_value());
+  EXPECT_DOUBLE_EQ(kf4.thesis->velocity_std, 1.153);
+  // The path is a realistic reach, not a crawl that would flatter the filters.
+  EXPECT_GT(r.peak_speed_mm_s, 200.0);
+  EXPECT_GT(r.peak_acceleration_mm_s2, 2000.0);
+  EXPECT_EQ(kf4.velocity.samples, 10u * 2u * (1001u - 50u));
+}
+
+// Defaults tuned on the bench must hold on paths, rates and noise levels not tuned on.
+TEST(EstimatorDefaults, HoldUpOnUntunedTrajectories) {
+  struct Case {
+    std::vector<tp::ViaPoint> via;
+    double rate_hz;
+    double noise_mm;
+  };
+  const std::vector<Case> cases = {
+      {{{tp::Vec3(0, 0, 0), 0.0}, {tp::Vec3(80, 40, -20), 0.5}, {tp::Vec3(20, 90, 10), 1.1}, {tp::Vec3(-30, 10, 0), 1.6}},
+       1000.0, 0.01},
+      {{{tp::Vec3(0, 0, 0), 0.0}, {tp::Vec3(-60, 30, 15), 0.4}, {tp::Vec3(40, 60, -15), 0.9}}, 500.0, 0.05},
+      {{{tp::Vec3(10, -10, 0), 0.0}, {tp::Vec3(30, 70, 40), 0.7}, {tp::Vec3(-50, 20, -30), 1.5}, {tp::Vec3(0, 0, 0), 2.2}},
+       100.0, 0.1},
+      {{{tp::Vec3(0, 0, 0), 0.0}, {tp::Vec3(100, 0, 0), 0.6}}, 250.0, 0.03},
+  };
+  for (const Case& c : cases) {
+    SCOPED_TRACE(testing::Message() << c.rate_hz << " Hz, noise " << c.noise_mm);
+    tp::EstimateBenchConfig cfg;
+    cfg.via = c.via;
+    cfg.rate_hz = c.rate_hz;
+    cfg.noise_mm = c.noise_mm;
+    cfg.seeds = {11, 12, 13};
+    cfg.warmup_s = 0.05;
+    for (auto m : {tp::EstimatorMethod::kf4_adaptive, tp::EstimatorMethod::kf3_adaptive, tp::EstimatorMethod::diff,
+                   tp::EstimatorMethod::ls}) {
+      tp::EstimatorOptions o;
+      o.method = m;
+      o.noise_mm = c.noise_mm;
+      o.window = 30;
+      cfg.methods.push_back(o);
+    }
+    const auto r = tp::run_estimate_bench(cfg);
+    const auto& kf4 = find(r, "kf4-adaptive");
+    const auto& kf3 = find(r, "kf3-adaptive");
+    const auto& diff = find(r, "diff");
+    const auto& ls = find(r, "ls M=30");
+    EXPECT_LT(kf4.velocity.rmse, 0.5 * diff.velocity.rmse);
+    EXPECT_LT(kf4.acceleration.rmse, 0.15 * diff.acceleration.rmse);
+    EXPECT_LT(kf4.velocity.rmse, ls.velocity.rmse);
+    EXPECT_LT(kf4.acceleration.rmse, ls.acceleration.rmse);
+    // The jerk model's edge needs samples: clear at 250 Hz and up; at 100 Hz on slow motion
+    // the two models are within a few per cent of each other.
+    if (c.rate_hz >= 250.0) {
+      EXPECT_LT(kf4.acceleration.rmse, kf3.acceleration.rmse);
+    } else {
+      EXPECT_LT(kf4.acceleration.rmse, 1.1 * kf3.acceleration.rmse);
+    }
+    // Unbiased: the mean error is a small part of the spread.
+    EXPECT_LT(std::abs(kf4.velocity.mean), 0.25 * kf4.velocity.std);
+    // Absolute sanity: a few per cent of the peak speed, under a fifth of the peak acceleration
+    // (the worst case is 100 Hz with ±0.1 mm on a slow path: acceleration is barely observable).
+    EXPECT_LT(kf4.velocity.rmse, 0.03 * r.peak_speed_mm_s);
+    EXPECT_LT(kf4.acceleration.rmse, 0.2 * r.peak_acceleration_mm_s2);
+  }
+}
+
+TEST(Estimation, MethodNamesRoundTrip) {
+  for (auto m : tp::all_estimator_methods()) EXPECT_EQ(tp::parse_estimator_method(tp::to_string(m)), m);
+  EXPECT_FALSE(tp::parse_estimator_method("kf5"));
+  EXPECT_FALSE(tp::parse_estimator_method(""));
+}
+
+TEST(Estimation, RejectsOptionsThatDoNotApply) {
+  tp::PositionTrack track;
+  for (int k = 0; k < 10; ++k) {
+    track.t_s.push_back(k * 1e-3);
+    track.position_mm.push_back(tp::Vec3(k, 0, 0));
+  }
+  tp::EstimatorOptions o;
+  o.method = tp::EstimatorMethod::ls;
+  o.sigma_min = 1e4;
+  EXPECT_THROW((void)tp::estimate_track(track, o), std::invalid_argument);
+  o = {};
+  o.method = tp::EstimatorMethod::kf4;
+  o.sigma_step = 10.0;  // fixed-σ filter: no adaptation step
+  EXPECT_THROW((void)tp::estimate_track(track, o), std::invalid_argument);
+  o = {};
+  o.window = 1;
+  o.method = tp::EstimatorMethod::ls;
+  EXPECT_THROW((void)tp::estimate_track(track, o), std::invalid_argument);
+  o = {};
+  o.sigma_min = 5.0;
+  o.sigma_max = 1.0;
+  EXPECT_THROW((void)tp::estimate_track(track, o), std::invalid_argument);
+  o = {};
+  track.t_s[5] = track.t_s[4];
+  EXPECT_THROW((void)tp::estimate_track(track, o), std::invalid_argument);
+}
+
+TEST(Estimation, EveryMethodRecoversAConstantVelocity) {
+  // A straight line at 50 mm/s, irregular sampling: every estimator should settle on it.
+  tp::PositionTrack track;
+  double t = 0.0;
+  for (int k = 0; k < 400; ++k) {
+    t += (k % 3 == 0) ? 1.5e-3 : 0.8e-3;
+    track.t_s.push_back(t);
+    track.position_mm.push_back(tp::Vec3(50.0 * t, -20.0 * t, 3.0));
+  }
+  for (auto m : tp::all_estimator_methods()) {
+    if (m == tp::EstimatorMethod::ls_adaptive) continue;  // assumes a fixed interval
+    SCOPED_TRACE(tp::to_string(m));
+    tp::EstimatorOptions o;
+    o.method = m;
+    o.noise_mm = 0.01;
+    const auto est = tp::estimate_track(track, o);
+    ASSERT_EQ(est.states.size(), track.size());
+    EXPECT_NEAR(est.states.back().velocity_mm_s.x(), 50.0, 0.05);
+    EXPECT_NEAR(est.states.back().velocity_mm_s.y(), -20.0, 0.05);
+    EXPECT_NEAR(est.states.back().acceleration_mm_s2.x(), 0.0, 5.0);
+    EXPECT_NEAR(est.states.back().position_mm.z(), 3.0, 1e-6);
+  }
+}
