@@ -156,6 +156,7 @@ const char* distribution_name(Distribution d) {
     case Distribution::normal: return "normal";
     case Distribution::pareto: return "pareto";
     case Distribution::paretonormal: return "paretonormal";
+    case Distribution::file: return "file";
   }
   return "uniform";
 }
@@ -197,7 +198,18 @@ class Parser {
         else if (t.text == "normal") c.distribution = Distribution::normal;
         else if (t.text == "pareto") c.distribution = Distribution::pareto;
         else if (t.text == "paretonormal") c.distribution = Distribution::paretonormal;
-        else fail(t, "uniform, normal, pareto or paretonormal (custom distribution files are not supported)");
+        else if (t.text.ends_with(".dist") || t.text.find('/') != std::string_view::npos) {
+          DistributionFile file{std::string(t.text), {}};
+          try {
+            file.table = load_distribution_file(resolve(file.path));
+          } catch (const std::invalid_argument& e) {
+            fail(t, std::string("a readable iproute2 .dist table: ") + e.what());
+          }
+          c.distribution = Distribution::file;
+          c.distribution_file = std::move(file);
+        } else {
+          fail(t, "uniform, normal, pareto, paretonormal or an iproute2 table FILE.dist");
+        }
         distribution_given = true;
       } else if (key == "loss") {
         parse_loss(kw, c.loss);
@@ -230,10 +242,8 @@ class Parser {
         if (i_ < tokens_.size() && (tokens_[i_].text == "repeat" || tokens_[i_].text == "once")) {
           trace.repeat = tokens_[i_++].text == "repeat";
         }
-        std::filesystem::path file(trace.path);
-        if (file.is_relative() && !base_dir_.empty()) file = base_dir_ / file;
         try {
-          trace.entries = load_trace_csv(file);
+          trace.entries = load_trace_csv(resolve(trace.path));
         } catch (const std::invalid_argument& e) {
           fail(t, std::string("a readable trace CSV: ") + e.what());
         }
@@ -265,6 +275,12 @@ class Parser {
   }
 
  private:
+  std::filesystem::path resolve(const std::string& name) const {
+    std::filesystem::path file(name);
+    if (file.is_relative() && !base_dir_.empty()) file = base_dir_ / file;
+    return file;
+  }
+
   [[noreturn]] void fail(const Token& t, const std::string& expected) const {
     throw std::invalid_argument("netem profile '" + std::string(text_) + "': token " + std::to_string(t.number) +
                                 " ('" + std::string(t.text) + "') at character " + std::to_string(t.offset) +
@@ -437,6 +453,12 @@ void NetemConfig::validate() const {
   if (gap > 0 && reorder == 0.0) {
     throw std::invalid_argument("netem: gap needs a reorder probability ('reorder PERCENT gap N'), as in tc");
   }
+  if ((distribution == Distribution::file) != distribution_file.has_value()) {
+    throw std::invalid_argument("netem: distribution 'file' goes with distribution_file (and only with it)");
+  }
+  if (distribution_file && (distribution_file->table.empty() || distribution_file->table.size() > 16384)) {
+    throw std::invalid_argument("netem: a distribution table needs 1..16384 entries");
+  }
   if (trace && trace->entries.empty()) {
     throw std::invalid_argument("netem: trace '" + trace->path + "' has no entries (load them with load_trace_csv)");
   }
@@ -466,7 +488,11 @@ std::string NetemConfig::to_string() const {
     if (delay_correlation != 0.0) d += " " + format_percent(delay_correlation);
     add(d);
   }
-  if (distribution != Distribution::uniform) add(std::string("distribution ") + distribution_name(distribution));
+  if (distribution == Distribution::file && distribution_file) {
+    add("distribution " + distribution_file->path);
+  } else if (distribution != Distribution::uniform) {
+    add(std::string("distribution ") + distribution_name(distribution));
+  }
   switch (loss.model) {
     case LossModel::none: break;
     case LossModel::random: {
@@ -504,6 +530,49 @@ std::string NetemConfig::to_string() const {
   if (no_reorder) add("noreorder");
   if (trace) add("trace " + trace->path + (trace->repeat ? "" : " once"));
   return s;
+}
+
+std::vector<std::int16_t> load_distribution_file(const std::filesystem::path& file) {
+  // iproute2 get_distribution(): '#' lines skipped, integers (strtol base 0) separated by blanks.
+  std::ifstream in(file);
+  if (!in) throw std::invalid_argument("distribution file '" + file.string() + "': cannot be opened");
+  std::vector<std::int16_t> table;
+  std::string line;
+  std::size_t line_no = 0;
+  while (std::getline(in, line)) {
+    ++line_no;
+    if (line.empty() || line[0] == '#') continue;
+    std::size_t field = 0;
+    for (std::size_t i = 0; i < line.size();) {
+      while (i < line.size() && std::isspace(static_cast<unsigned char>(line[i]))) ++i;
+      if (i >= line.size()) break;
+      std::size_t j = i;
+      while (j < line.size() && !std::isspace(static_cast<unsigned char>(line[j]))) ++j;
+      ++field;
+      const std::string word = line.substr(i, j - i);
+      std::size_t used = 0;
+      long v = 0;
+      try {
+        v = std::stol(word, &used, 0);
+      } catch (const std::exception&) {
+        used = 0;
+      }
+      if (used != word.size() || v < std::numeric_limits<std::int16_t>::min() ||
+          v > std::numeric_limits<std::int16_t>::max()) {
+        throw std::invalid_argument("distribution file '" + file.string() + "' line " + std::to_string(line_no) +
+                                    " field " + std::to_string(field) +
+                                    ": expected an integer -32768..32767 (a quantile x 8192), got '" + word + "'");
+      }
+      if (table.size() >= 16384) {
+        throw std::invalid_argument("distribution file '" + file.string() + "' line " + std::to_string(line_no) +
+                                    ": more than 16384 values (netem's limit)");
+      }
+      table.push_back(static_cast<std::int16_t>(v));
+      i = j;
+    }
+  }
+  if (table.empty()) throw std::invalid_argument("distribution file '" + file.string() + "': no values");
+  return table;
 }
 
 std::vector<TraceEntry> load_trace_csv(const std::filesystem::path& file) {

@@ -68,7 +68,8 @@ Table make_paretonormal() {
 
 std::span<const std::int16_t> distribution_table(Distribution d) {
   switch (d) {
-    case Distribution::uniform: return {};
+    case Distribution::uniform:
+    case Distribution::file: return {};
     case Distribution::normal: {
       static const Table t = make_normal();
       return t;
@@ -97,8 +98,14 @@ std::int64_t tabledist(std::int64_t mu, std::int64_t sigma, std::uint32_t rnd,
   return x / kDistScale + (sigma / kDistScale) * t + mu;
 }
 
-DistributionMoments distribution_moments(Distribution d) {
-  const auto table = distribution_table(d);
+std::span<const std::int16_t> distribution_table(const NetemConfig& config) {
+  if (config.distribution == Distribution::file && config.distribution_file) return config.distribution_file->table;
+  return distribution_table(config.distribution);
+}
+
+DistributionMoments distribution_moments(Distribution d) { return distribution_moments(distribution_table(d)); }
+
+DistributionMoments distribution_moments(std::span<const std::int16_t> table) {
   if (table.empty()) return {0.0, 1.0 / std::sqrt(3.0)};
   double sum = 0.0, sum2 = 0.0;
   for (std::int16_t v : table) {

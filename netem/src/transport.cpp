@@ -42,7 +42,7 @@ struct NetemTransport::Impl {
         corrupt_p(to_netem_probability(c.corrupt)),
         reorder_p(to_netem_probability(c.reorder)),
         gap(c.reorder > 0.0 ? std::max<std::uint32_t>(c.gap, 1) : 0),
-        table(distribution_table(c.distribution)) {
+        table(distribution_table(c)) {
     free_slots.reserve(capacity);
     for (std::size_t i = capacity; i-- > 0;) free_slots.push_back(static_cast<std::uint32_t>(i));
     const LossConfig& l = c.loss;

@@ -142,6 +142,21 @@ TEST(NetemConfig, LimitNoreorderTrace) {
   EXPECT_EQ(rel.trace->entries, c.trace->entries);
 }
 
+TEST(NetemConfig, DistributionFileInIproute2Format) {
+  const auto dist = write_file("netem_custom.dist", "# a three-point law\n-8192 0\n\n0 0x2000\n");
+  const auto c = tn::NetemConfig::parse("delay 10ms 2ms distribution " + dist.string());
+  EXPECT_EQ(c.distribution, tn::Distribution::file);
+  ASSERT_TRUE(c.distribution_file.has_value());
+  EXPECT_EQ(c.distribution_file->table, (std::vector<std::int16_t>{-8192, 0, 0, 8192}));
+  EXPECT_EQ(tn::NetemConfig::parse(c.to_string()), c);
+  const auto rel = tn::NetemConfig::parse("delay 10ms 2ms distribution netem_custom.dist", testing::TempDir());
+  EXPECT_EQ(rel.distribution_file->table, c.distribution_file->table);
+  const auto bad = write_file("netem_bad.dist", "1 2\n3 40000\n");
+  EXPECT_THAT(error_of("delay 10ms 2ms distribution " + bad.string()),
+              AllOf(HasSubstr("token 5"), HasSubstr("netem_bad.dist' line 2 field 2"), HasSubstr("-32768..32767")));
+  EXPECT_THAT(error_of("delay 10ms 2ms distribution ./missing.dist"), HasSubstr("cannot be opened"));
+}
+
 TEST(NetemConfig, RoundTrips) {
   const auto csv = write_file("netem_rt_trace.csv", "1\n2\n");
   const std::vector<std::string> profiles = {
@@ -216,7 +231,7 @@ TEST(NetemConfig, ErrorsNameTokenPositionAndExpectation) {
   EXPECT_THAT(error_of("loss 1% loss 2%"), AllOf(HasSubstr("token 3 ('loss')"), HasSubstr("at most once")));
   EXPECT_THAT(error_of("delay 1ms latency 2ms"), HasSubstr("at most once"));
   EXPECT_THAT(error_of("delay 10ms distribution weibull"),
-              AllOf(HasSubstr("token 4 ('weibull')"), HasSubstr("uniform, normal, pareto or paretonormal")));
+              AllOf(HasSubstr("token 4 ('weibull')"), HasSubstr("uniform, normal, pareto, paretonormal or")));
   EXPECT_THAT(error_of("delay 10ms distribution normal"), HasSubstr("needs a delay and a jitter"));
   EXPECT_THAT(error_of("distribution normal"), HasSubstr("needs a delay and a jitter"));
   EXPECT_THAT(error_of("reorder 10%"), HasSubstr("reordering is not possible without some delay"));

@@ -6,6 +6,7 @@
 #include <array>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <thread>
 
 #include "netem_test_util.hpp"
@@ -217,6 +218,22 @@ TEST(NetemTransport, TraceReplaysDelaysExactlyAndRepeats) {
       EXPECT_EQ(r.release_time, r.submit_time);
     }
   }
+}
+
+TEST(NetemTransport, DistributionFileDrawsFromItsTable) {
+  const auto path = std::filesystem::path(testing::TempDir()) / "netem_three_point.dist";
+  std::ofstream(path) << "-8192 0 0 8192\n";
+  telementor::SimulatedClock clock;
+  Sink sink(clock);
+  tn::NetemTransport netem(sink, tn::NetemConfig::parse("delay 10ms 2ms distribution " + path.string()), 3, clock,
+                           1024, 40'000);
+  drive(netem, clock, 40'000, 1ms);
+  std::map<std::int64_t, std::size_t> seen;
+  for (const auto& r : netem.log()) ++seen[(r.release_time - r.submit_time).count()];
+  ASSERT_EQ(seen.size(), 3u);
+  EXPECT_NEAR(static_cast<double>(seen[8'000'000]) / 40'000, 0.25, 0.01);
+  EXPECT_NEAR(static_cast<double>(seen[10'000'000]) / 40'000, 0.50, 0.01);
+  EXPECT_NEAR(static_cast<double>(seen[12'000'000]) / 40'000, 0.25, 0.01);
 }
 
 TEST(NetemTransport, SameSeedSameLogDifferentSeedDifferentLog) {

@@ -4,7 +4,7 @@
 //
 // Grammar (options in any order, each at most once; tokens separated by blanks):
 //   limit PACKETS
-//   delay TIME [JITTER [CORRELATION]]  [distribution uniform|normal|pareto|paretonormal]
+//   delay TIME [JITTER [CORRELATION]]  [distribution uniform|normal|pareto|paretonormal|FILE.dist]
 //   loss [random] PERCENT [CORRELATION]
 //   loss state P13 [P31 [P32 [P23 [P14]]]]
 //   loss gemodel P [R [1-H [1-K]]]
@@ -36,8 +36,12 @@
 // one submitted earlier), as tc behaves with a rate limit or a tfifo-less child qdisc. It
 // does not disable explicit `reorder ... gap`, which sends chosen packets at once.
 //
+// distribution FILE.dist: a table in iproute2's .dist format (a name ending in ".dist" or
+// containing '/'; relative names resolve against parse()'s base_dir), e.g. one made by
+// iproute2's maketable from measured delays. tc looks such names up in /usr/lib/tc; we take a path.
+//
 // Not supported (refused with a clear error): slot, ecn, seed (the seed is a constructor
-// argument of NetemTransport), custom distribution files.
+// argument of NetemTransport).
 
 #include <cstdint>
 #include <filesystem>
@@ -50,8 +54,18 @@
 
 namespace telementor::netem {
 
-/// Shape of the delay around `delay` (netem's tables, see distribution.hpp).
-enum class Distribution : std::uint8_t { uniform, normal, pareto, paretonormal };
+/// Shape of the delay around `delay` (netem's tables, see distribution.hpp); `file` is an
+/// iproute2 .dist table loaded from disk (NetemConfig::distribution_file).
+enum class Distribution : std::uint8_t { uniform, normal, pareto, paretonormal, file };
+
+/// A user-supplied netem distribution table (`distribution FILE.dist`), iproute2's format:
+/// signed 16-bit quantiles scaled by 8192, whitespace-separated, '#' comment lines, at most
+/// 16384 values (what iproute2's maketable writes from measured delays).
+struct DistributionFile {
+  std::string path;                 ///< as written in the profile
+  std::vector<std::int16_t> table;  ///< loaded by parse() / load_distribution_file()
+  friend bool operator==(const DistributionFile&, const DistributionFile&) = default;
+};
 
 /// Which loss generator runs.
 enum class LossModel : std::uint8_t {
@@ -98,6 +112,7 @@ struct NetemConfig {
   Nanos jitter{0};                 ///< uniform: half-width; tables: scale ("sigma"), ns
   double delay_correlation = 0.0;  ///< netem rho in [0, 1] (see NetemTransport's notes)
   Distribution distribution = Distribution::uniform;
+  std::optional<DistributionFile> distribution_file;  ///< set iff distribution == file
 
   LossConfig loss;
 
@@ -130,6 +145,9 @@ struct NetemConfig {
 
   friend bool operator==(const NetemConfig&, const NetemConfig&) = default;
 };
+
+/// Reads an iproute2 .dist table. Throws std::invalid_argument with file, line, field.
+[[nodiscard]] std::vector<std::int16_t> load_distribution_file(const std::filesystem::path& file);
 
 /// Reads a trace CSV (format above). Throws std::invalid_argument with file, line, field.
 [[nodiscard]] std::vector<TraceEntry> load_trace_csv(const std::filesystem::path& file);

@@ -24,9 +24,11 @@ namespace telementor::netem {
 inline constexpr std::int64_t kDistScale = 8192;       ///< NETEM_DIST_SCALE
 inline constexpr std::size_t kDistTableSize = 4096;    ///< entries in iproute2's tables
 
-/// The table for `d` (empty for uniform). Built once on first use (setup time: thread-safe,
-/// allocation-free afterwards).
+/// The built-in table for `d` (empty for uniform and file). Built once on first use (setup
+/// time: thread-safe, allocation-free afterwards).
 [[nodiscard]] std::span<const std::int16_t> distribution_table(Distribution d);
+/// The table a config draws its delays from: built-in, or its distribution_file's.
+[[nodiscard]] std::span<const std::int16_t> distribution_table(const NetemConfig& config);
 
 /// The kernel's tabledist(): a delay in ns from mean `mu`, scale `sigma` (both ns, sigma >= 0),
 /// one 32-bit random draw and a table (empty: uniform). Real-time safe.
@@ -40,5 +42,7 @@ struct DistributionMoments {
   double stddev = 0.0;
 };
 [[nodiscard]] DistributionMoments distribution_moments(Distribution d);
+/// The same for any table (empty: uniform).
+[[nodiscard]] DistributionMoments distribution_moments(std::span<const std::int16_t> table);
 
 }  // namespace telementor::netem
