@@ -155,6 +155,9 @@ TEST(NetemConfig, DistributionFileInIproute2Format) {
   EXPECT_THAT(error_of("delay 10ms 2ms distribution " + bad.string()),
               AllOf(HasSubstr("token 5"), HasSubstr("netem_bad.dist' line 2 field 2"), HasSubstr("-32768..32767")));
   EXPECT_THAT(error_of("delay 10ms 2ms distribution ./missing.dist"), HasSubstr("cannot be opened"));
+  // Devices and directories are refused up front (no endless read of /dev/zero).
+  EXPECT_THAT(error_of("delay 10ms 2ms distribution /dev/zero"), HasSubstr("not a regular file"));
+  EXPECT_THAT(error_of("trace /dev/zero"), HasSubstr("not a regular file"));
 }
 
 TEST(NetemConfig, RoundTrips) {
