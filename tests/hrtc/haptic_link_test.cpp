@@ -11,20 +11,7 @@
 
 #include "telementor/hrtc/asio_udp_transport.hpp"
 
-// Counts allocations made by the calling thread only (the servo thread in the test).
-namespace {
-thread_local std::uint64_t t_allocations = 0;
-}
-void* operator new(std::size_t n) {
-  ++t_allocations;
-  if (void* p = std::malloc(n == 0 ? 1 : n)) return p;
-  throw std::bad_alloc();
-}
-void* operator new[](std::size_t n) { return operator new(n); }
-void operator delete(void* p) noexcept { std::free(p); }
-void operator delete[](void* p) noexcept { std::free(p); }
-void operator delete(void* p, std::size_t) noexcept { std::free(p); }
-void operator delete[](void* p, std::size_t) noexcept { std::free(p); }
+#include "allocation_counter.hpp"
 
 namespace telementor::link {
 namespace {
@@ -64,12 +51,12 @@ TEST(HapticLink, TwoSitesOverLoopbackUdpComeUpAndTrackEachOther) {
     std::this_thread::sleep_until(std::chrono::steady_clock::time_point(next));
     const Nanos now = clock.now();
     const double t = to_seconds(now - start);
-    const std::uint64_t before = t_allocations;
+    const std::uint64_t before = test::t_allocations;
     mentor.push_local(now, circle(t));
     trainee.push_local(now, circle(t + 1.0));
     const hrtc::RemoteView mv = mentor.remote(now);
     const hrtc::RemoteView tv = trainee.remote(now);
-    servo_allocations += t_allocations - before;
+    servo_allocations += test::t_allocations - before;
     (void)mv;
     (void)tv;
     next += milliseconds(1);

@@ -14,20 +14,7 @@
 
 #include "telementor/proto/haptic.pb.h"
 
-// Counts every global allocation so the steady-state test can assert there are none.
-namespace {
-std::atomic<std::uint64_t> g_allocations{0};
-}
-void* operator new(std::size_t n) {
-  g_allocations.fetch_add(1, std::memory_order_relaxed);
-  if (void* p = std::malloc(n == 0 ? 1 : n)) return p;
-  throw std::bad_alloc();
-}
-void* operator new[](std::size_t n) { return operator new(n); }
-void operator delete(void* p) noexcept { std::free(p); }
-void operator delete[](void* p) noexcept { std::free(p); }
-void operator delete(void* p, std::size_t) noexcept { std::free(p); }
-void operator delete[](void* p, std::size_t) noexcept { std::free(p); }
+#include "allocation_counter.hpp"
 
 namespace telementor::link {
 namespace {
@@ -313,7 +300,7 @@ TEST(LinkCodec, SteadyStateEncodeDecodeNeverAllocates) {
     ASSERT_EQ(dec.decode(std::span(buf).first(enc.encode(in, buf)), out), RejectReason::accepted);
     ASSERT_EQ(dec.decode(std::span(buf).first(enc.encode(sync, buf)), out), RejectReason::accepted);
   }
-  const std::uint64_t before = g_allocations.load();
+  const std::uint64_t before = test::g_allocations.load();
   for (std::uint64_t i = 0; i < 10'000; ++i) {
     in.sample.sequence = i + 2;
     in.sample.state.position_mm.x() = static_cast<double>(i) * 0.01;
@@ -324,7 +311,7 @@ TEST(LinkCodec, SteadyStateEncodeDecodeNeverAllocates) {
       if (dec.decode(std::span(buf).first(enc.encode(sync, buf)), out) != RejectReason::accepted) FAIL();
     }
   }
-  EXPECT_EQ(g_allocations.load() - before, 0U);
+  EXPECT_EQ(test::g_allocations.load() - before, 0U);
   EXPECT_EQ(out.kind, MessageKind::sample);
   EXPECT_EQ(out.sample.sequence, 10'001U);
 }
