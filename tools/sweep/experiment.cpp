@@ -56,7 +56,7 @@ Trajectory load_trajectory(const std::string& spec, double rate_hz, double durat
     return out;
   }
   if (std::find(names.begin(), names.end(), spec) != names.end()) {
-    const tp::MinimumJerkTrajectory traj = tp::make_preset_trajectory(spec, preset_s);
+    const tp::StrokeTrajectory traj = tp::make_preset_trajectory(spec, preset_s);
     const std::size_t n = samples(preset_s);
     for (std::size_t k = 0; k < n; ++k) out.position_mm.push_back(traj.evaluate(static_cast<double>(k) / rate_hz).position_mm);
     return out;

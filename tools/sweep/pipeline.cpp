@@ -10,8 +10,7 @@
 #include <thread>
 
 #include "telementor/hrtc/asio_udp_transport.hpp"
-#include "telementor/hrtc/jitter_buffer.hpp"
-#include "telementor/hrtc/link_codec.hpp"
+#include "telementor/hrtc/haptic_channel.hpp"
 #include "telementor/hrtc/memory_transport.hpp"
 #include "telementor/hrtc/site.hpp"
 #include "telementor/hrtc/state_predictor.hpp"
@@ -46,41 +45,38 @@ Nanos max_delay_of(const SweepConfig& c, double delay_ms) {
   return from_seconds((delay_ms + c.jitter_ms + c.margin_ms) * 1e-3);
 }
 
-// The sender: sensor noise on the true position, the HRTC's own estimator, the wire codec.
-class Sender {
+// The sender's measurement and estimation: sensor noise on the true position, then the
+// HRTC's own estimator (hrtc::make_estimator "kf4", resolution Δ = the noise half-width).
+class SenderEstimator {
  public:
-  Sender(const SweepConfig& c, std::uint64_t seed) : noise_(c.noise_mm, seed * 0x9e3779b97f4a7c15ULL + 17) {
+  SenderEstimator(const SweepConfig& c, std::uint64_t seed) : noise_(c.noise_mm, seed * 0x9e3779b97f4a7c15ULL + 17) {
     hrtc::HrtcConfig hc;
     hc.servo.estimator = "kf4";
-    hc.device.sensor = "grid";  // only its step is read: resolution Δ = step/2 = the noise half-width
+    hc.device.sensor = "grid";  // only its step is read: Δ = step / 2
     hc.device.grid_step_mm = 2.0 * std::max(c.noise_mm, 1e-3);
     const hrtc::GridSensor sensor(Vec3::Constant(hc.device.grid_step_mm));
     estimator_ = hrtc::make_estimator(hc, sensor);
-    message_.session_id = kSession;
-    message_.sender = link::Role::mentor;
-    message_.kind = link::MessageKind::sample;
   }
-  // Encodes the sample taken at send_time of the true position; dt_s since the previous one.
-  std::span<const std::byte> sample(Nanos send_time, const Vec3& true_mm, double dt_s) noexcept {
-    const Vec3 measured = true_mm + noise_.vector();
-    message_.sample.sequence = ++sequence_;
-    message_.sample.send_time = send_time;
-    message_.sample.state = estimator_->update(measured, dt_s);
-    const std::size_t n = encoder_.encode(message_, buffer_);
-    return {buffer_.data(), n};
+  tp::MotionState sample(const Vec3& true_mm, double dt_s) noexcept {
+    return estimator_->update(true_mm + noise_.vector(), dt_s);
   }
-  [[nodiscard]] std::uint64_t sent() const noexcept { return sequence_; }
 
  private:
   tp::UniformNoise noise_;
   std::unique_ptr<hrtc::MotionEstimator> estimator_;
-  link::Encoder encoder_;
-  link::Message message_;
-  std::array<std::byte, link::kMaxWireBytes> buffer_{};
-  std::uint64_t sequence_ = 0;
 };
 
-// One method's receive side: jitter buffer + predictor, recording its playout.
+link::HapticChannelConfig channel_config(const SweepConfig& c, double delay_ms, link::Role role) {
+  link::HapticChannelConfig cc;
+  cc.role = role;
+  cc.session_id = kSession;
+  cc.sample_period = period_of(c);
+  cc.jitter.mode = link::DelayBudgetMode::preset;
+  cc.jitter.preset_max_delay = max_delay_of(c, delay_ms);
+  return cc;
+}
+
+// One method's receive side: the trainee's channel predictor, recording its playout.
 class Receiver final : public link::PlayoutSink {
  public:
   Receiver(const PipelineSetup& s, const MethodSpec& method, Nanos epoch)
@@ -92,32 +88,22 @@ class Receiver final : public link::PlayoutSink {
     } else {
       tp::LatencyAwareConfig lc;
       lc.base = pc;
-      predictor_ = std::make_unique<AutoStatePredictor>(lc);
+      auto a = std::make_unique<AutoStatePredictor>(lc);
+      auto_ = a.get();
+      predictor_ = std::move(a);
     }
-    link::JitterBufferConfig jc;
-    jc.sample_period = period_of(*s.config);
-    jc.mode = link::DelayBudgetMode::preset;
-    jc.preset_max_delay = max_delay_of(*s.config, s.delay_ms);
-    buffer_ = std::make_unique<link::JitterBuffer>(jc, *predictor_);
-    if (auto* a = dynamic_cast<AutoStatePredictor*>(predictor_.get())) a->set_horizon(to_seconds(buffer_->max_delay()));
-    buffer_->set_clock_offset(Nanos{0});  // one host clock: sender and receiver agree
-    buffer_->set_clock_offset_valid(true);
     const std::size_t n = traj_.position_mm.size();
     out_.predicted_mm.assign(n, Vec3::Zero());
     out_.truth_mm.assign(n, Vec3::Zero());
     out_.have.assign(n, 0);
   }
-  void start(Nanos now) noexcept { buffer_->start(now); }
-  void on_sample(const link::SampleMessage& m, Nanos rx) noexcept { (void)buffer_->on_sample(m, rx); }
-  void advance(Nanos now) noexcept {
-    buffer_->advance(now, *this);
-    if (!buffer_->playing()) buffer_->start(now);  // Case II timeout: resume as a fresh session would
+  [[nodiscard]] link::StatePredictor& predictor() noexcept { return *predictor_; }
+  void set_horizon(Nanos max_delay) noexcept {
+    if (auto_ != nullptr) auto_->set_horizon(to_seconds(max_delay));
   }
-  [[nodiscard]] Nanos next_due() const noexcept { return buffer_->next_due(); }
-  [[nodiscard]] Nanos max_delay() const noexcept { return buffer_->max_delay(); }
 
   void on_frame(const link::PlayoutFrame& f) noexcept override {
-    // The frame is the remote state for instant send_time + T_d^max (sender clock = ours).
+    // The frame is the remote state for sender instant send_time + T_d^max.
     const double t = to_seconds(f.send_time + f.max_delay - epoch_);
     const double k = std::round(t * rate_hz_);
     if (k < 0.0 || k >= static_cast<double>(out_.have.size())) return;
@@ -126,9 +112,9 @@ class Receiver final : public link::PlayoutSink {
     out_.truth_mm[i] = traj_.at(t);
     out_.have[i] = 1;
   }
+  void on_max_delay_changed(Nanos, Nanos new_value, Nanos) noexcept override { set_horizon(new_value); }
 
-  ReceiverOutput finish() {
-    const link::JitterCounters& c = buffer_->counters();
+  ReceiverOutput finish(const link::JitterCounters& c) {
     out_.played = c.played;
     out_.concealed = c.concealed;
     out_.late = c.late;
@@ -141,21 +127,9 @@ class Receiver final : public link::PlayoutSink {
   Nanos epoch_;
   double rate_hz_;
   std::unique_ptr<link::StatePredictor> predictor_;
-  std::unique_ptr<link::JitterBuffer> buffer_;
+  AutoStatePredictor* auto_ = nullptr;
   ReceiverOutput out_;
 };
-
-// Decodes everything waiting on `rx` and hands the samples to every receiver.
-void drain(DatagramTransport& rx, link::Decoder& decoder, std::vector<std::unique_ptr<Receiver>>& receivers) {
-  std::array<std::byte, kMaxDatagramBytes> buf{};
-  link::Message msg;
-  DatagramInfo info;
-  while (!rx.receive(buf, info)) {
-    if (decoder.decode({buf.data(), info.size}, msg, info.truncated) != link::RejectReason::accepted) continue;
-    if (msg.kind != link::MessageKind::sample) continue;
-    for (auto& r : receivers) r->on_sample(msg.sample, info.rx_time);
-  }
-}
 
 // The emulator holds about (delay + jitter) / T_s datagrams (more with duplication or a
 // rate limit); sized to that, its preallocated pool stays small and the run starts fast.
@@ -166,40 +140,74 @@ std::size_t queue_capacity(const PipelineSetup& s) {
 
 netem::NetemConfig netem_config(const PipelineSetup& s) { return netem::NetemConfig::parse(netem_profile(*s.config, s.delay_ms)); }
 
+// One method's whole link: mentor channel → emulator → wire → trainee channel, and the
+// reverse direction (hellos, clock sync, status) through its own emulator with the same
+// profile, so the clock-sync estimate sees a symmetric path as on a real network.
+template <class Wire>
+struct Link {
+  Link(const PipelineSetup& s, const MethodSpec& m, Nanos epoch, const Clock& clock, Wire wire)
+      : wire_ends(std::move(wire)),
+        forward(*wire_ends.first, netem_config(s), s.seed, clock, queue_capacity(s)),
+        backward(*wire_ends.second, netem_config(s), s.seed ^ 0xb4c4ULL, clock, queue_capacity(s)),
+        receiver(s, m, epoch),
+        mentor(forward, mentor_predictor, channel_config(*s.config, s.delay_ms, link::Role::mentor)),
+        trainee(backward, receiver.predictor(), channel_config(*s.config, s.delay_ms, link::Role::trainee), &receiver) {
+    receiver.set_horizon(trainee.jitter_buffer().max_delay());
+  }
+  Wire wire_ends;
+  netem::NetemTransport forward, backward;
+  Receiver receiver;
+  link::RemoteStatePredictor mentor_predictor;  // the mentor receives no samples here
+  link::HapticChannel mentor, trainee;
+};
+
 }  // namespace
 
 PipelineOutput run_offline(const PipelineSetup& s) {
   const SweepConfig& c = *s.config;
   const Trajectory& traj = *s.trajectory;
-  SimulatedClock clock;
-  // Everything sent in one period is received in the same period: a small ring suffices.
-  auto [tx_end, rx_end] = MemoryTransport::make_pair(clock, 256);
-  netem::NetemTransport net(*tx_end, netem_config(s), s.seed, clock, queue_capacity(s));
-  Sender sender(c, s.seed);
-  link::Decoder decoder(link::PeerExpectation{kSession, link::Role::mentor});
-  std::vector<std::unique_ptr<Receiver>> receivers;
-  for (const MethodSpec& m : s.methods) receivers.push_back(std::make_unique<Receiver>(s, m, Nanos{0}));
-  for (auto& r : receivers) r->start(Nanos{0});
-
   const Nanos period = period_of(c);
   const std::size_t n = traj.position_mm.size();
-  const std::size_t tail = static_cast<std::size_t>(receivers.front()->max_delay() / period) + 2;
-  for (std::size_t k = 0; k < n + tail; ++k) {
-    const Nanos now = period * static_cast<std::int64_t>(k);
-    clock.set(now);
-    if (k < n) {
-      const auto bytes = sender.sample(now, traj.position_mm[k], k == 0 ? 0.0 : to_seconds(period));
-      (void)net.send(bytes);
-    } else {
-      net.poll();
+  // The sender's estimates, once: every method's mentor channel sends the same states.
+  std::vector<tp::MotionState> states(n);
+  {
+    SenderEstimator est(c, s.seed);
+    for (std::size_t k = 0; k < n; ++k) states[k] = est.sample(traj.position_mm[k], k == 0 ? 0.0 : to_seconds(period));
+  }
+  SimulatedClock clock;
+  using Wire = std::pair<std::unique_ptr<MemoryTransport>, std::unique_ptr<MemoryTransport>>;
+  std::vector<std::unique_ptr<Link<Wire>>> links;
+  for (const MethodSpec& m : s.methods)
+    links.push_back(std::make_unique<Link<Wire>>(s, m, Nanos{0}, clock, MemoryTransport::make_pair(clock, 1024)));
+
+  const Nanos end = period * static_cast<std::int64_t>(n) + max_delay_of(c, s.delay_ms) + 2 * period;
+  const auto poll_all = [&](Nanos now) {
+    for (auto& l : links) {
+      l->mentor.poll(now);
+      l->trainee.poll(now);
     }
-    drain(*rx_end, decoder, receivers);
-    for (auto& r : receivers) r->advance(now);
+  };
+  for (std::size_t k = 0;; ++k) {
+    const Nanos tick = period * static_cast<std::int64_t>(k);
+    if (tick > end) break;
+    clock.set(tick);
+    if (k < n)
+      for (auto& l : links) (void)l->mentor.send_sample(tick, states[k]);
+    poll_all(tick);
+    // Events between ticks (emulator releases with jitter, sync timers): jump to each.
+    const Nanos next_tick = tick + period;
+    for (;;) {
+      Nanos next = next_tick;
+      for (auto& l : links) next = std::min({next, l->mentor.next_event_time(), l->trainee.next_event_time()});
+      if (next >= next_tick || next <= clock.now()) break;
+      clock.set(next);
+      poll_all(next);
+    }
   }
   PipelineOutput out;
-  out.sent = sender.sent();
-  out.max_delay_ms = to_seconds(receivers.front()->max_delay()) * 1e3;
-  for (auto& r : receivers) out.receivers.push_back(r->finish());
+  out.sent = links.front()->mentor.counters().samples_sent;
+  out.max_delay_ms = to_seconds(links.front()->trainee.jitter_buffer().max_delay()) * 1e3;
+  for (auto& l : links) out.receivers.push_back(l->receiver.finish(l->trainee.counters().samples));
   return out;
 }
 
@@ -207,70 +215,71 @@ PipelineOutput run_loopback(const PipelineSetup& s) {
   const SweepConfig& c = *s.config;
   const Trajectory& traj = *s.trajectory;
   SteadyClock clock;
-  link::AsioUdpConfig rx_cfg;
-  rx_cfg.local = {0x7f000001, 0};
-  link::AsioUdpTransport rx(rx_cfg, clock);
-  link::AsioUdpConfig tx_cfg;
-  tx_cfg.local = {0x7f000001, 0};
-  tx_cfg.peer = rx.local_endpoint();
-  link::AsioUdpTransport tx(tx_cfg, clock);
-  netem::NetemTransport net(tx, netem_config(s), s.seed, clock, queue_capacity(s));
-
+  using Wire = std::pair<std::unique_ptr<link::AsioUdpTransport>, std::unique_ptr<link::AsioUdpTransport>>;
+  const auto udp_pair = [&] {
+    link::AsioUdpConfig mentor_cfg;  // peer "any": learnt from the trainee's first hello
+    mentor_cfg.local = {0x7f000001, 0};
+    auto mentor_end = std::make_unique<link::AsioUdpTransport>(mentor_cfg, clock);
+    link::AsioUdpConfig trainee_cfg;
+    trainee_cfg.local = {0x7f000001, 0};
+    trainee_cfg.peer = mentor_end->local_endpoint();
+    auto trainee_end = std::make_unique<link::AsioUdpTransport>(trainee_cfg, clock);
+    return Wire{std::move(mentor_end), std::move(trainee_end)};
+  };
   const Nanos period = period_of(c);
-  const Nanos epoch = clock.now() + std::chrono::milliseconds(20);
-  link::Decoder decoder(link::PeerExpectation{kSession, link::Role::mentor});
-  std::vector<std::unique_ptr<Receiver>> receivers;
-  for (const MethodSpec& m : s.methods) receivers.push_back(std::make_unique<Receiver>(s, m, epoch));
-  for (auto& r : receivers) r->start(clock.now());
+  // Time for the handshake before the trajectory starts, so the scored part is all played.
+  const Nanos epoch = clock.now() + std::chrono::milliseconds(300) + 3 * max_delay_of(c, s.delay_ms);
+  std::vector<std::unique_ptr<Link<Wire>>> links;
+  for (const MethodSpec& m : s.methods) links.push_back(std::make_unique<Link<Wire>>(s, m, epoch, clock, udp_pair()));
 
   const std::size_t n = traj.position_mm.size();
-  std::atomic<bool> sender_done{false};
-  std::uint64_t sent = 0;
-  // The sender thread: one sample per period at its actual time, the emulator polled between.
-  std::thread sender_thread([&] {
-    Sender sender(c, s.seed);
+  const Nanos end = epoch + period * static_cast<std::int64_t>(n) + max_delay_of(c, s.delay_ms) + 5 * period;
+  const auto sleep_until = [&](Nanos t) {
+    const Nanos wait = t - clock.now();
+    if (wait > std::chrono::microseconds(80)) std::this_thread::sleep_for(wait - std::chrono::microseconds(60));
+    while (clock.now() < t) {
+    }
+  };
+  // The mentor side on its own thread: one sample per period at its actual time; the
+  // channels (and their emulators) polled at their next events in between.
+  std::thread mentor_thread([&] {
+    SenderEstimator est(c, s.seed);
     Nanos previous{0};
-    const auto sleep_until = [&](Nanos t) {
-      const Nanos wait = t - clock.now();
-      if (wait > std::chrono::microseconds(60)) std::this_thread::sleep_for(wait - std::chrono::microseconds(50));
-      while (clock.now() < t) {
-      }
-    };
-    for (std::size_t k = 0; k < n; ++k) {
-      const Nanos tick = epoch + period * static_cast<std::int64_t>(k);
-      while (clock.now() < tick) {
-        sleep_until(std::min(tick, net.next_event_time()));
-        net.poll();
-      }
+    std::size_t k = 0;
+    for (;;) {
       const Nanos now = clock.now();
-      const double dt = k == 0 ? 0.0 : to_seconds(now - previous);
-      previous = now;
-      (void)net.send(sender.sample(now, traj.at(to_seconds(now - epoch)), dt));
+      if (now >= end) break;
+      for (auto& l : links) l->mentor.poll(now);
+      const Nanos tick = epoch + period * static_cast<std::int64_t>(k);
+      if (k < n && now >= tick) {
+        const double dt = k == 0 ? 0.0 : to_seconds(now - previous);
+        previous = now;
+        const tp::MotionState state = est.sample(traj.at(to_seconds(now - epoch)), dt);
+        for (auto& l : links) (void)l->mentor.send_sample(now, state);
+        ++k;
+        continue;
+      }
+      Nanos next = k < n ? tick : end;
+      for (auto& l : links) next = std::min(next, l->mentor.next_event_time());
+      sleep_until(std::min(next, now + period));
     }
-    while (net.queued() > 0) {
-      sleep_until(net.next_event_time());
-      net.poll();
-    }
-    sent = sender.sent();
-    sender_done.store(true, std::memory_order_release);
   });
-  const Nanos tail = receivers.front()->max_delay() + std::chrono::milliseconds(10);
-  Nanos done_at = Nanos::max();
+  // The trainee side here: poll when a datagram or a playout slot is due.
   for (;;) {
     const Nanos now = clock.now();
-    drain(rx, decoder, receivers);
-    for (auto& r : receivers) r->advance(clock.now());
-    if (done_at == Nanos::max() && sender_done.load(std::memory_order_acquire)) done_at = now + tail;
-    if (now >= done_at) break;
-    Nanos next = now + std::chrono::milliseconds(1);
-    for (auto& r : receivers) next = std::min(next, r->next_due());
-    if (next > clock.now()) rx.wait_readable(next - clock.now());
+    if (now >= end) break;
+    for (auto& l : links) l->trainee.poll(now);
+    Nanos next = std::min(end, now + period);
+    for (auto& l : links) next = std::min(next, l->trainee.next_event_time());
+    // No need to wake on arrivals: the I/O thread stamps them, and poll() takes every
+    // waiting datagram before it plays the slots due.
+    sleep_until(next);
   }
-  sender_thread.join();
+  mentor_thread.join();
   PipelineOutput out;
-  out.sent = sent;
-  out.max_delay_ms = to_seconds(receivers.front()->max_delay()) * 1e3;
-  for (auto& r : receivers) out.receivers.push_back(r->finish());
+  out.sent = links.front()->mentor.counters().samples_sent;
+  out.max_delay_ms = to_seconds(links.front()->trainee.jitter_buffer().max_delay()) * 1e3;
+  for (auto& l : links) out.receivers.push_back(l->receiver.finish(l->trainee.counters().samples));
   return out;
 }
 
