@@ -101,6 +101,9 @@ void SweepConfig::validate() const {
   if (!std::isfinite(turn_prominence_mm) || turn_prominence_mm < 0.0) fail("turn prominence must be >= 0 mm");
   if (threads < 0) fail("threads must be >= 0");
   tp::validate(predictor);
+  tp::LatencyAwareConfig a = auto_predictor;
+  a.base = predictor;
+  tp::validate(a);
 }
 
 std::string netem_profile(const SweepConfig& c, double delay_ms) {

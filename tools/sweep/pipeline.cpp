@@ -86,7 +86,7 @@ class Receiver final : public link::PlayoutSink {
       pc.method = *method.fixed;
       predictor_ = std::make_unique<link::RemoteStatePredictor>(pc);
     } else {
-      tp::LatencyAwareConfig lc;
+      tp::LatencyAwareConfig lc = s.config->auto_predictor;
       lc.base = pc;
       auto a = std::make_unique<AutoStatePredictor>(lc);
       auto_ = a.get();

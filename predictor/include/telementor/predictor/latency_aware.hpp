@@ -35,18 +35,20 @@ struct LatencyAwareConfig {
   RemotePredictorConfig base;
   /// Time constant of the error averages, s of sender time (> 0). Long: stable choice; short:
   /// follows changes of motion or delay faster.
-  double score_time_constant_s = 2.0;
+  double score_time_constant_s = 1.0;
   /// Context split of the received speed per axis, mm/s (≥ 0).
   double speed_split_mm_s = 250.0;
   /// Exponent of the inverse-mse weights (≥ 0; 0 = plain average, large = pick the best).
   double sharpness = 4.0;
   /// Time constant of the output weights' low-pass, s (≥ 0; 0 = none).
-  double weight_smoothing_s = 0.01;
+  double weight_smoothing_s = 0.05;
   /// Scored sender time a context needs before its own scores are trusted, s (≥ 0); until
   /// then the axis' scores over all contexts are used.
   double min_context_s = 0.3;
-  /// Include `none` among the candidates (it rarely wins; excluding it saves nothing).
-  bool include_none = true;
+  /// Include `none` among the candidates. Off by default: its scores learnt while the hand
+  /// rests make it win the next stroke's onset, in the same context (measured: drawing at
+  /// 10 ms went from 2.2x to 1.0x the best fixed method without it).
+  bool include_none = false;
 };
 
 /// Throws std::invalid_argument naming the first bad field.

@@ -36,6 +36,7 @@
 #include <nlohmann/json.hpp>
 
 #include "telementor/predictor/csv.hpp"
+#include "telementor/predictor/latency_aware.hpp"
 #include "telementor/predictor/remote_predictor.hpp"
 
 namespace telementor::sweep {
@@ -90,6 +91,8 @@ struct SweepConfig {
   double turn_prominence_mm = 2.0;
   int threads = 0;             ///< offline worker threads; 0 = hardware concurrency (≤ 2 used well here)
   predictor::RemotePredictorConfig predictor;  ///< method overridden per run
+  /// auto's own settings (its base is `predictor` above, whatever is set here).
+  predictor::LatencyAwareConfig auto_predictor;
   /// Throws std::invalid_argument naming the field.
   void validate() const;
 };
