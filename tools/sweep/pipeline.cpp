@@ -73,6 +73,11 @@ link::HapticChannelConfig channel_config(const SweepConfig& c, double delay_ms, 
   cc.sample_period = period_of(c);
   cc.jitter.mode = link::DelayBudgetMode::preset;
   cc.jitter.preset_max_delay = max_delay_of(c, delay_ms);
+  // A preset budget never grows, so the playout ring only needs to cover it (+ M·T_s):
+  // a smaller ring makes the 250 links of a default sweep cheaper to set up.
+  cc.jitter.max_max_delay = cc.jitter.preset_max_delay + std::chrono::milliseconds(10);
+  cc.jitter.capacity = static_cast<std::size_t>((cc.jitter.max_max_delay + cc.sample_period * (cc.jitter.max_missing_steps + 2)) /
+                                                cc.sample_period) + 16;
   return cc;
 }
 
@@ -178,7 +183,7 @@ PipelineOutput run_offline(const PipelineSetup& s) {
   using Wire = std::pair<std::unique_ptr<MemoryTransport>, std::unique_ptr<MemoryTransport>>;
   std::vector<std::unique_ptr<Link<Wire>>> links;
   for (const MethodSpec& m : s.methods)
-    links.push_back(std::make_unique<Link<Wire>>(s, m, Nanos{0}, clock, MemoryTransport::make_pair(clock, 1024)));
+    links.push_back(std::make_unique<Link<Wire>>(s, m, Nanos{0}, clock, MemoryTransport::make_pair(clock, 128)));
 
   const Nanos end = period * static_cast<std::int64_t>(n) + max_delay_of(c, s.delay_ms) + 2 * period;
   const auto poll_all = [&](Nanos now) {
