@@ -1,0 +1,123 @@
+// telementor estimate: velocity and acceleration of a recorded t,x,y,z track by any of the
+// Chapter 3 estimators (Kalman filters, least squares, adaptive window, differences).
+#include <array>
+#include <cmath>
+#include <iostream>
+#include <memory>
+#include <sstream>
+#include <stdexcept>
+#include <string>
+
+#include "command.hpp"
+#include "telementor/predictor/csv.hpp"
+#include "telementor/predictor/estimation.hpp"
+
+namespace telementor::cli {
+
+namespace {
+
+namespace tp = telementor::predictor;
+
+// Filter parameters: set only when given, so the method's tuned defaults stay in force.
+struct Parameter {
+  double value = 0.0;
+  CLI::Option* option = nullptr;
+  [[nodiscard]] std::optional<double> get() const {
+    if (option == nullptr || option->count() == 0) return std::nullopt;
+    return value;
+  }
+};
+
+struct Options {
+  std::string method = "kf4-adaptive";
+  std::size_t window = 30;
+  CLI::Option* window_option = nullptr;
+  double noise_mm = 0.03;
+  Parameter alpha, sigma, sigma_min, sigma_max, sigma_step, threshold_mm;
+  std::string input;
+  std::string output;
+};
+
+std::string method_list() {
+  std::string s;
+  for (auto m : tp::all_estimator_methods()) s += (s.empty() ? "" : "|") + std::string(tp::to_string(m));
+  return s;
+}
+
+int run(const Options& o) {
+  const auto method = tp::parse_estimator_method(o.method);
+  if (!method) throw UsageError("--method: unknown method '" + o.method + "' (expected " + method_list() + ")");
+  tp::EstimatorOptions options;
+  options.method = *method;
+  options.noise_mm = o.noise_mm;
+  options.window = o.window;
+  if (o.window_option->count() > 0 && *method != tp::EstimatorMethod::ls && *method != tp::EstimatorMethod::ls_adaptive)
+    throw UsageError("--window applies to ls and ls-adaptive, not " + o.method);
+  options.alpha_per_s = o.alpha.get();
+  options.sigma = o.sigma.get();
+  options.sigma_min = o.sigma_min.get();
+  options.sigma_max = o.sigma_max.get();
+  options.sigma_step = o.sigma_step.get();
+  options.threshold_mm = o.threshold_mm.get();
+
+  tp::PositionTrack track;
+  try {
+    track = tp::read_position_csv(o.input);
+  } catch (const tp::CsvError& e) {
+    throw UsageError(e.what());
+  }
+  tp::EstimatedTrack est;
+  try {
+    est = tp::estimate_track(track, options);
+  } catch (const std::invalid_argument& e) {
+    throw UsageError(e.what());
+  }
+  tp::CsvWriter out(o.output, {"t", "x", "y", "z", "vx", "vy", "vz", "ax", "ay", "az"});
+  for (std::size_t k = 0; k < est.states.size(); ++k) {
+    const tp::MotionState& s = est.states[k];
+    const std::array<double, 10> row{est.t_s[k],
+                                     s.position_mm.x(),
+                                     s.position_mm.y(),
+                                     s.position_mm.z(),
+                                     s.velocity_mm_s.x(),
+                                     s.velocity_mm_s.y(),
+                                     s.velocity_mm_s.z(),
+                                     s.acceleration_mm_s2.x(),
+                                     s.acceleration_mm_s2.y(),
+                                     s.acceleration_mm_s2.z()};
+    out.row(row);
+  }
+  out.close();
+  std::cerr << "estimate: " << est.states.size() << " samples by " << o.method << " (noise +-" << o.noise_mm
+            << " mm) " << o.input << " -> " << o.output << "\n";
+  return 0;
+}
+
+void add_parameter(CLI::App& sub, Parameter& p, const std::string& flag, const std::string& help) {
+  p.option = sub.add_option(flag, p.value, help);
+}
+
+const bool registered = register_command(
+    {"estimate", "Velocity and acceleration of a t,x,y,z track (kf4|kf4-adaptive|kf3|kf3-adaptive|ls|ls-adaptive|diff)",
+     [](CLI::App& sub) -> Runner {
+       auto o = std::make_shared<Options>();
+       sub.add_option("--method", o->method, "estimator: " + method_list())->capture_default_str();
+       o->window_option =
+           sub.add_option("--window", o->window, "M, samples in the least-squares fit (ls; cap for ls-adaptive)")
+               ->capture_default_str();
+       sub.add_option("--noise-mm", o->noise_mm, "sensor resolution: uniform +-noise per axis, mm (sets R = noise^2/3)")
+           ->capture_default_str();
+       add_parameter(sub, o->alpha, "--alpha", "KF maneuver rate alpha, 1/s (default 1)");
+       add_parameter(sub, o->sigma, "--sigma", "kf4/kf3 fixed sigma: jerk mm/s^3 or acceleration mm/s^2");
+       add_parameter(sub, o->sigma_min, "--sigma-min", "adaptive KF: lower sigma bound and start value");
+       add_parameter(sub, o->sigma_max, "--sigma-max", "adaptive KF: upper sigma bound");
+       add_parameter(sub, o->sigma_step, "--sigma-step", "adaptive KF: sigma change per sample");
+       add_parameter(sub, o->threshold_mm, "--threshold-mm", "adaptive KF: residual threshold, mm (default: --noise-mm)");
+       sub.add_option("-i,--input", o->input, "t,x,y,z CSV (s, mm; other columns ignored; t increasing)")->required();
+       sub.add_option("-o,--output", o->output, "t,x,y,z,vx,vy,vz,ax,ay,az CSV to write")->required();
+       return [o] { return run(*o); };
+     }});
+
+}  // namespace
+
+}  // namespace telementor::cli

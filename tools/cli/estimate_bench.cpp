@@ -1,0 +1,85 @@
+// telementor estimate-bench: re-runs the §3.6.1 comparison (Table 3.4) and prints each
+// method's velocity and acceleration error statistics beside the thesis' figures.
+#include <cstdio>
+#include <iostream>
+#include <memory>
+#include <nlohmann/json.hpp>
+#include <numeric>
+
+#include "command.hpp"
+#include "telementor/predictor/estimation.hpp"
+
+namespace telementor::cli {
+
+namespace {
+
+namespace tp = telementor::predictor;
+
+struct Options {
+  bool json = false;
+  std::size_t seeds = 10;
+};
+
+nlohmann::json stats_json(const tp::ErrorStats& s) {
+  return {{"mean", s.mean}, {"std", s.std}, {"rmse", s.rmse}, {"samples", s.samples}};
+}
+
+int run(const Options& o) {
+  if (o.seeds == 0 || o.seeds > 1000) throw UsageError("--seeds must be between 1 and 1000");
+  tp::EstimateBenchConfig cfg;
+  cfg.seeds.resize(o.seeds);
+  std::iota(cfg.seeds.begin(), cfg.seeds.end(), std::uint64_t{1});
+  const tp::EstimateBenchResult r = tp::run_estimate_bench(cfg);
+
+  if (o.json) {
+    nlohmann::json methods = nlohmann::json::array();
+    for (const auto& m : r.methods) {
+      nlohmann::json j = {{"name", m.name}, {"velocity", stats_json(m.velocity)}, {"acceleration", stats_json(m.acceleration)}};
+      if (m.thesis)
+        j["thesis"] = {{"velocity", {{"mean", m.thesis->velocity_mean}, {"std", m.thesis->velocity_std}}},
+                       {"acceleration", {{"mean", m.thesis->acceleration_mean}, {"std", m.thesis->acceleration_std}}}};
+      methods.push_back(j);
+    }
+    nlohmann::json out = {{"methods", methods},
+                          {"rate_hz", cfg.rate_hz},
+                          {"noise_mm", cfg.noise_mm},
+                          {"seeds", cfg.seeds.size()},
+                          {"warmup_s", cfg.warmup_s},
+                          {"samples_per_run", r.samples_per_run},
+                          {"peak_speed_mm_s", r.peak_speed_mm_s},
+                          {"peak_acceleration_mm_s2", r.peak_acceleration_mm_s2}};
+    std::cout << out.dump(2) << "\n";
+    return 0;
+  }
+  std::printf("§3.6.1: 2-D minimum-jerk path through 2 via points, %.0f Hz, %.1f s, uniform noise +-%.2f mm,\n",
+              cfg.rate_hz, cfg.via.back().t_s - cfg.via.front().t_s, cfg.noise_mm);
+  std::printf("%zu seeds; peak speed %.0f mm/s, peak |a| %.0f mm/s^2. Errors = estimate - truth on x and y,\n",
+              cfg.seeds.size(), r.peak_speed_mm_s, r.peak_acceleration_mm_s2);
+  std::printf("every sample except the first %.0f ms of each run (warm-up).\n\n", cfg.warmup_s * 1e3);
+  std::printf("%-16s | %-26s | %-15s | %-29s | %-17s\n", "method", "velocity mm/s: mean std rmse", "thesis mean std",
+              "accel mm/s^2: mean std rmse", "thesis mean std");
+  for (const auto& m : r.methods) {
+    char thesis_v[32] = "-";
+    char thesis_a[32] = "-";
+    if (m.thesis) {
+      std::snprintf(thesis_v, sizeof thesis_v, "%.3f %.3f", m.thesis->velocity_mean, m.thesis->velocity_std);
+      std::snprintf(thesis_a, sizeof thesis_a, "%.3f %.1f", m.thesis->acceleration_mean, m.thesis->acceleration_std);
+    }
+    std::printf("%-16s | %8.3f %8.3f %8.3f | %-15s | %9.3f %9.1f %9.1f | %-17s\n", m.name.c_str(), m.velocity.mean,
+                m.velocity.std, m.velocity.rmse, thesis_v, m.acceleration.mean, m.acceleration.std, m.acceleration.rmse,
+                thesis_a);
+  }
+  return 0;
+}
+
+const bool registered = register_command(
+    {"estimate-bench", "Re-run the thesis' §3.6.1 estimator comparison (Table 3.4)", [](CLI::App& sub) -> Runner {
+       auto o = std::make_shared<Options>();
+       sub.add_flag("--json", o->json, "print {\"methods\":[{\"name\",\"velocity\",\"acceleration\"},...]} as JSON");
+       sub.add_option("--seeds", o->seeds, "noise seeds (runs) to pool")->capture_default_str();
+       return [o] { return run(*o); };
+     }});
+
+}  // namespace
+
+}  // namespace telementor::cli
