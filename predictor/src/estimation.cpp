@@ -62,8 +62,16 @@ KinematicFilterConfig<N> kf_config(const EstimatorOptions& o) {
   if (o.sigma_step) c.sigma_step = *o.sigma_step;
   if (o.sigma) c.sigma_fixed = *o.sigma;
   if (o.threshold_mm) c.threshold_mm = *o.threshold_mm;
-  if (const std::string err = c.validate(); !err.empty()) {
-    throw std::invalid_argument("filter parameters: " + err);
+  if (std::string err = c.validate(); !err.empty()) {
+    // Name the command-line flag the user typed, not the struct field.
+    static constexpr std::pair<std::string_view, std::string_view> kFlags[] = {
+        {"resolution_mm", "--noise-mm"}, {"alpha_per_s", "--alpha"},   {"sigma_min", "--sigma-min"},
+        {"sigma_max", "--sigma-max"},    {"sigma_step", "--sigma-step"}, {"threshold_mm", "--threshold-mm"},
+        {"sigma_fixed", "--sigma"}};
+    for (const auto& [field, flag] : kFlags) {
+      if (err.rfind(field, 0) == 0) err = std::string(flag) + err.substr(field.size());
+    }
+    throw std::invalid_argument(err);
   }
   return c;
 }

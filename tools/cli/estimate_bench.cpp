@@ -56,7 +56,7 @@ int run(const Options& o) {
   std::printf("%zu seeds; peak speed %.0f mm/s, peak |a| %.0f mm/s^2. Errors = estimate - truth on x and y,\n",
               cfg.seeds.size(), r.peak_speed_mm_s, r.peak_acceleration_mm_s2);
   std::printf("every sample except the first %.0f ms of each run (warm-up).\n\n", cfg.warmup_s * 1e3);
-  std::printf("%-16s | %-26s | %-15s | %-29s | %-17s\n", "method", "velocity mm/s: mean std rmse", "thesis mean std",
+  std::printf("%-18s | %-26s | %-15s | %-29s | %-17s\n", "method", "velocity mm/s: mean std rmse", "thesis mean std",
               "accel mm/s^2: mean std rmse", "thesis mean std");
   for (const auto& m : r.methods) {
     char thesis_v[32] = "-";
@@ -65,7 +65,7 @@ int run(const Options& o) {
       std::snprintf(thesis_v, sizeof thesis_v, "%.3f %.3f", m.thesis->velocity_mean, m.thesis->velocity_std);
       std::snprintf(thesis_a, sizeof thesis_a, "%.3f %.1f", m.thesis->acceleration_mean, m.thesis->acceleration_std);
     }
-    std::printf("%-16s | %8.3f %8.3f %8.3f | %-15s | %9.3f %9.1f %9.1f | %-17s\n", m.name.c_str(), m.velocity.mean,
+    std::printf("%-18s | %8.3f %8.3f %8.3f | %-15s | %9.3f %9.1f %9.1f | %-17s\n", m.name.c_str(), m.velocity.mean,
                 m.velocity.std, m.velocity.rmse, thesis_v, m.acceleration.mean, m.acceleration.std, m.acceleration.rmse,
                 thesis_a);
   }
