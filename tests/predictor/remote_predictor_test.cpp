@@ -9,6 +9,7 @@
 #include <memory>
 #include <vector>
 
+#include "telementor/predictor/kalman.hpp"
 #include "telementor/predictor/sensor.hpp"
 #include "telementor/predictor/trajectory.hpp"
 
@@ -410,7 +411,7 @@ std::array<Rmse, 3> run_and_print(const char* name, const Truth& truth, double e
 // the adaptive switch only costs accuracy, at every delay. On the stop-at-every-corner strokes the
 // switch pays off at 100 ms on every axis only with a gain near the low end of the thesis' range
 // (α = 0.6 here; with the default 0.75 the x axis is ~7% worse than kf4), and by a few percent.
-// With a real sender-side estimator (the jerk KF, last test, active once kalman.hpp is present),
+// With a real sender-side estimator (the jerk KF, last test),
 // the thesis' ordering mostly appears: kf4 best at 20 ms, the switch beats kf4 at 100 ms with the
 // default α on every axis; but first-order is better still at 100 ms there.
 TEST(RemotePredictor, DelayExperimentSmoothViaPointPath) {
@@ -440,9 +441,6 @@ TEST(RemotePredictor, DelayExperimentStrokesWithSharpTurns) {
   (void)run_and_print("stop-at-corner strokes, thesis default gain", truth, end, 0.75);
 }
 
-#if __has_include("telementor/predictor/kalman.hpp")
-#include "telementor/predictor/kalman.hpp"
-
 // The closest to the thesis' setting: the sender estimates [p, v, a, j] with the adaptive
 // jerk-constrained 4-state Kalman filter from its noisy positions. Its estimates lag at the abrupt
 // starts and stops, which is where kf4's cubic overshoots and the switch earns its keep.
@@ -469,4 +467,3 @@ TEST(RemotePredictor, DelayExperimentStrokesWithASenderSideKalmanFilter) {
     EXPECT_LT(r[2].adaptive(i), r[2].kf4(i)) << "100 ms, axis " << i;
   }
 }
-#endif
