@@ -1,11 +1,13 @@
 // The per-sample paths documented as real-time safe must not touch the heap: counted here by
-// replacing the global operator new for this test binary.
+// replacing the global operator new for this test binary. Eigen's dynamic-size matrices allocate
+// with malloc, which this does not see; the per-sample code uses fixed-size Eigen types only.
 #include <gtest/gtest.h>
 
 #include <atomic>
 #include <cmath>
 #include <cstdlib>
 #include <new>
+#include <vector>
 
 #include "telementor/predictor/least_squares.hpp"
 #include "telementor/predictor/remote_predictor.hpp"
@@ -21,11 +23,14 @@ void* operator new(std::size_t size) {
   if (void* p = std::malloc(size == 0 ? 1 : size)) return p;
   throw std::bad_alloc();
 }
+void* operator new[](std::size_t size) { return operator new(size); }
 // GCC cannot see that these pair with the malloc-based operator new above.
 #pragma GCC diagnostic push
 #pragma GCC diagnostic ignored "-Wmismatched-new-delete"
 void operator delete(void* p) noexcept { std::free(p); }
 void operator delete(void* p, std::size_t) noexcept { std::free(p); }
+void operator delete[](void* p) noexcept { std::free(p); }
+void operator delete[](void* p, std::size_t) noexcept { std::free(p); }
 #pragma GCC diagnostic pop
 
 namespace tp = telementor::predictor;
@@ -56,6 +61,13 @@ TEST(RealTime, PerSampleMethodsDoNotAllocate) {
     if (const auto q = omni.inverse(s.position_mm * 0.2)) sink += omni.measured_position(*q).x();
   }
   const long allocations = g_allocations.load() - before;
+  // The counter itself works (otherwise a zero above proves nothing).
+  const long probe = g_allocations.load();
+  {
+    std::vector<double> escaped(16);
+    asm volatile("" : : "g"(escaped.data()) : "memory");  // keep the allocation from being elided
+  }
+  EXPECT_EQ(g_allocations.load() - probe, 1);
   EXPECT_EQ(allocations, 0);
   EXPECT_TRUE(std::isfinite(sink));
 }
