@@ -4,6 +4,7 @@
 
 #include <Eigen/Dense>
 #include <algorithm>
+#include <cstdio>
 #include <random>
 #include <vector>
 
@@ -135,6 +136,8 @@ TEST(AdaptiveWindow, LargeWindowsOnConstantVelocitySmallAfterAFastChange) {
   const double steady = mean(run.windows, 200, 300);
   const double after_kink = mean(run.windows, 301, 311);
   const double settled = mean(run.windows, 500, 600);
+  std::printf("adaptive window mean M: steady %.1f, first 10 ms after the kink %.1f, settled %.1f\n", steady,
+              after_kink, settled);
   EXPECT_GT(steady, 20.0);
   EXPECT_GT(settled, 20.0);
   EXPECT_LT(after_kink, 10.0);

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 #include <numbers>
 
 namespace tp = telementor::predictor;
@@ -138,6 +139,9 @@ TEST(OmniKinematics, Eq3_13AtTheCentreAgreesWithMonteCarlo) {
   const Vec3 mean = sum / n;
   const Eigen::Matrix3d cov = sum2 / n - mean * mean.transpose();
   const Eigen::Matrix3d linear = k.position_covariance(centre);
+  std::printf("position std at the centre, mm: Eq. 3.13 x %.5f y %.5f z %.5f; Monte-Carlo x %.5f y %.5f z %.5f\n",
+              predicted.x(), predicted.y(), predicted.z(), std::sqrt(cov(0, 0)), std::sqrt(cov(1, 1)),
+              std::sqrt(cov(2, 2)));
   for (int i = 0; i < 3; ++i) EXPECT_NEAR(std::sqrt(cov(i, i)), predicted(i), 0.01 * predicted(i)) << "axis " << i;
   // Off-diagonal terms too (the thesis finds them near zero over the workspace; at θ1 = 0, x is
   // uncorrelated with y and z, while y and z share joints 2 and 3).
