@@ -39,8 +39,8 @@ TEST(HapticLink, TwoSitesOverLoopbackUdpComeUpAndTrackEachOther) {
   trainee_cfg.channel.role = Role::trainee;
   HapticLink mentor(udp_mentor, clock, mentor_cfg, &udp_mentor.doorbell());
   HapticLink trainee(udp_trainee, clock, trainee_cfg, &udp_trainee.doorbell());
-  mentor.start();
-  trainee.start();
+  (void)mentor.start();
+  (void)trainee.start();
 
   // Mentor's servo thread: push at 1 kHz, and read the remote view each tick.
   std::uint64_t servo_allocations = 0;
@@ -92,7 +92,7 @@ TEST(HapticLink, SetMethodIsAppliedAndReported) {
   AsioUdpTransport udp(AsioUdpConfig{{0x7f000001, 0}, std::nullopt}, clock);
   HapticLinkConfig cfg;
   HapticLink link(udp, clock, cfg, &udp.doorbell());
-  link.start();
+  (void)link.start();
   EXPECT_EQ(link.method(), predictor::Method::adaptive);
   link.set_method(predictor::Method::kf4);
   EXPECT_EQ(link.method(), predictor::Method::kf4);

@@ -1,6 +1,7 @@
 #include <utility>  // before Asio: Boost 1.74 Asio + GCC 12 needs std::exchange declared first
 
 #include "telementor/hrtc/asio_udp_transport.hpp"
+#include "telementor/hrtc/thread_priority.hpp"
 
 #include <sys/socket.h>
 
@@ -134,6 +135,7 @@ AsioUdpTransport::AsioUdpTransport(const AsioUdpConfig& config, const Clock& clo
   if (ec) fail(ec, "local_endpoint");
   im.start_receive();
   im.thread = std::thread([&im] { im.io.run(); });
+  priority_note_ = set_realtime_priority(im.thread, config.realtime_priority);
 }
 
 AsioUdpTransport::~AsioUdpTransport() {

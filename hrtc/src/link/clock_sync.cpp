@@ -23,8 +23,7 @@ void ClockSyncConfig::validate() const {
 ClockSync::ClockSync(const ClockSyncConfig& config) : config_(config) { config_.validate(); }
 
 void ClockSync::reset() noexcept {
-  next_ = count_ = 0;
-  offset_ = rtt_ = Nanos{0};
+  next_ = count_ = 0;  // offset_ and rtt_ keep the last estimate for reports; valid() says it is stale
   next_request_ = Nanos::min();
   outstanding_.fill({0, Nanos{0}});
 }

@@ -100,7 +100,9 @@ void HapticChannel::set_state(LinkState s, Nanos now) noexcept {
 }
 
 void HapticChannel::maybe_come_up(Nanos now) noexcept {
-  if (state_ == LinkState::up || !peer_hello_seen_ || !sync_.valid()) return;
+  if (state_ == LinkState::up || !peer_hello_seen_ || !sync_.valid() || sync_samples_ < config_.min_sync_samples) {
+    return;
+  }
   jitter_.set_clock_offset(sync_.offset());
   jitter_.set_clock_offset_valid(true);
   jitter_.start(now);
@@ -119,7 +121,7 @@ void HapticChannel::handle(const Message& m, const DatagramInfo& info, Nanos now
       if (send_message(MessageKind::sync_reply)) ++counters_.sync_replies_sent;
       break;
     case MessageKind::sync_reply:
-      (void)sync_.on_reply(m.sync_reply, info.rx_time);
+      if (sync_.on_reply(m.sync_reply, info.rx_time)) ++sync_samples_;
       if (sync_.valid()) {
         jitter_.set_clock_offset(sync_.offset());
         jitter_.set_clock_offset_valid(true);
@@ -142,6 +144,7 @@ void HapticChannel::handle(const Message& m, const DatagramInfo& info, Nanos now
       if (state_ != LinkState::down) {
         jitter_.stop();
         sync_.reset();
+        sync_samples_ = 0;
         peer_hello_seen_ = false;
         set_state(LinkState::down, now);
         if (user_sink_ != nullptr) user_sink_->on_link_down(now);
@@ -252,6 +255,7 @@ void HapticChannel::SinkAdapter::on_max_delay_changed(Nanos old_value, Nanos new
 void HapticChannel::SinkAdapter::on_link_down(Nanos now) noexcept {
   // The jitter buffer has already cleared itself; a fresh handshake is needed to come back.
   self->sync_.reset();
+  self->sync_samples_ = 0;
   self->peer_hello_seen_ = false;
   self->next_hello_ = now;
   self->set_state(LinkState::down, now);

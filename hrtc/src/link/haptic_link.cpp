@@ -1,4 +1,5 @@
 #include "telementor/hrtc/haptic_link.hpp"
+#include "telementor/hrtc/thread_priority.hpp"
 
 #include <algorithm>
 #include <boost/lockfree/spsc_queue.hpp>
@@ -93,9 +94,10 @@ HapticLink::HapticLink(DatagramTransport& transport, const Clock& clock, const H
 
 HapticLink::~HapticLink() { stop(); }
 
-void HapticLink::start() {
-  if (running_.exchange(true)) return;
+std::string HapticLink::start() {
+  if (running_.exchange(true)) return {};
   thread_ = std::thread([this] { run(); });
+  return set_realtime_priority(thread_, impl_->config.realtime_priority);
 }
 
 void HapticLink::stop() noexcept {

@@ -35,6 +35,7 @@ struct AsioUdpConfig {
   std::optional<Endpoint> peer;    ///< nullopt = "any": learn it from the first datagram
   std::size_t rx_slots = 1024;     ///< receive ring capacity, datagrams
   int socket_buffer_bytes = 1 << 20;  ///< SO_RCVBUF / SO_SNDBUF request
+  int realtime_priority = 0;       ///< SCHED_FIFO priority of the I/O thread (0 = normal), best effort
 };
 
 /// Counters of the socket's life, monotonically increasing; readable from any thread.
@@ -73,6 +74,8 @@ class AsioUdpTransport final : public DatagramTransport {
   [[nodiscard]] Endpoint local_endpoint() const noexcept { return local_; }
   /// The peer, once known.
   [[nodiscard]] std::optional<Endpoint> peer() const noexcept;
+  /// Why the requested real-time priority was refused ("" if granted or not asked).
+  [[nodiscard]] const std::string& priority_note() const noexcept { return priority_note_; }
   /// A consistent-enough copy of the counters (each field read atomically).
   [[nodiscard]] UdpCounters counters() const noexcept;
 
@@ -81,6 +84,7 @@ class AsioUdpTransport final : public DatagramTransport {
   std::unique_ptr<Impl> impl_;
   Endpoint local_;
   Doorbell doorbell_;
+  std::string priority_note_;
 };
 
 }  // namespace telementor::link

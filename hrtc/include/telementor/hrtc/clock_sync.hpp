@@ -76,7 +76,8 @@ class ClockSync {
 
   /// True once at least one sample is in the window.
   [[nodiscard]] bool valid() const noexcept { return count_ > 0; }
-  /// Filtered estimate of remote - local, ns (0 until valid).
+  /// Filtered estimate of remote - local, ns (0 until first valid; after reset() the last
+  /// estimate, stale, until a new sample arrives).
   [[nodiscard]] Nanos offset() const noexcept { return offset_; }
   /// Smallest rtt in the window (0 until valid).
   [[nodiscard]] Nanos rtt() const noexcept { return rtt_; }
@@ -89,8 +90,8 @@ class ClockSync {
   [[nodiscard]] std::uint64_t rejected() const noexcept { return rejected_; }
   [[nodiscard]] std::uint64_t requests() const noexcept { return requests_; }
 
-  /// Forgets every sample (after the link was down: the peer may have restarted).
-  /// The next poll() sends a request at once.
+  /// Forgets every sample (after the link was down: the peer may have restarted); valid()
+  /// turns false. The next poll() sends a request at once.
   void reset() noexcept;
 
  private:

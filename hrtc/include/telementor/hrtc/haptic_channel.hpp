@@ -38,6 +38,9 @@ struct HapticChannelConfig {
   Nanos sample_period{std::chrono::milliseconds(1)}; ///< T_s (the servo rate)
   Nanos hello_interval{std::chrono::milliseconds(100)};  ///< while not up
   Nanos status_interval{std::chrono::seconds(1)};        ///< StatusReport to the peer
+  /// Clock-sync exchanges needed before the link comes up: playout is scheduled with the
+  /// offset, and one exchange alone can be off by half the jitter.
+  std::uint64_t min_sync_samples = 8;
   JitterBufferConfig jitter;                         ///< jitter.sample_period is set to sample_period
   ClockSyncConfig clock_sync;
   ValidationLimits limits;
@@ -138,6 +141,7 @@ class HapticChannel {
   LinkState state_ = LinkState::handshaking;
   Nanos state_since_{0};
   bool peer_hello_seen_ = false;
+  std::uint64_t sync_samples_ = 0;  // since the last reset
   bool bye_sent_ = false;
   std::uint64_t next_sequence_ = 1;
   Nanos next_hello_{Nanos::min()};

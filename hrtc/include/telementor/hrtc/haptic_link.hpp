@@ -29,6 +29,7 @@
 
 #include <atomic>
 #include <memory>
+#include <string>
 #include <thread>
 
 #include "telementor/hrtc/clock.hpp"
@@ -65,6 +66,7 @@ struct HapticLinkConfig {
   std::size_t queue_capacity = 1024;           ///< servo → channel samples waiting at most
   Nanos max_sleep{std::chrono::milliseconds(5)};    ///< longest channel-thread sleep
   Nanos status_interval{std::chrono::milliseconds(100)};  ///< status() refresh period
+  int realtime_priority = 0;  ///< SCHED_FIFO priority of the channel thread (0 = normal), best effort
 };
 
 class HapticLink final : public hrtc::RemoteLink {
@@ -80,8 +82,8 @@ class HapticLink final : public hrtc::RemoteLink {
   HapticLink(const HapticLink&) = delete;
   HapticLink& operator=(const HapticLink&) = delete;
 
-  /// Starts the channel thread (setup time).
-  void start();
+  /// Starts the channel thread (setup time). Returns "" or why the real-time priority was refused.
+  std::string start();
   /// Sends bye, stops and joins the channel thread. Idempotent.
   void stop() noexcept;
 
