@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <algorithm>
 #include <map>
 #include <memory>
 #include <vector>
@@ -212,8 +213,33 @@ TEST(HapticChannel, ImpairedLinkPlaysOutInOrderAtConstantDelayAndCountsMatchTheE
   EXPECT_GT(c.samples.concealed, 0U);
   EXPECT_EQ(c.samples.played + c.samples.concealed, frames.size());
   EXPECT_NEAR(static_cast<double>(lost) / static_cast<double>(samples_sent), 0.05, 0.01);
-  // RFC 3550 jitter of N(50, 10) ms delays: E|D| = 2σ/√π ≈ 11 ms.
-  EXPECT_NEAR(to_seconds(s.jitter), 0.0113, 0.002);
+  // RFC 3550 jitter by hand from the emulator's log: first copies of samples in arrival
+  // order, transit = forward time - submit time (b receives in the step a forwards).
+  std::vector<std::pair<Nanos, Nanos>> arrivals;  // (forward, submit)
+  std::map<std::uint64_t, bool> first_copy_seen;
+  std::vector<const netem::PacketRecord*> delivered_records;
+  for (const netem::PacketRecord& r : p.netem_ab.log()) {
+    if (r.fate == netem::Fate::delivered && p.site_a.sent_kinds[r.index] == MessageKind::sample) {
+      delivered_records.push_back(&r);
+    }
+  }
+  std::stable_sort(delivered_records.begin(), delivered_records.end(),
+                   [](const auto* x, const auto* y) {  // the emulator forwards by release time
+                     return std::pair(x->forward_time, x->release_time) < std::pair(y->forward_time, y->release_time);
+                   });
+  double jitter_ns = 0;
+  bool have_previous = false;
+  std::int64_t previous_transit = 0;
+  for (const netem::PacketRecord* r : delivered_records) {
+    const std::uint64_t seq = p.site_a.sent_sequences[r->index];
+    if (first_copy_seen[seq]) continue;
+    first_copy_seen[seq] = true;
+    const std::int64_t transit = (r->forward_time - r->submit_time).count();
+    if (have_previous) jitter_ns += (std::abs(static_cast<double>(transit - previous_transit)) - jitter_ns) / 16.0;
+    previous_transit = transit;
+    have_previous = true;
+  }
+  EXPECT_NEAR(static_cast<double>(s.jitter.count()), jitter_ns, 1000.0);
   EXPECT_GE(c.byes_received, 1U);  // sent three times, any may be lost
 }
 
