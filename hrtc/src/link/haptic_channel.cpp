@@ -113,6 +113,7 @@ void HapticChannel::handle(const Message& m, const DatagramInfo& info, Nanos now
   switch (m.kind) {
     case MessageKind::sample:
       (void)jitter_.on_sample(m.sample, info.rx_time);
+      if (user_sink_ != nullptr) user_sink_->on_sample_received(m.sample, info.rx_time);
       break;
     case MessageKind::sync_request:
       // t2: when the request reached our socket; t3: now, but never before t2 (the datagram

@@ -45,6 +45,9 @@ struct HapticLink::Impl final : PlayoutSink {
     dirty = true;
     if (observer != nullptr) observer->on_max_delay_changed(old_value, new_value, now);
   }
+  void on_sample_received(const SampleMessage& sample, Nanos rx_time) noexcept override {
+    if (observer != nullptr) observer->on_sample_received(sample, rx_time);
+  }
   void on_link_down(Nanos now) noexcept override {
     have_frame = false;  // nothing stale reaches the servo once the link is down
     dirty = true;
@@ -131,8 +134,15 @@ void HapticLink::run() noexcept {
 
     if (im.queue.read_available() > 0) continue;  // a push raced in: send it now
     const Nanos next = im.channel.next_event_time();
+    const Nanos now2 = im.clock.now();
     const Nanos wait = next == Nanos::max() ? im.config.max_sleep
-                                            : std::clamp(next - im.clock.now(), Nanos{0}, im.config.max_sleep);
+                                            : std::clamp(next - now2, Nanos{0}, im.config.max_sleep);
+    if (im.config.spin_before_sleep > Nanos{0}) {
+      const Nanos spin_until = now2 + std::min(wait, im.config.spin_before_sleep);
+      while (im.bell->token() == token && im.clock.now() < spin_until) {
+      }
+      if (im.bell->token() != token) continue;
+    }
     im.bell->wait(token, wait);
   }
   im.channel.send_bye(im.clock.now());

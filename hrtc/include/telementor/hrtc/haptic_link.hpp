@@ -67,6 +67,9 @@ struct HapticLinkConfig {
   Nanos max_sleep{std::chrono::milliseconds(5)};    ///< longest channel-thread sleep
   Nanos status_interval{std::chrono::milliseconds(100)};  ///< status() refresh period
   int realtime_priority = 0;  ///< SCHED_FIFO priority of the channel thread (0 = normal), best effort
+  /// Before sleeping, the channel thread polls its doorbell this long (0 = never): trades a
+  /// little CPU for not paying a futex/IPI wake-up on every sample (see tools/bench/link_bench).
+  Nanos spin_before_sleep{0};
 };
 
 class HapticLink final : public hrtc::RemoteLink {

@@ -82,6 +82,11 @@ class PlayoutSink {
   }
   /// Case II timeout: the buffer has been cleared and playout stopped.
   virtual void on_link_down(Nanos now) noexcept { (void)now; }
+  /// A sample passed the codec and was handed to the buffer (HapticChannel calls this; the
+  /// JitterBuffer itself does not). For instrumentation: latency up to "playout-ready".
+  virtual void on_sample_received(const SampleMessage& sample, Nanos rx_time) noexcept {
+    (void)sample, (void)rx_time;
+  }
 };
 
 /// Receive-side counters, exact. Duplicates and late samples are in `received` too.
