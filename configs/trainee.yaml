@@ -20,7 +20,7 @@ servo:
   realtime: true          # try SCHED_FIFO (reported in one line if refused)
   priority: 80            # SCHED_FIFO priority 1..99
   cpu: -1                 # pin the servo thread to this CPU; -1 = no affinity
-  lock_memory: true       # try mlockall(MCL_CURRENT | MCL_FUTURE)
+  lock_memory: true       # try mlockall(MCL_CURRENT | MCL_FUTURE | MCL_ONFAULT)
   estimator: kf4          # sender-side p/v/a/j estimator: kf4 (adaptive 4-state KF) | finite-difference
 
 device:

@@ -199,7 +199,16 @@ void ServoThread::start(ServoLoop& loop, const Clock& servo_clock) {
     else note(refused, "cpu " + std::to_string(config_.cpu) + " (" + std::strerror(rc) + ")");
   }
   if (config_.lock_memory) {
-    if (mlockall(MCL_CURRENT | MCL_FUTURE) == 0) note(ok, "mlockall");
+    // MCL_ONFAULT: lock pages as they are touched instead of populating every future
+    // mapping at once. Without it each new thread stack and malloc arena was faulted in
+    // whole, and with the haptic link's threads running the servo thread stalled for
+    // seconds (seen as 16 ticks in 13 s under SCHED_FIFO).
+#ifdef MCL_ONFAULT
+    const int flags = MCL_CURRENT | MCL_FUTURE | MCL_ONFAULT;
+#else
+    const int flags = MCL_CURRENT | MCL_FUTURE;
+#endif
+    if (mlockall(flags) == 0) note(ok, "mlockall");
     else note(refused, std::string("mlockall (") + std::strerror(errno) + ")");
   }
   rt_report_ = "servo " + std::to_string(1e9 / static_cast<double>(config_.period.count())).substr(0, 6) +

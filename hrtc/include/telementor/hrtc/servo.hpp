@@ -156,7 +156,7 @@ struct ServoThreadConfig {
   bool realtime = true;     ///< try SCHED_FIFO at `priority`
   int priority = 80;        ///< SCHED_FIFO priority 1…99
   int cpu = -1;             ///< pin to this CPU (−1: no affinity)
-  bool lock_memory = true;  ///< try mlockall(MCL_CURRENT | MCL_FUTURE)
+  bool lock_memory = true;  ///< try mlockall(MCL_CURRENT | MCL_FUTURE | MCL_ONFAULT)
 };
 
 /// Runs a ServoLoop on its own thread at absolute deadlines (clock_nanosleep on
