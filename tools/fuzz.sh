@@ -64,6 +64,9 @@ for t in "${targets[@]}"; do
   artifacts="$build/artifacts/$t"
   log="$build/logs/$t.log"
   mkdir -p "$corpus" "$artifacts" "$(dirname "$log")"
+  # Only this run's findings count; older ones stay in the folder for inspection.
+  marker="$artifacts/.run-start"
+  touch "$marker"
   echo "fuzz.sh: $t for ${seconds}s (log $log)"
   set +e
   "$bin" "$corpus" "$seeds" \
@@ -74,7 +77,7 @@ for t in "${targets[@]}"; do
   execs=$(sed -n 's/^stat::number_of_executed_units: *//p' "$log" | tail -1)
   rate=$(sed -n 's/^stat::average_exec_per_sec: *//p' "$log" | tail -1)
   cov=$(grep -oE 'cov: [0-9]+' "$log" | tail -1 | cut -d' ' -f2)
-  found=$(find "$artifacts" -type f | wc -l)
+  found=$(find "$artifacts" -type f -newer "$marker" | wc -l)
   verdict=ok
   if [ $rc -ne 0 ] || [ "$found" -ne 0 ]; then
     verdict="FAILED (exit $rc, $found artifact(s) in $artifacts)"

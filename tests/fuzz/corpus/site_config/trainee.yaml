@@ -1,0 +1,97 @@
+# telementor hrtc: the TRAINEE site. Run: hrtc --config configs/trainee.yaml
+# Every key is optional: the value shown is the default unless marked "differs".
+# Units are in the key names (mm, s, N, Hz). A wrong key, type or range stops the
+# program with file:line:column and the key.
+
+role: trainee             # mentor | trainee                                     (default mentor; differs)
+name: trainee             # label in logs and stats                              (default: the role)
+duration_s: 0             # stop by itself after this many seconds; 0 = until SIGINT/SIGTERM
+
+network:
+  local: 127.0.0.1:47002  # UDP address this site's haptic channel binds (differs)
+  peer: 127.0.0.1:47001   # the other site's haptic channel (differs)
+  ve_station: ""          # TCP address of the local VE station ("" = none; later issue)
+  send_rate_hz: 1000      # haptic samples sent per second (<= servo.rate_hz)
+  handshake_timeout_s: 0.5   # hello retry interval while the peer is silent
+  clock_sync_interval_s: 1.0 # clock-sync exchange period
+
+servo:
+  rate_hz: 1000           # servo rate, Hz (period = 1/rate_hz)
+  realtime: true          # try SCHED_FIFO (reported in one line if refused)
+  priority: 80            # SCHED_FIFO priority 1..99
+  cpu: -1                 # pin the servo thread to this CPU; -1 = no affinity
+  lock_memory: true       # try mlockall(MCL_CURRENT | MCL_FUTURE)
+  estimator: kf4          # sender-side p/v/a/j estimator: kf4 (adaptive 4-state KF) | finite-difference
+
+device:
+  type: simulated         # simulated | replay
+  name: simulated-omni    # reported device name
+  mass_kg: [0.2575, 0.1825, 0.22]      # effective tip mass x, y, z (Table 4.3; z = mean of x, y)
+  damping_kg_s: [0.255, 0.190, 0.2225] # viscous damping x, y, z (Table 4.3; z = mean of x, y)
+  force_limit_n: 3.3      # largest force norm ever sent to the device, N
+  workspace_min_mm: [-80, -60, -35]    # workspace box, device frame (OMNI 160 x 120 x 70 mm)
+  workspace_max_mm: [80, 60, 35]
+  start_mm: [0, 0, 0]     # initial tip position
+  sensor: omni            # simulated encoders: omni (Eq. 3.6 + Table 3.1 quantization) | ideal | grid
+  grid_step_mm: 0.05      # quantization step for sensor: grid
+  replay_csv: ""          # type replay: a t,x,y,z file (relative to this file)
+  replay_loop: true       # type replay: start again at the end
+
+hand:
+  mode: passive           # (differs) none | scripted (mentor) | passive (guided trainee) | active (trainee with its own path)
+  script: letters         # letters | via_points | csv
+  text: HI                # letters script: letters from CEFHILMNTVWZ and spaces
+  height_mm: 40           # letter height
+  lift_mm: 10             # pen lift (+z) between strokes
+  speed_mm_s: 80          # mean writing speed (letters, via_points)
+  centre_mm: [0, 0, 0]    # where the script is centred, device frame
+  via_points_mm: []       # via_points script: [[x, y, z], ...] (>= 2), looped
+  csv: ""                 # csv script: a t,x,y,z file (relative to this file)
+  stiffness_n_mm: 0.01    # (differs: passive) hand impedance: how stiffly the hand holds the stylus to its path
+  damping_n_s_mm: 0.0005  # (differs: passive) hand damping
+  max_force_n: 15         # the most the hand pushes
+  offset_mm: [3, -2, 0]   # active mode: the trainee's path is the script shifted by this,
+  scale: 1.1              #   scaled about the centre by this,
+  lag_s: 0.15             #   and this late
+
+controller:               # guiding force F = Kp (x_remote - x_local) + Kd (v_remote - v_local), Eq. 3.47
+  gain_schedule:          # gains against one-way delay: linear between rows, flat beyond (lower at higher delay)
+    - {delay_ms: 0,   kp_n_mm: 0.20, kd_n_s_mm: 0.0020}
+    - {delay_ms: 50,  kp_n_mm: 0.14, kd_n_s_mm: 0.0016}
+    - {delay_ms: 100, kp_n_mm: 0.09, kd_n_s_mm: 0.0012}
+    - {delay_ms: 200, kp_n_mm: 0.05, kd_n_s_mm: 0.0008}
+  ramp_up_s: 0.5          # force envelope 0 -> 1 at start and when the link returns
+  ramp_down_s: 0.2        # envelope 1 -> 0 at stop and while remote data is stale (link down: 0 at once)
+  delay_filter_s: 0.25    # low-pass time constant of the delay fed to the schedule
+
+predictor:                # receive-side prediction of the remote stylus (§3.6.2); switchable at run time
+  method: adaptive        # none | first-order | kf4 | adaptive
+  jerk_rate_per_s: 0      # maneuver rate of the jerk model in A(tau), 1/s (0 = the alpha*T -> 0 limit)
+  speed_threshold_mm_s: 500  # adaptive switch: enter above this speed while decelerating (Eq. 3.49)
+  gain: 0.75              # alpha of Eq. 3.50, in (0.5, 1)
+  blend_in_s: 0.02        # blend normal -> adaptive
+  blend_out_s: 0.05       # blend adaptive -> normal
+  ls_window: 10           # samples in the least-squares velocity fit
+
+jitter_buffer:            # playout of remote samples (Appendix C.4)
+  mode: measured          # measured (T_d^max from the delay quantile) | preset
+  preset_max_delay_ms: 100   # T_d^max in preset mode; start value in measured mode
+  percentile: 0.99        # measured mode: the delay quantile
+  margin_ms: 3            # added to the quantile
+  hysteresis_ms: 5        # shrink T_d^max only by more than this
+  window: 2000            # delays in the measurement window
+  min_samples: 200        # delays needed before the first measured value
+  update_interval_ms: 250 # how often T_d^max is re-evaluated
+  min_max_delay_ms: 1     # clamp of T_d^max
+  max_max_delay_ms: 1000
+  max_missing_steps: 50   # M: ticks without data tolerated before the link is down (Case II)
+  capacity: 4096          # playout slots
+
+emulator:                 # in-process network emulation on this site's egress
+  netem: ""               # tc-netem syntax, e.g. "delay 50ms 10ms loss 2%"; "" = none
+  seed: 1                 # emulator random seed
+
+log:
+  position_csv: ""        # t_s,x,y,z of the stylus on the host monotonic clock ("" = none)
+  every_n_ticks: 1        # log one tick in n
+  stats_json: ""          # write stats here at exit ("" = none; --stats-json overrides)
