@@ -10,7 +10,11 @@ duration_s: 0             # stop by itself after this many seconds; 0 = until SI
 network:
   local: 127.0.0.1:47002  # UDP address this site's haptic channel binds (differs)
   peer: 127.0.0.1:47001   # the other site's haptic channel (differs)
-  ve_station: ""          # TCP address of the local VE station ("" = none; later issue)
+  ve_listen: 127.0.0.1:0  # TCP address the local VE station connects to (the HRTC is the server);
+                          #   port 0 = any free port, printed at start; "" = no VE channel
+  ve_status_rate_hz: 100  # status frames per second to the VE station (<= 1000)
+  ve_kp_max_n_mm: 1.0     # largest K_p (N/mm) a VE station may set
+  ve_kd_max_n_s_mm: 0.02  # largest K_d (N*s/mm) a VE station may set
   send_rate_hz: 1000      # haptic samples sent per second (<= servo.rate_hz)
   handshake_timeout_s: 0.5   # hello retry interval while the peer is silent
   clock_sync_interval_s: 1.0 # clock-sync exchange period

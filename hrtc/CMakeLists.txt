@@ -56,5 +56,10 @@ if(TELEMENTOR_HRTC_APP_SOURCES)
   find_package(CLI11 2 REQUIRED)
   add_executable(hrtc ${TELEMENTOR_HRTC_APP_SOURCES})
   target_link_libraries(hrtc PRIVATE telementor::hrtc CLI11::CLI11)
+  # The VE station channel (DDS-free); ve_station/ is added after hrtc/, hence the test on
+  # the option. Without it app/ve_bridge.cpp compiles to "not available".
+  if(TELEMENTOR_BUILD_VE AND EXISTS ${PROJECT_SOURCE_DIR}/ve_station/CMakeLists.txt)
+    target_link_libraries(hrtc PRIVATE telementor::ve_link)
+  endif()
   telementor_add_warnings(hrtc)
 endif()

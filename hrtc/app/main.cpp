@@ -5,6 +5,7 @@
 //
 //   hrtc --config configs/mentor.yaml
 //   hrtc --config configs/trainee.yaml --predictor kf4 --position-log /tmp/t.csv
+//   hrtc --config configs/mentor.yaml --ve-listen 127.0.0.1:7600   # VE station: ve_station --hrtc 127.0.0.1:7600
 //
 // SIGUSR1 switches the receive-side predictor to the next method at run time
 // (none → first-order → kf4 → adaptive → none).
@@ -22,6 +23,7 @@
 #include <thread>
 
 #include "site_link.hpp"
+#include "ve_bridge.hpp"
 #include "telementor/hrtc/config.hpp"
 #include "telementor/hrtc/report.hpp"
 #include "telementor/hrtc/site.hpp"
@@ -57,7 +59,7 @@ int main(int argc, char** argv) {
   CLI::App app{"hrtc: one haptic telementoring site (servo thread, haptic channel, clock sync)", "hrtc"};
   std::string config_path;
   std::vector<std::string> sets;
-  std::string role, local, peer, predictor_name, netem, position_log, stats_json, script, text;
+  std::string role, local, peer, predictor_name, netem, position_log, stats_json, script, text, ve_listen, ve_port_file;
   double duration_s = -1.0;
   bool solo = false;
   app.add_option("-c,--config", config_path, "site configuration (YAML), e.g. configs/mentor.yaml")->check(CLI::ExistingFile);
@@ -72,6 +74,8 @@ int main(int argc, char** argv) {
   app.add_option("--text", text, "letters to write (hand.text)");
   app.add_option("--position-log", position_log, "write t,x,y,z of the stylus here (log.position_csv)");
   app.add_option("--stats-json", stats_json, "write the end-of-run stats as JSON here (log.stats_json)");
+  app.add_option("--ve-listen", ve_listen, "TCP address for the VE station, a.b.c.d:port (network.ve_listen; port 0 = any)");
+  app.add_option("--ve-port-file", ve_port_file, "write the VE channel's actual TCP port here once it listens");
   app.add_flag("--solo", solo, "no peer: run the servo alone (guiding force stays zero)");
   CLI11_PARSE(app, argc, argv);
 
@@ -90,6 +94,7 @@ int main(int argc, char** argv) {
   set("role", role);
   set("network.local", local);
   set("network.peer", peer);
+  set("network.ve_listen", ve_listen);
   set("predictor.method", predictor_name);
   if (!netem.empty()) overrides.push_back({"emulator.netem", "\"" + netem + "\""});
   set("hand.script", script);
@@ -121,8 +126,25 @@ int main(int argc, char** argv) {
     std::unique_ptr<PositionLog> log;
     if (!config.log.position_csv.empty())
       log = std::make_unique<PositionLog>(config.log.position_csv, config.log.every_n_ticks, clock);
-    Site site(config, link->remote_link(), log.get());
+    // The VE bridge sees every tick first and hands it on to the position log.
+    std::unique_ptr<VeBridge> ve;
+    if (!config.network.ve_listen.empty() && !VeBridge::available())
+      std::cout << config.name << ": built without the VE channel; network.ve_listen ignored" << std::endl;
+    else if (!config.network.ve_listen.empty())
+      ve = std::make_unique<VeBridge>(VeBridgeSettings::from(config), *link, clock, log.get());
+    Site site(config, link->remote_link(), ve ? static_cast<TickObserver*>(ve.get()) : log.get());
     ServoThread servo(config.servo.thread);
+    if (ve) {
+      ve->attach(site.controller());
+      ve->start();
+      std::cout << config.name << ": VE station channel on " << VeBridgeSettings::from(config).bind_address << ":"
+                << ve->port() << std::endl;
+      if (!ve_port_file.empty()) {
+        // Written whole and renamed, so a reader never sees half a number.
+        { std::ofstream(ve_port_file + ".tmp") << ve->port() << "\n"; }
+        std::filesystem::rename(ve_port_file + ".tmp", ve_port_file);
+      }
+    }
 
     link->start();
     const auto t0 = std::chrono::steady_clock::now();
@@ -139,7 +161,7 @@ int main(int argc, char** argv) {
                                                    : std::chrono::steady_clock::time_point::max();
     LinkStatus last_status = LinkStatus::down;
     while (std::chrono::steady_clock::now() < deadline) {
-      const timespec wait{0, 100'000'000};
+      const timespec wait{0, ve ? static_cast<long>(ve->service_period().count()) : 100'000'000L};
       const int sig = sigtimedwait(&signals, nullptr, &wait);
       if (sig == SIGINT || sig == SIGTERM) break;
       if (sig == SIGUSR1) {
@@ -147,6 +169,7 @@ int main(int argc, char** argv) {
         link->remote_link().set_method(m);
         std::cout << config.name << ": predictor -> " << method_name(m) << std::endl;
       }
+      if (ve) ve->service();
       const LinkStatus s = link->status();
       if (s != last_status) {
         std::cout << config.name << ": link " << to_string(s) << std::endl;
@@ -161,6 +184,7 @@ int main(int argc, char** argv) {
       std::this_thread::sleep_for(std::chrono::milliseconds(2));
     servo.stop();
     const double ran_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    if (ve) ve->stop();
     link->stop();  // says bye to the peer
     if (log) log->close();
 
@@ -189,10 +213,12 @@ int main(int argc, char** argv) {
       r.log_written = log->written();
       r.log_dropped = log->dropped();
     }
-    std::cout << to_text(r) << std::flush;
+    std::cout << to_text(r) << (ve ? ve->stats_text() + "\n" : std::string()) << std::flush;
     if (!config.log.stats_json.empty()) {
       std::ofstream out(config.log.stats_json);
-      out << to_json(r) << "\n";
+      std::string json = to_json(r);
+      if (ve && json.size() > 1 && json.back() == '}') json.insert(json.size() - 1, ",\"ve\":" + ve->stats_json());
+      out << json << "\n";
       if (!out) {
         std::cerr << "hrtc: cannot write " << config.log.stats_json << "\n";
         return 1;

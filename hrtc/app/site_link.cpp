@@ -72,6 +72,10 @@ class UdpSiteLink final : public SiteLink {
   void stop() noexcept override { link_->stop(); }
   // Called from the main thread only: HapticLink::status() serves one monitoring thread.
   [[nodiscard]] LinkStatus status() noexcept override { return link::to_link_status(link_->status().state); }
+  [[nodiscard]] LinkHealth health() noexcept override {
+    const link::ChannelStatus s = link_->status();
+    return {link::to_link_status(s.state), to_seconds(s.max_delay) * 1e3, to_seconds(s.jitter) * 1e3};
+  }
   [[nodiscard]] std::string stats_json() override {
     const link::ChannelStatus s = link_->status();
     const link::ChannelCounters& k = s.counters;

@@ -10,6 +10,13 @@
 
 namespace telementor::hrtc {
 
+/// Link figures the VE station shows next to the servo's own view.
+struct LinkHealth {
+  LinkStatus status = LinkStatus::down;
+  double max_delay_ms = 0.0;  ///< T_d^max in use
+  double jitter_ms = 0.0;     ///< RFC 3550 interarrival jitter
+};
+
 class SiteLink {
  public:
   virtual ~SiteLink() = default;
@@ -21,6 +28,8 @@ class SiteLink {
   virtual void stop() noexcept = 0;
   /// Status for the console (the one monitoring thread: main).
   [[nodiscard]] virtual LinkStatus status() noexcept = 0;
+  /// Status with T_d^max and jitter (the monitoring thread: main).
+  [[nodiscard]] virtual LinkHealth health() noexcept { return {status(), 0.0, 0.0}; }
   /// Extra figures as a JSON object, or "" (the monitoring thread).
   [[nodiscard]] virtual std::string stats_json() { return ""; }
 };

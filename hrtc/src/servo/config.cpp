@@ -231,13 +231,16 @@ HrtcConfig read(const YAML::Node& root, const std::string& file, const std::file
   Map net = top.map("network");
   net.string("local", c.network.local);
   net.string("peer", c.network.peer);
-  net.string("ve_station", c.network.ve_station);
+  net.string("ve_listen", c.network.ve_listen);
+  net.positive("ve_status_rate_hz", c.network.ve_status_rate_hz, 1000.0, "Hz");
+  net.number("ve_kp_max_n_mm", c.network.ve_kp_max_n_mm, 0.0, 10.0, "N/mm");
+  net.number("ve_kd_max_n_s_mm", c.network.ve_kd_max_n_s_mm, 0.0, 1.0, "N·s/mm");
   net.positive("send_rate_hz", c.network.send_rate_hz, 20000.0, "Hz");
   net.positive("handshake_timeout_s", c.network.handshake_timeout_s, 60.0, "s");
   net.positive("clock_sync_interval_s", c.network.clock_sync_interval_s, 3600.0, "s");
   check_endpoint(net, "local", c.network.local, false);
   check_endpoint(net, "peer", c.network.peer, false);
-  check_endpoint(net, "ve_station", c.network.ve_station, true);
+  check_endpoint(net, "ve_listen", c.network.ve_listen, true);
   net.done();
 
   Map servo = top.map("servo");

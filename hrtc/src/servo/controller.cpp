@@ -75,15 +75,17 @@ Vec3 Controller::compute(Nanos now, const MotionState& local, const RemoteView& 
       delay_ms_ += w * (measured_ms - delay_ms_);
     }
   }
-  gains_ = config_.schedule.at(delay_ms_);
+  if (gain_override_.update()) override_now_ = gain_override_.front();
+  gains_ = override_now_.active ? override_now_.gains : config_.schedule.at(delay_ms_);
 
   const bool stopping = stop_requested_.load(std::memory_order_acquire);
+  const bool paused = !guiding_.load(std::memory_order_acquire);
   auto step = [dt_s](double ramp_s) { return ramp_s > 0.0 ? dt_s / ramp_s : 1.0; };
   if (remote.status != LinkStatus::up) {
     // Link down (or not yet up): nothing to track; zero now, not after a ramp.
     ramp_ = 0.0;
     state_ = stopping ? EnvelopeState::stopped : EnvelopeState::off;
-  } else if (stopping || !remote.fresh) {
+  } else if (stopping || paused || !remote.fresh) {
     ramp_ = std::max(0.0, ramp_ - step(config_.ramp_down_s));
     state_ = ramp_ > 0.0 ? EnvelopeState::ramping_down : (stopping ? EnvelopeState::stopped : EnvelopeState::off);
   } else {

@@ -43,7 +43,12 @@ enum class Role : std::uint8_t { mentor, trainee };
 struct NetworkConfig {
   std::string local = "127.0.0.1:47001";  ///< UDP bind address of the haptic channel
   std::string peer = "127.0.0.1:47002";   ///< the other site's haptic channel
-  std::string ve_station = "";            ///< TCP address of the local VE station ("" = none; later issue)
+  /// TCP address this HRTC listens on for its VE station (the HRTC is the server):
+  /// a.b.c.d:port, port 0 = any free port (printed at start); "" = no VE channel.
+  std::string ve_listen = "127.0.0.1:0";
+  double ve_status_rate_hz = 100.0;       ///< status frames per second to the VE station
+  double ve_kp_max_n_mm = 1.0;            ///< largest K_p a VE station may set, N/mm
+  double ve_kd_max_n_s_mm = 0.02;         ///< largest K_d a VE station may set, N·s/mm
   double send_rate_hz = 1000.0;           ///< haptic samples per second (≤ servo rate)
   double handshake_timeout_s = 0.5;       ///< hello retry interval
   double clock_sync_interval_s = 1.0;     ///< how often to re-run clock sync

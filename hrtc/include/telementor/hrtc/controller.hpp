@@ -13,6 +13,7 @@
 #include <vector>
 
 #include "telementor/hrtc/remote_link.hpp"
+#include "telementor/hrtc/triple_buffer.hpp"
 
 namespace telementor::hrtc {
 
@@ -73,6 +74,17 @@ class Controller {
   /// Forgets the ramp and delay filter (a new session).
   void reset() noexcept;
 
+  /// Mentoring on/off (one control thread, e.g. the VE station's commands): off ramps the
+  /// force down over ramp_down_s and holds it at zero; on ramps it up again. Default on.
+  void set_guiding(bool on) noexcept { guiding_.store(on, std::memory_order_release); }
+  [[nodiscard]] bool guiding() const noexcept { return guiding_.load(std::memory_order_acquire); }
+  /// Fixed gains instead of the delay schedule (active = false restores the schedule).
+  /// ONE writer thread; the servo thread picks it up on its next tick. Wait-free.
+  void set_gain_override(bool active, Gains gains = {}) noexcept {
+    gain_override_.back() = {active, gains};
+    gain_override_.publish();
+  }
+
   /// Envelope value applied to the last force, 0…1 (smoothstep of the linear ramp).
   [[nodiscard]] double envelope() const noexcept { return envelope_; }
   [[nodiscard]] EnvelopeState envelope_state() const noexcept { return state_; }
@@ -93,6 +105,13 @@ class Controller {
   bool have_time_ = false;
   Nanos last_{0};
   Gains gains_{};
+  struct GainOverride {
+    bool active = false;
+    Gains gains{};
+  };
+  std::atomic<bool> guiding_{true};
+  link::TripleBuffer<GainOverride> gain_override_{};
+  GainOverride override_now_{};  // servo thread's copy
 };
 
 }  // namespace telementor::hrtc

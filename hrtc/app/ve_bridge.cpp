@@ -1,0 +1,240 @@
+#include "ve_bridge.hpp"
+
+#include <algorithm>
+#include <sstream>
+#include <stdexcept>
+
+#if __has_include(<telementor/ve/ve_link_server.hpp>)
+#include <telementor/ve/ve_link_server.hpp>
+
+#include "telementor/hrtc/transport.hpp"
+
+namespace telementor::hrtc {
+
+namespace {
+
+ve::Vec3d to_array(const Vec3& v) { return {v.x(), v.y(), v.z()}; }
+
+ve::LinkStatus to_ve(LinkStatus s) {
+  switch (s) {
+    case LinkStatus::down: return ve::LinkStatus::down;
+    case LinkStatus::handshaking: return ve::LinkStatus::handshaking;
+    case LinkStatus::up: return ve::LinkStatus::up;
+  }
+  return ve::LinkStatus::down;
+}
+
+// The two enums mirror each other one to one (ve_link_types.hpp says so); spelled out
+// so a new method is a compile-time question rather than a silent cast.
+ve::Predictor to_ve(predictor::Method m) {
+  switch (m) {
+    case predictor::Method::none: return ve::Predictor::none;
+    case predictor::Method::first_order: return ve::Predictor::first_order;
+    case predictor::Method::kf4: return ve::Predictor::kf4;
+    case predictor::Method::adaptive: return ve::Predictor::adaptive;
+  }
+  return ve::Predictor::adaptive;
+}
+
+predictor::Method from_ve(ve::Predictor p) {
+  switch (p) {
+    case ve::Predictor::none: return predictor::Method::none;
+    case ve::Predictor::first_order: return predictor::Method::first_order;
+    case ve::Predictor::kf4: return predictor::Method::kf4;
+    case ve::Predictor::adaptive: return predictor::Method::adaptive;
+  }
+  return predictor::Method::adaptive;
+}
+
+}  // namespace
+
+bool VeBridge::available() noexcept { return true; }
+
+VeBridgeSettings VeBridgeSettings::from(const HrtcConfig& config) {
+  VeBridgeSettings s;
+  const Endpoint e = Endpoint::parse(config.network.ve_listen);
+  const std::string text = e.to_string();
+  s.bind_address = text.substr(0, text.rfind(':'));
+  s.port = e.port;
+  s.status_rate_hz = config.network.ve_status_rate_hz;
+  s.kp_max_n_mm = config.network.ve_kp_max_n_mm;
+  s.kd_max_n_s_mm = config.network.ve_kd_max_n_s_mm;
+  s.role = config.role;
+  s.servo_period = config.servo.thread.period;
+  return s;
+}
+
+VeBridge::VeBridge(const VeBridgeSettings& settings, SiteLink& link, const Clock& servo_clock, TickObserver* next)
+    : settings_(settings), link_(link), clock_(servo_clock), next_(next) {
+  ve::VeLinkServerConfig c;
+  c.bind_address = settings.bind_address;
+  c.port = settings.port;
+  c.role = settings.role == Role::mentor ? ve::Role::mentor : ve::Role::trainee;
+  c.status_rate_hz = settings.status_rate_hz;
+  c.limits.kp_max_n_mm = settings.kp_max_n_mm;
+  c.limits.kd_max_n_s_mm = settings.kd_max_n_s_mm;
+  server_ = std::make_unique<ve::VeLinkServer>(c);  // validates and binds; throws at setup
+  // Snapshots go out at twice the status rate and the server decimates them on their own
+  // timestamps, so a late wake-up of the monitoring thread costs no frame; it wakes at
+  // four times the rate to keep the commands' round trip short too.
+  service_period_ = std::chrono::nanoseconds(static_cast<std::int64_t>(1e9 / (4.0 * settings.status_rate_hz)));
+}
+
+VeBridge::~VeBridge() { stop(); }
+
+void VeBridge::start() {
+  server_->start();
+  next_publish_ = std::chrono::steady_clock::now();
+}
+
+void VeBridge::stop() noexcept {
+  if (server_) server_->stop();
+}
+
+std::uint16_t VeBridge::port() const noexcept { return server_->port(); }
+
+void VeBridge::on_tick(const TickState& tick) noexcept {
+  if (reset_window_.load(std::memory_order_relaxed) && reset_window_.exchange(false, std::memory_order_acq_rel)) {
+    building_.window_ticks = 0;
+    building_.window_compute_sum_us = 0.0;
+    building_.window_compute_max_us = 0.0;
+  }
+  // Compute time of this tick so far: from its start (tick.now) to here, the end of it.
+  const double compute_us = static_cast<double>((clock_.now() - tick.now).count()) * 1e-3;
+  ++building_.window_ticks;
+  building_.window_compute_sum_us += compute_us;
+  building_.window_compute_max_us = std::max(building_.window_compute_max_us, compute_us);
+  if (compute_us * 1e3 > static_cast<double>(settings_.servo_period.count())) ++building_.overruns;
+  building_.tick = tick;
+  if (controller_ != nullptr) building_.gains = controller_->gains();
+  building_.valid = true;
+  samples_.back() = building_;
+  samples_.publish();
+  if (next_ != nullptr) next_->on_tick(tick);
+}
+
+void VeBridge::apply_commands() {
+  ve::Command c;
+  while (server_->poll_command(c)) {
+    ve::CommandResult r = ve::CommandResult::ok;
+    switch (c.kind) {
+      case ve::CommandKind::start_mentoring:
+      case ve::CommandKind::stop_mentoring:
+        // While the site is stopping the force only goes down: no new session.
+        if (controller_ == nullptr || controller_->stop_requested()) r = ve::CommandResult::rejected;
+        else controller_->set_guiding(c.kind == ve::CommandKind::start_mentoring);
+        break;
+      case ve::CommandKind::set_predictor:
+        link_.remote_link().set_method(from_ve(c.predictor));
+        break;
+      case ve::CommandKind::set_gains:
+        // The server has checked them against the configured limits already.
+        if (controller_ == nullptr) r = ve::CommandResult::rejected;
+        else controller_->set_gain_override(true, Gains{c.kp_n_mm, c.kd_n_s_mm});
+        break;
+    }
+    (r == ve::CommandResult::ok ? commands_applied_ : commands_rejected_)++;
+    (void)server_->reply(c.id, r);
+  }
+}
+
+void VeBridge::service() {
+  apply_commands();
+  const auto now = std::chrono::steady_clock::now();
+  if (now < next_publish_) return;
+  const auto half_period = std::chrono::nanoseconds(static_cast<std::int64_t>(5e8 / settings_.status_rate_hz));
+  next_publish_ += half_period;
+  if (next_publish_ <= now) next_publish_ = now + half_period;  // after a long stall: no burst
+
+  samples_.update();
+  const Sample& s = samples_.front();
+  if (!s.valid) return;  // the servo has not ticked yet
+  reset_window_.store(true, std::memory_order_release);
+  const LinkHealth h = link_.health();
+
+  ve::StatusSnapshot out;
+  out.seq = ++seq_;
+  out.hrtc_time_ns = s.tick.now.count();
+  out.role = settings_.role == Role::mentor ? ve::Role::mentor : ve::Role::trainee;
+  out.local.position_mm = to_array(s.tick.local.position_mm);
+  out.local.velocity_mm_s = to_array(s.tick.local.velocity_mm_s);
+  out.predicted_remote.position_mm = to_array(s.tick.remote.state.position_mm);
+  out.predicted_remote.velocity_mm_s = to_array(s.tick.remote.state.velocity_mm_s);
+  out.guiding_force_n = to_array(s.tick.sent_n);
+  const LinkCounters& k = s.tick.remote.counters;
+  out.link.packets_sent = k.sent;
+  out.link.packets_received = k.received;
+  out.link.packets_lost = k.lost;
+  out.link.packets_late = k.late;
+  out.link.delay_ms = to_seconds(s.tick.remote.one_way_delay) * 1e3;
+  out.link.jitter_ms = h.jitter_ms;
+  out.link.td_max_ms = h.max_delay_ms;
+  out.link_status = to_ve(s.tick.remote.status);
+  out.servo.period_us = static_cast<double>(settings_.servo_period.count()) * 1e-3;
+  out.servo.tick_mean_us = s.window_ticks > 0 ? s.window_compute_sum_us / static_cast<double>(s.window_ticks) : 0.0;
+  out.servo.tick_max_us = s.window_compute_max_us;
+  out.servo.overruns = s.overruns;
+  out.servo.ticks = s.tick.index + 1;
+  out.predictor = to_ve(link_.remote_link().method());
+  out.mentoring = controller_ != nullptr && controller_->guiding();
+  out.kp_n_mm = s.gains.kp_n_mm;
+  out.kd_n_s_mm = s.gains.kd_n_s_mm;
+  (void)server_->publish_status(out);  // a full feed queue is counted by the server
+}
+
+std::string VeBridge::stats_json() const {
+  const ve::VeLinkServerStats s = server_->stats();
+  std::ostringstream o;
+  o << "{\"port\":" << port() << ",\"connections_accepted\":" << s.connections_accepted
+    << ",\"connections_refused\":" << s.connections_refused << ",\"connections_replaced\":" << s.connections_replaced
+    << ",\"handshakes_failed\":" << s.handshakes_failed << ",\"protocol_errors\":" << s.protocol_errors
+    << ",\"status_published\":" << s.status_published << ",\"status_feed_overflow\":" << s.status_feed_overflow
+    << ",\"status_sent\":" << s.status_sent << ",\"status_dropped\":" << s.status_dropped
+    << ",\"commands_received\":" << s.commands_received << ",\"commands_rejected_by_server\":" << s.commands_rejected
+    << ",\"commands_applied\":" << commands_applied_ << ",\"commands_rejected\":" << commands_rejected_
+    << ",\"commands_timed_out\":" << s.commands_timed_out << ",\"replies_sent\":" << s.replies_sent
+    << ",\"client_connected\":" << (s.client_connected ? "true" : "false") << "}";
+  return o.str();
+}
+
+std::string VeBridge::stats_text() const {
+  const ve::VeLinkServerStats s = server_->stats();
+  std::ostringstream o;
+  o << "VE channel " << settings_.bind_address << ":" << port() << ": connections " << s.connections_accepted << " (refused "
+    << s.connections_refused << "), status sent " << s.status_sent << " (dropped " << s.status_dropped
+    << ", feed overflow " << s.status_feed_overflow << "), commands " << s.commands_received << " (applied "
+    << commands_applied_ << ", rejected " << commands_rejected_ + s.commands_rejected << ", timed out "
+    << s.commands_timed_out << ")";
+  const std::string err = server_->last_error();
+  if (!err.empty()) o << "; last error: " << err;
+  return o.str();
+}
+
+}  // namespace telementor::hrtc
+
+#else  // built without the VE station component: the hrtc runs without a VE channel
+
+namespace telementor::ve {
+class VeLinkServer {};
+}  // namespace telementor::ve
+
+namespace telementor::hrtc {
+bool VeBridge::available() noexcept { return false; }
+VeBridgeSettings VeBridgeSettings::from(const HrtcConfig&) { return {}; }
+VeBridge::VeBridge(const VeBridgeSettings&, SiteLink& link, const Clock& clock, TickObserver* next)
+    : link_(link), clock_(clock), next_(next) {
+  throw std::runtime_error("this hrtc was built without the VE channel (TELEMENTOR_BUILD_VE=OFF)");
+}
+VeBridge::~VeBridge() = default;
+void VeBridge::start() {}
+void VeBridge::stop() noexcept {}
+std::uint16_t VeBridge::port() const noexcept { return 0; }
+void VeBridge::on_tick(const TickState& tick) noexcept {
+  if (next_ != nullptr) next_->on_tick(tick);
+}
+void VeBridge::service() {}
+std::string VeBridge::stats_json() const { return "{}"; }
+std::string VeBridge::stats_text() const { return ""; }
+}  // namespace telementor::hrtc
+
+#endif
