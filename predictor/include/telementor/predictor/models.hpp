@@ -59,6 +59,8 @@ inline std::array<double, K + 1> markov_e(double x) noexcept {
     for (int m = 1; m < 22; ++m) {
       term *= -x / static_cast<double>(m + K);
       sum += term;
+      // Terms shrink monotonically (ratio x/(m+K) < 1): stop once they no longer count.
+      if (std::abs(term) < 1e-17 * std::abs(sum)) break;
     }
     e[K] = sum;
     for (int k = K; k > 0; --k) e[k - 1] = 1.0 / kFactorial[k - 1] - x * e[k];
