@@ -10,6 +10,13 @@
 
 namespace telementor::hrtc {
 
+/// Link figures the VE station shows next to the servo's own view.
+struct LinkHealth {
+  LinkStatus status = LinkStatus::down;
+  double max_delay_ms = 0.0;  ///< T_d^max in use
+  double jitter_ms = 0.0;     ///< RFC 3550 interarrival jitter
+};
+
 class SiteLink {
  public:
   virtual ~SiteLink() = default;
@@ -19,10 +26,12 @@ class SiteLink {
   virtual void start() = 0;
   /// Sends bye, stops and joins the threads. Idempotent.
   virtual void stop() noexcept = 0;
-  /// Status for the console (any thread).
-  [[nodiscard]] virtual LinkStatus status() const noexcept = 0;
-  /// Extra figures as a JSON object, or "".
-  [[nodiscard]] virtual std::string stats_json() const { return ""; }
+  /// Status for the console (the one monitoring thread: main).
+  [[nodiscard]] virtual LinkStatus status() noexcept = 0;
+  /// Status with T_d^max and jitter (the monitoring thread: main).
+  [[nodiscard]] virtual LinkHealth health() noexcept { return {status(), 0.0, 0.0}; }
+  /// Extra figures as a JSON object, or "" (the monitoring thread).
+  [[nodiscard]] virtual std::string stats_json() { return ""; }
 };
 
 /// The link the config asks for; `solo` gives a link with no peer (status always down).

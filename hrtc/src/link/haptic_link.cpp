@@ -1,4 +1,5 @@
 #include "telementor/hrtc/haptic_link.hpp"
+#include "telementor/hrtc/thread_priority.hpp"
 
 #include <algorithm>
 #include <boost/lockfree/spsc_queue.hpp>
@@ -43,6 +44,9 @@ struct HapticLink::Impl final : PlayoutSink {
   void on_max_delay_changed(Nanos old_value, Nanos new_value, Nanos now) noexcept override {
     dirty = true;
     if (observer != nullptr) observer->on_max_delay_changed(old_value, new_value, now);
+  }
+  void on_sample_received(const SampleMessage& sample, Nanos rx_time) noexcept override {
+    if (observer != nullptr) observer->on_sample_received(sample, rx_time);
   }
   void on_link_down(Nanos now) noexcept override {
     have_frame = false;  // nothing stale reaches the servo once the link is down
@@ -93,9 +97,10 @@ HapticLink::HapticLink(DatagramTransport& transport, const Clock& clock, const H
 
 HapticLink::~HapticLink() { stop(); }
 
-void HapticLink::start() {
-  if (running_.exchange(true)) return;
+std::string HapticLink::start() {
+  if (running_.exchange(true)) return {};
   thread_ = std::thread([this] { run(); });
+  return set_realtime_priority(thread_, impl_->config.realtime_priority);
 }
 
 void HapticLink::stop() noexcept {
@@ -129,8 +134,15 @@ void HapticLink::run() noexcept {
 
     if (im.queue.read_available() > 0) continue;  // a push raced in: send it now
     const Nanos next = im.channel.next_event_time();
+    const Nanos now2 = im.clock.now();
     const Nanos wait = next == Nanos::max() ? im.config.max_sleep
-                                            : std::clamp(next - im.clock.now(), Nanos{0}, im.config.max_sleep);
+                                            : std::clamp(next - now2, Nanos{0}, im.config.max_sleep);
+    if (im.config.spin_before_sleep > Nanos{0}) {
+      const Nanos spin_until = now2 + std::min(wait, im.config.spin_before_sleep);
+      while (im.bell->token() == token && im.clock.now() < spin_until) {
+      }
+      if (im.bell->token() != token) continue;
+    }
     im.bell->wait(token, wait);
   }
   im.channel.send_bye(im.clock.now());
