@@ -1,13 +1,15 @@
 // ve_station: a VE station (Appendix C.2) or a session observer.
 //   ve_station --hrtc 127.0.0.1:PORT --domain N --role mentor|trainee [--record FILE.csv]
-//   ve_station --observe --domain N [--record FILE.csv] [--stats]
+//   ve_station --observe --domain N [--record FILE.csv] [--stats] [--stats-json FILE]
 // Commands for the HRTC are read from stdin, one per line: start | stop |
 // predictor NAME | gains KP KD.
 #include <telementor/ve/pose_recorder.hpp>
 #include <telementor/ve/proto_convert.hpp>
+#include <telementor/ve/ve_link_client.hpp>
 #include <telementor/ve/ve_station.hpp>
 
 #include <CLI/CLI.hpp>
+#include <nlohmann/json.hpp>
 
 #include <poll.h>
 #include <unistd.h>
@@ -16,6 +18,7 @@
 #include <chrono>
 #include <csignal>
 #include <cstdio>
+#include <fstream>
 #include <iostream>
 #include <mutex>
 #include <thread>
@@ -88,6 +91,60 @@ void print_stats(const tv::VeStation& station) {
   std::fflush(stdout);
 }
 
+nlohmann::json json_latency(const tv::LatencySummary& s) {
+  return {{"count", s.count}, {"p50", s.p50_ms}, {"p99", s.p99_ms}, {"max", s.max_ms}};
+}
+
+// The exit report as one JSON object, for telementor pair and scripts:
+// {"role","name","station_id","domain","poses_received":{"mentor":N,"trainee":N},
+//  "dds_latency_ms":{"count","p50","p99","max"} (all remote poses), "by_role":{role: same},
+//  "stations":[{"station_id","role","rate_hz","latency_ms"}], "first_session_ms",
+//  "first_pose_ms" (-1 = never), "poses_published", "bad_samples", "hrtc":{link counters}}
+bool write_stats_json(const tv::VeStation& station, const std::string& path) {
+  const auto by_role = station.view().latency_by_role();
+  const auto rates = station.view().mean_rates_hz();
+  const auto summary_of = [&](telementor::proto::VeRole r) {
+    const auto it = by_role.find(r);
+    return it == by_role.end() ? tv::LatencySummary{} : it->second;
+  };
+  const auto& cfg = station.config();
+  nlohmann::json j;
+  j["role"] = cfg.observe ? std::string("observer") : std::string(tv::to_string(cfg.role));
+  j["name"] = cfg.name;
+  j["station_id"] = station.station_id();
+  j["domain"] = cfg.bus.domain_id;
+  j["poses_received"] = {{"mentor", summary_of(telementor::proto::VE_ROLE_MENTOR).count},
+                         {"trainee", summary_of(telementor::proto::VE_ROLE_TRAINEE).count}};
+  j["dds_latency_ms"] = json_latency(summary_of(telementor::proto::VE_ROLE_UNSPECIFIED));
+  j["by_role"] = nlohmann::json::object();
+  for (const auto& [role, summary] : by_role)
+    if (role != telementor::proto::VE_ROLE_UNSPECIFIED)
+      j["by_role"][std::string(tv::to_string(tv::from_proto(role)))] = json_latency(summary);
+  j["stations"] = nlohmann::json::array();
+  for (const auto& [id, entry] : station.view().latency_report()) {
+    const auto r = rates.find(id);
+    j["stations"].push_back({{"station_id", id},
+                             {"role", std::string(tv::to_string(tv::from_proto(entry.first)))},
+                             {"rate_hz", r == rates.end() ? 0.0 : r->second},
+                             {"latency_ms", json_latency(entry.second)}});
+  }
+  const auto ms = [](std::int64_t ns) { return ns < 0 ? -1.0 : static_cast<double>(ns) * 1e-6; };
+  j["first_session_ms"] = ms(station.first_session_after_ns());
+  j["first_pose_ms"] = ms(station.first_pose_after_ns());
+  const auto b = station.bus_stats();
+  j["poses_published"] = b.poses_published;
+  j["bad_samples"] = b.bad_samples;
+  if (!cfg.observe) {
+    const auto h = station.hrtc_link_stats();
+    j["hrtc"] = {{"connections", h.connections},       {"disconnects", h.disconnects},
+                 {"status_received", h.status_received}, {"commands_sent", h.commands_sent},
+                 {"replies_received", h.replies_received}, {"protocol_errors", h.protocol_errors}};
+  }
+  std::ofstream out(path);
+  out << j.dump() << "\n";
+  return static_cast<bool>(out);
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -98,6 +155,7 @@ int main(int argc, char** argv) {
   double refresh_hz = 4.0;
   double duration_s = 0.0;
   bool stats = false;
+  std::string stats_json;
   tv::VeStationConfig cfg;
   app.add_option("--hrtc", hrtc, "HRTC address HOST:PORT (IPv4 literal or name)");
   app.add_option("--domain", cfg.bus.domain_id, "DDS domain id, one per session (0..232)")->required();
@@ -113,6 +171,7 @@ int main(int argc, char** argv) {
   app.add_option("--duration", duration_s, "exit after this many seconds (0 = until SIGINT/SIGTERM)")
       ->check(CLI::NonNegativeNumber);
   app.add_flag("--stats", stats, "print DDS latency (p50/p99) and receive rates per station at exit");
+  app.add_option("--stats-json", stats_json, "write the exit report (receive counts, DDS latency) as JSON here");
   CLI11_PARSE(app, argc, argv);
 
   if (cfg.observe && !hrtc.empty()) {
@@ -181,6 +240,10 @@ int main(int argc, char** argv) {
   if (commands.joinable()) commands.join();
   station->stop();
   if (stats) print_stats(*station);
+  if (!stats_json.empty() && !write_stats_json(*station, stats_json)) {
+    std::fprintf(stderr, "ve_station: cannot write %s\n", stats_json.c_str());
+    return 1;
+  }
   station.reset();
   return 0;
 }

@@ -120,6 +120,23 @@ std::map<std::uint64_t, std::pair<proto::VeRole, LatencySummary>> SceneView::lat
   return out;
 }
 
+std::map<proto::VeRole, LatencySummary> SceneView::latency_by_role() const {
+  std::map<proto::VeRole, std::vector<double>> pooled;
+  {
+    std::lock_guard lock(mutex_);
+    for (const auto& [id, e] : entries_) {
+      if (e.view.local) continue;
+      auto& role = pooled[e.view.pose.role()];
+      role.insert(role.end(), e.all_latency_ms.begin(), e.all_latency_ms.end());
+      auto& all = pooled[proto::VE_ROLE_UNSPECIFIED];
+      all.insert(all.end(), e.all_latency_ms.begin(), e.all_latency_ms.end());
+    }
+  }
+  std::map<proto::VeRole, LatencySummary> out;
+  for (auto& [role, samples] : pooled) out[role] = summarize(std::move(samples));
+  return out;
+}
+
 std::map<std::uint64_t, double> SceneView::mean_rates_hz() const {
   std::lock_guard lock(mutex_);
   std::map<std::uint64_t, double> out;

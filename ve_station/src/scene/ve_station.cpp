@@ -87,6 +87,7 @@ void VeStation::stop() {
 }
 
 bool VeStation::hrtc_connected() const noexcept { return client_ && client_->connected(); }
+VeLinkClientStats VeStation::hrtc_link_stats() const noexcept { return client_ ? client_->stats() : VeLinkClientStats{}; }
 
 std::string VeStation::last_link_error() const {
   if (!client_) return "";

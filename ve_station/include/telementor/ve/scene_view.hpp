@@ -64,6 +64,9 @@ class SceneView {
 
   /// All latency samples of remote poses since start, per station (for the exit report).
   [[nodiscard]] std::map<std::uint64_t, std::pair<proto::VeRole, LatencySummary>> latency_report() const;
+  /// The same samples pooled per role (a restarted station adds its samples to its
+  /// role's), and over all remote poses (role unspecified).
+  [[nodiscard]] std::map<proto::VeRole, LatencySummary> latency_by_role() const;
   /// Mean receive rate of remote poses per station since its first pose, Hz.
   [[nodiscard]] std::map<std::uint64_t, double> mean_rates_hz() const;
 

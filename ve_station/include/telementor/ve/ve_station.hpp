@@ -18,6 +18,7 @@ namespace telementor::ve {
 
 class PoseRecorder;
 class VeLinkClient;
+struct VeLinkClientStats;
 
 struct VeStationConfig {
   bool observe = false;               ///< observer: no HRTC, only watches the session
@@ -57,6 +58,8 @@ class VeStation {
   [[nodiscard]] std::uint64_t station_id() const noexcept { return station_id_; }
   [[nodiscard]] const VeStationConfig& config() const noexcept { return config_; }
   [[nodiscard]] bool hrtc_connected() const noexcept;
+  /// The HRTC link's counters (connections, status frames...); all zero for an observer.
+  [[nodiscard]] VeLinkClientStats hrtc_link_stats() const noexcept;
   [[nodiscard]] SceneBusStats bus_stats() const;
   /// Time from construction to the first session entry from another station, ns; -1 = none yet.
   /// For a late joiner this shows the transient-local replay (no waiting for a heartbeat).
