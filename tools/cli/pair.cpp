@@ -5,6 +5,12 @@
 //
 //   telementor pair --delay 50ms --jitter 10ms --loss 1% --predictor adaptive --duration 20s
 //   telementor pair --netem "delay 30ms 5ms loss gemodel 1% 30%" --json
+//   telementor pair --observers 2 --observers-after 1s --duration 10s   # + VE stations, observers
+//
+// Unless --no-ve, each hrtc also gets its VE station (ve_station --hrtc, on one DDS domain
+// chosen per session), and --observers K adds K observers that record the session; a VE
+// station that dies is restarted (the hrtcs never notice beyond a reconnect). The report
+// gains "stations" and "observers": poses received per role and DDS latency p50/p99.
 
 #include <arpa/inet.h>
 #include <fcntl.h>
@@ -24,6 +30,7 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <random>
 #include <iostream>
 #include <sstream>
 #include <string>
@@ -114,6 +121,46 @@ fs::path find_hrtc(const std::string& given) {
   return "hrtc";  // PATH
 }
 
+// ve_station: given, $TELEMENTOR_VE_STATION, the build tree next to tools/, then PATH.
+// Empty when none is found (pair then runs without VE stations unless they were asked for).
+fs::path find_ve_station(const std::string& given) {
+  if (!given.empty()) return given;
+  if (const char* env = std::getenv("TELEMENTOR_VE_STATION")) return env;
+  for (const fs::path& p : {self_dir() / ".." / "ve_station" / "ve_station", self_dir() / "ve_station"})
+    if (fs::exists(p)) return fs::weakly_canonical(p);
+  for (const char* dir : {"/usr/local/bin", "/usr/bin"})
+    if (fs::exists(fs::path(dir) / "ve_station")) return fs::path(dir) / "ve_station";
+  return {};
+}
+
+bool udp_port_free(std::uint16_t port) {
+  const int fd = ::socket(AF_INET, SOCK_DGRAM, 0);
+  if (fd < 0) return false;
+  sockaddr_in a{};
+  a.sin_family = AF_INET;
+  a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  a.sin_port = htons(port);
+  const bool ok = ::bind(fd, reinterpret_cast<sockaddr*>(&a), sizeof a) == 0;
+  ::close(fd);
+  return ok;
+}
+
+// A DDS domain no other session on this host is using: RTPS puts participant p of domain d
+// on unicast port 7400 + 250·d + 10 + 2·p, so a domain whose first participants' ports
+// are free has nobody in it. Domains 1..100 keep those ports below the kernel's ephemeral
+// range, where the hrtcs' and DDS's own sockets land.
+int choose_dds_domain() {
+  std::random_device rd;
+  const int start = static_cast<int>(rd() % 100);
+  for (int i = 0; i < 100; ++i) {
+    const int d = 1 + (start + i) % 100;
+    bool free = true;
+    for (int p = 0; p < 4 && free; ++p) free = udp_port_free(static_cast<std::uint16_t>(7400 + 250 * d + 10 + 2 * p));
+    if (free) return d;
+  }
+  throw std::runtime_error("pair: every DDS domain 1..100 seems busy; give --domain N");
+}
+
 fs::path find_configs(const std::string& given) {
   if (!given.empty()) return given;
   if (const char* env = std::getenv("TELEMENTOR_CONFIGS")) return env;
@@ -138,6 +185,8 @@ Child spawn(const std::string& name, const fs::path& exe, const std::vector<std:
   argv.push_back(nullptr);
   posix_spawn_file_actions_t fa;
   posix_spawn_file_actions_init(&fa);
+  // Nothing reads our terminal: a VE station would take its lines as HRTC commands.
+  posix_spawn_file_actions_addopen(&fa, STDIN_FILENO, "/dev/null", O_RDONLY, 0);
   posix_spawn_file_actions_addopen(&fa, STDOUT_FILENO, out.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
   posix_spawn_file_actions_adddup2(&fa, STDOUT_FILENO, STDERR_FILENO);
   // The child must see SIGINT/SIGTERM even if our caller blocked them.
@@ -195,12 +244,64 @@ std::string fmt(double v, int prec = 3) {
   return b;
 }
 
+// Waits for `file` to hold a port number written by `c`; fails if it exits first.
+std::uint16_t wait_port_file(const fs::path& file, Child& c, const fs::path& out, std::chrono::milliseconds timeout) {
+  const auto until = std::chrono::steady_clock::now() + timeout;
+  while (std::chrono::steady_clock::now() < until) {
+    std::ifstream in(file);
+    long port = 0;
+    if (in >> port && port > 0 && port < 65536) return static_cast<std::uint16_t>(port);
+    if (wait_for(c, std::chrono::milliseconds(0)))
+      throw std::runtime_error("pair: " + c.name + " exited before its VE channel was up; its output:\n" + tail_of(out));
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  throw std::runtime_error("pair: " + c.name + " did not report its VE port in " + file.string());
+}
+
+// A VE station or observer that pair keeps running for the whole session.
+struct Station {
+  Child child;
+  std::string name;  // file stem in the out dir
+  std::vector<std::string> args;
+  int restarts = 0;
+  fs::path out;
+};
+
+void write_pid(const fs::path& dir, const Station& s) {
+  std::ofstream(dir / (s.name + ".pid.tmp")) << s.child.pid << "\n";
+  fs::rename(dir / (s.name + ".pid.tmp"), dir / (s.name + ".pid"));
+}
+
+void start_station(Station& s, const fs::path& exe, const fs::path& dir) {
+  s.out = dir / (s.name + (s.restarts == 0 ? std::string() : ".r" + std::to_string(s.restarts)) + ".out");
+  s.child = spawn(s.name, exe, s.args, s.out);
+  write_pid(dir, s);
+}
+
+// What a station's --stats-json says, trimmed to the report's shape.
+nlohmann::json station_report(const Station& s, const fs::path& dir) {
+  nlohmann::json j;
+  j["name"] = s.name;
+  j["restarts"] = s.restarts;
+  std::ifstream in(dir / (s.name + ".json"));
+  if (!in) throw std::runtime_error("pair: " + s.name + " wrote no stats; its output:\n" + tail_of(s.out));
+  const nlohmann::json st = nlohmann::json::parse(in);
+  for (const char* k : {"role", "station_id", "poses_received", "dds_latency_ms", "by_role", "first_session_ms",
+                        "first_pose_ms", "poses_published", "hrtc"})
+    if (st.contains(k)) j[k] = st[k];
+  return j;
+}
+
 struct Options {
   std::string delay = "0ms", jitter = "0ms", loss = "0%", netem, predictor = "adaptive", duration = "20s",
               script = "letters", text, skip = "2s", hrtc, configs, out_dir, mentor_config, trainee_config;
   std::vector<std::string> mentor_sets, trainee_sets;
   bool json = false;
   bool solo = false;
+  bool no_ve = false;
+  int observers = 0;
+  int domain = -1;
+  std::string observers_after = "0s", ve_station;
 };
 
 int run(const Options& o) {
@@ -210,6 +311,11 @@ int run(const Options& o) {
   const double duration_s = parse_duration_s(o.duration, "--duration");
   const double skip_s = parse_duration_s(o.skip, "--skip");
   if (duration_s <= skip_s) throw UsageError("--duration must be longer than --skip (" + o.skip + ")");
+  const double observers_after_s = parse_duration_s(o.observers_after, "--observers-after");
+  if (o.observers < 0 || o.observers > 14) throw UsageError("--observers: expected 0..14 (16 participants per domain)");
+  if (o.no_ve && o.observers > 0) throw UsageError("--observers needs the VE stations (drop --no-ve)");
+  if (o.domain != -1 && (o.domain < 0 || o.domain > 232)) throw UsageError("--domain: expected 0..232");
+  if (observers_after_s >= duration_s && o.observers > 0) throw UsageError("--observers-after must be shorter than --duration");
   std::string netem = o.netem;
   if (netem.empty()) {
     if (delay_s > 0.0 || jitter_s > 0.0) netem = "delay " + ms_text(delay_s) + (jitter_s > 0.0 ? " " + ms_text(jitter_s) : "");
@@ -219,6 +325,14 @@ int run(const Options& o) {
   const fs::path configs = find_configs(o.configs);
   const fs::path mentor_cfg = o.mentor_config.empty() ? configs / "mentor.yaml" : fs::path(o.mentor_config);
   const fs::path trainee_cfg = o.trainee_config.empty() ? configs / "trainee.yaml" : fs::path(o.trainee_config);
+  fs::path ve_exe;
+  if (!o.no_ve) {
+    ve_exe = find_ve_station(o.ve_station);
+    if (ve_exe.empty() && (o.observers > 0 || !o.ve_station.empty()))
+      throw UsageError("cannot find ve_station: give --ve-station FILE or set TELEMENTOR_VE_STATION");
+    if (ve_exe.empty()) std::cerr << "pair: no ve_station found; running without VE stations (as --no-ve)\n";
+  }
+  const bool with_ve = !ve_exe.empty();
 
   fs::path dir = o.out_dir;
   if (dir.empty()) {
@@ -240,6 +354,8 @@ int run(const Options& o) {
                                (dir / (who + ".json")).string(), "--duration", "0"};
     if (!netem.empty()) a.insert(a.end(), {"--netem", netem});
     if (o.solo) a.emplace_back("--solo");
+    if (with_ve) a.insert(a.end(), {"--ve-listen", "127.0.0.1:0", "--ve-port-file", (dir / (who + ".ve_port")).string()});
+    else a.insert(a.end(), {"--set", "network.ve_listen=\"\""});
     for (const std::string& s : sets) a.insert(a.end(), {"--set", s});
     return a;
   };
@@ -249,19 +365,84 @@ int run(const Options& o) {
 
   Child mentor = spawn("mentor", hrtc, mentor_args, dir / "mentor.out");
   Child trainee = spawn("trainee", hrtc, args(trainee_cfg, at, am, "trainee", o.trainee_sets), dir / "trainee.out");
+
+  // VE stations, one per hrtc, on this session's own DDS domain; observers join later.
+  std::vector<Station> stations, observers;
+  const int domain = with_ve ? (o.domain >= 0 ? o.domain : choose_dds_domain()) : -1;
+  auto stop_all = [&] {
+    for (std::vector<Station>* list : {&observers, &stations})
+      for (Station& s : *list)
+        if (!s.child.exited) ::kill(s.child.pid, SIGTERM);
+    for (Child* c : {&mentor, &trainee})
+      if (!c->exited) ::kill(c->pid, SIGTERM);
+  };
+  try {
+    if (with_ve) {
+      for (Child* c : {&mentor, &trainee}) {
+        const std::uint16_t port = wait_port_file(dir / (c->name + ".ve_port"), *c, dir / (c->name + ".out"),
+                                                  std::chrono::seconds(10));
+        Station s;
+        s.name = c->name + "_ve";
+        s.args = {"--hrtc", "127.0.0.1:" + std::to_string(port), "--domain", std::to_string(domain), "--role", c->name,
+                  "--name", c->name + "-ve", "--view", "plain", "--stats-json", (dir / (s.name + ".json")).string()};
+        start_station(s, ve_exe, dir);
+        stations.push_back(std::move(s));
+      }
+    }
+  } catch (...) {
+    stop_all();
+    throw;
+  }
   if (!o.json)
     std::cout << "pair: mentor " << am << " <-> trainee " << at << (netem.empty() ? "" : ", netem \"" + netem + "\"")
-              << ", predictor " << o.predictor << ", " << fmt(duration_s, 1) << " s (logs in " << dir.string() << ")"
-              << std::endl;
+              << ", predictor " << o.predictor << ", " << fmt(duration_s, 1) << " s"
+              << (with_ve ? ", VE stations on DDS domain " + std::to_string(domain) +
+                                (o.observers > 0 ? " + " + std::to_string(o.observers) + " observer(s)" : "")
+                          : std::string())
+              << " (logs in " << dir.string() << ")" << std::endl;
 
   // Run the session; a child that dies early ends it.
-  const auto until = std::chrono::steady_clock::now() + std::chrono::duration_cast<std::chrono::steady_clock::duration>(
-                                                            std::chrono::duration<double>(duration_s));
+  const auto begin = std::chrono::steady_clock::now();
+  auto after = [&](double s) {
+    return begin + std::chrono::duration_cast<std::chrono::steady_clock::duration>(std::chrono::duration<double>(s));
+  };
+  const auto until = after(duration_s);
+  constexpr int kMaxRestarts = 10;
   while (std::chrono::steady_clock::now() < until) {
     if (wait_for(mentor, std::chrono::milliseconds(0)) || wait_for(trainee, std::chrono::milliseconds(0))) break;
+    if (with_ve && observers.size() < static_cast<std::size_t>(o.observers) &&
+        std::chrono::steady_clock::now() >= after(observers_after_s)) {
+      for (int k = 0; k < o.observers; ++k) {
+        Station s;
+        s.name = "observer" + std::to_string(k);
+        s.args = {"--observe", "--domain", std::to_string(domain), "--name", "observer-" + std::to_string(k),
+                  "--record", (dir / (s.name + ".csv")).string(), "--view", "plain", "--stats-json",
+                  (dir / (s.name + ".json")).string()};
+        start_station(s, ve_exe, dir);
+        observers.push_back(std::move(s));
+      }
+    }
+    // A station that died is started again: the session goes on, its hrtc takes the reconnect.
+    for (std::vector<Station>* list : {&stations, &observers})
+      for (Station& s : *list)
+        if (wait_for(s.child, std::chrono::milliseconds(0)) && s.restarts < kMaxRestarts) {
+          ++s.restarts;
+          if (!o.json) std::cerr << "pair: " << s.name << " exited (status " << s.child.status << "); restarting\n";
+          start_station(s, ve_exe, dir);
+        }
     std::this_thread::sleep_for(std::chrono::milliseconds(50));
   }
   bool killed = false;
+  // Stations first, so they leave the session cleanly while their hrtcs are still up.
+  for (std::vector<Station>* list : {&observers, &stations})
+    for (Station& s : *list)
+      if (!s.child.exited) ::kill(s.child.pid, SIGTERM);
+  for (std::vector<Station>* list : {&observers, &stations})
+    for (Station& s : *list)
+      if (!wait_for(s.child, std::chrono::seconds(5))) {
+        ::kill(s.child.pid, SIGKILL);
+        (void)wait_for(s.child, std::chrono::seconds(5));
+      }
   for (Child* c : {&mentor, &trainee}) {
     if (!c->exited) ::kill(c->pid, SIGTERM);
   }
@@ -280,6 +461,17 @@ int run(const Options& o) {
                                "); its output:\n" + tail_of(dir / (c->name + ".out")));
   }
 
+  for (std::vector<Station>* list : {&stations, &observers})
+    for (const Station& s : *list) {
+      const bool ok = s.child.exited && WIFEXITED(s.child.status) && WEXITSTATUS(s.child.status) == 0;
+      if (!ok)
+        throw std::runtime_error("pair: " + s.name + " did not stop cleanly (status " + std::to_string(s.child.status) +
+                                 "); its output:\n" + tail_of(s.out));
+    }
+  nlohmann::json jstations = nlohmann::json::array(), jobservers = nlohmann::json::array();
+  for (const Station& s : stations) jstations.push_back(station_report(s, dir));
+  for (const Station& s : observers) jobservers.push_back(station_report(s, dir));
+
   const nlohmann::json jm = read_json(dir / "mentor.json", mentor, dir / "mentor.out");
   const nlohmann::json jt = read_json(dir / "trainee.json", trainee, dir / "trainee.out");
   const predictor::PositionTrack track_m = predictor::read_position_csv(dir / "mentor.csv");
@@ -297,6 +489,11 @@ int run(const Options& o) {
     out["logs"] = dir.string();
     out["mentor"] = jm;
     out["trainee"] = jt;
+    if (with_ve) {
+      out["dds_domain"] = domain;
+      out["stations"] = jstations;
+      out["observers"] = jobservers;
+    }
     std::cout << out.dump() << std::endl;
     return 0;
   }
@@ -312,6 +509,15 @@ int run(const Options& o) {
               << l["late"] << ", duplicates " << l["duplicates"] << ", held " << l["held"] << "; sent " << l["sent"]
               << "; delay " << l["delay_ms"] << " ms\n";
   }
+  for (const nlohmann::json* list : {&jstations, &jobservers})
+    for (const nlohmann::json& s : *list) {
+      const nlohmann::json& lat = s["dds_latency_ms"];
+      std::cout << s["name"].get<std::string>() << ": poses received mentor " << s["poses_received"]["mentor"]
+                << ", trainee " << s["poses_received"]["trainee"] << "; DDS latency p50 " << fmt(lat["p50"].get<double>())
+                << " ms, p99 " << fmt(lat["p99"].get<double>()) << " ms, max " << fmt(lat["max"].get<double>()) << " ms"
+                << (s["restarts"].get<int>() > 0 ? "; restarted " + std::to_string(s["restarts"].get<int>()) + "x" : "")
+                << "\n";
+    }
   return 0;
 }
 
@@ -336,6 +542,11 @@ const bool registered = register_command({"pair", "run a mentor and a trainee hr
   sub.add_option("--out-dir", o->out_dir, "keep logs and stats here (default: a new temporary directory)");
   sub.add_flag("--solo", o->solo, "start both sites without a link (process and timing check only)");
   sub.add_flag("--json", o->json, "print one JSON object instead of text");
+  sub.add_flag("--no-ve", o->no_ve, "no VE stations (the hrtcs open no VE channel)");
+  sub.add_option("--observers", o->observers, "observer stations that join the session and record it (0..14)");
+  sub.add_option("--observers-after", o->observers_after, "observers join this long after the start (e.g. 1s)");
+  sub.add_option("--domain", o->domain, "DDS domain id for the VE stations (default: a free one in 1..100)");
+  sub.add_option("--ve-station", o->ve_station, "the ve_station executable (default: next to this one, then PATH)");
   return [o] { return run(*o); };
 }});
 
