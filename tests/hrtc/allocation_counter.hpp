@@ -6,6 +6,10 @@
 #include <cstdlib>
 #include <new>
 
+// These replacements pair operator new with malloc and delete with free by design; GCC's
+// heuristic cannot see that once it inlines both into a caller.
+#pragma GCC diagnostic ignored "-Wmismatched-new-delete"
+
 namespace telementor::test {
 inline std::atomic<std::uint64_t> g_allocations{0};   ///< every thread
 inline thread_local std::uint64_t t_allocations = 0;  ///< the calling thread
