@@ -11,7 +11,7 @@
 
 #include "telementor/hrtc/asio_udp_transport.hpp"
 
-#include "allocation_counter.hpp"
+#include "support/allocation_counter.hpp"
 
 namespace telementor::link {
 namespace {

@@ -14,7 +14,7 @@
 
 #include "telementor/proto/haptic.pb.h"
 
-#include "allocation_counter.hpp"
+#include "support/allocation_counter.hpp"
 
 namespace telementor::link {
 namespace {

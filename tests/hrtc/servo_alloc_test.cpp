@@ -7,50 +7,11 @@
 #include <new>
 
 #include "fake_link.hpp"
+#include "support/allocation_counter.hpp"
 #include "telementor/hrtc/hand.hpp"
 #include "telementor/hrtc/servo.hpp"
 
-namespace {
-std::atomic<bool> g_counting{false};
-std::atomic<std::uint64_t> g_allocations{0};
-std::atomic<std::uint64_t> g_frees{0};
-
-void* counted_alloc(std::size_t n) {
-  if (g_counting.load(std::memory_order_relaxed)) g_allocations.fetch_add(1, std::memory_order_relaxed);
-  if (void* p = std::malloc(n == 0 ? 1 : n)) return p;
-  throw std::bad_alloc();
-}
-void counted_free(void* p) noexcept {
-  if (p != nullptr && g_counting.load(std::memory_order_relaxed)) g_frees.fetch_add(1, std::memory_order_relaxed);
-  std::free(p);
-}
-
-// RAII window: counts allocations made while it is alive.
-class LimitMalloc {
- public:
-  LimitMalloc() {
-    g_allocations = 0;
-    g_frees = 0;
-    g_counting = true;
-  }
-  ~LimitMalloc() { g_counting = false; }
-  [[nodiscard]] std::uint64_t allocations() const { return g_allocations.load(); }
-  [[nodiscard]] std::uint64_t frees() const { return g_frees.load(); }
-};
-}  // namespace
-
-void* operator new(std::size_t n) { return counted_alloc(n); }
-void* operator new[](std::size_t n) { return counted_alloc(n); }
-void* operator new(std::size_t n, const std::nothrow_t&) noexcept {
-  try { return counted_alloc(n); } catch (...) { return nullptr; }
-}
-void* operator new[](std::size_t n, const std::nothrow_t&) noexcept {
-  try { return counted_alloc(n); } catch (...) { return nullptr; }
-}
-void operator delete(void* p) noexcept { counted_free(p); }
-void operator delete[](void* p) noexcept { counted_free(p); }
-void operator delete(void* p, std::size_t) noexcept { counted_free(p); }
-void operator delete[](void* p, std::size_t) noexcept { counted_free(p); }
+using telementor::test::LimitMalloc;
 
 using namespace telementor;
 using namespace telementor::hrtc;

@@ -9,29 +9,13 @@
 #include <new>
 #include <vector>
 
+#include "support/allocation_counter.hpp"
 #include "telementor/predictor/least_squares.hpp"
 #include "telementor/predictor/remote_predictor.hpp"
 #include "telementor/predictor/sensor.hpp"
 #include "telementor/predictor/trajectory.hpp"
 
-namespace {
-std::atomic<long> g_allocations{0};
-}  // namespace
-
-void* operator new(std::size_t size) {
-  g_allocations.fetch_add(1, std::memory_order_relaxed);
-  if (void* p = std::malloc(size == 0 ? 1 : size)) return p;
-  throw std::bad_alloc();
-}
-void* operator new[](std::size_t size) { return operator new(size); }
-// GCC cannot see that these pair with the malloc-based operator new above.
-#pragma GCC diagnostic push
-#pragma GCC diagnostic ignored "-Wmismatched-new-delete"
-void operator delete(void* p) noexcept { std::free(p); }
-void operator delete(void* p, std::size_t) noexcept { std::free(p); }
-void operator delete[](void* p) noexcept { std::free(p); }
-void operator delete[](void* p, std::size_t) noexcept { std::free(p); }
-#pragma GCC diagnostic pop
+using telementor::test::g_allocations;
 
 namespace tp = telementor::predictor;
 using tp::Vec3;

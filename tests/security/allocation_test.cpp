@@ -6,23 +6,11 @@
 #include <cstdlib>
 #include <new>
 
+#include "support/allocation_counter.hpp"
 #include "telementor/hrtc/memory_transport.hpp"
 #include "telementor/hrtc/security.hpp"
 
-namespace {
-std::atomic<std::size_t> g_allocations{0};
-}
-
-void* operator new(std::size_t n) {
-  g_allocations.fetch_add(1, std::memory_order_relaxed);
-  if (void* p = std::malloc(n == 0 ? 1 : n)) return p;
-  throw std::bad_alloc();
-}
-void* operator new[](std::size_t n) { return operator new(n); }
-void operator delete(void* p) noexcept { std::free(p); }
-void operator delete[](void* p) noexcept { std::free(p); }
-void operator delete(void* p, std::size_t) noexcept { std::free(p); }
-void operator delete[](void* p, std::size_t) noexcept { std::free(p); }
+using telementor::test::g_allocations;
 
 namespace telementor::security {
 namespace {
