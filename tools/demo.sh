@@ -1,10 +1,18 @@
 #!/usr/bin/env bash
-# Installs what is missing, builds the Release tree and runs the main job on the built-in defaults.
+# Installs what is missing, builds the Release tree and runs the main job on the built-in defaults:
+#   1. a paired mentor/trainee session on 127.0.0.1 (two hrtc processes, their VE stations),
+#   2. the default delay sweep (offline, simulated time), written to out/sweep/
+#      (sweep.csv, summary.json and rmse.png).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 tools/install-deps.sh
 cmake --preset release >/dev/null
 cmake --build --preset release -j "$(nproc)"
-bin=build/release
-echo "== telementor estimate-bench: velocity/acceleration estimation, thesis §3.6.1 =="
-"$bin/tools/telementor" estimate-bench
+bin=build/release/tools/telementor
+
+echo "== telementor pair: a scripted mentor/trainee session on 127.0.0.1 =="
+"$bin" pair
+
+echo
+echo "== telementor sweep: prediction RMSE against delay (Fig. 3.14d), written to out/sweep/ =="
+"$bin" sweep --out out/sweep
