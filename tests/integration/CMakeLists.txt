@@ -2,7 +2,12 @@
 # Each *_test.cpp is one executable; all of them may spawn any of the programs, so each
 # depends on every program that exists.
 find_package(nlohmann_json 3 REQUIRED)
-telementor_add_tests_in_folder(LIBS telementor::hrtc nlohmann_json::nlohmann_json LABELS integration)
+# ve_channel_test talks to the hrtc as a VE station does (telementor::ve_link).
+set(_ve_libs)
+if(TARGET telementor_ve_link)
+  set(_ve_libs telementor::ve_link)
+endif()
+telementor_add_tests_in_folder(LIBS telementor::hrtc nlohmann_json::nlohmann_json ${_ve_libs} LABELS integration)
 file(GLOB TELEMENTOR_INTEGRATION_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.cpp)
 foreach(src ${TELEMENTOR_INTEGRATION_TESTS})
   get_filename_component(name ${src} NAME_WE)
