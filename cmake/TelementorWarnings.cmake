@@ -35,6 +35,9 @@ function(telementor_add_test name)
   telementor_add_warnings(${name})
   # Shared test helpers are included as "support/<name>.hpp".
   target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR}/tests)
+  # support/allocation_counter.hpp pairs a malloc-based operator new with free(); GCC's
+  # middle-end check cannot see that through inlining (pragmas don't reach it there).
+  target_compile_options(${name} PRIVATE $<$<CXX_COMPILER_ID:GNU>:-Wno-mismatched-new-delete>)
   target_compile_definitions(${name} PRIVATE
     TELEMENTOR_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
     TELEMENTOR_BINARY_DIR="${PROJECT_BINARY_DIR}")
