@@ -74,7 +74,8 @@ int main(int argc, char** argv) {
   app.add_option("--text", text, "letters to write (hand.text)");
   app.add_option("--position-log", position_log, "write t,x,y,z of the stylus here (log.position_csv)");
   app.add_option("--stats-json", stats_json, "write the end-of-run stats as JSON here (log.stats_json)");
-  app.add_option("--ve-listen", ve_listen, "TCP address for the VE station, a.b.c.d:port (network.ve_listen; port 0 = any)");
+  CLI::Option* ve_listen_opt = app.add_option(
+      "--ve-listen", ve_listen, "TCP address for the VE station, a.b.c.d:port (network.ve_listen; port 0 = any; \"\" = none)");
   app.add_option("--ve-port-file", ve_port_file, "write the VE channel's actual TCP port here once it listens");
   app.add_flag("--solo", solo, "no peer: run the servo alone (guiding force stays zero)");
   CLI11_PARSE(app, argc, argv);
@@ -94,7 +95,7 @@ int main(int argc, char** argv) {
   set("role", role);
   set("network.local", local);
   set("network.peer", peer);
-  set("network.ve_listen", ve_listen);
+  if (ve_listen_opt->count() > 0) overrides.push_back({"network.ve_listen", ve_listen.empty() ? "\"\"" : ve_listen});
   set("predictor.method", predictor_name);
   if (!netem.empty()) overrides.push_back({"emulator.netem", "\"" + netem + "\""});
   set("hand.script", script);
