@@ -111,13 +111,13 @@ std::optional<Predictor> from_proto(proto::VePredictor p) noexcept {
   }
 }
 
-void to_proto(const Vec3d& v, proto::VeVec3& out) {
+void to_proto(const Vec3d& v, proto::Vec3& out) {
   out.set_x(v[0]);
   out.set_y(v[1]);
   out.set_z(v[2]);
 }
 
-Vec3d from_proto(const proto::VeVec3& v) noexcept { return {v.x(), v.y(), v.z()}; }
+Vec3d from_proto(const proto::Vec3& v) noexcept { return {v.x(), v.y(), v.z()}; }
 
 namespace {
 void tool_to_proto(const ToolState& t, proto::VeToolState& out) {

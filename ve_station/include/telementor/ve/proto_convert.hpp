@@ -19,8 +19,8 @@ namespace telementor::ve {
 /// nullopt for VE_PREDICTOR_UNSPECIFIED and values outside the enum.
 [[nodiscard]] std::optional<Predictor> from_proto(proto::VePredictor p) noexcept;
 
-void to_proto(const Vec3d& v, proto::VeVec3& out);
-[[nodiscard]] Vec3d from_proto(const proto::VeVec3& v) noexcept;
+void to_proto(const Vec3d& v, proto::Vec3& out);
+[[nodiscard]] Vec3d from_proto(const proto::Vec3& v) noexcept;
 void to_proto(const StatusSnapshot& s, proto::VeStatus& out);
 /// "mentor"/"trainee"/"observer" → Role; nullopt otherwise.
 [[nodiscard]] std::optional<Role> parse_role(std::string_view text) noexcept;
