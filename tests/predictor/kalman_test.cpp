@@ -190,8 +190,8 @@ TEST(Kalman, ThreeAxisWrapperEqualsThreeFilters) {
     f3.update(z, dt);
     for (int i = 0; i < 3; ++i) f1[static_cast<std::size_t>(i)].update(z(i), dt);
   }
-  const tp::Kinematics3 s = f3.state();
-  const tp::Kinematics3 ahead = f3.predict(0.03);
+  const tp::MotionState s = f3.state();
+  const tp::MotionState ahead = f3.predict(0.03);
   for (int i = 0; i < 3; ++i) {
     const auto& x = f1[static_cast<std::size_t>(i)].state();
     EXPECT_DOUBLE_EQ(s.position_mm(i), x(0));

@@ -30,7 +30,7 @@ class Kf4Estimator final : public MotionEstimator {
   explicit Kf4Estimator(double resolution_mm) : filter_(make_config(resolution_mm)) {}
   predictor::MotionState update(const Vec3& position_mm, double dt_s) noexcept override {
     (void)filter_.update(position_mm, dt_s);
-    const predictor::Kinematics3 k = filter_.state();
+    const predictor::MotionState k = filter_.state();
     predictor::MotionState s;
     s.position_mm = k.position_mm;
     s.velocity_mm_s = k.velocity_mm_s;

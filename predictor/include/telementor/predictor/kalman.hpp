@@ -20,6 +20,7 @@
 #include <string>
 
 #include "telementor/predictor/models.hpp"
+#include "telementor/predictor/motion_state.hpp"
 #include "telementor/predictor/ud.hpp"
 
 namespace telementor::predictor {
@@ -261,10 +262,6 @@ class KinematicKalmanFilter {
 using JerkKalmanFilter = KinematicKalmanFilter<4>;
 using AccelKalmanFilter = KinematicKalmanFilter<3>;
 
-/// Position, velocity, acceleration and jerk of three axes (device frame); jerk is zero for
-/// the 3-state model.
-using Kinematics3 = MotionState;
-
 /// Three independent per-axis filters (x, y, z) sharing one step model per dt.
 template <int N>
 class KinematicKalmanFilter3 {
@@ -293,10 +290,10 @@ class KinematicKalmanFilter3 {
     return status;
   }
 
-  /// The estimate now.
-  [[nodiscard]] Kinematics3 state() const noexcept { return unpack([&](int i) { return axes_[i].state(); }); }
+  /// The estimate now (device frame; jerk is zero for the 3-state model).
+  [[nodiscard]] MotionState state() const noexcept { return unpack([&](int i) { return axes_[i].state(); }); }
   /// The estimate extrapolated horizon_s ahead, state unchanged.
-  [[nodiscard]] Kinematics3 predict(double horizon_s) const noexcept {
+  [[nodiscard]] MotionState predict(double horizon_s) const noexcept {
     if (!(horizon_s > 0.0)) return state();
     const StateMatrix<N> phi = markov_transition<N>(horizon_s, axes_[0].config().alpha_per_s);
     return unpack([&](int i) -> StateVector<N> { return phi * axes_[i].state(); });
@@ -309,8 +306,8 @@ class KinematicKalmanFilter3 {
   using Axis = KinematicKalmanFilter<N>;
 
   template <typename F>
-  static Kinematics3 unpack_impl(F&& per_axis) noexcept {
-    Kinematics3 k;
+  static MotionState unpack_impl(F&& per_axis) noexcept {
+    MotionState k;
     for (int i = 0; i < 3; ++i) {
       const StateVector<N> s = per_axis(i);
       k.position_mm(i) = s(kPosition);
@@ -321,7 +318,7 @@ class KinematicKalmanFilter3 {
     return k;
   }
   template <typename F>
-  Kinematics3 unpack(F&& per_axis) const noexcept {
+  MotionState unpack(F&& per_axis) const noexcept {
     return unpack_impl(per_axis);
   }
 
