@@ -59,11 +59,17 @@ hand:
   lag_s: 0.15             #   and this late
 
 controller:               # guiding force F = Kp (x_remote - x_local) + Kd (v_remote - v_local), Eq. 3.47
-  gain_schedule:          # gains against one-way delay: linear between rows, flat beyond (lower at higher delay)
-    - {delay_ms: 0,   kp_n_mm: 0.20, kd_n_s_mm: 0.0020}
-    - {delay_ms: 50,  kp_n_mm: 0.14, kd_n_s_mm: 0.0016}
-    - {delay_ms: 100, kp_n_mm: 0.09, kd_n_s_mm: 0.0012}
-    - {delay_ms: 200, kp_n_mm: 0.05, kd_n_s_mm: 0.0008}
+  gain_schedule:          # gains against the playout delay T_d^max (what the loop sees): linear between rows,
+                          # flat beyond; lower at higher delay. Derived for the default devices and hands with
+                          # predictor.bandwidth_hz 1.5 (loop gain <= 0.8, docs/telementoring.md): retune both if you change them
+    - {delay_ms: 0,   kp_n_mm: 0.2,   kd_n_s_mm: 0.0032}
+    - {delay_ms: 20,  kp_n_mm: 0.16,  kd_n_s_mm: 0.0026}
+    - {delay_ms: 40,  kp_n_mm: 0.12,  kd_n_s_mm: 0.0019}
+    - {delay_ms: 60,  kp_n_mm: 0.085, kd_n_s_mm: 0.0014}
+    - {delay_ms: 80,  kp_n_mm: 0.065, kd_n_s_mm: 0.001}
+    - {delay_ms: 100, kp_n_mm: 0.05,  kd_n_s_mm: 0.0008}
+    - {delay_ms: 150, kp_n_mm: 0.03,  kd_n_s_mm: 0.0005}
+    - {delay_ms: 200, kp_n_mm: 0.015, kd_n_s_mm: 0.00024}
   ramp_up_s: 0.5          # force envelope 0 -> 1 at start and when the link returns
   ramp_down_s: 0.2        # envelope 1 -> 0 at stop and while remote data is stale (link down: 0 at once)
   delay_filter_s: 0.25    # low-pass time constant of the delay fed to the schedule
@@ -76,6 +82,8 @@ predictor:                # receive-side prediction of the remote stylus (§3.6.
   blend_in_s: 0.02        # blend normal -> adaptive
   blend_out_s: 0.05       # blend adaptive -> normal
   ls_window: 10           # samples in the least-squares velocity fit
+  bandwidth_hz: 1.5       # band limit of the compensation inside the loop, Hz (0 = off): only motion below this
+                          # is predicted; faster components pass delayed, so the loop gain stays bounded
 
 jitter_buffer:            # playout of remote samples (Appendix C.4)
   mode: measured          # measured (T_d^max from the delay quantile) | preset

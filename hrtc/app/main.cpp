@@ -147,9 +147,13 @@ int main(int argc, char** argv) {
       }
     }
 
-    link->start();
+    // The servo first: taking SCHED_FIFO and mlockall can stall the whole process for a
+    // while, and a link already talking would stamp what arrives meanwhile late — a clock
+    // offset and a T_d^max off by the stall. Until the link starts the servo sees it down
+    // and commands no force.
     const auto t0 = std::chrono::steady_clock::now();
     servo.start(site.loop(), clock);
+    link->start();
     std::cout << config.name << ": " << servo.realtime_report() << "\n"
               << config.name << ": " << to_string(config.role) << " on " << config.network.local << " -> "
               << (solo ? std::string("(solo)") : config.network.peer) << ", predictor "

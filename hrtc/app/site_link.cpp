@@ -36,6 +36,10 @@ class UdpSiteLink final : public SiteLink {
     link::AsioUdpConfig u;
     u.local = Endpoint::parse(c.network.local);
     u.peer = Endpoint::parse(c.network.peer);
+    // Received samples are stamped on this thread: starved, it stamps them late, the
+    // measured delay (and T_d^max with it) balloons and the playout stalls. Real-time, just
+    // below the servo, when the servo is.
+    u.realtime_priority = c.servo.thread.realtime ? std::max(1, c.servo.thread.priority - 10) : 0;
     udp_ = std::make_unique<link::AsioUdpTransport>(u, clock);
     DatagramTransport* transport = udp_.get();
     if (!c.emulator.resolved.empty()) {
@@ -63,6 +67,10 @@ class UdpSiteLink final : public SiteLink {
     jb.max_missing_steps = j.max_missing_steps;
     jb.capacity = static_cast<std::size_t>(j.capacity);
     lc.predictor = c.predictor.config;
+    lc.prediction_bandwidth_hz = c.predictor.bandwidth_hz;
+    // The channel thread feeds the servo its playout frames every T_s: starved by other
+    // work it hands over stale, jerky states, so it runs real-time just below the servo.
+    lc.realtime_priority = c.servo.thread.realtime ? std::max(1, c.servo.thread.priority - 10) : 0;
     link_ = std::make_unique<link::HapticLink>(*transport, clock, lc, &udp_->doorbell());
   }
   ~UdpSiteLink() override { stop(); }

@@ -35,8 +35,11 @@ TEST(Site, ShippedConfigsBuildTwoSitesThatTrackEachOther) {
   });
   const double rmse = std::sqrt(sum / n);
   EXPECT_LT(rmse, 6.0);
-  // The sender-side estimate (the KF on OMNI-quantized positions) follows the true velocity.
-  EXPECT_LT(std::sqrt(vel_err / n), 20.0);
+  // The sender-side estimate (the KF on OMNI-quantized positions) follows the true velocity
+  // of a stylus moving at ~80 mm/s. The bound includes the vibration the guidance adds (K_d
+  // turns the remote velocity's estimation noise into force): 26 mm/s with the shipped gains
+  // (docs/telementoring.md); an estimator that did not follow would be off by the speed.
+  EXPECT_LT(std::sqrt(vel_err / n), 30.0);
   EXPECT_LE(trainee.device().counters().max_sent_n, trainee.device().force_limit_n());
   RecordProperty("tracking_rmse_mm", std::to_string(rmse));
   RecordProperty("velocity_rmse_mm_s", std::to_string(std::sqrt(vel_err / n)));

@@ -1,6 +1,6 @@
 // telementor pair end to end: two hrtc processes over UDP on 127.0.0.1 with 50 ± 10 ms
-// delay and 2% loss on each direction; the trainee must follow the mentor (and, once the
-// predicted link state is fixed, better with the adaptive predictor than with none).
+// delay and 2% loss on each direction; the trainee must follow the mentor, better with the
+// adaptive predictor than with none.
 #include <gtest/gtest.h>
 
 #include <nlohmann/json.hpp>
@@ -15,10 +15,7 @@ nlohmann::json pair(const std::string& predictor) {
   const std::string cmd = binary("tools/telementor").string() + " pair --json --duration 7s --skip 2s" +
                           " --delay 50ms --jitter 10ms --loss 2% --predictor " + predictor +
                           " --configs " + source("configs").string() +
-                          // Preset playout delay: the measured T_d^max sometimes starts far too high
-                          // (hundreds of ms, a start-up artifact of the link) and the test is about tracking.
-                          " --mentor-set jitter_buffer.mode=preset --mentor-set jitter_buffer.preset_max_delay_ms=80" +
-                          " --trainee-set jitter_buffer.mode=preset --trainee-set jitter_buffer.preset_max_delay_ms=80" + " --hrtc " + binary("hrtc/hrtc").string();
+                          " --hrtc " + binary("hrtc/hrtc").string();
   int rc = -1;
   const std::string out = run_capture(cmd, rc);
   EXPECT_EQ(rc, 0) << cmd << "\n" << out;
@@ -50,20 +47,18 @@ TEST(Pair, TraineeFollowsTheMentor) {
   EXPECT_EQ(none["trainee"]["device"]["clamped"].get<std::uint64_t>(), 0u) << "the trainee was not tracking smoothly";
 }
 
-// KNOWN FAILING (disabled so CI stays meaningful; run with --gtest_also_run_disabled_tests):
-// over the real UDP link with 50 ± 10 ms, every predicting method (first-order, kf4,
-// adaptive) drives the two-site loop unstable — forces saturate at the 3.3 N clamp on
-// nearly every tick and the RMSE is 8–30 mm per axis, against 3–5 mm with none (summed over
-// x, y, z with T_d^max preset to 80 ms: adaptive 31.5 mm, none 13.4 mm). It stays
-// unstable with lower gains, Kd = 0, T_d^max capped at 150 ms, or only the trainee
-// predicting, so the predicted remote state itself needs checking (link/predictor).
-TEST(Pair, DISABLED_AdaptiveBeatsNone) {
+// The delay compensation pays off inside the closed two-site loop (band-limited prediction
+// and the playout-delay gain schedule keep it stable: docs/telementoring.md).
+TEST(Pair, AdaptiveBeatsNone) {
   const nlohmann::json adaptive = pair("adaptive");
   const nlohmann::json none = pair("none");
   expect_sane(adaptive);
   RecordProperty("rmse_adaptive_mm", std::to_string(sum_rmse(adaptive)));
   RecordProperty("rmse_none_mm", std::to_string(sum_rmse(none)));
   EXPECT_LT(sum_rmse(adaptive), sum_rmse(none)) << adaptive["tracking_rmse_mm"] << " vs " << none["tracking_rmse_mm"];
+  // A stable loop never needs the clamp; an unstable one lives on it.
+  EXPECT_EQ(adaptive["trainee"]["device"]["clamped"].get<std::uint64_t>(), 0u);
+  EXPECT_EQ(adaptive["mentor"]["device"]["clamped"].get<std::uint64_t>(), 0u);
 }
 
 }  // namespace

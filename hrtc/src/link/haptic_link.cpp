@@ -1,4 +1,5 @@
 #include "telementor/hrtc/haptic_link.hpp"
+#include "telementor/hrtc/band_limited_predictor.hpp"
 #include "telementor/hrtc/thread_priority.hpp"
 
 #include <algorithm>
@@ -30,9 +31,12 @@ struct HapticLink::Impl final : PlayoutSink {
       : clock(clock_),
         config(config_),
         predictor(choose(given, own_predictor, config_.predictor)),
+        band(config_.prediction_bandwidth_hz > 0.0
+                 ? std::make_unique<BandLimitedPredictor>(*predictor, config_.prediction_bandwidth_hz)
+                 : nullptr),
         observer(observer_),
         bell(wake != nullptr ? wake : &own_bell),
-        channel(transport, *predictor, config_.channel, this),
+        channel(transport, band ? *band : *predictor, config_.channel, this),
         queue(std::max<std::size_t>(config_.queue_capacity, 1)) {}
 
   void on_frame(const PlayoutFrame& f) noexcept override {
@@ -72,6 +76,7 @@ struct HapticLink::Impl final : PlayoutSink {
   HapticLinkConfig config;
   std::unique_ptr<RemoteStatePredictor> own_predictor;
   StatePredictor* predictor;
+  std::unique_ptr<BandLimitedPredictor> band;  // the loop's band limit around `predictor`
   PlayoutSink* observer;
   Doorbell own_bell;
   Doorbell* bell;
@@ -192,8 +197,12 @@ hrtc::RemoteView HapticLink::remote(Nanos now) noexcept {
   v.state.velocity_mm_s = f.velocity_mm_s + tau * f.acceleration_mm_s2 + (tau * tau / 2) * f.jerk_mm_s3;
   v.state.acceleration_mm_s2 = f.acceleration_mm_s2 + tau * f.jerk_mm_s3;
   v.state.jerk_mm_s3 = f.jerk_mm_s3;
-  v.fresh = s.state == LinkState::up && s.frame.source == PlayoutFrame::Source::received;
+  // A frame older than a few T_s means the channel thread is not keeping up (starved, or
+  // stalled): not something to pull a hand towards.
+  v.fresh = s.state == LinkState::up && s.frame.source == PlayoutFrame::Source::received &&
+            now - s.frame.due_time <= impl_->config.channel.sample_period * 4;
   v.one_way_delay = s.frame.one_way_delay > Nanos{0} ? s.frame.one_way_delay : s.mean_delay;
+  v.playout_delay = s.frame.max_delay;
   return v;
 }
 

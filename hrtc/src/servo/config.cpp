@@ -342,6 +342,7 @@ HrtcConfig read(const YAML::Node& root, const std::string& file, const std::file
   pred.number("blend_in_s", pc.adaptive.blend_in_s, 0.0, 10.0, "s");
   pred.number("blend_out_s", pc.adaptive.blend_out_s, 0.0, 10.0, "s");
   pred.integer("ls_window", pc.adaptive.ls_window, 2, 1000);
+  pred.number("bandwidth_hz", c.predictor.bandwidth_hz, 0.0, 500.0, "Hz");
   pred.done();
 
   Map jb = top.map("jitter_buffer");

@@ -25,7 +25,14 @@ GainSchedule::GainSchedule(std::vector<GainPoint> rows) : rows_(std::move(rows))
 }
 
 GainSchedule::GainSchedule()
-    : GainSchedule({{0.0, {0.20, 0.0020}}, {50.0, {0.14, 0.0016}}, {100.0, {0.09, 0.0012}}, {200.0, {0.05, 0.0008}}}) {}
+    : GainSchedule({{0.0, {0.2, 0.0032}},
+                    {20.0, {0.16, 0.0026}},
+                    {40.0, {0.12, 0.0019}},
+                    {60.0, {0.085, 0.0014}},
+                    {80.0, {0.065, 0.001}},
+                    {100.0, {0.05, 0.0008}},
+                    {150.0, {0.03, 0.0005}},
+                    {200.0, {0.015, 0.00024}}}) {}
 
 Gains GainSchedule::at(double delay_ms) const noexcept {
   if (!(delay_ms > rows_.front().delay_ms)) return rows_.front().gains;  // also NaN
@@ -64,8 +71,11 @@ Vec3 Controller::compute(Nanos now, const MotionState& local, const RemoteView& 
   last_ = now;
   have_time_ = true;
 
-  // Delay → gains, through a low-pass so one late packet does not jolt the gains.
-  const double measured_ms = to_seconds(remote.one_way_delay) * 1e3;
+  // Delay → gains, through a low-pass so one late packet does not jolt the gains. The
+  // delay the loop sees is the playout delay T_d^max (constant by construction), not the
+  // network's one-way delay under it; the latter only when the link does not say.
+  const Nanos loop_delay = remote.playout_delay > Nanos{0} ? remote.playout_delay : remote.one_way_delay;
+  const double measured_ms = to_seconds(loop_delay) * 1e3;
   if (remote.status == LinkStatus::up && std::isfinite(measured_ms) && measured_ms > 0.0) {
     if (!have_delay_ || config_.delay_filter_s <= 0.0) {
       delay_ms_ = measured_ms;

@@ -106,6 +106,8 @@ struct PositionLog::Ring {
     double fx, fy, fz;
     int status;
     double envelope;
+    double rx, ry, rz;  // the remote state the controller tracked
+    double playout_ms;  // T_d^max behind it
   };
   boost::lockfree::spsc_queue<Sample, boost::lockfree::capacity<1 << 16>> queue;
 };
@@ -116,7 +118,7 @@ PositionLog::PositionLog(const std::string& path, int every_n, const Clock& log_
   if (file_ == nullptr) throw std::runtime_error("position log: cannot open " + path + ": " + std::strerror(errno));
   // t,x,y,z is what pair and predictor::read_position_csv read; the rest is for the
   // link-down checks (force sent, link status 0 down/1 handshaking/2 up, envelope).
-  std::fputs("t,x,y,z,fx,fy,fz,status,envelope\n", file_);
+  std::fputs("t,x,y,z,fx,fy,fz,status,envelope,remote_x,remote_y,remote_z,playout_ms\n", file_);
   writer_ = std::thread([this] {
     while (!stop_.load(std::memory_order_acquire)) {
       drain();
@@ -132,15 +134,16 @@ void PositionLog::on_tick(const TickState& tick) noexcept {
   if (file_ == nullptr || tick.index % static_cast<std::uint64_t>(every_n_) != 0) return;
   const Ring::Sample s{to_seconds(clock_.now()), tick.measured_mm.x(), tick.measured_mm.y(), tick.measured_mm.z(),
                        tick.sent_n.x(), tick.sent_n.y(), tick.sent_n.z(), static_cast<int>(tick.remote.status),
-                       tick.envelope};
+                       tick.envelope, tick.remote.state.position_mm.x(), tick.remote.state.position_mm.y(),
+                       tick.remote.state.position_mm.z(), to_seconds(tick.remote.playout_delay) * 1e3};
   if (!ring_->queue.push(s)) dropped_.fetch_add(1, std::memory_order_relaxed);
 }
 
 void PositionLog::drain() {
   Ring::Sample s{};
   while (ring_->queue.pop(s)) {
-    std::fprintf(file_, "%.9f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%d,%.4f\n", s.t_s, s.x, s.y, s.z, s.fx, s.fy, s.fz, s.status,
-                 s.envelope);
+    std::fprintf(file_, "%.9f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%d,%.4f,%.4f,%.4f,%.4f,%.2f\n", s.t_s, s.x, s.y, s.z, s.fx, s.fy,
+                 s.fz, s.status, s.envelope, s.rx, s.ry, s.rz, s.playout_ms);
     written_.fetch_add(1, std::memory_order_relaxed);
   }
 }

@@ -94,6 +94,9 @@ struct HandSection {
 /// predictor: the receive-side prediction of the remote device.
 struct PredictorSection {
   predictor::RemotePredictorConfig config{};
+  /// Band limit of the delay compensation inside the telementoring loop, Hz (0 = off):
+  /// see link::BandLimitedPredictor. 1.5 Hz keeps the default devices' loop gain below 0.8.
+  double bandwidth_hz = 1.5;
 };
 
 /// jitter_buffer: playout of remote samples (Appendix C.4).

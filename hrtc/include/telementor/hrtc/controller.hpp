@@ -2,7 +2,8 @@
 // The telementoring controller (§3.6.2, Eq. 3.47): a PD guiding force pulling the local
 // stylus towards the (predicted) remote one,
 //     F = K_p (x_remote − x_local) + K_d (ẋ_remote − ẋ_local),
-// with K_p, K_d scheduled against the measured one-way delay (Appendix C.3: lower gains at
+// with K_p, K_d scheduled against the delay the loop sees — the playout delay T_d^max, or the
+// measured one-way delay when no playout delay is reported (Appendix C.3: lower gains at
 // higher delay keep the loop stable) and a force envelope that ramps smoothly on start,
 // stop and stale data, and drops to zero within one tick when the link goes down.
 //
@@ -36,7 +37,11 @@ class GainSchedule {
   /// Rows in strictly increasing delay_ms, gains ≥ 0, at least one row. Throws
   /// std::invalid_argument naming the offending row otherwise.
   explicit GainSchedule(std::vector<GainPoint> rows);
-  /// A sensible default: 0.20 N/mm, 0.0020 N·s/mm at 0 ms down to 0.05 N/mm, 0.0008 N·s/mm at 200 ms.
+  /// The default, against the playout delay T_d^max: 0.20 N/mm, 0.0032 N·s/mm at 0 ms down
+  /// to 0.015 N/mm, 0.00024 N·s/mm at 200 ms. Derived for the default devices and hands
+  /// (Table 4.3 masses, mentor hand 0.5 N/mm, passive trainee) with band-limited
+  /// prediction at 1.5 Hz: the linearised two-site loop gain stays at or below 0.8 at every
+  /// frequency for every predictor (docs/telementoring.md).
   GainSchedule();
   [[nodiscard]] Gains at(double delay_ms) const noexcept;
   [[nodiscard]] const std::vector<GainPoint>& rows() const noexcept { return rows_; }

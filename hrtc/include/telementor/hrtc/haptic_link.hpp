@@ -63,6 +63,8 @@ struct RemoteSnapshot {
 struct HapticLinkConfig {
   HapticChannelConfig channel;
   predictor::RemotePredictorConfig predictor;  ///< the receive-side predictor
+  /// Band limit of the compensation (BandLimitedPredictor), Hz; 0 = the predictor as is.
+  double prediction_bandwidth_hz = 0.0;
   std::size_t queue_capacity = 1024;           ///< servo → channel samples waiting at most
   Nanos max_sleep{std::chrono::milliseconds(5)};    ///< longest channel-thread sleep
   Nanos status_interval{std::chrono::milliseconds(100)};  ///< status() refresh period

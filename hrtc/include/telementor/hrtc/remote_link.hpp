@@ -44,6 +44,10 @@ struct RemoteView {
   MotionState state{};
   /// Measured one-way delay, ns (clock-sync corrected); 0 when unknown.
   Nanos one_way_delay{0};
+  /// The constant delay the remote state carries before compensation (T_d^max of the
+  /// jitter buffer), ns; 0 when unknown. What the loop actually sees, so the gain schedule
+  /// follows it.
+  Nanos playout_delay{0};
   LinkCounters counters{};
 };
 

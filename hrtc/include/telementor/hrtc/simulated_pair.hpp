@@ -1,0 +1,60 @@
+#pragma once
+// A whole telementoring session in one process and in simulated time: the mentor's and the
+// trainee's Site (device, hand, estimator, controller, servo loop) built from their configs,
+// joined by the real wire codec, HapticChannel, jitter buffer and predictor, with each
+// site's egress emulator (netem) between them, on one SimulatedClock. Deterministic for a
+// given pair of configs (emulator seeds included) and much faster than real time, so gains,
+// predictors and delays can be explored, and tested, without real-time noise.
+//
+// Setup code: allocates and throws (std::invalid_argument, ConfigError). Units: mm, N, s.
+
+#include <cstdint>
+
+#include "telementor/hrtc/config.hpp"
+#include "telementor/hrtc/remote_link.hpp"
+
+#if __has_include("telementor/hrtc/haptic_link.hpp")
+#include "telementor/hrtc/haptic_link.hpp"
+#endif
+
+namespace telementor::hrtc {
+
+#if __has_include("telementor/hrtc/haptic_link.hpp")
+/// The haptic link's settings from a site's config: role, sample period, handshake,
+/// jitter buffer (Appendix C.4) and the receive-side predictor. One mapping for the UDP
+/// link of the hrtc executable and for the simulated pair.
+[[nodiscard]] link::HapticLinkConfig haptic_link_config(const HrtcConfig& config);
+#endif
+
+/// What one site did during a simulated session.
+struct SimulatedSiteResult {
+  double max_force_n = 0.0;        ///< largest force norm sent to the device
+  double force_limit_n = 0.0;
+  std::uint64_t clamped = 0;       ///< ticks whose force was clamped to the limit
+  double rms_force_n = 0.0;        ///< over the scored interval
+  LinkCounters link{};             ///< this site's receive side at the end
+  double max_delay_ms = 0.0;       ///< T_d^max at the end
+  double up_fraction = 0.0;        ///< of the scored ticks, with the link up
+  /// RMS error of this site's view of the remote tip (RemoteView::state, what the
+  /// controller tracks) against the remote tip's true state at the same instant, per axis,
+  /// over the scored ticks with the link up: the predictor's error inside the closed loop.
+  Vec3 remote_position_error_mm = Vec3::Zero();
+  Vec3 remote_velocity_error_mm_s = Vec3::Zero();
+};
+
+struct SimulatedPairResult {
+  Vec3 tracking_rmse_mm = Vec3::Zero();  ///< trainee vs mentor tip, true positions, same instant
+  std::uint64_t scored_ticks = 0;
+  SimulatedSiteResult mentor, trainee;
+};
+
+struct SimulatedPairOptions {
+  double duration_s = 10.0;  ///< simulated session length
+  double skip_s = 2.0;       ///< left out of the scores (handshake, ramp-up)
+};
+
+/// Runs the session. Both configs' emulator sections apply to their own egress.
+[[nodiscard]] SimulatedPairResult run_simulated_pair(const HrtcConfig& mentor, const HrtcConfig& trainee,
+                                                     const SimulatedPairOptions& options = {});
+
+}  // namespace telementor::hrtc

@@ -1,0 +1,120 @@
+// The whole two-site session in simulated time (run_simulated_pair): the same Site, link,
+// jitter buffer, predictor and emulator code as the hrtc processes, deterministic.
+#include "telementor/hrtc/simulated_pair.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cstdlib>
+#include <filesystem>
+#include <sstream>
+
+using namespace telementor;
+using namespace telementor::hrtc;
+
+namespace {
+
+const std::filesystem::path kConfigs = std::filesystem::path(TELEMENTOR_SOURCE_DIR) / "configs";
+
+std::vector<ConfigOverride> overrides(const std::string& netem, const std::string& method,
+                                      const char* extra_env = nullptr) {
+  std::vector<ConfigOverride> o{{"emulator.netem", netem}, {"predictor.method", method}};
+  // TELEMENTOR_SIM_SET="a.b=1;c.d=2": exploration knobs for a developer running this test.
+  if (const char* env = extra_env != nullptr ? std::getenv(extra_env) : nullptr) {
+    std::stringstream ss(env);
+    std::string kv;
+    while (std::getline(ss, kv, ';')) {
+      const auto eq = kv.find('=');
+      if (eq != std::string::npos) o.push_back({kv.substr(0, eq), kv.substr(eq + 1)});
+    }
+  }
+  return o;
+}
+
+SimulatedPairResult session(const std::string& method, const std::string& netem, double duration_s = 8.0) {
+  const HrtcConfig mc = load_config(kConfigs / "mentor.yaml", overrides(netem, method, "TELEMENTOR_SIM_MENTOR_SET"));
+  const HrtcConfig tc = load_config(kConfigs / "trainee.yaml", overrides(netem, method, "TELEMENTOR_SIM_TRAINEE_SET"));
+  SimulatedPairOptions o;
+  o.duration_s = duration_s;
+  o.skip_s = 2.0;
+  return run_simulated_pair(mc, tc, o);
+}
+
+double sum(const Vec3& v) { return v.x() + v.y() + v.z(); }
+
+void report(const char* name, const SimulatedPairResult& r) {
+  std::printf("%-12s rmse x %.3f y %.3f z %.3f mm | force rms/max/clamped mentor %.3f/%.3f/%llu trainee %.3f/%.3f/%llu | "
+              "Td mentor %.1f trainee %.1f ms | up %.3f/%.3f\n",
+              name, r.tracking_rmse_mm.x(), r.tracking_rmse_mm.y(), r.tracking_rmse_mm.z(), r.mentor.rms_force_n,
+              r.mentor.max_force_n, static_cast<unsigned long long>(r.mentor.clamped), r.trainee.rms_force_n,
+              r.trainee.max_force_n, static_cast<unsigned long long>(r.trainee.clamped), r.mentor.max_delay_ms,
+              r.trainee.max_delay_ms, r.mentor.up_fraction, r.trainee.up_fraction);
+  std::printf("             view error pos mentor %.2f %.2f %.2f trainee %.2f %.2f %.2f mm | vel mentor %.0f %.0f %.0f trainee %.0f %.0f %.0f mm/s\n",
+              r.mentor.remote_position_error_mm.x(), r.mentor.remote_position_error_mm.y(),
+              r.mentor.remote_position_error_mm.z(), r.trainee.remote_position_error_mm.x(),
+              r.trainee.remote_position_error_mm.y(), r.trainee.remote_position_error_mm.z(),
+              r.mentor.remote_velocity_error_mm_s.x(), r.mentor.remote_velocity_error_mm_s.y(),
+              r.mentor.remote_velocity_error_mm_s.z(), r.trainee.remote_velocity_error_mm_s.x(),
+              r.trainee.remote_velocity_error_mm_s.y(), r.trainee.remote_velocity_error_mm_s.z());
+}
+
+// Every predictor keeps the two-site loop stable at 50 ± 10 ms with 2 % loss: no force ever
+// reaches the clamp (an unstable loop saturates it within a second), the link stays up.
+TEST(SimulatedPair, EveryPredictorKeepsTheLoopStable) {
+  const std::string netem = "delay 50ms 10ms distribution normal loss random 2%";
+  for (const char* m : {"none", "first-order", "kf4", "adaptive"}) {
+    if (const char* only = std::getenv("TELEMENTOR_SIM_ONLY"); only != nullptr && std::string(only) != m) continue;
+    const SimulatedPairResult r = session(m, netem);
+    report(m, r);
+    EXPECT_GT(r.trainee.up_fraction, 0.99) << m;
+    EXPECT_EQ(r.trainee.clamped, 0u) << m;
+    EXPECT_EQ(r.mentor.clamped, 0u) << m;
+    EXPECT_LE(r.trainee.max_force_n, r.trainee.force_limit_n) << m;
+    // The letters are 40 mm tall: a trainee that did not follow would be off by tens of mm.
+    for (int a = 0; a < 3; ++a) EXPECT_LT(r.tracking_rmse_mm[a], 8.0) << m << " axis " << a;
+  }
+}
+
+// The point of the predictor (§3.6.2): with the delay compensated, the trainee follows the
+// mentor more closely than with the delayed state alone, at short and long delays.
+TEST(SimulatedPair, AdaptivePredictionBeatsNoneAtShortAndLongDelays) {
+  for (const char* netem : {"delay 20ms 4ms distribution normal loss random 2%",
+                            "delay 50ms 10ms distribution normal loss random 2%",
+                            "delay 100ms 20ms distribution normal loss random 2%"}) {
+    const SimulatedPairResult none = session("none", netem, 6.0);
+    const SimulatedPairResult adaptive = session("adaptive", netem, 6.0);
+    report("none", none);
+    report("adaptive", adaptive);
+    EXPECT_LT(sum(adaptive.tracking_rmse_mm), 0.9 * sum(none.tracking_rmse_mm)) << netem;
+    EXPECT_EQ(adaptive.trainee.clamped + adaptive.mentor.clamped, 0u) << netem;
+  }
+}
+
+// Without the band limit, the cubic extrapolation over T_d^max has a gain of tens at
+// 10 Hz and the same loop saturates the forces: the guard is what makes prediction usable.
+TEST(SimulatedPair, UnlimitedCubicExtrapolationDestabilisesTheLoop) {
+  const std::string netem = "delay 50ms 10ms distribution normal loss random 2%";
+  const HrtcConfig mc = load_config(kConfigs / "mentor.yaml", {{"emulator.netem", netem}, {"predictor.method", "kf4"}, {"predictor.bandwidth_hz", "0"}});
+  const HrtcConfig tc = load_config(kConfigs / "trainee.yaml", {{"emulator.netem", netem}, {"predictor.method", "kf4"}, {"predictor.bandwidth_hz", "0"}});
+  SimulatedPairOptions o;
+  o.duration_s = 5.0;
+  const SimulatedPairResult r = run_simulated_pair(mc, tc, o);
+  report("kf4 unlimited", r);
+  EXPECT_GT(r.trainee.clamped, 1000u);
+  EXPECT_LE(r.trainee.max_force_n, r.trainee.force_limit_n);  // clamped, never beyond
+}
+
+TEST(SimulatedPair, IsDeterministic) {
+  const std::string netem = "delay 30ms 5ms loss random 5%";
+  const SimulatedPairResult a = session("adaptive", netem, 3.0);
+  const SimulatedPairResult b = session("adaptive", netem, 3.0);
+  EXPECT_EQ(a.tracking_rmse_mm, b.tracking_rmse_mm);
+  EXPECT_EQ(a.trainee.link.lost, b.trainee.link.lost);
+  EXPECT_GT(a.trainee.link.lost, 0u);
+}
+
+TEST(SimulatedPair, RejectsMismatchedRoles) {
+  const HrtcConfig mc = load_config(kConfigs / "mentor.yaml");
+  EXPECT_THROW((void)run_simulated_pair(mc, mc), std::invalid_argument);
+}
+
+}  // namespace
