@@ -135,6 +135,49 @@ TEST(JitterBuffer, CaseIVariableDelayBecomesConstant) {
   EXPECT_LT(h.buffer.playout_error().max(), microseconds(100));
 }
 
+// A peer that was killed and restarted numbers its samples from 1 again. Once the link
+// is back up they must play (a fresh sequence space), not count as duplicates of the old
+// session; a peer that was only silent (a blackout) continues in the same space and its
+// gap counts as lost.
+TEST(JitterBuffer, RestartedPeerStartsANewSequenceSpace) {
+  Harness h(preset(milliseconds(40)));
+  h.buffer.set_clock_offset_valid(true);
+  h.buffer.start(Nanos{0});
+  for (std::uint64_t k = 1; k <= 300; ++k) h.arrive(k, milliseconds(static_cast<std::int64_t>(k) + 10));
+  h.run_until(milliseconds(600));  // past the last playout and M steps: down
+  ASSERT_EQ(h.sink.downs.size(), 1U);
+  const std::uint64_t played_before = h.buffer.counters().played;
+  // The new process: its clock runs on, its numbering starts again.
+  h.buffer.start(h.now);
+  for (std::uint64_t k = 1; k <= 300; ++k)
+    h.arrive(k, milliseconds(1000 + static_cast<std::int64_t>(k) + 10), milliseconds(1000));
+  h.run_until(milliseconds(1360));
+  const JitterCounters& c = h.buffer.counters();
+  EXPECT_EQ(c.sequence_restarts, 1U);
+  EXPECT_EQ(c.duplicate, 0U);
+  EXPECT_EQ(c.late, 0U);
+  EXPECT_EQ(c.played - played_before, 300U);
+  EXPECT_EQ(c.lost(), 0U);
+  EXPECT_EQ(c.unique, 600U);
+}
+
+TEST(JitterBuffer, SilentPeerContinuesItsSequenceSpace) {
+  Harness h(preset(milliseconds(40)));
+  h.buffer.set_clock_offset_valid(true);
+  h.buffer.start(Nanos{0});
+  for (std::uint64_t k = 1; k <= 300; ++k) h.arrive(k, milliseconds(static_cast<std::int64_t>(k) + 10));
+  h.run_until(milliseconds(600));
+  ASSERT_EQ(h.sink.downs.size(), 1U);
+  h.buffer.start(h.now);
+  for (std::uint64_t k = 701; k <= 1000; ++k) h.arrive(k, milliseconds(static_cast<std::int64_t>(k) + 10));
+  h.run_until(milliseconds(1060));
+  const JitterCounters& c = h.buffer.counters();
+  EXPECT_EQ(c.sequence_restarts, 0U);
+  EXPECT_EQ(c.duplicate, 0U);
+  EXPECT_EQ(c.lost(), 400U);  // 301..700 never arrived
+  EXPECT_EQ(c.unique, 600U);
+}
+
 TEST(JitterBuffer, ClockOffsetMapsRemoteTimes) {
   Harness h(preset(milliseconds(30)));
   const Nanos remote_ahead = std::chrono::seconds(5);  // remote clock = local + 5 s

@@ -69,6 +69,7 @@ void JitterBuffer::slew_offset(Nanos now) noexcept {
 void JitterBuffer::start(Nanos now) noexcept {
   clear_playout();
   playing_ = true;
+  check_sequence_space_ = true;
   offset_ = offset_target_;
   last_slew_ = now;
   next_budget_update_ = now;
@@ -78,6 +79,7 @@ void JitterBuffer::start(Nanos now) noexcept {
 void JitterBuffer::stop() noexcept {
   clear_playout();
   playing_ = false;
+  check_sequence_space_ = true;
 }
 
 bool JitterBuffer::seen(std::uint64_t seq) const noexcept {
@@ -112,10 +114,29 @@ void JitterBuffer::advance_highest(std::uint64_t sequence) noexcept {
   highest = sequence;
 }
 
+void JitterBuffer::new_sequence_space() noexcept {
+  JitterCounters& c = counters_;
+  c.lost_before = c.lost();
+  c.unique_before = c.unique;
+  c.first_sequence = 0;
+  c.highest_sequence = 0;
+  std::fill(seen_bits_.begin(), seen_bits_.end(), 0);
+  ++c.sequence_restarts;
+}
+
 JitterBuffer::Arrival JitterBuffer::on_sample(const SampleMessage& sample, Nanos rx_time) noexcept {
   ++counters_.received;
   const std::uint64_t seq = sample.sequence;
   JitterCounters& c = counters_;
+  // The first sample of a new session (the link came up again): a peer that restarted
+  // numbers from 1, below everything we saw of its previous life. Without a fresh sequence
+  // space all its samples would be "duplicates" (or "too old") until it overtook the old
+  // numbers. A peer that merely went quiet (a blackout) continues above: same space, and
+  // the gap is counted as lost.
+  if (check_sequence_space_) {
+    check_sequence_space_ = false;
+    if (c.highest_sequence != 0 && seq < c.highest_sequence) new_sequence_space();
+  }
   if (c.highest_sequence >= kSeenBits && seq <= c.highest_sequence - kSeenBits) {
     ++c.late;  // too old to tell a duplicate from a first copy: certainly past its playout
     return Arrival::late;

@@ -103,12 +103,18 @@ struct JitterCounters {
   std::uint64_t first_sequence = 0, highest_sequence = 0;
   std::uint64_t max_delay_changes = 0;
   std::uint64_t down_events = 0;
+  /// Times the peer's numbering started again below what we had seen (a restarted sender):
+  /// each opens a new sequence space; what was lost in the old ones is kept in lost_before.
+  std::uint64_t sequence_restarts = 0;
+  std::uint64_t lost_before = 0;    ///< lost in earlier sequence spaces
+  std::uint64_t unique_before = 0;  ///< unique in earlier sequence spaces
   /// Sequences in [first, highest] never received (trailing losses count once the highest
-  /// sent sequence is known, see note_last_sent()).
+  /// sent sequence is known, see note_last_sent()), over every sequence space.
   [[nodiscard]] std::uint64_t lost() const noexcept {
-    if (highest_sequence == 0) return 0;
+    if (highest_sequence == 0) return lost_before;
     const std::uint64_t span = highest_sequence - first_sequence + 1;
-    return span > unique ? span - unique : 0;
+    const std::uint64_t here = unique - unique_before;
+    return lost_before + (span > here ? span - here : 0);
   }
 };
 
@@ -161,6 +167,7 @@ class JitterBuffer {
   [[nodiscard]] Nanos next_send_time() const noexcept;  // of next_sequence_, actual or estimated
   [[nodiscard]] bool seen(std::uint64_t seq) const noexcept;
   void mark_seen(std::uint64_t seq) noexcept;
+  void new_sequence_space() noexcept;
   void advance_highest(std::uint64_t sequence) noexcept;
   void update_max_delay(Nanos now, PlayoutSink& sink) noexcept;
   [[nodiscard]] double relative_seconds(Nanos send_time) const noexcept;
@@ -173,6 +180,7 @@ class JitterBuffer {
   // Duplicate detection: one bit per sequence over the last kSeenBits sequences.
   static constexpr std::uint64_t kSeenBits = 1 << 16;
   std::vector<std::uint64_t> seen_bits_;
+  bool check_sequence_space_ = false;  // set by start(): is the peer numbering from scratch?
 
   bool playing_ = false;
   bool started_ = false;           // first sample since start() scheduled
