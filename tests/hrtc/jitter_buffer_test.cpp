@@ -143,22 +143,22 @@ TEST(JitterBuffer, RestartedPeerStartsANewSequenceSpace) {
   Harness h(preset(milliseconds(40)));
   h.buffer.set_clock_offset_valid(true);
   h.buffer.start(Nanos{0});
-  for (std::uint64_t k = 1; k <= 300; ++k) h.arrive(k, milliseconds(static_cast<std::int64_t>(k) + 10));
-  h.run_until(milliseconds(600));  // past the last playout and M steps: down
+  for (std::uint64_t k = 1; k <= 2000; ++k) h.arrive(k, milliseconds(static_cast<std::int64_t>(k) + 10));
+  h.run_until(milliseconds(2300));  // past the last playout and M steps: down
   ASSERT_EQ(h.sink.downs.size(), 1U);
   const std::uint64_t played_before = h.buffer.counters().played;
   // The new process: its clock runs on, its numbering starts again.
   h.buffer.start(h.now);
   for (std::uint64_t k = 1; k <= 300; ++k)
-    h.arrive(k, milliseconds(1000 + static_cast<std::int64_t>(k) + 10), milliseconds(1000));
-  h.run_until(milliseconds(1360));
+    h.arrive(k, milliseconds(3000 + static_cast<std::int64_t>(k) + 10), milliseconds(3000));
+  h.run_until(milliseconds(3360));
   const JitterCounters& c = h.buffer.counters();
   EXPECT_EQ(c.sequence_restarts, 1U);
   EXPECT_EQ(c.duplicate, 0U);
   EXPECT_EQ(c.late, 0U);
   EXPECT_EQ(c.played - played_before, 300U);
   EXPECT_EQ(c.lost(), 0U);
-  EXPECT_EQ(c.unique, 600U);
+  EXPECT_EQ(c.unique, 2300U);
 }
 
 TEST(JitterBuffer, SilentPeerContinuesItsSequenceSpace) {

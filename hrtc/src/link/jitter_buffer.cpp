@@ -129,13 +129,15 @@ JitterBuffer::Arrival JitterBuffer::on_sample(const SampleMessage& sample, Nanos
   const std::uint64_t seq = sample.sequence;
   JitterCounters& c = counters_;
   // The first sample of a new session (the link came up again): a peer that restarted
-  // numbers from 1, below everything we saw of its previous life. Without a fresh sequence
-  // space all its samples would be "duplicates" (or "too old") until it overtook the old
-  // numbers. A peer that merely went quiet (a blackout) continues above: same space, and
-  // the gap is counted as lost.
+  // numbers from 1, far below everything we saw of its previous life. Without a fresh
+  // sequence space all its samples would be "duplicates" (or "too old") until it overtook
+  // the old numbers. A peer that merely went quiet (a blackout) continues above: same
+  // space, and the gap is counted as lost. Reordering moves a sample back by a jitter's
+  // worth of periods, never by kRestartRegression (a session shorter than that is not told
+  // from reordering: its successor is dropped as duplicates for as long as it lasted).
   if (check_sequence_space_) {
     check_sequence_space_ = false;
-    if (c.highest_sequence != 0 && seq < c.highest_sequence) new_sequence_space();
+    if (c.highest_sequence > kRestartRegression && seq < c.highest_sequence - kRestartRegression) new_sequence_space();
   }
   if (c.highest_sequence >= kSeenBits && seq <= c.highest_sequence - kSeenBits) {
     ++c.late;  // too old to tell a duplicate from a first copy: certainly past its playout

@@ -179,6 +179,8 @@ class JitterBuffer {
   std::vector<Slot> slots_;
   // Duplicate detection: one bit per sequence over the last kSeenBits sequences.
   static constexpr std::uint64_t kSeenBits = 1 << 16;
+  /// A first sample this far below the highest seen after the link came back: a restart.
+  static constexpr std::uint64_t kRestartRegression = 1024;
   std::vector<std::uint64_t> seen_bits_;
   bool check_sequence_space_ = false;  // set by start(): is the peer numbering from scratch?
 
