@@ -2,6 +2,9 @@
 #include "telementor/hrtc/asio_udp_transport.hpp"
 
 #include <gtest/gtest.h>
+#include <netinet/in.h>
+#include <sys/socket.h>
+#include <unistd.h>
 
 #include <array>
 #include <thread>
@@ -13,6 +16,17 @@ namespace {
 using std::chrono::milliseconds;
 
 constexpr std::uint32_t kLoopback = 0x7f000001;
+using Receive = AsioUdpConfig::Receive;
+
+// Every case runs with both receive paths: the I/O thread's ring and the caller's own reads.
+class AsioUdp : public testing::TestWithParam<Receive> {
+ protected:
+  AsioUdpConfig config(Endpoint local, std::optional<Endpoint> peer, std::size_t slots = 1024) const {
+    AsioUdpConfig c{local, peer, slots};
+    c.receive = GetParam();
+    return c;
+  }
+};
 
 // Waits (bounded) for one datagram.
 bool receive_one(AsioUdpTransport& t, std::span<std::byte> buf, DatagramInfo& info) {
@@ -23,10 +37,24 @@ bool receive_one(AsioUdpTransport& t, std::span<std::byte> buf, DatagramInfo& in
   return false;
 }
 
-TEST(AsioUdpTransport, FixedAndLearnedPeersExchangeDatagrams) {
+// A datagram of any size to b from a throwaway socket (AsioUdpTransport::send refuses
+// oversized ones). b must not have learnt its peer yet: the throwaway becomes it.
+void send_raw(const AsioUdpTransport& b, const std::vector<std::byte>& bytes) {
+  const int fd = ::socket(AF_INET, SOCK_DGRAM, 0);
+  ASSERT_GE(fd, 0);
+  sockaddr_in to{};
+  to.sin_family = AF_INET;
+  to.sin_port = htons(b.local_endpoint().port);
+  to.sin_addr.s_addr = htonl(b.local_endpoint().address);
+  ASSERT_EQ(::sendto(fd, bytes.data(), bytes.size(), 0, reinterpret_cast<const sockaddr*>(&to), sizeof to),
+            static_cast<ssize_t>(bytes.size()));
+  ::close(fd);
+}
+
+TEST_P(AsioUdp, FixedAndLearnedPeersExchangeDatagrams) {
   SteadyClock clock;
-  AsioUdpTransport b(AsioUdpConfig{{kLoopback, 0}, std::nullopt}, clock);  // "any"
-  AsioUdpTransport a(AsioUdpConfig{{kLoopback, 0}, b.local_endpoint()}, clock);
+  AsioUdpTransport b(config({kLoopback, 0}, std::nullopt), clock);  // "any"
+  AsioUdpTransport a(config({kLoopback, 0}, b.local_endpoint()), clock);
   EXPECT_NE(a.local_endpoint().port, 0);
   EXPECT_FALSE(b.peer());
   // b does not know its peer yet: it cannot send.
@@ -56,11 +84,11 @@ TEST(AsioUdpTransport, FixedAndLearnedPeersExchangeDatagrams) {
   EXPECT_EQ(b.counters().send_would_block, 1U);
 }
 
-TEST(AsioUdpTransport, DropsForeignSendersOnceThePeerIsLearned) {
+TEST_P(AsioUdp, DropsForeignSendersOnceThePeerIsLearned) {
   SteadyClock clock;
-  AsioUdpTransport b(AsioUdpConfig{{kLoopback, 0}, std::nullopt}, clock);
-  AsioUdpTransport a(AsioUdpConfig{{kLoopback, 0}, b.local_endpoint()}, clock);
-  AsioUdpTransport stranger(AsioUdpConfig{{kLoopback, 0}, b.local_endpoint()}, clock);
+  AsioUdpTransport b(config({kLoopback, 0}, std::nullopt), clock);
+  AsioUdpTransport a(config({kLoopback, 0}, b.local_endpoint()), clock);
+  AsioUdpTransport stranger(config({kLoopback, 0}, b.local_endpoint()), clock);
   const std::array<std::byte, 1> x{std::byte{7}};
   ASSERT_FALSE(a.send(x));
   std::array<std::byte, kMaxDatagramBytes> buf{};
@@ -74,10 +102,10 @@ TEST(AsioUdpTransport, DropsForeignSendersOnceThePeerIsLearned) {
   EXPECT_EQ(b.counters().received, 2U);
 }
 
-TEST(AsioUdpTransport, RefusesOversizedAndCountsBurstsInOrder) {
+TEST_P(AsioUdp, RefusesOversizedAndCountsBurstsInOrder) {
   SteadyClock clock;
-  AsioUdpTransport b(AsioUdpConfig{{kLoopback, 0}, std::nullopt, 2048}, clock);
-  AsioUdpTransport a(AsioUdpConfig{{kLoopback, 0}, b.local_endpoint()}, clock);
+  AsioUdpTransport b(config({kLoopback, 0}, std::nullopt, 2048), clock);
+  AsioUdpTransport a(config({kLoopback, 0}, b.local_endpoint()), clock);
   std::vector<std::byte> big(kMaxDatagramBytes + 1);
   EXPECT_EQ(a.send(big), make_error_code(TransportErrc::too_large));
   for (int i = 0; i < 500; ++i) {
@@ -93,10 +121,10 @@ TEST(AsioUdpTransport, RefusesOversizedAndCountsBurstsInOrder) {
   EXPECT_EQ(b.counters().ring_overflow, 0U);
 }
 
-TEST(AsioUdpTransport, WaitReadableReturnsOnArrivalOrTimeout) {
+TEST_P(AsioUdp, WaitReadableReturnsOnArrivalOrTimeout) {
   SteadyClock clock;
-  AsioUdpTransport b(AsioUdpConfig{{kLoopback, 0}, std::nullopt}, clock);
-  AsioUdpTransport a(AsioUdpConfig{{kLoopback, 0}, b.local_endpoint()}, clock);
+  AsioUdpTransport b(config({kLoopback, 0}, std::nullopt), clock);
+  AsioUdpTransport a(config({kLoopback, 0}, b.local_endpoint()), clock);
   const Nanos t0 = clock.now();
   b.wait_readable(milliseconds(20));
   EXPECT_GE(clock.now() - t0, milliseconds(19));  // nothing came: slept the whole timeout
@@ -114,16 +142,65 @@ TEST(AsioUdpTransport, WaitReadableReturnsOnArrivalOrTimeout) {
   EXPECT_FALSE(b.receive(buf, info));
 }
 
-TEST(AsioUdpTransport, BindFailureNamesTheAddress) {
+TEST_P(AsioUdp, BindFailureNamesTheAddress) {
   SteadyClock clock;
-  AsioUdpTransport a(AsioUdpConfig{{kLoopback, 0}, std::nullopt}, clock);
+  AsioUdpTransport a(config({kLoopback, 0}, std::nullopt), clock);
   try {
-    AsioUdpTransport clash(AsioUdpConfig{a.local_endpoint(), std::nullopt}, clock);
+    AsioUdpTransport clash(config(a.local_endpoint(), std::nullopt), clock);
     FAIL() << "bound the same port twice";
   } catch (const std::system_error& e) {
     EXPECT_NE(std::string(e.what()).find(a.local_endpoint().to_string()), std::string::npos) << e.what();
   }
 }
+
+TEST_P(AsioUdp, OversizedDatagramsArriveFlaggedTruncated) {
+  SteadyClock clock;
+  AsioUdpTransport b(config({kLoopback, 0}, std::nullopt), clock);
+  const std::vector<std::byte> big(kMaxDatagramBytes + 100, std::byte{9});
+  send_raw(b, big);
+  std::array<std::byte, kMaxDatagramBytes> buf{};
+  DatagramInfo info;
+  ASSERT_TRUE(receive_one(b, buf, info));
+  EXPECT_TRUE(info.truncated);
+  EXPECT_EQ(info.size, kMaxDatagramBytes);
+  EXPECT_EQ(b.counters().truncated, 1U);
+}
+
+TEST_P(AsioUdp, DoorbellWakesAWaiterOnArrivalAndOnRing) {
+  SteadyClock clock;
+  AsioUdpTransport b(config({kLoopback, 0}, std::nullopt), clock);
+  AsioUdpTransport a(config({kLoopback, 0}, b.local_endpoint()), clock);
+  Doorbell& bell = b.doorbell();
+  for (int round = 0; round < 2; ++round) {
+    const std::uint32_t token = bell.token();
+    EXPECT_FALSE(bell.pending(token));
+    std::thread other([&] {
+      std::this_thread::sleep_for(milliseconds(5));
+      if (round == 0) {
+        const std::array<std::byte, 1> x{std::byte{1}};
+        (void)a.send(x);
+      } else {
+        bell.ring();  // e.g. a servo push
+      }
+    });
+    const Nanos t0 = clock.now();
+    bell.wait(token, std::chrono::seconds(5));
+    EXPECT_LT(clock.now() - t0, std::chrono::seconds(4)) << "round " << round;
+    other.join();
+    EXPECT_TRUE(bell.pending(token));
+    std::array<std::byte, 8> buf{};
+    DatagramInfo info;
+    if (round == 0) {
+      ASSERT_TRUE(receive_one(b, buf, info));
+    }
+    EXPECT_EQ(b.receive(buf, info), make_error_code(TransportErrc::would_block));
+  }
+}
+
+INSTANTIATE_TEST_SUITE_P(BothReceivePaths, AsioUdp, testing::Values(Receive::io_thread, Receive::caller),
+                         [](const testing::TestParamInfo<Receive>& i) {
+                           return i.param == Receive::io_thread ? std::string("IoThread") : std::string("Caller");
+                         });
 
 }  // namespace
 }  // namespace telementor::link

@@ -26,11 +26,22 @@ MotionState circle(double t) {
   return s;
 }
 
-TEST(HapticLink, TwoSitesOverLoopbackUdpComeUpAndTrackEachOther) {
+struct Wiring {
+  AsioUdpConfig::Receive receive = AsioUdpConfig::Receive::io_thread;
+  Nanos wake_ahead{0};
+};
+
+// Two sites in real time; the servo-facing calls must never allocate, whatever the wiring.
+void two_sites_track_each_other(const Wiring& w) {
   SteadyClock clock;
-  AsioUdpTransport udp_trainee(AsioUdpConfig{{0x7f000001, 0}, std::nullopt}, clock);
-  AsioUdpTransport udp_mentor(AsioUdpConfig{{0x7f000001, 0}, udp_trainee.local_endpoint()}, clock);
+  AsioUdpConfig tu{{0x7f000001, 0}, std::nullopt};
+  tu.receive = w.receive;
+  AsioUdpTransport udp_trainee(tu, clock);
+  AsioUdpConfig mu = tu;
+  mu.peer = udp_trainee.local_endpoint();
+  AsioUdpTransport udp_mentor(mu, clock);
   HapticLinkConfig mentor_cfg;
+  mentor_cfg.wake_ahead = w.wake_ahead;
   mentor_cfg.channel.role = Role::mentor;
   mentor_cfg.channel.jitter.mode = DelayBudgetMode::preset;
   mentor_cfg.channel.jitter.preset_max_delay = milliseconds(5);
@@ -85,6 +96,14 @@ TEST(HapticLink, TwoSitesOverLoopbackUdpComeUpAndTrackEachOther) {
   EXPECT_LT(s.one_way_delay.p50, milliseconds(2));  // loopback, same clock
   EXPECT_LT(std::abs(to_seconds(s.clock_offset)), 0.001);
   EXPECT_EQ(mentor.dropped_pushes(), 0U);
+}
+
+TEST(HapticLink, TwoSitesOverLoopbackUdpComeUpAndTrackEachOther) { two_sites_track_each_other({}); }
+
+TEST(HapticLink, SocketReadOnTheChannelThreadWithWakeAheadWorksTheSame) {
+  // The low-latency wiring (see tools/bench/link_bench): no I/O thread, the channel thread
+  // wakes ahead of pushes and slots and polls for them.
+  two_sites_track_each_other({AsioUdpConfig::Receive::caller, std::chrono::microseconds(100)});
 }
 
 TEST(HapticLink, SetMethodIsAppliedAndReported) {

@@ -260,9 +260,10 @@ TEST(JitterBuffer, MeasuredBudgetFollowsTheDelayWithHysteresis) {
   EXPECT_EQ(h.buffer.max_delay(), milliseconds(32));
   ASSERT_FALSE(h.sink.changes.empty());
   EXPECT_EQ(h.sink.changes.front().first, milliseconds(40));
-  // Slewed down one T_s per step, monotonically: no flapping on noise (hysteresis).
-  EXPECT_EQ(h.sink.changes.size(), 8U);
-  for (const auto& [from, to] : h.sink.changes) EXPECT_EQ(from - to, milliseconds(1));
+  // Slewed down one shrink_step (250 µs) per step, monotonically: no flapping on noise
+  // (hysteresis); 40 -> 32 ms is 32 steps.
+  EXPECT_EQ(h.sink.changes.size(), 32U);
+  for (const auto& [from, to] : h.sink.changes) EXPECT_EQ(from - to, microseconds(250));
   h.run_until(milliseconds(3000));
   // Some samples of U(25, 35) are late for 32 ms until the budget grows to 35 + 2 ms.
   EXPECT_EQ(h.buffer.max_delay(), milliseconds(37));
@@ -271,7 +272,9 @@ TEST(JitterBuffer, MeasuredBudgetFollowsTheDelayWithHysteresis) {
   h.run_until(milliseconds(4500));
   EXPECT_EQ(h.buffer.max_delay(), milliseconds(22));  // shrank: more than the hysteresis below
   EXPECT_EQ(h.buffer.counters().max_delay_changes, h.sink.changes.size());
-  // Playout order survives the budget changes.
+  // Playout order survives the budget changes, and no frame is released more than one
+  // shrink step after its due time (+ the harness's 100 µs poll step).
+  for (const PlayoutFrame& f : h.sink.frames) ASSERT_LE(f.release_time - f.due_time, microseconds(350));
   for (std::size_t i = 1; i < h.sink.frames.size(); ++i) {
     ASSERT_EQ(h.sink.frames[i].sequence, h.sink.frames[i - 1].sequence + 1);
     ASSERT_GE(h.sink.frames[i].release_time, h.sink.frames[i - 1].release_time);

@@ -1,27 +1,40 @@
 // link_bench: the haptic link stack's own latency overhead on loopback, beside a bare Asio
-// UDP exchange measured in the same run.
+// UDP exchange measured in the same run, tick by tick.
 //
-//   bare   a blocking Asio UDP socket pair: sender stamps steady_clock into the payload, a
-//          receiver thread blocked in receive_from takes now - stamp (one way), and echoes;
-//          the sender also takes the round trip.
-//   stack  servo push -> spsc queue -> channel thread -> codec -> NetemTransport (zero delay)
-//          -> AsioUdpTransport -> I/O thread ring -> channel thread -> decode/validate ->
-//          jitter buffer (playout-ready: in the buffer, waiting for its due time):
-//          now - push time, taken on the receiving channel thread right after on_sample.
-// Both send at the servo rate (1 kHz) so threads wake from sleep as they do in service.
-// Prints medians and p99 (µs) and the stack-minus-bare differences. Target: p99 overhead
-// under 100 µs.
+// One "servo" thread ticks at 1 kHz on absolute deadlines. Each tick it
+//   at +0 µs    does one bare exchange: stamps steady_clock into a 200-byte payload and
+//               sends it on a plain Asio UDP socket; a receiver thread blocked in
+//               receive_from takes now - stamp (bare one-way) and echoes it back, and the
+//               sender takes the round trip;
+//   at +500 µs  pushes one sample into the mentor's HapticLink (the servo call; its
+//               timestamp is the sample's send time) — the stack path is
+//                 push -> spsc queue -> mentor channel thread -> encode -> NetemTransport
+//                 (zero delay) -> AsioUdpTransport::send -> kernel -> trainee's socket ->
+//                 receive -> decode/validate -> jitter buffer (playout-ready)
+//               and "playout-ready" is taken on the trainee's channel thread the moment the
+//               sample sits in the playout buffer (HapticChannel's on_sample_received): from
+//               then on the only wait is the T_d^max the design asks for.
+// Both paths share the same minutes of machine noise, so their difference is the stack's
+// own cost. Stages of the stack (per sample, same clock everywhere):
+//   hand-off  push -> the mentor channel thread hands the datagram to the transport
+//   wire      that -> the trainee reads it off its socket (emulator, kernel, wake-up)
+//   ingest    read -> in the playout buffer (decode, validate, jitter buffer)
+// plus the playout lateness of the trainee's frames (release - due: the channel thread's timer).
+// Overhead = stack quantile - bare one-way quantile (median and p99). Target: p99 < 100 µs.
 //
-//   link_bench [samples=5000] [rt_priority=0] [spin_us=0]
+//   link_bench [samples=5000] [rt_priority=0] [wake_ahead_us=0]
+//              [--receive caller|io_thread] [--json]
+// rt_priority > 0: SCHED_FIFO for the channel, socket and bare receiver threads at that
+// priority and for the servo thread one above (as in service: the servo outranks the link).
 #include <utility>  // before Asio (Boost 1.74 + GCC 12)
 
 #include <algorithm>
+#include <atomic>
 #include <boost/asio.hpp>
 #include <cstdio>
 #include <cstdlib>
-#include <iostream>
-#include <atomic>
 #include <cstring>
+#include <nlohmann/json.hpp>
 #include <string>
 #include <thread>
 #include <vector>
@@ -40,6 +53,14 @@ using asio::ip::udp;
 using std::chrono::microseconds;
 using std::chrono::milliseconds;
 
+struct Options {
+  int samples = 5000;
+  int priority = 0;
+  Nanos wake_ahead{0};
+  lk::AsioUdpConfig::Receive receive = lk::AsioUdpConfig::Receive::caller;
+  bool json = false;
+};
+
 struct Figures {
   double median_us = 0, p99_us = 0, max_us = 0;
   std::size_t n = 0;
@@ -50,7 +71,8 @@ Figures figures(std::vector<Nanos> v) {
   if (v.empty()) return f;
   std::sort(v.begin(), v.end());
   const auto at = [&](double q) {
-    return static_cast<double>(v[std::min(v.size() - 1, static_cast<std::size_t>(q * static_cast<double>(v.size())))].count()) * 1e-3;
+    const auto i = std::min(v.size() - 1, static_cast<std::size_t>(q * static_cast<double>(v.size())));
+    return static_cast<double>(v[i].count()) * 1e-3;
   };
   f.median_us = at(0.5);
   f.p99_us = at(0.99);
@@ -59,98 +81,184 @@ Figures figures(std::vector<Nanos> v) {
   return f;
 }
 
-void print(const char* name, const Figures& f) {
-  std::printf("%-34s n=%5zu  median %8.1f us  p99 %8.1f us  max %9.1f us\n", name, f.n, f.median_us, f.p99_us,
-              f.max_us);
+nlohmann::json to_json(const Figures& f) {
+  return {{"n", f.n}, {"median", f.median_us}, {"p99", f.p99_us}, {"max", f.max_us}};
 }
 
 Nanos steady_now() { return std::chrono::steady_clock::now().time_since_epoch(); }
 
-// Bare Asio: one-way (receiver thread) and round trip (sender), 1 kHz.
-void bare(int samples, int priority, std::vector<Nanos>& one_way, std::vector<Nanos>& rtt) {
-  asio::io_context io;
-  udp::socket a(io, udp::endpoint(asio::ip::address_v4::loopback(), 0));
-  udp::socket b(io, udp::endpoint(asio::ip::address_v4::loopback(), 0));
-  const udp::endpoint a_ep = a.local_endpoint(), b_ep = b.local_endpoint();
-  std::vector<Nanos> received;
-  received.reserve(static_cast<std::size_t>(samples));
-  std::thread echo([&] {
+// The bare path: a plain Asio socket pair, receiver thread blocked in receive_from.
+class Bare {
+ public:
+  Bare(int samples_hint, int priority)
+      : a_(io_, udp::endpoint(asio::ip::address_v4::loopback(), 0)),
+        b_(io_, udp::endpoint(asio::ip::address_v4::loopback(), 0)) {
+    one_way_.reserve(static_cast<std::size_t>(samples_hint) + 16);
+    rtt_.reserve(static_cast<std::size_t>(samples_hint) + 16);
+    echo_ = std::thread([this] { echo(); });
+    note_ = lk::set_realtime_priority(echo_, priority);
+  }
+  ~Bare() {
+    const std::int64_t stop = -1;
+    a_.send_to(asio::buffer(&stop, sizeof stop), b_.local_endpoint());
+    echo_.join();
+  }
+  void ping(bool record) {
+    const Nanos t0 = steady_now();
+    const std::int64_t stamp = record ? t0.count() : 0;
+    std::memcpy(msg_.data(), &stamp, sizeof stamp);
+    a_.send_to(asio::buffer(msg_), b_.local_endpoint());
+    udp::endpoint from;
+    (void)a_.receive_from(asio::buffer(back_), from);
+    if (record) rtt_.push_back(steady_now() - t0);
+  }
+  const std::string& note() const { return note_; }
+  std::vector<Nanos> one_way() const { return one_way_; }
+  std::vector<Nanos> rtt() const { return rtt_; }
+
+ private:
+  void echo() {
     std::array<std::byte, 256> buf{};
     udp::endpoint from;
-    for (int i = 0; i < samples; ++i) {
-      const std::size_t n = b.receive_from(asio::buffer(buf), from);
+    for (;;) {
+      const std::size_t n = b_.receive_from(asio::buffer(buf), from);
       const Nanos now = steady_now();
       std::int64_t stamp = 0;
       std::memcpy(&stamp, buf.data(), sizeof stamp);
-      received.push_back(now - Nanos{stamp});
-      b.send_to(asio::buffer(buf.data(), n), a_ep);
-    }
-  });
-  (void)lk::set_realtime_priority(echo, priority);
-  std::array<std::byte, 200> msg{};  // about a haptic sample's size
-  std::array<std::byte, 256> back{};
-  Nanos next = steady_now();
-  for (int i = 0; i < samples; ++i) {
-    next += milliseconds(1);
-    std::this_thread::sleep_until(std::chrono::steady_clock::time_point(next));
-    const Nanos t0 = steady_now();
-    const std::int64_t stamp = t0.count();
-    std::memcpy(msg.data(), &stamp, sizeof stamp);
-    a.send_to(asio::buffer(msg), b_ep);
-    udp::endpoint from;
-    (void)a.receive_from(asio::buffer(back), from);
-    rtt.push_back(steady_now() - t0);
-  }
-  echo.join();
-  one_way = std::move(received);
-}
-
-// The stack: push -> playout-ready on the other site.
-struct Watch final : lk::PlayoutSink {
-  std::vector<Nanos> latency, to_socket, in_channel;
-  std::atomic<bool> measuring{false};
-  void on_frame(const lk::PlayoutFrame&) noexcept override {}
-  void on_sample_received(const lk::SampleMessage& s, Nanos rx_time) noexcept override {
-    // send_time is the push time (the servo's timestamp, same clock).
-    if (measuring.load(std::memory_order_acquire) && latency.size() < latency.capacity()) {
-      const Nanos now = steady_now();
-      latency.push_back(now - s.send_time);
-      to_socket.push_back(rx_time - s.send_time);
-      in_channel.push_back(now - rx_time);
+      if (stamp < 0) return;
+      if (stamp > 0 && one_way_.size() < one_way_.capacity()) one_way_.push_back(now - Nanos{stamp});
+      b_.send_to(asio::buffer(buf.data(), n), from);
     }
   }
+  asio::io_context io_;
+  udp::socket a_, b_;
+  std::array<std::byte, 200> msg_{};  // about a haptic sample's size
+  std::array<std::byte, 256> back_{};
+  std::vector<Nanos> one_way_, rtt_;  // one_way_: echo thread only until join
+  std::thread echo_;
+  std::string note_;
 };
 
-void stack(int samples, int priority, Nanos spin, std::vector<Nanos>& out, std::vector<Nanos>& to_socket,
-           std::vector<Nanos>& in_channel) {
+// Per sample sequence: when each stage happened (0 = not seen).
+struct Stamps {
+  std::vector<Nanos> push, sent, read, ready;
+  explicit Stamps(std::size_t n) : push(n), sent(n), read(n), ready(n) {}
+};
+
+// Between the mentor's channel and its emulator: stamps when the channel hands a sample to
+// the transport. The datagram goes on first; the parse for its sequence comes after.
+class SendStamp final : public DatagramTransport {
+ public:
+  SendStamp(DatagramTransport& inner, const Clock& clock, Stamps& stamps) : inner_(inner), clock_(clock), st_(stamps) {}
+  std::error_code send(std::span<const std::byte> payload) noexcept override {
+    const Nanos t = clock_.now();
+    const std::error_code ec = inner_.send(payload);
+    const lk::RejectReason r = probe_.decode(payload, m_);
+    if ((r == lk::RejectReason::accepted || r == lk::RejectReason::wrong_session) && m_.kind == lk::MessageKind::sample &&
+        m_.sample.sequence < st_.sent.size()) {
+      st_.sent[m_.sample.sequence] = t;
+    }
+    return ec;
+  }
+  std::error_code receive(std::span<std::byte> buffer, DatagramInfo& info) noexcept override {
+    return inner_.receive(buffer, info);
+  }
+  [[nodiscard]] Nanos next_event_time() const noexcept override { return inner_.next_event_time(); }
+  void wait_readable(Nanos timeout) noexcept override { inner_.wait_readable(timeout); }
+
+ private:
+  DatagramTransport& inner_;
+  const Clock& clock_;
+  Stamps& st_;
+  lk::Decoder probe_;  // expects session 0: our session 1 parses, then "wrong_session"
+  lk::Message m_;
+};
+
+struct Watch final : lk::PlayoutSink {
+  Watch(const Clock& c, Stamps& s, std::size_t frames) : clock(c), st(s) { lateness.reserve(frames); }
+  void on_frame(const lk::PlayoutFrame& f) noexcept override {
+    if (measuring.load(std::memory_order_relaxed) && lateness.size() < lateness.capacity()) {
+      lateness.push_back(f.release_time - f.due_time);
+    }
+  }
+  void on_sample_received(const lk::SampleMessage& s, Nanos rx_time) noexcept override {
+    const Nanos now = clock.now();
+    if (s.sequence < st.ready.size() && st.ready[s.sequence] == Nanos{0}) {
+      st.ready[s.sequence] = now;
+      st.read[s.sequence] = rx_time;
+      st.push[s.sequence] = s.send_time;  // the servo call's clock.now(), carried on the wire
+    }
+  }
+  const Clock& clock;
+  Stamps& st;
+  std::vector<Nanos> lateness;
+  std::atomic<bool> measuring{false};
+};
+
+
+Options parse(int argc, char** argv) {
+  Options o;
+  int positional = 0;
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    if (a == "--json") {
+      o.json = true;
+    } else if (a == "--receive" && i + 1 < argc) {
+      const std::string v = argv[++i];
+      if (v == "caller") o.receive = lk::AsioUdpConfig::Receive::caller;
+      else if (v == "io_thread") o.receive = lk::AsioUdpConfig::Receive::io_thread;
+      else throw std::invalid_argument("--receive: expected caller or io_thread, got '" + v + "'");
+    } else if (!a.empty() && a[0] != '-' && positional < 3) {
+      const int v = std::atoi(a.c_str());
+      if (positional == 0) o.samples = std::max(100, v);
+      if (positional == 1) o.priority = std::clamp(v, 0, 98);
+      if (positional == 2) o.wake_ahead = microseconds(std::max(0, v));
+      ++positional;
+    } else {
+      throw std::invalid_argument("usage: link_bench [samples] [rt_priority] [wake_ahead_us] "
+                                  "[--receive caller|io_thread] [--json]; got '" + a + "'");
+    }
+  }
+  return o;
+}
+
+int run(const Options& o) {
+  std::vector<std::string> notes;
   SteadyClock clock;
+  const auto n = static_cast<std::size_t>(o.samples) + 20000;  // + handshake and warm-up pushes
+  Stamps st(n);
+
+  Bare bare(o.samples, o.priority);
+  notes.push_back(bare.note());
   lk::AsioUdpConfig tu{{0x7f000001, 0}, std::nullopt};
-  tu.realtime_priority = priority;
+  tu.realtime_priority = o.priority;
+  tu.receive = o.receive;
   lk::AsioUdpTransport udp_trainee(tu, clock);
   lk::AsioUdpConfig mu = tu;
   mu.peer = udp_trainee.local_endpoint();
   lk::AsioUdpTransport udp_mentor(mu, clock);
   netem::NetemTransport mentor_out(udp_mentor, netem::NetemConfig::parse(""), 1, clock);
   netem::NetemTransport trainee_out(udp_trainee, netem::NetemConfig::parse(""), 2, clock);
+  SendStamp stamp(mentor_out, clock, st);
   lk::HapticLinkConfig cfg;
   cfg.channel.jitter.mode = lk::DelayBudgetMode::preset;
   cfg.channel.jitter.preset_max_delay = milliseconds(5);
   cfg.predictor.method = predictor::Method::kf4;
-  cfg.realtime_priority = priority;
-  cfg.spin_before_sleep = spin;
+  cfg.realtime_priority = o.priority;
+  cfg.wake_ahead = o.wake_ahead;
   lk::HapticLinkConfig tcfg = cfg;
   cfg.channel.role = lk::Role::mentor;
   tcfg.channel.role = lk::Role::trainee;
-  Watch watch;
-  watch.latency.reserve(static_cast<std::size_t>(samples) + 16);
-  watch.to_socket.reserve(static_cast<std::size_t>(samples) + 16);
-  watch.in_channel.reserve(static_cast<std::size_t>(samples) + 16);
-  lk::HapticLink mentor(mentor_out, clock, cfg, &udp_mentor.doorbell());
+  Watch watch(clock, st, static_cast<std::size_t>(o.samples) + 64);
+  lk::HapticLink mentor(stamp, clock, cfg, &udp_mentor.doorbell());
   lk::HapticLink trainee(trainee_out, clock, tcfg, &udp_trainee.doorbell(), nullptr, &watch);
-  for (const std::string& note : {udp_trainee.priority_note(), udp_mentor.priority_note(), mentor.start(), trainee.start()}) {
-    if (!note.empty()) std::printf("real-time priority refused: %s\n", note.c_str());
+  for (const std::string& note : {udp_trainee.priority_note(), udp_mentor.priority_note(), mentor.start(),
+                                  trainee.start(), lk::set_this_thread_realtime_priority(o.priority > 0 ? o.priority + 1 : 0)}) {
+    notes.push_back(note);
   }
-  // Wait for the handshake (hello + clock sync) before measuring.
+  notes.erase(std::remove(notes.begin(), notes.end(), std::string{}), notes.end());
+
+  // Handshake (hello + clock sync), then a warm-up second at the servo rate, then measure.
   const Nanos give_up = clock.now() + std::chrono::seconds(5);
   while (trainee.remote(clock.now()).status != hrtc::LinkStatus::up && clock.now() < give_up) {
     lk::LocalSample s;
@@ -158,47 +266,98 @@ void stack(int samples, int priority, Nanos spin, std::vector<Nanos>& out, std::
     (void)mentor.push(s);
     std::this_thread::sleep_for(milliseconds(1));
   }
-  std::this_thread::sleep_for(milliseconds(20));
-  watch.measuring.store(true, std::memory_order_release);
-  Nanos next = clock.now();
-  for (int i = 0; i < samples; ++i) {
-    next += milliseconds(1);
-    std::this_thread::sleep_until(std::chrono::steady_clock::time_point(next));
+  const bool up = trainee.remote(clock.now()).status == hrtc::LinkStatus::up;
+  const int warm = 1000;
+  Nanos measure_from{0}, measure_to{0};
+  Nanos tick = clock.now();
+  for (int i = 0; i < warm + o.samples; ++i) {
+    const bool record = i >= warm;
+    if (i == warm) {
+      measure_from = clock.now();
+      watch.measuring.store(true, std::memory_order_relaxed);
+    }
+    tick += milliseconds(1);
+    std::this_thread::sleep_until(std::chrono::steady_clock::time_point(tick));
+    bare.ping(record);
+    std::this_thread::sleep_until(std::chrono::steady_clock::time_point(tick + microseconds(500)));
     lk::LocalSample s;
     s.time = clock.now();
     s.state.position_mm = {static_cast<double>(i % 100), 0, 0};
+    s.state.velocity_mm_s = {1000.0, 0, 0};
     (void)mentor.push(s);
   }
+  measure_to = clock.now();
   std::this_thread::sleep_for(milliseconds(50));
-  watch.measuring.store(false, std::memory_order_release);
-  std::printf("channel-thread loop passes: mentor %llu, trainee %llu\n",
-              static_cast<unsigned long long>(mentor.loops()), static_cast<unsigned long long>(trainee.loops()));
+  watch.measuring.store(false, std::memory_order_relaxed);
+  const std::uint64_t mentor_loops = mentor.loops(), trainee_loops = trainee.loops();
+  const std::uint64_t sent = mentor.status().counters.samples_sent;
   mentor.stop();
   trainee.stop();
-  out = watch.latency;
-  to_socket = watch.to_socket;
-  in_channel = watch.in_channel;
+
+  // Sequences are 1..sent; the measured ones were pushed in [measure_from, measure_to].
+  std::vector<Nanos> total, handoff, wire, ingest;
+  for (std::size_t seq = 1; seq < n && seq <= sent; ++seq) {
+    const Nanos push = st.push[seq];
+    if (push < measure_from || push > measure_to) continue;
+    if (st.ready[seq] == Nanos{0} || st.sent[seq] == Nanos{0}) continue;
+    total.push_back(st.ready[seq] - push);
+    handoff.push_back(st.sent[seq] - push);
+    wire.push_back(st.read[seq] - st.sent[seq]);
+    ingest.push_back(st.ready[seq] - st.read[seq]);
+  }
+  const Figures b1 = figures(bare.one_way()), br = figures(bare.rtt()), s = figures(total);
+  const Figures fh = figures(handoff), fw = figures(wire), fi = figures(ingest), fl = figures(watch.lateness);
+  const double over_median = s.median_us - b1.median_us, over_p99 = s.p99_us - b1.p99_us;
+  const bool met = s.n > 0 && b1.n > 0 && over_p99 < 100.0;
+  const char* receive = o.receive == lk::AsioUdpConfig::Receive::caller ? "caller" : "io_thread";
+  if (o.json) {
+    nlohmann::json j;
+    j["config"] = {{"samples", o.samples}, {"rt_priority", o.priority},
+                   {"wake_ahead_us", static_cast<double>(o.wake_ahead.count()) * 1e-3}, {"receive", receive},
+                   {"priority_refused", notes}, {"link_up", up}};
+    j["bare_us"] = {{"one_way", to_json(b1)}, {"round_trip", to_json(br)}};
+    j["stack_us"] = {{"push_to_playout_ready", to_json(s)}, {"handoff", to_json(fh)}, {"wire", to_json(fw)},
+                     {"ingest", to_json(fi)}, {"playout_lateness", to_json(fl)}};
+    j["overhead_us"] = {{"median", over_median}, {"p99", over_p99}};
+    j["target_p99_overhead_us"] = 100;
+    j["met"] = met;
+    j["channel_loop_passes"] = {{"mentor", mentor_loops}, {"trainee", trainee_loops}};
+    std::printf("%s\n", j.dump(2).c_str());
+    return 0;
+  }
+  std::printf("link_bench: %d ticks at 1 kHz on 127.0.0.1 (bare at +0 us, stack at +500 us of each tick)\n",
+              o.samples);
+  std::printf("  SCHED_FIFO %s, wake-ahead %lld us, socket read by the %s\n",
+              o.priority > 0 ? std::to_string(o.priority).c_str() : "off",
+              static_cast<long long>(o.wake_ahead.count() / 1000),
+              o.receive == lk::AsioUdpConfig::Receive::caller ? "channel thread (caller)" : "Asio I/O thread");
+  for (const std::string& note : notes) std::printf("  real-time priority refused: %s\n", note.c_str());
+  if (!up) std::printf("  LINK NEVER CAME UP\n");
+  const auto print = [](const char* name, const Figures& f) {
+    std::printf("%-40s n=%5zu  median %8.1f us  p99 %8.1f us  max %9.1f us\n", name, f.n, f.median_us, f.p99_us,
+                f.max_us);
+  };
+  print("bare Asio UDP one-way", b1);
+  print("bare Asio UDP round trip", br);
+  print("stack push -> playout-ready", s);
+  print("  hand-off: push -> transport send", fh);
+  print("  wire: send -> read off the socket", fw);
+  print("  ingest: read -> in the playout buffer", fi);
+  print("playout lateness (release - due)", fl);
+  std::printf("%-40s          median %8.1f us  p99 %8.1f us   (target p99 < 100 us: %s)\n",
+              "overhead (stack - bare one-way)", over_median, over_p99, met ? "met" : "NOT met");
+  std::printf("channel-thread loop passes: mentor %llu, trainee %llu\n",
+              static_cast<unsigned long long>(mentor_loops), static_cast<unsigned long long>(trainee_loops));
+  return 0;
 }
 
 }  // namespace
 
 int main(int argc, char** argv) {
-  const int samples = argc > 1 ? std::max(100, std::atoi(argv[1])) : 5000;
-  const int priority = argc > 2 ? std::atoi(argv[2]) : 0;
-  const Nanos spin = microseconds(argc > 3 ? std::atoi(argv[3]) : 0);
-  std::printf("link_bench: %d samples at 1 kHz on 127.0.0.1, SCHED_FIFO %s, channel-thread spin %lld us\n",
-              samples, priority > 0 ? std::to_string(priority).c_str() : "off",
-              static_cast<long long>(spin.count() / 1000));
-  std::vector<Nanos> bare_one_way, bare_rtt, stack_latency, to_socket, in_channel;
-  bare(samples, priority, bare_one_way, bare_rtt);
-  stack(samples, priority, spin, stack_latency, to_socket, in_channel);
-  const Figures b1 = figures(bare_one_way), br = figures(bare_rtt), s = figures(stack_latency);
-  print("bare Asio UDP one-way", b1);
-  print("bare Asio UDP round trip", br);
-  print("stack push -> playout-ready", s);
-  print("  of which push -> receiving socket", figures(to_socket));
-  print("  of which socket -> in the buffer", figures(in_channel));
-  std::printf("%-34s         median %8.1f us  p99 %8.1f us   (target p99 < 100 us)\n", "stack overhead (stack - bare 1-way)",
-              s.median_us - b1.median_us, s.p99_us - b1.p99_us);
-  return 0;
+  try {
+    return run(parse(argc, argv));
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "link_bench: %s\n", e.what());
+    return 2;
+  }
 }

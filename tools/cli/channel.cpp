@@ -3,6 +3,7 @@
 // following a minimum-jerk path. Prints the trainee's counters, delay statistics, the
 // playout timing error and the emulator's tallies, and checks every packet is accounted
 // for against the emulator's per-packet log.
+#include <algorithm>
 #include <array>
 #include <charconv>
 #include <cmath>
@@ -19,6 +20,7 @@
 #include "command.hpp"
 #include "telementor/hrtc/asio_udp_transport.hpp"
 #include "telementor/hrtc/haptic_link.hpp"
+#include "telementor/hrtc/thread_priority.hpp"
 #include "telementor/netem/netem.hpp"
 #include "telementor/predictor/trajectory.hpp"
 
@@ -37,7 +39,9 @@ struct Options {
   std::string max_delay = "auto";
   std::string method = "adaptive";
   bool json = false;
-  int rt_priority = 0;
+  int rt_priority = 40;
+  std::string receive = "caller";
+  std::string wake_ahead = "0us";
 };
 
 // "10s", "250ms", "1.5s", "2min" -> ns; UsageError naming the flag otherwise.
@@ -132,6 +136,7 @@ predictor::MinimumJerkTrajectory make_path(Nanos duration) {
 
 double ms(Nanos d) { return static_cast<double>(d.count()) * 1e-6; }
 
+
 int run(const Options& o) {
   const Nanos duration = parse_duration("--duration", o.duration);
   if (!(o.rate_hz >= 10 && o.rate_hz <= 10'000)) {
@@ -164,9 +169,15 @@ int run(const Options& o) {
     throw UsageError("--rt-priority: expected 0 (off) or a SCHED_FIFO priority 1..99, got " +
                      std::to_string(o.rt_priority));
   }
+  if (o.receive != "caller" && o.receive != "io_thread") {
+    throw UsageError("--receive: expected caller or io_thread, got '" + o.receive + "'");
+  }
   mentor_cfg.realtime_priority = trainee_cfg.realtime_priority = o.rt_priority;
+  mentor_cfg.wake_ahead = trainee_cfg.wake_ahead =
+      o.wake_ahead == "0" || o.wake_ahead == "0us" ? Nanos{0} : parse_duration("--wake-ahead", o.wake_ahead);
   lk::AsioUdpConfig trainee_udp{{0x7f000001, 0}, std::nullopt, 8192};
   trainee_udp.realtime_priority = o.rt_priority;
+  trainee_udp.receive = o.receive == "caller" ? lk::AsioUdpConfig::Receive::caller : lk::AsioUdpConfig::Receive::io_thread;
   lk::AsioUdpTransport udp_trainee(trainee_udp, clock);
   lk::AsioUdpConfig mentor_udp = trainee_udp;
   mentor_udp.peer = udp_trainee.local_endpoint();
@@ -185,6 +196,8 @@ int run(const Options& o) {
 
   priority_notes.push_back(mentor.start());
   priority_notes.push_back(trainee.start());
+  // This thread plays the servo: it outranks the link threads, as the hrtc servo does.
+  priority_notes.push_back(lk::set_this_thread_realtime_priority(o.rt_priority > 0 ? std::min(o.rt_priority + 1, 99) : 0));
   for (const std::string& note : priority_notes) {
     if (!note.empty()) std::cerr << "telementor channel: real-time priority refused, running without: " << note << "\n";
   }
@@ -287,6 +300,12 @@ int run(const Options& o) {
     j["datagrams_received"] = c.datagrams_received;
     j["udp"] = {{"received", udp.received}, {"ring_overflow", udp.ring_overflow}, {"receive_errors", udp.receive_errors}};
     j["accounted"] = agree;
+    nlohmann::json refused = nlohmann::json::array();
+    for (const std::string& note : priority_notes) {
+      if (!note.empty()) refused.push_back(note);
+    }
+    j["realtime"] = {{"priority", o.rt_priority}, {"refused", refused}, {"receive", o.receive},
+                     {"wake_ahead_ms", ms(mentor_cfg.wake_ahead)}};
     std::cout << j.dump(2) << "\n";
   } else {
     std::cout << std::fixed << std::setprecision(3);
@@ -334,7 +353,13 @@ const bool registered = register_command({
       sub.add_option("--method", o->method, "receive-side predictor: none, first-order, kf4, adaptive");
       sub.add_flag("--json", o->json, "print one JSON object");
       sub.add_option("--rt-priority", o->rt_priority,
-                     "SCHED_FIFO priority for the channel and socket threads (0 = normal; needs CAP_SYS_NICE)");
+                     "SCHED_FIFO priority for the channel and socket threads, the servo loop one above; best "
+                     "effort (refused without CAP_SYS_NICE: a note on stderr); 0 = normal scheduling");
+      sub.add_option("--receive", o->receive,
+                     "who reads the sockets: 'caller' (the channel thread, woken by the kernel) or 'io_thread' "
+                     "(an Asio I/O thread per socket)");
+      sub.add_option("--wake-ahead", o->wake_ahead,
+                     "channel threads wake this long before each expected push/slot and poll (e.g. 100us; 0 = off)");
       return [o] { return run(*o); };
     },
 });

@@ -3,7 +3,9 @@
 #include "telementor/hrtc/asio_udp_transport.hpp"
 #include "telementor/hrtc/thread_priority.hpp"
 
+#include <netinet/in.h>
 #include <sys/socket.h>
+#include <sys/uio.h>
 
 #include <algorithm>
 #include <array>
@@ -47,6 +49,7 @@ struct AsioUdpTransport::Impl {
 
   const Clock& clock;
   Doorbell& doorbell;
+  bool caller_receives = false;
   asio::io_context io;
   udp::socket socket;
   int fd = -1;
@@ -133,13 +136,22 @@ AsioUdpTransport::AsioUdpTransport(const AsioUdpConfig& config, const Clock& clo
   im.fd = im.socket.native_handle();
   local_ = from_asio(im.socket.local_endpoint(ec));
   if (ec) fail(ec, "local_endpoint");
+  if (config.receive == AsioUdpConfig::Receive::caller) {
+    im.caller_receives = true;
+    // The kernel buffer is the ring now: as root, let it exceed net.core.rmem_max (best effort).
+    (void)::setsockopt(im.fd, SOL_SOCKET, SO_RCVBUFFORCE, &config.socket_buffer_bytes, sizeof(int));
+    const int on = 1;
+    (void)::setsockopt(im.fd, SOL_SOCKET, SO_RXQ_OVFL, &on, sizeof on);
+    doorbell_.watch(im.fd);
+    return;
+  }
   im.start_receive();
   im.thread = std::thread([&im] { im.io.run(); });
   priority_note_ = set_realtime_priority(im.thread, config.realtime_priority);
 }
 
 AsioUdpTransport::~AsioUdpTransport() {
-  impl_->io.stop();
+  impl_->io.stop();  // harmless when the I/O thread never started
   if (impl_->thread.joinable()) impl_->thread.join();
   boost::system::error_code ignored;
   impl_->socket.close(ignored);  // the I/O thread is gone: this thread may touch the socket now
@@ -187,6 +199,7 @@ std::error_code AsioUdpTransport::send(std::span<const std::byte> payload) noexc
 
 std::error_code AsioUdpTransport::receive(std::span<std::byte> buffer, DatagramInfo& info) noexcept {
   Impl& im = *impl_;
+  if (im.caller_receives) return receive_direct(buffer, info);
   const std::size_t h = im.head.load(std::memory_order_relaxed);
   if (h == im.tail.load(std::memory_order_acquire)) return TransportErrc::would_block;
   const Impl::Slot& s = im.slots[h];
@@ -198,6 +211,62 @@ std::error_code AsioUdpTransport::receive(std::span<std::byte> buffer, DatagramI
   info.rx_time = s.time;
   im.head.store((h + 1) % im.slots.size(), std::memory_order_release);
   return {};
+}
+
+std::error_code AsioUdpTransport::receive_direct(std::span<std::byte> buffer, DatagramInfo& info) noexcept {
+  Impl& im = *impl_;
+  const std::size_t room = std::min(buffer.size(), kMaxDatagramBytes);
+  for (;;) {
+    sockaddr_in from{};
+    iovec iov{buffer.data(), room};
+    msghdr msg{};
+    msg.msg_name = &from;
+    msg.msg_namelen = sizeof from;
+    msg.msg_iov = &iov;
+    msg.msg_iovlen = 1;
+    alignas(cmsghdr) std::array<char, CMSG_SPACE(sizeof(std::uint32_t))> control{};
+    msg.msg_control = control.data();
+    msg.msg_controllen = control.size();
+    // MSG_TRUNC: the return value is the datagram's full length even when it was cut.
+    const ssize_t r = ::recvmsg(im.fd, &msg, MSG_DONTWAIT | MSG_TRUNC);
+    if (r < 0) {
+      const int err = errno;
+      if (err == EAGAIN || err == EWOULDBLOCK || err == EINTR) return TransportErrc::would_block;
+      // ICMP port unreachable (ECONNREFUSED) on a connected socket and the like: counted,
+      // and the caller just sees nothing to read now.
+      Impl::bump(im.receive_errors);
+      im.last_receive_errno.store(err, std::memory_order_relaxed);
+      return TransportErrc::would_block;
+    }
+    const Nanos now = im.clock.now();
+    // SO_RXQ_OVFL: the kernel's running count of datagrams it dropped on this socket's full
+    // buffer (the caller-mode "ring"), so overflow is counted here too.
+    for (cmsghdr* c = CMSG_FIRSTHDR(&msg); c != nullptr; c = CMSG_NXTHDR(&msg, c)) {
+      if (c->cmsg_level == SOL_SOCKET && c->cmsg_type == SO_RXQ_OVFL) {
+        std::uint32_t dropped = 0;
+        std::memcpy(&dropped, CMSG_DATA(c), sizeof dropped);
+        im.ring_overflow.store(dropped, std::memory_order_relaxed);
+      }
+    }
+    const Endpoint sender{ntohl(from.sin_addr.s_addr), ntohs(from.sin_port)};
+    std::uint64_t p = im.peer.load(std::memory_order_acquire);
+    if (p == 0) {
+      p = pack(sender);
+      im.peer.store(p, std::memory_order_release);  // "any": the first sender is the peer
+    }
+    if (!im.connected && unpack(p) != sender) {
+      Impl::bump(im.foreign);
+      continue;
+    }
+    const auto n = static_cast<std::size_t>(r);
+    if (n > kMaxDatagramBytes) Impl::bump(im.truncated);
+    info.size = std::min(n, room);
+    info.truncated = n > room;
+    info.from = sender;
+    info.rx_time = now;
+    Impl::bump(im.received);
+    return {};
+  }
 }
 
 void AsioUdpTransport::wait_readable(Nanos timeout) noexcept {

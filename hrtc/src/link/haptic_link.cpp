@@ -1,6 +1,8 @@
 #include "telementor/hrtc/haptic_link.hpp"
 #include "telementor/hrtc/thread_priority.hpp"
 
+#include <sys/prctl.h>
+
 #include <algorithm>
 #include <boost/lockfree/spsc_queue.hpp>
 
@@ -111,6 +113,12 @@ void HapticLink::stop() noexcept {
 
 void HapticLink::run() noexcept {
   Impl& im = *impl_;
+  // Sleeps of a normal-priority thread end up to 50 µs late by default (timer slack): that
+  // lateness would show in every playout slot. SCHED_FIFO threads have none anyway.
+  (void)::prctl(PR_SET_TIMERSLACK, 1UL, 0UL, 0UL, 0UL);
+  const Nanos period = im.config.channel.sample_period;
+  const Nanos ahead = im.config.wake_ahead;
+  Nanos last_push{Nanos::min()};  // when this thread last found a push waiting
   while (running_.load(std::memory_order_acquire)) {
     const std::uint32_t token = im.bell->token();
     loops_.fetch_add(1, std::memory_order_relaxed);
@@ -120,9 +128,14 @@ void HapticLink::run() noexcept {
       im.applied_method = wanted;
     }
     LocalSample s;
-    while (im.queue.pop(s)) (void)im.channel.send_sample(s.time, s.state, s.force_n, s.flags);
+    bool pushed = false;
+    while (im.queue.pop(s)) {
+      (void)im.channel.send_sample(s.time, s.state, s.force_n, s.flags);
+      pushed = true;
+    }
 
     const Nanos now = im.clock.now();
+    if (pushed) last_push = now;
     const LinkState before = im.channel.state();
     im.channel.poll(now);
     if (im.dirty || im.channel.state() != before || now >= im.next_publish) im.publish(now);
@@ -135,15 +148,32 @@ void HapticLink::run() noexcept {
     if (im.queue.read_available() > 0) continue;  // a push raced in: send it now
     const Nanos next = im.channel.next_event_time();
     const Nanos now2 = im.clock.now();
-    const Nanos wait = next == Nanos::max() ? im.config.max_sleep
-                                            : std::clamp(next - now2, Nanos{0}, im.config.max_sleep);
-    if (im.config.spin_before_sleep > Nanos{0}) {
-      const Nanos spin_until = now2 + std::min(wait, im.config.spin_before_sleep);
-      while (im.bell->token() == token && im.clock.now() < spin_until) {
-      }
-      if (im.bell->token() != token) continue;
+    if (ahead <= Nanos{0}) {
+      const Nanos wait = next == Nanos::max() ? im.config.max_sleep
+                                              : std::clamp(next - now2, Nanos{0}, im.config.max_sleep);
+      im.bell->wait(token, wait);
+      continue;
     }
-    im.bell->wait(token, wait);
+    // Wake-ahead: sleep until `ahead` before the next expected event, then poll for it. A
+    // push is expected one period after the last while the servo keeps pushing (a stopped
+    // servo costs nothing); it is given up `ahead` after its expected time.
+    Nanos expected_push = Nanos::max();
+    if (last_push != Nanos::min() && now2 - last_push < 4 * period) {
+      expected_push = last_push + period;
+      while (expected_push + ahead < now2) expected_push += period;
+    }
+    const Nanos event = std::min(next, expected_push);
+    const Nanos wait = event == Nanos::max() ? im.config.max_sleep
+                                             : std::clamp(event - ahead - now2, Nanos{0}, im.config.max_sleep);
+    if (wait > Nanos{0}) {
+      im.bell->wait(token, wait);
+      if (im.bell->pending(token)) continue;
+      if (event - im.clock.now() > ahead) continue;  // max_sleep cut the sleep short
+    }
+    const Nanos give_up = std::min(next, expected_push == Nanos::max() ? Nanos::max() : expected_push + ahead);
+    while (!im.bell->pending(token) && im.queue.read_available() == 0 && im.clock.now() < give_up &&
+           running_.load(std::memory_order_relaxed)) {
+    }
   }
   im.channel.send_bye(im.clock.now());
   im.statuses.back() = im.channel.status(im.clock.now());

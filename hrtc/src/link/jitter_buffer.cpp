@@ -16,6 +16,7 @@ void JitterBufferConfig::validate() const {
   if (window == 0) fail("window must be > 0");
   if (min_samples == 0 || min_samples > window) fail("min_samples must be in 1..window");
   if (update_interval <= Nanos{0}) fail("update_interval must be > 0");
+  if (shrink_step <= Nanos{0}) fail("shrink_step must be > 0");
   if (shrink_step_interval <= Nanos{0}) fail("shrink_step_interval must be > 0");
   if (offset_slew_per_s < Nanos{0}) fail("offset_slew_per_s must be >= 0");
   if (min_max_delay < Nanos{0} || max_max_delay < min_max_delay) fail("min_max_delay..max_max_delay is empty");
@@ -213,11 +214,11 @@ void JitterBuffer::update_max_delay(Nanos now, PlayoutSink& sink) noexcept {
       }
     }
   }
-  // Shrinking all at once would release every buffered frame in one burst, late;
-  // one T_s per step keeps each release within T_s of its due time.
+  // Shrinking all at once would release every buffered frame in one burst, late; one
+  // step (≤ T_s) at a time keeps each release within a step of its due time.
   if (shrink_target_ < max_delay_ && now >= next_shrink_step_) {
     next_shrink_step_ = now + config_.shrink_step_interval;
-    change(std::max(shrink_target_, max_delay_ - config_.sample_period));
+    change(std::max(shrink_target_, max_delay_ - std::min(config_.shrink_step, config_.sample_period)));
   }
 }
 

@@ -25,7 +25,9 @@
 // other monitoring thread, refreshed every status_interval.
 //
 // The channel thread sleeps until the channel's next event (playout slot, timers, emulator
-// release), a datagram (when given the transport's doorbell), or a servo push.
+// release), a datagram (when given the transport's doorbell; with AsioUdpConfig::Receive::caller
+// the kernel wakes it straight from the socket), or a servo push; with wake_ahead it wakes
+// early and polls for the next one instead of paying a wake-up per event.
 
 #include <atomic>
 #include <memory>
@@ -67,9 +69,13 @@ struct HapticLinkConfig {
   Nanos max_sleep{std::chrono::milliseconds(5)};    ///< longest channel-thread sleep
   Nanos status_interval{std::chrono::milliseconds(100)};  ///< status() refresh period
   int realtime_priority = 0;  ///< SCHED_FIFO priority of the channel thread (0 = normal), best effort
-  /// Before sleeping, the channel thread polls its doorbell this long (0 = never): trades a
-  /// little CPU for not paying a futex/IPI wake-up on every sample (see tools/bench/link_bench).
-  Nanos spin_before_sleep{0};
+  /// Wake-ahead (0 = off): the channel thread ends each sleep this long before its next
+  /// expected event — a playout slot, a timer, or the servo's next push (one T_s after the
+  /// previous one, while pushes keep coming) — and polls for it instead: a push is then sent
+  /// and a slot released without paying a thread wake-up (futex + IPI + scheduler, tens of
+  /// µs, far more on a loaded machine). Costs about (wake_ahead + that event's lateness) of
+  /// CPU per event. See tools/bench/link_bench for what it buys.
+  Nanos wake_ahead{0};
 };
 
 class HapticLink final : public hrtc::RemoteLink {

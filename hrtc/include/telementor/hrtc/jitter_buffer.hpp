@@ -16,8 +16,9 @@
 // T_d^max is preset (= N·T_s) or measured online: the configured percentile of the one-way
 // delay over a sliding window plus a margin, rounded up to whole sample periods, changed
 // only when it must grow (at once: the output pauses, nothing is late) or can shrink by more
-// than the hysteresis (slewed one T_s per shrink_step_interval, so a shrink never releases a
-// frame more than T_s after its due time); each change is reported to the sink and counted.
+// than the hysteresis (slewed one shrink_step ≤ T_s per shrink_step_interval, so a shrink never
+// releases a frame more than one step after its due time); each change is reported to the
+// sink and counted.
 //
 // Pure logic driven by explicit times (Nanos now); single-threaded; noexcept and
 // allocation-free after construction, so it runs unchanged in simulated and real time.
@@ -46,7 +47,11 @@ struct JitterBufferConfig {
   std::size_t window = 2000;                               ///< one-way delays in the window
   std::size_t min_samples = 200;                           ///< before the first measured value
   Nanos update_interval{std::chrono::milliseconds(250)};   ///< how often to re-evaluate
-  Nanos shrink_step_interval{std::chrono::milliseconds(20)};  ///< one T_s shrink step per this
+  /// A shrink lowers T_d^max by this (capped at T_s) once per shrink_step_interval: the frame
+  /// whose due time a step pulls into the past is released at most one step late, so small
+  /// steps keep the playout timing error small (the default rate is 50 ms of budget per s).
+  Nanos shrink_step{std::chrono::microseconds(250)};
+  Nanos shrink_step_interval{std::chrono::milliseconds(5)};
   /// How fast the scheduling clock offset may follow the clock-sync estimate, per second.
   Nanos offset_slew_per_s{std::chrono::milliseconds(20)};
   Nanos min_max_delay{std::chrono::milliseconds(1)};       ///< clamp of T_d^max

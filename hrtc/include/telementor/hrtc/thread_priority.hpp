@@ -11,5 +11,7 @@ namespace telementor::link {
 /// Puts `thread` under SCHED_FIFO at `priority` (1..99); 0 does nothing and returns "".
 /// Returns "" on success or when skipped, else the OS's reason.
 [[nodiscard]] std::string set_realtime_priority(std::thread& thread, int priority);
+/// The same for the calling thread (e.g. a tool's main thread playing the servo).
+[[nodiscard]] std::string set_this_thread_realtime_priority(int priority);
 
 }  // namespace telementor::link
