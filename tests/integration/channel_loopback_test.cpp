@@ -29,10 +29,11 @@ CliRun run(const std::string& args) {
 }
 
 TEST(ChannelLoopback, ImpairedLinkPlaysOutAtConstantDelayWithEveryPacketAccounted) {
-  // SCHED_FIFO where permitted (it is refused quietly elsewhere): the playout timing is
-  // measured on a shared 2-core machine.
+  // `telementor channel` asks for SCHED_FIFO by default (CI runs as root; elsewhere it is
+  // refused, reported in "realtime", and the timing figures show it): the playout timing is
+  // measured on a shared 2-core machine. The channel threads read their own sockets.
   const CliRun r = run(
-      "channel --json --duration 3s --seed 7 --rt-priority 40 "
+      "channel --json --duration 3s --seed 7 "
       "--netem 'delay 50ms 10ms distribution normal loss random 5% duplicate 1% reorder 1%'");
   ASSERT_EQ(r.exit_code, 0) << r.out;
   const nlohmann::json j = nlohmann::json::parse(r.out);
@@ -54,6 +55,9 @@ TEST(ChannelLoopback, ImpairedLinkPlaysOutAtConstantDelayWithEveryPacketAccounte
   EXPECT_GT(loss, 0.03);
   EXPECT_LT(loss, 0.07);
   EXPECT_GT(j["duplicates"].get<int>(), 0);
+  EXPECT_GT(n["reordered"].get<int>(), 0);
+  EXPECT_EQ(j["udp"]["ring_overflow"], 0);  // nothing lost between the kernel and the channel
+  EXPECT_EQ(j["realtime"]["receive"], "caller");
 
   // Playout strictly in order (sequence +1, release time non-decreasing), constant delay.
   EXPECT_EQ(j["playout_order_violations"], 0);
@@ -71,6 +75,10 @@ TEST(ChannelLoopback, BadFlagsNameTheFlag) {
   r = run("channel --duration 1s --netem 'delay banana'");
   EXPECT_EQ(r.exit_code, 2);
   r = run("channel --duration 1s --method psychic");
+  EXPECT_EQ(r.exit_code, 2);
+  r = run("channel --duration 1s --receive telepathy");
+  EXPECT_EQ(r.exit_code, 2);
+  r = run("channel --duration 1s --wake-ahead soon");
   EXPECT_EQ(r.exit_code, 2);
 }
 

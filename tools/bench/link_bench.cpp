@@ -22,6 +22,12 @@
 // plus the playout lateness of the trainee's frames (release - due: the channel thread's timer).
 // Overhead = stack quantile - bare one-way quantile (median and p99). Target: p99 < 100 µs.
 //
+// Reading the figures: with the emulator at zero delay and T_d^max a whole number of T_s,
+// the trainee's playout slot for sample k-5 falls due just as sample k arrives, so its
+// channel thread is often awake (or, with wake-ahead, just polling) when the datagram lands,
+// whereas the bare receiver always sleeps ~1 ms: the wire stage can beat the bare one-way.
+// On a loaded shared 2-core machine the p99s of both paths are mostly the scheduler's.
+//
 //   link_bench [samples=5000] [rt_priority=0] [wake_ahead_us=0]
 //              [--receive caller|io_thread] [--json]
 // rt_priority > 0: SCHED_FIFO for the channel, socket and bare receiver threads at that
