@@ -12,8 +12,8 @@
 // Servo-side calls (push_local, push, remote, latest, set_method, method) are noexcept,
 // lock-free, allocation-free and do no I/O: one boost::lockfree::spsc_queue push, one
 // triple-buffer swap and a copy. They may be called from ONE servo thread. push() also
-// rings a doorbell so the channel thread sends at once (a futex wake syscall, only while
-// that thread sleeps).
+// rings a doorbell so the channel thread sends at once (one futex-wake or eventfd-write
+// syscall, only while that thread sleeps; none while it is polling, see wake_ahead).
 //
 // remote(now) returns the newest playout frame — the remote state predicted to its send
 // time + T_d^max, i.e. to the frame's due time on our clock — advanced to `now` by a
