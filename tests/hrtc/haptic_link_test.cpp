@@ -29,6 +29,7 @@ MotionState circle(double t) {
 struct Wiring {
   AsioUdpConfig::Receive receive = AsioUdpConfig::Receive::io_thread;
   Nanos wake_ahead{0};
+  int realtime_priority = 0;
 };
 
 // Two sites in real time; the servo-facing calls must never allocate, whatever the wiring.
@@ -42,6 +43,7 @@ void two_sites_track_each_other(const Wiring& w) {
   AsioUdpTransport udp_mentor(mu, clock);
   HapticLinkConfig mentor_cfg;
   mentor_cfg.wake_ahead = w.wake_ahead;
+  mentor_cfg.realtime_priority = w.realtime_priority;
   mentor_cfg.channel.role = Role::mentor;
   mentor_cfg.channel.jitter.mode = DelayBudgetMode::preset;
   mentor_cfg.channel.jitter.preset_max_delay = milliseconds(5);
@@ -75,17 +77,23 @@ void two_sites_track_each_other(const Wiring& w) {
   }
   EXPECT_EQ(servo_allocations, 0U);  // the servo-facing calls never allocate
 
+  const RemoteSnapshot snap = trainee.latest();  // a copy: remote() below may swap in a newer one
   const Nanos now = clock.now();
   const hrtc::RemoteView v = trainee.remote(now);
   ASSERT_EQ(v.status, hrtc::LinkStatus::up);
   EXPECT_GT(v.counters.received, ticks / 2);
-  // The trainee sees the mentor's circle; first-order prediction over T_d^max = 5 ms and
-  // the playout phase keep it within a fraction of a mm of where the mentor is now.
-  const MotionState truth = circle(to_seconds(now - start));
-  EXPECT_LT((v.state.position_mm - truth.position_mm).norm(), 1.0);
-  const RemoteSnapshot& snap = trainee.latest();
   EXPECT_EQ(snap.max_delay, milliseconds(5));
   EXPECT_EQ(snap.state, LinkState::up);
+  ASSERT_TRUE(snap.have_frame);
+  // The trainee sees the mentor's circle: the newest frame carries it predicted (first
+  // order) to its send time + T_d^max = 5 ms, within a fraction of a mm.
+  const MotionState at_due = circle(to_seconds(snap.frame.send_time + snap.frame.max_delay - start));
+  EXPECT_LT((snap.frame.state.position_mm - at_due.position_mm).norm(), 1.0);
+  // remote(now) bridges the playout phase (≤ 2·T_s) to where the mentor is now; only
+  // checkable when the channel thread was not starved (the frame is that recent).
+  if (now - snap.frame.due_time <= 2 * mentor_cfg.channel.sample_period) {
+    EXPECT_LT((v.state.position_mm - circle(to_seconds(now - start)).position_mm).norm(), 1.0);
+  }
 
   mentor.stop();  // sends bye
   std::this_thread::sleep_for(milliseconds(30));
@@ -102,8 +110,9 @@ TEST(HapticLink, TwoSitesOverLoopbackUdpComeUpAndTrackEachOther) { two_sites_tra
 
 TEST(HapticLink, SocketReadOnTheChannelThreadWithWakeAheadWorksTheSame) {
   // The low-latency wiring (see tools/bench/link_bench): no I/O thread, the channel thread
-  // wakes ahead of pushes and slots and polls for them.
-  two_sites_track_each_other({AsioUdpConfig::Receive::caller, std::chrono::microseconds(100)});
+  // wakes ahead of pushes and slots and polls for them (only under SCHED_FIFO: asked for,
+  // best effort; refused, the link runs the same without polling).
+  two_sites_track_each_other({AsioUdpConfig::Receive::caller, std::chrono::microseconds(100), 10});
 }
 
 TEST(HapticLink, SetMethodIsAppliedAndReported) {

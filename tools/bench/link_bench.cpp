@@ -32,6 +32,7 @@
 //              [--receive caller|io_thread] [--json]
 // rt_priority > 0: SCHED_FIFO for the channel, socket and bare receiver threads at that
 // priority and for the servo thread one above (as in service: the servo outranks the link).
+// wake_ahead_us (HapticLinkConfig::wake_ahead) takes effect only with rt_priority > 0 granted.
 #include <utility>  // before Asio (Boost 1.74 + GCC 12)
 
 #include <algorithm>

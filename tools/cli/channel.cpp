@@ -359,7 +359,8 @@ const bool registered = register_command({
                      "who reads the sockets: 'caller' (the channel thread, woken by the kernel) or 'io_thread' "
                      "(an Asio I/O thread per socket)");
       sub.add_option("--wake-ahead", o->wake_ahead,
-                     "channel threads wake this long before each expected push/slot and poll (e.g. 100us; 0 = off)");
+                     "channel threads wake this long before each expected push/slot and poll (e.g. 100us; 0 = off; "
+                     "only under SCHED_FIFO)");
       return [o] { return run(*o); };
     },
 });

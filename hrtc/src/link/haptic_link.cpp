@@ -102,7 +102,11 @@ HapticLink::~HapticLink() { stop(); }
 std::string HapticLink::start() {
   if (running_.exchange(true)) return {};
   thread_ = std::thread([this] { run(); });
-  return set_realtime_priority(thread_, impl_->config.realtime_priority);
+  std::string note = set_realtime_priority(thread_, impl_->config.realtime_priority);
+  if (note.empty() && impl_->config.realtime_priority > 0) {
+    wake_ahead_ns_.store(impl_->config.wake_ahead.count(), std::memory_order_relaxed);
+  }
+  return note;
 }
 
 void HapticLink::stop() noexcept {
@@ -117,7 +121,6 @@ void HapticLink::run() noexcept {
   // lateness would show in every playout slot. SCHED_FIFO threads have none anyway.
   (void)::prctl(PR_SET_TIMERSLACK, 1UL, 0UL, 0UL, 0UL);
   const Nanos period = im.config.channel.sample_period;
-  const Nanos ahead = im.config.wake_ahead;
   Nanos last_push{Nanos::min()};  // when this thread last found a push waiting
   while (running_.load(std::memory_order_acquire)) {
     const std::uint32_t token = im.bell->token();
@@ -148,6 +151,7 @@ void HapticLink::run() noexcept {
     if (im.queue.read_available() > 0) continue;  // a push raced in: send it now
     const Nanos next = im.channel.next_event_time();
     const Nanos now2 = im.clock.now();
+    const Nanos ahead{wake_ahead_ns_.load(std::memory_order_relaxed)};
     if (ahead <= Nanos{0}) {
       const Nanos wait = next == Nanos::max() ? im.config.max_sleep
                                               : std::clamp(next - now2, Nanos{0}, im.config.max_sleep);

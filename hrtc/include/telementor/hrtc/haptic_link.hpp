@@ -74,7 +74,9 @@ struct HapticLinkConfig {
   /// previous one, while pushes keep coming) — and polls for it instead: a push is then sent
   /// and a slot released without paying a thread wake-up (futex + IPI + scheduler, tens of
   /// µs, far more on a loaded machine). Costs about (wake_ahead + that event's lateness) of
-  /// CPU per event. See tools/bench/link_bench for what it buys.
+  /// CPU per event. Applies only while the channel thread runs under SCHED_FIFO (the
+  /// realtime_priority was granted): at normal priority the polling competes with every
+  /// other task for the CPU and costs more than it saves. See tools/bench/link_bench.
   Nanos wake_ahead{0};
 };
 
@@ -126,6 +128,7 @@ class HapticLink final : public hrtc::RemoteLink {
   std::atomic<std::uint8_t> method_;
   std::atomic<std::uint64_t> dropped_{0};
   std::atomic<std::uint64_t> loops_{0};
+  std::atomic<std::int64_t> wake_ahead_ns_{0};  // config.wake_ahead once SCHED_FIFO is granted, else 0
   std::thread thread_;
 };
 
