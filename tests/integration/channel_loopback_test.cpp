@@ -32,11 +32,24 @@ TEST(ChannelLoopback, ImpairedLinkPlaysOutAtConstantDelayWithEveryPacketAccounte
   // `telementor channel` asks for SCHED_FIFO by default (CI runs as root; elsewhere it is
   // refused, reported in "realtime", and the timing figures show it): the playout timing is
   // measured on a shared 2-core machine. The channel threads read their own sockets.
-  const CliRun r = run(
+  const std::string args =
       "channel --json --duration 3s --seed 7 "
-      "--netem 'delay 50ms 10ms distribution normal loss random 5% duplicate 1% reorder 1%'");
+      "--netem 'delay 50ms 10ms distribution normal loss random 5% duplicate 1% reorder 1%'";
+  CliRun r = run(args);
   ASSERT_EQ(r.exit_code, 0) << r.out;
-  const nlohmann::json j = nlohmann::json::parse(r.out);
+  nlohmann::json j = nlohmann::json::parse(r.out);
+  // A shared machine sometimes stalls every thread for tens of ms (seen: ~70 ms). The servo
+  // loop outranks the link threads, so its own lateness shows such a stall; that run's
+  // timing says nothing about the link, and the run is repeated once (its counters must
+  // still have matched the emulator's log).
+  if (j["servo_loop"]["max_lateness_ms"].get<double>() > 10.0 && j["playout_error_ms"]["p99"].get<double>() > 1.0) {
+    EXPECT_TRUE(j["accounted"].get<bool>());
+    std::printf("machine stall (servo loop %.1f ms late): running again\n",
+                j["servo_loop"]["max_lateness_ms"].get<double>());
+    r = run(args);
+    ASSERT_EQ(r.exit_code, 0) << r.out;
+    j = nlohmann::json::parse(r.out);
+  }
   EXPECT_TRUE(j["accounted"].get<bool>());
 
   // Counters equal the emulator's log.

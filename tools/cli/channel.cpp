@@ -204,9 +204,15 @@ int run(const Options& o) {
   // This thread plays both servo loops at the sample rate on absolute deadlines.
   const Nanos period = mentor_cfg.channel.sample_period;
   const Nanos start = clock.now();
+  // Its own wake-up lateness tells machine stalls (this thread outranks the link threads)
+  // apart from the link's timing.
+  Nanos servo_max_late{0};
+  std::uint64_t servo_late_ticks = 0;  // more than 5 ms late
   for (Nanos next = start; next - start < duration; next += period) {
     std::this_thread::sleep_until(std::chrono::steady_clock::time_point(next));
     const Nanos now = clock.now();
+    servo_max_late = std::max(servo_max_late, now - next);
+    if (now - next > std::chrono::milliseconds(5)) ++servo_late_ticks;
     lk::LocalSample s;
     s.time = now;
     s.state = path.evaluate(to_seconds(now - start));
@@ -304,6 +310,7 @@ int run(const Options& o) {
     for (const std::string& note : priority_notes) {
       if (!note.empty()) refused.push_back(note);
     }
+    j["servo_loop"] = {{"max_lateness_ms", ms(servo_max_late)}, {"ticks_late_over_5ms", servo_late_ticks}};
     j["realtime"] = {{"priority", o.rt_priority}, {"refused", refused}, {"receive", o.receive},
                      {"wake_ahead_ms", ms(mentor_cfg.wake_ahead)}};
     std::cout << j.dump(2) << "\n";
@@ -333,6 +340,8 @@ int run(const Options& o) {
     std::cout << "netem log expects  datagrams " << delivered << "  received " << exp_received << "  duplicates "
               << exp_duplicates << "  lost " << exp_lost << "   trainee got " << c.datagrams_received
               << " datagrams\n";
+    std::cout << "servo loop  max lateness " << ms(servo_max_late) << " ms, " << servo_late_ticks
+              << " ticks over 5 ms late (a machine stall, not the link)\n";
     std::cout << "accounted: " << (agree ? "yes" : "NO") << "\n";
   }
   return agree ? 0 : 1;
