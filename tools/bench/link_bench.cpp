@@ -297,15 +297,20 @@ int run(const Options& o) {
   std::this_thread::sleep_for(milliseconds(50));
   watch.measuring.store(false, std::memory_order_relaxed);
   const std::uint64_t mentor_loops = mentor.loops(), trainee_loops = trainee.loops();
-  const std::uint64_t sent = mentor.status().counters.samples_sent;
   mentor.stop();
   trainee.stop();
+  // After stop(): status() is then final (while running it is refreshed every 100 ms).
+  const std::uint64_t sent = mentor.status().counters.samples_sent;
+  const lk::ChannelCounters rx = trainee.status().counters;
+  const std::uint64_t dropped = mentor.dropped_pushes();
 
   // Sequences are 1..sent; the measured ones were pushed in [measure_from, measure_to].
   std::vector<Nanos> total, handoff, wire, ingest;
+  std::uint64_t not_stamped_sent = 0;
   for (std::size_t seq = 1; seq < n && seq <= sent; ++seq) {
     const Nanos push = st.push[seq];
     if (push < measure_from || push > measure_to) continue;
+    if (st.sent[seq] == Nanos{0}) ++not_stamped_sent;
     if (st.ready[seq] == Nanos{0} || st.sent[seq] == Nanos{0}) continue;
     total.push_back(st.ready[seq] - push);
     handoff.push_back(st.sent[seq] - push);
@@ -329,6 +334,10 @@ int run(const Options& o) {
     j["target_p99_overhead_us"] = 100;
     j["met"] = met;
     j["channel_loop_passes"] = {{"mentor", mentor_loops}, {"trainee", trainee_loops}};
+    j["trainee"] = {{"received", rx.samples.received}, {"lost", rx.samples.lost()}, {"late", rx.samples.late},
+                    {"down_events", rx.samples.down_events}};
+    j["unstamped_sends"] = not_stamped_sent;
+    j["dropped_pushes"] = dropped;
     std::printf("%s\n", j.dump(2).c_str());
     return 0;
   }
@@ -353,6 +362,11 @@ int run(const Options& o) {
   print("playout lateness (release - due)", fl);
   std::printf("%-40s          median %8.1f us  p99 %8.1f us   (target p99 < 100 us: %s)\n",
               "overhead (stack - bare one-way)", over_median, over_p99, met ? "met" : "NOT met");
+  std::printf("trainee: received %llu, lost %llu, late %llu, down events %llu; unstamped sends %llu, "
+              "dropped pushes %llu\n",
+              static_cast<unsigned long long>(rx.samples.received), static_cast<unsigned long long>(rx.samples.lost()),
+              static_cast<unsigned long long>(rx.samples.late), static_cast<unsigned long long>(rx.samples.down_events),
+              static_cast<unsigned long long>(not_stamped_sent), static_cast<unsigned long long>(dropped));
   std::printf("channel-thread loop passes: mentor %llu, trainee %llu\n",
               static_cast<unsigned long long>(mentor_loops), static_cast<unsigned long long>(trainee_loops));
   return 0;
