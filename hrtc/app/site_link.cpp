@@ -40,6 +40,9 @@ class UdpSiteLink final : public SiteLink {
     // measured delay (and T_d^max with it) balloons and the playout stalls. Real-time, just
     // below the servo, when the servo is.
     u.realtime_priority = c.servo.thread.realtime ? std::max(1, c.servo.thread.priority - 10) : 0;
+    // The channel thread reads the socket itself: one hand-off (and one thread to starve)
+    // less between a datagram and its playout slot (tools/bench/link_bench).
+    u.receive = link::AsioUdpConfig::Receive::caller;
     udp_ = std::make_unique<link::AsioUdpTransport>(u, clock);
     DatagramTransport* transport = udp_.get();
     if (!c.emulator.resolved.empty()) {
