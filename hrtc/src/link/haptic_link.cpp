@@ -210,22 +210,20 @@ const RemoteSnapshot& HapticLink::latest() noexcept {
   return impl_->snapshots.front();
 }
 
-hrtc::RemoteView HapticLink::remote(Nanos now) noexcept {
-  const RemoteSnapshot& s = latest();
+hrtc::RemoteView view_of(Nanos now, LinkState state, bool have_frame, const PlayoutFrame& frame, Nanos mean_delay,
+                         const ChannelCounters& c, Nanos bridge_limit) noexcept {
   hrtc::RemoteView v;
-  v.status = to_link_status(s.state);
-  const ChannelCounters& c = s.counters;
+  v.status = to_link_status(state);
   v.counters.sent = c.samples_sent;
   v.counters.received = c.samples.played;
   v.counters.lost = c.samples.lost();
   v.counters.late = c.samples.late;
   v.counters.duplicates = c.samples.duplicate;
   v.counters.held = c.samples.concealed;
-  if (!s.have_frame) return v;
-  // Bridge the phase between the playout tick and this servo tick (≤ 2·T_s).
-  const Nanos limit = impl_->config.channel.sample_period * 2;
-  const double tau = to_seconds(std::clamp(now - s.frame.due_time, Nanos{0}, limit));
-  const MotionState& f = s.frame.state;
+  if (!have_frame || state != LinkState::up) return v;
+  // Bridge the phase between the playout tick and this servo tick.
+  const double tau = to_seconds(std::clamp(now - frame.due_time, Nanos{0}, bridge_limit));
+  const MotionState& f = frame.state;
   v.state.position_mm = f.position_mm + tau * f.velocity_mm_s + (tau * tau / 2) * f.acceleration_mm_s2 +
                         (tau * tau * tau / 6) * f.jerk_mm_s3;
   v.state.velocity_mm_s = f.velocity_mm_s + tau * f.acceleration_mm_s2 + (tau * tau / 2) * f.jerk_mm_s3;
@@ -233,11 +231,15 @@ hrtc::RemoteView HapticLink::remote(Nanos now) noexcept {
   v.state.jerk_mm_s3 = f.jerk_mm_s3;
   // A frame older than a few T_s means the channel thread is not keeping up (starved, or
   // stalled): not something to pull a hand towards.
-  v.fresh = s.state == LinkState::up && s.frame.source == PlayoutFrame::Source::received &&
-            now - s.frame.due_time <= impl_->config.channel.sample_period * 4;
-  v.one_way_delay = s.frame.one_way_delay > Nanos{0} ? s.frame.one_way_delay : s.mean_delay;
-  v.playout_delay = s.frame.max_delay;
+  v.fresh = frame.source == PlayoutFrame::Source::received && now - frame.due_time <= bridge_limit * 2;
+  v.one_way_delay = frame.one_way_delay > Nanos{0} ? frame.one_way_delay : mean_delay;
+  v.playout_delay = frame.max_delay;
   return v;
+}
+
+hrtc::RemoteView HapticLink::remote(Nanos now) noexcept {
+  const RemoteSnapshot& s = latest();
+  return view_of(now, s.state, s.have_frame, s.frame, s.mean_delay, s.counters, impl_->config.channel.sample_period * 2);
 }
 
 void HapticLink::set_method(predictor::Method method) noexcept {

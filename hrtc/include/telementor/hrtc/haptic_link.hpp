@@ -134,6 +134,14 @@ class HapticLink final : public hrtc::RemoteLink {
   std::thread thread_;
 };
 
+/// The servo-facing view of a playout frame at servo time `now`: the frame advanced by a
+/// constant-jerk Taylor step of at most `bridge_limit` (the playout-to-servo phase), the
+/// link status, freshness and counters. Shared by HapticLink and InlineLink. A frame
+/// older than 2·bridge_limit is not fresh (the channel thread is not keeping up).
+[[nodiscard]] hrtc::RemoteView view_of(Nanos now, LinkState state, bool have_frame, const PlayoutFrame& frame,
+                                       Nanos mean_delay, const ChannelCounters& counters,
+                                       Nanos bridge_limit) noexcept;
+
 /// hrtc::LinkStatus for a LinkState.
 [[nodiscard]] hrtc::LinkStatus to_link_status(LinkState s) noexcept;
 

@@ -16,13 +16,6 @@
 
 namespace telementor::link {
 
-/// The servo-facing view of a playout frame at servo time `now`: the frame advanced by a
-/// constant-jerk Taylor step of at most `bridge_limit` (the playout-to-servo phase), the
-/// link status, freshness and counters. Shared by HapticLink and InlineLink.
-[[nodiscard]] hrtc::RemoteView view_of(Nanos now, LinkState state, bool have_frame, const PlayoutFrame& frame,
-                                       Nanos mean_delay, const ChannelCounters& counters,
-                                       Nanos bridge_limit) noexcept;
-
 class InlineLink final : public hrtc::RemoteLink, private PlayoutSink {
  public:
   /// `transport` outlives the link. Throws std::invalid_argument on a bad config.
