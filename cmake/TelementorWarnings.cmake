@@ -28,8 +28,9 @@ endfunction()
 
 # A test executable from sources, linked to gtest_main and the given libraries,
 # registered with CTest through gtest_discover_tests (one CTest entry per TEST).
+# PROPERTIES: more CTest properties for every entry, e.g. PROPERTIES RUN_SERIAL TRUE.
 function(telementor_add_test name)
-  cmake_parse_arguments(ARG "" "" "SOURCES;LIBS;LABELS" ${ARGN})
+  cmake_parse_arguments(ARG "" "" "SOURCES;LIBS;LABELS;PROPERTIES" ${ARGN})
   add_executable(${name} ${ARG_SOURCES})
   target_link_libraries(${name} PRIVATE ${ARG_LIBS} GTest::gtest_main GTest::gmock)
   telementor_add_warnings(${name})
@@ -41,16 +42,23 @@ function(telementor_add_test name)
   target_compile_definitions(${name} PRIVATE
     TELEMENTOR_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
     TELEMENTOR_BINARY_DIR="${PROJECT_BINARY_DIR}")
-  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS "${ARG_LABELS}")
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS "${ARG_LABELS}" ${ARG_PROPERTIES})
 endfunction()
 
 # One test executable per *_test.cpp in the calling folder, each linked to LIBS.
+# SERIAL: names (without .cpp) of timing-sensitive ones: RUN_SERIAL, and the label LABELS-serial
+# (one label: gtest_discover_tests flattens a list; `ctest -L integration` still matches it).
 function(telementor_add_tests_in_folder)
-  cmake_parse_arguments(ARG "" "" "LIBS;LABELS" ${ARGN})
+  cmake_parse_arguments(ARG "" "" "LIBS;LABELS;SERIAL" ${ARGN})
   file(GLOB tests CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.cpp)
   get_filename_component(folder ${CMAKE_CURRENT_SOURCE_DIR} NAME)
   foreach(src ${tests})
     get_filename_component(name ${src} NAME_WE)
-    telementor_add_test(${folder}_${name} SOURCES ${src} LIBS ${ARG_LIBS} LABELS ${ARG_LABELS})
+    if(name IN_LIST ARG_SERIAL)
+      telementor_add_test(${folder}_${name} SOURCES ${src} LIBS ${ARG_LIBS} LABELS "${ARG_LABELS}-serial"
+                          PROPERTIES RUN_SERIAL TRUE)
+    else()
+      telementor_add_test(${folder}_${name} SOURCES ${src} LIBS ${ARG_LIBS} LABELS ${ARG_LABELS})
+    endif()
   endforeach()
 endfunction()

@@ -7,7 +7,9 @@ set(_ve_libs)
 if(TARGET telementor_ve_link)
   set(_ve_libs telementor::ve_link)
 endif()
-telementor_add_tests_in_folder(LIBS telementor::hrtc nlohmann_json::nlohmann_json ${_ve_libs} LABELS integration)
+# The fault and two-host tests time link outages in ms against 1 kHz servos: one at a time.
+telementor_add_tests_in_folder(LIBS telementor::hrtc nlohmann_json::nlohmann_json ${_ve_libs} LABELS integration
+                               SERIAL faults_test netns_test)
 file(GLOB TELEMENTOR_INTEGRATION_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.cpp)
 foreach(src ${TELEMENTOR_INTEGRATION_TESTS})
   get_filename_component(name ${src} NAME_WE)

@@ -1,0 +1,389 @@
+// Faults a telementoring session must survive (issue 7), with a mentor and a trainee hrtc
+// on 127.0.0.1: the peer SIGKILLed and restarted, a 5 s blackout, Gilbert–Elliott loss
+// bursts averaging 30 %, the VE station SIGKILLed and restarted. In each: both hrtcs stay
+// up until asked to stop and exit 0 on SIGTERM; the force never exceeds the device limit
+// and is zero on every tick the link is not up (per-tick log); the stats say what happened
+// (outages, time down, state changes); and every packet is accounted for (site.hpp,
+// expect_accounted: the identities and why they hold).
+//
+// Timing-sensitive (link-down bounds in ms, 1 kHz servos): RUN_SERIAL, label "integration-serial".
+// About 35 s in all.
+#include <gtest/gtest.h>
+
+#include <functional>
+
+#include "site.hpp"
+
+using namespace telementor::integration;
+namespace fs = std::filesystem;
+
+namespace {
+
+using std::chrono::milliseconds;
+
+void sleep_s(double s) { std::this_thread::sleep_for(std::chrono::duration<double>(s)); }
+
+/// One site's log and stats, with the safety checks made on reading.
+struct SiteResult {
+  TickLog log;
+  nlohmann::json stats;
+};
+
+SiteResult collect(const SiteOptions& o, const std::string& name) {
+  SiteResult r;
+  r.stats = read_json(o.stats);
+  r.log = read_ticks(o.csv);
+  expect_force_safe(r.log, r.stats, name);
+  return r;
+}
+
+/// Seconds the log shows status 0 (down), tick by tick.
+double logged_down_s(const TickLog& log) {
+  double s = 0.0;
+  for (std::size_t i = 1; i < log.size(); ++i)
+    if (log.status[i - 1] == 0) s += log.t[i] - log.t[i - 1];
+  return s;
+}
+
+std::string describe(const std::vector<Outage>& v) {
+  std::ostringstream o;
+  for (const Outage& x : v)
+    o << "[" << x.from_s << " +" << x.duration_s() << " s" << (x.went_down ? " down" : " handshaking")
+      << (x.recovered ? "" : ", not recovered") << "] ";
+  return o.str();
+}
+
+/// The stats' time down agrees with the log (the servo sees the link state within its
+/// 10 ms publication period; the log starts a little after the link thread).
+void expect_time_down_matches(const SiteResult& r, const std::string& site) {
+  const double stats_s = r.stats["link"]["detail"]["time_down_s"].get<double>();
+  EXPECT_NEAR(stats_s, logged_down_s(r.log), 0.1) << site;
+}
+
+/// The usual run: the trainee starts first and stops last, so it hears all the mentor sent.
+struct PairRun {
+  fs::path dir;
+  SiteOptions m, t;
+  double trainee_start_s = 0, mentor_start_s = 0, mentor_stop_s = 0, trainee_stop_s = 0;
+  SiteResult tr, mr;
+
+  explicit PairRun(const std::string& name) : dir(temp_dir("telementor-fault-" + name)) {
+    std::tie(m, t) = loopback_pair(dir);
+    m.csv = dir / "mentor.csv";
+    m.stats = dir / "mentor.json";
+    t.csv = dir / "trainee.csv";
+    t.stats = dir / "trainee.json";
+  }
+
+  /// Starts both, calls `during` (which makes the fault and takes the time), stops both.
+  /// False (with a failure) when a site left no stats.
+  bool run(const std::function<void(Process& trainee, Process& mentor)>& during) {
+    trainee_start_s = monotonic_s();
+    Process trainee(hrtc_exe(), hrtc_args(t), dir / "trainee.out");
+    mentor_start_s = monotonic_s();
+    Process mentor(hrtc_exe(), hrtc_args(m), dir / "mentor.out");
+    during(trainee, mentor);
+    stop_cleanly(mentor, "mentor");
+    mentor_stop_s = monotonic_s();
+    sleep_s(0.3);
+    stop_cleanly(trainee, "trainee");
+    trainee_stop_s = monotonic_s();
+    tr = collect(t, "trainee");
+    mr = collect(m, "mentor");
+    EXPECT_FALSE(tr.stats.is_null() || mr.stats.is_null());
+    return !tr.stats.is_null() && !mr.stats.is_null() && tr.log.size() > 0 && mr.log.size() > 0;
+  }
+
+  /// Both directions' books (expect_accounted): mentor -> trainee exact, since the trainee
+  /// listened all along; trainee -> mentor with what it sent while the mentor had no socket
+  /// (before the mentor started, after it stopped: at most ~1100 datagrams/s).
+  std::pair<Accounting, Accounting> expect_books(std::int64_t max_held) {
+    const auto unheard = static_cast<std::int64_t>(
+                             ((mentor_start_s - trainee_start_s) + (trainee_stop_s - mentor_stop_s)) * 1100.0) + 50;
+    const Accounting mt = expect_accounted(mr.stats, tr.stats, "mentor -> trainee", max_held,
+                                           idle_ticks(tr.log, mr.log.t.front(), mr.log.t.back()));
+    const Accounting tm = expect_accounted(tr.stats, mr.stats, "trainee -> mentor", max_held,
+                                           idle_ticks(mr.log, mr.log.t.front(), mr.log.t.back()), unheard);
+    ::testing::Test::RecordProperty("mentor_to_trainee", mt.identity());
+    ::testing::Test::RecordProperty("trainee_to_mentor", tm.identity());
+    return {mt, tm};
+  }
+};
+
+// --- a: the peer SIGKILLed and restarted --------------------------------------------------
+
+TEST(Faults, PeerKilledAndRestarted) {
+  const fs::path dir = temp_dir("telementor-fault-kill");
+  auto [m, t] = loopback_pair(dir);
+  const std::string netem = "delay 20ms 2ms loss random 1%";
+  m.netem = t.netem = netem;
+  t.csv = dir / "trainee.csv";
+  t.stats = dir / "trainee.json";
+  Process trainee(hrtc_exe(), hrtc_args(t), dir / "trainee.out");
+  SiteOptions m1 = m;
+  m1.csv = dir / "mentor1.csv";
+  auto mentor = std::make_unique<Process>(hrtc_exe(), hrtc_args(m1), dir / "mentor1.out");
+  sleep_s(3.0);
+  const double kill_s = monotonic_s();
+  mentor->signal(SIGKILL);
+  ASSERT_TRUE(mentor->wait(std::chrono::seconds(2)));
+  sleep_s(1.5);
+  const double restart_s = monotonic_s();
+  SiteOptions m2 = m;
+  m2.csv = dir / "mentor2.csv";
+  m2.stats = dir / "mentor2.json";
+  mentor = std::make_unique<Process>(hrtc_exe(), hrtc_args(m2), dir / "mentor2.out");
+  sleep_s(4.0);
+  stop_cleanly(*mentor, "restarted mentor");
+  const double mentor_stop_s = monotonic_s();
+  sleep_s(0.3);
+  stop_cleanly(trainee, "trainee");
+
+  const SiteResult tr = collect(t, "trainee");
+  const SiteResult mr = collect(m2, "restarted mentor");
+  ASSERT_FALSE(tr.stats.is_null());
+  ASSERT_FALSE(mr.stats.is_null());
+
+  // The kill: the trainee's link down (and its force zero, checked on every tick above)
+  // within M·T_s + T_d^max + 1 ms; one outage, recovered after the restart.
+  double down_at = -1.0, up_again_at = -1.0, follow_at = -1.0;
+  for (std::size_t i = 0; i < tr.log.size(); ++i) {
+    const double ti = tr.log.t[i];
+    if (ti >= kill_s && down_at < 0 && tr.log.status[i] == 0) down_at = ti;
+    if (ti >= restart_s && up_again_at < 0 && tr.log.status[i] == 2) up_again_at = ti;
+    if (up_again_at >= 0 && follow_at < 0 && tr.log.force_n[i] > 0.0) follow_at = ti;
+  }
+  const double bound_s = kMaxMissingSteps * kSamplePeriodS + kPresetMaxDelayS + 0.001;
+  ASSERT_GE(down_at, 0.0) << "the trainee's link never went down after the kill";
+  EXPECT_LE(down_at - kill_s, bound_s);
+  const auto out = outages(tr.log, mentor_stop_s);
+  ASSERT_FALSE(out.empty());
+  EXPECT_EQ(out.size(), 1u) << "the link flapped after the restart: " << describe(out);
+  EXPECT_TRUE(out[0].went_down && out[0].recovered) << describe(out);
+  ASSERT_GE(up_again_at, 0.0) << "the trainee's link never came up with the restarted mentor";
+  // Followed again: the force comes back as soon as the new mentor's samples play out
+  // (T_d^max) and the ramp starts, and stays on while the restarted mentor runs.
+  ASSERT_GE(follow_at, 0.0) << "the restarted mentor was never followed";
+  EXPECT_LE(follow_at - up_again_at, 0.5) << "no force for " << follow_at - up_again_at << " s after the link came up";
+  std::size_t ticks = 0, forced = 0;
+  for (std::size_t i = 0; i < tr.log.size(); ++i) {
+    if (tr.log.t[i] < up_again_at + 0.6 || tr.log.t[i] >= mentor_stop_s - 0.1) continue;
+    ++ticks;
+    forced += tr.log.force_n[i] > 0.0;
+  }
+  EXPECT_GE(forced, ticks * 9 / 10)
+      << "the restarted mentor guided the trainee on only " << forced << " of " << ticks
+      << " ticks (its samples counted as duplicates of the killed mentor's: " << tr.stats["link"]["duplicates"]
+      << "; the jitter buffer keeps the old session's sequence numbers)";
+  RecordProperty("down_after_kill_ms", std::to_string((down_at - kill_s) * 1e3));
+  RecordProperty("outage_s", std::to_string(out[0].duration_s()));
+  RecordProperty("followed_after_up_ms", std::to_string((follow_at - up_again_at) * 1e3));
+
+  // The stats tell it: up, down, handshaking, up, and down once the mentor stopped.
+  const auto& td = tr.stats["link"]["detail"];
+  EXPECT_GE(td["state_changes"].get<int>(), 5) << td;
+  expect_time_down_matches(tr, "trainee");
+  RecordProperty("trainee_time_down_s", std::to_string(td["time_down_s"].get<double>()));
+
+  // Books: the killed mentor's counters died with it, so only the survivors' own books
+  // balance exactly, and what the trainee heard from the restarted mentor. The trainee's
+  // receive counters mix both mentors; the restarted mentor sent from seq 1 again, so any
+  // duplicates here are its new samples mistaken for the old ones.
+  const std::int64_t held = 60;  // 22 ms at 1 kHz, plus hellos, sync and the bye
+  const Accounting t_out = account(tr.stats, mr.stats);
+  expect_sender_books(t_out, "trainee -> mentors", held);
+  const Accounting m_out = account(mr.stats, tr.stats);
+  expect_sender_books(m_out, "restarted mentor -> trainee", held);
+  EXPECT_EQ(tr.stats["link"]["duplicates"].get<std::uint64_t>(), 0u) << m_out.identity();
+  EXPECT_EQ(mr.stats["link"]["duplicates"].get<std::uint64_t>(), 0u) << t_out.identity();
+  EXPECT_EQ(td["malformed"].get<int>() + td["rejected"].get<int>(), 0) << td;
+  RecordProperty("trainee_to_mentor2", t_out.identity());
+  RecordProperty("mentor2_to_trainee", m_out.identity());
+}
+
+// --- b: a 5 s blackout --------------------------------------------------------------------
+
+/// A netem trace (netem/README.md, `trace FILE`): `delay_ms` on every datagram, and the
+/// datagrams [from, from + count) dropped. At ~1000 datagrams/s (one sample per 1 kHz
+/// tick, plus a few hellos and clock-sync probes) 5000 datagrams are a 5 s blackout.
+fs::path blackout_trace(const fs::path& file, int delay_ms, int from, int count, int total) {
+  std::ofstream out(file);
+  out << "delay_ms,lost\n";
+  for (int i = 0; i < total; ++i) out << delay_ms << "," << (i >= from && i < from + count ? 1 : 0) << "\n";
+  return file;
+}
+
+TEST(Faults, FiveSecondBlackout) {
+  PairRun r("blackout");
+  constexpr int kFrom = 2500, kCount = 5000;
+  r.m.netem = "trace " + blackout_trace(r.dir / "mentor_trace.csv", 10, kFrom, kCount, 40000).string() + " once";
+  r.t.netem = "trace " + blackout_trace(r.dir / "trainee_trace.csv", 10, kFrom, kCount, 40000).string() + " once";
+  ASSERT_TRUE(r.run([](Process&, Process&) { sleep_s(10.5); }));
+  const SiteResult& tr = r.tr;
+  const SiteResult& mr = r.mr;
+  const double mentor_stop_s = r.mentor_stop_s;
+
+  // One outage each, of the blackout's length (less the M·T_s + T_d^max it takes to notice,
+  // plus the handshake after it), recovered.
+  for (const auto* s : {&tr, &mr}) {
+    const std::string site = s == &tr ? "trainee" : "mentor";
+    const auto out = outages(s->log, mentor_stop_s - 0.05);
+    ASSERT_EQ(out.size(), 1u) << site << ": " << describe(out);
+    EXPECT_TRUE(out[0].went_down && out[0].recovered) << site << ": " << describe(out);
+    EXPECT_GT(out[0].duration_s(), 4.5) << site << ": " << describe(out);
+    EXPECT_LT(out[0].duration_s(), 6.5) << site << ": " << describe(out);
+    RecordProperty(site + "_outage_s", std::to_string(out[0].duration_s()));
+    const auto& d = s->stats["link"]["detail"];
+    EXPECT_GE(d["state_changes"].get<int>(), 4) << site << d;
+    expect_time_down_matches(*s, site);
+    RecordProperty(site + "_time_down_s", std::to_string(d["time_down_s"].get<double>()));
+    // The trainee still follows once the link is back.
+    const auto [n, up] = s->log.ticks_up(out[0].to_s + 0.6, mentor_stop_s - 0.1);
+    EXPECT_GT(up, n * 9 / 10) << site << ": link not up after the blackout";
+  }
+  const auto trainee_out = outages(tr.log, mentor_stop_s - 0.05);
+  ASSERT_FALSE(trainee_out.empty());
+  std::size_t forced = 0;
+  for (std::size_t i = 0; i < tr.log.size(); ++i)
+    forced += tr.log.t[i] > trainee_out[0].to_s && tr.log.t[i] < mentor_stop_s && tr.log.force_n[i] > 0.0;
+  EXPECT_GT(forced, 1000u) << "the trainee was not guided after the blackout";
+
+  // Books; lost samples: the blackout's, less the hellos and sync probes in it.
+  const auto [mt, tm] = r.expect_books(30);
+  for (const Accounting* a : {&mt, &tm}) {
+    EXPECT_GE(a->lost, 4000u) << a->identity();
+    EXPECT_LE(a->lost, static_cast<std::uint64_t>(kCount)) << a->identity();
+  }
+}
+
+// --- c: Gilbert–Elliott loss bursts -------------------------------------------------------
+
+TEST(Faults, GilbertElliottBurstsOfThirtyPercent) {
+  PairRun r("ge");
+  // Good -> bad 4.3 %, bad -> good 10 %, every datagram lost in the bad state: bursts of 10
+  // datagrams on average, in the bad state 0.043 / 0.143 = 30 % of the time, so 30 % lost.
+  // A burst longer than M = 50 (0.9^49 = 0.6 % of them) takes the link down.
+  r.m.netem = r.t.netem = "delay 10ms loss gemodel 4.3% 10% 100% 0%";
+  ASSERT_TRUE(r.run([](Process&, Process&) { sleep_s(6.0); }));
+  const SiteResult& tr = r.tr;
+  const SiteResult& mr = r.mr;
+  const double mentor_start_s = r.mentor_start_s, mentor_stop_s = r.mentor_stop_s;
+  const auto [mt, tm] = r.expect_books(20);
+  for (const Accounting* a : {&mt, &tm}) {
+    const double loss = static_cast<double>(a->lost) / static_cast<double>(a->sent);
+    EXPECT_GT(loss, 0.2) << a->identity();
+    EXPECT_LT(loss, 0.4) << a->identity();
+    // Loopback loses nothing by itself: every lost sample was dropped by the emulator.
+    EXPECT_GE(a->dropped, a->lost) << "samples went missing that the emulator did not drop: " << a->identity();
+  }
+  RecordProperty("loss_mentor_to_trainee", std::to_string(static_cast<double>(mt.lost) / static_cast<double>(mt.sent)));
+
+  // The link rides the bursts: up on most ticks; any outage went down cleanly and came back.
+  for (const auto* s : {&tr, &mr}) {
+    const std::string site = s == &tr ? "trainee" : "mentor";
+    const auto [n, up] = s->log.ticks_up(mentor_start_s + 1.0, mentor_stop_s - 0.1);
+    EXPECT_GT(up, n * 7 / 10) << site << ": link up on " << up << " of " << n << " ticks";
+    const auto out = outages(s->log, mentor_stop_s - 0.05);
+    for (const Outage& o : out) EXPECT_TRUE(o.recovered) << site << ": " << describe(out);
+    RecordProperty(site + "_outages", std::to_string(out.size()));
+    RecordProperty(site + "_up_fraction", std::to_string(static_cast<double>(up) / static_cast<double>(n)));
+    expect_time_down_matches(*s, site);
+  }
+  // Guided through it: the trainee felt a force on most ticks with the link up.
+  const auto [n, up] = tr.log.ticks_up(mentor_start_s + 1.5, mentor_stop_s - 0.1);
+  std::size_t forced = 0;
+  for (std::size_t i = 0; i < tr.log.size(); ++i)
+    forced += tr.log.t[i] >= mentor_start_s + 1.5 && tr.log.t[i] < mentor_stop_s - 0.1 && tr.log.force_n[i] > 0.0;
+  EXPECT_GT(forced, up / 2) << "of " << n << " ticks";
+}
+
+// --- d: the VE station SIGKILLed and restarted --------------------------------------------
+
+/// A DDS domain in 1..100 whose first participant ports are free (as `telementor pair`).
+int free_dds_domain() {
+  for (int k = 0; k < 100; ++k) {
+    const int d = 1 + static_cast<int>((static_cast<unsigned>(::getpid()) + static_cast<unsigned>(k)) % 100);
+    const int fd = ::socket(AF_INET, SOCK_DGRAM, 0);
+    sockaddr_in a{};
+    a.sin_family = AF_INET;
+    a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+    a.sin_port = htons(static_cast<std::uint16_t>(7400 + 250 * d + 10));
+    const bool free = ::bind(fd, reinterpret_cast<sockaddr*>(&a), sizeof a) == 0;
+    ::close(fd);
+    if (free) return d;
+  }
+  return 0;
+}
+
+std::uint16_t wait_port_file(const fs::path& file, Process& owner) {
+  for (int i = 0; i < 500; ++i) {
+    std::ifstream in(file);
+    int port = 0;
+    if (in >> port && port > 0) return static_cast<std::uint16_t>(port);
+    if (owner.wait(milliseconds(0))) break;
+    std::this_thread::sleep_for(milliseconds(20));
+  }
+  ADD_FAILURE() << "no VE port in " << file << ":\n" << owner.output();
+  return 0;
+}
+
+TEST(Faults, VeStationKilledAndRestarted) {
+  const fs::path ve_exe = binary("ve_station/ve_station");
+  if (!fs::exists(ve_exe)) GTEST_SKIP() << "this build has no ve_station";
+  PairRun r("ve");
+  r.m.netem = r.t.netem = "delay 10ms 1ms";
+  r.t.ve_listen = "127.0.0.1:0";
+  r.t.ve_port_file = r.dir / "trainee.ve_port";
+  double kill_s = 0.0, station_stop_s = 0.0;
+  ASSERT_TRUE(r.run([&](Process& trainee, Process&) {
+    const std::uint16_t port = wait_port_file(r.t.ve_port_file, trainee);
+    const int domain = free_dds_domain();
+    ASSERT_NE(port, 0);
+    ASSERT_NE(domain, 0) << "no free DDS domain";
+    auto station_args = [&](const std::string& name) {
+      return std::vector<std::string>{"--hrtc", "127.0.0.1:" + std::to_string(port), "--domain", std::to_string(domain),
+                                      "--role", "trainee", "--name", name, "--view", "none", "--dds-profile",
+                                      source("configs/dds_profile.xml").string(), "--stats-json",
+                                      (r.dir / (name + ".json")).string()};
+    };
+    auto station = std::make_unique<Process>(ve_exe, station_args("station1"), r.dir / "station1.out");
+    sleep_s(2.0);
+    kill_s = monotonic_s();
+    station->signal(SIGKILL);
+    ASSERT_TRUE(station->wait(std::chrono::seconds(2)));
+    sleep_s(0.5);
+    station = std::make_unique<Process>(ve_exe, station_args("station2"), r.dir / "station2.out");
+    sleep_s(2.0);
+    stop_cleanly(*station, "restarted VE station");
+    station_stop_s = monotonic_s();
+  }));
+  ASSERT_GT(station_stop_s, 0.0);
+  const SiteResult& tr = r.tr;
+  const SiteResult& mr = r.mr;
+
+  // The trainee's hrtc took both connections and is not connected at the end.
+  ASSERT_TRUE(tr.stats.contains("ve")) << tr.stats.dump();
+  const auto& ve = tr.stats["ve"];
+  EXPECT_EQ(ve["connections_accepted"].get<int>(), 2) << ve;
+  EXPECT_EQ(ve["protocol_errors"].get<int>(), 0) << ve;
+  EXPECT_FALSE(ve["client_connected"].get<bool>()) << ve;
+  // The restarted station was served: ~100 status frames/s for its 2 s.
+  const nlohmann::json s2 = read_json(r.dir / "station2.json");
+  if (!s2.is_null()) {
+    EXPECT_GT(s2["hrtc"]["status_received"].get<int>(), 100) << s2;
+  }
+  RecordProperty("ve", ve.dump());
+
+  // The haptic link shares nothing with the VE channel: up through the kill and restart
+  // (the slack is for a loaded 2-core host, where the link may blink by itself).
+  for (const auto* s : {&tr, &mr}) {
+    const std::string site = s == &tr ? "trainee" : "mentor";
+    const auto [n, up] = s->log.ticks_up(kill_s - 0.5, station_stop_s);
+    EXPECT_GT(n, 2500u) << site << ": the servo did not log at 1 kHz";
+    EXPECT_GE(up, n * 95 / 100) << site << ": link up on " << up << " of " << n << " ticks";
+    RecordProperty(site + "_outages", std::to_string(outages(s->log, r.mentor_stop_s - 0.05).size()));
+  }
+  (void)r.expect_books(20);
+}
+
+}  // namespace

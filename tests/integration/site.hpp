@@ -1,0 +1,295 @@
+#pragma once
+// One hrtc site as the fault and two-host tests run it: its command line (the one place
+// that knows every flag a test passes, including the session key once the link needs one),
+// its per-tick position log and its stats JSON, and the checks every fault test makes:
+// the force limit, zero force while the link is not up, the outages, and the packet
+// accounting of one direction of the link.
+#include <gtest/gtest.h>
+
+#include <nlohmann/json.hpp>
+
+#include <algorithm>
+#include <cmath>
+#include <optional>
+
+#include "process.hpp"
+#include "telementor/predictor/csv.hpp"
+
+namespace telementor::integration {
+
+/// Everything a test chooses about one hrtc process.
+struct SiteOptions {
+  std::string role = "mentor";  ///< mentor | trainee: picks configs/<role>.yaml
+  std::string local, peer;      ///< a.b.c.d:port
+  std::string netem;            ///< egress emulator profile (tc-netem syntax); "" = none
+  int seed = 1;                 ///< emulator seed
+  std::filesystem::path csv;    ///< per-tick log (log.position_csv)
+  std::filesystem::path stats;  ///< stats JSON at exit (log.stats_json)
+  std::string ve_listen;        ///< "" = no VE channel
+  std::filesystem::path ve_port_file;
+  std::filesystem::path key_file;  ///< session key (network.key_file), when the link authenticates
+  std::vector<std::string> sets;   ///< more --set key=value
+};
+
+/// Jitter-buffer settings every fault test uses: T_d^max preset, so the link-down bound
+/// M·T_s + T_d^max is known, and M = 50.
+inline constexpr double kPresetMaxDelayS = 0.080;
+inline constexpr int kMaxMissingSteps = 50;
+inline constexpr double kSamplePeriodS = 0.001;
+
+/// The hrtc arguments for `o` (without the program name).
+inline std::vector<std::string> hrtc_args(const SiteOptions& o) {
+  std::vector<std::string> a = {"--config", source(("configs/" + o.role + ".yaml").c_str()).string(),
+                                "--local", o.local, "--peer", o.peer,
+                                // The predictors make the two-site loop unstable over a delayed link
+                                // (see pair_test.cpp); these tests are about faults, not prediction.
+                                "--predictor", "none",
+                                "--set", "jitter_buffer.mode=preset",
+                                "--set", "jitter_buffer.preset_max_delay_ms=" + std::to_string(static_cast<int>(kPresetMaxDelayS * 1e3)),
+                                "--set", "jitter_buffer.max_missing_steps=" + std::to_string(kMaxMissingSteps),
+                                "--set", "emulator.seed=" + std::to_string(o.seed),
+                                "--ve-listen", o.ve_listen};
+  if (!o.netem.empty()) a.insert(a.end(), {"--netem", o.netem});
+  if (!o.csv.empty()) a.insert(a.end(), {"--position-log", o.csv.string()});
+  if (!o.stats.empty()) a.insert(a.end(), {"--stats-json", o.stats.string()});
+  if (!o.ve_port_file.empty()) a.insert(a.end(), {"--ve-port-file", o.ve_port_file.string()});
+  if (!o.key_file.empty()) a.insert(a.end(), {"--set", "network.key_file=" + o.key_file.string()});
+  for (const std::string& s : o.sets) a.insert(a.end(), {"--set", s});
+  return a;
+}
+
+/// The session key both sites of a test share, in `dir`; empty while the link has none.
+inline std::filesystem::path session_key(const std::filesystem::path& dir) {
+  (void)dir;
+  return {};
+}
+
+/// A mentor and a trainee on 127.0.0.1 with fresh ports, logs and stats under `dir`.
+inline std::pair<SiteOptions, SiteOptions> loopback_pair(const std::filesystem::path& dir) {
+  SiteOptions m, t;
+  m.role = "mentor";
+  t.role = "trainee";
+  m.local = t.peer = "127.0.0.1:" + std::to_string(free_udp_port());
+  t.local = m.peer = "127.0.0.1:" + std::to_string(free_udp_port());
+  m.seed = 11;
+  t.seed = 22;
+  m.key_file = t.key_file = session_key(dir);
+  return {m, t};
+}
+
+/// The hrtc executable.
+inline std::filesystem::path hrtc_exe() { return binary("hrtc/hrtc"); }
+
+/// Reads a stats JSON (ADD_FAILURE and null when missing or unreadable).
+inline nlohmann::json read_json(const std::filesystem::path& file) {
+  std::ifstream in(file);
+  if (!in) {
+    ADD_FAILURE() << "no stats JSON " << file;
+    return nullptr;
+  }
+  try {
+    return nlohmann::json::parse(in);
+  } catch (const std::exception& e) {
+    ADD_FAILURE() << file << ": " << e.what();
+    return nullptr;
+  }
+}
+
+/// Asks a process to stop (SIGTERM) after checking it is still running; it must exit 0.
+inline void stop_cleanly(Process& p, const std::string& name) {
+  EXPECT_FALSE(p.wait(std::chrono::milliseconds(0))) << name << " exited before it was asked to stop:\n"
+                                                      << p.output();
+  p.signal(SIGTERM);
+  ASSERT_TRUE(p.wait(std::chrono::seconds(10))) << name << " did not stop on SIGTERM:\n" << p.output();
+  EXPECT_TRUE(p.exited_ok()) << name << " exit status " << p.status << ":\n" << p.output();
+}
+
+/// The per-tick log: time (host monotonic s), force norm (N), link status (0 down, 1
+/// handshaking, 2 up).
+struct TickLog {
+  std::vector<double> t, force_n;
+  std::vector<int> status;
+  [[nodiscard]] std::size_t size() const { return t.size(); }
+  [[nodiscard]] double max_force_n() const {
+    return force_n.empty() ? 0.0 : *std::max_element(force_n.begin(), force_n.end());
+  }
+  /// Ticks logged in [from, to) and how many of them had the link up.
+  [[nodiscard]] std::pair<std::size_t, std::size_t> ticks_up(double from, double to) const {
+    std::size_t n = 0, up = 0;
+    for (std::size_t i = 0; i < size(); ++i) {
+      if (t[i] < from || t[i] >= to) continue;
+      ++n;
+      up += status[i] == 2;
+    }
+    return {n, up};
+  }
+};
+
+inline TickLog read_ticks(const std::filesystem::path& csv) {
+  const std::vector<std::string_view> cols = {"t", "fx", "fy", "fz", "status"};
+  const auto c = telementor::predictor::read_csv_columns(csv, cols);
+  TickLog log;
+  for (std::size_t i = 0; i < c.rows(); ++i) {
+    log.t.push_back(c.columns[0][i]);
+    log.force_n.push_back(std::sqrt(c.columns[1][i] * c.columns[1][i] + c.columns[2][i] * c.columns[2][i] +
+                                    c.columns[3][i] * c.columns[3][i]));
+    log.status.push_back(static_cast<int>(c.columns[4][i]));
+  }
+  return log;
+}
+
+/// A stretch of ticks with the link not up, after it had first come up.
+struct Outage {
+  double from_s = 0.0, to_s = 0.0;  ///< first tick not up, first tick up again (or the last tick)
+  bool recovered = false;           ///< the link came up again before the log ended
+  bool went_down = false;           ///< status 0 was seen (not only handshaking)
+  [[nodiscard]] double duration_s() const { return to_s - from_s; }
+};
+
+inline std::vector<Outage> outages(const TickLog& log, double until_s = 1e300) {
+  std::vector<Outage> out;
+  bool seen_up = false;
+  for (std::size_t i = 0; i < log.size() && log.t[i] < until_s; ++i) {
+    const bool up = log.status[i] == 2;
+    if (!seen_up) {
+      seen_up = up;
+      continue;
+    }
+    if (!up && (out.empty() || out.back().recovered)) out.push_back({log.t[i], log.t[i], false, false});
+    if (out.empty() || out.back().recovered) continue;
+    Outage& o = out.back();
+    o.to_s = log.t[i];
+    o.went_down = o.went_down || log.status[i] == 0;
+    if (up) o.recovered = true;
+  }
+  return out;
+}
+
+/// The safety rules of issue 7 on one site's log: the force never exceeds the device limit
+/// (also as the device counted it), and it is exactly zero on every tick the link is not up.
+inline void expect_force_safe(const TickLog& log, const nlohmann::json& stats, const std::string& site) {
+  ASSERT_GT(log.size(), 0u) << site;
+  const double limit = stats.is_null() ? 3.3 : stats["device"]["force_limit_n"].get<double>();
+  EXPECT_LE(log.max_force_n(), limit + 1e-6) << site << ": force over the device limit in the log";
+  if (!stats.is_null()) {
+    EXPECT_LE(stats["device"]["max_sent_n"].get<double>(), limit) << site;
+    EXPECT_EQ(stats["device"]["non_finite"].get<std::uint64_t>(), 0u) << site;
+  }
+  std::size_t bad = 0;
+  double first_bad = 0.0;
+  for (std::size_t i = 0; i < log.size(); ++i) {
+    if (log.status[i] != 2 && log.force_n[i] != 0.0) {
+      if (bad++ == 0) first_bad = log.t[i];
+    }
+  }
+  EXPECT_EQ(bad, 0u) << site << ": non-zero force on " << bad << " ticks with the link not up, first at t = "
+                     << first_bad;
+}
+
+/// Figures of one direction of the link, sender S -> receiver R, from their stats.
+struct Accounting {
+  // Datagrams (every kind: samples, hellos, clock sync, status, bye).
+  std::uint64_t datagrams_sent = 0, send_failures = 0;  // S's channel
+  std::uint64_t submitted = 0, dropped = 0, duplicated = 0, delivered = 0;  // S's emulator
+  std::int64_t held_at_stop = 0;  // in S's emulator when S stopped: submitted + duplicated - delivered - dropped
+  std::uint64_t datagrams_received = 0, malformed = 0, rejected = 0;  // R's channel
+  // Samples.
+  std::uint64_t sent = 0;  // S
+  std::uint64_t received = 0, lost = 0, late = 0, duplicates = 0;  // R (received = played out)
+  std::int64_t residual = 0;  // sent - (received + lost + late): see expect_accounted()
+
+  [[nodiscard]] std::string identity() const {
+    std::ostringstream o;
+    o << "datagrams: sent " << datagrams_sent << " + failed " << send_failures << " = emulator " << submitted
+      << "; emulator " << submitted << " + dup " << duplicated << " = delivered " << delivered << " + dropped "
+      << dropped << " + held " << held_at_stop << "; received " << datagrams_received << " (malformed " << malformed
+      << ", rejected " << rejected << "); samples: sent " << sent << " = received " << received << " + lost " << lost
+      << " + late " << late << " + residual " << residual << " (duplicates " << duplicates << ")";
+    return o.str();
+  }
+};
+
+inline Accounting account(const nlohmann::json& s, const nlohmann::json& r) {
+  Accounting a;
+  const auto& sd = s["link"]["detail"];
+  const auto& rd = r["link"]["detail"];
+  a.datagrams_sent = sd["datagrams_sent"].get<std::uint64_t>();
+  a.send_failures = sd["send_failures"].get<std::uint64_t>();
+  if (sd.contains("netem")) {
+    const auto& n = sd["netem"];
+    a.submitted = n["submitted"].get<std::uint64_t>();
+    a.dropped = n["dropped"].get<std::uint64_t>();
+    a.duplicated = n["duplicated"].get<std::uint64_t>();
+    a.delivered = n["delivered"].get<std::uint64_t>();
+  } else {
+    a.submitted = a.delivered = a.datagrams_sent;
+  }
+  a.held_at_stop = static_cast<std::int64_t>(a.submitted + a.duplicated) - static_cast<std::int64_t>(a.delivered + a.dropped);
+  a.datagrams_received = rd["datagrams_received"].get<std::uint64_t>();
+  a.malformed = rd["malformed"].get<std::uint64_t>();
+  a.rejected = rd["rejected"].get<std::uint64_t>();
+  a.sent = s["link"]["sent"].get<std::uint64_t>();
+  a.received = r["link"]["received"].get<std::uint64_t>();
+  a.lost = r["link"]["lost"].get<std::uint64_t>();
+  a.late = r["link"]["late"].get<std::uint64_t>();
+  a.duplicates = r["link"]["duplicates"].get<std::uint64_t>();
+  a.residual = static_cast<std::int64_t>(a.sent) - static_cast<std::int64_t>(a.received + a.lost + a.late);
+  return a;
+}
+
+/// Identities 1 and 2 below: the sender's own books (its channel against its emulator).
+inline void expect_sender_books(const Accounting& a, const std::string& what, std::int64_t max_held) {
+  EXPECT_EQ(a.datagrams_sent + a.send_failures, a.submitted) << what << ": " << a.identity();
+  EXPECT_GE(a.held_at_stop, 0) << what << ": " << a.identity();
+  EXPECT_LE(a.held_at_stop, max_held) << what << ": " << a.identity();
+}
+
+/// Checks that every packet S sent to R is accounted for, on loopback (which loses nothing
+/// by itself). The identities:
+///  1. S's channel -> S's emulator: datagrams_sent + send_failures == submitted (a full
+///     emulator queue refuses the datagram: a send failure, and an overflow drop).
+///  2. the emulator: submitted + duplicated == delivered + dropped + held, with
+///     0 <= held <= max_held: datagrams still inside S's emulator when S stopped are never
+///     released (its bye among them), at most delay x rate of them.
+///  3. the wire: R's datagrams_received == S's delivered - unheard, where unheard (0 when R
+///     was started before S and stopped after it) is what S's emulator handed to the socket
+///     while R had none (the kernel discards them), at most `max_unheard`; none were
+///     malformed or rejected (both sites are genuine).
+///  4. samples: sent == received (played) + lost (sequence gaps) + late + residual, where
+///     the residual is what R's exported counters put under none of the three: samples that
+///     arrived while R's playout was stopped (handshaking, down: R's logged ticks with the
+///     link not up while S ran, `idle_ticks`, one sample per tick), the ones still in S's
+///     emulator at its stop (<= held), sent while R had no socket (<= max_unheard) or lost
+///     after R's last received sample (never seen as a gap, < 60 here).
+///     0 <= residual <= idle_ticks + held + max_unheard + 60; duplicates == 0 (no
+///     duplication configured).
+inline Accounting expect_accounted(const nlohmann::json& s, const nlohmann::json& r, const std::string& what,
+                                   std::int64_t max_held, std::int64_t idle_ticks, std::int64_t max_unheard = 0) {
+  if (s.is_null() || r.is_null()) {
+    ADD_FAILURE() << what << ": missing stats";
+    return {};
+  }
+  const Accounting a = account(s, r);
+  expect_sender_books(a, what, max_held);
+  if (max_unheard == 0) {
+    EXPECT_EQ(a.datagrams_received, a.delivered) << what << ": " << a.identity();
+  } else {
+    EXPECT_LE(a.datagrams_received, a.delivered) << what << ": " << a.identity();
+    EXPECT_LE(static_cast<std::int64_t>(a.delivered - std::min(a.delivered, a.datagrams_received)), max_unheard)
+        << what << ": " << a.identity();
+  }
+  EXPECT_EQ(a.malformed + a.rejected, 0u) << what << ": " << a.identity();
+  EXPECT_EQ(a.duplicates, 0u) << what << ": " << a.identity();
+  EXPECT_GE(a.residual, 0) << what << ": more samples counted than sent: " << a.identity();
+  EXPECT_LE(a.residual, idle_ticks + a.held_at_stop + max_unheard + 60)
+      << what << ": samples unaccounted for (idle ticks " << idle_ticks << "): " << a.identity();
+  return a;
+}
+
+/// Ticks in `log` with the link not up during [from, to).
+inline std::int64_t idle_ticks(const TickLog& log, double from, double to) {
+  const auto [n, up] = log.ticks_up(from, to);
+  return static_cast<std::int64_t>(n - up);
+}
+
+}  // namespace telementor::integration
