@@ -248,13 +248,18 @@ class Parser {
           fail(t, std::string("a readable trace CSV: ") + e.what());
         }
         c.trace = std::move(trace);
+      } else if (key == "blackout") {
+        BlackoutConfig b;
+        b.from = time(next(kw, "the blackout's start, a time such as 3s"), "blackout start");
+        b.duration = time(next(kw, "the blackout's length, a time such as 5s"), "blackout length");
+        c.blackout = b;
       } else if (key == "slot" || key == "ecn" || key == "seed") {
         fail(kw, "a supported option ('" + key +
                      "' is not emulated; the seed is NetemTransport's constructor argument)");
       } else {
         fail(kw,
-             "an option: limit, delay, distribution, loss, duplicate, corrupt, reorder, gap, rate, noreorder "
-             "or trace");
+             "an option: limit, delay, distribution, loss, duplicate, corrupt, reorder, gap, rate, noreorder, "
+             "trace or blackout");
       }
     }
     // Cross-field rules that tc enforces at parse time and that need token positions.
@@ -470,6 +475,9 @@ void NetemConfig::validate() const {
   if (trace && (delay.count() != 0 || jitter.count() != 0)) {
     throw std::invalid_argument("netem: 'trace' replaces 'delay'; give one or the other");
   }
+  if (blackout && (blackout->from < Nanos{0} || blackout->duration <= Nanos{0})) {
+    throw std::invalid_argument("netem: a blackout needs a start >= 0 and a length > 0 ('blackout 3s 5s')");
+  }
   if (rate_bytes_per_s == 0 && (packet_overhead != 0 || cell_size != 0 || cell_overhead != 0)) {
     throw std::invalid_argument("netem: packet/cell overheads need a rate");
   }
@@ -529,6 +537,7 @@ std::string NetemConfig::to_string() const {
   }
   if (no_reorder) add("noreorder");
   if (trace) add("trace " + trace->path + (trace->repeat ? "" : " once"));
+  if (blackout) add("blackout " + format_time(blackout->from) + " " + format_time(blackout->duration));
   return s;
 }
 

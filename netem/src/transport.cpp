@@ -156,7 +156,7 @@ struct NetemTransport::Impl {
 
 NetemTransport::NetemTransport(DatagramTransport& inner, NetemConfig config, std::uint64_t seed, const Clock& clock,
                                std::size_t queue_capacity, std::size_t log_capacity)
-    : inner_(inner), config_(std::move(config)), clock_(clock), log_capacity_(log_capacity) {
+    : inner_(inner), config_(std::move(config)), clock_(clock), created_(clock.now()), log_capacity_(log_capacity) {
   config_.validate();
   if (queue_capacity == 0 || queue_capacity >= kNone) {
     throw std::invalid_argument("NetemTransport: queue_capacity must be 1..4294967294, got " +
@@ -207,6 +207,19 @@ std::error_code NetemTransport::send(std::span<const std::byte> payload) noexcep
     }
     ++m.trace_pos;
     if (config_.trace->repeat && m.trace_pos == entries.size()) m.trace_pos = 0;
+  }
+  if (config_.blackout) {
+    const Nanos from = created_ + config_.blackout->from;
+    if (now >= from && now - from < config_.blackout->duration) {
+      PacketRecord rec;
+      rec.index = index;
+      rec.fate = Fate::lost_blackout;
+      rec.size = static_cast<std::uint32_t>(payload.size());
+      rec.submit_time = now;
+      add_record(rec);
+      ++tally_.dropped;
+      return {};  // a loss, not a refusal (as tc reports its own losses)
+    }
   }
   const bool accepted = enqueue(payload, now, index, 0, true, trace_delay, trace_lost);
   poll();

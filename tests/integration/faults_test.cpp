@@ -1,13 +1,14 @@
 // Faults a telementoring session must survive (issue 7), with a mentor and a trainee hrtc
-// on 127.0.0.1: the peer SIGKILLed and restarted, a 5 s blackout, Gilbert–Elliott loss
-// bursts averaging 30 %, the VE station SIGKILLed and restarted. In each: both hrtcs stay
-// up until asked to stop and exit 0 on SIGTERM; the force never exceeds the device limit
-// and is zero on every tick the link is not up (per-tick log); the stats say what happened
-// (outages, time down, state changes); and every packet is accounted for (site.hpp,
-// expect_accounted: the identities and why they hold).
+// on 127.0.0.1: the peer SIGKILLed and restarted, a 5 s blackout (the emulator's
+// `blackout` window), Gilbert–Elliott loss bursts averaging 30 %, the VE station SIGKILLed
+// and restarted. In each: both hrtcs stay up until asked to stop and exit 0 on SIGTERM; the
+// force never exceeds the device limit and is zero on every tick the link is not up
+// (per-tick log); the stats say what happened (outages, time down, state changes); and
+// every packet is accounted for (site.hpp, expect_accounted: the identities and why they
+// hold).
 //
-// Timing-sensitive (link-down bounds in ms, 1 kHz servos): RUN_SERIAL, label "integration-serial".
-// About 35 s in all.
+// Timing-sensitive (link-down bounds in ms, 1 kHz servos): RUN_SERIAL, label
+// "integration-serial". About 35 s in all.
 #include <gtest/gtest.h>
 
 #include <functional>
@@ -80,6 +81,7 @@ struct PairRun {
   bool run(const std::function<void(Process& trainee, Process& mentor)>& during) {
     trainee_start_s = monotonic_s();
     Process trainee(hrtc_exe(), hrtc_args(t), dir / "trainee.out");
+    wait_running(trainee, "trainee");
     mentor_start_s = monotonic_s();
     Process mentor(hrtc_exe(), hrtc_args(m), dir / "mentor.out");
     during(trainee, mentor);
@@ -120,6 +122,7 @@ TEST(Faults, PeerKilledAndRestarted) {
   t.csv = dir / "trainee.csv";
   t.stats = dir / "trainee.json";
   Process trainee(hrtc_exe(), hrtc_args(t), dir / "trainee.out");
+  wait_running(trainee, "trainee");
   SiteOptions m1 = m;
   m1.csv = dir / "mentor1.csv";
   auto mentor = std::make_unique<Process>(hrtc_exe(), hrtc_args(m1), dir / "mentor1.out");
@@ -203,35 +206,24 @@ TEST(Faults, PeerKilledAndRestarted) {
 
 // --- b: a 5 s blackout --------------------------------------------------------------------
 
-/// A netem trace (netem/README.md, `trace FILE`): `delay_ms` on every datagram, and the
-/// datagrams [from, from + count) dropped. At ~1000 datagrams/s (one sample per 1 kHz
-/// tick, plus a few hellos and clock-sync probes) 5000 datagrams are a 5 s blackout.
-fs::path blackout_trace(const fs::path& file, int delay_ms, int from, int count, int total) {
-  std::ofstream out(file);
-  out << "delay_ms,lost\n";
-  for (int i = 0; i < total; ++i) out << delay_ms << "," << (i >= from && i < from + count ? 1 : 0) << "\n";
-  return file;
-}
-
 TEST(Faults, FiveSecondBlackout) {
   PairRun r("blackout");
-  constexpr int kFrom = 2500, kCount = 5000;
-  r.m.netem = "trace " + blackout_trace(r.dir / "mentor_trace.csv", 10, kFrom, kCount, 40000).string() + " once";
-  r.t.netem = "trace " + blackout_trace(r.dir / "trainee_trace.csv", 10, kFrom, kCount, 40000).string() + " once";
-  ASSERT_TRUE(r.run([](Process&, Process&) { sleep_s(10.5); }));
+  // Both directions dark from 2.5 s after each emulator's start (each hrtc's) for 5 s.
+  r.m.netem = r.t.netem = "delay 10ms blackout 2500ms 5s";
+  ASSERT_TRUE(r.run([](Process&, Process&) { sleep_s(10.0); }));
   const SiteResult& tr = r.tr;
   const SiteResult& mr = r.mr;
   const double mentor_stop_s = r.mentor_stop_s;
 
-  // One outage each, of the blackout's length (less the M·T_s + T_d^max it takes to notice,
-  // plus the handshake after it), recovered.
+  // One outage each, of the blackout's length (less the M·T_s + T_d^max = 130 ms it takes to
+  // notice, plus the handshake after it), recovered.
   for (const auto* s : {&tr, &mr}) {
     const std::string site = s == &tr ? "trainee" : "mentor";
     const auto out = outages(s->log, mentor_stop_s - 0.05);
     ASSERT_EQ(out.size(), 1u) << site << ": " << describe(out);
     EXPECT_TRUE(out[0].went_down && out[0].recovered) << site << ": " << describe(out);
-    EXPECT_GT(out[0].duration_s(), 4.5) << site << ": " << describe(out);
-    EXPECT_LT(out[0].duration_s(), 6.5) << site << ": " << describe(out);
+    EXPECT_GT(out[0].duration_s(), 5.0 - 0.13 - 0.05) << site << ": " << describe(out);
+    EXPECT_LT(out[0].duration_s(), 6.0) << site << ": " << describe(out);
     RecordProperty(site + "_outage_s", std::to_string(out[0].duration_s()));
     const auto& d = s->stats["link"]["detail"];
     EXPECT_GE(d["state_changes"].get<int>(), 4) << site << d;
@@ -248,11 +240,12 @@ TEST(Faults, FiveSecondBlackout) {
     forced += tr.log.t[i] > trainee_out[0].to_s && tr.log.t[i] < mentor_stop_s && tr.log.force_n[i] > 0.0;
   EXPECT_GT(forced, 1000u) << "the trainee was not guided after the blackout";
 
-  // Books; lost samples: the blackout's, less the hellos and sync probes in it.
+  // Books; the samples of the 5 s at 1 kHz are lost (gaps once the link is back).
   const auto [mt, tm] = r.expect_books(30);
   for (const Accounting* a : {&mt, &tm}) {
-    EXPECT_GE(a->lost, 4000u) << a->identity();
-    EXPECT_LE(a->lost, static_cast<std::uint64_t>(kCount)) << a->identity();
+    EXPECT_GE(a->lost, 4800u) << a->identity();
+    EXPECT_LE(a->lost, 5050u) << a->identity();
+    EXPECT_GE(a->dropped, a->lost) << a->identity();
   }
 }
 

@@ -95,6 +95,18 @@ inline nlohmann::json read_json(const std::filesystem::path& file) {
   }
 }
 
+/// Waits until an hrtc says it runs (its socket is bound by then): "<name>: <role> on ...".
+inline void wait_running(Process& p, const std::string& role) {
+  const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(10);
+  while (p.output().find(": " + role + " on ") == std::string::npos) {
+    if (std::chrono::steady_clock::now() > until || p.wait(std::chrono::milliseconds(0))) {
+      ADD_FAILURE() << role << " did not start:\n" << p.output();
+      return;
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  }
+}
+
 /// Asks a process to stop (SIGTERM) after checking it is still running; it must exit 0.
 inline void stop_cleanly(Process& p, const std::string& name) {
   EXPECT_FALSE(p.wait(std::chrono::milliseconds(0))) << name << " exited before it was asked to stop:\n"
@@ -221,8 +233,10 @@ inline Accounting account(const nlohmann::json& s, const nlohmann::json& r) {
     a.dropped = n["dropped"].get<std::uint64_t>();
     a.duplicated = n["duplicated"].get<std::uint64_t>();
     a.delivered = n["delivered"].get<std::uint64_t>();
-  } else {
-    a.submitted = a.delivered = a.datagrams_sent;
+  } else {  // no emulator: the socket is the wire, and what it refused is a send failure
+    a.submitted = a.datagrams_sent + a.send_failures;
+    a.delivered = a.datagrams_sent;
+    a.dropped = a.send_failures;
   }
   a.held_at_stop = static_cast<std::int64_t>(a.submitted + a.duplicated) - static_cast<std::int64_t>(a.delivered + a.dropped);
   a.datagrams_received = rd["datagrams_received"].get<std::uint64_t>();
@@ -258,11 +272,12 @@ inline void expect_sender_books(const Accounting& a, const std::string& what, st
 ///  4. samples: sent == received (played) + lost (sequence gaps) + late + residual, where
 ///     the residual is what R's exported counters put under none of the three: samples that
 ///     arrived while R's playout was stopped (handshaking, down: R's logged ticks with the
-///     link not up while S ran, `idle_ticks`, one sample per tick), the ones still in S's
-///     emulator at its stop (<= held), sent while R had no socket (<= max_unheard) or lost
-///     after R's last received sample (never seen as a gap, < 60 here).
-///     0 <= residual <= idle_ticks + held + max_unheard + 60; duplicates == 0 (no
-///     duplication configured).
+///     link not up while S ran, `idle_ticks`, one sample per tick), the ones in R's playout
+///     buffer when S's bye stopped it (<= T_d^max / T_s), still in S's emulator at its stop
+///     (<= held), sent while R had no socket (<= max_unheard) or lost after R's last received
+///     sample (never seen as a gap, < 60 here).
+///     0 <= residual <= idle_ticks + T_d^max / T_s + held + max_unheard + 60; duplicates == 0
+///     (no duplication configured).
 inline Accounting expect_accounted(const nlohmann::json& s, const nlohmann::json& r, const std::string& what,
                                    std::int64_t max_held, std::int64_t idle_ticks, std::int64_t max_unheard = 0) {
   if (s.is_null() || r.is_null()) {
@@ -281,7 +296,8 @@ inline Accounting expect_accounted(const nlohmann::json& s, const nlohmann::json
   EXPECT_EQ(a.malformed + a.rejected, 0u) << what << ": " << a.identity();
   EXPECT_EQ(a.duplicates, 0u) << what << ": " << a.identity();
   EXPECT_GE(a.residual, 0) << what << ": more samples counted than sent: " << a.identity();
-  EXPECT_LE(a.residual, idle_ticks + a.held_at_stop + max_unheard + 60)
+  const auto buffered = static_cast<std::int64_t>(kPresetMaxDelayS / kSamplePeriodS + 0.5);
+  EXPECT_LE(a.residual, idle_ticks + buffered + a.held_at_stop + max_unheard + 60)
       << what << ": samples unaccounted for (idle ticks " << idle_ticks << "): " << a.identity();
   return a;
 }

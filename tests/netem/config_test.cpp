@@ -142,6 +142,20 @@ TEST(NetemConfig, LimitNoreorderTrace) {
   EXPECT_EQ(rel.trace->entries, c.trace->entries);
 }
 
+TEST(NetemConfig, Blackout) {
+  const auto c = tn::NetemConfig::parse("delay 10ms blackout 3s 5000ms loss 1%");
+  ASSERT_TRUE(c.blackout.has_value());
+  EXPECT_EQ(c.blackout->from, 3s);
+  EXPECT_EQ(c.blackout->duration, 5s);
+  EXPECT_EQ(c.to_string(), "delay 10ms loss random 1% blackout 3s 5s");
+  EXPECT_EQ(tn::NetemConfig::parse("blackout 0s 1.5s").blackout, (tn::BlackoutConfig{0s, 1500ms}));
+  EXPECT_FALSE(tn::NetemConfig::parse("delay 10ms").blackout.has_value());
+  EXPECT_THAT(error_of("blackout 3s"), AllOf(HasSubstr("end of text"), HasSubstr("blackout's length")));
+  EXPECT_THAT(error_of("blackout 3 5s"), AllOf(HasSubstr("token 2 ('3')"), HasSubstr("write the unit")));
+  EXPECT_THAT(error_of("blackout 3s 0s"), HasSubstr("a length > 0"));
+  EXPECT_THAT(error_of("blackout 1s 1s blackout 2s 1s"), HasSubstr("at most once"));
+}
+
 TEST(NetemConfig, DistributionFileInIproute2Format) {
   const auto dist = write_file("netem_custom.dist", "# a three-point law\n-8192 0\n\n0 0x2000\n");
   const auto c = tn::NetemConfig::parse("delay 10ms 2ms distribution " + dist.string());
@@ -190,6 +204,8 @@ TEST(NetemConfig, RoundTrips) {
       "noreorder trace " + csv.string(),
       "trace " + csv.string() + " once loss 1%",
       "delay 33.333333ms 1ms 0.1% loss 33.3333333333%",
+      "blackout 2.5s 100us",
+      "delay 20ms loss gemodel 1% blackout 0s 5s",
   };
   for (const auto& p : profiles) {
     const auto c = tn::NetemConfig::parse(p);

@@ -220,6 +220,31 @@ TEST(NetemTransport, TraceReplaysDelaysExactlyAndRepeats) {
   }
 }
 
+TEST(NetemTransport, BlackoutDropsEverythingInItsWindowFromConstruction) {
+  telementor::SimulatedClock clock;
+  clock.advance(7s);  // the window counts from construction, not from the clock's zero
+  Sink sink(clock, 20'000);
+  tn::NetemTransport netem(sink, tn::NetemConfig::parse("delay 10ms loss gemodel 1% duplicate 1% blackout 3s 5s"), 5,
+                           clock, 1024, 30'000);
+  EXPECT_EQ(netem.created(), Nanos{7s});
+  drive(netem, clock, 10'000, 1ms);  // datagram i submitted at 7 s + i ms
+  std::uint64_t in_window = 0;
+  for (const auto& r : netem.log()) {
+    const bool inside = r.index >= 3000 && r.index < 8000;
+    if (inside) {
+      ++in_window;
+      EXPECT_EQ(r.fate, tn::Fate::lost_blackout) << r.index;
+      EXPECT_EQ(r.copy, 0) << "no duplicate is drawn inside the window";
+    } else {
+      EXPECT_NE(r.fate, tn::Fate::lost_blackout) << r.index;
+    }
+  }
+  EXPECT_EQ(in_window, 5000u);
+  EXPECT_TRUE(tn::is_model_loss(tn::Fate::lost_blackout));
+  for (const auto& a : sink.arrivals) EXPECT_FALSE(a.seq >= 3000 && a.seq < 8000) << a.seq;
+  expect_identity(netem);
+}
+
 TEST(NetemTransport, DistributionFileDrawsFromItsTable) {
   const auto path = std::filesystem::path(testing::TempDir()) / "netem_three_point.dist";
   std::ofstream(path) << "-8192 0 0 8192\n";

@@ -14,6 +14,7 @@
 //   rate RATE [PACKETOVERHEAD [CELLSIZE [CELLOVERHEAD]]]
 //   noreorder                                          (ours: jitter never reorders, see below)
 //   trace FILE [repeat|once]                           (ours: per-packet delays from a CSV)
+//   blackout FROM DURATION                             (ours: drop everything for a while)
 //
 // Units as tc: TIME is a decimal with ns|nsec, us|usec, ms|msec, s|sec (a bare number is
 // refused, because tc silently reads it as microseconds while its man page says milliseconds).
@@ -35,6 +36,11 @@
 // own). With noreorder, release times are made non-decreasing (a packet never leaves before
 // one submitted earlier), as tc behaves with a rate limit or a tfifo-less child qdisc. It
 // does not disable explicit `reorder ... gap`, which sends chosen packets at once.
+//
+// blackout FROM DURATION: every datagram handed to send() from FROM after the emulator was
+// created until DURATION later (both TIMEs, DURATION > 0) is dropped (a link outage, e.g. a
+// cable pulled for 5 s: "blackout 3s 5s"). Inside the window nothing else is drawn for it
+// (no loss, duplicate or corruption draw; a trace entry is still used up).
 //
 // distribution FILE.dist: a table in iproute2's .dist format (a name ending in ".dist" or
 // containing '/'; relative names resolve against parse()'s base_dir), e.g. one made by
@@ -104,6 +110,14 @@ struct TraceConfig {
   friend bool operator==(const TraceConfig&, const TraceConfig&) = default;
 };
 
+/// A scheduled outage (`blackout FROM DURATION`): submissions in [from, from + duration) after
+/// the emulator's construction are dropped.
+struct BlackoutConfig {
+  Nanos from{0};      ///< start, after the NetemTransport was constructed (>= 0)
+  Nanos duration{0};  ///< length (> 0)
+  friend bool operator==(const BlackoutConfig&, const BlackoutConfig&) = default;
+};
+
 /// A parsed, validated emulator profile. Plain data with tc-netem's defaults (no impairment).
 struct NetemConfig {
   std::uint32_t limit = 0;  ///< max datagrams held (0: the transport's queue capacity)
@@ -129,6 +143,8 @@ struct NetemConfig {
   bool no_reorder = false;  ///< `noreorder`: release times never decrease
 
   std::optional<TraceConfig> trace;
+
+  std::optional<BlackoutConfig> blackout;
 
   /// Parses tc-netem syntax (grammar above). Relative trace paths are resolved against
   /// `base_dir` (default: the working directory). Throws std::invalid_argument naming the

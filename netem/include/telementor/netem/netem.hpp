@@ -43,13 +43,15 @@ enum class Fate : std::uint8_t {
   lost_state,    ///< dropped by `loss state` (4-state Markov)
   lost_gemodel,  ///< dropped by `loss gemodel` (Gilbert–Elliott)
   lost_trace,    ///< dropped by a trace's loss marker
+  lost_blackout, ///< dropped inside the `blackout` window
   overflow,      ///< dropped: the emulator's queue was full (limit)
   inner_failed,  ///< the inner transport refused it at release time
 };
 
 /// True for the fates that are losses of the loss models (not overflow or inner failures).
 [[nodiscard]] constexpr bool is_model_loss(Fate f) noexcept {
-  return f == Fate::lost_random || f == Fate::lost_state || f == Fate::lost_gemodel || f == Fate::lost_trace;
+  return f == Fate::lost_random || f == Fate::lost_state || f == Fate::lost_gemodel || f == Fate::lost_trace ||
+         f == Fate::lost_blackout;
 }
 
 /// One copy of one datagram, as the emulator handled it (the per-packet ground truth).
@@ -130,6 +132,8 @@ class NetemTransport final : public DatagramTransport {
   [[nodiscard]] std::size_t queued() const noexcept { return heap_.size(); }
   /// The profile in use.
   [[nodiscard]] const NetemConfig& config() const noexcept { return config_; }
+  /// clock.now() at construction: the origin of `blackout FROM DURATION`.
+  [[nodiscard]] Nanos created() const noexcept { return created_; }
 
  private:
   struct Impl;
@@ -142,6 +146,7 @@ class NetemTransport final : public DatagramTransport {
   DatagramTransport& inner_;
   NetemConfig config_;
   const Clock& clock_;
+  Nanos created_{0};
   std::unique_ptr<Impl> impl_;
   std::vector<std::uint32_t> heap_;  // slot indices, min-heap by (release, order)
   std::vector<PacketRecord> log_;
