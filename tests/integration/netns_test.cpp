@@ -68,47 +68,51 @@ class NetnsPair {
   bool created_ = false;
 };
 
-/// `ip netns exec NS hrtc ARGS...` (ip execs the program: the pid is the hrtc's).
-std::unique_ptr<Process> start_in(const NetnsPair& n, const std::string& ns, const SiteOptions& o, const fs::path& out) {
-  std::vector<std::string> args = {"netns", "exec", ns, hrtc_exe().string()};
-  const std::vector<std::string> site = hrtc_args(o);
-  args.insert(args.end(), site.begin(), site.end());
-  return std::make_unique<Process>(n.ip(), args, out);
+/// Deletes namespaces an earlier run left behind when it was killed before its destructors
+/// ran (tm-<pid>-m/t whose pid is gone).
+void delete_stale_namespaces(const fs::path& ip) {
+  int rc = 0;
+  std::istringstream list(run(ip.string() + " netns list", rc));
+  std::string line;
+  while (std::getline(list, line)) {
+    const std::string name = line.substr(0, line.find(' '));
+    if (name.size() < 6 || name.rfind("tm-", 0) != 0 || (!name.ends_with("-m") && !name.ends_with("-t"))) continue;
+    const std::string pid = name.substr(3, name.size() - 5);
+    if (pid.empty() || pid.find_first_not_of("0123456789") != std::string::npos) continue;
+    if (!fs::exists("/proc/" + pid)) (void)run(ip.string() + " netns del " + name, rc);
+  }
 }
 
 TEST(Netns, SessionAcrossTwoNetworkStacks) {
   if (::geteuid() != 0) GTEST_SKIP() << "needs root to create network namespaces (ip netns add); not run";
   const fs::path ip = find_ip();
   if (ip.empty()) GTEST_SKIP() << "no ip (iproute2) in /usr/sbin, /sbin, /usr/bin or /bin; not run";
-  const fs::path dir = temp_dir("telementor-netns");
+  delete_stale_namespaces(ip);
+  PairRun r("netns");
   NetnsPair n(ip, std::to_string(::getpid()));
   if (const std::string why = n.create(); !why.empty()) GTEST_SKIP() << "cannot create network namespaces here: " << why;
 
-  SiteOptions m, t;
-  m.role = "mentor";
-  t.role = "trainee";
-  m.local = t.peer = "10.77.0.1:47001";
-  t.local = m.peer = "10.77.0.2:47002";
-  m.key_file = t.key_file = session_key(dir);
-  m.csv = dir / "mentor.csv";
-  m.stats = dir / "mentor.json";
-  t.csv = dir / "trainee.csv";
-  t.stats = dir / "trainee.json";
-  {
-    auto trainee = start_in(n, n.trainee_ns(), t, dir / "trainee.out");
-    wait_running(*trainee, "trainee");
-    auto mentor = start_in(n, n.mentor_ns(), m, dir / "mentor.out");
+  // No emulator: the kernel's stacks and the veth are the whole path.
+  r.m.local = r.t.peer = "10.77.0.1:47001";
+  r.t.local = r.m.peer = "10.77.0.2:47002";
+  // `ip netns exec NS hrtc ARGS...` (ip execs the program: the pid is the hrtc's).
+  r.launch = [&n](const SiteOptions& o, const fs::path& out) {
+    std::vector<std::string> args = {"netns", "exec", o.role == "mentor" ? n.mentor_ns() : n.trainee_ns(),
+                                     hrtc_exe().string()};
+    const std::vector<std::string> site = hrtc_args(o);
+    args.insert(args.end(), site.begin(), site.end());
+    return std::make_unique<Process>(n.ip(), args, out);
+  };
+  std::string mentor_console;
+  ASSERT_TRUE(r.run([&](Process&, Process& mentor) {
     std::this_thread::sleep_for(std::chrono::seconds(5));
-    stop_cleanly(*mentor, "mentor");
-    std::this_thread::sleep_for(std::chrono::milliseconds(300));
-    stop_cleanly(*trainee, "trainee");
-    EXPECT_NE(mentor->output().find("on 10.77.0.1:47001 -> 10.77.0.2:47002"), std::string::npos) << mentor->output();
-  }
-  const nlohmann::json ms = read_json(m.stats), ts = read_json(t.stats);
-  ASSERT_FALSE(ms.is_null() || ts.is_null());
-  const TickLog ml = read_ticks(m.csv), tl = read_ticks(t.csv);
-  expect_force_safe(ml, ms, "mentor");
-  expect_force_safe(tl, ts, "trainee");
+    mentor_console = mentor.output();
+  }));
+  EXPECT_NE(mentor_console.find("on 10.77.0.1:47001 -> 10.77.0.2:47002"), std::string::npos) << mentor_console;
+  const nlohmann::json& ms = r.mr.stats;
+  const nlohmann::json& ts = r.tr.stats;
+  const TickLog& ml = r.mr.log;
+  const TickLog& tl = r.tr.log;
 
   // Link up in both, and stayed up: no outage once up, up on nearly every tick.
   for (const auto* l : {&ml, &tl}) {
@@ -120,8 +124,8 @@ TEST(Netns, SessionAcrossTwoNetworkStacks) {
     EXPECT_TRUE(outages(*l, ml.t.back() - 0.05).empty()) << site;
   }
   // The trainee tracks the mentor (the letters are 40 mm tall; not following is tens of mm).
-  const auto rmse = telementor::hrtc::tracking_rmse(telementor::predictor::read_position_csv(m.csv),
-                                                    telementor::predictor::read_position_csv(t.csv), 1.5);
+  const auto rmse = telementor::hrtc::tracking_rmse(telementor::predictor::read_position_csv(r.m.csv),
+                                                    telementor::predictor::read_position_csv(r.t.csv), 1.5);
   for (int axis = 0; axis < 3; ++axis) EXPECT_LT(rmse.rmse_mm[axis], 10.0) << "axis " << axis;
   RecordProperty("tracking_rmse_mm", std::to_string(rmse.rmse_mm.x()) + " " + std::to_string(rmse.rmse_mm.y()) + " " +
                                          std::to_string(rmse.rmse_mm.z()));
@@ -134,13 +138,8 @@ TEST(Netns, SessionAcrossTwoNetworkStacks) {
     EXPECT_LT(d["rtt_ms"].get<double>(), 20.0) << d;
     EXPECT_GT((*s)["link"]["received"].get<std::uint64_t>(), 2000u) << (*s)["link"];
   }
-  const auto unheard = static_cast<std::int64_t>(1100.0 * 0.4) + 50;  // the trainee's last 0.3 s
-  const Accounting mt = expect_accounted(ms, ts, "mentor -> trainee", 0, idle_ticks(tl, ml.t.front(), ml.t.back()));
-  const Accounting tm =
-      expect_accounted(ts, ms, "trainee -> mentor", 0, idle_ticks(ml, ml.t.front(), ml.t.back()), unheard);
+  const auto [mt, tm] = r.expect_books(0);
   EXPECT_EQ(mt.lost, 0u) << mt.identity();
-  RecordProperty("mentor_to_trainee", mt.identity());
-  RecordProperty("trainee_to_mentor", tm.identity());
   RecordProperty("rtt_ms", std::to_string(ms["link"]["detail"]["rtt_ms"].get<double>()));
 }
 

@@ -10,6 +10,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <functional>
+#include <memory>
 #include <optional>
 
 #include "process.hpp"
@@ -307,5 +309,76 @@ inline std::int64_t idle_ticks(const TickLog& log, double from, double to) {
   const auto [n, up] = log.ticks_up(from, to);
   return static_cast<std::int64_t>(n - up);
 }
+
+/// One site's log and stats, with the safety checks made on reading.
+struct SiteResult {
+  TickLog log;
+  nlohmann::json stats;
+};
+
+inline SiteResult collect(const SiteOptions& o, const std::string& name) {
+  SiteResult r;
+  r.stats = read_json(o.stats);
+  r.log = read_ticks(o.csv);
+  expect_force_safe(r.log, r.stats, name);
+  return r;
+}
+
+/// The usual run: the trainee starts first and stops last, so it hears all the mentor sent.
+struct PairRun {
+  std::filesystem::path dir;
+  SiteOptions m, t;
+  /// Starts one hrtc (default: on this host; the netns test runs it in a namespace).
+  std::function<std::unique_ptr<Process>(const SiteOptions&, const std::filesystem::path& out)> launch =
+      [](const SiteOptions& o, const std::filesystem::path& out) {
+        return std::make_unique<Process>(hrtc_exe(), hrtc_args(o), out);
+      };
+  double trainee_start_s = 0, mentor_start_s = 0, mentor_stop_s = 0, trainee_stop_s = 0;
+  SiteResult tr, mr;
+
+  explicit PairRun(const std::string& name) : dir(temp_dir("telementor-fault-" + name)) {
+    std::tie(m, t) = loopback_pair(dir);
+    m.csv = dir / "mentor.csv";
+    m.stats = dir / "mentor.json";
+    t.csv = dir / "trainee.csv";
+    t.stats = dir / "trainee.json";
+  }
+
+  /// Starts both, calls `during` (which makes the fault and takes the time), stops both.
+  /// False (with a failure) when a site left no stats.
+  bool run(const std::function<void(Process& trainee, Process& mentor)>& during) {
+    trainee_start_s = monotonic_s();
+    const std::unique_ptr<Process> trainee = launch(t, dir / "trainee.out");
+    wait_running(*trainee, "trainee");
+    const std::unique_ptr<Process> mentor = launch(m, dir / "mentor.out");
+    wait_running(*mentor, "mentor");
+    mentor_start_s = monotonic_s();  // after its socket is bound: bounds what the trainee sent unheard
+    during(*trainee, *mentor);
+    stop_cleanly(*mentor, "mentor");
+    mentor_stop_s = monotonic_s();
+    std::this_thread::sleep_for(std::chrono::milliseconds(300));
+    stop_cleanly(*trainee, "trainee");
+    trainee_stop_s = monotonic_s();
+    tr = collect(t, "trainee");
+    mr = collect(m, "mentor");
+    EXPECT_FALSE(tr.stats.is_null() || mr.stats.is_null());
+    return !tr.stats.is_null() && !mr.stats.is_null() && tr.log.size() > 0 && mr.log.size() > 0;
+  }
+
+  /// Both directions' books (expect_accounted): mentor -> trainee exact, since the trainee
+  /// listened all along; trainee -> mentor with what it sent while the mentor had no socket
+  /// (before the mentor started, after it stopped: at most ~1100 datagrams/s).
+  std::pair<Accounting, Accounting> expect_books(std::int64_t max_held) {
+    const auto unheard =
+        static_cast<std::int64_t>(((mentor_start_s - trainee_start_s) + (trainee_stop_s - mentor_stop_s)) * 1100.0) + 50;
+    const Accounting mt = expect_accounted(mr.stats, tr.stats, "mentor -> trainee", max_held,
+                                           idle_ticks(tr.log, mr.log.t.front(), mr.log.t.back()));
+    const Accounting tm = expect_accounted(tr.stats, mr.stats, "trainee -> mentor", max_held,
+                                           idle_ticks(mr.log, mr.log.t.front(), mr.log.t.back()), unheard);
+    ::testing::Test::RecordProperty("mentor_to_trainee", mt.identity());
+    ::testing::Test::RecordProperty("trainee_to_mentor", tm.identity());
+    return {mt, tm};
+  }
+};
 
 }  // namespace telementor::integration
