@@ -60,10 +60,20 @@ inline std::vector<std::string> hrtc_args(const SiteOptions& o) {
   return a;
 }
 
-/// The session key both sites of a test share, in `dir`; empty while the link has none.
+/// The session key both sites of a test share, made in `dir` by `telementor keygen`, once the
+/// site configs have a network.key_file (until the authenticated link is wired into the
+/// hrtc, the config refuses that key, and this returns "": no key).
 inline std::filesystem::path session_key(const std::filesystem::path& dir) {
-  (void)dir;
-  return {};
+  std::ifstream cfg(source("configs/mentor.yaml"));
+  std::stringstream text;
+  text << cfg.rdbuf();
+  if (text.str().find("\n  key_file:") == std::string::npos) return {};
+  const std::filesystem::path key = dir / "session.key";
+  if (std::filesystem::exists(key)) return key;
+  int rc = -1;
+  const std::string out = run_capture(binary("tools/telementor").string() + " keygen -o " + key.string() + " 2>&1", rc);
+  if (rc != 0) ADD_FAILURE() << "telementor keygen failed: " << out;
+  return key;
 }
 
 /// A mentor and a trainee on 127.0.0.1 with fresh ports, logs and stats under `dir`.
