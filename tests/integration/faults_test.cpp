@@ -175,11 +175,13 @@ TEST(Faults, FiveSecondBlackout) {
     forced += tr.log.t[i] > trainee_out[0].to_s && tr.log.t[i] < mentor_stop_s && tr.log.force_n[i] > 0.0;
   EXPECT_GT(forced, 1000u) << "the trainee was not guided after the blackout";
 
-  // Books; the samples of the 5 s at 1 kHz are lost (gaps once the link is back).
+  // Books; the samples of the 5 s at 1 kHz are lost (gaps once the link is back). The window
+  // is on the emulator's clock at send time: a link thread that stalled just before it sends
+  // its backlog into the window, so a few % more on a loaded host.
   const auto [mt, tm] = r.expect_books(100);
   for (const Accounting* a : {&mt, &tm}) {
     EXPECT_GE(a->lost, 4800u) << a->identity();
-    EXPECT_LE(a->lost, 5050u) << a->identity();
+    EXPECT_LE(a->lost, 5250u) << a->identity();
     EXPECT_GE(a->dropped, a->lost) << a->identity();
   }
 }

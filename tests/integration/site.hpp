@@ -43,8 +43,8 @@ inline constexpr double kSamplePeriodS = 0.001;
 inline std::vector<std::string> hrtc_args(const SiteOptions& o) {
   std::vector<std::string> a = {"--config", source(("configs/" + o.role + ".yaml").c_str()).string(),
                                 "--local", o.local, "--peer", o.peer,
-                                // The predictors make the two-site loop unstable over a delayed link
-                                // (see pair_test.cpp); these tests are about faults, not prediction.
+                                // These tests are about faults, not prediction: no predictor, so
+                                // the force and the outages depend on the link alone.
                                 "--predictor", "none",
                                 "--set", "jitter_buffer.mode=preset",
                                 "--set", "jitter_buffer.preset_max_delay_ms=" + std::to_string(static_cast<int>(kPresetMaxDelayS * 1e3)),
