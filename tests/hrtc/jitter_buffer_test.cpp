@@ -135,6 +135,49 @@ TEST(JitterBuffer, CaseIVariableDelayBecomesConstant) {
   EXPECT_LT(h.buffer.playout_error().max(), microseconds(100));
 }
 
+// A peer that was killed and restarted numbers its samples from 1 again. Once the link
+// is back up they must play (a fresh sequence space), not count as duplicates of the old
+// session; a peer that was only silent (a blackout) continues in the same space and its
+// gap counts as lost.
+TEST(JitterBuffer, RestartedPeerStartsANewSequenceSpace) {
+  Harness h(preset(milliseconds(40)));
+  h.buffer.set_clock_offset_valid(true);
+  h.buffer.start(Nanos{0});
+  for (std::uint64_t k = 1; k <= 2000; ++k) h.arrive(k, milliseconds(static_cast<std::int64_t>(k) + 10));
+  h.run_until(milliseconds(2300));  // past the last playout and M steps: down
+  ASSERT_EQ(h.sink.downs.size(), 1U);
+  const std::uint64_t played_before = h.buffer.counters().played;
+  // The new process: its clock runs on, its numbering starts again.
+  h.buffer.start(h.now);
+  for (std::uint64_t k = 1; k <= 300; ++k)
+    h.arrive(k, milliseconds(3000 + static_cast<std::int64_t>(k) + 10), milliseconds(3000));
+  h.run_until(milliseconds(3360));
+  const JitterCounters& c = h.buffer.counters();
+  EXPECT_EQ(c.sequence_restarts, 1U);
+  EXPECT_EQ(c.duplicate, 0U);
+  EXPECT_EQ(c.late, 0U);
+  EXPECT_EQ(c.played - played_before, 300U);
+  EXPECT_EQ(c.lost(), 0U);
+  EXPECT_EQ(c.unique, 2300U);
+}
+
+TEST(JitterBuffer, SilentPeerContinuesItsSequenceSpace) {
+  Harness h(preset(milliseconds(40)));
+  h.buffer.set_clock_offset_valid(true);
+  h.buffer.start(Nanos{0});
+  for (std::uint64_t k = 1; k <= 300; ++k) h.arrive(k, milliseconds(static_cast<std::int64_t>(k) + 10));
+  h.run_until(milliseconds(600));
+  ASSERT_EQ(h.sink.downs.size(), 1U);
+  h.buffer.start(h.now);
+  for (std::uint64_t k = 701; k <= 1000; ++k) h.arrive(k, milliseconds(static_cast<std::int64_t>(k) + 10));
+  h.run_until(milliseconds(1060));
+  const JitterCounters& c = h.buffer.counters();
+  EXPECT_EQ(c.sequence_restarts, 0U);
+  EXPECT_EQ(c.duplicate, 0U);
+  EXPECT_EQ(c.lost(), 400U);  // 301..700 never arrived
+  EXPECT_EQ(c.unique, 600U);
+}
+
 TEST(JitterBuffer, ClockOffsetMapsRemoteTimes) {
   Harness h(preset(milliseconds(30)));
   const Nanos remote_ahead = std::chrono::seconds(5);  // remote clock = local + 5 s
@@ -260,9 +303,10 @@ TEST(JitterBuffer, MeasuredBudgetFollowsTheDelayWithHysteresis) {
   EXPECT_EQ(h.buffer.max_delay(), milliseconds(32));
   ASSERT_FALSE(h.sink.changes.empty());
   EXPECT_EQ(h.sink.changes.front().first, milliseconds(40));
-  // Slewed down one T_s per step, monotonically: no flapping on noise (hysteresis).
-  EXPECT_EQ(h.sink.changes.size(), 8U);
-  for (const auto& [from, to] : h.sink.changes) EXPECT_EQ(from - to, milliseconds(1));
+  // Slewed down one shrink_step (250 µs) per step, monotonically: no flapping on noise
+  // (hysteresis); 40 -> 32 ms is 32 steps.
+  EXPECT_EQ(h.sink.changes.size(), 32U);
+  for (const auto& [from, to] : h.sink.changes) EXPECT_EQ(from - to, microseconds(250));
   h.run_until(milliseconds(3000));
   // Some samples of U(25, 35) are late for 32 ms until the budget grows to 35 + 2 ms.
   EXPECT_EQ(h.buffer.max_delay(), milliseconds(37));
@@ -271,7 +315,9 @@ TEST(JitterBuffer, MeasuredBudgetFollowsTheDelayWithHysteresis) {
   h.run_until(milliseconds(4500));
   EXPECT_EQ(h.buffer.max_delay(), milliseconds(22));  // shrank: more than the hysteresis below
   EXPECT_EQ(h.buffer.counters().max_delay_changes, h.sink.changes.size());
-  // Playout order survives the budget changes.
+  // Playout order survives the budget changes, and no frame is released more than one
+  // shrink step after its due time (+ the harness's 100 µs poll step).
+  for (const PlayoutFrame& f : h.sink.frames) ASSERT_LE(f.release_time - f.due_time, microseconds(350));
   for (std::size_t i = 1; i < h.sink.frames.size(); ++i) {
     ASSERT_EQ(h.sink.frames[i].sequence, h.sink.frames[i - 1].sequence + 1);
     ASSERT_GE(h.sink.frames[i].release_time, h.sink.frames[i - 1].release_time);
