@@ -112,7 +112,7 @@ TEST(Faults, PeerKilledAndRestarted) {
   EXPECT_GE(forced, ticks * 9 / 10)
       << "the restarted mentor guided the trainee on only " << forced << " of " << ticks
       << " ticks (its samples counted as duplicates of the killed mentor's: " << tr.stats["link"]["duplicates"]
-      << "; the jitter buffer keeps the old session's sequence numbers)";
+      << "? the restarted mentor numbers from 1 again)";
   RecordProperty("down_after_kill_ms", std::to_string((down_at - kill_s) * 1e3));
   RecordProperty("outage_s", std::to_string(out[0].duration_s()));
   RecordProperty("followed_after_up_ms", std::to_string((follow_at - up_again_at) * 1e3));
