@@ -18,6 +18,12 @@ network:
   send_rate_hz: 1000      # haptic samples sent per second (<= servo.rate_hz)
   handshake_timeout_s: 0.5   # hello retry interval while the peer is silent
   clock_sync_interval_s: 1.0 # clock-sync exchange period
+  authenticate: true      # MAC every datagram, drop forged/replayed ones (docs/security.md); false = trusted test nets only
+  key_file: ""            # session key shared by both sites, mode 0600 (relative to this file); required when
+                          #   authenticate is true: make one with `telementor keygen -o site.key`, copy it to the
+                          #   other site, or pass --key-file FILE (`telementor pair` makes a fresh one per run)
+  session_id: 1           # 0..4294967295, the same on both sites; datagrams of other sessions are dropped
+  key_id: 1               # 0..4294967295, which key key_file holds (key rotation)
 
 servo:
   rate_hz: 1000           # servo rate, Hz (period = 1/rate_hz)

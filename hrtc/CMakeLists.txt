@@ -56,6 +56,9 @@ if(TELEMENTOR_HRTC_APP_SOURCES)
   find_package(CLI11 2 REQUIRED)
   add_executable(hrtc ${TELEMENTOR_HRTC_APP_SOURCES})
   target_link_libraries(hrtc PRIVATE telementor::hrtc CLI11::CLI11)
+  if(TARGET telementor_security)
+    target_link_libraries(hrtc PRIVATE telementor::security)  # the authenticated haptic link
+  endif()
   # The VE station channel (DDS-free); ve_station/ is added after hrtc/, hence the test on
   # the option. Without it app/ve_bridge.cpp compiles to "not available".
   if(TELEMENTOR_BUILD_VE AND EXISTS ${PROJECT_SOURCE_DIR}/ve_station/CMakeLists.txt)

@@ -9,6 +9,13 @@
 //
 // SIGUSR1 switches the receive-side predictor to the next method at run time
 // (none → first-order → kf4 → adaptive → none).
+//
+// The haptic link is authenticated (docs/security.md): give the session key with
+// network.key_file or --key-file FILE (make one with `telementor keygen -o FILE`).
+//
+// Fault injection (tests and demonstrations only): --clock-step-at 3s --clock-step 1s makes
+// this site's clock (servo, link, VE channel; not the position log) jump by 1 s, 3 s after
+// start, as if its time line had been stepped (see stepped_clock.hpp).
 
 #include <CLI/CLI.hpp>
 #include <pthread.h>
@@ -16,6 +23,7 @@
 
 #include <atomic>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <fstream>
 #include <iostream>
@@ -23,6 +31,7 @@
 #include <thread>
 
 #include "site_link.hpp"
+#include "stepped_clock.hpp"
 #include "ve_bridge.hpp"
 #include "telementor/hrtc/config.hpp"
 #include "telementor/hrtc/report.hpp"
@@ -41,6 +50,26 @@ predictor::Method next_method(predictor::Method m) {
     case predictor::Method::adaptive: return predictor::Method::none;
   }
   return predictor::Method::adaptive;
+}
+
+// "3s", "500ms", "-1s", "250us", "2" (seconds) → ns; false on anything else.
+bool parse_duration(const std::string& text, Nanos& out) {
+  std::size_t used = 0;
+  double v = 0.0;
+  try {
+    v = std::stod(text, &used);
+  } catch (...) {
+    return false;
+  }
+  const std::string unit = text.substr(used);
+  double scale = 0.0;
+  if (unit == "s" || unit.empty()) scale = 1.0;
+  else if (unit == "ms") scale = 1e-3;
+  else if (unit == "us") scale = 1e-6;
+  else return false;
+  if (!std::isfinite(v) || std::abs(v * scale) > 1e6) return false;
+  out = from_seconds(v * scale);
+  return true;
 }
 
 const char* method_name(predictor::Method m) {
@@ -78,7 +107,28 @@ int main(int argc, char** argv) {
       "--ve-listen", ve_listen, "TCP address for the VE station, a.b.c.d:port (network.ve_listen; port 0 = any; \"\" = none)");
   app.add_option("--ve-port-file", ve_port_file, "write the VE channel's actual TCP port here once it listens");
   app.add_flag("--solo", solo, "no peer: run the servo alone (guiding force stays zero)");
+  std::string key_file;
+  app.add_option("--key-file", key_file, "session key file, mode 0600 (network.key_file; make one: telementor keygen -o FILE)");
+  std::string clock_step_at, clock_step;
+  const char* faults = "Fault injection (testing only)";
+  app.add_option("--clock-step-at", clock_step_at, "when to step this site's clock, after start (e.g. 3s)")->group(faults);
+  app.add_option("--clock-step", clock_step, "by how much (e.g. 1s, -1s): servo, link and VE see it, the position log not")
+      ->group(faults);
   CLI11_PARSE(app, argc, argv);
+
+  Nanos step_at{0}, step_by{0};
+  if (clock_step.empty() != clock_step_at.empty()) {
+    std::cerr << "hrtc: --clock-step and --clock-step-at go together\n";
+    return 2;
+  }
+  if (!clock_step.empty() && (!parse_duration(clock_step_at, step_at) || step_at < Nanos{0})) {
+    std::cerr << "hrtc: --clock-step-at: expected a duration >= 0 like 3s or 500ms, got '" << clock_step_at << "'\n";
+    return 2;
+  }
+  if (!clock_step.empty() && !parse_duration(clock_step, step_by)) {
+    std::cerr << "hrtc: --clock-step: expected a duration like 1s, -1s or 200ms, got '" << clock_step << "'\n";
+    return 2;
+  }
 
   std::vector<ConfigOverride> overrides;
   for (const std::string& s : sets) {
@@ -103,6 +153,15 @@ int main(int argc, char** argv) {
   set("log.position_csv", position_log);
   set("log.stats_json", stats_json);
   if (duration_s >= 0.0) overrides.push_back({"duration_s", std::to_string(duration_s)});
+  if (!key_file.empty()) {
+    // Relative to where hrtc was started (unlike the key in a config, which is relative to it).
+    std::string quoted;
+    for (const char ch : std::filesystem::absolute(key_file).lexically_normal().string()) {
+      if (ch == '"' || ch == '\\') quoted += '\\';
+      quoted += ch;
+    }
+    overrides.push_back({"network.key_file", "\"" + quoted + "\""});
+  }
 
   HrtcConfig config;
   try {
@@ -122,11 +181,16 @@ int main(int argc, char** argv) {
   pthread_sigmask(SIG_BLOCK, &signals, nullptr);
 
   try {
-    SteadyClock clock;
+    SteadyClock host_clock;
+    // Without a step the decorator adds nothing (a step of 0 at 0).
+    const SteppedClock clock(host_clock, step_at, step_by);
+    if (step_by != Nanos{0})
+      std::cout << config.name << ": fault injection: clock steps by " << to_seconds(step_by) << " s at "
+                << to_seconds(step_at) << " s" << std::endl;
     std::unique_ptr<SiteLink> link = make_site_link(config, clock, solo);
     std::unique_ptr<PositionLog> log;
     if (!config.log.position_csv.empty())
-      log = std::make_unique<PositionLog>(config.log.position_csv, config.log.every_n_ticks, clock);
+      log = std::make_unique<PositionLog>(config.log.position_csv, config.log.every_n_ticks, host_clock);
     // The VE bridge sees every tick first and hands it on to the position log.
     std::unique_ptr<VeBridge> ve;
     if (!config.network.ve_listen.empty() && !VeBridge::available())
@@ -214,7 +278,9 @@ int main(int argc, char** argv) {
       r.log_written = log->written();
       r.log_dropped = log->dropped();
     }
-    std::cout << to_text(r) << (ve ? ve->stats_text() + "\n" : std::string()) << std::flush;
+    const std::string security = link->security_text();
+    std::cout << to_text(r) << (security.empty() ? std::string() : config.name + ": " + security + "\n")
+              << (ve ? ve->stats_text() + "\n" : std::string()) << std::flush;
     if (!config.log.stats_json.empty()) {
       std::ofstream out(config.log.stats_json);
       std::string json = to_json(r);

@@ -10,6 +10,11 @@
 #include "telementor/netem/netem.hpp"
 #define TELEMENTOR_HAVE_HAPTIC_LINK 1
 #endif
+#if __has_include("telementor/hrtc/security.hpp")
+#include "telementor/hrtc/key_file.hpp"
+#include "telementor/hrtc/security.hpp"
+#define TELEMENTOR_HAVE_SECURITY 1
+#endif
 
 namespace telementor::hrtc {
 
@@ -29,10 +34,38 @@ class SoloLink final : public SiteLink {
 #ifdef TELEMENTOR_HAVE_HAPTIC_LINK
 Nanos ms(double v) { return from_seconds(v * 1e-3); }
 
-// UDP socket → (optional) egress emulator → haptic channel on its own thread.
+#ifdef TELEMENTOR_HAVE_SECURITY
+// The receive-side drop reasons an operator sees, in the order Authenticator::open checks them.
+constexpr security::SecurityStatus kDropReasons[] = {
+    security::SecurityStatus::unknown_address, security::SecurityStatus::too_short,
+    security::SecurityStatus::bad_header,      security::SecurityStatus::wrong_sender,
+    security::SecurityStatus::wrong_session,   security::SecurityStatus::unknown_key,
+    security::SecurityStatus::replayed,        security::SecurityStatus::too_old,
+    security::SecurityStatus::bad_mac,         security::SecurityStatus::truncated,
+};
+#endif
+
+[[noreturn]] void refuse_unauthenticated(const HrtcConfig& c) {
+  const std::string where = c.source.empty() ? std::string("the config") : c.source;
+#ifdef TELEMENTOR_HAVE_SECURITY
+  throw std::runtime_error(
+      "network.authenticate is true but no network.key_file is set (" + where +
+      "). Make a session key with `telementor keygen -o site.key` (mode 0600), copy it to the other site over a "
+      "trusted channel, then set network.key_file: site.key in both configs or pass --key-file site.key; "
+      "`telementor pair` makes a fresh key per run by itself. Only on a trusted test network: "
+      "network.authenticate: false.");
+#else
+  throw std::runtime_error("network.authenticate is true (" + where +
+                           ") but this build has no telementor::security (libsodium); set network.authenticate: false");
+#endif
+}
+
+// UDP socket ← (optional) egress emulator ← authenticator ← haptic channel on its own thread.
+// The emulator sits on the wire, below the MAC: its corruption is caught like the real thing.
 class UdpSiteLink final : public SiteLink {
  public:
   UdpSiteLink(const HrtcConfig& c, const Clock& clock) {
+    if (c.network.authenticate && c.network.key_file.empty()) refuse_unauthenticated(c);
     link::AsioUdpConfig u;
     u.local = Endpoint::parse(c.network.local);
     u.peer = Endpoint::parse(c.network.peer);
@@ -44,6 +77,32 @@ class UdpSiteLink final : public SiteLink {
                                                        c.emulator.seed, clock);
       transport = netem_.get();
     }
+    if (c.network.authenticate) {
+#ifdef TELEMENTOR_HAVE_SECURITY
+      security::SessionKey key;
+      try {
+        key = security::load_key_file(c.network.key_file);
+      } catch (const security::KeyFileError& e) {
+        throw std::runtime_error(std::string("network.key_file: ") + e.what() +
+                                 " (make a key with `telementor keygen -o FILE`)");
+      }
+      const link::Role me = c.role == Role::mentor ? link::Role::mentor : link::Role::trainee;
+      security::AuthenticatorConfig ac;
+      ac.session_id = c.network.session_id;
+      ac.local_id = static_cast<std::uint8_t>(me);
+      ac.peer_id = static_cast<std::uint8_t>(link::peer_of(me));
+      ac.key_id = c.network.key_id;
+      ac.peer = u.peer;
+      auth_ = std::make_unique<security::Authenticator>(key, ac);
+      secure_ = std::make_unique<security::AuthenticatedTransport>(*transport, *auth_);
+      transport = secure_.get();
+      fingerprint_ = security::key_fingerprint(key);
+#else
+      refuse_unauthenticated(c);
+#endif
+    }
+    session_id_ = c.network.session_id;
+    key_id_ = c.network.key_id;
     link::HapticLinkConfig lc;
     lc.channel.role = c.role == Role::mentor ? link::Role::mentor : link::Role::trainee;
     lc.channel.sample_period = c.servo.thread.period;
@@ -88,6 +147,12 @@ class UdpSiteLink final : public SiteLink {
       << ",\"hellos_received\":" << k.hellos_received << ",\"byes_received\":" << k.byes_received
       << ",\"state_changes\":" << k.state_changes << ",\"time_down_s\":" << to_seconds(k.time_down)
       << ",\"dropped_pushes\":" << link_->dropped_pushes();
+    const link::UdpCounters u = udp_->counters();
+    o << ",\"udp\":{\"received\":" << u.received << ",\"foreign\":" << u.foreign
+      << ",\"ring_overflow\":" << u.ring_overflow << ",\"truncated\":" << u.truncated
+      << ",\"receive_errors\":" << u.receive_errors << ",\"sent\":" << u.sent
+      << ",\"send_would_block\":" << u.send_would_block << ",\"send_errors\":" << u.send_errors << "}";
+    o << ",\"security\":" << security_json(u);
     if (netem_) {
       const netem::Tally& t = netem_->tally();
       o << ",\"netem\":{\"submitted\":" << t.submitted << ",\"dropped\":" << t.dropped
@@ -98,9 +163,66 @@ class UdpSiteLink final : public SiteLink {
     return o.str();
   }
 
+  [[nodiscard]] std::string security_text() override {
+    const link::UdpCounters u = udp_->counters();
+    std::ostringstream o;
+#ifdef TELEMENTOR_HAVE_SECURITY
+    if (auth_) {
+      const security::SecurityCounters k = auth_->counters();
+      o << "security: session " << session_id_ << ", key " << fingerprint_ << "; sealed " << k.sealed << ", accepted "
+        << k.accepted << ", dropped " << k.dropped() + u.foreign;
+      const char* sep = " (";
+      for (security::SecurityStatus r : kDropReasons) {
+        const std::uint64_t n = k.count(r) + (r == security::SecurityStatus::unknown_address ? u.foreign : 0);
+        if (n == 0) continue;
+        o << sep << security::to_string(r) << " " << n;
+        sep = ", ";
+      }
+      if (*sep == ',') o << ")";
+      return o.str();
+    }
+#endif
+    o << "security: NOT authenticated (network.authenticate: false); foreign datagrams dropped " << u.foreign;
+    return o.str();
+  }
+
  private:
+  // Receive-side drops by reason. unknown_address also counts what the socket itself turned
+  // away (datagrams from anyone but the configured peer never reach the authenticator).
+  [[nodiscard]] std::string security_json(const link::UdpCounters& u) const {
+    std::ostringstream o;
+#ifdef TELEMENTOR_HAVE_SECURITY
+    if (auth_) {
+      const security::SecurityCounters k = auth_->counters();
+      o << "{\"authenticate\":true,\"session_id\":" << session_id_ << ",\"key_id\":" << key_id_
+        << ",\"key_fingerprint\":\"" << fingerprint_ << "\",\"sealed\":" << k.sealed << ",\"accepted\":" << k.accepted
+        << ",\"dropped\":" << k.dropped() + u.foreign << ",\"dropped_by_reason\":{";
+      const char* sep = "";
+      for (security::SecurityStatus r : kDropReasons) {
+        const std::uint64_t n = k.count(r) + (r == security::SecurityStatus::unknown_address ? u.foreign : 0);
+        o << sep << "\"" << security::to_string(r) << "\":" << n;
+        sep = ",";
+      }
+      o << "},\"send_refused\":{\"payload_too_large\":" << k.count(security::SecurityStatus::payload_too_large)
+        << ",\"buffer_too_small\":" << k.count(security::SecurityStatus::buffer_too_small)
+        << ",\"sequence_exhausted\":" << k.count(security::SecurityStatus::sequence_exhausted) << "}}";
+      return o.str();
+    }
+#endif
+    o << "{\"authenticate\":false,\"session_id\":" << session_id_ << ",\"dropped_by_reason\":{\"unknown_address\":"
+      << u.foreign << "}}";
+    return o.str();
+  }
+
   std::unique_ptr<link::AsioUdpTransport> udp_;
   std::unique_ptr<netem::NetemTransport> netem_;
+#ifdef TELEMENTOR_HAVE_SECURITY
+  std::unique_ptr<security::Authenticator> auth_;
+  std::unique_ptr<security::AuthenticatedTransport> secure_;
+#endif
+  std::string fingerprint_;
+  std::uint32_t session_id_ = 0;
+  std::uint32_t key_id_ = 0;
   std::unique_ptr<link::HapticLink> link_;
 };
 #endif

@@ -32,6 +32,9 @@ class SiteLink {
   [[nodiscard]] virtual LinkHealth health() noexcept { return {status(), 0.0, 0.0}; }
   /// Extra figures as a JSON object, or "" (the monitoring thread).
   [[nodiscard]] virtual std::string stats_json() { return ""; }
+  /// One line on the authentication of the link ("security: accepted N, dropped M (bad_mac 2)"),
+  /// or "" (the monitoring thread).
+  [[nodiscard]] virtual std::string security_text() { return ""; }
 };
 
 /// The link the config asks for; `solo` gives a link with no peer (status always down).

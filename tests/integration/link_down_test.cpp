@@ -17,7 +17,8 @@ constexpr double kTsS = 0.001;      // 1 kHz
 
 std::vector<std::string> site_args(const std::string& cfg, const std::string& local, const std::string& peer,
                                    const std::filesystem::path& log) {
-  return {"--config", source(cfg.c_str()).string(), "--local", local, "--peer", peer, "--netem",
+  const std::filesystem::path key = log.parent_path() / "session.key";
+  return {"--config", source(cfg.c_str()).string(), "--local", local, "--peer", peer, "--key-file", key.string(), "--netem",
           "delay 30ms 5ms loss random 2%", "--set", "jitter_buffer.mode=preset", "--set",
           "jitter_buffer.preset_max_delay_ms=80", "--set", "jitter_buffer.max_missing_steps=50",
           "--position-log", log.string()};
@@ -25,6 +26,7 @@ std::vector<std::string> site_args(const std::string& cfg, const std::string& lo
 
 TEST(LinkDown, KilledMentorZeroesTheTraineeForceAndARestartedMentorIsFollowed) {
   const auto dir = temp_dir("telementor-linkdown");
+  (void)make_key(dir);
   const std::string am = "127.0.0.1:" + std::to_string(free_udp_port());
   const std::string at = "127.0.0.1:" + std::to_string(free_udp_port());
   const auto hrtc = binary("hrtc/hrtc");

@@ -107,6 +107,16 @@ inline std::string run_capture(const std::string& command, int& exit_code) {
   return out;
 }
 
+/// A fresh session key (mode 0600) at dir/session.key, made by `telementor keygen`, for hrtcs
+/// started directly (--key-file): the haptic link is authenticated by default.
+inline std::filesystem::path make_key(const std::filesystem::path& dir) {
+  const std::filesystem::path key = dir / "session.key";
+  int rc = -1;
+  const std::string out = run_capture(binary("tools/telementor").string() + " keygen -o " + key.string() + " 2>&1", rc);
+  if (rc != 0) throw std::runtime_error("telementor keygen failed: " + out);
+  return key;
+}
+
 /// Seconds on CLOCK_MONOTONIC (what hrtc's logs use).
 inline double monotonic_s() {
   return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();

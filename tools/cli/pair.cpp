@@ -11,6 +11,11 @@
 // chosen per session), and --observers K adds K observers that record the session; a VE
 // station that dies is restarted (the hrtcs never notice beyond a reconnect). The report
 // gains "stations" and "observers": poses received per role and DDS latency p50/p99.
+//
+// The haptic link is authenticated: pair makes a fresh session key (mode 0600) in the run
+// directory and a random session id for every run and hands both to the two hrtcs
+// (--key-file, network.session_id), unless --key-file names a key to use or --no-auth.
+// Each site's drops by reason (bad MAC, replayed, ...) are in the report.
 
 #include <arpa/inet.h>
 #include <fcntl.h>
@@ -38,6 +43,7 @@
 #include <vector>
 
 #include "command.hpp"
+#include "telementor/hrtc/key_file.hpp"
 #include "telementor/hrtc/report.hpp"
 #include "telementor/predictor/csv.hpp"
 
@@ -292,6 +298,25 @@ nlohmann::json station_report(const Station& s, const fs::path& dir) {
   return j;
 }
 
+// "security: key ab12..., session 7; accepted N, dropped M (bad_mac 3, replayed 2)" from an
+// hrtc's stats (link.detail.security); reasons with zero counts are left out.
+std::string security_line(const nlohmann::json& site) {
+  const nlohmann::json* sec = nullptr;
+  if (site.contains("link") && site["link"].contains("detail") && site["link"]["detail"].contains("security"))
+    sec = &site["link"]["detail"]["security"];
+  if (sec == nullptr) return "security: (not reported)";
+  if (!sec->value("authenticate", false)) return "security: not authenticated (network.authenticate: false)";
+  std::string text = "security: key " + sec->value("key_fingerprint", std::string("?")) + ", session " +
+                     std::to_string(sec->value("session_id", 0u)) + "; accepted " +
+                     std::to_string(sec->value("accepted", std::uint64_t{0})) + ", dropped " +
+                     std::to_string(sec->value("dropped", std::uint64_t{0}));
+  std::string reasons;
+  for (const auto& [reason, n] : (*sec)["dropped_by_reason"].items())
+    if (n.get<std::uint64_t>() > 0)
+      reasons += (reasons.empty() ? "" : ", ") + reason + " " + std::to_string(n.get<std::uint64_t>());
+  return text + (reasons.empty() ? "" : " (" + reasons + ")");
+}
+
 struct Options {
   std::string delay = "0ms", jitter = "0ms", loss = "0%", netem, predictor = "adaptive", duration = "20s",
               script = "letters", text, skip = "2s", hrtc, configs, out_dir, mentor_config, trainee_config;
@@ -299,6 +324,8 @@ struct Options {
   bool json = false;
   bool solo = false;
   bool no_ve = false;
+  bool no_auth = false;
+  std::string key_file;
   int observers = 0;
   int domain = -1;
   std::string observers_after = "0s", ve_station;
@@ -347,6 +374,24 @@ int run(const Options& o) {
   while (pt == pm) pt = free_udp_port();
   const std::string am = "127.0.0.1:" + std::to_string(pm), at = "127.0.0.1:" + std::to_string(pt);
 
+  // One key and session id for both sites, new each run: datagrams recorded in an earlier
+  // run can never be replayed into this one (docs/security.md, "Sequence numbers across restarts").
+  std::vector<std::string> auth_args;
+  if (o.no_auth && !o.key_file.empty()) throw UsageError("--key-file and --no-auth contradict each other");
+  if (o.no_auth) {
+    auth_args = {"--set", "network.authenticate=false"};
+  } else {
+    fs::path key = o.key_file;
+    if (key.empty()) {
+      key = dir / "session.key";
+      security::write_key_file(key, security::SessionKey::generate(), /*overwrite=*/true);
+    }
+    std::random_device rd;
+    const std::uint32_t session_id = static_cast<std::uint32_t>(rd());
+    auth_args = {"--key-file", fs::absolute(key).string(), "--set", "network.authenticate=true",
+                 "--set", "network.session_id=" + std::to_string(session_id)};
+  }
+
   auto args = [&](const fs::path& cfg, const std::string& local, const std::string& peer, const std::string& who,
                   const std::vector<std::string>& sets) {
     std::vector<std::string> a{"--config", cfg.string(), "--local", local, "--peer", peer, "--predictor", o.predictor,
@@ -354,6 +399,7 @@ int run(const Options& o) {
                                (dir / (who + ".json")).string(), "--duration", "0"};
     if (!netem.empty()) a.insert(a.end(), {"--netem", netem});
     if (o.solo) a.emplace_back("--solo");
+    a.insert(a.end(), auth_args.begin(), auth_args.end());
     if (with_ve) a.insert(a.end(), {"--ve-listen", "127.0.0.1:0", "--ve-port-file", (dir / (who + ".ve_port")).string()});
     else a.insert(a.end(), {"--set", "network.ve_listen=\"\""});
     for (const std::string& s : sets) a.insert(a.end(), {"--set", s});
@@ -507,7 +553,8 @@ int run(const Options& o) {
               << "; compute p99 " << s["compute_us"]["p99"] << " us; overruns " << s["overruns"] << "\n"
               << "  link (received from the peer): received " << l["received"] << ", lost " << l["lost"] << ", late "
               << l["late"] << ", duplicates " << l["duplicates"] << ", held " << l["held"] << "; sent " << l["sent"]
-              << "; delay " << l["delay_ms"] << " ms\n";
+              << "; delay " << l["delay_ms"] << " ms\n"
+              << "  " << security_line(*j) << "\n";
   }
   for (const nlohmann::json* list : {&jstations, &jobservers})
     for (const nlohmann::json& s : *list) {
@@ -543,6 +590,8 @@ const bool registered = register_command({"pair", "run a mentor and a trainee hr
   sub.add_flag("--solo", o->solo, "start both sites without a link (process and timing check only)");
   sub.add_flag("--json", o->json, "print one JSON object instead of text");
   sub.add_flag("--no-ve", o->no_ve, "no VE stations (the hrtcs open no VE channel)");
+  sub.add_option("--key-file", o->key_file, "session key for both sites (default: a fresh one in the run directory)");
+  sub.add_flag("--no-auth", o->no_auth, "unauthenticated haptic link (network.authenticate=false; trusted nets only)");
   sub.add_option("--observers", o->observers, "observer stations that join the session and record it (0..14)");
   sub.add_option("--observers-after", o->observers_after, "observers join this long after the start (e.g. 1s)");
   sub.add_option("--domain", o->domain, "DDS domain id for the VE stations (default: a free one in 1..100)");

@@ -241,6 +241,15 @@ HrtcConfig read(const YAML::Node& root, const std::string& file, const std::file
   check_endpoint(net, "local", c.network.local, false);
   check_endpoint(net, "peer", c.network.peer, false);
   check_endpoint(net, "ve_listen", c.network.ve_listen, true);
+  net.boolean("authenticate", c.network.authenticate);
+  net.string("key_file", c.network.key_file);
+  if (!c.network.key_file.empty()) c.network.key_file = (base_dir / c.network.key_file).lexically_normal().string();
+  for (const auto& [key, out] : {std::pair{"session_id", &c.network.session_id}, std::pair{"key_id", &c.network.key_id}}) {
+    std::uint64_t v = *out;
+    net.unsigned64(key, v);
+    if (v > 0xffffffffULL) net.fail(net.find(key), "must be in [0, 4294967295], got " + std::to_string(v), key);
+    *out = static_cast<std::uint32_t>(v);
+  }
   net.done();
 
   Map servo = top.map("servo");

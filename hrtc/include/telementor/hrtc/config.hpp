@@ -4,6 +4,7 @@
 // key, a wrong type or an out-of-range value is a ConfigError naming the file, line,
 // column and key. Not real-time code.
 
+#include <cstdint>
 #include <filesystem>
 #include <optional>
 #include <stdexcept>
@@ -52,6 +53,14 @@ struct NetworkConfig {
   double send_rate_hz = 1000.0;           ///< haptic samples per second (≤ servo rate)
   double handshake_timeout_s = 0.5;       ///< hello retry interval
   double clock_sync_interval_s = 1.0;     ///< how often to re-run clock sync
+  /// Seal every haptic/clock-sync datagram with an HMAC and drop unauthentic ones
+  /// (docs/security.md). false = plain datagrams, for trusted test networks only.
+  bool authenticate = true;
+  /// The pre-shared session key (`telementor keygen -o FILE`, mode 0600), resolved against the
+  /// config file's folder at load time. Required when authenticate is true (checked at start).
+  std::string key_file = "";
+  std::uint32_t session_id = 1;  ///< shared by both sites; datagrams of other sessions are dropped
+  std::uint32_t key_id = 1;      ///< id of the key in key_file (rotation: docs/security.md)
 };
 
 /// device: which stylus and its model.

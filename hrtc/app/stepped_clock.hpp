@@ -1,0 +1,32 @@
+#pragma once
+// Fault injection: a clock that jumps once. hrtc --clock-step-at 3s --clock-step 1s gives the
+// servo, the haptic link and the VE channel a clock that runs with its base until 3 s after
+// start and then reads 1 s ahead: "the peer's clock stepped by 1 s", as an NTP step on a
+// site whose time line is not monotonic would look to the other site. The position log
+// keeps the host's unstepped monotonic clock, so logs of both sites stay comparable.
+
+#include "telementor/hrtc/clock.hpp"
+
+namespace telementor::hrtc {
+
+/// base.now(), plus `step` once `at` has passed since construction. A negative step makes
+/// the clock go backwards once, which breaks the Clock contract on purpose (it is the fault).
+/// Real-time safe: one base read, a compare and an add.
+class SteppedClock final : public Clock {
+ public:
+  SteppedClock(const Clock& base, Nanos at, Nanos step) noexcept
+      : base_(base), step_at_(base.now() + at), step_(step) {}
+  [[nodiscard]] Nanos now() const noexcept override {
+    const Nanos t = base_.now();
+    return t < step_at_ ? t : t + step_;
+  }
+  /// The base clock's time at which the step happens.
+  [[nodiscard]] Nanos step_time() const noexcept { return step_at_; }
+
+ private:
+  const Clock& base_;
+  Nanos step_at_;
+  Nanos step_;
+};
+
+}  // namespace telementor::hrtc
