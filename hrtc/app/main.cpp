@@ -28,6 +28,7 @@
 #include <fstream>
 #include <iostream>
 #include <memory>
+#include <sstream>
 #include <thread>
 
 #include "site_link.hpp"
@@ -285,6 +286,12 @@ int main(int argc, char** argv) {
       std::ofstream out(config.log.stats_json);
       std::string json = to_json(r);
       if (ve && json.size() > 1 && json.back() == '}') json.insert(json.size() - 1, ",\"ve\":" + ve->stats_json());
+      if (step_by != Nanos{0} && json.size() > 1 && json.back() == '}') {
+        std::ostringstream f;
+        f << ",\"fault_injection\":{\"clock_step_s\":" << to_seconds(step_by) << ",\"clock_step_at_s\":" << to_seconds(step_at)
+          << ",\"clock_step_host_s\":" << to_seconds(clock.step_time()) << "}";
+        json.insert(json.size() - 1, f.str());
+      }
       out << json << "\n";
       if (!out) {
         std::cerr << "hrtc: cannot write " << config.log.stats_json << "\n";

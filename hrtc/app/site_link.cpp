@@ -141,6 +141,11 @@ class UdpSiteLink final : public SiteLink {
     std::ostringstream o;
     o << "{\"state\":\"" << link::to_string(s.state) << "\",\"max_delay_ms\":" << to_seconds(s.max_delay) * 1e3
       << ",\"rtt_ms\":" << to_seconds(s.rtt) * 1e3 << ",\"jitter_ms\":" << to_seconds(s.jitter) * 1e3
+      << ",\"clock_offset_ms\":" << to_seconds(s.clock_offset) * 1e3
+      << ",\"clock_offset_valid\":" << (s.clock_offset_valid ? "true" : "false")
+      << ",\"sync_samples\":" << k.sync_samples << ",\"sync_rejected\":" << k.sync_rejected
+      << ",\"clock_steps\":" << k.samples.clock_steps << ",\"max_delay_changes\":" << k.samples.max_delay_changes
+      << ",\"down_events\":" << k.samples.down_events
       << ",\"samples_sent\":" << k.samples_sent << ",\"datagrams_sent\":" << k.datagrams_sent
       << ",\"send_failures\":" << k.send_failures << ",\"datagrams_received\":" << k.datagrams_received
       << ",\"malformed\":" << k.malformed << ",\"rejected\":" << k.rejected

@@ -305,3 +305,59 @@ TEST(JitterBuffer, BadConfigIsRefusedWithTheField) {
 
 }  // namespace
 }  // namespace telementor::link
+
+namespace telementor::link {
+namespace {
+
+// The remote clock steps 1 s ahead at sample 2001; clock sync reports it 50 ms later.
+Harness& run_clock_step(Harness& h) {
+  h.buffer.set_clock_offset(Nanos{0});
+  h.buffer.set_clock_offset_valid(true);
+  h.buffer.start(Nanos{0});
+  for (std::uint64_t k = 1; k <= 3000; ++k)
+    h.arrive(k, milliseconds(static_cast<std::int64_t>(k) + 10), k > 2000 ? std::chrono::seconds(1) : Nanos{0});
+  h.run_until(milliseconds(2050));
+  h.buffer.set_clock_offset(std::chrono::seconds(1));
+  h.run_until(milliseconds(3000));
+  return h;
+}
+
+JitterBufferConfig step_config() {
+  JitterBufferConfig c;
+  c.mode = DelayBudgetMode::measured;
+  c.preset_max_delay = milliseconds(40);
+  c.window = 1000;
+  c.min_samples = 200;
+  c.update_interval = milliseconds(100);
+  return c;
+}
+
+TEST(JitterBuffer, AClockStepRestartsPlayoutOnTheNewOffsetInsteadOfSlewingFor50s) {
+  Harness h(step_config());
+  run_clock_step(h);
+  EXPECT_EQ(h.buffer.counters().clock_steps, 1u);
+  // Frames after the step are played about T_d^max after they were sent, not 1 s later.
+  std::size_t after = 0;
+  for (const PlayoutFrame& f : h.sink.frames) {
+    if (f.sequence <= 2100 || f.source != PlayoutFrame::Source::received) continue;
+    ++after;
+    EXPECT_LT(f.release_time - (f.send_time - std::chrono::seconds(1)), milliseconds(45)) << f.sequence;
+  }
+  EXPECT_GT(after, 800u);
+  // The delays measured across the step were forgotten: the budget restarted from 40 ms.
+  EXPECT_LE(h.buffer.max_delay(), milliseconds(40));
+  EXPECT_TRUE(h.sink.downs.empty());
+}
+
+TEST(JitterBuffer, WithoutAStepThresholdAClockStepIsSlewedSlowly) {
+  JitterBufferConfig c = step_config();
+  c.offset_step_threshold = Nanos{0};
+  Harness h(c);
+  run_clock_step(h);
+  EXPECT_EQ(h.buffer.counters().clock_steps, 0u);
+  // At 20 ms/s the playout offset is still ~1 s behind: nothing sent after the step plays yet.
+  for (const PlayoutFrame& f : h.sink.frames) EXPECT_LE(f.sequence, 2100u);
+}
+
+}  // namespace
+}  // namespace telementor::link

@@ -15,6 +15,8 @@ void ClockSyncConfig::validate() const {
                                 std::to_string(window));
   }
   if (max_rtt <= Nanos{0}) throw std::invalid_argument("clock_sync.max_rtt must be > 0");
+  if (step_confirm > 16) throw std::invalid_argument("clock_sync.step_confirm must be 0..16");
+  if (step_confirm > 0 && step_threshold <= Nanos{0}) throw std::invalid_argument("clock_sync.step_threshold must be > 0");
   if (!(outlier_fence > 0.0)) {
     throw std::invalid_argument("clock_sync.outlier_fence must be > 0, got " + std::to_string(outlier_fence));
   }
@@ -23,7 +25,8 @@ void ClockSyncConfig::validate() const {
 ClockSync::ClockSync(const ClockSyncConfig& config) : config_(config) { config_.validate(); }
 
 void ClockSync::reset() noexcept {
-  next_ = count_ = 0;  // offset_ and rtt_ keep the last estimate for reports; valid() says it is stale
+  next_ = count_ = 0;
+  suspect_ = 0;  // offset_ and rtt_ keep the last estimate for reports; valid() says it is stale
   next_request_ = Nanos::min();
   outstanding_.fill({0, Nanos{0}});
 }
@@ -53,11 +56,33 @@ bool ClockSync::on_reply(const SyncReplyMessage& reply, Nanos t4) noexcept {
     ++rejected_;
     return false;
   }
+  if (config_.step_confirm > 0 && count_ > 0) {
+    const Nanos off = s.offset() - offset_;
+    const bool above = off > Nanos{0};
+    if ((above ? off : -off) > config_.step_threshold) {
+      suspect_ = suspect_ > 0 && suspect_above_ == above ? suspect_ + 1 : 1;
+      suspect_above_ = above;
+    } else {
+      suspect_ = 0;
+    }
+  }
   window_[next_] = s;
   next_ = (next_ + 1) % config_.window;
   count_ = std::min(count_ + 1, config_.window);
   last_ = s;
   ++total_;
+  if (config_.step_confirm > 0 && suspect_ >= config_.step_confirm) {
+    // Keep only the samples that agree with the stepped clock (the newest suspect_).
+    const std::size_t keep = std::min(suspect_, count_);
+    std::array<SyncSample, 16> recent{};
+    const std::size_t n = std::min(keep, recent.size());
+    for (std::size_t i = 0; i < n; ++i) recent[i] = window_[(next_ + config_.window - n + i) % config_.window];
+    for (std::size_t i = 0; i < n; ++i) window_[i] = recent[i];
+    count_ = n;
+    next_ = n % config_.window;
+    suspect_ = 0;
+    ++steps_;
+  }
   recompute();
   return true;
 }

@@ -18,6 +18,7 @@ void JitterBufferConfig::validate() const {
   if (update_interval <= Nanos{0}) fail("update_interval must be > 0");
   if (shrink_step_interval <= Nanos{0}) fail("shrink_step_interval must be > 0");
   if (offset_slew_per_s < Nanos{0}) fail("offset_slew_per_s must be >= 0");
+  if (offset_step_threshold < Nanos{0}) fail("offset_step_threshold must be >= 0");
   if (min_max_delay < Nanos{0} || max_max_delay < min_max_delay) fail("min_max_delay..max_max_delay is empty");
   if (max_missing_steps < 0) fail("max_missing_steps (M) must be >= 0");
   const auto needed = static_cast<std::size_t>((max_max_delay + sample_period * (max_missing_steps + 2)) /
@@ -52,6 +53,13 @@ void JitterBuffer::clear_playout() noexcept {
 }
 
 void JitterBuffer::set_clock_offset(Nanos remote_minus_local) noexcept {
+  const Nanos jump = remote_minus_local - offset_target_;
+  if (have_offset_ && config_.offset_step_threshold > Nanos{0} &&
+      (jump > config_.offset_step_threshold || -jump > config_.offset_step_threshold)) {
+    ++counters_.clock_steps;
+    step_pending_ = true;
+  }
+  have_offset_ = true;
   offset_target_ = remote_minus_local;
   if (!playing_ || !started_) offset_ = remote_minus_local;  // nothing scheduled yet: jump
 }
@@ -198,6 +206,16 @@ void JitterBuffer::update_max_delay(Nanos now, PlayoutSink& sink) noexcept {
     ++counters_.max_delay_changes;
     sink.on_max_delay_changed(old, value, now);
   };
+  if (step_pending_) {
+    // Delays measured across the step are off by it: start measuring afresh from the
+    // configured start value, as at the first start.
+    delay_window_.clear();
+    shrink_target_ = Nanos::max();
+    next_budget_update_ = now + config_.update_interval;
+    const Nanos start_value =
+        std::clamp(round_up_to_period(config_.preset_max_delay), config_.min_max_delay, config_.max_max_delay);
+    if (max_delay_ != start_value) change(start_value);
+  }
   if (now >= next_budget_update_) {
     next_budget_update_ = now + config_.update_interval;
     if (delay_window_.size() >= config_.min_samples) {
@@ -223,8 +241,15 @@ void JitterBuffer::update_max_delay(Nanos now, PlayoutSink& sink) noexcept {
 
 void JitterBuffer::advance(Nanos now, PlayoutSink& sink) noexcept {
   if (!playing_) return;
+  if (step_pending_ && started_) {
+    // Everything scheduled is on the old time line: drop it and restart playout on the new
+    // offset at the next sample (the consumer sees a gap of about T_d^max, not 1 s of lag).
+    clear_playout();
+    offset_ = offset_target_;
+  }
   slew_offset(now);
   update_max_delay(now, sink);
+  step_pending_ = false;
   if (!started_) return;
   const Nanos down_after = config_.sample_period * config_.max_missing_steps;
   for (;;) {

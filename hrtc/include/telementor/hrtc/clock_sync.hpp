@@ -42,6 +42,14 @@ struct ClockSyncConfig {
   double outlier_fence = 4.0;
   /// Replies whose rtt exceeds this are discarded (stale or crossed exchanges).
   Nanos max_rtt{std::chrono::seconds(2)};
+  /// Step detection: when step_confirm samples in a row each put the offset more than
+  /// step_threshold away from the estimate, on the same side, a clock was stepped: the
+  /// older samples are forgotten and the estimate restarts from those (counted in steps()).
+  /// Without it the min_one_way filter follows a step in two halves, the second only once
+  /// every pre-step sample has left the window (window · interval, 6.4 s by default).
+  /// step_confirm 0 = no step detection.
+  Nanos step_threshold{std::chrono::milliseconds(100)};
+  std::size_t step_confirm = 3;
   /// Throws std::invalid_argument naming the field.
   void validate() const;
   static constexpr std::size_t kMaxWindow = 1024;
@@ -89,6 +97,8 @@ class ClockSync {
   [[nodiscard]] std::uint64_t samples() const noexcept { return total_; }
   [[nodiscard]] std::uint64_t rejected() const noexcept { return rejected_; }
   [[nodiscard]] std::uint64_t requests() const noexcept { return requests_; }
+  /// Clock steps detected (see ClockSyncConfig::step_threshold).
+  [[nodiscard]] std::uint64_t steps() const noexcept { return steps_; }
 
   /// Forgets every sample (after the link was down: the peer may have restarted); valid()
   /// turns false. The next poll() sends a request at once.
@@ -109,7 +119,9 @@ class ClockSync {
   // Outstanding requests: id -> t1, a small ring (replies to older ones are rejected).
   static constexpr std::size_t kOutstanding = 64;
   std::array<std::pair<std::uint32_t, Nanos>, kOutstanding> outstanding_{};
-  std::uint64_t total_ = 0, rejected_ = 0, requests_ = 0;
+  std::uint64_t total_ = 0, rejected_ = 0, requests_ = 0, steps_ = 0;
+  std::size_t suspect_ = 0;  // consecutive samples beyond step_threshold, on one side
+  bool suspect_above_ = false;
 };
 
 }  // namespace telementor::link

@@ -49,6 +49,13 @@ struct JitterBufferConfig {
   Nanos shrink_step_interval{std::chrono::milliseconds(20)};  ///< one T_s shrink step per this
   /// How fast the scheduling clock offset may follow the clock-sync estimate, per second.
   Nanos offset_slew_per_s{std::chrono::milliseconds(20)};
+  /// A clock-sync estimate that jumps by more than this from the previous one is a clock
+  /// step (the peer's or our own clock was stepped), not drift: slewing would take
+  /// step / offset_slew_per_s (50 s for 1 s) with playout that far off. Instead playout
+  /// restarts on the new offset, the delay window (measured against the old one) is cleared
+  /// and T_d^max returns to its start value; counted in JitterCounters::clock_steps.
+  /// 0 = never step.
+  Nanos offset_step_threshold{std::chrono::milliseconds(100)};
   Nanos min_max_delay{std::chrono::milliseconds(1)};       ///< clamp of T_d^max
   Nanos max_max_delay{std::chrono::seconds(1)};
   int max_missing_steps = 50;                              ///< M (Case II)
@@ -103,6 +110,7 @@ struct JitterCounters {
   std::uint64_t first_sequence = 0, highest_sequence = 0;
   std::uint64_t max_delay_changes = 0;
   std::uint64_t down_events = 0;
+  std::uint64_t clock_steps = 0;  ///< clock-sync estimate jumps beyond offset_step_threshold
   /// Sequences in [first, highest] never received (trailing losses count once the highest
   /// sent sequence is known, see note_last_sent()).
   [[nodiscard]] std::uint64_t lost() const noexcept {
@@ -125,6 +133,7 @@ class JitterBuffer {
   /// The clock-sync estimate (remote - local). Delays are measured with it at once; the
   /// offset that schedules playout follows it at most offset_slew_per_s (jumps only while
   /// nothing is scheduled), so estimate updates never shift a due time by more than a sliver.
+  /// A jump beyond offset_step_threshold is a clock step (see there), handled in advance().
   void set_clock_offset(Nanos remote_minus_local) noexcept;
   /// Whether set_clock_offset has been given a real estimate (delays are measured only then).
   void set_clock_offset_valid(bool valid) noexcept { offset_valid_ = valid; }
@@ -187,6 +196,8 @@ class JitterBuffer {
   Nanos offset_target_{0};  // the latest estimate (measures delays)
   Nanos last_slew_{Nanos::min()};
   bool offset_valid_ = false;
+  bool have_offset_ = false;   // offset_target_ holds an estimate (kept across link downs)
+  bool step_pending_ = false;  // a clock step to act on in the next advance()
   Nanos max_delay_{0};
   Nanos next_budget_update_{Nanos::min()};
   Nanos shrink_target_{Nanos::max()};
