@@ -1,4 +1,4 @@
-// The mentor's clock steps forward by 1 s in the middle of a session (hrtc --clock-step-at
+// The mentor's clock steps by +1 s or -1 s in the middle of a session (hrtc --clock-step-at
 // --clock-step, fault injection). Both hrtcs must stay up, no force may exceed the device
 // limit, the counters must show what happened (the clock offsets moved by 1 s), and the link
 // must recover: clock sync re-converged on both sites, T_d^max back to a sane value, and the
@@ -21,7 +21,6 @@ using namespace telementor::integration;
 
 namespace {
 
-constexpr double kStepS = 1.0;
 constexpr double kStepAtS = 4.0;
 constexpr double kRunS = 12.0;
 
@@ -77,7 +76,12 @@ double lag_s(const Track& mentor, const Track& trainee, double from, double to) 
   return best_lag;
 }
 
-TEST(ClockStep, TheMentorsClockSteppedBy1sMidSessionAndTheLinkRecovers) {
+// +1 s keeps the clock monotonic (as a suspend/resume jump would); -1 s makes it go back,
+// which also holds the stepped site's emulated egress for a second (netem releases on it).
+class ClockStep : public ::testing::TestWithParam<double> {};
+
+TEST_P(ClockStep, TheMentorsClockSteppedMidSessionAndTheLinkRecovers) {
+  const double kStepS = GetParam();
   const auto dir = temp_dir("telementor-clockstep");
   (void)make_key(dir);
   const std::string am = "127.0.0.1:" + std::to_string(free_udp_port());
@@ -157,5 +161,8 @@ TEST(ClockStep, TheMentorsClockSteppedBy1sMidSessionAndTheLinkRecovers) {
   EXPECT_GE(static_cast<double>(up_after) / static_cast<double>(ticks_after), 0.95)
       << up_after << " of " << ticks_after << " trainee ticks up from 1 s after the step";
 }
+
+INSTANTIATE_TEST_SUITE_P(By1s, ClockStep, ::testing::Values(1.0, -1.0),
+                         [](const ::testing::TestParamInfo<double>& i) { return i.param > 0 ? "Forward" : "Back"; });
 
 }  // namespace
