@@ -90,3 +90,30 @@ TEST(ClockSyncStep, BadStepConfigIsRefused) {
 
 }  // namespace
 }  // namespace telementor::link
+
+namespace telementor::link {
+namespace {
+
+TEST(ClockSyncStep, SlowExchangesAreNoEvidenceOfAStep) {
+  // The responder stalls 400 ms on its way back for five exchanges in a row: those offsets
+  // are 200 ms off, but their rtt shows why, so no step is declared and the estimate holds.
+  ClockSync sync{ClockSyncConfig{}};
+  Nanos now{0};
+  const Nanos offset = std::chrono::seconds(3);
+  for (int i = 0; i < 200; ++i) {
+    const auto req = sync.poll(now);
+    if (req) {
+      const Nanos stall = i >= 150 && i < 155 ? std::chrono::milliseconds(400) : Nanos{0};
+      const Nanos t2 = now + std::chrono::milliseconds(20) + offset;
+      sync.on_reply(ClockSync::make_reply(*req, t2, t2 + std::chrono::microseconds(50)),
+                    now + std::chrono::milliseconds(40) + stall);
+    }
+    now += std::chrono::milliseconds(50);
+  }
+  EXPECT_EQ(sync.steps(), 0u);
+  EXPECT_LT(sync.offset() - offset, Nanos{std::chrono::milliseconds(1)});
+  EXPECT_GT(sync.offset() - offset, -Nanos{std::chrono::milliseconds(1)});
+}
+
+}  // namespace
+}  // namespace telementor::link

@@ -56,7 +56,11 @@ bool ClockSync::on_reply(const SyncReplyMessage& reply, Nanos t4) noexcept {
     ++rejected_;
     return false;
   }
-  if (config_.step_confirm > 0 && count_ > 0) {
+  // A clock step moves the offset but not the rtt (a difference on each clock); a stalled or
+  // queued exchange moves both. Only exchanges about as fast as the window's best may
+  // testify to a step; slower ones neither count nor break a run.
+  const bool clean = s.rtt() <= rtt_ * 2 + std::chrono::milliseconds(5);
+  if (config_.step_confirm > 0 && count_ > 0 && clean) {
     const Nanos off = s.offset() - offset_;
     const bool above = off > Nanos{0};
     if ((above ? off : -off) > config_.step_threshold) {

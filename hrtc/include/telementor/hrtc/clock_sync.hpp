@@ -47,6 +47,8 @@ struct ClockSyncConfig {
   /// older samples are forgotten and the estimate restarts from those (counted in steps()).
   /// Without it the min_one_way filter follows a step in two halves, the second only once
   /// every pre-step sample has left the window (window · interval, 6.4 s by default).
+  /// Only exchanges with rtt <= 2 · (the window's smallest) + 5 ms count: a stalled peer or a
+  /// queue skews an exchange's offset too, but also its rtt, which a clock step leaves alone.
   /// step_confirm 0 = no step detection.
   Nanos step_threshold{std::chrono::milliseconds(100)};
   std::size_t step_confirm = 3;
