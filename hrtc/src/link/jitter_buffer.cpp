@@ -16,6 +16,7 @@ void JitterBufferConfig::validate() const {
   if (window == 0) fail("window must be > 0");
   if (min_samples == 0 || min_samples > window) fail("min_samples must be in 1..window");
   if (update_interval <= Nanos{0}) fail("update_interval must be > 0");
+  if (shrink_step <= Nanos{0}) fail("shrink_step must be > 0");
   if (shrink_step_interval <= Nanos{0}) fail("shrink_step_interval must be > 0");
   if (offset_slew_per_s < Nanos{0}) fail("offset_slew_per_s must be >= 0");
   if (offset_step_threshold < Nanos{0}) fail("offset_step_threshold must be >= 0");
@@ -77,6 +78,7 @@ void JitterBuffer::slew_offset(Nanos now) noexcept {
 void JitterBuffer::start(Nanos now) noexcept {
   clear_playout();
   playing_ = true;
+  check_sequence_space_ = true;
   offset_ = offset_target_;
   last_slew_ = now;
   next_budget_update_ = now;
@@ -86,6 +88,7 @@ void JitterBuffer::start(Nanos now) noexcept {
 void JitterBuffer::stop() noexcept {
   clear_playout();
   playing_ = false;
+  check_sequence_space_ = true;
 }
 
 bool JitterBuffer::seen(std::uint64_t seq) const noexcept {
@@ -120,10 +123,31 @@ void JitterBuffer::advance_highest(std::uint64_t sequence) noexcept {
   highest = sequence;
 }
 
+void JitterBuffer::new_sequence_space() noexcept {
+  JitterCounters& c = counters_;
+  c.lost_before = c.lost();
+  c.unique_before = c.unique;
+  c.first_sequence = 0;
+  c.highest_sequence = 0;
+  std::fill(seen_bits_.begin(), seen_bits_.end(), 0);
+  ++c.sequence_restarts;
+}
+
 JitterBuffer::Arrival JitterBuffer::on_sample(const SampleMessage& sample, Nanos rx_time) noexcept {
   ++counters_.received;
   const std::uint64_t seq = sample.sequence;
   JitterCounters& c = counters_;
+  // The first sample of a new session (the link came up again): a peer that restarted
+  // numbers from 1, far below everything we saw of its previous life. Without a fresh
+  // sequence space all its samples would be "duplicates" (or "too old") until it overtook
+  // the old numbers. A peer that merely went quiet (a blackout) continues above: same
+  // space, and the gap is counted as lost. Reordering moves a sample back by a jitter's
+  // worth of periods, never by kRestartRegression (a session shorter than that is not told
+  // from reordering: its successor is dropped as duplicates for as long as it lasted).
+  if (check_sequence_space_) {
+    check_sequence_space_ = false;
+    if (c.highest_sequence > kRestartRegression && seq < c.highest_sequence - kRestartRegression) new_sequence_space();
+  }
   if (c.highest_sequence >= kSeenBits && seq <= c.highest_sequence - kSeenBits) {
     ++c.late;  // too old to tell a duplicate from a first copy: certainly past its playout
     return Arrival::late;
@@ -231,11 +255,11 @@ void JitterBuffer::update_max_delay(Nanos now, PlayoutSink& sink) noexcept {
       }
     }
   }
-  // Shrinking all at once would release every buffered frame in one burst, late;
-  // one T_s per step keeps each release within T_s of its due time.
+  // Shrinking all at once would release every buffered frame in one burst, late; one
+  // step (≤ T_s) at a time keeps each release within a step of its due time.
   if (shrink_target_ < max_delay_ && now >= next_shrink_step_) {
     next_shrink_step_ = now + config_.shrink_step_interval;
-    change(std::max(shrink_target_, max_delay_ - config_.sample_period));
+    change(std::max(shrink_target_, max_delay_ - std::min(config_.shrink_step, config_.sample_period)));
   }
 }
 

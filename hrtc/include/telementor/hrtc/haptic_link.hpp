@@ -12,8 +12,8 @@
 // Servo-side calls (push_local, push, remote, latest, set_method, method) are noexcept,
 // lock-free, allocation-free and do no I/O: one boost::lockfree::spsc_queue push, one
 // triple-buffer swap and a copy. They may be called from ONE servo thread. push() also
-// rings a doorbell so the channel thread sends at once (a futex wake syscall, only while
-// that thread sleeps).
+// rings a doorbell so the channel thread sends at once (one futex-wake or eventfd-write
+// syscall, only while that thread sleeps; none while it is polling, see wake_ahead).
 //
 // remote(now) returns the newest playout frame — the remote state predicted to its send
 // time + T_d^max, i.e. to the frame's due time on our clock — advanced to `now` by a
@@ -25,7 +25,9 @@
 // other monitoring thread, refreshed every status_interval.
 //
 // The channel thread sleeps until the channel's next event (playout slot, timers, emulator
-// release), a datagram (when given the transport's doorbell), or a servo push.
+// release), a datagram (when given the transport's doorbell; with AsioUdpConfig::Receive::caller
+// the kernel wakes it straight from the socket), or a servo push; with wake_ahead it wakes
+// early and polls for the next one instead of paying a wake-up per event.
 
 #include <atomic>
 #include <memory>
@@ -69,9 +71,15 @@ struct HapticLinkConfig {
   Nanos max_sleep{std::chrono::milliseconds(5)};    ///< longest channel-thread sleep
   Nanos status_interval{std::chrono::milliseconds(100)};  ///< status() refresh period
   int realtime_priority = 0;  ///< SCHED_FIFO priority of the channel thread (0 = normal), best effort
-  /// Before sleeping, the channel thread polls its doorbell this long (0 = never): trades a
-  /// little CPU for not paying a futex/IPI wake-up on every sample (see tools/bench/link_bench).
-  Nanos spin_before_sleep{0};
+  /// Wake-ahead (0 = off): the channel thread ends each sleep this long before its next
+  /// expected event — a playout slot, a timer, or the servo's next push (one T_s after the
+  /// previous one, while pushes keep coming) — and polls for it instead: a push is then sent
+  /// and a slot released without paying a thread wake-up (futex + IPI + scheduler, tens of
+  /// µs, far more on a loaded machine). Costs about (wake_ahead + that event's lateness) of
+  /// CPU per event. Applies only while the channel thread runs under SCHED_FIFO (the
+  /// realtime_priority was granted): at normal priority the polling competes with every
+  /// other task for the CPU and costs more than it saves. See tools/bench/link_bench.
+  Nanos wake_ahead{0};
 };
 
 class HapticLink final : public hrtc::RemoteLink {
@@ -122,6 +130,7 @@ class HapticLink final : public hrtc::RemoteLink {
   std::atomic<std::uint8_t> method_;
   std::atomic<std::uint64_t> dropped_{0};
   std::atomic<std::uint64_t> loops_{0};
+  std::atomic<std::int64_t> wake_ahead_ns_{0};  // config.wake_ahead once SCHED_FIFO is granted, else 0
   std::thread thread_;
 };
 

@@ -16,8 +16,9 @@
 // T_d^max is preset (= N·T_s) or measured online: the configured percentile of the one-way
 // delay over a sliding window plus a margin, rounded up to whole sample periods, changed
 // only when it must grow (at once: the output pauses, nothing is late) or can shrink by more
-// than the hysteresis (slewed one T_s per shrink_step_interval, so a shrink never releases a
-// frame more than T_s after its due time); each change is reported to the sink and counted.
+// than the hysteresis (slewed one shrink_step ≤ T_s per shrink_step_interval, so a shrink never
+// releases a frame more than one step after its due time); each change is reported to the
+// sink and counted.
 //
 // Pure logic driven by explicit times (Nanos now); single-threaded; noexcept and
 // allocation-free after construction, so it runs unchanged in simulated and real time.
@@ -46,7 +47,11 @@ struct JitterBufferConfig {
   std::size_t window = 2000;                               ///< one-way delays in the window
   std::size_t min_samples = 200;                           ///< before the first measured value
   Nanos update_interval{std::chrono::milliseconds(250)};   ///< how often to re-evaluate
-  Nanos shrink_step_interval{std::chrono::milliseconds(20)};  ///< one T_s shrink step per this
+  /// A shrink lowers T_d^max by this (capped at T_s) once per shrink_step_interval: the frame
+  /// whose due time a step pulls into the past is released at most one step late, so small
+  /// steps keep the playout timing error small (the default rate is 50 ms of budget per s).
+  Nanos shrink_step{std::chrono::microseconds(250)};
+  Nanos shrink_step_interval{std::chrono::milliseconds(5)};
   /// How fast the scheduling clock offset may follow the clock-sync estimate, per second.
   Nanos offset_slew_per_s{std::chrono::milliseconds(20)};
   /// A clock-sync estimate that jumps by more than this from the previous one is a clock
@@ -111,12 +116,18 @@ struct JitterCounters {
   std::uint64_t max_delay_changes = 0;
   std::uint64_t down_events = 0;
   std::uint64_t clock_steps = 0;  ///< clock-sync estimate jumps beyond offset_step_threshold
+  /// Times the peer's numbering started again below what we had seen (a restarted sender):
+  /// each opens a new sequence space; what was lost in the old ones is kept in lost_before.
+  std::uint64_t sequence_restarts = 0;
+  std::uint64_t lost_before = 0;    ///< lost in earlier sequence spaces
+  std::uint64_t unique_before = 0;  ///< unique in earlier sequence spaces
   /// Sequences in [first, highest] never received (trailing losses count once the highest
-  /// sent sequence is known, see note_last_sent()).
+  /// sent sequence is known, see note_last_sent()), over every sequence space.
   [[nodiscard]] std::uint64_t lost() const noexcept {
-    if (highest_sequence == 0) return 0;
+    if (highest_sequence == 0) return lost_before;
     const std::uint64_t span = highest_sequence - first_sequence + 1;
-    return span > unique ? span - unique : 0;
+    const std::uint64_t here = unique - unique_before;
+    return lost_before + (span > here ? span - here : 0);
   }
 };
 
@@ -170,6 +181,7 @@ class JitterBuffer {
   [[nodiscard]] Nanos next_send_time() const noexcept;  // of next_sequence_, actual or estimated
   [[nodiscard]] bool seen(std::uint64_t seq) const noexcept;
   void mark_seen(std::uint64_t seq) noexcept;
+  void new_sequence_space() noexcept;
   void advance_highest(std::uint64_t sequence) noexcept;
   void update_max_delay(Nanos now, PlayoutSink& sink) noexcept;
   [[nodiscard]] double relative_seconds(Nanos send_time) const noexcept;
@@ -181,7 +193,10 @@ class JitterBuffer {
   std::vector<Slot> slots_;
   // Duplicate detection: one bit per sequence over the last kSeenBits sequences.
   static constexpr std::uint64_t kSeenBits = 1 << 16;
+  /// A first sample this far below the highest seen after the link came back: a restart.
+  static constexpr std::uint64_t kRestartRegression = 1024;
   std::vector<std::uint64_t> seen_bits_;
+  bool check_sequence_space_ = false;  // set by start(): is the peer numbering from scratch?
 
   bool playing_ = false;
   bool started_ = false;           // first sample since start() scheduled
