@@ -6,6 +6,7 @@
 #if __has_include("telementor/hrtc/haptic_link.hpp")
 #include "telementor/hrtc/asio_udp_transport.hpp"
 #include "telementor/hrtc/haptic_link.hpp"
+#include "telementor/hrtc/simulated_pair.hpp"
 #include "telementor/netem/config.hpp"
 #include "telementor/netem/netem.hpp"
 #define TELEMENTOR_HAVE_HAPTIC_LINK 1
@@ -32,7 +33,6 @@ class SoloLink final : public SiteLink {
 };
 
 #ifdef TELEMENTOR_HAVE_HAPTIC_LINK
-Nanos ms(double v) { return from_seconds(v * 1e-3); }
 
 #ifdef TELEMENTOR_HAVE_SECURITY
 // The receive-side drop reasons an operator sees, in the order Authenticator::open checks them.
@@ -110,26 +110,7 @@ class UdpSiteLink final : public SiteLink {
     }
     session_id_ = c.network.session_id;
     key_id_ = c.network.key_id;
-    link::HapticLinkConfig lc;
-    lc.channel.role = c.role == Role::mentor ? link::Role::mentor : link::Role::trainee;
-    lc.channel.sample_period = c.servo.thread.period;
-    lc.channel.hello_interval = from_seconds(std::min(c.network.handshake_timeout_s, 0.2));
-    const JitterBufferSection& j = c.jitter_buffer;
-    link::JitterBufferConfig& jb = lc.channel.jitter;
-    jb.mode = j.measured ? link::DelayBudgetMode::measured : link::DelayBudgetMode::preset;
-    jb.preset_max_delay = ms(j.preset_max_delay_ms);
-    jb.percentile = j.percentile;
-    jb.margin = ms(j.margin_ms);
-    jb.hysteresis = ms(j.hysteresis_ms);
-    jb.window = static_cast<std::size_t>(j.window);
-    jb.min_samples = static_cast<std::size_t>(j.min_samples);
-    jb.update_interval = ms(j.update_interval_ms);
-    jb.min_max_delay = ms(j.min_max_delay_ms);
-    jb.max_max_delay = ms(j.max_max_delay_ms);
-    jb.max_missing_steps = j.max_missing_steps;
-    jb.capacity = static_cast<std::size_t>(j.capacity);
-    lc.predictor = c.predictor.config;
-    lc.prediction_bandwidth_hz = c.predictor.bandwidth_hz;
+    link::HapticLinkConfig lc = haptic_link_config(c);
     // The channel thread feeds the servo its playout frames every T_s: starved by other
     // work it hands over stale, jerky states, so it runs real-time just below the servo.
     lc.realtime_priority = c.servo.thread.realtime ? std::max(1, c.servo.thread.priority - 10) : 0;
@@ -162,7 +143,14 @@ class UdpSiteLink final : public SiteLink {
       << ",\"malformed\":" << k.malformed << ",\"rejected\":" << k.rejected
       << ",\"hellos_received\":" << k.hellos_received << ",\"byes_received\":" << k.byes_received
       << ",\"state_changes\":" << k.state_changes << ",\"time_down_s\":" << to_seconds(k.time_down)
-      << ",\"dropped_pushes\":" << link_->dropped_pushes();
+      << ",\"dropped_pushes\":" << link_->dropped_pushes()
+      // The jitter buffer's own books (sent = unique + lost, unique = played + late + idle +
+      // overrun + what the bye cleared), so a test can balance them exactly.
+      << ",\"samples\":{\"received\":" << k.samples.received << ",\"unique\":" << k.samples.unique
+      << ",\"duplicate\":" << k.samples.duplicate << ",\"late\":" << k.samples.late
+      << ",\"idle\":" << k.samples.idle << ",\"overrun\":" << k.samples.overrun
+      << ",\"played\":" << k.samples.played << ",\"concealed\":" << k.samples.concealed
+      << ",\"lost\":" << k.samples.lost() << ",\"sequence_restarts\":" << k.samples.sequence_restarts << "}";
     const link::UdpCounters u = udp_->counters();
     o << ",\"udp\":{\"received\":" << u.received << ",\"foreign\":" << u.foreign
       << ",\"ring_overflow\":" << u.ring_overflow << ",\"truncated\":" << u.truncated
