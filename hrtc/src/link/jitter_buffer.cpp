@@ -167,10 +167,12 @@ JitterBuffer::Arrival JitterBuffer::on_sample(const SampleMessage& sample, Nanos
   if (first_ever || seq < c.first_sequence) c.first_sequence = seq;
 
   jitter_.add(sample.send_time, rx_time);
-  if (offset_valid_) {
+  if (offset_valid_ && rx_time >= delay_guard_until_) {
     const Nanos delay = rx_time - (sample.send_time - offset_target_);
-    delay_.add(delay);
-    delay_window_.add(delay);
+    if (delay >= Nanos{0}) {  // a negative one is a clock step not yet seen by the sync
+      delay_.add(delay);
+      delay_window_.add(delay);
+    }
   }
   if (!playing_) {
     ++c.idle;
@@ -232,7 +234,10 @@ void JitterBuffer::update_max_delay(Nanos now, PlayoutSink& sink) noexcept {
   };
   if (step_pending_) {
     // Delays measured across the step are off by it: start measuring afresh from the
-    // configured start value, as at the first start.
+    // configured start value, as at the first start. Samples still in flight from before
+    // the step arrive for up to about T_d^max more and would read ~1 s too long: a few per
+    // cent of the window, enough to drag its p99 (and T_d^max) to ~1 s. Not measured.
+    delay_guard_until_ = now + std::max(Nanos{std::chrono::milliseconds(250)}, 2 * max_delay_);
     delay_window_.clear();
     shrink_target_ = Nanos::max();
     next_budget_update_ = now + config_.update_interval;

@@ -213,6 +213,7 @@ class JitterBuffer {
   bool offset_valid_ = false;
   bool have_offset_ = false;   // offset_target_ holds an estimate (kept across link downs)
   bool step_pending_ = false;  // a clock step to act on in the next advance()
+  Nanos delay_guard_until_{Nanos::min()};  // no delays measured before (straddling a step)
   Nanos max_delay_{0};
   Nanos next_budget_update_{Nanos::min()};
   Nanos shrink_target_{Nanos::max()};
