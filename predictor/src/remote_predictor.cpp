@@ -39,12 +39,14 @@ std::string_view to_string(Method m) noexcept {
       return "kf4";
     case Method::adaptive:
       return "adaptive";
+    case Method::auto_select:
+      return "auto";
   }
   return "unknown";
 }
 
 std::optional<Method> parse_method(std::string_view text) noexcept {
-  for (const Method m : {Method::none, Method::first_order, Method::kf4, Method::adaptive})
+  for (const Method m : {Method::none, Method::first_order, Method::kf4, Method::adaptive, Method::auto_select})
     if (text == to_string(m)) return m;
   return std::nullopt;
 }
@@ -63,11 +65,16 @@ void validate(const RemotePredictorConfig& c) {
           a.blend_out_s);
   require(a.ls_window >= 2 && a.ls_window <= static_cast<int>(RemotePredictor::kMaxLsWindow), "adaptive.ls_window",
           "in [2, " + std::to_string(RemotePredictor::kMaxLsWindow) + "] samples", a.ls_window);
-  require(parse_method(to_string(c.method)).has_value(), "method", "none, first-order, kf4 or adaptive",
+  require(parse_method(to_string(c.method)).has_value(), "method", "none, first-order, kf4, adaptive or auto",
           static_cast<double>(c.method));
+  require(parse_method(to_string(c.auto_initial)).has_value() && c.auto_initial != Method::auto_select, "auto_initial",
+          "none, first-order, kf4 or adaptive", static_cast<double>(c.auto_initial));
+  validate(c.auto_select);
 }
 
-RemotePredictor::RemotePredictor(const RemotePredictorConfig& config) : config_(config) { validate(config_); }
+RemotePredictor::RemotePredictor(const RemotePredictorConfig& config)
+    : config_((validate(config), config)),
+      selector_(config_.auto_select, static_cast<std::size_t>(config_.auto_initial)) {}
 
 void RemotePredictor::reset() noexcept {
   history_.clear();
@@ -76,6 +83,14 @@ void RemotePredictor::reset() noexcept {
   ready_ = false;
   weight_.setZero();
   ls_velocity_mm_s_.setZero();
+  selector_.reset();
+  horizon_open_ = false;
+  if (!horizon_fixed_) horizon_s_ = 0.0;
+}
+
+void RemotePredictor::set_horizon(double horizon_s) noexcept {
+  horizon_fixed_ = std::isfinite(horizon_s) && horizon_s > 0.0;
+  horizon_s_ = horizon_fixed_ ? std::min(horizon_s, config_.max_horizon_s) : 0.0;
 }
 
 void RemotePredictor::set_method(Method m) noexcept {
@@ -100,7 +115,23 @@ bool RemotePredictor::observe(double t_s, const MotionState& state) noexcept {
   history_.push({t_s, state.position_mm});
   ls_velocity_mm_s_ = ls_velocity(history_, static_cast<std::size_t>(config_.adaptive.ls_window));
   update_switch(dt_s);
+  selector_.observe(t_s, state.position_mm);
+  record_candidates();
+  horizon_open_ = true;
   return true;
+}
+
+void RemotePredictor::record_candidates() noexcept {
+  if (!(horizon_s_ > 0.0) || !selector_.wants(last_time_s_ + horizon_s_)) return;
+  std::array<MotionState, kBasisMethods> b;
+  basis(horizon_s_, 0xfu, b);
+  MethodSelector::Predictions p;
+  for (std::size_t c = 0; c < kCandidates; ++c) {
+    p[c].setZero();
+    for (std::size_t m = 0; m < kBasisMethods; ++m)
+      if (kCandidateMix[c][m] != 0.0) p[c] += kCandidateMix[c][m] * b[m].position_mm;
+  }
+  selector_.record(last_time_s_ + horizon_s_, p);
 }
 
 void RemotePredictor::update_switch(double dt_s) noexcept {
@@ -118,42 +149,71 @@ void RemotePredictor::update_switch(double dt_s) noexcept {
   }
 }
 
-MotionState RemotePredictor::predict(double t_s) const noexcept {
-  if (!ready_) return MotionState{};
-  const double tau = std::clamp(std::isfinite(t_s) ? t_s - last_time_s_ : 0.0, 0.0, config_.max_horizon_s);
-  MotionState out;
-  switch (config_.method) {
-    case Method::none:
-      return last_;
-    case Method::first_order:
-      out.position_mm = last_.position_mm + tau * last_.velocity_mm_s;
-      out.velocity_mm_s = last_.velocity_mm_s;
-      return out;
-    case Method::kf4:
-    case Method::adaptive:
-      break;
+void RemotePredictor::basis(double tau, unsigned mask, std::array<MotionState, kBasisMethods>& out) const noexcept {
+  constexpr unsigned kNone = 1u << 0, kFirst = 1u << 1, kKf4 = 1u << 2, kAdaptive = 1u << 3;
+  if (mask & kNone) out[0] = last_;
+  if (mask & kFirst) {
+    out[1] = MotionState{};
+    out[1].position_mm = last_.position_mm + tau * last_.velocity_mm_s;
+    out[1].velocity_mm_s = last_.velocity_mm_s;
   }
+  if (!(mask & (kKf4 | kAdaptive))) return;
+  MotionState kf;
   const Eigen::Matrix4d phi = jerk_transition(tau, config_.jerk_rate_per_s);
   for (int i = 0; i < 3; ++i) {
     const Eigen::Vector4d x(last_.position_mm(i), last_.velocity_mm_s(i), last_.acceleration_mm_s2(i),
                             last_.jerk_mm_s3(i));
     const Eigen::Vector4d y = phi * x;
-    out.position_mm(i) = y(kPosition);
-    out.velocity_mm_s(i) = y(kVelocity);
-    out.acceleration_mm_s2(i) = y(kAcceleration);
-    out.jerk_mm_s3(i) = y(kJerk);
+    kf.position_mm(i) = y(kPosition);
+    kf.velocity_mm_s(i) = y(kVelocity);
+    kf.acceleration_mm_s2(i) = y(kAcceleration);
+    kf.jerk_mm_s3(i) = y(kJerk);
   }
-  if (config_.method == Method::kf4) return out;
-
+  if (mask & kKf4) out[2] = kf;
+  if (!(mask & kAdaptive)) return;
   // Eq. 3.50 over the horizon τ, blended per axis with the weight of the switch.
   const double alpha = config_.adaptive.gain;
   const Vec3 w = weight_;
   const Vec3 keep = Vec3::Ones() - w;
-  out.position_mm = keep.cwiseProduct(out.position_mm) +
-                    w.cwiseProduct(last_.position_mm + alpha * tau * ls_velocity_mm_s_);
-  out.velocity_mm_s = keep.cwiseProduct(out.velocity_mm_s) + w.cwiseProduct(alpha * ls_velocity_mm_s_);
-  out.acceleration_mm_s2 = keep.cwiseProduct(out.acceleration_mm_s2);
-  out.jerk_mm_s3 = keep.cwiseProduct(out.jerk_mm_s3);
+  MotionState& a = out[3];
+  a.position_mm = keep.cwiseProduct(kf.position_mm) + w.cwiseProduct(last_.position_mm + alpha * tau * ls_velocity_mm_s_);
+  a.velocity_mm_s = keep.cwiseProduct(kf.velocity_mm_s) + w.cwiseProduct(alpha * ls_velocity_mm_s_);
+  a.acceleration_mm_s2 = keep.cwiseProduct(kf.acceleration_mm_s2);
+  a.jerk_mm_s3 = keep.cwiseProduct(kf.jerk_mm_s3);
+}
+
+MotionState RemotePredictor::predict(double t_s) const noexcept {
+  if (ready_ && horizon_open_) {
+    horizon_open_ = false;
+    if (!horizon_fixed_ && std::isfinite(t_s) && t_s > last_time_s_)
+      horizon_s_ = std::min(t_s - last_time_s_, config_.max_horizon_s);
+  }
+  return predict_as(config_.method, t_s);
+}
+
+MotionState RemotePredictor::predict_as(Method m, double t_s) const noexcept {
+  if (!ready_) return MotionState{};
+  const double tau = std::clamp(std::isfinite(t_s) ? t_s - last_time_s_ : 0.0, 0.0, config_.max_horizon_s);
+  std::array<MotionState, kBasisMethods> b;
+  if (m != Method::auto_select) {
+    const auto index = static_cast<std::size_t>(m);
+    if (index >= kBasisMethods) return last_;
+    basis(tau, 1u << index, b);
+    return b[index];
+  }
+  const auto& w = selector_.basis_weights();
+  unsigned mask = 0;
+  for (std::size_t k = 0; k < kBasisMethods; ++k)
+    if ((w[k].array() != 0.0).any()) mask |= 1u << k;
+  basis(tau, mask, b);
+  MotionState out;
+  for (std::size_t k = 0; k < kBasisMethods; ++k) {
+    if (!(mask & (1u << k))) continue;
+    out.position_mm += w[k].cwiseProduct(b[k].position_mm);
+    out.velocity_mm_s += w[k].cwiseProduct(b[k].velocity_mm_s);
+    out.acceleration_mm_s2 += w[k].cwiseProduct(b[k].acceleration_mm_s2);
+    out.jerk_mm_s3 += w[k].cwiseProduct(b[k].jerk_mm_s3);
+  }
   return out;
 }
 

@@ -9,7 +9,6 @@
 #include <sstream>
 #include <string>
 
-#include "telementor/predictor/latency_aware.hpp"
 #include "telementor/predictor/presets.hpp"
 #include "telementor/sweep/experiment.hpp"
 #include "telementor/sweep/pipeline.hpp"

@@ -13,7 +13,6 @@
 
 #include "telementor/hrtc/hand.hpp"
 #include "telementor/hrtc/site.hpp"
-#include "telementor/predictor/latency_aware.hpp"
 #include "telementor/predictor/presets.hpp"
 #include "telementor/predictor/sensor.hpp"
 #include "telementor/predictor/trajectory.hpp"
@@ -78,7 +77,6 @@ Trajectory load_trajectory(const std::string& spec, double rate_hz, double durat
 }
 
 MethodSpec parse_method_spec(const std::string& name) {
-  if (name == "auto") return {name, std::nullopt};
   if (const auto m = tp::parse_method(name)) return {name, *m};
   throw std::invalid_argument("unknown method '" + name + "' (known: none, first-order, kf4, adaptive, auto)");
 }
@@ -101,9 +99,6 @@ void SweepConfig::validate() const {
   if (!std::isfinite(turn_prominence_mm) || turn_prominence_mm < 0.0) fail("turn prominence must be >= 0 mm");
   if (threads < 0) fail("threads must be >= 0");
   tp::validate(predictor);
-  tp::LatencyAwareConfig a = auto_predictor;
-  a.base = predictor;
-  tp::validate(a);
 }
 
 std::string netem_profile(const SweepConfig& c, double delay_ms) {

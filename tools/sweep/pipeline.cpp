@@ -15,7 +15,6 @@
 #include "telementor/hrtc/site.hpp"
 #include "telementor/hrtc/state_predictor.hpp"
 #include "telementor/netem/netem.hpp"
-#include "telementor/predictor/latency_aware.hpp"
 #include "telementor/predictor/sensor.hpp"
 
 namespace telementor::sweep {
@@ -26,17 +25,36 @@ namespace {
 
 constexpr std::uint64_t kSession = 0x5eeb;
 
-// `auto` behind the jitter buffer's predictor seam; the horizon is the buffer's T_d^max.
-class AutoStatePredictor final : public link::StatePredictor {
+// Every method's predictor behind the one jitter buffer: all observe the same played samples
+// and are asked for the same instants (the buffer's timing never depends on the predictor),
+// so this is exactly N links with identical datagrams, at the cost of one. Each is the
+// HRTC's own link::RemoteStatePredictor; predict() keeps every method's answer for the sink.
+class FanOutPredictor final : public link::StatePredictor {
  public:
-  explicit AutoStatePredictor(const tp::LatencyAwareConfig& c) : p_(c) {}
-  void reset() noexcept override { p_.reset(); }
-  void observe(double t_s, const tp::MotionState& s) noexcept override { (void)p_.observe(t_s, s); }
-  [[nodiscard]] tp::MotionState predict(double t_s) const noexcept override { return p_.predict(t_s); }
-  void set_horizon(double s) noexcept { p_.set_horizon(s); }
+  FanOutPredictor(const tp::RemotePredictorConfig& base, const std::vector<MethodSpec>& methods)
+      : latest_(methods.size()) {
+    for (const MethodSpec& m : methods) {
+      tp::RemotePredictorConfig c = base;
+      c.method = m.method;
+      predictors_.push_back(std::make_unique<link::RemoteStatePredictor>(c));
+    }
+  }
+  void reset() noexcept override {
+    for (auto& p : predictors_) p->reset();
+  }
+  void observe(double t_s, const tp::MotionState& s) noexcept override {
+    for (auto& p : predictors_) p->observe(t_s, s);
+  }
+  [[nodiscard]] tp::MotionState predict(double t_s) const noexcept override {
+    for (std::size_t m = 0; m < predictors_.size(); ++m) latest_[m] = predictors_[m]->predict(t_s);
+    return latest_.front();
+  }
+  /// Each method's answer to the last predict() call.
+  [[nodiscard]] const std::vector<tp::MotionState>& latest() const noexcept { return latest_; }
 
  private:
-  tp::LatencyAwarePredictor p_;
+  std::vector<std::unique_ptr<link::RemoteStatePredictor>> predictors_;
+  mutable std::vector<tp::MotionState> latest_;  // sized at setup; written, never resized
 };
 
 Nanos period_of(const SweepConfig& c) { return from_seconds(1.0 / c.sample_rate_hz); }
@@ -74,66 +92,58 @@ link::HapticChannelConfig channel_config(const SweepConfig& c, double delay_ms, 
   cc.jitter.mode = link::DelayBudgetMode::preset;
   cc.jitter.preset_max_delay = max_delay_of(c, delay_ms);
   // A preset budget never grows, so the playout ring only needs to cover it (+ M·T_s):
-  // a smaller ring makes the 250 links of a default sweep cheaper to set up.
+  // a smaller ring makes the 50 links of a default sweep cheaper to set up.
   cc.jitter.max_max_delay = cc.jitter.preset_max_delay + std::chrono::milliseconds(10);
   cc.jitter.capacity = static_cast<std::size_t>((cc.jitter.max_max_delay + cc.sample_period * (cc.jitter.max_missing_steps + 2)) /
                                                 cc.sample_period) + 16;
   return cc;
 }
 
-// One method's receive side: the trainee's channel predictor, recording its playout.
+// The receive side: the trainee's channel predictors, recording each method's playout.
 class Receiver final : public link::PlayoutSink {
  public:
-  Receiver(const PipelineSetup& s, const MethodSpec& method, Nanos epoch)
-      : traj_(*s.trajectory), epoch_(epoch), rate_hz_(s.config->sample_rate_hz) {
-    tp::RemotePredictorConfig pc = s.config->predictor;
-    if (method.fixed) {
-      pc.method = *method.fixed;
-      predictor_ = std::make_unique<link::RemoteStatePredictor>(pc);
-    } else {
-      tp::LatencyAwareConfig lc = s.config->auto_predictor;
-      lc.base = pc;
-      auto a = std::make_unique<AutoStatePredictor>(lc);
-      auto_ = a.get();
-      predictor_ = std::move(a);
-    }
+  Receiver(const PipelineSetup& s, Nanos epoch)
+      : traj_(*s.trajectory), epoch_(epoch), rate_hz_(s.config->sample_rate_hz), fan_(s.config->predictor, s.methods) {
     const std::size_t n = traj_.position_mm.size();
-    out_.predicted_mm.assign(n, Vec3::Zero());
-    out_.truth_mm.assign(n, Vec3::Zero());
-    out_.have.assign(n, 0);
+    truth_mm_.assign(n, Vec3::Zero());
+    have_.assign(n, 0);
+    predicted_mm_.assign(s.methods.size(), std::vector<Vec3>(n, Vec3::Zero()));
   }
-  [[nodiscard]] link::StatePredictor& predictor() noexcept { return *predictor_; }
-  void set_horizon(Nanos max_delay) noexcept {
-    if (auto_ != nullptr) auto_->set_horizon(to_seconds(max_delay));
-  }
+  [[nodiscard]] link::StatePredictor& predictor() noexcept { return fan_; }
 
   void on_frame(const link::PlayoutFrame& f) noexcept override {
     // The frame is the remote state for sender instant send_time + T_d^max.
     const double t = to_seconds(f.send_time + f.max_delay - epoch_);
     const double k = std::round(t * rate_hz_);
-    if (k < 0.0 || k >= static_cast<double>(out_.have.size())) return;
+    if (k < 0.0 || k >= static_cast<double>(have_.size())) return;
     const auto i = static_cast<std::size_t>(k);
-    out_.predicted_mm[i] = f.state.position_mm;
-    out_.truth_mm[i] = traj_.at(t);
-    out_.have[i] = 1;
+    for (std::size_t m = 0; m < predicted_mm_.size(); ++m) predicted_mm_[m][i] = fan_.latest()[m].position_mm;
+    truth_mm_[i] = traj_.at(t);
+    have_[i] = 1;
   }
-  void on_max_delay_changed(Nanos, Nanos new_value, Nanos) noexcept override { set_horizon(new_value); }
 
-  ReceiverOutput finish(const link::JitterCounters& c) {
-    out_.played = c.played;
-    out_.concealed = c.concealed;
-    out_.late = c.late;
-    out_.lost = c.lost();
-    return std::move(out_);
+  std::vector<ReceiverOutput> finish(const link::JitterCounters& c) {
+    std::vector<ReceiverOutput> out(predicted_mm_.size());
+    for (std::size_t m = 0; m < out.size(); ++m) {
+      out[m].predicted_mm = std::move(predicted_mm_[m]);
+      out[m].truth_mm = truth_mm_;
+      out[m].have = have_;
+      out[m].played = c.played;
+      out[m].concealed = c.concealed;
+      out[m].late = c.late;
+      out[m].lost = c.lost();
+    }
+    return out;
   }
 
  private:
   const Trajectory& traj_;
   Nanos epoch_;
   double rate_hz_;
-  std::unique_ptr<link::StatePredictor> predictor_;
-  AutoStatePredictor* auto_ = nullptr;
-  ReceiverOutput out_;
+  FanOutPredictor fan_;
+  std::vector<std::vector<Vec3>> predicted_mm_;  // per method
+  std::vector<Vec3> truth_mm_;
+  std::vector<std::uint8_t> have_;
 };
 
 // The emulator holds about (delay + jitter) / T_s datagrams (more with duplication or a
@@ -145,20 +155,18 @@ std::size_t queue_capacity(const PipelineSetup& s) {
 
 netem::NetemConfig netem_config(const PipelineSetup& s) { return netem::NetemConfig::parse(netem_profile(*s.config, s.delay_ms)); }
 
-// One method's whole link: mentor channel → emulator → wire → trainee channel, and the
+// The whole link: mentor channel → emulator → wire → trainee channel (every method's predictor), and the
 // reverse direction (hellos, clock sync, status) through its own emulator with the same
 // profile, so the clock-sync estimate sees a symmetric path as on a real network.
 template <class Wire>
 struct Link {
-  Link(const PipelineSetup& s, const MethodSpec& m, Nanos epoch, const Clock& clock, Wire wire)
+  Link(const PipelineSetup& s, Nanos epoch, const Clock& clock, Wire wire)
       : wire_ends(std::move(wire)),
         forward(*wire_ends.first, netem_config(s), s.seed, clock, queue_capacity(s)),
         backward(*wire_ends.second, netem_config(s), s.seed ^ 0xb4c4ULL, clock, queue_capacity(s)),
-        receiver(s, m, epoch),
+        receiver(s, epoch),
         mentor(forward, mentor_predictor, channel_config(*s.config, s.delay_ms, link::Role::mentor)),
-        trainee(backward, receiver.predictor(), channel_config(*s.config, s.delay_ms, link::Role::trainee), &receiver) {
-    receiver.set_horizon(trainee.jitter_buffer().max_delay());
-  }
+        trainee(backward, receiver.predictor(), channel_config(*s.config, s.delay_ms, link::Role::trainee), &receiver) {}
   Wire wire_ends;
   netem::NetemTransport forward, backward;
   Receiver receiver;
@@ -181,38 +189,32 @@ PipelineOutput run_offline(const PipelineSetup& s) {
   }
   SimulatedClock clock;
   using Wire = std::pair<std::unique_ptr<MemoryTransport>, std::unique_ptr<MemoryTransport>>;
-  std::vector<std::unique_ptr<Link<Wire>>> links;
-  for (const MethodSpec& m : s.methods)
-    links.push_back(std::make_unique<Link<Wire>>(s, m, Nanos{0}, clock, MemoryTransport::make_pair(clock, 128)));
+  const auto l = std::make_unique<Link<Wire>>(s, Nanos{0}, clock, MemoryTransport::make_pair(clock, 128));
 
   const Nanos end = period * static_cast<std::int64_t>(n) + max_delay_of(c, s.delay_ms) + 2 * period;
   const auto poll_all = [&](Nanos now) {
-    for (auto& l : links) {
-      l->mentor.poll(now);
-      l->trainee.poll(now);
-    }
+    l->mentor.poll(now);
+    l->trainee.poll(now);
   };
   for (std::size_t k = 0;; ++k) {
     const Nanos tick = period * static_cast<std::int64_t>(k);
     if (tick > end) break;
     clock.set(tick);
-    if (k < n)
-      for (auto& l : links) (void)l->mentor.send_sample(tick, states[k]);
+    if (k < n) (void)l->mentor.send_sample(tick, states[k]);
     poll_all(tick);
     // Events between ticks (emulator releases with jitter, sync timers): jump to each.
     const Nanos next_tick = tick + period;
     for (;;) {
-      Nanos next = next_tick;
-      for (auto& l : links) next = std::min({next, l->mentor.next_event_time(), l->trainee.next_event_time()});
+      const Nanos next = std::min({next_tick, l->mentor.next_event_time(), l->trainee.next_event_time()});
       if (next >= next_tick || next <= clock.now()) break;
       clock.set(next);
       poll_all(next);
     }
   }
   PipelineOutput out;
-  out.sent = links.front()->mentor.counters().samples_sent;
-  out.max_delay_ms = to_seconds(links.front()->trainee.jitter_buffer().max_delay()) * 1e3;
-  for (auto& l : links) out.receivers.push_back(l->receiver.finish(l->trainee.counters().samples));
+  out.sent = l->mentor.counters().samples_sent;
+  out.max_delay_ms = to_seconds(l->trainee.jitter_buffer().max_delay()) * 1e3;
+  out.receivers = l->receiver.finish(l->trainee.counters().samples);
   return out;
 }
 
@@ -234,8 +236,7 @@ PipelineOutput run_loopback(const PipelineSetup& s) {
   const Nanos period = period_of(c);
   // Time for the handshake before the trajectory starts, so the scored part is all played.
   const Nanos epoch = clock.now() + std::chrono::milliseconds(300) + 3 * max_delay_of(c, s.delay_ms);
-  std::vector<std::unique_ptr<Link<Wire>>> links;
-  for (const MethodSpec& m : s.methods) links.push_back(std::make_unique<Link<Wire>>(s, m, epoch, clock, udp_pair()));
+  const auto l = std::make_unique<Link<Wire>>(s, epoch, clock, udp_pair());
 
   const std::size_t n = traj.position_mm.size();
   const Nanos end = epoch + period * static_cast<std::int64_t>(n) + max_delay_of(c, s.delay_ms) + 5 * period;
@@ -254,18 +255,17 @@ PipelineOutput run_loopback(const PipelineSetup& s) {
     for (;;) {
       const Nanos now = clock.now();
       if (now >= end) break;
-      for (auto& l : links) l->mentor.poll(now);
+      l->mentor.poll(now);
       const Nanos tick = epoch + period * static_cast<std::int64_t>(k);
       if (k < n && now >= tick) {
         const double dt = k == 0 ? 0.0 : to_seconds(now - previous);
         previous = now;
         const tp::MotionState state = est.sample(traj.at(to_seconds(now - epoch)), dt);
-        for (auto& l : links) (void)l->mentor.send_sample(now, state);
+        (void)l->mentor.send_sample(now, state);
         ++k;
         continue;
       }
-      Nanos next = k < n ? tick : end;
-      for (auto& l : links) next = std::min(next, l->mentor.next_event_time());
+      const Nanos next = std::min(k < n ? tick : end, l->mentor.next_event_time());
       sleep_until(std::min(next, now + period));
     }
   });
@@ -273,18 +273,17 @@ PipelineOutput run_loopback(const PipelineSetup& s) {
   for (;;) {
     const Nanos now = clock.now();
     if (now >= end) break;
-    for (auto& l : links) l->trainee.poll(now);
-    Nanos next = std::min(end, now + period);
-    for (auto& l : links) next = std::min(next, l->trainee.next_event_time());
+    l->trainee.poll(now);
+    const Nanos next = std::min({end, now + period, l->trainee.next_event_time()});
     // No need to wake on arrivals: the I/O thread stamps them, and poll() takes every
     // waiting datagram before it plays the slots due.
     sleep_until(next);
   }
   mentor_thread.join();
   PipelineOutput out;
-  out.sent = links.front()->mentor.counters().samples_sent;
-  out.max_delay_ms = to_seconds(links.front()->trainee.jitter_buffer().max_delay()) * 1e3;
-  for (auto& l : links) out.receivers.push_back(l->receiver.finish(l->trainee.counters().samples));
+  out.sent = l->mentor.counters().samples_sent;
+  out.max_delay_ms = to_seconds(l->trainee.jitter_buffer().max_delay()) * 1e3;
+  out.receivers = l->receiver.finish(l->trainee.counters().samples);
   return out;
 }
 

@@ -329,7 +329,8 @@ HrtcConfig read(const YAML::Node& root, const std::string& file, const std::file
   Map pred = top.map("predictor");
   predictor::RemotePredictorConfig& pc = c.predictor.config;
   pred.choice("method", pc.method, {{"none", predictor::Method::none}, {"first-order", predictor::Method::first_order},
-                                    {"kf4", predictor::Method::kf4}, {"adaptive", predictor::Method::adaptive}});
+                                    {"kf4", predictor::Method::kf4}, {"adaptive", predictor::Method::adaptive},
+                                    {"auto", predictor::Method::auto_select}});
   pred.number("jerk_rate_per_s", pc.jerk_rate_per_s, 0.0, 1000.0, "1/s");
   pred.positive("speed_threshold_mm_s", pc.adaptive.speed_threshold_mm_s, 1e5, "mm/s");
   {

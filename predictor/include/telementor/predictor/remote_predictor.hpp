@@ -9,10 +9,12 @@
 #include <Eigen/Core>
 #include <cstddef>
 #include <cstdint>
-#include <string_view>
+#include <array>
 #include <optional>
+#include <string_view>
 
 #include "telementor/predictor/least_squares.hpp"
+#include "telementor/predictor/method_selector.hpp"
 #include "telementor/predictor/motion_state.hpp"
 
 namespace telementor::predictor {
@@ -25,9 +27,10 @@ enum class Method : std::uint8_t {
   first_order,  ///< p + v·τ with the received velocity
   kf4,          ///< x(n+N) = A(N·T)·x(n), the 4-state jerk model (Eq. 3.48)
   adaptive,     ///< kf4, switched to p + α·τ·v_LS near fast turns (Eq. 3.49–3.50)
+  auto_select,  ///< per axis the method (or blend) with the lowest recent error (method_selector.hpp)
 };
 
-/// "none", "first-order", "kf4", "adaptive".
+/// "none", "first-order", "kf4", "adaptive", "auto".
 [[nodiscard]] std::string_view to_string(Method m) noexcept;
 /// Inverse of to_string; nullopt for anything else.
 [[nodiscard]] std::optional<Method> parse_method(std::string_view text) noexcept;
@@ -59,6 +62,11 @@ struct RemotePredictorConfig {
   /// link cannot run the cubic extrapolation away.
   double max_horizon_s = 0.5;
   AdaptiveSwitchConfig adaptive;
+  /// The `auto` method's expert selection (scores are kept whatever the method, so switching
+  /// to auto at run time starts from what the link has already shown).
+  AutoSelectConfig auto_select;
+  /// The method auto uses before it has scored anything (a fixed method).
+  Method auto_initial = Method::kf4;
 };
 
 /// Checks a configuration; throws std::invalid_argument naming the first bad field.
@@ -92,7 +100,20 @@ class RemotePredictor {
 
   /// The predicted state at sender time t_s (t_s ≥ last_time_s(); earlier → last state;
   /// before any sample → all zero). noexcept, no allocation.
+  /// Also the horizon auto scores over: unless set_horizon() fixed it, the first call after
+  /// each observe() records t_s − last_time_s() (T_d^max behind the jitter buffer).
   [[nodiscard]] MotionState predict(double t_s) const noexcept;
+  /// The prediction a given method would make now (auto_select: the current choice/blend),
+  /// whatever method() is; records nothing. noexcept, no allocation.
+  [[nodiscard]] MotionState predict_as(Method m, double t_s) const noexcept;
+
+  /// Fixes the horizon auto scores its candidates over, s (> 0; anything else: learn it from
+  /// predict() again). For callers whose first predict() after a sample is not the playout one.
+  void set_horizon(double horizon_s) noexcept;
+  /// The horizon in use for auto's scores, s (0 until known).
+  [[nodiscard]] double horizon_s() const noexcept { return horizon_s_; }
+  /// auto's scores and choice (per axis), for status reports and tests.
+  [[nodiscard]] const MethodSelector& selector() const noexcept { return selector_; }
 
   /// True while the adaptive switch is (partly) in its adaptive state, for status reports.
   [[nodiscard]] bool adaptive_active() const noexcept;
@@ -103,6 +124,9 @@ class RemotePredictor {
 
  private:
   void update_switch(double dt_s) noexcept;
+  // The basis methods (none, first-order, kf4, adaptive) over τ; only those in `mask` (bit = Method).
+  void basis(double tau_s, unsigned mask, std::array<MotionState, kBasisMethods>& out) const noexcept;
+  void record_candidates() noexcept;
 
   RemotePredictorConfig config_;
   RingBuffer<TimedPosition, kMaxLsWindow> history_;
@@ -111,6 +135,12 @@ class RemotePredictor {
   bool ready_ = false;
   Vec3 weight_ = Vec3::Zero();
   Vec3 ls_velocity_mm_s_ = Vec3::Zero();
+  MethodSelector selector_;
+  // Learnt from predict() (const: the record of the horizon asked for is bookkeeping, not state
+  // of the prediction); single-threaded like the rest of the predictor.
+  mutable double horizon_s_ = 0.0;
+  mutable bool horizon_open_ = false;
+  bool horizon_fixed_ = false;
 };
 
 }  // namespace telementor::predictor

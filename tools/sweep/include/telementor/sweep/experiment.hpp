@@ -7,8 +7,8 @@
 //   truth p(t) ─ sensor (uniform ±noise_mm, seeded) ─ sender estimator (hrtc::make_estimator
 //   "kf4": the adaptive jerk-constrained 4-state KF) ─ link codec ─ NetemTransport
 //   ("delay D [jitter J] [loss L] [extra]", seeded) ─ transport ─ decoder ─ JitterBuffer
-//   (preset T_d^max = D + J + margin) ─ predictor (RemotePredictor for none / first-order /
-//   kf4 / adaptive, LatencyAwarePredictor for auto)
+//   (preset T_d^max = D + J + margin) ─ predictor (the HRTC's link::RemoteStatePredictor,
+//   one per method: none / first-order / kf4 / adaptive / auto)
 // and the receiver's playout output for instant t is compared with the TRUE position p(t)
 // (not the noisy or estimated one). Metrics per axis (Eq. 3.51, never combined):
 //   rmse_mm       √(mean (p̂ − p)²) over the played frames after warmup_s;
@@ -29,14 +29,12 @@
 #include <cstdint>
 #include <filesystem>
 #include <functional>
-#include <optional>
 #include <string>
 #include <vector>
 
 #include <nlohmann/json.hpp>
 
 #include "telementor/predictor/csv.hpp"
-#include "telementor/predictor/latency_aware.hpp"
 #include "telementor/predictor/remote_predictor.hpp"
 
 namespace telementor::sweep {
@@ -67,10 +65,10 @@ struct Trajectory {
 
 enum class Mode : std::uint8_t { offline, loopback };
 
-/// A receive-side method: one of predictor::Method, or auto (LatencyAwarePredictor).
+/// A receive-side method: one of predictor::Method (auto = Method::auto_select).
 struct MethodSpec {
-  std::string name;                                  ///< "none", "first-order", "kf4", "adaptive", "auto"
-  std::optional<predictor::Method> fixed;            ///< nullopt = auto
+  std::string name;  ///< "none", "first-order", "kf4", "adaptive", "auto"
+  predictor::Method method = predictor::Method::adaptive;
 };
 /// Parses a method name; std::invalid_argument listing the known names otherwise.
 [[nodiscard]] MethodSpec parse_method_spec(const std::string& name);
@@ -90,9 +88,8 @@ struct SweepConfig {
   double warmup_s = 0.25;      ///< played frames before this (sender time) are not scored
   double turn_prominence_mm = 2.0;
   int threads = 0;             ///< offline worker threads; 0 = hardware concurrency (≤ 2 used well here)
-  predictor::RemotePredictorConfig predictor;  ///< method overridden per run
-  /// auto's own settings (its base is `predictor` above, whatever is set here).
-  predictor::LatencyAwareConfig auto_predictor;
+  /// method overridden per run; auto's settings are predictor.auto_select.
+  predictor::RemotePredictorConfig predictor;
   /// Throws std::invalid_argument naming the field.
   void validate() const;
 };

@@ -1,8 +1,10 @@
 #pragma once
-// The experiment's haptic path, one sender fanned out to one receiver per method (each its
-// own jitter buffer and predictor, all fed the same decoded datagrams), so every method sees
+// The experiment's haptic path: one sender, one emulated link, one receiving channel whose
+// jitter buffer feeds every method's predictor the same played samples and asks each for the
+// same instants (the buffer's timing never depends on the predictor). So every method sees
 // exactly the same sensor noise, estimator output and emulator decisions — a paired
-// comparison, and the same numbers as running each method on its own with the same seed.
+// comparison, and the same numbers as running each method on its own with the same seed
+// (tested), for the cost of one link per (delay, run).
 // Used by experiment.cpp; public so tests can look at the raw series.
 
 #include <cstdint>
