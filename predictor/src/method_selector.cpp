@@ -24,6 +24,8 @@ void validate(const AutoSelectConfig& c) {
   require(std::isfinite(c.softmin_temperature) && c.softmin_temperature >= 0.0, "softmin_temperature",
           "finite and >= 0", c.softmin_temperature);
   require(std::isfinite(c.crossfade_s) && c.crossfade_s >= 0.0, "crossfade_s", "finite and >= 0 s", c.crossfade_s);
+  require(std::isfinite(c.high_order_after_horizons) && c.high_order_after_horizons >= 0.0, "high_order_after_horizons",
+          "finite and >= 0", c.high_order_after_horizons);
 }
 
 std::string_view candidate_name(std::size_t candidate) noexcept {
@@ -43,7 +45,6 @@ bool MethodSelector::enabled(std::size_t candidate) const noexcept {
 }
 
 void MethodSelector::reset() noexcept {
-  head_ = size_ = 0;
   for (std::size_t c = 0; c < kCandidates; ++c) {
     sum_[c].setZero();
     weight_[c].setZero();
@@ -52,10 +53,8 @@ void MethodSelector::reset() noexcept {
   }
   for (std::size_t b = 0; b < kBasisMethods; ++b) basis_weight_[b].setConstant(b == initial_ ? 1.0 : 0.0);
   choice_.fill(initial_);
-  last_time_s_ = last_scored_s_ = last_record_s_ = 0.0;
-  last_position_mm_.setZero();
-  have_sample_ = have_scored_ = have_record_ = false;
   scored_ = switches_ = 0;
+  full_horizon_s_ = horizon_s_ = 0.0;
 }
 
 Vec3 MethodSelector::mse_mm2(std::size_t candidate) const noexcept {
@@ -68,65 +67,32 @@ Vec3 MethodSelector::mse_mm2(std::size_t candidate) const noexcept {
   return out;
 }
 
-bool MethodSelector::wants(double target_s) const noexcept {
-  if (size_ >= kMaxPending || !have_sample_ || !(target_s > last_time_s_)) return false;
-  if (!have_record_) return true;
-  // Spread the ring over one horizon: at most kMaxPending − 8 predictions in flight.
-  const double spacing_s = (target_s - last_time_s_) / static_cast<double>(kMaxPending - 8);
-  return target_s - last_record_s_ >= spacing_s;
-}
-
-void MethodSelector::record(double target_s, const Predictions& predicted_mm) noexcept {
-  if (size_ >= kMaxPending || !std::isfinite(target_s) || !(target_s > last_time_s_)) return;
-  // Targets must stay in order for the scoring sweep; a shrinking horizon can break that.
-  if (size_ > 0 && !(target_s > pending_[(head_ + size_ - 1) % kMaxPending].target_s)) return;
-  Pending& p = pending_[(head_ + size_) % kMaxPending];
-  p.target_s = target_s;
-  p.predicted_mm = predicted_mm;
-  ++size_;
-  last_record_s_ = target_s;
-  have_record_ = true;
-}
-
-void MethodSelector::observe(double t_s, const Vec3& position_mm) noexcept {
-  if (!std::isfinite(t_s) || !position_mm.allFinite()) return;
-  if (have_sample_ && !(t_s > last_time_s_)) return;
-  const double dt_s = have_sample_ ? t_s - last_time_s_ : 0.0;
-  while (size_ > 0) {
-    const Pending& p = pending_[head_];
-    if (p.target_s > t_s) break;
-    if (have_sample_ && p.target_s > last_time_s_) {
-      // The received position at the prediction's instant, between the two samples around it.
-      const double f = (p.target_s - last_time_s_) / dt_s;
-      const Vec3 reference = last_position_mm_ + f * (position_mm - last_position_mm_);
-      const double gap_s = have_scored_ ? p.target_s - last_scored_s_ : dt_s;
-      const double lambda = -std::expm1(-std::max(gap_s, 0.0) / config_.forgetting_s);
-      for (std::size_t c = 0; c < kCandidates; ++c) {
-        if (!enabled(c)) continue;
-        const Vec3 e = p.predicted_mm[c] - reference;
-        sum_[c] += lambda * (e.cwiseProduct(e) - sum_[c]);
-        weight_[c] += lambda * (Vec3::Ones() - weight_[c]);
-      }
-      last_scored_s_ = p.target_s;
-      have_scored_ = true;
-      ++scored_;
-    }
-    head_ = (head_ + 1) % kMaxPending;
-    --size_;
+void MethodSelector::score(const Predictions& predicted_mm, const Vec3& received_mm, double span_s, double horizon_s,
+                           bool full_horizon) noexcept {
+  if (!received_mm.allFinite() || !std::isfinite(span_s) || span_s <= 0.0) return;
+  horizon_s_ = horizon_s;
+  if (full_horizon) full_horizon_s_ += span_s;
+  const double lambda = -std::expm1(-span_s / config_.forgetting_s);
+  for (std::size_t c = 0; c < kCandidates; ++c) {
+    if (!enabled(c)) continue;
+    const Vec3 e = predicted_mm[c] - received_mm;
+    if (!e.allFinite()) continue;
+    sum_[c] += lambda * (e.cwiseProduct(e) - sum_[c]);
+    weight_[c] += lambda * (Vec3::Ones() - weight_[c]);
   }
-  last_time_s_ = t_s;
-  last_position_mm_ = position_mm;
-  have_sample_ = true;
-  if (have_scored_) choose(dt_s);
+  ++scored_;
 }
 
-void MethodSelector::choose(double dt_s) noexcept {
+void MethodSelector::update(double dt_s) noexcept {
+  if (scored_ == 0 || !std::isfinite(dt_s) || dt_s < 0.0) return;
   const double beta = config_.crossfade_s > 0.0 ? dt_s / (dt_s + config_.crossfade_s) : 1.0;
   for (int i = 0; i < 3; ++i) {
     const auto iu = static_cast<std::size_t>(i);
     std::array<double, kCandidates> mse{};
     for (std::size_t c = 0; c < kCandidates; ++c)
-      mse[c] = enabled(c) && weight_[c](i) > 0.0 ? sum_[c](i) / weight_[c](i) : INFINITY;
+      mse[c] = enabled(c) && (kLowOrder[c] || full_horizon_s_ >= config_.high_order_after_horizons * horizon_s_) && weight_[c](i) > 0.0
+                   ? sum_[c](i) / weight_[c](i)
+                   : INFINITY;
     std::size_t best = choice_[iu];
     for (std::size_t c = 0; c < kCandidates; ++c)
       if (mse[c] < mse[best]) best = c;

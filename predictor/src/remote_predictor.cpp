@@ -84,6 +84,9 @@ void RemotePredictor::reset() noexcept {
   weight_.setZero();
   ls_velocity_mm_s_.setZero();
   selector_.reset();
+  snapshots_.clear();
+  last_scored_s_ = 0.0;
+  full_horizon_scored_ = false;
   horizon_open_ = false;
   if (!horizon_fixed_) horizon_s_ = 0.0;
 }
@@ -115,23 +118,50 @@ bool RemotePredictor::observe(double t_s, const MotionState& state) noexcept {
   history_.push({t_s, state.position_mm});
   ls_velocity_mm_s_ = ls_velocity(history_, static_cast<std::size_t>(config_.adaptive.ls_window));
   update_switch(dt_s);
-  selector_.observe(t_s, state.position_mm);
-  record_candidates();
+  score_and_store(t_s, dt_s);
   horizon_open_ = true;
   return true;
 }
 
-void RemotePredictor::record_candidates() noexcept {
-  if (!(horizon_s_ > 0.0) || !selector_.wants(last_time_s_ + horizon_s_)) return;
-  std::array<MotionState, kBasisMethods> b;
-  basis(horizon_s_, 0xfu, b);
-  MethodSelector::Predictions p;
-  for (std::size_t c = 0; c < kCandidates; ++c) {
-    p[c].setZero();
-    for (std::size_t m = 0; m < kBasisMethods; ++m)
-      if (kCandidateMix[c][m] != 0.0) p[c] += kCandidateMix[c][m] * b[m].position_mm;
+void RemotePredictor::score_and_store(double t_s, double dt_s) noexcept {
+  const double tau = horizon_s_;
+  if (tau > 0.0 && !snapshots_.empty()) {
+    // The newest stored state at least τ old: its candidates' predictions for t_s are the ones
+    // they made (or would have made) τ ago. Binary search: index i is the i-th newest.
+    const double cutoff = t_s - tau + 1e-9;
+    std::size_t lo = 0, hi = snapshots_.size();  // first index with t ≤ cutoff in [lo, hi]
+    while (lo < hi) {
+      const std::size_t mid = (lo + hi) / 2;
+      if (snapshots_[mid].t_s <= cutoff) hi = mid; else lo = mid + 1;
+    }
+    const Snapshot* from = nullptr;
+    if (lo < snapshots_.size()) {
+      // Not much older than τ (a gap in the samples): a score for a much longer horizon misleads.
+      if (t_s - snapshots_[lo].t_s <= tau + std::max(0.25 * tau, 0.002)) from = &snapshots_[lo];
+      full_horizon_scored_ = full_horizon_scored_ || from != nullptr;
+    } else if (!full_horizon_scored_) {
+      // Link start: nothing τ old yet; the oldest state over its shorter horizon stands in.
+      const Snapshot& oldest = snapshots_[snapshots_.size() - 1];
+      if (t_s - oldest.t_s >= 0.2 * tau) from = &oldest;
+    }
+    if (from != nullptr) {
+      std::array<MotionState, kBasisMethods> b;
+      basis(*from, t_s - from->t_s, 0xfu, b);
+      MethodSelector::Predictions p;
+      for (std::size_t c = 0; c < kCandidates; ++c) {
+        p[c].setZero();
+        for (std::size_t m = 0; m < kBasisMethods; ++m)
+          if (kCandidateMix[c][m] != 0.0) p[c] += kCandidateMix[c][m] * b[m].position_mm;
+      }
+      const double span = last_scored_s_ > 0.0 && t_s > last_scored_s_ ? t_s - last_scored_s_ : dt_s;
+      selector_.score(p, last_.position_mm, span, tau, full_horizon_scored_);
+      last_scored_s_ = t_s;
+    }
   }
-  selector_.record(last_time_s_ + horizon_s_, p);
+  selector_.update(dt_s);
+  // Spread the stored states over at least one horizon.
+  const double spacing = tau > 0.0 ? tau / static_cast<double>(kScoreHistory - 8) : 0.0;
+  if (snapshots_.empty() || t_s - snapshots_[0].t_s >= spacing) snapshots_.push(current());
 }
 
 void RemotePredictor::update_switch(double dt_s) noexcept {
@@ -149,20 +179,22 @@ void RemotePredictor::update_switch(double dt_s) noexcept {
   }
 }
 
-void RemotePredictor::basis(double tau, unsigned mask, std::array<MotionState, kBasisMethods>& out) const noexcept {
+void RemotePredictor::basis(const Snapshot& from, double tau, unsigned mask,
+                            std::array<MotionState, kBasisMethods>& out) const noexcept {
   constexpr unsigned kNone = 1u << 0, kFirst = 1u << 1, kKf4 = 1u << 2, kAdaptive = 1u << 3;
-  if (mask & kNone) out[0] = last_;
+  const MotionState& s = from.state;
+  if (mask & kNone) out[0] = s;
   if (mask & kFirst) {
     out[1] = MotionState{};
-    out[1].position_mm = last_.position_mm + tau * last_.velocity_mm_s;
-    out[1].velocity_mm_s = last_.velocity_mm_s;
+    out[1].position_mm = s.position_mm + tau * s.velocity_mm_s;
+    out[1].velocity_mm_s = s.velocity_mm_s;
   }
   if (!(mask & (kKf4 | kAdaptive))) return;
   MotionState kf;
   const Eigen::Matrix4d phi = jerk_transition(tau, config_.jerk_rate_per_s);
   for (int i = 0; i < 3; ++i) {
-    const Eigen::Vector4d x(last_.position_mm(i), last_.velocity_mm_s(i), last_.acceleration_mm_s2(i),
-                            last_.jerk_mm_s3(i));
+    const Eigen::Vector4d x(s.position_mm(i), s.velocity_mm_s(i), s.acceleration_mm_s2(i),
+                            s.jerk_mm_s3(i));
     const Eigen::Vector4d y = phi * x;
     kf.position_mm(i) = y(kPosition);
     kf.velocity_mm_s(i) = y(kVelocity);
@@ -173,11 +205,11 @@ void RemotePredictor::basis(double tau, unsigned mask, std::array<MotionState, k
   if (!(mask & kAdaptive)) return;
   // Eq. 3.50 over the horizon τ, blended per axis with the weight of the switch.
   const double alpha = config_.adaptive.gain;
-  const Vec3 w = weight_;
+  const Vec3& w = from.weight;
   const Vec3 keep = Vec3::Ones() - w;
   MotionState& a = out[3];
-  a.position_mm = keep.cwiseProduct(kf.position_mm) + w.cwiseProduct(last_.position_mm + alpha * tau * ls_velocity_mm_s_);
-  a.velocity_mm_s = keep.cwiseProduct(kf.velocity_mm_s) + w.cwiseProduct(alpha * ls_velocity_mm_s_);
+  a.position_mm = keep.cwiseProduct(kf.position_mm) + w.cwiseProduct(s.position_mm + alpha * tau * from.ls_velocity_mm_s);
+  a.velocity_mm_s = keep.cwiseProduct(kf.velocity_mm_s) + w.cwiseProduct(alpha * from.ls_velocity_mm_s);
   a.acceleration_mm_s2 = keep.cwiseProduct(kf.acceleration_mm_s2);
   a.jerk_mm_s3 = keep.cwiseProduct(kf.jerk_mm_s3);
 }
@@ -198,14 +230,14 @@ MotionState RemotePredictor::predict_as(Method m, double t_s) const noexcept {
   if (m != Method::auto_select) {
     const auto index = static_cast<std::size_t>(m);
     if (index >= kBasisMethods) return last_;
-    basis(tau, 1u << index, b);
+    basis(current(), tau, 1u << index, b);
     return b[index];
   }
   const auto& w = selector_.basis_weights();
   unsigned mask = 0;
   for (std::size_t k = 0; k < kBasisMethods; ++k)
     if ((w[k].array() != 0.0).any()) mask |= 1u << k;
-  basis(tau, mask, b);
+  basis(current(), tau, mask, b);
   MotionState out;
   for (std::size_t k = 0; k < kBasisMethods; ++k) {
     if (!(mask & (1u << k))) continue;

@@ -34,7 +34,7 @@ TEST(RealTime, PerSampleMethodsDoNotAllocate) {
   for (int k = 0; k < 600; ++k) {
     const double t = k * 0.001;
     const tp::MotionState s = traj.evaluate(t);
-    predictor.set_method(k % 200 < 100 ? tp::Method::adaptive : tp::Method::kf4);
+    predictor.set_method(k % 300 < 100 ? tp::Method::adaptive : (k % 300 < 200 ? tp::Method::kf4 : tp::Method::auto_select));
     predictor.observe(t, s);
     sink += predictor.predict(t + 0.05).position_mm.x();
     const Vec3 measured = s.position_mm + noise.vector();

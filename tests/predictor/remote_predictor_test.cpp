@@ -467,3 +467,114 @@ TEST(RemotePredictor, DelayExperimentStrokesWithASenderSideKalmanFilter) {
     EXPECT_LT(r[2].adaptive(i), r[2].kf4(i)) << "100 ms, axis " << i;
   }
 }
+
+// --- auto: causal online expert selection -------------------------------------------------
+
+namespace {
+
+// The sender's estimate of a resting device: exact position, noisy derivatives (what a KF
+// reports at rest). Holding the position is exact; every extrapolation adds error.
+MotionState resting_with_noisy_derivatives(tp::UniformNoise& noise) {
+  MotionState s;
+  s.position_mm = Vec3(5, -3, 2);
+  s.velocity_mm_s = 20.0 * noise.vector();
+  s.acceleration_mm_s2 = 2000.0 * noise.vector();
+  s.jerk_mm_s3 = 2e5 * noise.vector();
+  return s;
+}
+
+}  // namespace
+
+TEST(RemotePredictorAuto, NameRoundTripsAndItValidates) {
+  EXPECT_EQ(tp::parse_method("auto"), Method::auto_select);
+  EXPECT_EQ(tp::to_string(Method::auto_select), "auto");
+  tp::RemotePredictorConfig c = with_method(Method::auto_select);
+  c.auto_select.forgetting_s = 0.0;
+  EXPECT_THROW(tp::RemotePredictor{c}, std::invalid_argument);
+  c = with_method(Method::auto_select);
+  c.auto_initial = Method::auto_select;
+  EXPECT_THROW(tp::RemotePredictor{c}, std::invalid_argument);
+  c = with_method(Method::auto_select);
+  c.auto_select.hysteresis = 1.0;
+  EXPECT_THROW(tp::RemotePredictor{c}, std::invalid_argument);
+}
+
+TEST(RemotePredictorAuto, LearnsToHoldWhenExtrapolationOnlyAddsNoise) {
+  tp::RemotePredictor p(with_method(Method::auto_select));
+  tp::UniformNoise noise(1.0, 3);
+  const double tau = 0.05;
+  for (int k = 0; k < 1000; ++k) {
+    const double t = k * 0.001;
+    ASSERT_TRUE(p.observe(t, resting_with_noisy_derivatives(noise)));
+    (void)p.predict(t + tau);  // the playout call: auto learns its horizon from it
+  }
+  EXPECT_NEAR(p.horizon_s(), tau, 1e-12);
+  for (int i = 0; i < 3; ++i) EXPECT_EQ(p.selector().choice()[static_cast<std::size_t>(i)], 0) << "axis " << i;
+  // Cross-faded fully onto none: the prediction is the held position.
+  EXPECT_LT((p.predict(p.last_time_s() + tau).position_mm - Vec3(5, -3, 2)).norm(), 1e-6);
+  EXPECT_GT(p.selector().scored(), 900u);
+}
+
+TEST(RemotePredictorAuto, PicksTheCubicOnACubicAndMatchesIt) {
+  // kf4 is exact on a cubic; first-order and none are not: auto must end on kf4 (or the
+  // equally exact adaptive, which is kf4 while its switch is off).
+  tp::RemotePredictor p(with_method(Method::auto_select));
+  const double tau = 0.03;
+  for (int k = 0; k < 600; ++k) {
+    const double t = k * 0.001;
+    ASSERT_TRUE(p.observe(t, cubic_state(t)));
+    (void)p.predict(t + tau);
+  }
+  const double t_last = p.last_time_s();
+  const MotionState want = cubic_state(t_last + tau);
+  EXPECT_LT((p.predict(t_last + tau).position_mm - want.position_mm).norm(), 1e-6);
+  for (int i = 0; i < 3; ++i) {
+    const auto c = p.selector().choice()[static_cast<std::size_t>(i)];
+    EXPECT_TRUE(c == 2 || c == 3) << "axis " << i << " chose " << tp::candidate_name(c);
+  }
+}
+
+TEST(RemotePredictorAuto, ScoresAreKeptWhateverTheMethodSoSwitchingToAutoIsWarm) {
+  tp::RemotePredictor p(with_method(Method::kf4));
+  tp::UniformNoise noise(1.0, 5);
+  for (int k = 0; k < 800; ++k) {
+    const double t = k * 0.001;
+    p.observe(t, resting_with_noisy_derivatives(noise));
+    (void)p.predict(t + 0.04);
+  }
+  p.set_method(Method::auto_select);
+  EXPECT_EQ(p.method(), Method::auto_select);
+  EXPECT_LT((p.predict(p.last_time_s() + 0.04).position_mm - Vec3(5, -3, 2)).norm(), 1e-6);
+  p.reset();
+  EXPECT_EQ(p.selector().scored(), 0u);
+}
+
+TEST(RemotePredictorAuto, ChangesOfChoiceAreCrossFaded) {
+  // Rest (none best), then a steady ramp (first-order or better): the output must never jump
+  // by more than the cross-fade allows, however the choice changes.
+  tp::RemotePredictorConfig c = with_method(Method::auto_select);
+  c.auto_select.softmin_temperature = 0.0;
+  tp::RemotePredictor p(c);
+  tp::UniformNoise noise(1.0, 9);
+  const double tau = 0.05;
+  double worst_step = 0.0;
+  Vec3 previous = Vec3::Zero();
+  for (int k = 0; k < 2000; ++k) {
+    const double t = k * 0.001;
+    MotionState s = resting_with_noisy_derivatives(noise);
+    if (k >= 1000) {
+      s.position_mm.x() += 100.0 * (t - 1.0);
+      s.velocity_mm_s.x() = 100.0;
+      s.acceleration_mm_s2.setZero();
+      s.jerk_mm_s3.setZero();
+    }
+    p.observe(t, s);
+    const Vec3 now = p.predict(t + tau).position_mm;
+    if (k > 1000) worst_step = std::max(worst_step, std::abs(now.x() - previous.x()));
+    previous = now;
+  }
+  EXPECT_GT(p.selector().switches(), 0u);
+  // A 100 mm/s ramp moves 0.1 mm per sample; the blend adds at most a fraction of the gap
+  // between the candidates (≈ 100 mm/s · τ = 5 mm) per sample (dt / (dt + 30 ms) ≈ 3 %).
+  EXPECT_LT(worst_step, 0.1 + 0.04 * 5.0 + 0.05);
+}

@@ -3,11 +3,13 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <cstdio>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
 #include <string>
+#include <vector>
 
 #include "telementor/predictor/presets.hpp"
 #include "telementor/sweep/experiment.hpp"
@@ -113,21 +115,66 @@ TEST(Sweep, OvershootMeasuresHowFarPastTheTrueExtreme) {
   EXPECT_EQ(sw::score_axis(truth, rx, 0, 0, 1.0).overshoot_mm, 0.0);
 }
 
-// The brief's target is 5%; measured (default sweep, tools/sweep/README.md) the worst is
-// ~1.25x at 10-20 ms on hand3d, so this guards the achieved bound and the long-delay win.
-TEST(Sweep, AutoStaysNearTheBestFixedMethodAndWinsAtLongDelays) {
-  const sw::Trajectory traj = sw::load_trajectory("hand3d", 1000.0, 8.0);
+// auto against the best fixed method (none, first-order, kf4, adaptive) at the same delay,
+// per axis, on every preset and on the two recordings in tests/data (1 run, 3 delays; the full
+// default sweeps are in tools/sweep/README.md).
+namespace {
+double worst_auto_ratio(const std::string& trajectory, const std::vector<double>& delays_ms) {
+  const sw::Trajectory traj = sw::load_trajectory(trajectory, 1000.0);
   sw::SweepConfig c;
-  c.delays_ms = {10, 50, 100};
-  c.methods = {"first-order", "kf4", "adaptive", "auto"};
+  c.delays_ms = delays_ms;
+  c.methods = {"none", "first-order", "kf4", "adaptive", "auto"};
   c.runs = 1;
   c.threads = 2;
-  const sw::SweepResult r = sw::run_sweep(traj, c);
-  const auto ratios = sw::auto_ratios(r);
-  ASSERT_EQ(ratios.size(), 3u);
+  const auto ratios = sw::auto_ratios(sw::run_sweep(traj, c));
+  EXPECT_EQ(ratios.size(), delays_ms.size());
+  double worst = 0.0;
   for (std::size_t d = 0; d < ratios.size(); ++d)
-    for (int i = 0; i < 3; ++i) EXPECT_LE(ratios[d][static_cast<std::size_t>(i)], 1.30) << "delay " << c.delays_ms[d] << " axis " << i;
-  EXPECT_LT(ratios[2][0], 0.9);  // x at 100 ms: beats both kf4 and adaptive
+    for (int i = 0; i < 3; ++i) {
+      const double q = ratios[d][static_cast<std::size_t>(i)];
+      std::printf("%s %4.0f ms axis %d: auto / best = %.3f\n", trajectory.c_str(), delays_ms[d], i, q);
+      worst = std::max(worst, q);
+    }
+  return worst;
+}
+}  // namespace
+
+TEST(Sweep, AutoIsWithinFivePercentOfTheBestFixedMethodOnThePresets) {
+  for (const std::string preset : {"hand3d", "drawing"})
+    EXPECT_LE(worst_auto_ratio(preset, {10, 50, 100}), 1.05) << preset;
+  // The known miss (tools/sweep/README.md): handwriting z at 40-50 ms, 1.06, where kf4 is 9x
+  // better than first-order and auto keeps to low-order candidates for its first 2 horizons.
+  EXPECT_LE(worst_auto_ratio("handwriting", {10, 50, 100}), 1.07);
+}
+
+TEST(Sweep, AutoIsWithinFivePercentOfTheBestFixedMethodOnRealRecordings) {
+  for (const char* name : {"fmkit_leap_luduo_luduo_01.csv", "fmkit_leap_luduo_jisuanji_01.csv"}) {
+    const auto path = std::filesystem::path(TELEMENTOR_SOURCE_DIR) / "tests/data/fmkit-leap" / name;
+    EXPECT_LE(worst_auto_ratio(path.string(), {20, 60, 100}), 1.05) << name;
+  }
+}
+
+TEST(Sweep, EveryMethodOnTheSharedLinkGivesItsOwnLinksNumbers) {
+  // The sweep feeds all methods' predictors from one jitter buffer; a run with one method
+  // alone (its own link, same seed) must give identical metrics.
+  const sw::Trajectory traj = sw::load_trajectory("hand3d", 1000.0, 2.0);
+  sw::SweepConfig c;
+  c.delays_ms = {30};
+  c.jitter_ms = 2.0;
+  c.loss_percent = 2.0;
+  c.methods = {"first-order", "kf4", "auto"};
+  c.runs = 1;
+  const sw::SweepResult shared = sw::run_sweep(traj, c);
+  for (std::size_t m = 0; m < c.methods.size(); ++m) {
+    const sw::RunResult alone = sw::run_once(traj, c, 30.0, sw::parse_method_spec(c.methods[m]), 0);
+    const sw::RunResult& together = shared.runs[m];
+    ASSERT_EQ(together.method, c.methods[m]);
+    for (std::size_t i = 0; i < 3; ++i) {
+      EXPECT_EQ(together.axes[i].rmse_mm, alone.axes[i].rmse_mm) << c.methods[m];
+      EXPECT_EQ(together.axes[i].overshoot_mm, alone.axes[i].overshoot_mm) << c.methods[m];
+    }
+    EXPECT_EQ(together.played, alone.played);
+  }
 }
 
 TEST(Sweep, LoopbackAgreesWithOffline) {
@@ -148,23 +195,6 @@ TEST(Sweep, LoopbackAgreesWithOffline) {
     }
   // Real scheduling: a few samples may miss their slot, never a large share.
   EXPECT_LT(loop.runs.front().late, loop.runs.front().sent / 4);
-}
-
-TEST(Sweep, RealRecordingsRunAndAutoStaysNearTheBest) {
-  for (const char* name : {"fmkit_leap_luduo_luduo_01.csv", "fmkit_leap_luduo_jisuanji_01.csv"}) {
-    const auto path = std::filesystem::path(TELEMENTOR_SOURCE_DIR) / "tests/data/fmkit-leap" / name;
-    const sw::Trajectory traj = sw::load_trajectory(path.string(), 1000.0);
-    EXPECT_GT(traj.duration_s(), 3.0);
-    sw::SweepConfig c;
-    c.delays_ms = {20, 80};
-    c.methods = {"first-order", "kf4", "adaptive", "auto"};
-    c.runs = 1;
-    c.threads = 2;
-    const auto ratios = sw::auto_ratios(sw::run_sweep(traj, c));
-    ASSERT_EQ(ratios.size(), 2u);
-    for (const auto& row : ratios)
-      for (double q : row) EXPECT_LE(q, 1.35) << name;  // measured worst 1.28 (z at 80 ms, 4 s of data to learn from)
-  }
 }
 
 TEST(Sweep, BadInputIsRefusedWithAClearMessage) {

@@ -65,8 +65,9 @@ struct RemotePredictorConfig {
   /// The `auto` method's expert selection (scores are kept whatever the method, so switching
   /// to auto at run time starts from what the link has already shown).
   AutoSelectConfig auto_select;
-  /// The method auto uses before it has scored anything (a fixed method).
-  Method auto_initial = Method::kf4;
+  /// The method auto uses before it has scored anything (a fixed method; first-order: never
+  /// far off at short delays, and it does not amplify the estimates' noise at long ones).
+  Method auto_initial = Method::first_order;
 };
 
 /// Checks a configuration; throws std::invalid_argument naming the first bad field.
@@ -123,10 +124,24 @@ class RemotePredictor {
   [[nodiscard]] Vec3 ls_velocity_mm_s() const noexcept { return ls_velocity_mm_s_; }
 
  private:
+  // What a prediction is made from: a received state and the adaptive switch's inputs then.
+  struct Snapshot {
+    double t_s = 0.0;
+    MotionState state;
+    Vec3 ls_velocity_mm_s = Vec3::Zero();
+    Vec3 weight = Vec3::Zero();
+  };
+  /// Stored past states for auto's scores: 256 cover a 250 ms horizon at 1 kHz; longer
+  /// horizons keep a subsample.
+  static constexpr std::size_t kScoreHistory = 256;
+
   void update_switch(double dt_s) noexcept;
-  // The basis methods (none, first-order, kf4, adaptive) over τ; only those in `mask` (bit = Method).
-  void basis(double tau_s, unsigned mask, std::array<MotionState, kBasisMethods>& out) const noexcept;
-  void record_candidates() noexcept;
+  // The basis methods (none, first-order, kf4, adaptive) from `from` over τ; only those in
+  // `mask` (bit = Method index).
+  void basis(const Snapshot& from, double tau_s, unsigned mask, std::array<MotionState, kBasisMethods>& out) const noexcept;
+  // auto's bookkeeping for a new sample: score the candidates' predictions for it, then store it.
+  void score_and_store(double t_s, double dt_s) noexcept;
+  [[nodiscard]] Snapshot current() const noexcept { return {last_time_s_, last_, ls_velocity_mm_s_, weight_}; }
 
   RemotePredictorConfig config_;
   RingBuffer<TimedPosition, kMaxLsWindow> history_;
@@ -136,6 +151,9 @@ class RemotePredictor {
   Vec3 weight_ = Vec3::Zero();
   Vec3 ls_velocity_mm_s_ = Vec3::Zero();
   MethodSelector selector_;
+  RingBuffer<Snapshot, kScoreHistory> snapshots_;
+  double last_scored_s_ = 0.0;
+  bool full_horizon_scored_ = false;  // since the last reset
   // Learnt from predict() (const: the record of the horizon asked for is bookkeeping, not state
   // of the prediction); single-threaded like the rest of the predictor.
   mutable double horizon_s_ = 0.0;
