@@ -69,7 +69,7 @@ controller:               # guiding force F = Kp (x_remote - x_local) + Kd (v_re
   delay_filter_s: 0.25    # low-pass time constant of the delay fed to the schedule
 
 predictor:                # receive-side prediction of the remote stylus (§3.6.2); switchable at run time
-  method: adaptive        # none | first-order | kf4 | adaptive
+  method: adaptive        # none | first-order | kf4 | adaptive | auto (picks per axis from measured errors)
   jerk_rate_per_s: 0      # maneuver rate of the jerk model in A(tau), 1/s (0 = the alpha*T -> 0 limit)
   speed_threshold_mm_s: 500  # adaptive switch: enter above this speed while decelerating (Eq. 3.49)
   gain: 0.75              # alpha of Eq. 3.50, in (0.5, 1)

@@ -1,7 +1,8 @@
 #pragma once
 // The seam between the jitter buffer and the receive-side predictor, so the buffer's
-// timing logic is tested on its own and the predictor (predictor::RemotePredictor, the
-// 4-state KF with the adaptive switch) is plugged in by the channel.
+// timing logic is tested on its own and the predictor (predictor::RemotePredictor: none,
+// first-order, the 4-state KF, the adaptive switch, or auto, which scores them all against the
+// played samples over the horizon the buffer asks for, T_d^max) is plugged in by the channel.
 //
 // Times are seconds on the sender's clock, relative to a session epoch the caller picks.
 // Real-time safety: every member is noexcept and allocation-free.
@@ -28,7 +29,7 @@ class RemoteStatePredictor final : public StatePredictor {
   void reset() noexcept override;
   void observe(double t_s, const predictor::MotionState& state) noexcept override;
   [[nodiscard]] predictor::MotionState predict(double t_s) const noexcept override;
-  /// The wrapped predictor (method switching, adaptive-state flag).
+  /// The wrapped predictor (method switching incl. auto, adaptive-state flag, auto's choice).
   [[nodiscard]] predictor::RemotePredictor& inner() noexcept { return predictor_; }
 
  private:
