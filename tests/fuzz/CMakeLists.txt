@@ -1,9 +1,11 @@
 # tests/fuzz/: libFuzzer harnesses. Each fuzz_<name>.cpp defines LLVMFuzzerTestOneInput and
 # has a seed corpus in corpus/<name>/ (small files, committed).
 #
-#   TELEMENTOR_BUILD_FUZZERS=ON (clang++ only; tools/fuzz.sh configures build/fuzz this way):
+#   TELEMENTOR_BUILD_FUZZERS=ON (clang++ only; the asan preset, build/asan, is configured this
+#     way, so one ASan+UBSan tree serves the tests and tools/fuzz.sh):
 #     fuzz_<name> is a libFuzzer binary (-fsanitize=fuzzer,address,undefined) and the
-#     libraries it exercises get -fsanitize=fuzzer-no-link for coverage feedback.
+#     libraries it exercises get -fsanitize=fuzzer-no-link for coverage feedback; the CTest
+#     test fuzz.<name> runs it once over each seed file.
 #   otherwise (the normal gcc build):
 #     fuzz_<name>_replay replays corpus/<name>/ through the same entry point as a CTest test
 #     (fuzz.<name>), so the harnesses build and run on every CI pass and cannot rot.
@@ -48,6 +50,11 @@ function(telementor_add_fuzzer name)
       endif()
     endforeach()
     add_dependencies(fuzzers fuzz_${name})
+    # The same regression test as the replay build: libFuzzer given files (not folders) runs
+    # each once and writes nothing.
+    file(GLOB seeds CONFIGURE_DEPENDS ${corpus}/*)
+    add_test(NAME fuzz.${name} COMMAND fuzz_${name} ${seeds})
+    set_tests_properties(fuzz.${name} PROPERTIES LABELS fuzz TIMEOUT 120)
   else()
     add_executable(fuzz_${name}_replay ${src} ${CMAKE_CURRENT_SOURCE_DIR}/replay_main.cpp)
     target_link_libraries(fuzz_${name}_replay PRIVATE ${ARG_LIBS})

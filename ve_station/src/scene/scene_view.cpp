@@ -103,7 +103,8 @@ SceneSnapshot SceneView::snapshot(std::int64_t now_ns) const {
   s.session.entries = sessions_;
   for (const auto& [id, st] : sessions_) {
     if (st.leaving()) continue;
-    auto newer = [&](const std::optional<proto::VeSessionState>& cur) {
+    // Capture by init-capture: clang before 16 cannot capture structured bindings.
+    auto newer = [&st = st](const std::optional<proto::VeSessionState>& cur) {
       return !cur || st.source_time_ns() > cur->source_time_ns();
     };
     if (st.role() == proto::VE_ROLE_MENTOR && newer(s.session.mentor)) s.session.mentor = st;
