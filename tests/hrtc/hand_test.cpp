@@ -43,8 +43,8 @@ TEST(LettersScript, WritesKnownLettersInsideTheWorkspaceAndRejectsOthers) {
   EXPECT_LT(max_speed, 600.0);
   // Continuous at the repeat.
   EXPECT_NEAR((s.at(0.0).position_mm - s.at(s.duration_s() - 1e-9).position_mm).norm(), 0.0, 1e-6);
-  EXPECT_THROW(letters_script("Q"), std::invalid_argument);
-  EXPECT_THROW(letters_script(""), std::invalid_argument);
+  EXPECT_THROW((void)letters_script("Q"), std::invalid_argument);
+  EXPECT_THROW((void)letters_script(""), std::invalid_argument);
 }
 
 TEST(Hand, ImpedanceForceAndStartTime) {

@@ -135,8 +135,10 @@ void HapticLink::run() noexcept {
     if (im.queue.read_available() > 0) continue;  // a push raced in: send it now
     const Nanos next = im.channel.next_event_time();
     const Nanos now2 = im.clock.now();
+    // next may be Nanos::min() ("due at once"): compare before subtracting, which would overflow.
     const Nanos wait = next == Nanos::max() ? im.config.max_sleep
-                                            : std::clamp(next - now2, Nanos{0}, im.config.max_sleep);
+                       : next <= now2       ? Nanos{0}
+                                            : std::min(next - now2, im.config.max_sleep);
     if (im.config.spin_before_sleep > Nanos{0}) {
       const Nanos spin_until = now2 + std::min(wait, im.config.spin_before_sleep);
       while (im.bell->token() == token && im.clock.now() < spin_until) {
