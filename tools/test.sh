@@ -71,7 +71,10 @@ fi
 ctest_args=(--output-on-failure -j "$(nproc)" --timeout 600)
 case "$preset" in
   asan)
-    export ASAN_OPTIONS="${ASAN_OPTIONS:-detect_leaks=1:check_initialization_order=1:strict_init_order=1}"
+    # new_delete_type_mismatch=0: Fast DDS 2.9's own libfastrtps deletes a
+    # StatisticsReaderImpl through a base of another size (inside the library, on every
+    # participant teardown); the check cannot be limited to that library.
+    export ASAN_OPTIONS="${ASAN_OPTIONS:-detect_leaks=1:check_initialization_order=1:strict_init_order=1:new_delete_type_mismatch=0}"
     export UBSAN_OPTIONS="${UBSAN_OPTIONS:-print_stacktrace=1:halt_on_error=1}"
     ctest_args+=(-LE timing) ;;
   tsan)
