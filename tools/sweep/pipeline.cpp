@@ -240,7 +240,10 @@ PipelineOutput run_loopback(const PipelineSetup& s) {
   const std::size_t n = traj.position_mm.size();
   const Nanos end = epoch + period * static_cast<std::int64_t>(n) + max_delay_of(c, s.delay_ms) + 5 * period;
   const auto sleep_until = [&](Nanos t) {
-    const Nanos wait = t - clock.now();
+    // t may be Nanos::min() (next_event_time(): "due at once"); t - now would overflow.
+    const Nanos now = clock.now();
+    if (t <= now) return;
+    const Nanos wait = t - now;
     if (wait > std::chrono::microseconds(80)) std::this_thread::sleep_for(wait - std::chrono::microseconds(60));
     while (clock.now() < t) {
     }
