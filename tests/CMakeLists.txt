@@ -7,3 +7,28 @@ foreach(dir predictor netem proto hrtc security ve_station tools integration fuz
     add_subdirectory(${dir})
   endif()
 endforeach()
+
+# The `timing` label: tests whose pass criterion is a real-time budget on this machine (late
+# packets, link uptime of real processes). A sanitized build runs 2-20x slower, so
+# tools/test.sh --sanitize leaves these out (ctest -LE timing); the plain tree runs them.
+# Listed here by CTest name, since one gtest executable holds timed and untimed tests.
+set(TELEMENTOR_TIMING_TESTS
+  tools Sweep.LoopbackAgreesWithOffline                 # late < sent/4 in a real-time loopback
+  integration VePair.ObserverRecordsBothSitesAndAKilledStationComesBackWhileTheHrtcsServo  # >= 90 % uptime
+)
+set(timing_dirs)
+while(TELEMENTOR_TIMING_TESTS)
+  list(POP_FRONT TELEMENTOR_TIMING_TESTS dir test)
+  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/CMakeLists.txt)
+    list(APPEND timing_dirs ${dir})
+    # (CTest's script mode: set_tests_properties only; an unknown name is ignored.)
+    string(APPEND timing_${dir} "set_tests_properties(\"${test}\" PROPERTIES LABELS \"${dir};timing\")\n")
+  endif()
+endwhile()
+list(REMOVE_DUPLICATES timing_dirs)
+foreach(dir ${timing_dirs})
+  # Runs after the folder's gtest_discover_tests scripts, so the tests exist by then.
+  set(script ${CMAKE_CURRENT_BINARY_DIR}/${dir}/timing_labels.cmake)
+  file(WRITE ${script} "${timing_${dir}}")
+  set_property(DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR}/${dir} APPEND PROPERTY TEST_INCLUDE_FILES ${script})
+endforeach()
