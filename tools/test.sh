@@ -78,7 +78,8 @@ case "$preset" in
     export UBSAN_OPTIONS="${UBSAN_OPTIONS:-print_stacktrace=1:halt_on_error=1}"
     ctest_args+=(-LE timing) ;;
   tsan)
-    export TSAN_OPTIONS="${TSAN_OPTIONS:-halt_on_error=1:second_deadlock_stack=1}"
+    # cmake/tsan.supp: reports inside Fast DDS 2.9 only (why in the file).
+    export TSAN_OPTIONS="${TSAN_OPTIONS:-halt_on_error=1:second_deadlock_stack=1:suppressions=$PWD/cmake/tsan.supp}"
     ctest_args+=(-LE timing) ;;
 esac
 
