@@ -38,6 +38,12 @@ function(telementor_add_test name)
   # support/allocation_counter.hpp pairs a malloc-based operator new with free(); GCC's
   # middle-end check cannot see that through inlining (pragmas don't reach it there).
   target_compile_options(${name} PRIVATE $<$<CXX_COMPILER_ID:GNU>:-Wno-mismatched-new-delete>)
+  # The allocation-counting tests replace the global operator new/delete, which the static
+  # TSan runtime (clang) also defines; the test's own (first on the link line, malloc-based,
+  # so TSan still sees every allocation) wins. The plain tree still catches real duplicates.
+  if(TELEMENTOR_SANITIZE STREQUAL "thread")
+    target_link_options(${name} PRIVATE -Wl,--allow-multiple-definition)
+  endif()
   target_compile_definitions(${name} PRIVATE
     TELEMENTOR_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
     TELEMENTOR_BINARY_DIR="${PROJECT_BINARY_DIR}")
