@@ -12,17 +12,22 @@ endforeach()
 # packets, link uptime of real processes). A sanitized build runs 2-20x slower, so
 # tools/test.sh --sanitize leaves these out (ctest -LE timing); the plain tree runs them.
 # Listed here by CTest name, since one gtest executable holds timed and untimed tests.
+# The `tsan_alloc` label: a test that counts allocations through its own operator new and
+# checks the counter works; in the TSan tree the runtime's operator new wins (see
+# cmake/TelementorWarnings.cmake), so the count is meaningless there and --sanitize thread
+# leaves it out (the plain and ASan trees run it).
 set(TELEMENTOR_TIMING_TESTS
-  tools Sweep.LoopbackAgreesWithOffline                 # late < sent/4 in a real-time loopback
-  integration VePair.ObserverRecordsBothSitesAndAKilledStationComesBackWhileTheHrtcsServo  # >= 90 % uptime
+  tools timing Sweep.LoopbackAgreesWithOffline                 # late < sent/4 in a real-time loopback
+  integration timing VePair.ObserverRecordsBothSitesAndAKilledStationComesBackWhileTheHrtcsServo  # >= 90 % uptime
+  hrtc tsan_alloc ServoAlloc.TenThousandTicksAllocateNothing
 )
 set(timing_dirs)
 while(TELEMENTOR_TIMING_TESTS)
-  list(POP_FRONT TELEMENTOR_TIMING_TESTS dir test)
+  list(POP_FRONT TELEMENTOR_TIMING_TESTS dir label test)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/CMakeLists.txt)
     list(APPEND timing_dirs ${dir})
     # (CTest's script mode: set_tests_properties only; an unknown name is ignored.)
-    string(APPEND timing_${dir} "set_tests_properties(\"${test}\" PROPERTIES LABELS \"${dir};timing\")\n")
+    string(APPEND timing_${dir} "set_tests_properties(\"${test}\" PROPERTIES LABELS \"${dir};${label}\")\n")
   endif()
 endwhile()
 list(REMOVE_DUPLICATES timing_dirs)

@@ -80,7 +80,7 @@ case "$preset" in
   tsan)
     # cmake/tsan.supp: reports inside Fast DDS 2.9 only (why in the file).
     export TSAN_OPTIONS="${TSAN_OPTIONS:-halt_on_error=1:second_deadlock_stack=1:suppressions=$PWD/cmake/tsan.supp}"
-    ctest_args+=(-LE timing) ;;
+    ctest_args+=(-LE 'timing|tsan_alloc') ;;
 esac
 
 cmake --preset "$preset" >/dev/null
