@@ -13,9 +13,10 @@ endforeach()
 # tools/test.sh --sanitize leaves these out (ctest -LE timing); the plain tree runs them.
 # Listed here by CTest name, since one gtest executable holds timed and untimed tests.
 # The `tsan_alloc` label: a test that counts allocations through its own operator new and
-# checks the counter works; in the TSan tree the runtime's operator new wins (see
-# cmake/TelementorWarnings.cmake), so the count is meaningless there and --sanitize thread
-# leaves it out (the plain and ASan trees run it).
+# checks the counter works; in the TSan tree (clang, linked with the TSan runtime's own
+# operator new, see cmake/TelementorWarnings.cmake) that self-check counts 0 for a `new int`,
+# so the count proves nothing there and --sanitize thread leaves it out (the plain and ASan
+# trees run it).
 set(TELEMENTOR_TIMING_TESTS
   tools timing Sweep.LoopbackAgreesWithOffline                 # late < sent/4 in a real-time loopback
   integration timing VePair.ObserverRecordsBothSitesAndAKilledStationComesBackWhileTheHrtcsServo  # >= 90 % uptime
