@@ -19,6 +19,9 @@ hrtc::LinkStatus to_link_status(LinkState s) noexcept {
 }
 
 namespace {
+// How long until `t` (0 if it is past), without overflowing for t = Nanos::min().
+Nanos time_until(Nanos t, Nanos now) noexcept { return t <= now ? Nanos{0} : t - now; }
+
 StatePredictor* choose(StatePredictor* given, std::unique_ptr<RemoteStatePredictor>& own,
                        const predictor::RemotePredictorConfig& config) {
   if (given != nullptr) return given;
@@ -158,8 +161,8 @@ void HapticLink::run() noexcept {
     const Nanos now2 = im.clock.now();
     const Nanos ahead{wake_ahead_ns_.load(std::memory_order_relaxed)};
     if (ahead <= Nanos{0}) {
-      const Nanos wait = next == Nanos::max() ? im.config.max_sleep
-                                              : std::clamp(next - now2, Nanos{0}, im.config.max_sleep);
+      // next may be Nanos::min() ("due at once"): time_until compares before subtracting.
+      const Nanos wait = next == Nanos::max() ? im.config.max_sleep : std::min(time_until(next, now2), im.config.max_sleep);
       im.bell->wait(token, wait);
       continue;
     }
@@ -172,12 +175,12 @@ void HapticLink::run() noexcept {
       while (expected_push + ahead < now2) expected_push += period;
     }
     const Nanos event = std::min(next, expected_push);
-    const Nanos wait = event == Nanos::max() ? im.config.max_sleep
-                                             : std::clamp(event - ahead - now2, Nanos{0}, im.config.max_sleep);
+    const Nanos wait =
+        event == Nanos::max() ? im.config.max_sleep : std::min(time_until(event, now2 + ahead), im.config.max_sleep);
     if (wait > Nanos{0}) {
       im.bell->wait(token, wait);
       if (im.bell->pending(token)) continue;
-      if (event - im.clock.now() > ahead) continue;  // max_sleep cut the sleep short
+      if (time_until(event, im.clock.now()) > ahead) continue;  // max_sleep cut the sleep short
     }
     const Nanos give_up = std::min(next, expected_push == Nanos::max() ? Nanos::max() : expected_push + ahead);
     while (!im.bell->pending(token) && im.queue.read_available() == 0 && im.clock.now() < give_up &&
