@@ -48,7 +48,8 @@ predictor::Method next_method(predictor::Method m) {
     case predictor::Method::none: return predictor::Method::first_order;
     case predictor::Method::first_order: return predictor::Method::kf4;
     case predictor::Method::kf4: return predictor::Method::adaptive;
-    case predictor::Method::adaptive: return predictor::Method::none;
+    case predictor::Method::adaptive: return predictor::Method::auto_select;
+    case predictor::Method::auto_select: return predictor::Method::none;
   }
   return predictor::Method::adaptive;
 }
@@ -78,6 +79,7 @@ const char* method_name(predictor::Method m) {
     case predictor::Method::none: return "none";
     case predictor::Method::first_order: return "first-order";
     case predictor::Method::kf4: return "kf4";
+    case predictor::Method::auto_select: return "auto";
     case predictor::Method::adaptive: return "adaptive";
   }
   return "?";

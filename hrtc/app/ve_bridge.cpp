@@ -32,6 +32,7 @@ ve::Predictor to_ve(predictor::Method m) {
     case predictor::Method::first_order: return ve::Predictor::first_order;
     case predictor::Method::kf4: return ve::Predictor::kf4;
     case predictor::Method::adaptive: return ve::Predictor::adaptive;
+    case predictor::Method::auto_select: break;  // no VE spelling yet (ve::Predictor, ve.proto)
   }
   return ve::Predictor::adaptive;
 }

@@ -575,7 +575,7 @@ const bool registered = register_command({"pair", "run a mentor and a trainee hr
   sub.add_option("--jitter", o->jitter, "delay jitter (e.g. 10ms)");
   sub.add_option("--loss", o->loss, "random loss on each direction (e.g. 1%)");
   sub.add_option("--netem", o->netem, "full tc-netem profile for both directions (overrides delay/jitter/loss)");
-  sub.add_option("--predictor", o->predictor, "receive-side predictor: none | first-order | kf4 | adaptive");
+  sub.add_option("--predictor", o->predictor, "receive-side predictor: none | first-order | kf4 | adaptive | auto");
   sub.add_option("--duration", o->duration, "session length (e.g. 20s)");
   sub.add_option("--skip", o->skip, "initial time left out of the RMSE (handshake, ramp-up)");
   sub.add_option("--script", o->script, "mentor's script: letters | via_points | csv");
