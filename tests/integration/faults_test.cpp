@@ -177,10 +177,11 @@ TEST(Faults, FiveSecondBlackout) {
 
   // Books; the samples of the 5 s at 1 kHz are lost (gaps once the link is back). The window
   // is on the emulator's clock at send time: a link thread that stalled just before it sends
-  // its backlog into the window, so a few % more on a loaded host.
+  // its backlog into the window, so a few % more on a loaded host; a servo that misses ticks
+  // (a sanitized build: 4798 under ASan) sends a few % fewer.
   const auto [mt, tm] = r.expect_books(100);
   for (const Accounting* a : {&mt, &tm}) {
-    EXPECT_GE(a->lost, 4800u) << a->identity();
+    EXPECT_GE(a->lost, 4500u) << a->identity();
     EXPECT_LE(a->lost, 5250u) << a->identity();
     EXPECT_GE(a->dropped, a->lost) << a->identity();
   }
