@@ -20,6 +20,14 @@ endforeach()
 set(TELEMENTOR_TIMING_TESTS
   tools timing Sweep.LoopbackAgreesWithOffline                 # late < sent/4 in a real-time loopback
   integration timing VePair.ObserverRecordsBothSitesAndAKilledStationComesBackWhileTheHrtcsServo  # >= 90 % uptime
+  # Under TSan (5-15x slower) these missed their real-time budgets in CI with no race
+  # reported: playout p99 2.5 ms > 1 ms, a link down at the end, outage timings.
+  integration timing ChannelLoopback.ImpairedLinkPlaysOutAtConstantDelayWithEveryPacketAccounted  # playout p99 <= 1 ms
+  integration timing "By1s/ClockStep.TheMentorsClockSteppedMidSessionAndTheLinkRecovers/Forward  # GetParam() = 1"
+  integration timing "By1s/ClockStep.TheMentorsClockSteppedMidSessionAndTheLinkRecovers/Back  # GetParam() = -1"
+  integration timing Faults.PeerKilledAndRestarted              # down within M*T_s + T_d^max + 1 ms
+  integration timing Faults.FiveSecondBlackout                  # outage lengths in ms
+  integration timing Faults.GilbertElliottBurstsOfThirtyPercent # link up >= 97 % of ticks
   hrtc tsan_alloc ServoAlloc.TenThousandTicksAllocateNothing
 )
 set(timing_dirs)
