@@ -1,8 +1,6 @@
 #include "telementor/hrtc/simulated_pair.hpp"
 
 #include <cmath>
-#include <cstdio>
-#include <cstdlib>
 #include <filesystem>
 #include <stdexcept>
 
@@ -131,30 +129,17 @@ SimulatedPairResult run_simulated_pair(const HrtcConfig& mc, const HrtcConfig& t
   const Nanos skip = from_seconds(o.skip_s);
   Vec3 sum2 = Vec3::Zero();
   std::uint64_t n = 0;
-  std::FILE* dump = std::getenv("TELEMENTOR_SIM_DUMP") ? std::fopen(std::getenv("TELEMENTOR_SIM_DUMP"), "w") : nullptr;
   run_simulated(mentor.loop(), clock, period, ticks, nullptr, [&](Nanos now) {
     trainee.loop().tick(now);
     const bool scoring = now >= skip;
     mentor_score.scoring = trainee_score.scoring = scoring;
     if (!scoring) return;
-    if (dump != nullptr) {
-      const auto& m = mentor.loop().last();
-      const auto& t = trainee.loop().last();
-      std::fprintf(dump, "%.4f", to_seconds(now));
-      for (const auto* st : {&m, &t}) {
-        const auto& l = st->local;
-        for (const Vec3* v : {&l.position_mm, &l.velocity_mm_s, &l.acceleration_mm_s2, &l.jerk_mm_s3, &st->sent_n})
-          std::fprintf(dump, ",%.5g,%.5g,%.5g", v->x(), v->y(), v->z());
-      }
-      std::fprintf(dump, "\n");
-    }
     mentor_score.score_remote(*trainee.simulated());
     trainee_score.score_remote(*mentor.simulated());
     const Vec3 e = mentor.simulated()->true_position_mm() - trainee.simulated()->true_position_mm();
     sum2 += e.cwiseProduct(e);
     ++n;
   });
-  if (dump) std::fclose(dump);
   SimulatedPairResult r;
   r.scored_ticks = n;
   if (n > 0) r.tracking_rmse_mm = (sum2 / static_cast<double>(n)).cwiseSqrt();
