@@ -33,22 +33,31 @@ function(telementor_add_test name)
   cmake_parse_arguments(ARG "" "" "SOURCES;LIBS;LABELS;PROPERTIES" ${ARGN})
   add_executable(${name} ${ARG_SOURCES})
   target_link_libraries(${name} PRIVATE ${ARG_LIBS} GTest::gtest_main GTest::gmock)
-  telementor_add_warnings(${name})
-  # Shared test helpers are included as "support/<name>.hpp".
-  target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR}/tests)
-  # support/allocation_counter.hpp pairs a malloc-based operator new with free(); GCC's
-  # middle-end check cannot see that through inlining (pragmas don't reach it there).
-  target_compile_options(${name} PRIVATE $<$<CXX_COMPILER_ID:GNU>:-Wno-mismatched-new-delete>)
+  telementor_add_test_flags(${name})
+  if(TARGET telementor_test_pch)
+    target_precompile_headers(${name} REUSE_FROM telementor_test_pch)
+  endif()
   # The allocation-counting tests replace the global operator new/delete, which the static
   # TSan runtime (clang) also defines; the test's own (first on the link line, malloc-based,
   # so TSan still sees every allocation) wins. The plain tree still catches real duplicates.
   if(TELEMENTOR_SANITIZE STREQUAL "thread")
     target_link_options(${name} PRIVATE -Wl,--allow-multiple-definition)
   endif()
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS "${ARG_LABELS}" ${ARG_PROPERTIES})
+endfunction()
+
+# The compile flags every test's own code gets (tests/CMakeLists.txt builds its shared
+# precompiled header with exactly these, so they must stay in one place).
+function(telementor_add_test_flags name)
+  telementor_add_warnings(${name})
+  # Shared test helpers are included as "support/<name>.hpp".
+  target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR}/tests)
+  # support/allocation_counter.hpp pairs a malloc-based operator new with free(); GCC's
+  # middle-end check cannot see that through inlining (pragmas don't reach it there).
+  target_compile_options(${name} PRIVATE $<$<CXX_COMPILER_ID:GNU>:-Wno-mismatched-new-delete>)
   target_compile_definitions(${name} PRIVATE
     TELEMENTOR_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
     TELEMENTOR_BINARY_DIR="${PROJECT_BINARY_DIR}")
-  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS "${ARG_LABELS}" ${ARG_PROPERTIES})
 endfunction()
 
 # One test executable per *_test.cpp in the calling folder, each linked to LIBS.

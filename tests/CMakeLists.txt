@@ -1,6 +1,20 @@
 find_package(GTest REQUIRED)
 include(GoogleTest)
 
+# Under clang (the sanitizer trees), every test executable reuses one precompiled header
+# of GoogleTest, GoogleMock and Eigen: their parse was ~2 s of each of ~70 test files (the
+# ASan tree's tests: 670 s of CPU without it, 410 s with it). The PCH target is built with
+# exactly the flags telementor_add_test gives a test: clang refuses a PCH built otherwise.
+# Not under GCC 12: through its PCH a -Warray-bounds false positive inside <string>
+# (std::string + in key_file_test) is no longer in a system header, and -Werror fails.
+if(CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+  add_library(telementor_test_pch OBJECT support/pch.cpp)
+  target_link_libraries(telementor_test_pch PRIVATE GTest::gtest GTest::gmock Eigen3::Eigen)
+  telementor_add_test_flags(telementor_test_pch)
+  target_precompile_headers(telementor_test_pch PRIVATE
+    <gtest/gtest.h> <gmock/gmock.h> <Eigen/Dense> <chrono> <cmath> <string> <vector>)
+endif()
+
 # Tests mirror sources: tests/<component>/ and tests/integration/, each added once present.
 foreach(dir predictor netem proto hrtc security ve_station tools integration fuzz)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/CMakeLists.txt)
@@ -36,7 +50,13 @@ while(TELEMENTOR_TIMING_TESTS)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/CMakeLists.txt)
     list(APPEND timing_dirs ${dir})
     # (CTest's script mode: set_tests_properties only; an unknown name is ignored.)
-    string(APPEND timing_${dir} "set_tests_properties(\"${test}\" PROPERTIES LABELS \"${dir};${label}\")\n")
+    # A timing test runs alone: next to a session of real 1 kHz servos on 2 cores it
+    # measures the neighbour (CI saw the loopback sweep 25 % off beside the VE demo).
+    set(serial "")
+    if(label STREQUAL "timing")
+      set(serial " RUN_SERIAL TRUE")
+    endif()
+    string(APPEND timing_${dir} "set_tests_properties(\"${test}\" PROPERTIES LABELS \"${dir};${label}\"${serial})\n")
   endif()
 endwhile()
 list(REMOVE_DUPLICATES timing_dirs)

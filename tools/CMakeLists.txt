@@ -18,6 +18,12 @@ if(nlohmann_json_FOUND)
   target_link_libraries(telementor PRIVATE nlohmann_json::nlohmann_json)
 endif()
 telementor_add_warnings(telementor)
+# One file per subcommand, nearly all of them parse CLI11 and nlohmann::json: about 5 s of
+# a sanitizer build's CPU per file, once with a precompiled header.
+target_precompile_headers(telementor PRIVATE <CLI/CLI.hpp>)
+if(nlohmann_json_FOUND)
+  target_precompile_headers(telementor PRIVATE <nlohmann/json.hpp>)
+endif()
 
 if(TELEMENTOR_BUILD_BENCH)
   find_package(benchmark REQUIRED)

@@ -16,7 +16,8 @@ telementor_add_warnings(ve_feed)
 if(TARGET ve_station)
   add_test(NAME ve_station_session_demo
     COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/ve_session_demo.sh ${PROJECT_BINARY_DIR} ${CMAKE_CURRENT_BINARY_DIR}/session_demo)
-  set_tests_properties(ve_station_session_demo PROPERTIES LABELS "ve_station;integration" TIMEOUT 60)
+  set_tests_properties(ve_station_session_demo PROPERTIES LABELS "ve_station;integration" TIMEOUT 60
+                       RUN_SERIAL TRUE)  # five processes at once; a timing test beside it measures them
 endif()
 
 # The DDS type's byte layout against eProsima's CDR encoder (fastcdr only, no Fast DDS headers).
