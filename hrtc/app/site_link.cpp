@@ -144,11 +144,14 @@ class UdpSiteLink final : public SiteLink {
       << ",\"hellos_received\":" << k.hellos_received << ",\"byes_received\":" << k.byes_received
       << ",\"state_changes\":" << k.state_changes << ",\"time_down_s\":" << to_seconds(k.time_down)
       << ",\"dropped_pushes\":" << link_->dropped_pushes()
-      // The jitter buffer's own books (sent = unique + lost, unique = played + late + idle +
-      // overrun + what the bye cleared), so a test can balance them exactly.
+      // The jitter buffer's own books (JitterCounters: received = unique + duplicate +
+      // too_old; unique = played + late - too_old + idle + overrun + cleared + buffered), so
+      // a test balances them exactly; sent - (unique + lost) is what this side never saw.
       << ",\"samples\":{\"received\":" << k.samples.received << ",\"unique\":" << k.samples.unique
       << ",\"duplicate\":" << k.samples.duplicate << ",\"late\":" << k.samples.late
-      << ",\"idle\":" << k.samples.idle << ",\"overrun\":" << k.samples.overrun
+      << ",\"too_old\":" << k.samples.too_old << ",\"idle\":" << k.samples.idle
+      << ",\"overrun\":" << k.samples.overrun << ",\"cleared\":" << k.samples.cleared
+      << ",\"buffered\":" << k.samples.buffered
       << ",\"played\":" << k.samples.played << ",\"concealed\":" << k.samples.concealed
       << ",\"lost\":" << k.samples.lost() << ",\"sequence_restarts\":" << k.samples.sequence_restarts << "}";
     const link::UdpCounters u = udp_->counters();

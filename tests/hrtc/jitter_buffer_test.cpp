@@ -406,4 +406,69 @@ TEST(JitterBuffer, WithoutAStepThresholdAClockStepIsSlewedSlowly) {
 }
 
 }  // namespace
+// Every unique sample ends in exactly one of played, late, idle, overrun, cleared or still
+// buffered, at every instant, through reordering, duplicates, losses, bursts too far ahead,
+// stops, restarts and a sender restarting its numbering (the books the fault tests balance).
+void expect_books(const JitterCounters& c, const char* when) {
+  EXPECT_EQ(c.received, c.unique + c.duplicate + c.too_old) << when;
+  EXPECT_EQ(c.unique, c.played + (c.late - c.too_old) + c.idle + c.overrun + c.cleared + c.buffered) << when;
+}
+
+TEST(JitterBuffer, BooksBalanceAtEveryInstantUnderRandomFaults) {
+  for (std::uint64_t seed = 1; seed <= 20; ++seed) {
+    JitterBufferConfig cfg = preset(milliseconds(30), 20);
+    cfg.max_max_delay = milliseconds(40);
+    cfg.capacity = 64;  // small (>= 40 ms + (M + 2)·T_s): a sample far ahead overruns it
+    Harness h(cfg);
+    h.buffer.set_clock_offset_valid(true);
+    h.buffer.start(Nanos{0});
+    std::mt19937_64 rng(seed);
+    std::uniform_int_distribution<int> delay_us(1'000, 45'000);  // some past T_d^max: late
+    std::uniform_real_distribution<double> u(0.0, 1.0);
+    std::uint64_t seq = 0;
+    Nanos send{0};
+    for (int k = 0; k < 3000; ++k) {
+      send += milliseconds(1);
+      ++seq;
+      // The sender goes quiet for 110 ms and comes back numbering from 1 (a restart), while
+      // the receiver's playout is stopped and started again (it looks for a restart then).
+      if (send > milliseconds(2150) && send < milliseconds(2260)) continue;
+      if (send == milliseconds(2260)) seq = 1;
+      if (u(rng) < 0.05) continue;  // lost
+      const Nanos at = send + microseconds(delay_us(rng));
+      SampleMessage m = make_sample(seq);
+      m.send_time = send;
+      h.arrivals.emplace(at, m);
+      if (u(rng) < 0.03) h.arrivals.emplace(at + microseconds(300), m);  // duplicate
+      if (u(rng) < 0.002) {  // far ahead of everything: overruns the 64 slots
+        SampleMessage ahead = make_sample(seq + 500);
+        ahead.send_time = send;
+        h.arrivals.emplace(at, ahead);
+      }
+    }
+    const Nanos step = microseconds(250);
+    for (Nanos end = milliseconds(3100); h.now <= end; h.now += step) {
+      while (!h.arrivals.empty() && h.arrivals.begin()->first <= h.now) {
+        (void)h.buffer.on_sample(h.arrivals.begin()->second, h.arrivals.begin()->first);
+        h.arrivals.erase(h.arrivals.begin());
+      }
+      if (h.now == milliseconds(700)) h.buffer.stop();   // samples now arrive idle
+      if (h.now == milliseconds(900)) h.buffer.start(h.now);  // buffered ones are cleared later
+      if (h.now == milliseconds(2170)) h.buffer.stop();  // with samples buffered: cleared
+      if (h.now == milliseconds(2250)) h.buffer.start(h.now);
+      h.buffer.advance(h.now, h.sink);
+      expect_books(h.buffer.counters(), "during the run");
+      if (::testing::Test::HasFailure()) return;
+    }
+    const JitterCounters& c = h.buffer.counters();
+    // Each fate occurred, so the identity was exercised term by term.
+    EXPECT_GT(c.played, 1000U) << seed;
+    EXPECT_GT(c.late, 0U) << seed;
+    EXPECT_GT(c.idle, 0U) << seed;
+    EXPECT_GT(c.cleared, 0U) << seed;
+    EXPECT_GT(c.duplicate, 0U) << seed;
+    EXPECT_EQ(c.sequence_restarts, 1U) << seed;
+  }
+}
+
 }  // namespace telementor::link

@@ -132,6 +132,9 @@ TEST(Faults, PeerKilledAndRestarted) {
   expect_sender_books(t_out, "trainee -> mentors", held);
   const Accounting m_out = account(mr.stats, tr.stats);
   expect_sender_books(m_out, "restarted mentor -> trainee", held);
+  // The receivers' books balance exactly: the trainee's over both mentors' samples.
+  expect_receiver_books(m_out, "mentors -> trainee");
+  expect_receiver_books(t_out, "trainee -> restarted mentor");
   EXPECT_EQ(tr.stats["link"]["duplicates"].get<std::uint64_t>(), 0u) << m_out.identity();
   EXPECT_EQ(mr.stats["link"]["duplicates"].get<std::uint64_t>(), 0u) << t_out.identity();
   EXPECT_EQ(td["malformed"].get<int>() + td["rejected"].get<int>(), 0) << td;

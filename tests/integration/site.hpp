@@ -217,18 +217,24 @@ struct Accounting {
   std::uint64_t submitted = 0, dropped = 0, duplicated = 0, delivered = 0;  // S's emulator
   std::int64_t held_at_stop = 0;  // in S's emulator when S stopped: submitted + duplicated - delivered - dropped
   std::uint64_t datagrams_received = 0, malformed = 0, rejected = 0;  // R's channel
+  std::uint64_t ring_overflow = 0;  // R's UDP transport: read off the socket, no room for the channel
   // Samples.
   std::uint64_t sent = 0;  // S
   std::uint64_t received = 0, lost = 0, late = 0, duplicates = 0;  // R (received = played out)
-  std::int64_t residual = 0;  // sent - (received + lost + late): see expect_accounted()
+  // R's jitter-buffer books (JitterCounters): every sample datagram that passed the codec,
+  // the distinct ones among them, and the fates other than played, late and lost.
+  std::uint64_t sample_datagrams = 0, unique = 0, too_old = 0, idle = 0, overrun = 0, cleared = 0, buffered = 0;
+  std::int64_t unseen = 0;  // sent - (unique + lost): never seen by R, see expect_accounted()
 
   [[nodiscard]] std::string identity() const {
     std::ostringstream o;
     o << "datagrams: sent " << datagrams_sent << " + failed " << send_failures << " = emulator " << submitted
       << "; emulator " << submitted << " + dup " << duplicated << " = delivered " << delivered << " + dropped "
-      << dropped << " + held " << held_at_stop << "; received " << datagrams_received << " (malformed " << malformed
-      << ", rejected " << rejected << "); samples: sent " << sent << " = received " << received << " + lost " << lost
-      << " + late " << late << " + residual " << residual << " (duplicates " << duplicates << ")";
+      << dropped << " + held " << held_at_stop << "; received " << datagrams_received << " + ring overflow " << ring_overflow << " (malformed " << malformed
+      << ", rejected " << rejected << "); samples: sent " << sent << " = unique " << unique << " + lost " << lost
+      << " + unseen " << unseen << "; unique = played " << received << " + late " << late - too_old << " + idle "
+      << idle << " + overrun " << overrun << " + cleared " << cleared << " + buffered " << buffered
+      << "; datagrams " << sample_datagrams << " = unique + duplicates " << duplicates << " + too old " << too_old;
     return o.str();
   }
 };
@@ -254,12 +260,23 @@ inline Accounting account(const nlohmann::json& s, const nlohmann::json& r) {
   a.datagrams_received = rd["datagrams_received"].get<std::uint64_t>();
   a.malformed = rd["malformed"].get<std::uint64_t>();
   a.rejected = rd["rejected"].get<std::uint64_t>();
-  a.sent = s["link"]["sent"].get<std::uint64_t>();
-  a.received = r["link"]["received"].get<std::uint64_t>();
-  a.lost = r["link"]["lost"].get<std::uint64_t>();
-  a.late = r["link"]["late"].get<std::uint64_t>();
-  a.duplicates = r["link"]["duplicates"].get<std::uint64_t>();
-  a.residual = static_cast<std::int64_t>(a.sent) - static_cast<std::int64_t>(a.received + a.lost + a.late);
+  a.ring_overflow = rd["udp"]["ring_overflow"].get<std::uint64_t>();
+  // One snapshot per side (the channel's, taken after it stopped), not the servo's last view
+  // in "link", which may be a tick older: the books must balance to the sample.
+  const auto& books = rd["samples"];
+  a.sent = sd["samples_sent"].get<std::uint64_t>();
+  a.received = books["played"].get<std::uint64_t>();
+  a.lost = books["lost"].get<std::uint64_t>();
+  a.late = books["late"].get<std::uint64_t>();
+  a.duplicates = books["duplicate"].get<std::uint64_t>();
+  a.sample_datagrams = books["received"].get<std::uint64_t>();
+  a.unique = books["unique"].get<std::uint64_t>();
+  a.too_old = books["too_old"].get<std::uint64_t>();
+  a.idle = books["idle"].get<std::uint64_t>();
+  a.overrun = books["overrun"].get<std::uint64_t>();
+  a.cleared = books["cleared"].get<std::uint64_t>();
+  a.buffered = books["buffered"].get<std::uint64_t>();
+  a.unseen = static_cast<std::int64_t>(a.sent) - static_cast<std::int64_t>(a.unique + a.lost);
   return a;
 }
 
@@ -268,6 +285,14 @@ inline void expect_sender_books(const Accounting& a, const std::string& what, st
   EXPECT_EQ(a.datagrams_sent + a.send_failures, a.submitted) << what << ": " << a.identity();
   EXPECT_GE(a.held_at_stop, 0) << what << ": " << a.identity();
   EXPECT_LE(a.held_at_stop, max_held) << what << ": " << a.identity();
+}
+
+/// Identity 4 below: R's jitter-buffer books, exact whatever happened on the link (they
+/// hold across a restarted sender too).
+inline void expect_receiver_books(const Accounting& a, const std::string& what) {
+  EXPECT_EQ(a.sample_datagrams, a.unique + a.duplicates + a.too_old) << what << ": " << a.identity();
+  EXPECT_EQ(a.unique, a.received + (a.late - a.too_old) + a.idle + a.overrun + a.cleared + a.buffered)
+      << what << ": " << a.identity();
 }
 
 /// Checks that every packet S sent to R is accounted for, on loopback (which loses nothing
@@ -281,21 +306,18 @@ inline void expect_sender_books(const Accounting& a, const std::string& what, st
 ///  3. the wire: R's datagrams_received == S's delivered - unheard, where unheard (0 when R
 ///     was started before S and stopped after it) is what S's emulator handed to the socket
 ///     while R had none (the kernel discards them), at most `max_unheard`; none were
-///     malformed or rejected (both sites are genuine). One loss inside R is not exported:
+///     malformed or rejected (both sites are genuine). R's own loss is counted with them:
 ///     when R's channel thread is starved, its UDP transport's receive ring overflows
-///     (AsioUdpTransport::counters().ring_overflow, not in the stats JSON); seen only on a
-///     host overloaded by other jobs (load 12 on 2 cores), where this identity then fails.
-///  4. samples: sent == received (played) + lost (sequence gaps) + late + residual, where
-///     the residual is what R's exported counters put under none of the three: samples that
-///     arrived while R's playout was stopped (handshaking, down: R's logged ticks with the
-///     link not up while S ran, `idle_ticks`, one sample per tick), the ones in R's playout
-///     buffer when S's bye stopped it (<= T_d^max / T_s), still in S's emulator at its stop
-///     (<= held), sent while R had no socket (<= max_unheard) or lost after R's last received
-///     sample (never seen as a gap, < 60 here).
-///     0 <= residual <= idle_ticks + T_d^max / T_s + held + max_unheard + 60 + sent / 20;
-///     duplicates == 0 (no duplication configured). The 5 % is for a starved link thread:
-///     the servo's (logged) view of the link state then lags the channel's, so idle time is
-///     under-counted (on a host with load 12-14 on 2 cores the excess reached ~4 % of sent).
+///     (udp.ring_overflow; seen only on a host overloaded by other jobs, load 12 on 2 cores).
+///  4. samples, R's books exactly (JitterCounters): every sample datagram R decoded is
+///     unique, a duplicate or too old to tell; every unique one was played, late, idle
+///     (playout stopped: handshaking or down), overrun, cleared unplayed (a stop, the bye) or
+///     is still buffered. duplicates == 0 (no duplication configured).
+///  5. samples, S against R: sent == unique + lost (gaps in what R saw, trailing ones too once
+///     S's bye told R its last sequence) + unseen, where unseen is what R never saw at all:
+///     still in S's emulator at its stop (<= held), sent while R had no socket
+///     (<= max_unheard), or lost after R's last sample when no bye came through (< 60 here).
+///     0 <= unseen <= held + max_unheard + 60.
 inline Accounting expect_accounted(const nlohmann::json& s, const nlohmann::json& r, const std::string& what,
                                    std::int64_t max_held, std::int64_t idle_ticks, std::int64_t max_unheard = 0) {
   if (s.is_null() || r.is_null()) {
@@ -304,19 +326,23 @@ inline Accounting expect_accounted(const nlohmann::json& s, const nlohmann::json
   }
   const Accounting a = account(s, r);
   expect_sender_books(a, what, max_held);
+  const std::uint64_t arrived = a.datagrams_received + a.ring_overflow;
   if (max_unheard == 0) {
-    EXPECT_EQ(a.datagrams_received, a.delivered) << what << ": " << a.identity();
+    EXPECT_EQ(arrived, a.delivered) << what << ": " << a.identity();
   } else {
-    EXPECT_LE(a.datagrams_received, a.delivered) << what << ": " << a.identity();
-    EXPECT_LE(static_cast<std::int64_t>(a.delivered - std::min(a.delivered, a.datagrams_received)), max_unheard)
+    EXPECT_LE(arrived, a.delivered) << what << ": " << a.identity();
+    EXPECT_LE(static_cast<std::int64_t>(a.delivered - std::min(a.delivered, arrived)), max_unheard)
         << what << ": " << a.identity();
   }
   EXPECT_EQ(a.malformed + a.rejected, 0u) << what << ": " << a.identity();
   EXPECT_EQ(a.duplicates, 0u) << what << ": " << a.identity();
-  EXPECT_GE(a.residual, 0) << what << ": more samples counted than sent: " << a.identity();
-  const auto buffered = static_cast<std::int64_t>(kPresetMaxDelayS / kSamplePeriodS + 0.5);
-  EXPECT_LE(a.residual, idle_ticks + buffered + a.held_at_stop + max_unheard + 60 + static_cast<std::int64_t>(a.sent / 20))
-      << what << ": samples unaccounted for (idle ticks " << idle_ticks << "): " << a.identity();
+  expect_receiver_books(a, what);
+  EXPECT_GE(a.unseen, 0) << what << ": more samples counted than sent: " << a.identity();
+  EXPECT_LE(a.unseen, a.held_at_stop + max_unheard + 60) << what << ": samples unaccounted for: " << a.identity();
+  // R's servo logged the link not up for idle_ticks of S's ticks; the samples R received
+  // then are among them (fewer: some were lost, the servo's view lags the channel's).
+  EXPECT_LE(static_cast<std::int64_t>(a.idle), idle_ticks + 60 + static_cast<std::int64_t>(a.sent / 20))
+      << what << ": idle ticks " << idle_ticks << ": " << a.identity();
   return a;
 }
 

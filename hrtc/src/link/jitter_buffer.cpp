@@ -47,6 +47,8 @@ Nanos JitterBuffer::round_up_to_period(Nanos d) const noexcept {
 
 void JitterBuffer::clear_playout() noexcept {
   for (Slot& s : slots_) s.sequence = 0;
+  counters_.cleared += counters_.buffered;
+  counters_.buffered = 0;
   predictor_.reset();
   started_ = false;
   released_any_ = false;
@@ -150,6 +152,7 @@ JitterBuffer::Arrival JitterBuffer::on_sample(const SampleMessage& sample, Nanos
   }
   if (c.highest_sequence >= kSeenBits && seq <= c.highest_sequence - kSeenBits) {
     ++c.late;  // too old to tell a duplicate from a first copy: certainly past its playout
+    ++c.too_old;
     return Arrival::late;
   }
   if (seen(seq)) {
@@ -202,6 +205,13 @@ JitterBuffer::Arrival JitterBuffer::on_sample(const SampleMessage& sample, Nanos
     return Arrival::overrun;
   }
   Slot& slot = slots_[seq % slots_.size()];
+  // Live slots hold distinct sequences in [next, next + capacity): never one to overwrite.
+  // Counted all the same, should that ever change, so the books still balance.
+  if (slot.sequence != 0) {
+    ++c.cleared;
+  } else {
+    ++c.buffered;
+  }
   slot.sequence = seq;
   slot.sample = sample;
   slot.rx_time = rx_time;
@@ -294,6 +304,7 @@ void JitterBuffer::advance(Nanos now, PlayoutSink& sink) noexcept {
       reference_sequence_ = next_sequence_;
       reference_send_ = send;
       slot.sequence = 0;
+      --counters_.buffered;
       frame.source = PlayoutFrame::Source::received;
       frame.one_way_delay = slot.rx_time - (send - offset_target_);
       ++counters_.played;

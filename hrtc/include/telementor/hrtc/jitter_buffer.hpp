@@ -107,10 +107,18 @@ struct JitterCounters {
   std::uint64_t unique = 0;     ///< distinct sequence numbers among them
   std::uint64_t duplicate = 0;  ///< copies of a sequence already received
   std::uint64_t reordered = 0;  ///< arrived after a higher sequence (whether or not in time)
-  std::uint64_t late = 0;       ///< arrived after its playout time (discarded)
+  std::uint64_t late = 0;       ///< arrived after its playout time (discarded), too_old included
+  /// Of late: so far below the highest sequence that a duplicate cannot be told from a first
+  /// copy (neither unique nor duplicate).
+  std::uint64_t too_old = 0;
   std::uint64_t overrun = 0;    ///< too far ahead for the buffer (discarded)
   std::uint64_t idle = 0;       ///< arrived while playout was stopped (not played)
+  /// Buffered, then discarded unplayed when playout was cleared (stop, a bye, a Case II
+  /// timeout, a restart, a clock step).
+  std::uint64_t cleared = 0;
   std::uint64_t played = 0;     ///< frames released from received samples
+  /// Not a count of events: the samples waiting in the buffer now (0 once cleared).
+  std::uint64_t buffered = 0;
   std::uint64_t concealed = 0;  ///< frames filled by extrapolation (Case II/III)
   std::uint64_t first_sequence = 0, highest_sequence = 0;
   std::uint64_t max_delay_changes = 0;
@@ -121,6 +129,9 @@ struct JitterCounters {
   std::uint64_t sequence_restarts = 0;
   std::uint64_t lost_before = 0;    ///< lost in earlier sequence spaces
   std::uint64_t unique_before = 0;  ///< unique in earlier sequence spaces
+  /// Every unique sample has exactly one fate, so the books balance at any instant:
+  /// unique == played + (late - too_old) + idle + overrun + cleared + buffered, and
+  /// received == unique + duplicate + too_old.
   /// Sequences in [first, highest] never received (trailing losses count once the highest
   /// sent sequence is known, see note_last_sent()), over every sequence space.
   [[nodiscard]] std::uint64_t lost() const noexcept {
