@@ -4,6 +4,7 @@
 // delay and counters equal to the emulator's per-packet log.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <array>
 #include <cstdio>
 #include <nlohmann/json.hpp>
@@ -35,21 +36,43 @@ TEST(ChannelLoopback, ImpairedLinkPlaysOutAtConstantDelayWithEveryPacketAccounte
   const std::string args =
       "channel --json --duration 3s --seed 7 "
       "--netem 'delay 50ms 10ms distribution normal loss random 5% duplicate 1% reorder 1%'";
-  CliRun r = run(args);
-  ASSERT_EQ(r.exit_code, 0) << r.out;
-  nlohmann::json j = nlohmann::json::parse(r.out);
-  // A shared machine sometimes stalls every thread for tens of ms (seen: ~70 ms). The servo
-  // loop outranks the link threads, so its own lateness shows such a stall; that run's
-  // timing says nothing about the link, and the run is repeated once (its counters must
-  // still have matched the emulator's log).
-  if (j["servo_loop"]["max_lateness_ms"].get<double>() > 10.0 && j["playout_error_ms"]["p99"].get<double>() > 1.0) {
-    EXPECT_TRUE(j["accounted"].get<bool>());
-    std::printf("machine stall (servo loop %.1f ms late): running again\n",
-                j["servo_loop"]["max_lateness_ms"].get<double>());
+  // The playout timing target (p99 <= 1 ms) is a real-time figure, and this 2-core VM
+  // stalls even a bare SCHED_FIFO thread: cyclictest (1 ms, prio 80, mlockall, idle host,
+  // 60 s) saw wake-ups p99 0.25-0.31 ms, p99.9 2.6 ms, max 20-95 ms. The run carries its own
+  // control: the CLI's servo loop, on absolute 1 ms deadlines above the link threads'
+  // priority, reports its worst wake-up lateness. A run whose servo loop was itself over
+  // 1 ms late was stalled by the platform and cannot judge the link's timing: it is run
+  // again (up to three runs). A run with the servo loop on time must meet the target, and
+  // every run must play out in order, near its slots (p50 <= 0.5 ms against the link's
+  // +-10 ms) and with its counters equal to the emulator's log.
+  CliRun r;
+  nlohmann::json j;
+  double best_p99_ms = 1e9;
+  int stalled = 0;
+  for (int attempt = 1; attempt <= 3; ++attempt) {
     r = run(args);
     ASSERT_EQ(r.exit_code, 0) << r.out;
     j = nlohmann::json::parse(r.out);
+    EXPECT_TRUE(j["accounted"].get<bool>()) << "run " << attempt;
+    EXPECT_EQ(j["playout_order_violations"], 0) << "run " << attempt;
+    const double p50 = j["playout_error_ms"]["p50"].get<double>(), p99 = j["playout_error_ms"]["p99"].get<double>();
+    const double servo_late_ms = j["servo_loop"]["max_lateness_ms"].get<double>();
+    EXPECT_LE(p50, 0.5) << "run " << attempt;
+    std::printf("run %d: playout error p50 %.3f ms, p99 %.3f ms, max %.3f ms; servo loop max lateness %.2f ms\n",
+                attempt, p50, p99, j["playout_error_ms"]["max"].get<double>(), servo_late_ms);
+    best_p99_ms = std::min(best_p99_ms, p99);
+    if (p99 <= 1.0) break;
+    if (servo_late_ms > 1.0) {
+      ++stalled;
+      continue;
+    }
+    ADD_FAILURE() << "run " << attempt << ": playout error p99 " << p99
+                  << " ms > 1 ms while the servo loop kept its deadlines (max lateness " << servo_late_ms << " ms)";
+    break;
   }
+  if (stalled == 3) std::printf("all three runs stalled by the platform: the p99 target was not judged\n");
+  RecordProperty("stalled_runs", std::to_string(stalled));
+  RecordProperty("playout_error_p99_ms", std::to_string(best_p99_ms));
   EXPECT_TRUE(j["accounted"].get<bool>());
 
   // Counters equal the emulator's log.
@@ -75,13 +98,6 @@ TEST(ChannelLoopback, ImpairedLinkPlaysOutAtConstantDelayWithEveryPacketAccounte
   // Playout strictly in order (sequence +1, release time non-decreasing), constant delay.
   EXPECT_EQ(j["playout_order_violations"], 0);
   EXPECT_GT(j["playout_frames"].get<int>(), 2500);
-  // Constant delay, not the link's ±10 ms: the error of each playout against its slot. The
-  // half below 0.5 ms is the wake-up precision; the tail is bounded well under the jitter,
-  // not at the 1 ms target, which is a timing figure for tools/bench (link_bench) on a quiet
-  // machine: a shared 2-core one stalls threads for ms (CI saw p99 1.65 ms on a run with
-  // no stall of the servo loop).
-  EXPECT_LE(j["playout_error_ms"]["p50"].get<double>(), 0.5);
-  EXPECT_LE(j["playout_error_ms"]["p99"].get<double>(), 5.0);
   // The budget is measured: p99 of N(50, 10) ms plus a margin.
   EXPECT_GT(j["max_delay_ms"].get<double>(), 65.0);
   EXPECT_LT(j["max_delay_ms"].get<double>(), 100.0);

@@ -114,8 +114,20 @@ TEST_P(ClockStep, TheMentorsClockSteppedMidSessionAndTheLinkRecovers) {
   const nlohmann::json& dm = jm["link"]["detail"];
   const nlohmann::json& dt = jt["link"]["detail"];
   std::cout << "mentor: " << dm.dump() << "\ntrainee: " << dt.dump() << std::endl;
-  EXPECT_EQ(dm["state"], "up");
-  EXPECT_EQ(dt["state"], "up");
+  // Both links up again before the stop, from the logs: the stats' final "state" is taken
+  // after SIGTERM, and a site that outlives its peer by M·T_s + T_d^max (a stalled shutdown,
+  // the bye still inside the emulator) rightly reports "down" there.
+  const double stop_s = std::min(m.t.back(), t.t.back());
+  for (const auto& [k, name] : {std::pair{&m, "mentor"}, std::pair{&t, "trainee"}}) {
+    std::size_t n = 0, up = 0;
+    for (std::size_t i = 0; i < k->t.size(); ++i) {
+      if (k->t[i] < stop_s - 0.7 || k->t[i] >= stop_s - 0.2) continue;
+      ++n;
+      up += k->status[i] == 2.0;
+    }
+    EXPECT_GT(n, 300u) << name;
+    EXPECT_GE(up, n * 9 / 10) << name << ": link up on " << up << " of " << n << " ticks in the 0.5 s before the stop";
+  }
   EXPECT_NEAR(dm["clock_offset_ms"].get<double>(), -kStepS * 1e3, 15.0) << "the mentor's sync did not re-converge";
   EXPECT_NEAR(dt["clock_offset_ms"].get<double>(), kStepS * 1e3, 15.0) << "the trainee's sync did not re-converge";
   // Stuck high looks like 600-1000 ms (the 1 s delays measured across the step); a loaded
