@@ -101,7 +101,10 @@ class PlayoutSink {
   }
 };
 
-/// Receive-side counters, exact. Duplicates and late samples are in `received` too.
+/// Receive-side counters, exact. Duplicates and late samples are in `received` too. Every
+/// unique sample has exactly one fate, so the books balance at any instant:
+/// unique == played + (late - too_old) + idle + overrun + cleared + buffered, and
+/// received == unique + duplicate + too_old.
 struct JitterCounters {
   std::uint64_t received = 0;   ///< sample datagrams that passed the codec
   std::uint64_t unique = 0;     ///< distinct sequence numbers among them
@@ -129,9 +132,6 @@ struct JitterCounters {
   std::uint64_t sequence_restarts = 0;
   std::uint64_t lost_before = 0;    ///< lost in earlier sequence spaces
   std::uint64_t unique_before = 0;  ///< unique in earlier sequence spaces
-  /// Every unique sample has exactly one fate, so the books balance at any instant:
-  /// unique == played + (late - too_old) + idle + overrun + cleared + buffered, and
-  /// received == unique + duplicate + too_old.
   /// Sequences in [first, highest] never received (trailing losses count once the highest
   /// sent sequence is known, see note_last_sent()), over every sequence space.
   [[nodiscard]] std::uint64_t lost() const noexcept {
