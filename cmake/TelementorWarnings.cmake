@@ -55,12 +55,6 @@ function(telementor_add_test_flags name)
   # support/allocation_counter.hpp pairs a malloc-based operator new with free(); GCC's
   # middle-end check cannot see that through inlining (pragmas don't reach it there).
   target_compile_options(${name} PRIVATE $<$<CXX_COMPILER_ID:GNU>:-Wno-mismatched-new-delete>)
-  # GCC 12's -Warray-bounds and -Wstringop-overflow false positives on
-  # `std::string(n, c) + "..."` inside <bits/char_traits.h> (a known GCC 12 regression):
-  # through the tests' shared precompiled header the standard headers no longer count as
-  # system headers for them, and -Werror failed on three such lines in the tests.
-  # Out-of-bounds accesses in tests are ASan's to catch.
-  target_compile_options(${name} PRIVATE $<$<CXX_COMPILER_ID:GNU>:-Wno-array-bounds -Wno-stringop-overflow>)
   target_compile_definitions(${name} PRIVATE
     TELEMENTOR_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
     TELEMENTOR_BINARY_DIR="${PROJECT_BINARY_DIR}")

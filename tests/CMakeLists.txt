@@ -1,16 +1,19 @@
 find_package(GTest REQUIRED)
 include(GoogleTest)
 
-# Every test executable reuses one precompiled header of GoogleTest, GoogleMock and Eigen:
-# their parse was ~2 s of each of ~70 test files (the ASan tree's tests: 670 s of CPU
-# without it, 410 s with it; the GCC tree's tests: ~270 s of wall time, 180 s with it). The
-# PCH target is built with exactly the flags telementor_add_test gives a test: clang refuses
-# a PCH built otherwise.
-add_library(telementor_test_pch OBJECT support/pch.cpp)
-target_link_libraries(telementor_test_pch PRIVATE GTest::gtest GTest::gmock Eigen3::Eigen)
-telementor_add_test_flags(telementor_test_pch)
-target_precompile_headers(telementor_test_pch PRIVATE
-  <gtest/gtest.h> <gmock/gmock.h> <Eigen/Dense> <chrono> <cmath> <string> <vector>)
+# Under clang (the sanitizer trees), every test executable reuses one precompiled header
+# of GoogleTest, GoogleMock and Eigen: their parse was ~2 s of each of ~70 test files (the
+# ASan tree's tests: 670 s of CPU without it, 410 s with it). The PCH target is built with
+# exactly the flags telementor_add_test gives a test: clang refuses a PCH built otherwise.
+# Not under GCC 12: through its PCH a -Warray-bounds false positive inside <string>
+# (std::string + in key_file_test) is no longer in a system header, and -Werror fails.
+if(CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+  add_library(telementor_test_pch OBJECT support/pch.cpp)
+  target_link_libraries(telementor_test_pch PRIVATE GTest::gtest GTest::gmock Eigen3::Eigen)
+  telementor_add_test_flags(telementor_test_pch)
+  target_precompile_headers(telementor_test_pch PRIVATE
+    <gtest/gtest.h> <gmock/gmock.h> <Eigen/Dense> <chrono> <cmath> <string> <vector>)
+endif()
 
 # Tests mirror sources: tests/<component>/ and tests/integration/, each added once present.
 foreach(dir predictor netem proto hrtc security ve_station tools integration fuzz)
