@@ -5,8 +5,9 @@ include(GoogleTest)
 # of GoogleTest, GoogleMock and Eigen: their parse was ~2 s of each of ~70 test files (the
 # ASan tree's tests: 670 s of CPU without it, 410 s with it). The PCH target is built with
 # exactly the flags telementor_add_test gives a test: clang refuses a PCH built otherwise.
-# Not under GCC 12: through its PCH a -Warray-bounds false positive inside <string>
-# (std::string + in key_file_test) is no longer in a system header, and -Werror fails.
+# Not under GCC 12: in two clean CI runs its test objects took 450 s without and 443 s with
+# the PCH (loading its 160 MB .gch costs about what it saves), and through it GCC 12's known
+# std::string false positives (-Warray-bounds, -Wstringop-overflow) fail -Werror.
 if(CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
   add_library(telementor_test_pch OBJECT support/pch.cpp)
   target_link_libraries(telementor_test_pch PRIVATE GTest::gtest GTest::gmock Eigen3::Eigen)
