@@ -12,6 +12,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <utility>
 
 #include "process.hpp"
 #include "session.hpp"
@@ -34,6 +35,16 @@ std::vector<std::string> site_args(const char* cfg, const std::string& local, co
 
 struct Track {
   std::vector<double> t, x, y, force, status;
+  /// Ticks logged in [from, to) and how many of them had the link up (status 2).
+  [[nodiscard]] std::pair<std::size_t, std::size_t> ticks_up(double from, double to) const {
+    std::size_t n = 0, up = 0;
+    for (std::size_t i = 0; i < t.size(); ++i) {
+      if (t[i] < from || t[i] >= to) continue;
+      ++n;
+      up += status[i] == 2.0;
+    }
+    return {n, up};
+  }
 };
 
 Track load(const std::filesystem::path& csv) {
@@ -119,12 +130,7 @@ TEST_P(ClockStep, TheMentorsClockSteppedMidSessionAndTheLinkRecovers) {
   // the bye still inside the emulator) rightly reports "down" there.
   const double stop_s = std::min(m.t.back(), t.t.back());
   for (const auto& [k, name] : {std::pair{&m, "mentor"}, std::pair{&t, "trainee"}}) {
-    std::size_t n = 0, up = 0;
-    for (std::size_t i = 0; i < k->t.size(); ++i) {
-      if (k->t[i] < stop_s - 0.7 || k->t[i] >= stop_s - 0.2) continue;
-      ++n;
-      up += k->status[i] == 2.0;
-    }
+    const auto [n, up] = k->ticks_up(stop_s - 0.7, stop_s - 0.2);
     EXPECT_GT(n, 300u) << name;
     EXPECT_GE(up, n * 9 / 10) << name << ": link up on " << up << " of " << n << " ticks in the 0.5 s before the stop";
   }
@@ -163,12 +169,7 @@ TEST_P(ClockStep, TheMentorsClockSteppedMidSessionAndTheLinkRecovers) {
   // link saw the trainee's samples 1 s late for a moment: down, then up again. (A loaded
   // machine can stall both processes and take both links down for ~0.1 s at any time, hence
   // a share and not "every tick".)
-  std::size_t ticks_after = 0, up_after = 0;
-  for (std::size_t i = 0; i < t.t.size(); ++i) {
-    if (t.t[i] < step_host_s + 1.0) continue;
-    ++ticks_after;
-    if (t.status[i] == 2.0) ++up_after;
-  }
+  const auto [ticks_after, up_after] = t.ticks_up(step_host_s + 1.0, INFINITY);
   ASSERT_GT(ticks_after, 3000u);
   EXPECT_GE(static_cast<double>(up_after) / static_cast<double>(ticks_after), 0.95)
       << up_after << " of " << ticks_after << " trainee ticks up from 1 s after the step";
