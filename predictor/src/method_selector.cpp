@@ -1,5 +1,6 @@
 #include "telementor/predictor/method_selector.hpp"
 
+#include <Eigen/LU>
 #include <algorithm>
 #include <cmath>
 #include <stdexcept>
@@ -24,6 +25,9 @@ void validate(const AutoSelectConfig& c) {
   require(std::isfinite(c.softmin_temperature) && c.softmin_temperature >= 0.0, "softmin_temperature",
           "finite and >= 0", c.softmin_temperature);
   require(std::isfinite(c.crossfade_s) && c.crossfade_s >= 0.0, "crossfade_s", "finite and >= 0 s", c.crossfade_s);
+  require(std::isfinite(c.horizon_change_keep) && c.horizon_change_keep > 0.0 && c.horizon_change_keep <= 1.0,
+          "horizon_change_keep", "in (0, 1]", c.horizon_change_keep);
+  require(std::isfinite(c.ridge) && c.ridge >= 0.0, "ridge", "finite and >= 0", c.ridge);
   require(std::isfinite(c.high_order_after_horizons) && c.high_order_after_horizons >= 0.0, "high_order_after_horizons",
           "finite and >= 0", c.high_order_after_horizons);
 }
@@ -51,10 +55,12 @@ void MethodSelector::reset() noexcept {
     target_[c].setConstant(c == initial_ ? 1.0 : 0.0);
     output_[c] = target_[c];
   }
+  for (auto& m : cross_) m.setZero();
+  cross_weight_.setZero();
   for (std::size_t b = 0; b < kBasisMethods; ++b) basis_weight_[b].setConstant(b == initial_ ? 1.0 : 0.0);
   choice_.fill(initial_);
   scored_ = switches_ = 0;
-  full_horizon_s_ = horizon_s_ = 0.0;
+  full_horizon_s_ = horizon_s_ = evidence_horizon_s_ = 0.0;
 }
 
 Vec3 MethodSelector::mse_mm2(std::size_t candidate) const noexcept {
@@ -71,6 +77,18 @@ void MethodSelector::score(const Predictions& predicted_mm, const Vec3& received
                            bool full_horizon) noexcept {
   if (!received_mm.allFinite() || !std::isfinite(span_s) || span_s <= 0.0) return;
   horizon_s_ = horizon_s;
+  if (evidence_horizon_s_ <= 0.0) evidence_horizon_s_ = horizon_s;
+  if (std::abs(horizon_s - evidence_horizon_s_) > std::max(0.25 * evidence_horizon_s_, 0.005)) {
+    // The bias-corrected means keep their values; only the new evidence's share grows.
+    const double k = config_.horizon_change_keep;
+    for (std::size_t c = 0; c < kCandidates; ++c) {
+      sum_[c] *= k;
+      weight_[c] *= k;
+    }
+    for (auto& m : cross_) m *= k;
+    cross_weight_ *= k;
+    evidence_horizon_s_ = horizon_s;
+  }
   if (full_horizon) full_horizon_s_ += span_s;
   const double lambda = -std::expm1(-span_s / config_.forgetting_s);
   for (std::size_t c = 0; c < kCandidates; ++c) {
@@ -80,12 +98,26 @@ void MethodSelector::score(const Predictions& predicted_mm, const Vec3& received
     sum_[c] += lambda * (e.cwiseProduct(e) - sum_[c]);
     weight_[c] += lambda * (Vec3::Ones() - weight_[c]);
   }
+  for (int i = 0; i < 3; ++i) {
+    Eigen::Vector4d e;
+    for (std::size_t b = 0; b < kBasisMethods; ++b) e(static_cast<int>(b)) = predicted_mm[b](i) - received_mm(i);
+    if (!e.allFinite()) continue;
+    const auto iu = static_cast<std::size_t>(i);
+    cross_[iu] += lambda * (e * e.transpose() - cross_[iu]);
+    cross_weight_(i) += lambda * (1.0 - cross_weight_(i));
+  }
   ++scored_;
 }
 
 void MethodSelector::update(double dt_s) noexcept {
-  if (scored_ == 0 || !std::isfinite(dt_s) || dt_s < 0.0) return;
-  const double beta = config_.crossfade_s > 0.0 ? dt_s / (dt_s + config_.crossfade_s) : 1.0;
+  if (!std::isfinite(dt_s) || dt_s < 0.0) return;
+  choose(config_.crossfade_s > 0.0 ? dt_s / (dt_s + config_.crossfade_s) : 1.0);
+}
+
+void MethodSelector::settle() noexcept { choose(1.0); }
+
+void MethodSelector::choose(double beta) noexcept {
+  if (scored_ == 0) return;
   for (int i = 0; i < 3; ++i) {
     const auto iu = static_cast<std::size_t>(i);
     std::array<double, kCandidates> mse{};
@@ -96,30 +128,91 @@ void MethodSelector::update(double dt_s) noexcept {
     std::size_t best = choice_[iu];
     for (std::size_t c = 0; c < kCandidates; ++c)
       if (mse[c] < mse[best]) best = c;
-    const std::size_t current = choice_[iu];
-    if (best != current && mse[best] < (1.0 - config_.hysteresis) * mse[current] - config_.floor_mm2) {
-      choice_[iu] = static_cast<std::uint8_t>(best);
-      ++switches_;
-    }
-    if (config_.softmin_temperature > 0.0 && std::isfinite(mse[best])) {
-      // Relative excess error, so the blend means the same at 0.1 mm and at 10 mm.
-      const double scale = std::max(mse[best], config_.floor_mm2) * config_.softmin_temperature;
-      double total = 0.0;
-      std::array<double, kCandidates> raw{};
-      for (std::size_t c = 0; c < kCandidates; ++c) {
-        if (!std::isfinite(mse[c])) continue;
-        raw[c] = std::exp(-(mse[c] - mse[best]) / scale);
-        total += raw[c];
-      }
-      for (std::size_t c = 0; c < kCandidates; ++c) target_[c](i) = raw[c] / total;
+    if (config_.combination == Combination::min_variance && cross_weight_(i) > 0.0) {
+      min_variance_target(i, mse);
     } else {
-      for (std::size_t c = 0; c < kCandidates; ++c) target_[c](i) = c == choice_[iu] ? 1.0 : 0.0;
+      const std::size_t current = choice_[iu];
+      if (best != current && mse[best] < (1.0 - config_.hysteresis) * mse[current] - config_.floor_mm2) {
+        choice_[iu] = static_cast<std::uint8_t>(best);
+        ++switches_;
+      }
+      softmin_target(i, mse, best);
     }
     for (std::size_t c = 0; c < kCandidates; ++c) output_[c](i) += beta * (target_[c](i) - output_[c](i));
   }
   for (std::size_t b = 0; b < kBasisMethods; ++b) {
     basis_weight_[b].setZero();
     for (std::size_t c = 0; c < kCandidates; ++c) basis_weight_[b] += kCandidateMix[c][b] * output_[c];
+  }
+}
+
+void MethodSelector::softmin_target(int i, const std::array<double, kCandidates>& mse, std::size_t best) noexcept {
+  const auto iu = static_cast<std::size_t>(i);
+  if (config_.softmin_temperature > 0.0 && std::isfinite(mse[best])) {
+    // Relative excess error, so the blend means the same at 0.1 mm and at 10 mm.
+    const double scale = std::max(mse[best], config_.floor_mm2) * config_.softmin_temperature;
+    double total = 0.0;
+    std::array<double, kCandidates> raw{};
+    for (std::size_t c = 0; c < kCandidates; ++c) {
+      if (!std::isfinite(mse[c])) continue;
+      raw[c] = std::exp(-(mse[c] - mse[best]) / scale);
+      total += raw[c];
+    }
+    for (std::size_t c = 0; c < kCandidates; ++c) target_[c](i) = raw[c] / total;
+  } else {
+    for (std::size_t c = 0; c < kCandidates; ++c) target_[c](i) = c == choice_[iu] ? 1.0 : 0.0;
+  }
+}
+
+void MethodSelector::min_variance_target(int i, const std::array<double, kCandidates>& mse) noexcept {
+  // min wᵀCw over the simplex (Σw = 1, w ≥ 0) of the allowed basis methods: the optimum is the
+  // equality-constrained solution w ∝ C_S⁻¹·1 on its support S, so try every support (at most
+  // 15) and keep the feasible one with the least error.
+  const auto iu = static_cast<std::size_t>(i);
+  const Eigen::Matrix4d c = cross_[iu] / cross_weight_(i);
+  unsigned allowed = 0;
+  double least = INFINITY, most = 0.0;
+  for (std::size_t b = 0; b < kBasisMethods; ++b) {
+    if (!std::isfinite(mse[b])) continue;
+    allowed |= 1u << b;
+    least = std::min(least, c(static_cast<int>(b), static_cast<int>(b)));
+    most = std::max(most, c(static_cast<int>(b), static_cast<int>(b)));
+  }
+  if (allowed == 0) return;
+  // Relative to the best candidate's error, so an exact candidate keeps (almost) all the weight.
+  const double ridge = config_.ridge * least + 1e-12 * most + 1e-300;
+  double best_error = INFINITY;
+  Eigen::Vector4d best_w = Eigen::Vector4d::Zero();
+  for (unsigned s = 1; s < 16; ++s) {
+    if ((s & allowed) != s) continue;
+    Eigen::Matrix4d m = Eigen::Matrix4d::Identity();
+    Eigen::Vector4d one = Eigen::Vector4d::Zero();
+    for (int a = 0; a < 4; ++a) {
+      if (!(s & (1u << a))) continue;
+      one(a) = 1.0;
+      for (int b = 0; b < 4; ++b)
+        if (s & (1u << b)) m(a, b) = c(a, b) + (a == b ? ridge : 0.0);
+    }
+    // Fixed-size 4×4: Eigen's closed-form inverse, cheaper than a factorisation here.
+    const Eigen::Vector4d x = m.inverse() * one;
+    const double total = x.sum();
+    if (!(total > 0.0) || !x.allFinite()) continue;
+    const Eigen::Vector4d w = x / total;
+    if ((w.array() < -1e-12).any()) continue;
+    const double error = 1.0 / total;
+    if (error < best_error) {
+      best_error = error;
+      best_w = w.cwiseMax(0.0);
+    }
+  }
+  if (!std::isfinite(best_error)) return;  // keep the previous target
+  std::size_t top = 0;
+  for (std::size_t c2 = 0; c2 < kCandidates; ++c2) target_[c2](i) = c2 < kBasisMethods ? best_w(static_cast<int>(c2)) : 0.0;
+  for (std::size_t b = 1; b < kBasisMethods; ++b)
+    if (best_w(static_cast<int>(b)) > best_w(static_cast<int>(top))) top = b;
+  if (top != choice_[iu]) {
+    choice_[iu] = static_cast<std::uint8_t>(top);
+    ++switches_;
   }
 }
 

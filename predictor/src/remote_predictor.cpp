@@ -97,7 +97,10 @@ void RemotePredictor::set_horizon(double horizon_s) noexcept {
 }
 
 void RemotePredictor::set_method(Method m) noexcept {
-  if (parse_method(to_string(m))) config_.method = m;
+  if (!parse_method(to_string(m))) return;
+  // auto's output weights are kept current only while it is the method (the scores always).
+  if (m == Method::auto_select && config_.method != m) selector_.settle();
+  config_.method = m;
 }
 
 Method RemotePredictor::method() const noexcept { return config_.method; }
@@ -158,7 +161,7 @@ void RemotePredictor::score_and_store(double t_s, double dt_s) noexcept {
       last_scored_s_ = t_s;
     }
   }
-  selector_.update(dt_s);
+  if (config_.method == Method::auto_select) selector_.update(dt_s);
   // Spread the stored states over at least one horizon.
   const double spacing = tau > 0.0 ? tau / static_cast<double>(kScoreHistory - 8) : 0.0;
   if (snapshots_.empty() || t_s - snapshots_[0].t_s >= spacing) snapshots_.push(current());

@@ -552,29 +552,33 @@ TEST(RemotePredictorAuto, ScoresAreKeptWhateverTheMethodSoSwitchingToAutoIsWarm)
 TEST(RemotePredictorAuto, ChangesOfChoiceAreCrossFaded) {
   // Rest (none best), then a steady ramp (first-order or better): the output must never jump
   // by more than the cross-fade allows, however the choice changes.
-  tp::RemotePredictorConfig c = with_method(Method::auto_select);
-  c.auto_select.softmin_temperature = 0.0;
-  tp::RemotePredictor p(c);
-  tp::UniformNoise noise(1.0, 9);
-  const double tau = 0.05;
-  double worst_step = 0.0;
-  Vec3 previous = Vec3::Zero();
-  for (int k = 0; k < 2000; ++k) {
-    const double t = k * 0.001;
-    MotionState s = resting_with_noisy_derivatives(noise);
-    if (k >= 1000) {
-      s.position_mm.x() += 100.0 * (t - 1.0);
-      s.velocity_mm_s.x() = 100.0;
-      s.acceleration_mm_s2.setZero();
-      s.jerk_mm_s3.setZero();
+  for (const auto combination : {tp::Combination::min_variance, tp::Combination::softmin}) {
+    SCOPED_TRACE(combination == tp::Combination::softmin ? "softmin" : "min_variance");
+    tp::RemotePredictorConfig c = with_method(Method::auto_select);
+    c.auto_select.combination = combination;
+    c.auto_select.softmin_temperature = 0.0;  // softmin: a hard choice, the largest jump
+    tp::RemotePredictor p(c);
+    tp::UniformNoise noise(1.0, 9);
+    const double tau = 0.05;
+    double worst_step = 0.0;
+    Vec3 previous = Vec3::Zero();
+    for (int k = 0; k < 2000; ++k) {
+      const double t = k * 0.001;
+      MotionState s = resting_with_noisy_derivatives(noise);
+      if (k >= 1000) {
+        s.position_mm.x() += 100.0 * (t - 1.0);
+        s.velocity_mm_s.x() = 100.0;
+        s.acceleration_mm_s2.setZero();
+        s.jerk_mm_s3.setZero();
+      }
+      p.observe(t, s);
+      const Vec3 now = p.predict(t + tau).position_mm;
+      if (k > 1000) worst_step = std::max(worst_step, std::abs(now.x() - previous.x()));
+      previous = now;
     }
-    p.observe(t, s);
-    const Vec3 now = p.predict(t + tau).position_mm;
-    if (k > 1000) worst_step = std::max(worst_step, std::abs(now.x() - previous.x()));
-    previous = now;
+    EXPECT_GT(p.selector().switches(), 0u);
+    // A 100 mm/s ramp moves 0.1 mm per sample; the blend adds at most a fraction of the gap
+    // between the candidates (≈ 100 mm/s · τ = 5 mm) per sample (dt / (dt + 30 ms) ≈ 3 %).
+    EXPECT_LT(worst_step, 0.1 + 0.04 * 5.0 + 0.05);
   }
-  EXPECT_GT(p.selector().switches(), 0u);
-  // A 100 mm/s ramp moves 0.1 mm per sample; the blend adds at most a fraction of the gap
-  // between the candidates (≈ 100 mm/s · τ = 5 mm) per sample (dt / (dt + 30 ms) ≈ 3 %).
-  EXPECT_LT(worst_step, 0.1 + 0.04 * 5.0 + 0.05);
 }

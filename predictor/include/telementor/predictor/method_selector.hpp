@@ -1,23 +1,30 @@
 #pragma once
-// Causal online expert selection for the receive-side predictor's `auto` method: the real-time
-// switch §3.6.2 ends on (no single method wins at every delay: Fig. 3.14d), learnt from the
+// Causal online forecast combination for the receive-side predictor's `auto` method: the
+// real-time switch §3.6.2 ends on (no single method wins at every delay: Fig. 3.14d), learnt from the
 // link's own errors instead of a fixed delay threshold.
 //
 // How: the owner (RemotePredictor) keeps its recent states. When a sample for sender time t
 // arrives, each candidate predicts it from the state received at t − τ, τ being the horizon
 // the predictor is actually asked to predict over (T_d^max behind the jitter buffer, so the
 // choice follows the measured latency): exactly the prediction that candidate made for t, made
-// causally. The squared error against the received position folds into an exponentially
-// weighted mean per candidate and per axis (forgetting time `forgetting_s` of sender time).
-// Until the first τ has passed (link start) the oldest state stands in over its shorter
-// horizon, so the choice is informed from the first few samples on. Per axis the output is the candidate with the lowest recent
-// error, changed only when a challenger is better by the hysteresis (or, with a softmin
-// temperature, a blend favouring the low errors), and cross-faded over `crossfade_s` so a
-// change of choice never jumps the force on the device. The error of a prediction is known τ
-// after it was made: only past arrivals are used.
+// causally. The errors against the received position fold into exponentially weighted means
+// per axis (forgetting time `forgetting_s` of sender time): each candidate's squared error, and
+// the cross-products of the four basis methods' errors. Until the first τ has passed (link
+// start) the oldest state stands in over its shorter horizon, so the choice is informed from
+// the first few samples on. The error of a prediction is known τ after it was made: only past
+// arrivals are used.
 //
-// Candidates are fixed mixtures of the four basis methods (none, first-order, kf4, adaptive),
-// so a blend such as "half the first-order correction" is scored like any method.
+// Per axis the output is, by default (Combination::min_variance), the convex mixture of the
+// basis methods with the least recent squared error: min wᵀCw over w ≥ 0, Σw = 1, C the errors'
+// recent cross-products (Bates & Granger's combination of forecasts). The methods' errors are
+// far from perfectly correlated (the cubic overshoots where the hold lags), so the mixture
+// beats the best single method, most at long delays. Combination::softmin instead weighs the
+// candidates by their own error averages. Either way the output weights are cross-faded over
+// `crossfade_s`, so a change of mixture never jumps the force on the device, and a change of
+// τ by more than a quarter discounts the evidence gathered over the old horizon.
+//
+// softmin's candidates are fixed mixtures of the four basis methods (none, first-order, kf4,
+// adaptive), so a blend such as "half the first-order correction" is scored like any method.
 //
 // Real-time safety: after construction every member is noexcept, allocation-free and lock-free
 // (fixed-size std::array / Eigen storage).
@@ -31,29 +38,51 @@
 
 namespace telementor::predictor {
 
+/// How `auto` turns the candidates' recent errors into output weights.
+enum class Combination : std::uint8_t {
+  /// Softmin over the candidates' error averages (see softmin_temperature).
+  softmin,
+  /// The convex mixture of the basis methods with the least recent squared error, from the
+  /// errors' cross-products (Bates & Granger's minimum-variance forecast combination).
+  min_variance,
+};
+
 /// Settings of the `auto` method (RemotePredictorConfig::auto_select).
 struct AutoSelectConfig {
-  /// Time constant of the per-candidate error averages, s of sender time (> 0). Long: the
-  /// choice converges to the best method over the recent motion; short: follows changes of
-  /// motion or delay faster but chases noise.
-  double forgetting_s = 2.0;
-  /// A challenger replaces the current choice only when its error average is below
+  Combination combination = Combination::min_variance;
+  /// min_variance: ridge added to the error covariance's diagonal, as a fraction of the least
+  /// squared error among the candidates (≥ 0), so identical candidates (kf4 = adaptive while
+  /// the switch is off) stay solvable.
+  double ridge = 1e-6;
+  /// Time constant of the error averages, s of sender time (> 0). Long: the mixture converges
+  /// to the best over the recent motion; short: follows changes of motion faster but chases
+  /// calm spells (a mixture leaning on the cubic after 2 s of smooth motion pays for the next
+  /// burst). 6 s: the sweep's best on the recordings (tools/sweep/README.md).
+  double forgetting_s = 6.0;
+  /// softmin: a challenger replaces the current choice only when its error average is below
   /// (1 − hysteresis) × the current one's minus floor_mm2 (0 ≤ hysteresis < 1).
   double hysteresis = 0.05;
-  /// Absolute margin for the switch, mm² (≥ 0): while the hand rests every error is noise.
+  /// softmin: absolute margin for the switch, mm² (≥ 0): while the hand rests every error is
+  /// noise.
   double floor_mm2 = 1e-4;
-  /// 0: pick the best candidate per axis. > 0: blend with weights exp(−(mse/mse_best − 1)/T),
-  /// T this temperature (the relative excess error that costs a factor e of weight).
+  /// softmin: 0 picks the best candidate per axis; > 0 blends with weights
+  /// exp(−(mse/mse_best − 1)/T), T this temperature (the relative excess error that costs a
+  /// factor e of weight).
   double softmin_temperature = 0.1;
   /// Cross-fade time between choices, s (≥ 0; 0 = switch at once).
   double crossfade_s = 0.03;
-  /// Score the blends (none/first-order, none/kf4 halves) as candidates too.
+  /// softmin: score the blends (none/first-order, none/kf4 halves) as candidates too
+  /// (min_variance mixes the basis methods freely).
   bool blends = true;
   /// Full-horizon evidence, in horizons τ of sender time, before a candidate with acceleration
-  /// or jerk terms (kf4, adaptive, none+kf4) may be chosen (≥ 0). At link start the motion
+  /// or jerk terms (kf4, adaptive, none+kf4) may carry weight (≥ 0). At link start the motion
   /// seen is short and often slow, where the cubic extrapolation looks best, and the error of a
   /// choice is known only τ later: a burst of fast motion then costs a kf4-sized error for τ.
-  double high_order_after_horizons = 2.0;
+  double high_order_after_horizons = 3.0;
+  /// Weight left to the evidence gathered over the old horizon when τ changes by more than a
+  /// quarter (and 5 ms) from the horizon it was gathered over, in (0, 1]: errors over 20 ms say
+  /// little about which method predicts best over 100 ms.
+  double horizon_change_keep = 0.1;
 };
 
 /// Throws std::invalid_argument naming the first bad field.
@@ -79,7 +108,7 @@ inline constexpr std::array<bool, kCandidates> kLowOrder{true, true, false, fals
 /// "none", "first-order", "kf4", "adaptive", "none+first-order", "none+kf4".
 [[nodiscard]] std::string_view candidate_name(std::size_t candidate) noexcept;
 
-/// Keeps the candidates' recent errors and chooses per axis. Fed by RemotePredictor, which
+/// Keeps the candidates' recent errors and mixes or chooses per axis. Fed by RemotePredictor, which
 /// makes the predictions (from its stored past states) and knows the horizon.
 class MethodSelector {
  public:
@@ -95,17 +124,20 @@ class MethodSelector {
   /// against the received position there; `span_s` is the sender time this score stands for
   /// (the time since the previous score), which sets its weight against the forgetting time.
   /// `full_horizon`: false for the stand-in scores over a shorter horizon at link start; until
-  /// the first full-horizon score only the kLowOrder candidates are chosen.
+  /// high_order_after_horizons · τ of full-horizon scores only the kLowOrder candidates count.
   /// `horizon_s` is τ (the full horizon).
   void score(const Predictions& predicted_mm, const Vec3& received_mm, double span_s, double horizon_s,
              bool full_horizon) noexcept;
 
   /// Updates the choice from the averages and cross-fades the output weights over dt_s.
   void update(double dt_s) noexcept;
+  /// Updates the choice and moves the output weights onto it at once (no cross-fade): for a
+  /// switch of method to auto, which jumps the output anyway.
+  void settle() noexcept;
 
   /// Output weights per basis method (Method index) per axis; each axis sums to 1.
   [[nodiscard]] const std::array<Vec3, kBasisMethods>& basis_weights() const noexcept { return basis_weight_; }
-  /// The chosen candidate per axis.
+  /// The chosen candidate per axis (min_variance: the basis method with the largest weight).
   [[nodiscard]] const std::array<std::uint8_t, 3>& choice() const noexcept { return choice_; }
   /// Recent squared-error average of a candidate per axis, mm² (0 before any score).
   [[nodiscard]] Vec3 mse_mm2(std::size_t candidate) const noexcept;
@@ -117,11 +149,17 @@ class MethodSelector {
 
  private:
   [[nodiscard]] bool enabled(std::size_t candidate) const noexcept;
+  void choose(double crossfade_step) noexcept;
+  void softmin_target(int axis, const std::array<double, kCandidates>& mse, std::size_t best) noexcept;
+  void min_variance_target(int axis, const std::array<double, kCandidates>& mse) noexcept;
 
   AutoSelectConfig config_;
   std::uint8_t initial_ = 2;
   // Bias-corrected exponential average: sum_ / weight_ per candidate and axis.
   std::array<Vec3, kCandidates> sum_{}, weight_{};
+  // Bias-corrected exponential average of the basis methods' error cross-products per axis.
+  std::array<Eigen::Matrix4d, 3> cross_{};
+  Vec3 cross_weight_ = Vec3::Zero();
   std::array<Vec3, kCandidates> target_{};  // target output weights per candidate
   std::array<Vec3, kCandidates> output_{};  // cross-faded output weights per candidate
   std::array<Vec3, kBasisMethods> basis_weight_{};
@@ -129,6 +167,7 @@ class MethodSelector {
   std::uint64_t scored_ = 0, switches_ = 0;
   double full_horizon_s_ = 0.0;  // full-horizon evidence since the last reset, s
   double horizon_s_ = 0.0;       // τ of the last score
+  double evidence_horizon_s_ = 0.0;  // τ the current evidence was gathered over
 };
 
 }  // namespace telementor::predictor

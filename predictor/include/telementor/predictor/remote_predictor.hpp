@@ -104,7 +104,8 @@ class RemotePredictor {
   /// Also the horizon auto scores over: unless set_horizon() fixed it, the first call after
   /// each observe() records t_s − last_time_s() (T_d^max behind the jitter buffer).
   [[nodiscard]] MotionState predict(double t_s) const noexcept;
-  /// The prediction a given method would make now (auto_select: the current choice/blend),
+  /// The prediction a given method would make now (auto_select: the current choice/blend,
+  /// which is updated only while method() is auto: the scores are kept whatever the method),
   /// whatever method() is; records nothing. noexcept, no allocation.
   [[nodiscard]] MotionState predict_as(Method m, double t_s) const noexcept;
 
@@ -113,7 +114,8 @@ class RemotePredictor {
   void set_horizon(double horizon_s) noexcept;
   /// The horizon in use for auto's scores, s (0 until known).
   [[nodiscard]] double horizon_s() const noexcept { return horizon_s_; }
-  /// auto's scores and choice (per axis), for status reports and tests.
+  /// auto's scores and choice (per axis; the choice is current while method() is auto), for
+  /// status reports and tests.
   [[nodiscard]] const MethodSelector& selector() const noexcept { return selector_; }
 
   /// True while the adaptive switch is (partly) in its adaptive state, for status reports.

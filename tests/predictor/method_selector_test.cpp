@@ -1,0 +1,153 @@
+#include "telementor/predictor/method_selector.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <stdexcept>
+
+#include "telementor/predictor/sensor.hpp"
+
+namespace tp = telementor::predictor;
+using tp::MethodSelector;
+using tp::Vec3;
+
+namespace {
+
+constexpr double kSpan_s = 0.001;
+constexpr double kHorizon_s = 0.05;
+
+// Every candidate's prediction from the basis methods' errors on axis x (y and z exact), the
+// received position at the origin: candidate c errs by Σ_b mix[c][b] · error_b.
+MethodSelector::Predictions predictions(const std::array<double, tp::kBasisMethods>& error_mm) {
+  MethodSelector::Predictions p;
+  for (std::size_t c = 0; c < tp::kCandidates; ++c) {
+    double e = 0.0;
+    for (std::size_t b = 0; b < tp::kBasisMethods; ++b) e += tp::kCandidateMix[c][b] * error_mm[b];
+    p[c] = Vec3(e, 0.0, 0.0);
+  }
+  return p;
+}
+
+void feed(MethodSelector& s, const std::array<double, tp::kBasisMethods>& error_mm, int samples,
+          double horizon_s = kHorizon_s) {
+  for (int k = 0; k < samples; ++k) {
+    s.score(predictions(error_mm), Vec3::Zero(), kSpan_s, horizon_s, true);
+    s.update(kSpan_s);
+  }
+}
+
+// The output's error on axis x for basis errors e: Σ_b w_b · e_b.
+double mixed_error(const MethodSelector& s, const std::array<double, tp::kBasisMethods>& error_mm) {
+  double out = 0.0;
+  for (std::size_t b = 0; b < tp::kBasisMethods; ++b) out += s.basis_weights()[b].x() * error_mm[b];
+  return out;
+}
+
+}  // namespace
+
+TEST(MethodSelector, ValidatesEveryField) {
+  const auto bad = [](auto edit) {
+    tp::AutoSelectConfig c;
+    edit(c);
+    EXPECT_THROW(MethodSelector{c}, std::invalid_argument);
+  };
+  bad([](tp::AutoSelectConfig& c) { c.forgetting_s = -1.0; });
+  bad([](tp::AutoSelectConfig& c) { c.ridge = -1e-3; });
+  bad([](tp::AutoSelectConfig& c) { c.horizon_change_keep = 0.0; });
+  bad([](tp::AutoSelectConfig& c) { c.horizon_change_keep = 1.5; });
+  bad([](tp::AutoSelectConfig& c) { c.crossfade_s = NAN; });
+  EXPECT_NO_THROW(MethodSelector{tp::AutoSelectConfig{}});
+}
+
+TEST(MethodSelector, MinVarianceMixesErrorsOfOppositeSignToBeatEveryMethod) {
+  // first-order lags (+e) where kf4 overshoots (−e/2, varying): no single method is exact, the
+  // mixture 1/3 first-order + 2/3 kf4 is. softmin can only weigh them by their own errors.
+  tp::UniformNoise noise(1.0, 11);
+  tp::AutoSelectConfig config;
+  config.crossfade_s = 0.0;
+  MethodSelector mv(config);
+  config.combination = tp::Combination::softmin;
+  MethodSelector softmin(config);
+  double mv_sq = 0.0, softmin_sq = 0.0, kf4_sq = 0.0;
+  for (int k = 0; k < 4000; ++k) {
+    const double e = 1.0 + noise.vector().x();
+    const std::array<double, tp::kBasisMethods> err{3.0, e, -0.5 * e, -0.5 * e};
+    if (k >= 2000) {  // scored as the predictions they were: made before this error was known
+      mv_sq += std::pow(mixed_error(mv, err), 2);
+      softmin_sq += std::pow(mixed_error(softmin, err), 2);
+      kf4_sq += std::pow(err[2], 2);
+    }
+    for (MethodSelector* s : {&mv, &softmin}) {
+      s->score(predictions(err), Vec3::Zero(), kSpan_s, kHorizon_s, true);
+      s->update(kSpan_s);
+    }
+  }
+  EXPECT_NEAR(mv.basis_weights()[1].x(), 1.0 / 3.0, 1e-3);
+  EXPECT_NEAR(mv.basis_weights()[2].x() + mv.basis_weights()[3].x(), 2.0 / 3.0, 1e-3);
+  EXPECT_LT(mv_sq, 1e-4 * kf4_sq);
+  EXPECT_LT(mv_sq, 1e-3 * softmin_sq);
+  // y and z were exact for every candidate: any mixture will do, but it stays on the simplex.
+  for (int i = 0; i < 3; ++i) {
+    double total = 0.0;
+    for (std::size_t b = 0; b < tp::kBasisMethods; ++b) {
+      EXPECT_GE(mv.basis_weights()[b](i), 0.0);
+      total += mv.basis_weights()[b](i);
+    }
+    EXPECT_NEAR(total, 1.0, 1e-12) << "axis " << i;
+  }
+}
+
+TEST(MethodSelector, MinVarianceKeepsToOneMethodWhenItIsBestEverywhere) {
+  // Errors of one sign, first-order the smallest: no convex mixture beats it.
+  tp::AutoSelectConfig config;
+  config.crossfade_s = 0.0;
+  MethodSelector s(config);
+  feed(s, {2.0, 0.5, 1.0, 1.5}, 3000);
+  EXPECT_EQ(s.choice()[0], 1);
+  EXPECT_NEAR(s.basis_weights()[1].x(), 1.0, 1e-6);
+}
+
+TEST(MethodSelector, LowOrderOnlyUntilEnoughFullHorizonEvidence) {
+  // kf4 exact from the start: it may carry weight only after high_order_after_horizons · τ of
+  // full-horizon evidence.
+  tp::AutoSelectConfig config;
+  config.crossfade_s = 0.0;
+  MethodSelector s(config, 1);
+  const std::array<double, tp::kBasisMethods> err{2.0, 1.0, 0.0, 0.0};
+  const int before = static_cast<int>(config.high_order_after_horizons * kHorizon_s / kSpan_s) - 2;
+  feed(s, err, before);
+  EXPECT_EQ(s.basis_weights()[2].x() + s.basis_weights()[3].x(), 0.0);
+  feed(s, err, 10);
+  EXPECT_NEAR(s.basis_weights()[2].x() + s.basis_weights()[3].x(), 1.0, 1e-6);
+}
+
+TEST(MethodSelector, AChangeOfHorizonDiscountsTheOldEvidence) {
+  // 20 s at τ = 20 ms with kf4 best, then τ = 100 ms where first-order is: with the discount
+  // the choice follows within a fraction of the forgetting time, without it takes longer.
+  const auto samples_to_switch = [](double keep) {
+    tp::AutoSelectConfig config;
+    config.horizon_change_keep = keep;
+    MethodSelector s(config);
+    feed(s, {3.0, 1.2, 1.0, 1.0}, 20000, 0.02);
+    EXPECT_EQ(s.choice()[0], 2);
+    for (int k = 1; k <= 20000; ++k) {
+      feed(s, {3.0, 1.0, 1.2, 1.2}, 1, 0.1);
+      if (s.choice()[0] == 1) return k;
+    }
+    return 1 << 30;
+  };
+  const int discounted = samples_to_switch(0.1);
+  const int kept = samples_to_switch(1.0);
+  EXPECT_LT(discounted, 1000);  // under 1 s of sender time (forgetting: 6 s)
+  EXPECT_GT(kept, 2 * discounted);
+}
+
+TEST(MethodSelector, ResetForgetsTheEvidence) {
+  MethodSelector s;
+  feed(s, {2.0, 1.0, 0.5, 0.5}, 500);
+  EXPECT_GT(s.scored(), 0u);
+  s.reset();
+  EXPECT_EQ(s.scored(), 0u);
+  EXPECT_EQ(s.mse_mm2(2).x(), 0.0);
+  EXPECT_EQ(s.basis_weights()[2].x(), 1.0);  // the initial method (kf4 by default)
+}
