@@ -177,7 +177,7 @@ TEST(Csv, ReadsTheFmkitLeapRecordings) {
     EXPECT_GT(mean_dt, 0.008) << entry.path();
     EXPECT_LT(mean_dt, 0.0095) << entry.path();
   }
-  EXPECT_EQ(files, 2);
+  EXPECT_EQ(files, 3);
   const auto luduo = tp::read_position_csv(kData / "fmkit_leap_luduo_luduo_01.csv");
   ASSERT_EQ(luduo.size(), 437U);
   EXPECT_EQ(luduo.position_mm[1], tp::Vec3(-92.4595, 230.6065, -76.0293));

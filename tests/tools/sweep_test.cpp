@@ -116,7 +116,7 @@ TEST(Sweep, OvershootMeasuresHowFarPastTheTrueExtreme) {
 }
 
 // auto against the best fixed method (none, first-order, kf4, adaptive) at the same delay,
-// per axis, on every preset and on the two recordings in tests/data (1 run, 3 delays; the full
+// per axis, on every preset and on the three recordings in tests/data (1 run, 3 delays; the full
 // default sweeps are in tools/sweep/README.md).
 namespace {
 double worst_auto_ratio(const std::string& trajectory, const std::vector<double>& delays_ms) {
@@ -140,17 +140,17 @@ double worst_auto_ratio(const std::string& trajectory, const std::vector<double>
 }  // namespace
 
 TEST(Sweep, AutoIsWithinFivePercentOfTheBestFixedMethodOnThePresets) {
-  for (const std::string preset : {"hand3d", "drawing"})
+  for (const std::string preset : {"hand3d", "drawing", "handwriting"})
     EXPECT_LE(worst_auto_ratio(preset, {10, 50, 100}), 1.05) << preset;
-  // The known miss (tools/sweep/README.md): handwriting z at 40-50 ms, 1.06, where kf4 is 9x
-  // better than first-order and auto keeps to low-order candidates for its first 2 horizons.
-  EXPECT_LE(worst_auto_ratio("handwriting", {10, 50, 100}), 1.07);
 }
 
 TEST(Sweep, AutoIsWithinFivePercentOfTheBestFixedMethodOnRealRecordings) {
-  for (const char* name : {"fmkit_leap_luduo_luduo_01.csv", "fmkit_leap_luduo_jisuanji_01.csv"}) {
+  // fmhash_01 at 40 ms is auto's worst point over all recordings (1.023, tools/sweep/README.md):
+  // bursts after calm spells, where a mixture leaning on the cubic pays.
+  for (const char* name :
+       {"fmkit_leap_luduo_luduo_01.csv", "fmkit_leap_luduo_jisuanji_01.csv", "fmkit_leap_fmhash_fmhash_01.csv"}) {
     const auto path = std::filesystem::path(TELEMENTOR_SOURCE_DIR) / "tests/data/fmkit-leap" / name;
-    EXPECT_LE(worst_auto_ratio(path.string(), {20, 60, 100}), 1.05) << name;
+    EXPECT_LE(worst_auto_ratio(path.string(), {10, 40, 100}), 1.05) << name;
   }
 }
 
