@@ -41,10 +41,12 @@ const Input& input() {
   return in;
 }
 
+// range(1) for auto: 0 = the min-variance mixture (default), 1 = softmin.
 void BM_ObserveAndPredict(benchmark::State& st) {
   const auto method = static_cast<tp::Method>(st.range(0));
   tp::RemotePredictorConfig c;
   c.method = method;
+  if (st.range(1) == 1) c.auto_select.combination = tp::Combination::softmin;
   tp::RemotePredictor p(c);
   const Input& in = input();
   std::size_t k = 0;
@@ -57,13 +59,16 @@ void BM_ObserveAndPredict(benchmark::State& st) {
       offset += 2.0;
     }
   }
-  st.SetLabel(std::string(tp::to_string(method)));
+  st.SetLabel(std::string(tp::to_string(method)) +
+              (method == tp::Method::auto_select ? (st.range(1) == 1 ? " softmin" : " min-variance") : ""));
 }
 BENCHMARK(BM_ObserveAndPredict)
-    ->Arg(static_cast<int>(tp::Method::none))
-    ->Arg(static_cast<int>(tp::Method::first_order))
-    ->Arg(static_cast<int>(tp::Method::kf4))
-    ->Arg(static_cast<int>(tp::Method::adaptive));
+    ->Args({static_cast<int>(tp::Method::none), 0})
+    ->Args({static_cast<int>(tp::Method::first_order), 0})
+    ->Args({static_cast<int>(tp::Method::kf4), 0})
+    ->Args({static_cast<int>(tp::Method::adaptive), 0})
+    ->Args({static_cast<int>(tp::Method::auto_select), 0})
+    ->Args({static_cast<int>(tp::Method::auto_select), 1});
 
 void BM_AdaptiveWindowPush(benchmark::State& st) {
   tp::AdaptiveWindowConfig c;
