@@ -63,6 +63,12 @@ Nanos max_delay_of(const SweepConfig& c, double delay_ms) {
   return from_seconds((delay_ms + c.jitter_ms + c.margin_ms) * 1e-3);
 }
 
+// Time for the handshake before the trajectory starts, so the scored part is all played.
+Nanos handshake_time(const SweepConfig& c, double delay_ms) {
+  return std::chrono::milliseconds(300) + 3 * max_delay_of(c, delay_ms);
+}
+
+
 // The sender's measurement and estimation: sensor noise on the true position, then the
 // HRTC's own estimator (hrtc::make_estimator "kf4", resolution Δ = the noise half-width).
 class SenderEstimator {
@@ -189,18 +195,24 @@ PipelineOutput run_offline(const PipelineSetup& s) {
   }
   SimulatedClock clock;
   using Wire = std::pair<std::unique_ptr<MemoryTransport>, std::unique_ptr<MemoryTransport>>;
-  const auto l = std::make_unique<Link<Wire>>(s, Nanos{0}, clock, MemoryTransport::make_pair(clock, 128));
+  // As in loopback: the handshake and clock sync first, so the receiver plays the trajectory
+  // from its first sample (the sender estimator's start included) and both modes see the same.
+  const Nanos epoch = handshake_time(c, s.delay_ms);
+  const auto l = std::make_unique<Link<Wire>>(s, epoch, clock, MemoryTransport::make_pair(clock, 128));
 
-  const Nanos end = period * static_cast<std::int64_t>(n) + max_delay_of(c, s.delay_ms) + 2 * period;
+  const Nanos end = epoch + period * static_cast<std::int64_t>(n) + max_delay_of(c, s.delay_ms) + 2 * period;
   const auto poll_all = [&](Nanos now) {
     l->mentor.poll(now);
     l->trainee.poll(now);
   };
-  for (std::size_t k = 0;; ++k) {
-    const Nanos tick = period * static_cast<std::int64_t>(k);
+  for (std::int64_t tick_index = 0;; ++tick_index) {
+    const Nanos tick = period * tick_index;
     if (tick > end) break;
     clock.set(tick);
-    if (k < n) (void)l->mentor.send_sample(tick, states[k]);
+    if (tick >= epoch) {
+      const auto k = static_cast<std::size_t>((tick - epoch) / period);
+      if (k < n) (void)l->mentor.send_sample(tick, states[k]);
+    }
     poll_all(tick);
     // Events between ticks (emulator releases with jitter, sync timers): jump to each.
     const Nanos next_tick = tick + period;
@@ -234,8 +246,7 @@ PipelineOutput run_loopback(const PipelineSetup& s) {
     return Wire{std::move(mentor_end), std::move(trainee_end)};
   };
   const Nanos period = period_of(c);
-  // Time for the handshake before the trajectory starts, so the scored part is all played.
-  const Nanos epoch = clock.now() + std::chrono::milliseconds(300) + 3 * max_delay_of(c, s.delay_ms);
+  const Nanos epoch = clock.now() + handshake_time(c, s.delay_ms);
   const auto l = std::make_unique<Link<Wire>>(s, epoch, clock, udp_pair());
 
   const std::size_t n = traj.position_mm.size();
