@@ -27,6 +27,7 @@ void validate(const AutoSelectConfig& c) {
   require(std::isfinite(c.crossfade_s) && c.crossfade_s >= 0.0, "crossfade_s", "finite and >= 0 s", c.crossfade_s);
   require(std::isfinite(c.horizon_change_keep) && c.horizon_change_keep > 0.0 && c.horizon_change_keep <= 1.0,
           "horizon_change_keep", "in (0, 1]", c.horizon_change_keep);
+  require(std::isfinite(c.settle_s) && c.settle_s >= 0.0, "settle_s", "finite and >= 0 s", c.settle_s);
   require(std::isfinite(c.ridge) && c.ridge >= 0.0, "ridge", "finite and >= 0", c.ridge);
   require(std::isfinite(c.high_order_after_horizons) && c.high_order_after_horizons >= 0.0, "high_order_after_horizons",
           "finite and >= 0", c.high_order_after_horizons);

@@ -117,6 +117,7 @@ bool RemotePredictor::observe(double t_s, const MotionState& state) noexcept {
   const double dt_s = ready_ ? t_s - last_time_s_ : 0.0;
   last_ = state;
   last_time_s_ = t_s;
+  if (!ready_) first_time_s_ = t_s;
   ready_ = true;
   history_.push({t_s, state.position_mm});
   ls_velocity_mm_s_ = ls_velocity(history_, static_cast<std::size_t>(config_.adaptive.ls_window));
@@ -147,6 +148,9 @@ void RemotePredictor::score_and_store(double t_s, double dt_s) noexcept {
       const Snapshot& oldest = snapshots_[snapshots_.size() - 1];
       if (t_s - oldest.t_s >= 0.2 * tau) from = &oldest;
     }
+    // The sender's estimates may still be settling (its filter started with the link, or
+    // restarted): their errors would stay in the averages for a forgetting time.
+    if (from != nullptr && from->t_s < first_time_s_ + config_.auto_select.settle_s) from = nullptr;
     if (from != nullptr) {
       std::array<MotionState, kBasisMethods> b;
       basis(*from, t_s - from->t_s, 0xfu, b);

@@ -56,6 +56,7 @@ TEST(MethodSelector, ValidatesEveryField) {
   bad([](tp::AutoSelectConfig& c) { c.horizon_change_keep = 0.0; });
   bad([](tp::AutoSelectConfig& c) { c.horizon_change_keep = 1.5; });
   bad([](tp::AutoSelectConfig& c) { c.crossfade_s = NAN; });
+  bad([](tp::AutoSelectConfig& c) { c.settle_s = -0.1; });
   EXPECT_NO_THROW(MethodSelector{tp::AutoSelectConfig{}});
 }
 

@@ -512,7 +512,7 @@ TEST(RemotePredictorAuto, LearnsToHoldWhenExtrapolationOnlyAddsNoise) {
   for (int i = 0; i < 3; ++i) EXPECT_EQ(p.selector().choice()[static_cast<std::size_t>(i)], 0) << "axis " << i;
   // Cross-faded fully onto none: the prediction is the held position.
   EXPECT_LT((p.predict(p.last_time_s() + tau).position_mm - Vec3(5, -3, 2)).norm(), 1e-6);
-  EXPECT_GT(p.selector().scored(), 900u);
+  EXPECT_GT(p.selector().scored(), 700u);  // 1000 samples less settle_s (200) and τ (50)
 }
 
 TEST(RemotePredictorAuto, PicksTheCubicOnACubicAndMatchesIt) {
@@ -520,7 +520,7 @@ TEST(RemotePredictorAuto, PicksTheCubicOnACubicAndMatchesIt) {
   // equally exact adaptive, which is kf4 while its switch is off).
   tp::RemotePredictor p(with_method(Method::auto_select));
   const double tau = 0.03;
-  for (int k = 0; k < 600; ++k) {
+  for (int k = 0; k < 1000; ++k) {  // settle_s, 3 τ of evidence, then the cross-fade
     const double t = k * 0.001;
     ASSERT_TRUE(p.observe(t, cubic_state(t)));
     (void)p.predict(t + tau);
@@ -532,6 +532,27 @@ TEST(RemotePredictorAuto, PicksTheCubicOnACubicAndMatchesIt) {
     const auto c = p.selector().choice()[static_cast<std::size_t>(i)];
     EXPECT_TRUE(c == 2 || c == 3) << "axis " << i << " chose " << tp::candidate_name(c);
   }
+}
+
+TEST(RemotePredictorAuto, TheLinksFirstStatesAreNotScored) {
+  // A sender whose estimator starts with the link: wild jerk for its first 50 ms, then exact.
+  // Scored, that transient would stay in kf4's average for a forgetting time (6 s).
+  const auto kf4_mse_after = [](double settle_s) {
+    tp::RemotePredictorConfig c = with_method(Method::auto_select);
+    c.auto_select.settle_s = settle_s;
+    tp::RemotePredictor p(c);
+    const double tau = 0.03;
+    for (int k = 0; k < 1000; ++k) {
+      const double t = k * 0.001;
+      MotionState s = cubic_state(t);
+      if (k < 50) s.jerk_mm_s3 += Vec3::Constant(3e4);
+      p.observe(t, s);
+      (void)p.predict(t + tau);
+    }
+    return p.selector().mse_mm2(2).maxCoeff();
+  };
+  EXPECT_LT(kf4_mse_after(0.2), 1e-12);
+  EXPECT_GT(kf4_mse_after(0.0), 1e-4);  // (0.135 mm for 50 of 1000 ms: 9e-4 mm²)
 }
 
 TEST(RemotePredictorAuto, ScoresAreKeptWhateverTheMethodSoSwitchingToAutoIsWarm) {

@@ -83,6 +83,11 @@ struct AutoSelectConfig {
   /// quarter (and 5 ms) from the horizon it was gathered over, in (0, 1]: errors over 20 ms say
   /// little about which method predicts best over 100 ms.
   double horizon_change_keep = 0.1;
+  /// Predictions made from the states of the link's first settle_s s (since a reset) are not
+  /// scored (≥ 0): the sender's estimator may have started with the link, and the
+  /// acceleration and jerk of its first tens of ms are a transient that would weigh in the
+  /// averages for a whole forgetting time.
+  double settle_s = 0.2;
 };
 
 /// Throws std::invalid_argument naming the first bad field.

@@ -156,6 +156,7 @@ class RemotePredictor {
   RingBuffer<Snapshot, kScoreHistory> snapshots_;
   double last_scored_s_ = 0.0;
   bool full_horizon_scored_ = false;  // since the last reset
+  double first_time_s_ = 0.0;         // the first sample's time since the last reset
   // Learnt from predict() (const: the record of the horizon asked for is bookkeeping, not state
   // of the prediction); single-threaded like the rest of the predictor.
   mutable double horizon_s_ = 0.0;
