@@ -179,17 +179,18 @@ TEST(Sweep, EveryMethodOnTheSharedLinkGivesItsOwnLinksNumbers) {
 
 TEST(Sweep, LoopbackAgreesWithOffline) {
   // Two seconds of real time over UDP on 127.0.0.1; the sender's ticks and the receiver's
-  // wake-ups jitter by tens of µs on a shared machine, the RMSE must stay within 10%.
+  // wake-ups jitter by tens of µs on a shared machine, the RMSE must stay within 10%. auto too:
+  // its averages see the link's start, which both modes play from the first sample on.
   const sw::Trajectory traj = sw::load_trajectory("hand3d", 1000.0, 2.0);
   sw::SweepConfig c;
   c.delays_ms = {40};
-  c.methods = {"first-order", "kf4"};
+  c.methods = {"first-order", "kf4", "auto"};
   c.runs = 1;
   const sw::SweepResult off = sw::run_sweep(traj, c);
   c.mode = sw::Mode::loopback;
   const sw::SweepResult loop = sw::run_sweep(traj, c);
-  for (const std::string m : {"first-order", "kf4"})
-    for (int i = 0; i < 2; ++i) {  // x and y: z moves too little in 2 s to compare ratios
+  for (const std::string m : {"first-order", "kf4", "auto"})
+    for (int i = 0; i < 3; ++i) {
       const double a = off.stat(0, m, i).mean, b = loop.stat(0, m, i).mean;
       EXPECT_NEAR(b / a, 1.0, 0.10) << m << " axis " << i << ": offline " << a << " loopback " << b;
     }
