@@ -58,6 +58,7 @@ void MethodSelector::reset() noexcept {
   }
   for (auto& m : cross_) m.setZero();
   cross_weight_.setZero();
+  support_.fill(0u);
   for (std::size_t b = 0; b < kBasisMethods; ++b) basis_weight_[b].setConstant(b == initial_ ? 1.0 : 0.0);
   choice_.fill(initial_);
   scored_ = switches_ = 0;
@@ -167,8 +168,7 @@ void MethodSelector::softmin_target(int i, const std::array<double, kCandidates>
 
 void MethodSelector::min_variance_target(int i, const std::array<double, kCandidates>& mse) noexcept {
   // min wᵀCw over the simplex (Σw = 1, w ≥ 0) of the allowed basis methods: the optimum is the
-  // equality-constrained solution w ∝ C_S⁻¹·1 on its support S, so try every support (at most
-  // 15) and keep the feasible one with the least error.
+  // equality-constrained solution w ∝ C_S⁻¹·1 on its support S.
   const auto iu = static_cast<std::size_t>(i);
   const Eigen::Matrix4d c = cross_[iu] / cross_weight_(i);
   unsigned allowed = 0;
@@ -182,30 +182,64 @@ void MethodSelector::min_variance_target(int i, const std::array<double, kCandid
   if (allowed == 0) return;
   // Relative to the best candidate's error, so an exact candidate keeps (almost) all the weight.
   const double ridge = config_.ridge * least + 1e-12 * most + 1e-300;
-  double best_error = INFINITY;
-  Eigen::Vector4d best_w = Eigen::Vector4d::Zero();
-  for (unsigned s = 1; s < 16; ++s) {
-    if ((s & allowed) != s) continue;
+  const Eigen::Matrix4d cr = c + ridge * Eigen::Matrix4d::Identity();
+  // The equality-constrained optimum on support S, w ∝ C_S⁻¹·1; false unless w ≥ 0 on S.
+  const auto solve = [&](unsigned support, Eigen::Vector4d& w) noexcept {
     Eigen::Matrix4d m = Eigen::Matrix4d::Identity();
     Eigen::Vector4d one = Eigen::Vector4d::Zero();
     for (int a = 0; a < 4; ++a) {
-      if (!(s & (1u << a))) continue;
+      if (!(support & (1u << a))) continue;
       one(a) = 1.0;
       for (int b = 0; b < 4; ++b)
-        if (s & (1u << b)) m(a, b) = c(a, b) + (a == b ? ridge : 0.0);
+        if (support & (1u << b)) m(a, b) = cr(a, b);
     }
     // Fixed-size 4×4: Eigen's closed-form inverse, cheaper than a factorisation here.
     const Eigen::Vector4d x = m.inverse() * one;
     const double total = x.sum();
-    if (!(total > 0.0) || !x.allFinite()) continue;
-    const Eigen::Vector4d w = x / total;
-    if ((w.array() < -1e-12).any()) continue;
-    const double error = 1.0 / total;
-    if (error < best_error) {
-      best_error = error;
-      best_w = w.cwiseMax(0.0);
+    if (!(total > 0.0) || !x.allFinite()) return false;
+    w = x / total;
+    return !(w.array() < -1e-12).any();
+  };
+  // KKT: a feasible w is the global optimum iff no method outside S lowers the error at the
+  // margin, (C·w)_j ≥ wᵀC·w for every allowed j ∉ S (the problem is convex).
+  const auto optimal = [&](unsigned support, const Eigen::Vector4d& w) noexcept {
+    const Eigen::Vector4d g = cr * w;
+    const double level = w.dot(g) * (1.0 - 1e-9);
+    for (int j = 0; j < 4; ++j)
+      if ((allowed & (1u << j)) && !(support & (1u << j)) && g(j) < level) return false;
+    return true;
+  };
+  // The support rarely changes from one sample to the next: try the last one first (one
+  // solve), then every support (at most 15); the least error among the feasible ones stands
+  // if rounding leaves none passing the KKT test.
+  double best_error = INFINITY;
+  Eigen::Vector4d best_w = Eigen::Vector4d::Zero();
+  unsigned best_support = 0;
+  Eigen::Vector4d w;
+  const unsigned last = support_[iu];
+  if (last != 0 && (last & allowed) == last && solve(last, w) && optimal(last, w)) {
+    best_w = w;
+    best_support = last;
+    best_error = 0.0;
+  } else {
+    for (unsigned support = 1; support < 16; ++support) {
+      if ((support & allowed) != support || !solve(support, w)) continue;
+      if (optimal(support, w)) {
+        best_w = w;
+        best_support = support;
+        best_error = 0.0;
+        break;
+      }
+      const double error = w.dot(cr * w);
+      if (error < best_error) {
+        best_error = error;
+        best_w = w;
+        best_support = support;
+      }
     }
   }
+  best_w = best_w.cwiseMax(0.0);
+  support_[iu] = best_support;
   if (!std::isfinite(best_error)) return;  // keep the previous target
   std::size_t top = 0;
   for (std::size_t c2 = 0; c2 < kCandidates; ++c2) target_[c2](i) = c2 < kBasisMethods ? best_w(static_cast<int>(c2)) : 0.0;

@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <Eigen/LU>
 #include <cmath>
 #include <stdexcept>
 
@@ -96,6 +97,64 @@ TEST(MethodSelector, MinVarianceMixesErrorsOfOppositeSignToBeatEveryMethod) {
     }
     EXPECT_NEAR(total, 1.0, 1e-12) << "axis " << i;
   }
+}
+
+TEST(MethodSelector, MinVarianceFindsTheSameMixtureAsTryingEverySupport) {
+  // Random correlated errors: the selector's warm-started KKT search must land on the least
+  // error over the simplex, which brute force finds by solving on all 15 supports.
+  tp::UniformNoise noise(1.0, 23);
+  tp::AutoSelectConfig config;
+  config.crossfade_s = 0.0;
+  config.high_order_after_horizons = 0.0;
+  config.forgetting_s = 0.2;  // the mixture moves: the support changes along the way
+  MethodSelector s(config);
+  Eigen::Matrix4d sum = Eigen::Matrix4d::Zero();
+  double weight = 0.0;
+  const double lambda = -std::expm1(-kSpan_s / config.forgetting_s);
+  int support_changes = 0;
+  Eigen::Vector4d previous = Eigen::Vector4d::Zero();
+  for (int k = 0; k < 3000; ++k) {
+    // A shared lag each method carries by a drifting factor (of either sign), plus a little
+    // of its own: methods enter and leave the mixture as the factors cross.
+    const double phase = 2.0 * M_PI * k / 1000.0;
+    const Eigen::Vector4d beta(1.0 + 0.5 * std::sin(phase), 0.5 + std::cos(phase), -0.4 + std::sin(2.0 * phase),
+                               0.2 + std::cos(3.0 * phase));
+    const Vec3 n1 = noise.vector(), n2 = noise.vector();
+    const double lag = n1.x();
+    const std::array<double, tp::kBasisMethods> err{beta(0) * lag + 0.1 * n1.y(), beta(1) * lag + 0.1 * n1.z(),
+                                                  beta(2) * lag + 0.1 * n2.x(), beta(3) * lag + 0.1 * n2.y()};
+    s.score(predictions(err), Vec3::Zero(), kSpan_s, kHorizon_s, true);
+    s.update(kSpan_s);
+    const Eigen::Vector4d e(err[0], err[1], err[2], err[3]);
+    sum += lambda * (e * e.transpose() - sum);
+    weight += lambda * (1.0 - weight);
+    if (k % 50 != 49) continue;
+    const Eigen::Matrix4d c = sum / weight;
+    const double ridge = config.ridge * c.diagonal().minCoeff() + 1e-12 * c.diagonal().maxCoeff() + 1e-300;
+    const Eigen::Matrix4d cr = c + ridge * Eigen::Matrix4d::Identity();
+    double best = INFINITY;
+    for (unsigned support = 1; support < 16; ++support) {
+      Eigen::Matrix4d m = Eigen::Matrix4d::Identity();
+      Eigen::Vector4d one = Eigen::Vector4d::Zero();
+      for (int a = 0; a < 4; ++a)
+        if (support & (1u << a)) {
+          one(a) = 1.0;
+          for (int b = 0; b < 4; ++b)
+            if (support & (1u << b)) m(a, b) = cr(a, b);
+        }
+      const Eigen::Vector4d x = m.inverse() * one;
+      const Eigen::Vector4d w = x / x.sum();
+      if ((w.array() >= -1e-12).all()) best = std::min(best, w.dot(cr * w));
+    }
+    Eigen::Vector4d got;
+    for (std::size_t b = 0; b < tp::kBasisMethods; ++b) got(static_cast<int>(b)) = s.basis_weights()[b].x();
+    EXPECT_NEAR(got.sum(), 1.0, 1e-12);
+    EXPECT_GE(got.minCoeff(), 0.0);
+    EXPECT_LE(got.dot(cr * got), best * (1.0 + 1e-9)) << "k " << k;
+    if (((got.array() > 1e-9) != (previous.array() > 1e-9)).any()) ++support_changes;
+    previous = got;
+  }
+  EXPECT_GE(support_changes, 3) << support_changes;  // the warm start was put to the test
 }
 
 TEST(MethodSelector, MinVarianceKeepsToOneMethodWhenItIsBestEverywhere) {

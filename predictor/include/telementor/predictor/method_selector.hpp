@@ -165,6 +165,7 @@ class MethodSelector {
   // Bias-corrected exponential average of the basis methods' error cross-products per axis.
   std::array<Eigen::Matrix4d, 3> cross_{};
   Vec3 cross_weight_ = Vec3::Zero();
+  std::array<unsigned, 3> support_{};  // min_variance: the last mixture's support per axis
   std::array<Vec3, kCandidates> target_{};  // target output weights per candidate
   std::array<Vec3, kCandidates> output_{};  // cross-faded output weights per candidate
   std::array<Vec3, kBasisMethods> basis_weight_{};
