@@ -81,7 +81,7 @@ controller:               # guiding force F = Kp (x_remote - x_local) + Kd (v_re
   delay_filter_s: 0.25    # low-pass time constant of the delay fed to the schedule
 
 predictor:                # receive-side prediction of the remote stylus (§3.6.2); switchable at run time
-  method: adaptive        # none | first-order | kf4 | adaptive | auto (picks per axis from measured errors)
+  method: adaptive        # none | first-order | kf4 | adaptive | auto (mixes them per axis, fitted to their measured errors)
   jerk_rate_per_s: 0      # maneuver rate of the jerk model in A(tau), 1/s (0 = the alpha*T -> 0 limit)
   speed_threshold_mm_s: 500  # adaptive switch: enter above this speed while decelerating (Eq. 3.49)
   gain: 0.75              # alpha of Eq. 3.50, in (0.5, 1)
@@ -90,6 +90,12 @@ predictor:                # receive-side prediction of the remote stylus (§3.6.
   ls_window: 10           # samples in the least-squares velocity fit
   bandwidth_hz: 1.5       # band limit of the compensation inside the loop, Hz (0 = off): only motion below this
                           # is predicted; faster components pass delayed, so the loop gain stays bounded
+  auto:                   # method auto (predictor/method_selector.hpp; tools/sweep/README.md for the figures)
+    combination: min_variance  # min_variance (least-error convex mixture) | softmin (weights by own errors)
+    forgetting_s: 6       # memory of the error averages, s of sender time
+    settle_s: 0.2         # predictions from the link's first states are not scored (the sender's filter settles)
+    high_order_after_horizons: 3  # kf4/adaptive carry weight only after this many horizons of evidence
+    crossfade_s: 0.03     # a change of mixture fades in over this, s
 
 jitter_buffer:            # playout of remote samples (Appendix C.4)
   mode: measured          # measured (T_d^max from the delay quantile) | preset

@@ -111,6 +111,36 @@ TEST(ConfigErrors, OutOfRangeAndBadChoices) {
   EXPECT_EQ(error_of("emulator:\n  profile: lan\n  netem: delay 1ms\n").key(), "emulator.profile");
 }
 
+TEST(Config, AutoSettingsAreReadAndValidated) {
+  const HrtcConfig c = parse_config(
+      "predictor:\n  method: auto\n  auto:\n    combination: softmin\n    forgetting_s: 3\n    settle_s: 0\n"
+      "    blends: false\n",
+      "ok.yaml");
+  const predictor::AutoSelectConfig& a = c.predictor.config.auto_select;
+  EXPECT_EQ(c.predictor.config.method, predictor::Method::auto_select);
+  EXPECT_EQ(a.combination, predictor::Combination::softmin);
+  EXPECT_EQ(a.forgetting_s, 3.0);
+  EXPECT_EQ(a.settle_s, 0.0);
+  EXPECT_FALSE(a.blends);
+  EXPECT_EQ(a.crossfade_s, predictor::AutoSelectConfig{}.crossfade_s);  // untouched keys keep their defaults
+  EXPECT_EQ(error_of("predictor:\n  auto:\n    forgetting_s: 0\n").key(), "predictor.auto.forgetting_s");
+  EXPECT_EQ(error_of("predictor:\n  auto:\n    horizon_change_keep: 1.5\n").key(), "predictor.auto.horizon_change_keep");
+  EXPECT_EQ(error_of("predictor:\n  auto:\n    combination: vote\n").key(), "predictor.auto.combination");
+  const ConfigError e = error_of("predictor:\n  auto:\n    forget_s: 2\n");
+  EXPECT_EQ(e.key(), "predictor.auto.forget_s");
+  EXPECT_EQ(e.line(), 3);
+  // The shipped configs spell out auto's defaults: they must be the struct's.
+  const HrtcConfig shipped = load_config(kConfigs / "trainee.yaml", {});
+  const predictor::AutoSelectConfig d;
+  EXPECT_EQ(shipped.predictor.config.auto_select.forgetting_s, d.forgetting_s);
+  EXPECT_EQ(shipped.predictor.config.auto_select.settle_s, d.settle_s);
+  EXPECT_EQ(shipped.predictor.config.auto_select.high_order_after_horizons, d.high_order_after_horizons);
+  EXPECT_EQ(shipped.predictor.config.auto_select.crossfade_s, d.crossfade_s);
+  EXPECT_EQ(shipped.predictor.config.auto_select.combination, d.combination);
+  const HrtcConfig overridden = load_config(kConfigs / "trainee.yaml", {{"predictor.auto.forgetting_s", "4"}});
+  EXPECT_EQ(overridden.predictor.config.auto_select.forgetting_s, 4.0);
+}
+
 TEST(ConfigErrors, GainSchedule) {
   const ConfigError e = error_of(
       "controller:\n  gain_schedule:\n    - {delay_ms: 50, kp_n_mm: 0.1, kd_n_s_mm: 0}\n"

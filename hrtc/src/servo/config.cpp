@@ -353,6 +353,24 @@ HrtcConfig read(const YAML::Node& root, const std::string& file, const std::file
   pred.number("blend_out_s", pc.adaptive.blend_out_s, 0.0, 10.0, "s");
   pred.integer("ls_window", pc.adaptive.ls_window, 2, 1000);
   pred.number("bandwidth_hz", c.predictor.bandwidth_hz, 0.0, 500.0, "Hz");
+  {
+    // Method auto's mixture (predictor/method_selector.hpp); the defaults are the sweep's best.
+    Map au = pred.map("auto");
+    predictor::AutoSelectConfig& a = pc.auto_select;
+    au.choice("combination", a.combination,
+              {{"min_variance", predictor::Combination::min_variance}, {"softmin", predictor::Combination::softmin}});
+    au.positive("forgetting_s", a.forgetting_s, 3600.0, "s");
+    au.number("settle_s", a.settle_s, 0.0, 60.0, "s");
+    au.number("high_order_after_horizons", a.high_order_after_horizons, 0.0, 1000.0);
+    au.number("crossfade_s", a.crossfade_s, 0.0, 10.0, "s");
+    au.positive("horizon_change_keep", a.horizon_change_keep, 1.0);
+    au.number("ridge", a.ridge, 0.0, 1.0);
+    au.number("softmin_temperature", a.softmin_temperature, 0.0, 100.0);
+    au.number("hysteresis", a.hysteresis, 0.0, 0.99);
+    au.number("floor_mm2", a.floor_mm2, 0.0, 1e6, "mm²");
+    au.boolean("blends", a.blends);
+    au.done();
+  }
   pred.done();
 
   Map jb = top.map("jitter_buffer");
