@@ -212,37 +212,32 @@ void MethodSelector::min_variance_target(int i, const std::array<double, kCandid
   // The support rarely changes from one sample to the next: try the last one first (one
   // solve), then every support (at most 15); the least error among the feasible ones stands
   // if rounding leaves none passing the KKT test.
-  double best_error = INFINITY;
   Eigen::Vector4d best_w = Eigen::Vector4d::Zero();
   unsigned best_support = 0;
   Eigen::Vector4d w;
   const unsigned last = support_[iu];
-  if (last != 0 && (last & allowed) == last && solve(last, w) && optimal(last, w)) {
+  bool settled = last != 0 && (last & allowed) == last && solve(last, w) && optimal(last, w);
+  if (settled) {
     best_w = w;
     best_support = last;
-    best_error = 0.0;
-  } else {
-    for (unsigned support = 1; support < 16; ++support) {
-      if ((support & allowed) != support || !solve(support, w)) continue;
-      if (optimal(support, w)) {
-        best_w = w;
-        best_support = support;
-        best_error = 0.0;
-        break;
-      }
-      const double error = w.dot(cr * w);
-      if (error < best_error) {
-        best_error = error;
-        best_w = w;
-        best_support = support;
-      }
+  }
+  double best_error = INFINITY;
+  for (unsigned support = 1; !settled && support < 16; ++support) {
+    if ((support & allowed) != support || !solve(support, w)) continue;
+    settled = optimal(support, w);
+    const double error = w.dot(cr * w);
+    if (settled || error < best_error) {
+      best_error = error;
+      best_w = w;
+      best_support = support;
     }
   }
-  best_w = best_w.cwiseMax(0.0);
   support_[iu] = best_support;
-  if (!std::isfinite(best_error)) return;  // keep the previous target
+  if (best_support == 0) return;  // nothing feasible: keep the previous target
+  best_w = best_w.cwiseMax(0.0);
   std::size_t top = 0;
-  for (std::size_t c2 = 0; c2 < kCandidates; ++c2) target_[c2](i) = c2 < kBasisMethods ? best_w(static_cast<int>(c2)) : 0.0;
+  for (std::size_t c2 = 0; c2 < kCandidates; ++c2)
+    target_[c2](i) = c2 < kBasisMethods ? best_w(static_cast<int>(c2)) : 0.0;
   for (std::size_t b = 1; b < kBasisMethods; ++b)
     if (best_w(static_cast<int>(b)) > best_w(static_cast<int>(top))) top = b;
   if (top != choice_[iu]) {

@@ -68,7 +68,6 @@ Nanos handshake_time(const SweepConfig& c, double delay_ms) {
   return std::chrono::milliseconds(300) + 3 * max_delay_of(c, delay_ms);
 }
 
-
 // The sender's measurement and estimation: sensor noise on the true position, then the
 // HRTC's own estimator (hrtc::make_estimator "kf4", resolution Δ = the noise half-width).
 class SenderEstimator {

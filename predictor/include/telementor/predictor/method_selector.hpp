@@ -1,7 +1,7 @@
 #pragma once
 // Causal online forecast combination for the receive-side predictor's `auto` method: the
-// real-time switch §3.6.2 ends on (no single method wins at every delay: Fig. 3.14d), learnt from the
-// link's own errors instead of a fixed delay threshold.
+// real-time switch §3.6.2 ends on (no single method wins at every delay: Fig. 3.14d), learnt
+// from the link's own errors instead of a fixed delay threshold.
 //
 // How: the owner (RemotePredictor) keeps its recent states. When a sample for sender time t
 // arrives, each candidate predicts it from the state received at t − τ, τ being the horizon
