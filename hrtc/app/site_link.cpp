@@ -153,7 +153,8 @@ class UdpSiteLink final : public SiteLink {
       << ",\"overrun\":" << k.samples.overrun << ",\"cleared\":" << k.samples.cleared
       << ",\"buffered\":" << k.samples.buffered
       << ",\"played\":" << k.samples.played << ",\"concealed\":" << k.samples.concealed
-      << ",\"lost\":" << k.samples.lost() << ",\"sequence_restarts\":" << k.samples.sequence_restarts << "}";
+      << ",\"lost\":" << k.samples.lost() << ",\"sequence_restarts\":" << k.samples.sequence_restarts
+      << ",\"rescheduled\":" << k.samples.rescheduled << "}";
     const link::UdpCounters u = udp_->counters();
     o << ",\"udp\":{\"received\":" << u.received << ",\"foreign\":" << u.foreign
       << ",\"ring_overflow\":" << u.ring_overflow << ",\"truncated\":" << u.truncated

@@ -279,6 +279,40 @@ TEST(JitterBuffer, CaseIIOutageDeclaresTheLinkDownAfterMSteps) {
   EXPECT_EQ(h.sink.frames[frames_before].source, PlayoutFrame::Source::received);
 }
 
+// A sender whose host stalled for 15 ms skipped 15 ticks, but its sequence numbers ran on:
+// sample 101 was sent at 116 ms, not 101 ms. Its slot was concealed at the estimated 101 ms
+// before it arrived; the samples after it must still play on their own send times, not all
+// arrive "late" behind an estimate running 15 ms ahead until Case II takes the link down
+// (seen on a loaded CI machine: a 14 ms stall cost ~0.2 s of link).
+TEST(JitterBuffer, ASenderThatSkippedTicksIsPlayedOnItsOwnSendTimes) {
+  Harness h(preset(milliseconds(27), 50));
+  h.buffer.start(Nanos{0});
+  const auto sent_ms = [](std::uint64_t k) { return static_cast<std::int64_t>(k <= 100 ? k : k + 15); };
+  for (std::uint64_t k = 1; k <= 300; ++k) {
+    SampleMessage s = make_sample(k);
+    s.send_time = milliseconds(sent_ms(k));
+    h.arrivals.emplace(milliseconds(sent_ms(k) + 20), s);
+  }
+  h.run_until(milliseconds(315 + 27));
+  const JitterCounters& c = h.buffer.counters();
+  EXPECT_TRUE(h.sink.downs.empty());
+  EXPECT_EQ(c.late, 0U);
+  EXPECT_EQ(c.played, 300U);
+  EXPECT_EQ(c.rescheduled, 1U);
+  // The gap was concealed (the slots estimated at 101..107 ms fell due before sample 101
+  // arrived at 136 ms), and the time line never went back.
+  EXPECT_GT(c.concealed, 0U);
+  EXPECT_LE(c.concealed, 15U);
+  for (std::size_t i = 1; i < h.sink.frames.size(); ++i) {
+    EXPECT_GT(h.sink.frames[i].send_time, h.sink.frames[i - 1].send_time) << i;
+  }
+  for (const PlayoutFrame& f : h.sink.frames) {
+    if (f.source == PlayoutFrame::Source::received) {
+      EXPECT_EQ(f.send_time, milliseconds(sent_ms(f.sequence))) << f.sequence;
+    }
+  }
+}
+
 TEST(JitterBuffer, MeasuredBudgetFollowsTheDelayWithHysteresis) {
   JitterBufferConfig c;
   c.mode = DelayBudgetMode::measured;

@@ -45,6 +45,22 @@ struct Track {
     }
     return {n, up};
   }
+  /// The longest stretch (s) in [from, to) over which the link was not up: from the first
+  /// tick that was not up to the next tick that was (or `to`).
+  [[nodiscard]] double longest_outage_s(double from, double to) const {
+    double longest = 0.0, began = -1.0;
+    for (std::size_t i = 0; i < t.size(); ++i) {
+      if (t[i] < from || t[i] >= to) continue;
+      if (status[i] != 2.0) {
+        if (began < 0.0) began = t[i];
+      } else if (began >= 0.0) {
+        longest = std::max(longest, t[i] - began);
+        began = -1.0;
+      }
+    }
+    if (began >= 0.0) longest = std::max(longest, to - began);
+    return longest;
+  }
 };
 
 Track load(const std::filesystem::path& csv) {
@@ -125,14 +141,21 @@ TEST_P(ClockStep, TheMentorsClockSteppedMidSessionAndTheLinkRecovers) {
   const nlohmann::json& dm = jm["link"]["detail"];
   const nlohmann::json& dt = jt["link"]["detail"];
   std::cout << "mentor: " << dm.dump() << "\ntrainee: " << dt.dump() << std::endl;
-  // Both links up again before the stop, from the logs: the stats' final "state" is taken
-  // after SIGTERM, and a site that outlives its peer by M·T_s + T_d^max (a stalled shutdown,
-  // the bye still inside the emulator) rightly reports "down" there.
+  // Both links up again and staying up, from the logs (the stats' final "state" is taken
+  // after SIGTERM, and a site that outlives its peer by M·T_s + T_d^max rightly reports
+  // "down" there). Judged from the recovery bound below (step + 4 s) to 0.2 s before the
+  // stop. Not "every tick": this VM can stall both processes for 20-95 ms (cyclictest,
+  // docs/faults.md). Past about M·T_s - (T_d^max - path delay), 45 ms here, the link rightly
+  // goes down and needs about 0.1 s of fresh handshake to come back. A link that did not
+  // recover from the step stays down for the whole window; a stall's outage ends on its own.
   const double stop_s = std::min(m.t.back(), t.t.back());
+  const double judged_from_s = step_host_s + 4.0;
   for (const auto& [k, name] : {std::pair{&m, "mentor"}, std::pair{&t, "trainee"}}) {
-    const auto [n, up] = k->ticks_up(stop_s - 0.7, stop_s - 0.2);
-    EXPECT_GT(n, 300u) << name;
-    EXPECT_GE(up, n * 9 / 10) << name << ": link up on " << up << " of " << n << " ticks in the 0.5 s before the stop";
+    const auto [n, up] = k->ticks_up(judged_from_s, stop_s - 0.2);
+    EXPECT_GT(n, 3000u) << name;
+    EXPECT_GE(up, n * 8 / 10) << name << ": link up on " << up << " of " << n << " ticks from step + 4 s to the stop";
+    EXPECT_LE(k->longest_outage_s(judged_from_s, stop_s - 0.2), 0.5)
+        << name << ": the link went down from step + 4 s and did not come back within 0.5 s";
   }
   EXPECT_NEAR(dm["clock_offset_ms"].get<double>(), -kStepS * 1e3, 15.0) << "the mentor's sync did not re-converge";
   EXPECT_NEAR(dt["clock_offset_ms"].get<double>(), kStepS * 1e3, 15.0) << "the trainee's sync did not re-converge";

@@ -195,6 +195,15 @@ JitterBuffer::Arrival JitterBuffer::on_sample(const SampleMessage& sample, Nanos
     next_sequence_ = seq;
     reference_sequence_ = seq;
     reference_send_ = sample.send_time;
+  } else if (seq < next_sequence_ && seq > reference_sequence_ && released_any_ &&
+             sample.send_time > last_released_send_ && due >= rx_time) {
+    // Its slot was concealed at a send time estimated from the sequence, yet it was really
+    // sent later than every frame released so far: the sender skipped ticks (its host
+    // stalled). Every sample after the gap would otherwise arrive after its estimated slot,
+    // late, until Case II; restart the sequence count here instead. The time line stays
+    // monotonic, and the frames already concealed covered the sender's gap.
+    next_sequence_ = seq;
+    ++c.rescheduled;
   }
   if (seq < next_sequence_ || rx_time > due) {
     ++c.late;
@@ -320,6 +329,7 @@ void JitterBuffer::advance(Nanos now, PlayoutSink& sink) noexcept {
       ++counters_.concealed;
     }
     frame.send_time = send;
+    last_released_send_ = send;
     frame.due_time = due;
     frame.release_time = now;
     frame.max_delay = max_delay_;

@@ -130,6 +130,12 @@ struct JitterCounters {
   /// Times the peer's numbering started again below what we had seen (a restarted sender):
   /// each opens a new sequence space; what was lost in the old ones is kept in lost_before.
   std::uint64_t sequence_restarts = 0;
+  /// Times a sample whose slot had been concealed turned out to be sent after every frame
+  /// released so far, and still in time: the sender skipped ticks (a stalled host) while its
+  /// sequence numbers ran on, so the concealed slots' send times, estimated from the
+  /// sequence, ran ahead of the real ones. Playout restarts its sequence count at that sample
+  /// (played, not late); without it every later sample would be late until Case II.
+  std::uint64_t rescheduled = 0;
   std::uint64_t lost_before = 0;    ///< lost in earlier sequence spaces
   std::uint64_t unique_before = 0;  ///< unique in earlier sequence spaces
   /// Sequences in [first, highest] never received (trailing losses count once the highest
@@ -212,6 +218,7 @@ class JitterBuffer {
   bool playing_ = false;
   bool started_ = false;           // first sample since start() scheduled
   bool released_any_ = false;
+  Nanos last_released_send_{0};    // send time (actual or estimated) of the last frame released
   std::uint64_t next_sequence_ = 0;
   Nanos reference_send_{0};        // send time of reference_sequence_ (last observed)
   std::uint64_t reference_sequence_ = 0;
