@@ -32,7 +32,7 @@ ve::Predictor to_ve(predictor::Method m) {
     case predictor::Method::first_order: return ve::Predictor::first_order;
     case predictor::Method::kf4: return ve::Predictor::kf4;
     case predictor::Method::adaptive: return ve::Predictor::adaptive;
-    case predictor::Method::auto_select: break;  // no VE spelling yet (ve::Predictor, ve.proto)
+    case predictor::Method::auto_select: return ve::Predictor::auto_select;
   }
   return ve::Predictor::adaptive;
 }
@@ -43,6 +43,7 @@ predictor::Method from_ve(ve::Predictor p) {
     case ve::Predictor::first_order: return predictor::Method::first_order;
     case ve::Predictor::kf4: return predictor::Method::kf4;
     case ve::Predictor::adaptive: return predictor::Method::adaptive;
+    case ve::Predictor::auto_select: return predictor::Method::auto_select;
   }
   return predictor::Method::adaptive;
 }

@@ -111,6 +111,9 @@ TEST(VeChannel, RealHrtcServesStatusAndAnswersEveryCommand) {
   c.mutable_set_predictor()->set_predictor(tp::VE_PREDICTOR_KF4);
   EXPECT_EQ(command(*client, c), tp::VE_RESULT_OK);
   EXPECT_TRUE(status_soon(rx, [](const tp::VeStatus& s) { return s.predictor() == tp::VE_PREDICTOR_KF4; }));
+  c.mutable_set_predictor()->set_predictor(tp::VE_PREDICTOR_AUTO);
+  EXPECT_EQ(command(*client, c), tp::VE_RESULT_OK);
+  EXPECT_TRUE(status_soon(rx, [](const tp::VeStatus& s) { return s.predictor() == tp::VE_PREDICTOR_AUTO; }));
 
   c.Clear();
   c.mutable_set_gains()->set_kp_n_mm(5.0);  // configs: ve_kp_max_n_mm 1.0
@@ -159,8 +162,8 @@ TEST(VeChannel, RealHrtcServesStatusAndAnswersEveryCommand) {
   std::ifstream in(dir / "mentor.json");
   const nlohmann::json j = nlohmann::json::parse(in);
   EXPECT_EQ(j["ve"]["connections_accepted"].get<int>(), 1);
-  EXPECT_EQ(j["ve"]["commands_applied"].get<int>(), 4);
-  EXPECT_EQ(j["ve"]["commands_received"].get<int>(), 5);
+  EXPECT_EQ(j["ve"]["commands_applied"].get<int>(), 5);  // kf4, auto, gains, stop, start
+  EXPECT_EQ(j["ve"]["commands_received"].get<int>(), 6);  // and the refused gains
   EXPECT_GT(j["servo"]["ticks"].get<std::uint64_t>(), 1000u);
 }
 

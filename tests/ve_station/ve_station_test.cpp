@@ -96,7 +96,7 @@ TEST(VeStation, MentorPublishesObserverSeesItAndCommandsAreAcked) {
   };
   EXPECT_EQ(mentor.submit("start", collect), "");
   EXPECT_EQ(mentor.submit("predictor kf4", collect), "");
-  EXPECT_NE(mentor.submit("predictor fancy", collect).find("expected none, first-order, kf4 or adaptive"), std::string::npos);
+  EXPECT_NE(mentor.submit("predictor fancy", collect).find("expected none, first-order, kf4, adaptive or auto"), std::string::npos);
   EXPECT_NE(mentor.submit("gains 1", collect).find("expected two numbers"), std::string::npos);
   EXPECT_NE(mentor.submit("dance", collect).find("unknown command 'dance'"), std::string::npos);
   ASSERT_TRUE(wait_until([&] {

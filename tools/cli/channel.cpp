@@ -143,7 +143,7 @@ int run(const Options& o) {
     throw UsageError("--rate: expected a sample rate in 10..10000 Hz, got " + std::to_string(o.rate_hz));
   }
   const auto method = predictor::parse_method(o.method);
-  if (!method) throw UsageError("--method: expected none, first-order, kf4 or adaptive, got '" + o.method + "'");
+  if (!method) throw UsageError("--method: expected none, first-order, kf4, adaptive or auto, got '" + o.method + "'");
   const netem::NetemConfig forward = parse_netem("--netem", o.netem);
   const netem::NetemConfig backward =
       o.reverse_netem == "same" ? forward : parse_netem("--reverse-netem", o.reverse_netem);
@@ -280,6 +280,7 @@ int run(const Options& o) {
     j["malformed"] = c.malformed;
     j["rejected"] = c.rejected;
     j["concealed"] = c.samples.concealed;
+    j["rescheduled"] = c.samples.rescheduled;
     j["played"] = c.samples.played;
     j["delay_ms"] = {{"mean", ms(st.one_way_delay.mean)},
                      {"p50", ms(st.one_way_delay.p50)},

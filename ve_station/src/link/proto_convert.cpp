@@ -27,6 +27,7 @@ std::string_view to_string(Predictor p) noexcept {
     case Predictor::first_order: return "first-order";
     case Predictor::kf4: return "kf4";
     case Predictor::adaptive: return "adaptive";
+    case Predictor::auto_select: return "auto";
   }
   return "unknown";
 }
@@ -68,6 +69,7 @@ proto::VePredictor to_proto(Predictor p) noexcept {
     case Predictor::first_order: return proto::VE_PREDICTOR_FIRST_ORDER;
     case Predictor::kf4: return proto::VE_PREDICTOR_KF4;
     case Predictor::adaptive: return proto::VE_PREDICTOR_ADAPTIVE;
+    case Predictor::auto_select: return proto::VE_PREDICTOR_AUTO;
   }
   return proto::VE_PREDICTOR_UNSPECIFIED;
 }
@@ -107,6 +109,7 @@ std::optional<Predictor> from_proto(proto::VePredictor p) noexcept {
     case proto::VE_PREDICTOR_FIRST_ORDER: return Predictor::first_order;
     case proto::VE_PREDICTOR_KF4: return Predictor::kf4;
     case proto::VE_PREDICTOR_ADAPTIVE: return Predictor::adaptive;
+    case proto::VE_PREDICTOR_AUTO: return Predictor::auto_select;
     default: return std::nullopt;
   }
 }
@@ -162,7 +165,7 @@ std::optional<Role> parse_role(std::string_view text) noexcept {
 }
 
 std::optional<Predictor> parse_predictor(std::string_view text) noexcept {
-  for (auto p : {Predictor::none, Predictor::first_order, Predictor::kf4, Predictor::adaptive})
+  for (auto p : {Predictor::none, Predictor::first_order, Predictor::kf4, Predictor::adaptive, Predictor::auto_select})
     if (to_string(p) == text) return p;
   return std::nullopt;
 }

@@ -178,7 +178,7 @@ std::string VeStation::submit(const std::string& line, std::function<void(const 
     std::string name;
     in >> name;
     const auto p = parse_predictor(name);
-    if (!p) return "predictor: expected none, first-order, kf4 or adaptive, got '" + name + "'";
+    if (!p) return "predictor: expected none, first-order, kf4, adaptive or auto, got '" + name + "'";
     cmd.mutable_set_predictor()->set_predictor(to_proto(*p));
   } else if (verb == "gains") {
     double kp = 0, kd = 0;

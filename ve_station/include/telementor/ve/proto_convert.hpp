@@ -24,7 +24,7 @@ void to_proto(const Vec3d& v, proto::Vec3& out);
 void to_proto(const StatusSnapshot& s, proto::VeStatus& out);
 /// "mentor"/"trainee"/"observer" → Role; nullopt otherwise.
 [[nodiscard]] std::optional<Role> parse_role(std::string_view text) noexcept;
-/// The predictor library's spelling ("none", "first-order", "kf4", "adaptive").
+/// The predictor library's spelling ("none", "first-order", "kf4", "adaptive", "auto").
 [[nodiscard]] std::optional<Predictor> parse_predictor(std::string_view text) noexcept;
 
 }  // namespace telementor::ve

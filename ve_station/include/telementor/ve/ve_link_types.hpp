@@ -17,13 +17,13 @@ enum class Role : std::uint8_t { unspecified, mentor, trainee, observer };
 /// State of the haptic link between the two HRTCs.
 enum class LinkStatus : std::uint8_t { down, handshaking, up };
 /// Receive-side predictor; mirrors telementor::predictor::Method one to one.
-enum class Predictor : std::uint8_t { none, first_order, kf4, adaptive };
+enum class Predictor : std::uint8_t { none, first_order, kf4, adaptive, auto_select };
 
 /// "mentor", "trainee", "observer", "unspecified".
 [[nodiscard]] std::string_view to_string(Role r) noexcept;
 /// "down", "handshaking", "up".
 [[nodiscard]] std::string_view to_string(LinkStatus s) noexcept;
-/// "none", "first-order", "kf4", "adaptive" (the predictor library's spelling).
+/// "none", "first-order", "kf4", "adaptive", "auto" (the predictor library's spelling).
 [[nodiscard]] std::string_view to_string(Predictor p) noexcept;
 
 /// A tool's state in the device frame.

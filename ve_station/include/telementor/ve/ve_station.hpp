@@ -48,7 +48,7 @@ class VeStation {
   /// pose). Call about once a second.
   void heartbeat();
 
-  /// Runs a text command against the HRTC: "start", "stop", "predictor <none|first-order|kf4|adaptive>",
+  /// Runs a text command against the HRTC: "start", "stop", "predictor <none|first-order|kf4|adaptive|auto>",
   /// "gains <kp N/mm> <kd N*s/mm>". Returns "" if sent (the outcome goes to on_result),
   /// else what is wrong with the line.
   std::string submit(const std::string& line, std::function<void(const std::string&)> on_result);
