@@ -16,6 +16,7 @@
 
 #include "process.hpp"
 #include "session.hpp"
+#include "site.hpp"
 #include "telementor/predictor/csv.hpp"
 
 using namespace telementor::integration;
@@ -33,34 +34,9 @@ std::vector<std::string> site_args(const char* cfg, const std::string& local, co
           (dir / (who + ".json")).string()};
 }
 
-struct Track {
-  std::vector<double> t, x, y, force, status;
-  /// Ticks logged in [from, to) and how many of them had the link up (status 2).
-  [[nodiscard]] std::pair<std::size_t, std::size_t> ticks_up(double from, double to) const {
-    std::size_t n = 0, up = 0;
-    for (std::size_t i = 0; i < t.size(); ++i) {
-      if (t[i] < from || t[i] >= to) continue;
-      ++n;
-      up += status[i] == 2.0;
-    }
-    return {n, up};
-  }
-  /// The longest stretch (s) in [from, to) over which the link was not up: from the first
-  /// tick that was not up to the next tick that was (or `to`).
-  [[nodiscard]] double longest_outage_s(double from, double to) const {
-    double longest = 0.0, began = -1.0;
-    for (std::size_t i = 0; i < t.size(); ++i) {
-      if (t[i] < from || t[i] >= to) continue;
-      if (status[i] != 2.0) {
-        if (began < 0.0) began = t[i];
-      } else if (began >= 0.0) {
-        longest = std::max(longest, t[i] - began);
-        began = -1.0;
-      }
-    }
-    if (began >= 0.0) longest = std::max(longest, to - began);
-    return longest;
-  }
+// The tick log (site.hpp) plus the x, y positions the lag is measured on.
+struct Track : TickLog {
+  std::vector<double> x, y;
 };
 
 Track load(const std::filesystem::path& csv) {
@@ -70,10 +46,22 @@ Track load(const std::filesystem::path& csv) {
   k.t = log.columns[0];
   k.x = log.columns[1];
   k.y = log.columns[2];
-  k.status = log.columns[6];
-  for (std::size_t i = 0; i < log.rows(); ++i)
-    k.force.push_back(std::hypot(log.columns[3][i], log.columns[4][i], log.columns[5][i]));
+  for (std::size_t i = 0; i < log.rows(); ++i) {
+    k.force_n.push_back(std::hypot(log.columns[3][i], log.columns[4][i], log.columns[5][i]));
+    k.status.push_back(static_cast<int>(log.columns[6][i]));
+  }
   return k;
+}
+
+// The longest stretch (s) in [from, to) over which the link was not up: site.hpp's outages,
+// clipped to the window (one still open at `to` lasts until `to`).
+double longest_outage_s(const TickLog& log, double from, double to) {
+  double longest = 0.0;
+  for (const Outage& o : outages(log, to)) {
+    const double end = o.recovered ? o.to_s : to;
+    if (end > from) longest = std::max(longest, end - std::max(o.from_s, from));
+  }
+  return longest;
 }
 
 // How far (s) the trainee lags the mentor in [from, to): the shift of the mentor's track that
@@ -133,7 +121,7 @@ TEST_P(ClockStep, TheMentorsClockSteppedMidSessionAndTheLinkRecovers) {
     const double limit = (*j)["device"]["force_limit_n"].get<double>();
     EXPECT_LE((*j)["device"]["max_sent_n"].get<double>(), limit);
     for (const Track* k : {&m, &t})
-      EXPECT_LE(*std::max_element(k->force.begin(), k->force.end()), limit + 1e-5);
+      EXPECT_LE(k->max_force_n(), limit + 1e-5);
   }
 
   // Clock sync re-converged: each site's offset (remote - local) moved by the step, and
@@ -154,7 +142,7 @@ TEST_P(ClockStep, TheMentorsClockSteppedMidSessionAndTheLinkRecovers) {
     const auto [n, up] = k->ticks_up(judged_from_s, stop_s - 0.2);
     EXPECT_GT(n, 3000u) << name;
     EXPECT_GE(up, n * 8 / 10) << name << ": link up on " << up << " of " << n << " ticks from step + 4 s to the stop";
-    EXPECT_LE(k->longest_outage_s(judged_from_s, stop_s - 0.2), 0.5)
+    EXPECT_LE(longest_outage_s(*k, judged_from_s, stop_s - 0.2), 0.5)
         << name << ": the link went down from step + 4 s and did not come back within 0.5 s";
   }
   EXPECT_NEAR(dm["clock_offset_ms"].get<double>(), -kStepS * 1e3, 15.0) << "the mentor's sync did not re-converge";
