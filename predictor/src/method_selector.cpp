@@ -127,12 +127,12 @@ void MethodSelector::choose(double beta) noexcept {
       mse[c] = enabled(c) && (kLowOrder[c] || full_horizon_s_ >= config_.high_order_after_horizons * horizon_s_) && weight_[c](i) > 0.0
                    ? sum_[c](i) / weight_[c](i)
                    : INFINITY;
-    std::size_t best = choice_[iu];
-    for (std::size_t c = 0; c < kCandidates; ++c)
-      if (mse[c] < mse[best]) best = c;
     if (config_.combination == Combination::min_variance && cross_weight_(i) > 0.0) {
       min_variance_target(i, mse);
     } else {
+      std::size_t best = choice_[iu];
+      for (std::size_t c = 0; c < kCandidates; ++c)
+        if (mse[c] < mse[best]) best = c;
       const std::size_t current = choice_[iu];
       if (best != current && mse[best] < (1.0 - config_.hysteresis) * mse[current] - config_.floor_mm2) {
         choice_[iu] = static_cast<std::uint8_t>(best);
