@@ -300,7 +300,8 @@ TEST(JitterBuffer, ASenderThatSkippedTicksIsPlayedOnItsOwnSendTimes) {
   EXPECT_EQ(c.played, 300U);
   EXPECT_EQ(c.rescheduled, 1U);
   // The gap was concealed (the slots estimated at 101..107 ms fell due before sample 101
-  // arrived at 136 ms), and the time line never went back.
+  // arrived at 136 ms), and the time line never went back (the sequence labels do: the
+  // concealed frames had taken 101.. as estimates).
   EXPECT_GT(c.concealed, 0U);
   EXPECT_LE(c.concealed, 15U);
   for (std::size_t i = 1; i < h.sink.frames.size(); ++i) {

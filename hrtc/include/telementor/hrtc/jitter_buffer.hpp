@@ -72,6 +72,9 @@ struct JitterBufferConfig {
 /// What one playout slot delivers to the consumer.
 struct PlayoutFrame {
   enum class Source : std::uint8_t { received, concealed };
+  /// The sample's sequence; for a concealed slot the one expected there, an estimate like
+  /// send_time. After a reschedule (JitterCounters::rescheduled) the received frames repeat
+  /// the sequences of the concealed frames just before them; send_time still only grows.
   std::uint64_t sequence = 0;
   Source source = Source::received;
   Nanos send_time{0};      ///< remote clock: the sample's stamp (estimated for concealed slots)
