@@ -1,7 +1,7 @@
 cmake_minimum_required(VERSION 3.25)
 project(telementor VERSION 0.1.0 LANGUAGES CXX)
 
-# C++20 everywhere, set per target through telementor_add_warnings' companion below.
+# C++20 everywhere (telementor_add_warnings also sets it per target).
 set(CMAKE_CXX_STANDARD 20)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
 set(CMAKE_CXX_EXTENSIONS OFF)
@@ -10,24 +10,34 @@ set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 option(TELEMENTOR_WERROR "Treat warnings as errors (CI turns this on)" OFF)
 option(TELEMENTOR_BUILD_TESTS "Build the unit and integration tests" ON)
 option(TELEMENTOR_BUILD_BENCH "Build the Google Benchmarks under tools/bench" ON)
-option(TELEMENTOR_BUILD_VE "Build the VE station (Fast DDS)" ON)
 set(TELEMENTOR_SANITIZE "" CACHE STRING "Sanitizer build: '', 'address' (ASan+UBSan) or 'thread' (TSan)")
 
 list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)
 include(TelementorWarnings)
+include(TelementorDependencies)
 
-find_package(Eigen3 3.4 REQUIRED NO_MODULE)
-find_package(Threads REQUIRED)
-
-# Components: each directory owns its targets; a component is added once its CMakeLists exists.
-foreach(component predictor netem proto hrtc ve_station tools)
-  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${component}/CMakeLists.txt)
-    if(component STREQUAL "ve_station" AND NOT TELEMENTOR_BUILD_VE)
-      continue()
-    endif()
-    add_subdirectory(${component})
-  endif()
-endforeach()
+# The components, one layer after another: each links only what is added before it.
+#   core        clock, datagram transport seam, in-memory transport, wake-ups, thread priority,
+#               allow-list                                              (no telementor deps)
+#   predictor   estimation and prediction (Chapter 3)                    core
+#   proto       Protobuf schemas of the haptic link and the VE channel
+#   netem       the network emulator, a DatagramTransport decorator     core
+#   security    datagram authentication, key files                      core
+#   link        the haptic link: codec, channel, jitter buffer, UDP      core predictor proto
+#   ve_link     the HRTC <-> VE station TCP channel (no DDS)            core proto
+#   hrtc        servo thread, devices, controller, config; the hrtc     link ve_link security netem
+#   ve_station  the VE station, Fast DDS scene sharing                   ve_link
+#   tools       the telementor CLI, the sweep, benchmarks               everything but ve_station
+add_subdirectory(core)
+add_subdirectory(predictor)
+add_subdirectory(proto)
+add_subdirectory(netem)
+add_subdirectory(security)
+add_subdirectory(link)
+add_subdirectory(ve_link)
+add_subdirectory(hrtc)
+add_subdirectory(ve_station)
+add_subdirectory(tools)
 
 if(TELEMENTOR_BUILD_TESTS)
   enable_testing()

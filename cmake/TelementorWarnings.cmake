@@ -34,7 +34,7 @@ function(telementor_add_test name)
   add_executable(${name} ${ARG_SOURCES})
   target_link_libraries(${name} PRIVATE ${ARG_LIBS} GTest::gtest_main GTest::gmock)
   telementor_add_test_flags(${name})
-  if(TARGET telementor_test_pch)
+  if(CMAKE_CXX_COMPILER_ID STREQUAL "Clang")  # tests/CMakeLists.txt: the shared PCH is clang-only
     target_precompile_headers(${name} REUSE_FROM telementor_test_pch)
   endif()
   # The allocation-counting tests replace the global operator new/delete, which the static
@@ -60,15 +60,15 @@ function(telementor_add_test_flags name)
     TELEMENTOR_BINARY_DIR="${PROJECT_BINARY_DIR}")
 endfunction()
 
-# One test executable per *_test.cpp in the calling folder, each linked to LIBS.
-# SERIAL: names (without .cpp) of timing-sensitive ones: RUN_SERIAL, and the label LABELS-serial
-# (one label: gtest_discover_tests flattens a list; `ctest -L integration` still matches it).
-function(telementor_add_tests_in_folder)
-  cmake_parse_arguments(ARG "" "" "LIBS;LABELS;SERIAL" ${ARGN})
-  file(GLOB tests CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.cpp)
+# One test executable per name in TESTS (<name>.cpp in the calling folder), each linked to LIBS
+# and named <folder>_<name>. SERIAL: those among them that are timing-sensitive: RUN_SERIAL,
+# and the label LABELS-serial (one label: gtest_discover_tests flattens a list; `ctest -L
+# integration` still matches it).
+function(telementor_add_tests)
+  cmake_parse_arguments(ARG "" "" "TESTS;LIBS;LABELS;SERIAL" ${ARGN})
   get_filename_component(folder ${CMAKE_CURRENT_SOURCE_DIR} NAME)
-  foreach(src ${tests})
-    get_filename_component(name ${src} NAME_WE)
+  foreach(name ${ARG_TESTS})
+    set(src ${CMAKE_CURRENT_SOURCE_DIR}/${name}.cpp)
     if(name IN_LIST ARG_SERIAL)
       telementor_add_test(${folder}_${name} SOURCES ${src} LIBS ${ARG_LIBS} LABELS "${ARG_LABELS}-serial"
                           PROPERTIES RUN_SERIAL TRUE)

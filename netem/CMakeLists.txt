@@ -6,5 +6,5 @@ add_library(telementor_netem
 add_library(telementor::netem ALIAS telementor_netem)
 target_include_directories(telementor_netem PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)
-target_link_libraries(telementor_netem PUBLIC telementor::hrtc_base)
+target_link_libraries(telementor_netem PUBLIC telementor::core)
 telementor_add_warnings(telementor_netem)

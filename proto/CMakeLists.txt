@@ -1,6 +1,5 @@
 # proto/: every Protobuf schema of the project (*.proto here), one library.
-find_package(Protobuf 3.21 REQUIRED)
-file(GLOB TELEMENTOR_PROTO_FILES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.proto)
+set(TELEMENTOR_PROTO_FILES ${CMAKE_CURRENT_SOURCE_DIR}/haptic.proto ${CMAKE_CURRENT_SOURCE_DIR}/ve.proto)
 set(TELEMENTOR_PROTO_OUT ${CMAKE_CURRENT_BINARY_DIR}/gen)
 file(MAKE_DIRECTORY ${TELEMENTOR_PROTO_OUT}/telementor/proto)
 

@@ -1,4 +1,3 @@
-find_package(GTest REQUIRED)
 include(GoogleTest)
 
 # Under clang (the sanitizer trees), every test executable reuses one precompiled header
@@ -16,11 +15,10 @@ if(CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
     <gtest/gtest.h> <gmock/gmock.h> <Eigen/Dense> <chrono> <cmath> <string> <vector>)
 endif()
 
-# Tests mirror sources: tests/<component>/ and tests/integration/, each added once present.
-foreach(dir predictor netem proto hrtc security ve_station tools integration fuzz)
-  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/CMakeLists.txt)
-    add_subdirectory(${dir})
-  endif()
+# Tests mirror the components: tests/<component>/, plus tests/integration/ (real processes)
+# and tests/fuzz/ (libFuzzer harnesses).
+foreach(dir core predictor netem security link ve_link hrtc ve_station tools integration fuzz)
+  add_subdirectory(${dir})
 endforeach()
 
 # The `timing` label: tests whose pass criterion is a real-time budget on this machine (late
@@ -48,17 +46,15 @@ set(TELEMENTOR_TIMING_TESTS
 set(timing_dirs)
 while(TELEMENTOR_TIMING_TESTS)
   list(POP_FRONT TELEMENTOR_TIMING_TESTS dir label test)
-  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/CMakeLists.txt)
-    list(APPEND timing_dirs ${dir})
-    # (CTest's script mode: set_tests_properties only; an unknown name is ignored.)
-    # A timing test runs alone: next to a session of real 1 kHz servos on 2 cores it
-    # measures the neighbour (CI saw the loopback sweep 25 % off beside the VE demo).
-    set(serial "")
-    if(label STREQUAL "timing")
-      set(serial " RUN_SERIAL TRUE")
-    endif()
-    string(APPEND timing_${dir} "set_tests_properties(\"${test}\" PROPERTIES LABELS \"${dir};${label}\"${serial})\n")
+  list(APPEND timing_dirs ${dir})
+  # (CTest's script mode: set_tests_properties only; an unknown name is ignored.)
+  # A timing test runs alone: next to a session of real 1 kHz servos on 2 cores it
+  # measures the neighbour (CI saw the loopback sweep 25 % off beside the VE demo).
+  set(serial "")
+  if(label STREQUAL "timing")
+    set(serial " RUN_SERIAL TRUE")
   endif()
+  string(APPEND timing_${dir} "set_tests_properties(\"${test}\" PROPERTIES LABELS \"${dir};${label}\"${serial})\n")
 endwhile()
 list(REMOVE_DUPLICATES timing_dirs)
 foreach(dir ${timing_dirs})

@@ -1,42 +1,37 @@
-# tools/: the telementor CLI (cli/*.cpp, one file per subcommand) and benchmarks (bench/).
-find_package(CLI11 2 REQUIRED)
-if(TARGET telementor_hrtc AND TARGET telementor_link)
-  add_subdirectory(sweep)
-endif()
+# tools/: the telementor CLI (cli/, one file per subcommand), the sweep library (sweep/) and
+# the Google Benchmarks (bench/). Nothing here uses Fast DDS: `pair` starts ve_station as a
+# process.
+add_subdirectory(sweep)
 
-file(GLOB TELEMENTOR_CLI_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cli/*.cpp)
-add_executable(telementor ${TELEMENTOR_CLI_SOURCES})
-target_link_libraries(telementor PRIVATE CLI11::CLI11 Threads::Threads)
-# The CLI drives every component that exists.
-foreach(lib predictor netem proto security link hrtc ve sweep)
-  if(TARGET telementor_${lib})
-    target_link_libraries(telementor PRIVATE telementor::${lib})
-  endif()
-endforeach()
-find_package(nlohmann_json 3 QUIET)
-if(nlohmann_json_FOUND)
-  target_link_libraries(telementor PRIVATE nlohmann_json::nlohmann_json)
-endif()
+add_executable(telementor
+  cli/channel.cpp
+  cli/estimate.cpp
+  cli/estimate_bench.cpp
+  cli/keycheck.cpp
+  cli/keygen.cpp
+  cli/main.cpp
+  cli/pair.cpp
+  cli/sweep.cpp
+  cli/trajectory.cpp)
+target_link_libraries(telementor PRIVATE
+  telementor::core telementor::predictor telementor::netem telementor::security telementor::link
+  telementor::hrtc telementor::sweep CLI11::CLI11 nlohmann_json::nlohmann_json)
 telementor_add_warnings(telementor)
 # One file per subcommand, nearly all of them parse CLI11 and nlohmann::json: about 5 s of
 # a sanitizer build's CPU per file, once with a precompiled header.
-target_precompile_headers(telementor PRIVATE <CLI/CLI.hpp>)
-if(nlohmann_json_FOUND)
-  target_precompile_headers(telementor PRIVATE <nlohmann/json.hpp>)
-endif()
+target_precompile_headers(telementor PRIVATE <CLI/CLI.hpp> <nlohmann/json.hpp>)
 
 if(TELEMENTOR_BUILD_BENCH)
-  find_package(benchmark REQUIRED)
-  file(GLOB TELEMENTOR_BENCH_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/bench/*_bench.cpp)
-  foreach(src ${TELEMENTOR_BENCH_SOURCES})
-    get_filename_component(name ${src} NAME_WE)
-    add_executable(${name} ${src})
-    target_link_libraries(${name} PRIVATE benchmark::benchmark Threads::Threads)
-    foreach(lib predictor netem proto security link hrtc)
-      if(TARGET telementor_${lib})
-        target_link_libraries(${name} PRIVATE telementor::${lib})
-      endif()
-    endforeach()
+  # telementor_add_bench(<name> LIBS ...): bench/<name>.cpp, a Google Benchmark or a figures CLI.
+  function(telementor_add_bench name)
+    cmake_parse_arguments(ARG "" "" "LIBS" ${ARGN})
+    add_executable(${name} bench/${name}.cpp)
+    target_link_libraries(${name} PRIVATE ${ARG_LIBS} benchmark::benchmark Threads::Threads)
     telementor_add_warnings(${name})
-  endforeach()
+  endfunction()
+  telementor_add_bench(link_bench LIBS telementor::link telementor::netem)
+  telementor_add_bench(netem_bench LIBS telementor::netem)
+  telementor_add_bench(predictor_bench LIBS telementor::predictor)
+  telementor_add_bench(remote_predictor_bench LIBS telementor::predictor)
+  telementor_add_bench(security_bench LIBS telementor::security)
 endif()

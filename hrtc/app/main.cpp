@@ -55,7 +55,7 @@ predictor::Method next_method(predictor::Method m) {
 }
 
 // "3s", "500ms", "-1s", "250us", "2" (seconds) → ns; false on anything else.
-bool parse_duration(const std::string& text, Nanos& out) {
+bool parse_duration(const std::string& text, core::Nanos& out) {
   std::size_t used = 0;
   double v = 0.0;
   try {
@@ -70,7 +70,7 @@ bool parse_duration(const std::string& text, Nanos& out) {
   else if (unit == "us") scale = 1e-6;
   else return false;
   if (!std::isfinite(v) || std::abs(v * scale) > 1e6) return false;
-  out = from_seconds(v * scale);
+  out = core::from_seconds(v * scale);
   return true;
 }
 
@@ -119,12 +119,12 @@ int main(int argc, char** argv) {
       ->group(faults);
   CLI11_PARSE(app, argc, argv);
 
-  Nanos step_at{0}, step_by{0};
+  core::Nanos step_at{0}, step_by{0};
   if (clock_step.empty() != clock_step_at.empty()) {
     std::cerr << "hrtc: --clock-step and --clock-step-at go together\n";
     return 2;
   }
-  if (!clock_step.empty() && (!parse_duration(clock_step_at, step_at) || step_at < Nanos{0})) {
+  if (!clock_step.empty() && (!parse_duration(clock_step_at, step_at) || step_at < core::Nanos{0})) {
     std::cerr << "hrtc: --clock-step-at: expected a duration >= 0 like 3s or 500ms, got '" << clock_step_at << "'\n";
     return 2;
   }
@@ -184,21 +184,19 @@ int main(int argc, char** argv) {
   pthread_sigmask(SIG_BLOCK, &signals, nullptr);
 
   try {
-    SteadyClock host_clock;
+    core::SteadyClock host_clock;
     // Without a step the decorator adds nothing (a step of 0 at 0).
     const SteppedClock clock(host_clock, step_at, step_by);
-    if (step_by != Nanos{0})
-      std::cout << config.name << ": fault injection: clock steps by " << to_seconds(step_by) << " s at "
-                << to_seconds(step_at) << " s" << std::endl;
+    if (step_by != core::Nanos{0})
+      std::cout << config.name << ": fault injection: clock steps by " << core::to_seconds(step_by) << " s at "
+                << core::to_seconds(step_at) << " s" << std::endl;
     std::unique_ptr<SiteLink> link = make_site_link(config, clock, solo);
     std::unique_ptr<PositionLog> log;
     if (!config.log.position_csv.empty())
       log = std::make_unique<PositionLog>(config.log.position_csv, config.log.every_n_ticks, host_clock);
     // The VE bridge sees every tick first and hands it on to the position log.
     std::unique_ptr<VeBridge> ve;
-    if (!config.network.ve_listen.empty() && !VeBridge::available())
-      std::cout << config.name << ": built without the VE channel; network.ve_listen ignored" << std::endl;
-    else if (!config.network.ve_listen.empty())
+    if (!config.network.ve_listen.empty())
       ve = std::make_unique<VeBridge>(VeBridgeSettings::from(config), *link, clock, log.get());
     Site site(config, link->remote_link(), ve ? static_cast<TickObserver*>(ve.get()) : log.get());
     ServoThread servo(config.servo.thread);
@@ -231,7 +229,7 @@ int main(int argc, char** argv) {
     const auto deadline = config.duration_s > 0.0 ? t0 + std::chrono::duration_cast<std::chrono::steady_clock::duration>(
                                                              std::chrono::duration<double>(config.duration_s))
                                                    : std::chrono::steady_clock::time_point::max();
-    LinkStatus last_status = LinkStatus::down;
+    link::LinkStatus last_status = link::LinkStatus::down;
     while (std::chrono::steady_clock::now() < deadline) {
       const timespec wait{0, ve ? static_cast<long>(ve->service_period().count()) : 100'000'000L};
       const int sig = sigtimedwait(&signals, nullptr, &wait);
@@ -242,7 +240,7 @@ int main(int argc, char** argv) {
         std::cout << config.name << ": predictor -> " << method_name(m) << std::endl;
       }
       if (ve) ve->service();
-      const LinkStatus s = link->status();
+      const link::LinkStatus s = link->status();
       if (s != last_status) {
         std::cout << config.name << ": link " << to_string(s) << std::endl;
         last_status = s;
@@ -292,10 +290,10 @@ int main(int argc, char** argv) {
       std::ofstream out(config.log.stats_json);
       std::string json = to_json(r);
       if (ve && json.size() > 1 && json.back() == '}') json.insert(json.size() - 1, ",\"ve\":" + ve->stats_json());
-      if (step_by != Nanos{0} && json.size() > 1 && json.back() == '}') {
+      if (step_by != core::Nanos{0} && json.size() > 1 && json.back() == '}') {
         std::ostringstream f;
-        f << ",\"fault_injection\":{\"clock_step_s\":" << to_seconds(step_by) << ",\"clock_step_at_s\":" << to_seconds(step_at)
-          << ",\"clock_step_host_s\":" << to_seconds(clock.step_time()) << "}";
+        f << ",\"fault_injection\":{\"clock_step_s\":" << core::to_seconds(step_by) << ",\"clock_step_at_s\":" << core::to_seconds(step_at)
+          << ",\"clock_step_host_s\":" << core::to_seconds(clock.step_time()) << "}";
         json.insert(json.size() - 1, f.str());
       }
       out << json << "\n";

@@ -3,19 +3,13 @@
 #include <sstream>
 #include <stdexcept>
 
-#if __has_include("telementor/hrtc/haptic_link.hpp")
-#include "telementor/hrtc/asio_udp_transport.hpp"
-#include "telementor/hrtc/haptic_link.hpp"
 #include "telementor/hrtc/simulated_pair.hpp"
+#include "telementor/link/asio_udp_transport.hpp"
+#include "telementor/link/haptic_link.hpp"
 #include "telementor/netem/config.hpp"
 #include "telementor/netem/netem.hpp"
-#define TELEMENTOR_HAVE_HAPTIC_LINK 1
-#endif
-#if __has_include("telementor/hrtc/security.hpp")
-#include "telementor/hrtc/key_file.hpp"
-#include "telementor/hrtc/security.hpp"
-#define TELEMENTOR_HAVE_SECURITY 1
-#endif
+#include "telementor/security/authenticator.hpp"
+#include "telementor/security/key_file.hpp"
 
 namespace telementor::hrtc {
 
@@ -23,18 +17,15 @@ namespace {
 
 class SoloLink final : public SiteLink {
  public:
-  RemoteLink& remote_link() noexcept override { return link_; }
+  link::RemoteLink& remote_link() noexcept override { return link_; }
   void start() override {}
   void stop() noexcept override {}
-  [[nodiscard]] LinkStatus status() noexcept override { return LinkStatus::down; }
+  [[nodiscard]] link::LinkStatus status() noexcept override { return link::LinkStatus::down; }
 
  private:
-  NullLink link_;
+  link::NullLink link_;
 };
 
-#ifdef TELEMENTOR_HAVE_HAPTIC_LINK
-
-#ifdef TELEMENTOR_HAVE_SECURITY
 // The receive-side drop reasons an operator sees, in the order Authenticator::open checks them.
 constexpr security::SecurityStatus kDropReasons[] = {
     security::SecurityStatus::unknown_address, security::SecurityStatus::too_short,
@@ -43,32 +34,26 @@ constexpr security::SecurityStatus kDropReasons[] = {
     security::SecurityStatus::replayed,        security::SecurityStatus::too_old,
     security::SecurityStatus::bad_mac,         security::SecurityStatus::truncated,
 };
-#endif
 
 [[noreturn]] void refuse_unauthenticated(const HrtcConfig& c) {
   const std::string where = c.source.empty() ? std::string("the config") : c.source;
-#ifdef TELEMENTOR_HAVE_SECURITY
   throw std::runtime_error(
       "network.authenticate is true but no network.key_file is set (" + where +
       "). Make a session key with `telementor keygen -o site.key` (mode 0600), copy it to the other site over a "
       "trusted channel, then set network.key_file: site.key in both configs or pass --key-file site.key; "
       "`telementor pair` makes a fresh key per run by itself. Only on a trusted test network: "
       "network.authenticate: false.");
-#else
-  throw std::runtime_error("network.authenticate is true (" + where +
-                           ") but this build has no telementor::security (libsodium); set network.authenticate: false");
-#endif
 }
 
 // UDP socket ← (optional) egress emulator ← authenticator ← haptic channel on its own thread.
 // The emulator sits on the wire, below the MAC: its corruption is caught like the real thing.
 class UdpSiteLink final : public SiteLink {
  public:
-  UdpSiteLink(const HrtcConfig& c, const Clock& clock) {
+  UdpSiteLink(const HrtcConfig& c, const core::Clock& clock) {
     if (c.network.authenticate && c.network.key_file.empty()) refuse_unauthenticated(c);
     link::AsioUdpConfig u;
-    u.local = Endpoint::parse(c.network.local);
-    u.peer = Endpoint::parse(c.network.peer);
+    u.local = core::Endpoint::parse(c.network.local);
+    u.peer = core::Endpoint::parse(c.network.peer);
     // Received samples are stamped on this thread: starved, it stamps them late, the
     // measured delay (and T_d^max with it) balloons and the playout stalls. Real-time, just
     // below the servo, when the servo is.
@@ -77,7 +62,7 @@ class UdpSiteLink final : public SiteLink {
     // less between a datagram and its playout slot (tools/bench/link_bench).
     u.receive = link::AsioUdpConfig::Receive::caller;
     udp_ = std::make_unique<link::AsioUdpTransport>(u, clock);
-    DatagramTransport* transport = udp_.get();
+    core::DatagramTransport* transport = udp_.get();
     if (!c.emulator.resolved.empty()) {
       const std::filesystem::path base = c.source.empty() ? std::filesystem::path{} : std::filesystem::path(c.source).parent_path();
       netem_ = std::make_unique<netem::NetemTransport>(*udp_, netem::NetemConfig::parse(c.emulator.resolved, base),
@@ -85,7 +70,6 @@ class UdpSiteLink final : public SiteLink {
       transport = netem_.get();
     }
     if (c.network.authenticate) {
-#ifdef TELEMENTOR_HAVE_SECURITY
       security::SessionKey key;
       try {
         key = security::load_key_file(c.network.key_file);
@@ -104,9 +88,6 @@ class UdpSiteLink final : public SiteLink {
       secure_ = std::make_unique<security::AuthenticatedTransport>(*transport, *auth_);
       transport = secure_.get();
       fingerprint_ = security::key_fingerprint(key);
-#else
-      refuse_unauthenticated(c);
-#endif
     }
     session_id_ = c.network.session_id;
     key_id_ = c.network.key_id;
@@ -118,22 +99,22 @@ class UdpSiteLink final : public SiteLink {
   }
   ~UdpSiteLink() override { stop(); }
 
-  RemoteLink& remote_link() noexcept override { return *link_; }
+  link::RemoteLink& remote_link() noexcept override { return *link_; }
   void start() override { link_->start(); }
   void stop() noexcept override { link_->stop(); }
   // Called from the main thread only: HapticLink::status() serves one monitoring thread.
-  [[nodiscard]] LinkStatus status() noexcept override { return link::to_link_status(link_->status().state); }
+  [[nodiscard]] link::LinkStatus status() noexcept override { return link::to_link_status(link_->status().state); }
   [[nodiscard]] LinkHealth health() noexcept override {
     const link::ChannelStatus s = link_->status();
-    return {link::to_link_status(s.state), to_seconds(s.max_delay) * 1e3, to_seconds(s.jitter) * 1e3};
+    return {link::to_link_status(s.state), core::to_seconds(s.max_delay) * 1e3, core::to_seconds(s.jitter) * 1e3};
   }
   [[nodiscard]] std::string stats_json() override {
     const link::ChannelStatus s = link_->status();
     const link::ChannelCounters& k = s.counters;
     std::ostringstream o;
-    o << "{\"state\":\"" << link::to_string(s.state) << "\",\"max_delay_ms\":" << to_seconds(s.max_delay) * 1e3
-      << ",\"rtt_ms\":" << to_seconds(s.rtt) * 1e3 << ",\"jitter_ms\":" << to_seconds(s.jitter) * 1e3
-      << ",\"clock_offset_ms\":" << to_seconds(s.clock_offset) * 1e3
+    o << "{\"state\":\"" << link::to_string(s.state) << "\",\"max_delay_ms\":" << core::to_seconds(s.max_delay) * 1e3
+      << ",\"rtt_ms\":" << core::to_seconds(s.rtt) * 1e3 << ",\"jitter_ms\":" << core::to_seconds(s.jitter) * 1e3
+      << ",\"clock_offset_ms\":" << core::to_seconds(s.clock_offset) * 1e3
       << ",\"clock_offset_valid\":" << (s.clock_offset_valid ? "true" : "false")
       << ",\"sync_samples\":" << k.sync_samples << ",\"sync_rejected\":" << k.sync_rejected
       << ",\"clock_steps\":" << k.samples.clock_steps << ",\"max_delay_changes\":" << k.samples.max_delay_changes
@@ -142,7 +123,7 @@ class UdpSiteLink final : public SiteLink {
       << ",\"send_failures\":" << k.send_failures << ",\"datagrams_received\":" << k.datagrams_received
       << ",\"malformed\":" << k.malformed << ",\"rejected\":" << k.rejected
       << ",\"hellos_received\":" << k.hellos_received << ",\"byes_received\":" << k.byes_received
-      << ",\"state_changes\":" << k.state_changes << ",\"time_down_s\":" << to_seconds(k.time_down)
+      << ",\"state_changes\":" << k.state_changes << ",\"time_down_s\":" << core::to_seconds(k.time_down)
       << ",\"dropped_pushes\":" << link_->dropped_pushes()
       // The jitter buffer's own books (JitterCounters: received = unique + duplicate +
       // too_old; unique = played + late - too_old + idle + overrun + cleared + buffered), so
@@ -174,7 +155,6 @@ class UdpSiteLink final : public SiteLink {
   [[nodiscard]] std::string security_text() override {
     const link::UdpCounters u = udp_->counters();
     std::ostringstream o;
-#ifdef TELEMENTOR_HAVE_SECURITY
     if (auth_) {
       const security::SecurityCounters k = auth_->counters();
       o << "security: session " << session_id_ << ", key " << fingerprint_ << "; sealed " << k.sealed << ", accepted "
@@ -189,7 +169,6 @@ class UdpSiteLink final : public SiteLink {
       if (*sep == ',') o << ")";
       return o.str();
     }
-#endif
     o << "security: NOT authenticated (network.authenticate: false); foreign datagrams dropped " << u.foreign;
     return o.str();
   }
@@ -199,7 +178,6 @@ class UdpSiteLink final : public SiteLink {
   // away (datagrams from anyone but the configured peer never reach the authenticator).
   [[nodiscard]] std::string security_json(const link::UdpCounters& u) const {
     std::ostringstream o;
-#ifdef TELEMENTOR_HAVE_SECURITY
     if (auth_) {
       const security::SecurityCounters k = auth_->counters();
       o << "{\"authenticate\":true,\"session_id\":" << session_id_ << ",\"key_id\":" << key_id_
@@ -216,7 +194,6 @@ class UdpSiteLink final : public SiteLink {
         << ",\"sequence_exhausted\":" << k.count(security::SecurityStatus::sequence_exhausted) << "}}";
       return o.str();
     }
-#endif
     o << "{\"authenticate\":false,\"session_id\":" << session_id_ << ",\"dropped_by_reason\":{\"unknown_address\":"
       << u.foreign << "}}";
     return o.str();
@@ -224,31 +201,23 @@ class UdpSiteLink final : public SiteLink {
 
   std::unique_ptr<link::AsioUdpTransport> udp_;
   std::unique_ptr<netem::NetemTransport> netem_;
-#ifdef TELEMENTOR_HAVE_SECURITY
   std::unique_ptr<security::Authenticator> auth_;
   std::unique_ptr<security::AuthenticatedTransport> secure_;
-#endif
   std::string fingerprint_;
   std::uint32_t session_id_ = 0;
   std::uint32_t key_id_ = 0;
   std::unique_ptr<link::HapticLink> link_;
 };
-#endif
 
 }  // namespace
 
-std::unique_ptr<SiteLink> make_site_link(const HrtcConfig& config, const Clock& clock, bool solo) {
+std::unique_ptr<SiteLink> make_site_link(const HrtcConfig& config, const core::Clock& clock, bool solo) {
   if (solo) {
     auto link = std::make_unique<SoloLink>();
     link->remote_link().set_method(config.predictor.config.method);
     return link;
   }
-#ifdef TELEMENTOR_HAVE_HAPTIC_LINK
   return std::make_unique<UdpSiteLink>(config, clock);
-#else
-  (void)clock;
-  throw std::runtime_error("this build has no haptic channel (telementor::link); run with --solo");
-#endif
 }
 
 }  // namespace telementor::hrtc

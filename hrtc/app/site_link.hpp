@@ -6,13 +6,13 @@
 #include <string>
 
 #include "telementor/hrtc/config.hpp"
-#include "telementor/hrtc/remote_link.hpp"
+#include "telementor/link/remote_link.hpp"
 
 namespace telementor::hrtc {
 
 /// Link figures the VE station shows next to the servo's own view.
 struct LinkHealth {
-  LinkStatus status = LinkStatus::down;
+  link::LinkStatus status = link::LinkStatus::down;
   double max_delay_ms = 0.0;  ///< T_d^max in use
   double jitter_ms = 0.0;     ///< RFC 3550 interarrival jitter
 };
@@ -21,13 +21,13 @@ class SiteLink {
  public:
   virtual ~SiteLink() = default;
   /// What the servo loop ticks against; lives as long as this object.
-  virtual RemoteLink& remote_link() noexcept = 0;
+  virtual link::RemoteLink& remote_link() noexcept = 0;
   /// Starts the channel's threads (UDP I/O, clock sync). Throws on socket errors.
   virtual void start() = 0;
   /// Sends bye, stops and joins the threads. Idempotent.
   virtual void stop() noexcept = 0;
   /// Status for the console (the one monitoring thread: main).
-  [[nodiscard]] virtual LinkStatus status() noexcept = 0;
+  [[nodiscard]] virtual link::LinkStatus status() noexcept = 0;
   /// Status with T_d^max and jitter (the monitoring thread: main).
   [[nodiscard]] virtual LinkHealth health() noexcept { return {status(), 0.0, 0.0}; }
   /// Extra figures as a JSON object, or "" (the monitoring thread).
@@ -38,6 +38,6 @@ class SiteLink {
 };
 
 /// The link the config asks for; `solo` gives a link with no peer (status always down).
-[[nodiscard]] std::unique_ptr<SiteLink> make_site_link(const HrtcConfig& config, const Clock& clock, bool solo);
+[[nodiscard]] std::unique_ptr<SiteLink> make_site_link(const HrtcConfig& config, const core::Clock& clock, bool solo);
 
 }  // namespace telementor::hrtc

@@ -4,57 +4,53 @@
 #include <sstream>
 #include <stdexcept>
 
-#if __has_include(<telementor/ve/ve_link_server.hpp>)
-#include <telementor/ve/ve_link_server.hpp>
-
-#include "telementor/hrtc/transport.hpp"
+#include "telementor/core/transport.hpp"
+#include "telementor/ve_link/ve_link_server.hpp"
 
 namespace telementor::hrtc {
 
 namespace {
 
-ve::Vec3d to_array(const Vec3& v) { return {v.x(), v.y(), v.z()}; }
+ve_link::Vec3d to_array(const Vec3& v) { return {v.x(), v.y(), v.z()}; }
 
-ve::LinkStatus to_ve(LinkStatus s) {
+ve_link::LinkStatus to_ve(link::LinkStatus s) {
   switch (s) {
-    case LinkStatus::down: return ve::LinkStatus::down;
-    case LinkStatus::handshaking: return ve::LinkStatus::handshaking;
-    case LinkStatus::up: return ve::LinkStatus::up;
+    case link::LinkStatus::down: return ve_link::LinkStatus::down;
+    case link::LinkStatus::handshaking: return ve_link::LinkStatus::handshaking;
+    case link::LinkStatus::up: return ve_link::LinkStatus::up;
   }
-  return ve::LinkStatus::down;
+  return ve_link::LinkStatus::down;
 }
 
 // The two enums mirror each other one to one (ve_link_types.hpp says so); spelled out
 // so a new method is a compile-time question rather than a silent cast.
-ve::Predictor to_ve(predictor::Method m) {
+ve_link::Predictor to_ve(predictor::Method m) {
   switch (m) {
-    case predictor::Method::none: return ve::Predictor::none;
-    case predictor::Method::first_order: return ve::Predictor::first_order;
-    case predictor::Method::kf4: return ve::Predictor::kf4;
-    case predictor::Method::adaptive: return ve::Predictor::adaptive;
-    case predictor::Method::auto_select: return ve::Predictor::auto_select;
+    case predictor::Method::none: return ve_link::Predictor::none;
+    case predictor::Method::first_order: return ve_link::Predictor::first_order;
+    case predictor::Method::kf4: return ve_link::Predictor::kf4;
+    case predictor::Method::adaptive: return ve_link::Predictor::adaptive;
+    case predictor::Method::auto_select: return ve_link::Predictor::auto_select;
   }
-  return ve::Predictor::adaptive;
+  return ve_link::Predictor::adaptive;
 }
 
-predictor::Method from_ve(ve::Predictor p) {
+predictor::Method from_ve(ve_link::Predictor p) {
   switch (p) {
-    case ve::Predictor::none: return predictor::Method::none;
-    case ve::Predictor::first_order: return predictor::Method::first_order;
-    case ve::Predictor::kf4: return predictor::Method::kf4;
-    case ve::Predictor::adaptive: return predictor::Method::adaptive;
-    case ve::Predictor::auto_select: return predictor::Method::auto_select;
+    case ve_link::Predictor::none: return predictor::Method::none;
+    case ve_link::Predictor::first_order: return predictor::Method::first_order;
+    case ve_link::Predictor::kf4: return predictor::Method::kf4;
+    case ve_link::Predictor::adaptive: return predictor::Method::adaptive;
+    case ve_link::Predictor::auto_select: return predictor::Method::auto_select;
   }
   return predictor::Method::adaptive;
 }
 
 }  // namespace
 
-bool VeBridge::available() noexcept { return true; }
-
 VeBridgeSettings VeBridgeSettings::from(const HrtcConfig& config) {
   VeBridgeSettings s;
-  const Endpoint e = Endpoint::parse(config.network.ve_listen);
+  const core::Endpoint e = core::Endpoint::parse(config.network.ve_listen);
   const std::string text = e.to_string();
   s.bind_address = text.substr(0, text.rfind(':'));
   s.port = e.port;
@@ -66,16 +62,16 @@ VeBridgeSettings VeBridgeSettings::from(const HrtcConfig& config) {
   return s;
 }
 
-VeBridge::VeBridge(const VeBridgeSettings& settings, SiteLink& link, const Clock& servo_clock, TickObserver* next)
+VeBridge::VeBridge(const VeBridgeSettings& settings, SiteLink& link, const core::Clock& servo_clock, TickObserver* next)
     : settings_(settings), link_(link), clock_(servo_clock), next_(next) {
-  ve::VeLinkServerConfig c;
+  ve_link::VeLinkServerConfig c;
   c.bind_address = settings.bind_address;
   c.port = settings.port;
-  c.role = settings.role == Role::mentor ? ve::Role::mentor : ve::Role::trainee;
+  c.role = settings.role == Role::mentor ? ve_link::Role::mentor : ve_link::Role::trainee;
   c.status_rate_hz = settings.status_rate_hz;
   c.limits.kp_max_n_mm = settings.kp_max_n_mm;
   c.limits.kd_max_n_s_mm = settings.kd_max_n_s_mm;
-  server_ = std::make_unique<ve::VeLinkServer>(c);  // validates and binds; throws at setup
+  server_ = std::make_unique<ve_link::VeLinkServer>(c);  // validates and binds; throws at setup
   // Snapshots go out at twice the status rate and the server decimates them on their own
   // timestamps, so a late wake-up of the monitoring thread costs no frame; it wakes at
   // four times the rate to keep the commands' round trip short too.
@@ -116,26 +112,26 @@ void VeBridge::on_tick(const TickState& tick) noexcept {
 }
 
 void VeBridge::apply_commands() {
-  ve::Command c;
+  ve_link::Command c;
   while (server_->poll_command(c)) {
-    ve::CommandResult r = ve::CommandResult::ok;
+    ve_link::CommandResult r = ve_link::CommandResult::ok;
     switch (c.kind) {
-      case ve::CommandKind::start_mentoring:
-      case ve::CommandKind::stop_mentoring:
+      case ve_link::CommandKind::start_mentoring:
+      case ve_link::CommandKind::stop_mentoring:
         // While the site is stopping the force only goes down: no new session.
-        if (controller_ == nullptr || controller_->stop_requested()) r = ve::CommandResult::rejected;
-        else controller_->set_guiding(c.kind == ve::CommandKind::start_mentoring);
+        if (controller_ == nullptr || controller_->stop_requested()) r = ve_link::CommandResult::rejected;
+        else controller_->set_guiding(c.kind == ve_link::CommandKind::start_mentoring);
         break;
-      case ve::CommandKind::set_predictor:
+      case ve_link::CommandKind::set_predictor:
         link_.remote_link().set_method(from_ve(c.predictor));
         break;
-      case ve::CommandKind::set_gains:
+      case ve_link::CommandKind::set_gains:
         // The server has checked them against the configured limits already.
-        if (controller_ == nullptr) r = ve::CommandResult::rejected;
+        if (controller_ == nullptr) r = ve_link::CommandResult::rejected;
         else controller_->set_gain_override(true, Gains{c.kp_n_mm, c.kd_n_s_mm});
         break;
     }
-    (r == ve::CommandResult::ok ? commands_applied_ : commands_rejected_)++;
+    (r == ve_link::CommandResult::ok ? commands_applied_ : commands_rejected_)++;
     (void)server_->reply(c.id, r);
   }
 }
@@ -154,21 +150,21 @@ void VeBridge::service() {
   reset_window_.store(true, std::memory_order_release);
   const LinkHealth h = link_.health();
 
-  ve::StatusSnapshot out;
+  ve_link::StatusSnapshot out;
   out.seq = ++seq_;
   out.hrtc_time_ns = s.tick.now.count();
-  out.role = settings_.role == Role::mentor ? ve::Role::mentor : ve::Role::trainee;
+  out.role = settings_.role == Role::mentor ? ve_link::Role::mentor : ve_link::Role::trainee;
   out.local.position_mm = to_array(s.tick.local.position_mm);
   out.local.velocity_mm_s = to_array(s.tick.local.velocity_mm_s);
   out.predicted_remote.position_mm = to_array(s.tick.remote.state.position_mm);
   out.predicted_remote.velocity_mm_s = to_array(s.tick.remote.state.velocity_mm_s);
   out.guiding_force_n = to_array(s.tick.sent_n);
-  const LinkCounters& k = s.tick.remote.counters;
+  const link::LinkCounters& k = s.tick.remote.counters;
   out.link.packets_sent = k.sent;
   out.link.packets_received = k.received;
   out.link.packets_lost = k.lost;
   out.link.packets_late = k.late;
-  out.link.delay_ms = to_seconds(s.tick.remote.one_way_delay) * 1e3;
+  out.link.delay_ms = core::to_seconds(s.tick.remote.one_way_delay) * 1e3;
   out.link.jitter_ms = h.jitter_ms;
   out.link.td_max_ms = h.max_delay_ms;
   out.link_status = to_ve(s.tick.remote.status);
@@ -185,7 +181,7 @@ void VeBridge::service() {
 }
 
 std::string VeBridge::stats_json() const {
-  const ve::VeLinkServerStats s = server_->stats();
+  const ve_link::VeLinkServerStats s = server_->stats();
   std::ostringstream o;
   o << "{\"port\":" << port() << ",\"connections_accepted\":" << s.connections_accepted
     << ",\"connections_refused\":" << s.connections_refused << ",\"connections_replaced\":" << s.connections_replaced
@@ -200,7 +196,7 @@ std::string VeBridge::stats_json() const {
 }
 
 std::string VeBridge::stats_text() const {
-  const ve::VeLinkServerStats s = server_->stats();
+  const ve_link::VeLinkServerStats s = server_->stats();
   std::ostringstream o;
   o << "VE channel " << settings_.bind_address << ":" << port() << ": connections " << s.connections_accepted << " (refused "
     << s.connections_refused << "), status sent " << s.status_sent << " (dropped " << s.status_dropped
@@ -213,30 +209,3 @@ std::string VeBridge::stats_text() const {
 }
 
 }  // namespace telementor::hrtc
-
-#else  // built without the VE station component: the hrtc runs without a VE channel
-
-namespace telementor::ve {
-class VeLinkServer {};
-}  // namespace telementor::ve
-
-namespace telementor::hrtc {
-bool VeBridge::available() noexcept { return false; }
-VeBridgeSettings VeBridgeSettings::from(const HrtcConfig&) { return {}; }
-VeBridge::VeBridge(const VeBridgeSettings&, SiteLink& link, const Clock& clock, TickObserver* next)
-    : link_(link), clock_(clock), next_(next) {
-  throw std::runtime_error("this hrtc was built without the VE channel (TELEMENTOR_BUILD_VE=OFF)");
-}
-VeBridge::~VeBridge() = default;
-void VeBridge::start() {}
-void VeBridge::stop() noexcept {}
-std::uint16_t VeBridge::port() const noexcept { return 0; }
-void VeBridge::on_tick(const TickState& tick) noexcept {
-  if (next_ != nullptr) next_->on_tick(tick);
-}
-void VeBridge::service() {}
-std::string VeBridge::stats_json() const { return "{}"; }
-std::string VeBridge::stats_text() const { return ""; }
-}  // namespace telementor::hrtc
-
-#endif

@@ -21,9 +21,9 @@
 #include "site_link.hpp"
 #include "telementor/hrtc/config.hpp"
 #include "telementor/hrtc/servo.hpp"
-#include "telementor/hrtc/triple_buffer.hpp"
+#include "telementor/core/triple_buffer.hpp"
 
-namespace telementor::ve {
+namespace telementor::ve_link {
 class VeLinkServer;
 }
 
@@ -39,17 +39,15 @@ struct VeBridgeSettings {
   double kp_max_n_mm = 1.0;
   double kd_max_n_s_mm = 0.02;
   Role role = Role::mentor;
-  Nanos servo_period = std::chrono::milliseconds(1);
+  core::Nanos servo_period = std::chrono::milliseconds(1);
   [[nodiscard]] static VeBridgeSettings from(const HrtcConfig& config);
 };
 
 class VeBridge final : public TickObserver {
  public:
-  /// False when this hrtc was built without the VE channel (TELEMENTOR_BUILD_VE=OFF).
-  [[nodiscard]] static bool available() noexcept;
   /// Binds the listening socket now (throws std::runtime_error / std::invalid_argument,
   /// setup only). `next` gets every tick after this bridge (e.g. the position log).
-  VeBridge(const VeBridgeSettings& settings, SiteLink& link, const Clock& servo_clock, TickObserver* next);
+  VeBridge(const VeBridgeSettings& settings, SiteLink& link, const core::Clock& servo_clock, TickObserver* next);
   ~VeBridge() override;
   VeBridge(const VeBridge&) = delete;
   VeBridge& operator=(const VeBridge&) = delete;
@@ -94,11 +92,11 @@ class VeBridge final : public TickObserver {
 
   VeBridgeSettings settings_;
   SiteLink& link_;
-  const Clock& clock_;
+  const core::Clock& clock_;
   TickObserver* next_;
   Controller* controller_ = nullptr;
-  std::unique_ptr<ve::VeLinkServer> server_;
-  link::TripleBuffer<Sample> samples_{};
+  std::unique_ptr<ve_link::VeLinkServer> server_;
+  core::TripleBuffer<Sample> samples_{};
   // servo thread only
   Sample building_{};
   std::atomic<bool> reset_window_{false};

@@ -124,7 +124,7 @@ double parse_percent_text(std::string_view s, bool& ok) {
 
 std::string format_percent(double fraction) { return shift_point(format_double(fraction), 2) + "%"; }
 
-std::string format_time(Nanos t) {
+std::string format_time(core::Nanos t) {
   const std::int64_t ns = t.count();
   if (ns != 0 && ns % 1'000'000'000 == 0) return std::to_string(ns / 1'000'000'000) + "s";
   if (ns % 1'000'000 == 0) return std::to_string(ns / 1'000'000) + "ms";
@@ -311,7 +311,7 @@ class Parser {
     return i_ < tokens_.size() && (starts_with_digit(tokens_[i_].text) || tokens_[i_].text.starts_with('-'));
   }
 
-  Nanos time(const Token& t, const char* what) const {
+  core::Nanos time(const Token& t, const char* what) const {
     const auto [number, unit] = split_number_unit(t.text);
     std::uint64_t scale = 0;
     if (unit == "s" || unit == "sec" || unit == "secs") scale = 1'000'000'000;
@@ -323,7 +323,7 @@ class Parser {
       fail(t, std::string("a time for the ") + what + ": a number >= 0 with a unit ns, us, ms or s (e.g. 50ms)" +
                   (unit.empty() && !number.empty() ? "; a bare number is ambiguous in tc, so write the unit" : ""));
     }
-    return Nanos{static_cast<std::int64_t>(ns)};
+    return core::Nanos{static_cast<std::int64_t>(ns)};
   }
 
   double percent(const Token& t, const char* what) const {
@@ -475,7 +475,7 @@ void NetemConfig::validate() const {
   if (trace && (delay.count() != 0 || jitter.count() != 0)) {
     throw std::invalid_argument("netem: 'trace' replaces 'delay'; give one or the other");
   }
-  if (blackout && (blackout->from < Nanos{0} || blackout->duration <= Nanos{0})) {
+  if (blackout && (blackout->from < core::Nanos{0} || blackout->duration <= core::Nanos{0})) {
     throw std::invalid_argument("netem: a blackout needs a start >= 0 and a length > 0 ('blackout 3s 5s')");
   }
   if (rate_bytes_per_s == 0 && (packet_overhead != 0 || cell_size != 0 || cell_overhead != 0)) {
@@ -638,7 +638,7 @@ std::vector<TraceEntry> load_trace_csv(const std::filesystem::path& file) {
                                   std::string(delay_field) + "'");
     }
     TraceEntry e;
-    e.delay = Nanos{static_cast<std::int64_t>(ns)};
+    e.delay = core::Nanos{static_cast<std::int64_t>(ns)};
     if (comma != std::string_view::npos) {
       if (lost_field == "1") e.lost = true;
       else if (lost_field == "0" || lost_field.empty()) e.lost = false;
@@ -659,8 +659,8 @@ std::uint32_t to_netem_probability(double fraction) noexcept {
   return static_cast<std::uint32_t>(std::rint(fraction * static_cast<double>(std::numeric_limits<std::uint32_t>::max())));
 }
 
-Nanos packet_time(const NetemConfig& config, std::size_t bytes) noexcept {
-  if (config.rate_bytes_per_s == 0) return Nanos{0};
+core::Nanos packet_time(const NetemConfig& config, std::size_t bytes) noexcept {
+  if (config.rate_bytes_per_s == 0) return core::Nanos{0};
   std::int64_t len = static_cast<std::int64_t>(bytes + kWireOverheadBytes) + config.packet_overhead;
   if (len < 0) len = 0;
   if (config.cell_size != 0) {
@@ -670,7 +670,7 @@ Nanos packet_time(const NetemConfig& config, std::size_t bytes) noexcept {
     if (len < 0) len = 0;
   }
   const u128 ns = static_cast<u128>(len) * 1'000'000'000ULL / config.rate_bytes_per_s;
-  return Nanos{static_cast<std::int64_t>(ns)};
+  return core::Nanos{static_cast<std::int64_t>(ns)};
 }
 
 }  // namespace telementor::netem

@@ -18,7 +18,7 @@ enum class FourState : std::uint8_t { tx_gap = 1, tx_burst = 2, lost_burst = 3, 
 
 struct NetemTransport::Impl {
   struct Slot {
-    Nanos release{0};
+    core::Nanos release{0};
     std::uint64_t order = 0;  // insertion order: ties in release time leave first-in first-out
     std::uint64_t index = 0;  // datagram number (copies share it)
     std::uint32_t size = 0;
@@ -29,7 +29,7 @@ struct NetemTransport::Impl {
 
   Impl(const NetemConfig& c, std::uint64_t seed, std::size_t capacity)
       : slots(capacity),
-        payload(new std::byte[capacity * kMaxDatagramBytes]),  // default-initialised: pages stay untouched
+        payload(new std::byte[capacity * core::kMaxDatagramBytes]),  // default-initialised: pages stay untouched
         prng(seed),
         // init_crandom() order of the kernel: delay, loss, duplicate, reorder, corrupt.
         delay_cor(to_netem_probability(c.delay_correlation), prng),
@@ -69,7 +69,7 @@ struct NetemTransport::Impl {
     };
   }
 
-  std::byte* data(std::uint32_t slot) noexcept { return payload.get() + std::size_t{slot} * kMaxDatagramBytes; }
+  std::byte* data(std::uint32_t slot) noexcept { return payload.get() + std::size_t{slot} * core::kMaxDatagramBytes; }
 
   void link(std::uint32_t s) noexcept {
     slots[s].prev = tail;
@@ -151,10 +151,10 @@ struct NetemTransport::Impl {
   std::span<const std::int16_t> table;
   std::size_t limit = 0;
   std::size_t trace_pos = 0;
-  Nanos latest_release = Nanos::min();  // latest release time scheduled so far
+  core::Nanos latest_release = core::Nanos::min();  // latest release time scheduled so far
 };
 
-NetemTransport::NetemTransport(DatagramTransport& inner, NetemConfig config, std::uint64_t seed, const Clock& clock,
+NetemTransport::NetemTransport(core::DatagramTransport& inner, NetemConfig config, std::uint64_t seed, const core::Clock& clock,
                                std::size_t queue_capacity, std::size_t log_capacity)
     : inner_(inner), config_(std::move(config)), clock_(clock), created_(clock.now()), log_capacity_(log_capacity) {
   config_.validate();
@@ -188,16 +188,16 @@ std::uint32_t NetemTransport::add_record(const PacketRecord& r) noexcept {
 }
 
 std::error_code NetemTransport::send(std::span<const std::byte> payload) noexcept {
-  if (payload.size() > kMaxDatagramBytes) {
+  if (payload.size() > core::kMaxDatagramBytes) {
     ++tally_.too_large;
-    return TransportErrc::too_large;
+    return core::TransportErrc::too_large;
   }
   sender_thread_.store(std::this_thread::get_id(), std::memory_order_relaxed);
   poll();
   Impl& m = *impl_;
-  const Nanos now = clock_.now();
+  const core::Nanos now = clock_.now();
   const std::uint64_t index = tally_.submitted++;
-  Nanos trace_delay{0};
+  core::Nanos trace_delay{0};
   bool trace_lost = false;
   if (config_.trace) {
     const auto& entries = config_.trace->entries;
@@ -209,7 +209,7 @@ std::error_code NetemTransport::send(std::span<const std::byte> payload) noexcep
     if (config_.trace->repeat && m.trace_pos == entries.size()) m.trace_pos = 0;
   }
   if (config_.blackout) {
-    const Nanos from = created_ + config_.blackout->from;
+    const core::Nanos from = created_ + config_.blackout->from;
     if (now >= from && now - from < config_.blackout->duration) {
       PacketRecord rec;
       rec.index = index;
@@ -223,11 +223,11 @@ std::error_code NetemTransport::send(std::span<const std::byte> payload) noexcep
   }
   const bool accepted = enqueue(payload, now, index, 0, true, trace_delay, trace_lost);
   poll();
-  return accepted ? std::error_code{} : make_error_code(TransportErrc::would_block);
+  return accepted ? std::error_code{} : make_error_code(core::TransportErrc::would_block);
 }
 
-bool NetemTransport::enqueue(std::span<const std::byte> payload, Nanos now, std::uint64_t index, std::uint8_t copy,
-                             bool may_duplicate, Nanos trace_delay, bool trace_lost) noexcept {
+bool NetemTransport::enqueue(std::span<const std::byte> payload, core::Nanos now, std::uint64_t index, std::uint8_t copy,
+                             bool may_duplicate, core::Nanos trace_delay, bool trace_lost) noexcept {
   Impl& m = *impl_;
   PacketRecord rec;
   rec.index = index;
@@ -301,8 +301,8 @@ bool NetemTransport::enqueue(std::span<const std::byte> payload, Nanos now, std:
     });
   }
 
-  Nanos release = now;
-  Nanos sampled{0};
+  core::Nanos release = now;
+  core::Nanos sampled{0};
   const bool gap_reorder = m.gap != 0 && m.counter >= m.gap - 1 && m.reorder_p >= m.reorder_cor.next(m.prng);
   if (!gap_reorder) {
     if (config_.trace) {
@@ -310,11 +310,11 @@ bool NetemTransport::enqueue(std::span<const std::byte> payload, Nanos now, std:
     } else {
       const std::int64_t sigma = config_.jitter.count();
       const std::uint32_t rnd = sigma != 0 ? m.delay_cor.next(m.prng) : 0;  // tabledist draws only with jitter
-      sampled = Nanos{tabledist(config_.delay.count(), sigma, rnd, m.table)};
+      sampled = core::Nanos{tabledist(config_.delay.count(), sigma, rnd, m.table)};
     }
     // A negative draw (jitter > delay) leaves at once; the kernel would also put it ahead
     // of already-due packets, which poll() has forwarded by now anyway.
-    release = now + std::max(sampled, Nanos{0});
+    release = now + std::max(sampled, core::Nanos{0});
     if (config_.rate_bytes_per_s != 0) {
       // sch_netem: the last packet in the queue is the reference point; its remaining time is
       // credited against this packet's delay, then this packet's serialization time is added.
@@ -352,7 +352,7 @@ bool NetemTransport::enqueue(std::span<const std::byte> payload, Nanos now, std:
 
 void NetemTransport::poll() noexcept {
   Impl& m = *impl_;
-  const Nanos now = clock_.now();
+  const core::Nanos now = clock_.now();
   while (!heap_.empty() && m.slots[heap_.front()].release <= now) {
     std::pop_heap(heap_.begin(), heap_.end(), m.later());
     const std::uint32_t slot = heap_.back();
@@ -362,7 +362,7 @@ void NetemTransport::poll() noexcept {
   publish_next_release();
 }
 
-void NetemTransport::forward(std::uint32_t slot, Nanos now) noexcept {
+void NetemTransport::forward(std::uint32_t slot, core::Nanos now) noexcept {
   Impl& m = *impl_;
   Impl::Slot& s = m.slots[slot];
   const bool reordered = m.head != slot && m.slots[m.head].index < s.index;
@@ -385,19 +385,19 @@ void NetemTransport::forward(std::uint32_t slot, Nanos now) noexcept {
 }
 
 void NetemTransport::publish_next_release() noexcept {
-  const Nanos next = heap_.empty() ? Nanos::max() : impl_->slots[heap_.front()].release;
+  const core::Nanos next = heap_.empty() ? core::Nanos::max() : impl_->slots[heap_.front()].release;
   next_release_ns_.store(next.count(), std::memory_order_release);
 }
 
-std::error_code NetemTransport::receive(std::span<std::byte> buffer, DatagramInfo& info) noexcept {
+std::error_code NetemTransport::receive(std::span<std::byte> buffer, core::DatagramInfo& info) noexcept {
   if (sender_thread_.load(std::memory_order_relaxed) == std::this_thread::get_id()) poll();
   return inner_.receive(buffer, info);
 }
 
-Nanos NetemTransport::next_event_time() const noexcept {
-  return std::min(Nanos{next_release_ns_.load(std::memory_order_acquire)}, inner_.next_event_time());
+core::Nanos NetemTransport::next_event_time() const noexcept {
+  return std::min(core::Nanos{next_release_ns_.load(std::memory_order_acquire)}, inner_.next_event_time());
 }
 
-void NetemTransport::wait_readable(Nanos timeout) noexcept { inner_.wait_readable(timeout); }
+void NetemTransport::wait_readable(core::Nanos timeout) noexcept { inner_.wait_readable(timeout); }
 
 }  // namespace telementor::netem

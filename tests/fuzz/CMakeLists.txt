@@ -42,18 +42,12 @@ function(telementor_add_fuzzer name)
     foreach(lib ${ARG_LIBS})
       # Coverage feedback inside the code under test, not only in the harness.
       string(REPLACE "telementor::" "telementor_" real ${lib})
-      if(TARGET ${real})
-        get_target_property(type ${real} TYPE)
-        if(NOT type STREQUAL "INTERFACE_LIBRARY")
-          target_compile_options(${real} PRIVATE -fsanitize=fuzzer-no-link)
-        endif()
-      endif()
+      target_compile_options(${real} PRIVATE -fsanitize=fuzzer-no-link)
     endforeach()
     add_dependencies(fuzzers fuzz_${name})
-    # The same regression test as the replay build: libFuzzer given files (not folders) runs
-    # each once and writes nothing.
-    file(GLOB seeds CONFIGURE_DEPENDS ${corpus}/*)
-    add_test(NAME fuzz.${name} COMMAND fuzz_${name} ${seeds})
+    # The same regression test as the replay build: with -runs=0 libFuzzer runs each seed of
+    # the folder once and stops before it would mutate (or write) anything.
+    add_test(NAME fuzz.${name} COMMAND fuzz_${name} -runs=0 ${corpus})
     set_tests_properties(fuzz.${name} PROPERTIES LABELS fuzz TIMEOUT 120)
   else()
     add_executable(fuzz_${name}_replay ${src} ${CMAKE_CURRENT_SOURCE_DIR}/replay_main.cpp)
@@ -69,21 +63,13 @@ endfunction()
 telementor_add_fuzzer(authenticator_open LIBS telementor::security)
 telementor_add_fuzzer(replay_window LIBS telementor::security)
 telementor_add_fuzzer(key_text LIBS telementor::security)
-telementor_add_fuzzer(ipv4_network LIBS telementor::security)
+telementor_add_fuzzer(ipv4_network LIBS telementor::core)
 
-# Decoders of the other components (each added once its library exists).
-if(TARGET telementor_link)
-  telementor_add_fuzzer(link_decoder LIBS telementor::link)
-endif()
-if(TARGET telementor_ve_link)
-  telementor_add_fuzzer(ve_frame_decoder LIBS telementor::ve_link)
-endif()
-if(TARGET telementor_hrtc)
-  telementor_add_fuzzer(site_config LIBS telementor::hrtc)
-endif()
-if(TARGET telementor_netem)
-  telementor_add_fuzzer(netem_config LIBS telementor::netem)
-endif()
+# Decoders of the other components.
+telementor_add_fuzzer(link_decoder LIBS telementor::link)
+telementor_add_fuzzer(ve_frame_decoder LIBS telementor::ve_link)
+telementor_add_fuzzer(site_config LIBS telementor::hrtc)
+telementor_add_fuzzer(netem_config LIBS telementor::netem)
 
 # tools/fuzz.sh reads the list of fuzzers from here.
 list(JOIN TELEMENTOR_FUZZERS "\n" fuzzer_lines)

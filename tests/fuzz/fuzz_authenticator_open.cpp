@@ -20,7 +20,7 @@ namespace {
 
 void records_mode(const std::uint8_t* data, std::size_t size, bool from_stranger) {
   Authenticator rx(fuzz::fixed_key(), fuzz::receiver_config());
-  const Endpoint from = from_stranger ? fuzz::kStranger : fuzz::kPeer;
+  const core::Endpoint from = from_stranger ? fuzz::kStranger : fuzz::kPeer;
   std::uint64_t records = 0;
   std::size_t pos = 0;
   while (pos + 2 <= size) {
@@ -54,7 +54,7 @@ void roundtrip_mode(const std::uint8_t* data, std::size_t size) {
   Authenticator rx(fuzz::fixed_key(), fuzz::receiver_config());
   std::vector<std::byte> payload(size);
   if (size > 0) std::memcpy(payload.data(), data, size);
-  std::vector<std::byte> wire(kMaxDatagramBytes);
+  std::vector<std::byte> wire(core::kMaxDatagramBytes);
   std::size_t n = 0;
   const SecurityStatus sealed = tx.seal(payload, wire, n);
   if (size > kMaxPayloadBytes) {

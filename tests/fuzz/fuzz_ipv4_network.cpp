@@ -5,9 +5,9 @@
 #include <string_view>
 
 #include "fuzz_check.hpp"
-#include "telementor/hrtc/allow_list.hpp"
+#include "telementor/core/allow_list.hpp"
 
-using telementor::security::Ipv4Network;
+using telementor::core::Ipv4Network;
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   const std::string_view text(reinterpret_cast<const char*>(data), size);

@@ -5,7 +5,7 @@
 #include <string_view>
 
 #include "fuzz_check.hpp"
-#include "telementor/hrtc/key_file.hpp"
+#include "telementor/security/key_file.hpp"
 
 using namespace telementor::security;
 

@@ -8,7 +8,7 @@
 #include <vector>
 
 #include "fuzz_check.hpp"
-#include "telementor/hrtc/link_codec.hpp"
+#include "telementor/link/link_codec.hpp"
 
 using namespace telementor;
 using namespace telementor::link;

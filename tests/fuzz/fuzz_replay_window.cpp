@@ -5,7 +5,7 @@
 #include <set>
 
 #include "fuzz_check.hpp"
-#include "telementor/hrtc/security.hpp"
+#include "telementor/security/authenticator.hpp"
 
 using telementor::security::ReplayWindow;
 

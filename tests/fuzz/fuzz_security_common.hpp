@@ -4,7 +4,7 @@
 
 #include <array>
 
-#include "telementor/hrtc/security.hpp"
+#include "telementor/security/authenticator.hpp"
 
 namespace telementor::security::fuzz {
 
@@ -14,8 +14,8 @@ inline SessionKey fixed_key() {
   return SessionKey(b);
 }
 
-inline constexpr Endpoint kPeer{0x7f000001, 40001};
-inline constexpr Endpoint kStranger{0x7f000001, 40009};
+inline constexpr core::Endpoint kPeer{0x7f000001, 40001};
+inline constexpr core::Endpoint kStranger{0x7f000001, 40009};
 
 /// The sender whose datagrams the harness receives (sender id 1, session 0xfeed, key id 3).
 inline AuthenticatorConfig sender_config() {

@@ -1,4 +1,4 @@
-// Fuzzes the HRTC <-> VE TCP frame decoder (ve::FrameDecoder + parse_frame), i.e. whatever
+// Fuzzes the HRTC <-> VE TCP frame decoder (ve_link::FrameDecoder + parse_frame), i.e. whatever
 // an allowed but buggy or hostile VE station sends. Byte 0 sets the chunk size in which the
 // rest is fed (1..256 bytes: TCP may split anywhere); every complete frame is parsed into the
 // message its type names. Checks: no frame exceeds the payload limit, a failure is sticky and
@@ -7,9 +7,9 @@
 
 #include "fuzz_check.hpp"
 #include "telementor/proto/ve.pb.h"
-#include "telementor/ve/frame_codec.hpp"
+#include "telementor/ve_link/frame_codec.hpp"
 
-using namespace telementor::ve;
+using namespace telementor::ve_link;
 namespace pb = telementor::proto;
 
 namespace {

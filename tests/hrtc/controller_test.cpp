@@ -9,7 +9,7 @@ using namespace telementor::hrtc;
 
 namespace {
 
-constexpr Nanos kTick = std::chrono::milliseconds(1);
+constexpr core::Nanos kTick = std::chrono::milliseconds(1);
 
 MotionState at(Vec3 p, Vec3 v = Vec3::Zero()) {
   MotionState s;
@@ -18,12 +18,12 @@ MotionState at(Vec3 p, Vec3 v = Vec3::Zero()) {
   return s;
 }
 
-RemoteView up(const MotionState& s, double delay_ms = 0.0) {
-  RemoteView r;
-  r.status = LinkStatus::up;
+link::RemoteView up(const MotionState& s, double delay_ms = 0.0) {
+  link::RemoteView r;
+  r.status = link::LinkStatus::up;
   r.fresh = true;
   r.state = s;
-  r.one_way_delay = from_seconds(delay_ms * 1e-3);
+  r.one_way_delay = core::from_seconds(delay_ms * 1e-3);
   return r;
 }
 
@@ -61,9 +61,9 @@ TEST(Controller, RampsUpSmoothlyOnStart) {
   cfg.schedule = GainSchedule(std::vector<GainPoint>{{0.0, {0.2, 0.0}}});
   Controller c(cfg);
   const MotionState local = at(Vec3::Zero());
-  const RemoteView r = up(at(Vec3(10, 0, 0)));
+  const link::RemoteView r = up(at(Vec3(10, 0, 0)));
   double prev = 0.0;
-  Nanos t{0};
+  core::Nanos t{0};
   for (int i = 0; i <= 100; ++i, t += kTick) {
     const Vec3 f = c.compute(t, local, r);
     EXPECT_GE(f.x(), prev);
@@ -79,17 +79,17 @@ TEST(Controller, LinkDownZeroesTheForceWithinOneTickAndRampsBackUp) {
   cfg.ramp_up_s = 0.2;
   Controller c(cfg);
   const MotionState local = at(Vec3::Zero());
-  RemoteView r = up(at(Vec3(5, 5, 0)));
-  Nanos t{0};
+  link::RemoteView r = up(at(Vec3(5, 5, 0)));
+  core::Nanos t{0};
   for (int i = 0; i < 500; ++i, t += kTick) (void)c.compute(t, local, r);
   ASSERT_GT(c.compute(t, local, r).norm(), 0.5);
-  r.status = LinkStatus::down;
+  r.status = link::LinkStatus::down;
   t += kTick;
   EXPECT_EQ(c.compute(t, local, r), Vec3::Zero());  // the very next tick
-  r.status = LinkStatus::handshaking;
+  r.status = link::LinkStatus::handshaking;
   t += kTick;
   EXPECT_EQ(c.compute(t, local, r), Vec3::Zero());
-  r.status = LinkStatus::up;
+  r.status = link::LinkStatus::up;
   t += kTick;
   const double first = c.compute(t, local, r).norm();
   EXPECT_GT(first, 0.0);
@@ -104,8 +104,8 @@ TEST(Controller, StaleDataRampsDownAndStopFinishesAtZero) {
   cfg.ramp_down_s = 0.1;
   Controller c(cfg);
   const MotionState local = at(Vec3::Zero());
-  RemoteView r = up(at(Vec3(5, 0, 0)));
-  Nanos t{0};
+  link::RemoteView r = up(at(Vec3(5, 0, 0)));
+  core::Nanos t{0};
   (void)c.compute(t, local, r);
   EXPECT_NEAR(c.envelope(), 1.0, 1e-12);
   r.fresh = false;
@@ -132,7 +132,7 @@ TEST(Controller, GainsFollowTheFilteredDelay) {
   cfg.delay_filter_s = 0.1;
   cfg.schedule = GainSchedule({{0.0, {0.2, 0.002}}, {100.0, {0.1, 0.001}}});
   Controller c(cfg);
-  Nanos t{0};
+  core::Nanos t{0};
   (void)c.compute(t, at(Vec3::Zero()), up(at(Vec3::Zero()), 20.0));
   EXPECT_NEAR(c.gains().kp_n_mm, 0.18, 1e-12);
   for (int i = 0; i < 1000; ++i) (void)c.compute(t += kTick, at(Vec3::Zero()), up(at(Vec3::Zero()), 80.0));

@@ -10,14 +10,14 @@ using namespace telementor::hrtc;
 
 namespace {
 
-constexpr Nanos kTick = std::chrono::milliseconds(1);
+constexpr core::Nanos kTick = std::chrono::milliseconds(1);
 
-RemoteView up_at(const Vec3& p, double delay_ms) {
-  RemoteView r;
-  r.status = LinkStatus::up;
+link::RemoteView up_at(const Vec3& p, double delay_ms) {
+  link::RemoteView r;
+  r.status = link::LinkStatus::up;
   r.fresh = true;
   r.state.position_mm = p;
-  r.one_way_delay = from_seconds(delay_ms * 1e-3);
+  r.one_way_delay = core::from_seconds(delay_ms * 1e-3);
   return r;
 }
 
@@ -27,8 +27,8 @@ TEST(ControllerVe, GuidingOffRampsDownAndHoldsZeroThenOnRampsUp) {
   cfg.ramp_down_s = 0.02;
   Controller c(cfg);
   const MotionState local{};
-  const RemoteView remote = up_at(Vec3(10, 0, 0), 0.0);
-  Nanos t{0};
+  const link::RemoteView remote = up_at(Vec3(10, 0, 0), 0.0);
+  core::Nanos t{0};
   for (int i = 0; i < 100; ++i) (void)c.compute(t += kTick, local, remote);
   const double full = c.compute(t += kTick, local, remote).norm();
   ASSERT_GT(full, 0.0);
@@ -58,8 +58,8 @@ TEST(ControllerVe, GainOverrideReplacesTheScheduleUntilCleared) {
   cfg.delay_filter_s = 0.0;
   Controller c(cfg);
   const MotionState local{};
-  const RemoteView remote = up_at(Vec3(10, 0, 0), 100.0);
-  Nanos t{0};
+  const link::RemoteView remote = up_at(Vec3(10, 0, 0), 100.0);
+  core::Nanos t{0};
   (void)c.compute(t += kTick, local, remote);
   const Gains scheduled = cfg.schedule.at(100.0);
   EXPECT_DOUBLE_EQ(c.gains().kp_n_mm, scheduled.kp_n_mm);

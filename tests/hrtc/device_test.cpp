@@ -11,7 +11,7 @@ using namespace telementor::hrtc;
 
 namespace {
 
-constexpr Nanos kTick = std::chrono::milliseconds(1);
+constexpr core::Nanos kTick = std::chrono::milliseconds(1);
 
 // Pushes a constant force on a device from rest and checks the exact mass-damper solution.
 TEST(SimulatedDevice, MassDamperStepResponseMatchesTheAnalyticSolution) {
@@ -20,7 +20,7 @@ TEST(SimulatedDevice, MassDamperStepResponseMatchesTheAnalyticSolution) {
   cfg.workspace.max_mm = Vec3::Constant(1e6);
   SimulatedDevice dev(cfg);
   const Vec3 f(1.0, -0.5, 0.25);
-  Nanos t{0};
+  core::Nanos t{0};
   dev.begin_frame(t);
   dev.write_force(f);
   for (int i = 0; i < 2000; ++i) {
@@ -28,7 +28,7 @@ TEST(SimulatedDevice, MassDamperStepResponseMatchesTheAnalyticSolution) {
     dev.begin_frame(t);
     dev.write_force(f);
   }
-  const double ts = to_seconds(t);
+  const double ts = core::to_seconds(t);
   for (int i = 0; i < 3; ++i) {
     const double m = cfg.mass_kg[i], b = cfg.damping_kg_s[i];
     const double v = f[i] / b * (1.0 - std::exp(-b / m * ts));                        // m/s
@@ -38,7 +38,7 @@ TEST(SimulatedDevice, MassDamperStepResponseMatchesTheAnalyticSolution) {
   }
   // Table 4.3: the lighter y axis accelerates more for the same force.
   SimulatedDevice dev2(cfg);
-  dev2.begin_frame(Nanos{0});
+  dev2.begin_frame(core::Nanos{0});
   dev2.write_force(Vec3(1.0, 1.0, 0.0));
   dev2.begin_frame(std::chrono::milliseconds(10));
   EXPECT_GT(dev2.true_velocity_mm_s().y(), dev2.true_velocity_mm_s().x());
@@ -49,7 +49,7 @@ TEST(SimulatedDevice, ZeroForceDecaysVelocityAtTheDampingRate) {
   cfg.workspace.min_mm = Vec3::Constant(-1e6);
   cfg.workspace.max_mm = Vec3::Constant(1e6);
   SimulatedDevice dev(cfg);
-  dev.begin_frame(Nanos{0});
+  dev.begin_frame(core::Nanos{0});
   dev.write_force(Vec3(3.0, 0, 0));
   dev.begin_frame(std::chrono::milliseconds(100));
   const double v0 = dev.true_velocity_mm_s().x();
@@ -60,7 +60,7 @@ TEST(SimulatedDevice, ZeroForceDecaysVelocityAtTheDampingRate) {
 
 TEST(SimulatedDevice, StopsAtTheWorkspaceWall) {
   SimulatedDevice dev;
-  dev.begin_frame(Nanos{0});
+  dev.begin_frame(core::Nanos{0});
   dev.write_force(Vec3(3.3, 0, 0));
   for (int i = 1; i <= 3000; ++i) dev.begin_frame(kTick * i);
   EXPECT_DOUBLE_EQ(dev.true_position_mm().x(), dev.workspace().max_mm.x());
@@ -71,7 +71,7 @@ TEST(SimulatedDevice, StopsAtTheWorkspaceWall) {
 TEST(SimulatedDevice, QuantizationIsVisibleThroughTheSensor) {
   const GridSensor sensor(Vec3::Constant(0.1));
   SimulatedDevice dev({}, &sensor);
-  dev.begin_frame(Nanos{0});
+  dev.begin_frame(core::Nanos{0});
   dev.write_force(Vec3(0.0, 0.002, 0.0));
   int changes = 0;
   Vec3 last = dev.read_position();
@@ -153,7 +153,7 @@ TEST(ForceLimit, ClampFunctionEdgeCases) {
 TEST(ReplayDevice, InterpolatesTheRecordingAtServoTime) {
   predictor::PositionTrack rec{{10.0, 10.1, 10.3}, {Vec3(0, 0, 0), Vec3(10, 0, 0), Vec3(10, 20, 0)}};
   ReplayDevice dev(rec);
-  const Nanos t0 = std::chrono::seconds(5);  // servo time is unrelated to recording time
+  const core::Nanos t0 = std::chrono::seconds(5);  // servo time is unrelated to recording time
   dev.begin_frame(t0);
   EXPECT_EQ(dev.read_position(), Vec3(0, 0, 0));
   dev.begin_frame(t0 + std::chrono::milliseconds(50));
@@ -169,7 +169,7 @@ TEST(ReplayDevice, InterpolatesTheRecordingAtServoTime) {
 
 TEST(ReplayDevice, LoopsWhenAsked) {
   ReplayDevice dev(predictor::PositionTrack{{0.0, 1.0}, {Vec3(0, 0, 0), Vec3(10, 0, 0)}}, 3.3, true);
-  dev.begin_frame(Nanos{0});
+  dev.begin_frame(core::Nanos{0});
   dev.begin_frame(std::chrono::milliseconds(1250));
   EXPECT_NEAR(dev.read_position().x(), 2.5, 1e-9);
 }

@@ -6,7 +6,7 @@
 #include <cstdlib>
 #include <new>
 
-#include "fake_link.hpp"
+#include "support/fake_link.hpp"
 #include "support/allocation_counter.hpp"
 #include "telementor/hrtc/hand.hpp"
 #include "telementor/hrtc/servo.hpp"
@@ -25,9 +25,9 @@ TEST(ServoAlloc, TenThousandTicksAllocateNothing) {
   fakes::connect(mentor.wire, trainee.wire);
   mentor.wire.jitter = trainee.wire.jitter = std::chrono::milliseconds(5);
   mentor.wire.loss = trainee.wire.loss = 0.02;
-  SimulatedClock clock;
+  core::SimulatedClock clock;
   ServoTiming timing;  // a quarter MB: built before the window
-  constexpr Nanos kPeriod = std::chrono::milliseconds(1);
+  constexpr core::Nanos kPeriod = std::chrono::milliseconds(1);
 
   // Warm up outside the window (first-tick paths, lazy statics in libraries).
   for (int i = 0; i < 10; ++i) {
@@ -40,7 +40,7 @@ TEST(ServoAlloc, TenThousandTicksAllocateNothing) {
     LimitMalloc guard;
     for (int i = 0; i < 10000; ++i) {
       clock.advance(kPeriod);
-      const Nanos wake = clock.now();
+      const core::Nanos wake = clock.now();
       mentor.loop.tick(wake);
       trainee.loop.tick(wake);
       std::uint64_t missed = 0;

@@ -4,7 +4,7 @@
 
 #include <cmath>
 
-#include "fake_link.hpp"
+#include "support/fake_link.hpp"
 #include "telementor/hrtc/hand.hpp"
 
 using namespace telementor;
@@ -33,24 +33,24 @@ TEST(LatencyHistogram, PercentilesOfAKnownDistribution) {
 // A device whose frame "takes" a scripted compute time on the simulated clock.
 class SlowDevice final : public HapticDevice {
  public:
-  SlowDevice(SimulatedClock& c) : HapticDevice(3.3), clock_(c) {}
+  SlowDevice(core::SimulatedClock& c) : HapticDevice(3.3), clock_(c) {}
   Workspace workspace() const noexcept override { return {}; }
   std::string_view name() const noexcept override { return "slow"; }
   int n = 0;
 
  protected:
-  void do_begin_frame(Nanos) noexcept override {
+  void do_begin_frame(core::Nanos) noexcept override {
     clock_.advance(++n % 100 == 0 ? microseconds(2500) : microseconds(200));
   }
   Vec3 do_read_position() noexcept override { return Vec3::Zero(); }
   void do_write_force(const Vec3&) noexcept override {}
 
  private:
-  SimulatedClock& clock_;
+  core::SimulatedClock& clock_;
 };
 
 TEST(ServoTiming, StatsAndOverrunsOnASimulatedClock) {
-  SimulatedClock clock;
+  core::SimulatedClock clock;
   SlowDevice dev(clock);
   FiniteDifferenceEstimator est;
   fakes::FakeLinkEnd wire;
@@ -68,7 +68,7 @@ TEST(ServoTiming, StatsAndOverrunsOnASimulatedClock) {
   const LatencySummary p = timing.period().summary();
   EXPECT_DOUBLE_EQ(p.p50_us, 1000.0);
   EXPECT_DOUBLE_EQ(p.max_us, 3000.0);
-  EXPECT_EQ(timing.lateness().max(), Nanos{0});  // simulated wake-ups are exact
+  EXPECT_EQ(timing.lateness().max(), core::Nanos{0});  // simulated wake-ups are exact
 }
 
 TEST(NextDeadline, StaysOnTheGrid) {
@@ -86,10 +86,10 @@ double tracking_rmse_mm(double kp, bool cut_halfway = false) {
   fakes::SimSite mentor(script, {0.5, 0.004, 15.0}, cc);
   fakes::SimSite trainee(std::make_shared<RestPath>(), {0.01, 0.0005, 15.0}, cc);
   fakes::connect(mentor.wire, trainee.wire);
-  SimulatedClock clock;
+  core::SimulatedClock clock;
   double sum = 0;
   int n = 0;
-  run_simulated(mentor.loop, clock, milliseconds(1), 6000, nullptr, [&](Nanos now) {
+  run_simulated(mentor.loop, clock, milliseconds(1), 6000, nullptr, [&](core::Nanos now) {
     trainee.loop.tick(now);
     if (now > std::chrono::seconds(1)) {
       sum += (mentor.device.true_position_mm() - trainee.device.true_position_mm()).squaredNorm();
@@ -115,32 +115,32 @@ TEST(ServoLoop, CutWireDrivesTheTraineeForceToZeroAndStatusDown) {
   fakes::SimSite mentor(script, {0.5, 0.004, 15.0});
   fakes::SimSite trainee(std::make_shared<RestPath>(), {0.01, 0.0005, 15.0});
   fakes::connect(mentor.wire, trainee.wire);
-  SimulatedClock clock;
-  run_simulated(mentor.loop, clock, milliseconds(1), 3000, nullptr, [&](Nanos now) { trainee.loop.tick(now); });
-  ASSERT_EQ(trainee.loop.last().remote.status, LinkStatus::up);
+  core::SimulatedClock clock;
+  run_simulated(mentor.loop, clock, milliseconds(1), 3000, nullptr, [&](core::Nanos now) { trainee.loop.tick(now); });
+  ASSERT_EQ(trainee.loop.last().remote.status, link::LinkStatus::up);
   ASSERT_GT(trainee.loop.last().sent_n.norm(), 0.0);
   mentor.wire.cut = true;  // the mentor dies
-  const Nanos cut_at = clock.now();
-  Nanos zero_at{-1};
-  Nanos down_at{-1};
-  run_simulated(mentor.loop, clock, milliseconds(1), 500, nullptr, [&](Nanos now) {
+  const core::Nanos cut_at = clock.now();
+  core::Nanos zero_at{-1};
+  core::Nanos down_at{-1};
+  run_simulated(mentor.loop, clock, milliseconds(1), 500, nullptr, [&](core::Nanos now) {
     trainee.loop.tick(now);
     const TickState& s = trainee.loop.last();
-    if (zero_at < Nanos{0} && s.sent_n == Vec3::Zero()) zero_at = now;
-    if (down_at < Nanos{0} && s.remote.status == LinkStatus::down) down_at = now;
-    if (down_at >= Nanos{0}) {
+    if (zero_at < core::Nanos{0} && s.sent_n == Vec3::Zero()) zero_at = now;
+    if (down_at < core::Nanos{0} && s.remote.status == link::LinkStatus::down) down_at = now;
+    if (down_at >= core::Nanos{0}) {
       EXPECT_EQ(s.sent_n, Vec3::Zero());
     }
   });
-  ASSERT_GE(down_at, Nanos{0});
+  ASSERT_GE(down_at, core::Nanos{0});
   // Zero on the very tick the link is declared down (here after the fake's 100 ms + the
   // last sample's 20 ms delay), earlier if the stale ramp got there first.
   EXPECT_LE(down_at - cut_at, trainee.wire.down_after + trainee.wire.delay + milliseconds(1));
   EXPECT_LE(zero_at, down_at);
   // The mentor comes back: the trainee follows again, ramping up.
   mentor.wire.cut = false;
-  run_simulated(mentor.loop, clock, milliseconds(1), 2000, nullptr, [&](Nanos now) { trainee.loop.tick(now); });
-  EXPECT_EQ(trainee.loop.last().remote.status, LinkStatus::up);
+  run_simulated(mentor.loop, clock, milliseconds(1), 2000, nullptr, [&](core::Nanos now) { trainee.loop.tick(now); });
+  EXPECT_EQ(trainee.loop.last().remote.status, link::LinkStatus::up);
   EXPECT_NEAR(trainee.controller.envelope(), 1.0, 1e-12);
 }
 
@@ -161,10 +161,10 @@ TEST(ServoLoop, ABrokenReadingNeverReachesThePeerOrTheMotors) {
   FiniteDifferenceEstimator est;
   fakes::FakeLinkEnd wire, peer;
   fakes::connect(wire, peer);
-  wire.deliver({Nanos{0}, Nanos{0}, MotionState{}, true});
+  wire.deliver({core::Nanos{0}, core::Nanos{0}, MotionState{}, true});
   Controller ctl(ControllerConfig{GainSchedule{}, 0.0, 0.2, 0.25});
   ServoLoop loop(dev, est, wire, ctl);
-  SimulatedClock clock;
+  core::SimulatedClock clock;
   run_simulated(loop, clock, milliseconds(1), 10);
   dev.broken = true;
   const std::uint64_t sent = wire.remote(clock.now()).counters.sent;

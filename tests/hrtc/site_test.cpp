@@ -4,7 +4,7 @@
 
 #include <filesystem>
 
-#include "fake_link.hpp"
+#include "support/fake_link.hpp"
 
 using namespace telementor;
 using namespace telementor::hrtc;
@@ -22,10 +22,10 @@ TEST(Site, ShippedConfigsBuildTwoSitesThatTrackEachOther) {
   Site trainee(tc, tw);
   ASSERT_NE(mentor.simulated(), nullptr);
   EXPECT_EQ(mw.method(), predictor::Method::adaptive);  // the site set the configured predictor
-  SimulatedClock clock;
+  core::SimulatedClock clock;
   double sum = 0.0, vel_err = 0.0;
   int n = 0;
-  run_simulated(mentor.loop(), clock, mc.servo.thread.period, 6000, nullptr, [&](Nanos now) {
+  run_simulated(mentor.loop(), clock, mc.servo.thread.period, 6000, nullptr, [&](core::Nanos now) {
     trainee.loop().tick(now);
     if (now > std::chrono::seconds(2)) {
       sum += (mentor.simulated()->true_position_mm() - trainee.simulated()->true_position_mm()).squaredNorm();
@@ -51,7 +51,7 @@ TEST(Site, ActiveTraineeAndViaPointScriptsBuild) {
       "inline.yaml");
   fakes::FakeLinkEnd w;
   Site s(c, w);
-  SimulatedClock clock;
+  core::SimulatedClock clock;
   run_simulated(s.loop(), clock, std::chrono::milliseconds(1), 1000);
   EXPECT_GT(s.simulated()->true_position_mm().norm(), 1.0);  // the hand moved it
 }

@@ -5,7 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <nlohmann/json.hpp>
-#include <telementor/ve/ve_link_client.hpp>
+#include <telementor/ve_link/ve_link_client.hpp>
 
 #include <condition_variable>
 #include <mutex>
@@ -14,7 +14,7 @@
 #include "process.hpp"
 
 using namespace telementor::integration;
-namespace tv = telementor::ve;
+namespace tv = telementor::ve_link;
 namespace tp = telementor::proto;
 
 namespace {

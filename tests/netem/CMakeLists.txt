@@ -1,1 +1,2 @@
-telementor_add_tests_in_folder(LIBS telementor::netem LABELS netem)
+telementor_add_tests(LABELS netem LIBS telementor::netem TESTS
+  config_test statistics_test transport_test)

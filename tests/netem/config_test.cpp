@@ -9,7 +9,7 @@
 
 namespace tn = telementor::netem;
 using namespace std::chrono_literals;
-using telementor::Nanos;
+using telementor::core::Nanos;
 using testing::HasSubstr;
 
 namespace {

@@ -8,32 +8,32 @@
 #include <cstring>
 #include <vector>
 
-#include "telementor/hrtc/clock.hpp"
-#include "telementor/hrtc/transport.hpp"
+#include "telementor/core/clock.hpp"
+#include "telementor/core/transport.hpp"
 #include "telementor/netem/netem.hpp"
 
 namespace netem_test {
 
-using telementor::Nanos;
+using telementor::core::Nanos;
 
 /// A wire that accepts everything (or fails every `fail_every`-th datagram) and remembers
 /// what arrived: the first 8 payload bytes as the sender's sequence number, and the time.
-class Sink final : public telementor::DatagramTransport {
+class Sink final : public telementor::core::DatagramTransport {
  public:
-  explicit Sink(const telementor::Clock& clock, std::size_t reserve = 0, std::uint64_t fail_every = 0)
+  explicit Sink(const telementor::core::Clock& clock, std::size_t reserve = 0, std::uint64_t fail_every = 0)
       : clock_(clock), fail_every_(fail_every) {
     arrivals.reserve(reserve);
   }
   std::error_code send(std::span<const std::byte> payload) noexcept override {
     ++calls_;
-    if (fail_every_ != 0 && calls_ % fail_every_ == 0) return telementor::TransportErrc::would_block;
+    if (fail_every_ != 0 && calls_ % fail_every_ == 0) return telementor::core::TransportErrc::would_block;
     std::uint64_t seq = 0;
     std::memcpy(&seq, payload.data(), std::min(sizeof seq, payload.size()));
     if (arrivals.size() < arrivals.capacity()) arrivals.push_back({seq, clock_.now()});
     return {};
   }
-  std::error_code receive(std::span<std::byte>, telementor::DatagramInfo&) noexcept override {
-    return telementor::TransportErrc::would_block;
+  std::error_code receive(std::span<std::byte>, telementor::core::DatagramInfo&) noexcept override {
+    return telementor::core::TransportErrc::would_block;
   }
   struct Arrival {
     std::uint64_t seq;
@@ -42,16 +42,16 @@ class Sink final : public telementor::DatagramTransport {
   std::vector<Arrival> arrivals;
 
  private:
-  const telementor::Clock& clock_;
+  const telementor::core::Clock& clock_;
   std::uint64_t fail_every_;
   std::uint64_t calls_ = 0;
 };
 
 /// Sends `count` datagrams of `size` bytes (sequence number in the first 8), one every
 /// `period`, polling each step; then runs the clock until the queue is empty.
-inline void drive(telementor::netem::NetemTransport& netem, telementor::SimulatedClock& clock, std::uint64_t count,
+inline void drive(telementor::netem::NetemTransport& netem, telementor::core::SimulatedClock& clock, std::uint64_t count,
                   Nanos period, std::size_t size = 64) {
-  std::array<std::byte, telementor::kMaxDatagramBytes> buf{};
+  std::array<std::byte, telementor::core::kMaxDatagramBytes> buf{};
   for (std::uint64_t i = 0; i < count; ++i) {
     std::memcpy(buf.data(), &i, sizeof i);
     (void)netem.send({buf.data(), size});
@@ -88,7 +88,7 @@ inline std::vector<double> delays_ms(std::span<const telementor::netem::PacketRe
   std::vector<double> d;
   d.reserve(log.size());
   for (const auto& r : log) {
-    if (r.fate == telementor::netem::Fate::delivered) d.push_back(telementor::to_seconds(r.release_time - r.submit_time) * 1e3);
+    if (r.fate == telementor::netem::Fate::delivered) d.push_back(telementor::core::to_seconds(r.release_time - r.submit_time) * 1e3);
   }
   return d;
 }

@@ -15,7 +15,7 @@ using namespace std::chrono_literals;
 using netem_test::drive;
 using netem_test::mean_sd;
 using netem_test::Sink;
-using telementor::Nanos;
+using telementor::core::Nanos;
 
 namespace {
 
@@ -28,7 +28,7 @@ struct Emulation {
         netem(sink, tn::NetemConfig::parse(profile), seed, clock, 65536, packets * 5 / 4 + 16) {
     drive(netem, clock, packets, period);
   }
-  telementor::SimulatedClock clock;
+  telementor::core::SimulatedClock clock;
   Sink sink;
   tn::NetemTransport netem;
 };
@@ -331,7 +331,7 @@ TEST(NetemStatistics, ReorderHundredPercentGapSendsEveryFifthAtOnce) {
 TEST(NetemStatistics, RateGivesTheSerializationDelay) {
   // A burst of 100 datagrams of 1000 bytes at t = 0 through 1 Mbit/s: each takes
   // (1000 + 42) * 8 us = 8.336 ms on the wire, one after the other.
-  telementor::SimulatedClock clock;
+  telementor::core::SimulatedClock clock;
   Sink sink(clock, 1000);
   tn::NetemTransport netem(sink, tn::NetemConfig::parse("delay 5ms rate 1mbit"), 1, clock, 1024, 1000);
   std::array<std::byte, 1000> buf{};
@@ -344,7 +344,7 @@ TEST(NetemStatistics, RateGivesTheSerializationDelay) {
     EXPECT_EQ(r.release_time, 5ms + serial * static_cast<std::int64_t>(r.index + 1)) << r.index;
   }
   // Slower than the link: every datagram just gets delay + its own serialization.
-  telementor::SimulatedClock clock2;
+  telementor::core::SimulatedClock clock2;
   Sink sink2(clock2);
   tn::NetemTransport slow(sink2, tn::NetemConfig::parse("delay 5ms rate 1mbit"), 1, clock2, 1024, 1000);
   drive(slow, clock2, 100, 20ms, 1000);

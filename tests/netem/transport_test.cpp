@@ -10,19 +10,19 @@
 #include <thread>
 
 #include "netem_test_util.hpp"
-#include "telementor/hrtc/memory_transport.hpp"
+#include "telementor/core/memory_transport.hpp"
 
 namespace tn = telementor::netem;
 using namespace std::chrono_literals;
 using netem_test::drive;
 using netem_test::Sink;
-using telementor::Nanos;
+using telementor::core::Nanos;
 
 namespace {
 
-std::uint64_t drain(telementor::DatagramTransport& rx, std::vector<std::array<std::byte, 64>>* got = nullptr) {
+std::uint64_t drain(telementor::core::DatagramTransport& rx, std::vector<std::array<std::byte, 64>>* got = nullptr) {
   std::array<std::byte, 64> buf{};
-  telementor::DatagramInfo info;
+  telementor::core::DatagramInfo info;
   std::uint64_t n = 0;
   while (!rx.receive(buf, info)) {
     ++n;
@@ -75,8 +75,8 @@ constexpr const char* kBusyProfile =
 }  // namespace
 
 TEST(NetemTransport, DelaysAndDropsEndToEnd) {
-  telementor::SimulatedClock clock;
-  auto [a, b] = telementor::MemoryTransport::make_pair(clock, 4096);
+  telementor::core::SimulatedClock clock;
+  auto [a, b] = telementor::core::MemoryTransport::make_pair(clock, 4096);
   tn::NetemTransport netem(*a, tn::NetemConfig::parse("delay 10ms loss 10%"), 42, clock, 1024, 2000);
   std::array<std::byte, 64> buf{};
   std::uint64_t received = 0;
@@ -108,8 +108,8 @@ TEST(NetemTransport, DelaysAndDropsEndToEnd) {
 }
 
 TEST(NetemTransport, EmptyProfilePassesThroughAtOnce) {
-  telementor::SimulatedClock clock;
-  auto [a, b] = telementor::MemoryTransport::make_pair(clock);
+  telementor::core::SimulatedClock clock;
+  auto [a, b] = telementor::core::MemoryTransport::make_pair(clock);
   tn::NetemTransport netem(*a, tn::NetemConfig{}, 1, clock);
   std::array<std::byte, 10> buf{};
   ASSERT_FALSE(netem.send(buf));
@@ -119,7 +119,7 @@ TEST(NetemTransport, EmptyProfilePassesThroughAtOnce) {
 }
 
 TEST(NetemTransport, NextEventTimeIsTheEarliestRelease) {
-  telementor::SimulatedClock clock;
+  telementor::core::SimulatedClock clock;
   Sink sink(clock, 10);
   tn::NetemTransport netem(sink, tn::NetemConfig::parse("delay 10ms"), 1, clock);
   std::array<std::byte, 8> buf{};
@@ -137,8 +137,8 @@ TEST(NetemTransport, NextEventTimeIsTheEarliestRelease) {
 }
 
 TEST(NetemTransport, CorruptionFlipsExactlyTheLoggedBit) {
-  telementor::SimulatedClock clock;
-  auto [a, b] = telementor::MemoryTransport::make_pair(clock, 4096);
+  telementor::core::SimulatedClock clock;
+  auto [a, b] = telementor::core::MemoryTransport::make_pair(clock, 4096);
   tn::NetemTransport netem(*a, tn::NetemConfig::parse("corrupt 30%"), 9, clock, 64, 2000);
   std::vector<std::array<std::byte, 64>> got;
   std::array<std::byte, 64> buf{};
@@ -164,7 +164,7 @@ TEST(NetemTransport, CorruptionFlipsExactlyTheLoggedBit) {
 }
 
 TEST(NetemTransport, DuplicatesAreIdenticalCopiesAndGoThroughTheModelAgain) {
-  telementor::SimulatedClock clock;
+  telementor::core::SimulatedClock clock;
   Sink sink(clock, 100'000);
   tn::NetemTransport netem(sink, tn::NetemConfig::parse("delay 10ms 5ms duplicate 50% loss 20%"), 5, clock, 4096,
                            100'000);
@@ -195,7 +195,7 @@ TEST(NetemTransport, TraceReplaysDelaysExactlyAndRepeats) {
   const auto path = std::filesystem::path(testing::TempDir()) / "netem_replay.csv";
   std::ofstream(path) << "delay_ms,lost\n12.345678,0\n0,0\n100.5,1\n7.000001\n3\n";
   const std::vector<Nanos> delays{Nanos{12'345'678}, Nanos{0}, Nanos{100'500'000}, Nanos{7'000'001}, Nanos{3'000'000}};
-  telementor::SimulatedClock clock;
+  telementor::core::SimulatedClock clock;
   Sink sink(clock, 1000);
   tn::NetemTransport netem(sink, tn::NetemConfig::parse("trace " + path.string()), 1, clock, 1024, 1000);
   drive(netem, clock, 23, 1ms);
@@ -221,7 +221,7 @@ TEST(NetemTransport, TraceReplaysDelaysExactlyAndRepeats) {
 }
 
 TEST(NetemTransport, BlackoutDropsEverythingInItsWindowFromConstruction) {
-  telementor::SimulatedClock clock;
+  telementor::core::SimulatedClock clock;
   clock.advance(7s);  // the window counts from construction, not from the clock's zero
   Sink sink(clock, 20'000);
   tn::NetemTransport netem(sink, tn::NetemConfig::parse("delay 10ms loss gemodel 1% duplicate 1% blackout 3s 5s"), 5,
@@ -248,7 +248,7 @@ TEST(NetemTransport, BlackoutDropsEverythingInItsWindowFromConstruction) {
 TEST(NetemTransport, DistributionFileDrawsFromItsTable) {
   const auto path = std::filesystem::path(testing::TempDir()) / "netem_three_point.dist";
   std::ofstream(path) << "-8192 0 0 8192\n";
-  telementor::SimulatedClock clock;
+  telementor::core::SimulatedClock clock;
   Sink sink(clock);
   tn::NetemTransport netem(sink, tn::NetemConfig::parse("delay 10ms 2ms distribution " + path.string()), 3, clock,
                            1024, 40'000);
@@ -263,7 +263,7 @@ TEST(NetemTransport, DistributionFileDrawsFromItsTable) {
 
 TEST(NetemTransport, SameSeedSameLogDifferentSeedDifferentLog) {
   auto run = [](std::uint64_t seed) {
-    auto clock = std::make_unique<telementor::SimulatedClock>();
+    auto clock = std::make_unique<telementor::core::SimulatedClock>();
     auto sink = std::make_unique<Sink>(*clock, 20'000);
     auto netem = std::make_unique<tn::NetemTransport>(*sink, tn::NetemConfig::parse(kBusyProfile), seed, *clock,
                                                       1024, 20'000);
@@ -280,7 +280,7 @@ TEST(NetemTransport, SameSeedSameLogDifferentSeedDifferentLog) {
 }
 
 TEST(NetemTransport, AccountingIdentityHoldsAtEveryStep) {
-  telementor::SimulatedClock clock;
+  telementor::core::SimulatedClock clock;
   Sink sink(clock, 0, /*fail_every=*/97);  // the wire refuses some datagrams too
   tn::NetemTransport netem(sink, tn::NetemConfig::parse(kBusyProfile), 77, clock, 64, 50'000);
   std::array<std::byte, 300> buf{};
@@ -310,12 +310,12 @@ TEST(NetemTransport, AccountingIdentityHoldsAtEveryStep) {
 }
 
 TEST(NetemTransport, QueueLimitOverflowsWithWouldBlock) {
-  telementor::SimulatedClock clock;
+  telementor::core::SimulatedClock clock;
   Sink sink(clock, 100);
   tn::NetemTransport netem(sink, tn::NetemConfig::parse("limit 10 delay 100ms"), 1, clock, 16, 100);
   std::array<std::byte, 8> buf{};
   for (int i = 0; i < 10; ++i) EXPECT_FALSE(netem.send(buf));
-  EXPECT_EQ(netem.send(buf), telementor::TransportErrc::would_block);
+  EXPECT_EQ(netem.send(buf), telementor::core::TransportErrc::would_block);
   EXPECT_EQ(netem.tally().overflow, 1u);
   EXPECT_EQ(netem.tally().dropped, 1u);
   EXPECT_EQ(netem.log().back().fate, tn::Fate::overflow);
@@ -325,17 +325,17 @@ TEST(NetemTransport, QueueLimitOverflowsWithWouldBlock) {
 }
 
 TEST(NetemTransport, RefusesOversizedDatagrams) {
-  telementor::SimulatedClock clock;
+  telementor::core::SimulatedClock clock;
   Sink sink(clock);
   tn::NetemTransport netem(sink, tn::NetemConfig{}, 1, clock, 4);
-  std::vector<std::byte> big(telementor::kMaxDatagramBytes + 1);
-  EXPECT_EQ(netem.send(big), telementor::TransportErrc::too_large);
+  std::vector<std::byte> big(telementor::core::kMaxDatagramBytes + 1);
+  EXPECT_EQ(netem.send(big), telementor::core::TransportErrc::too_large);
   EXPECT_EQ(netem.tally().submitted, 0u);
   EXPECT_EQ(netem.tally().too_large, 1u);
 }
 
 TEST(NetemTransport, LogKeepsItsCapacityAndCountsTheRest) {
-  telementor::SimulatedClock clock;
+  telementor::core::SimulatedClock clock;
   Sink sink(clock);
   tn::NetemTransport netem(sink, tn::NetemConfig::parse("delay 1ms"), 1, clock, 16, 5);
   drive(netem, clock, 8, 1ms);
@@ -345,19 +345,19 @@ TEST(NetemTransport, LogKeepsItsCapacityAndCountsTheRest) {
 }
 
 TEST(NetemTransport, ReceivePollsOnlyOnTheSendingThread) {
-  telementor::SimulatedClock clock;
-  auto [a, b] = telementor::MemoryTransport::make_pair(clock);
+  telementor::core::SimulatedClock clock;
+  auto [a, b] = telementor::core::MemoryTransport::make_pair(clock);
   tn::NetemTransport netem(*a, tn::NetemConfig::parse("delay 5ms"), 1, clock);
   std::array<std::byte, 16> buf{};
   ASSERT_FALSE(netem.send(buf));
   ASSERT_FALSE(b->send(buf));  // the peer talks back: netem's receive() passes it through
   clock.advance(5ms);
-  telementor::DatagramInfo info;
+  telementor::core::DatagramInfo info;
   std::error_code other_thread;
   std::thread([&] { other_thread = netem.receive(buf, info); }).join();
   EXPECT_FALSE(other_thread);                  // the peer's datagram, passed through
   EXPECT_EQ(netem.queued(), 1u);               // ...without touching the queue
-  EXPECT_EQ(netem.receive(buf, info), telementor::TransportErrc::would_block);  // sending thread: polls
+  EXPECT_EQ(netem.receive(buf, info), telementor::core::TransportErrc::would_block);  // sending thread: polls
   EXPECT_EQ(netem.queued(), 0u);
   EXPECT_EQ(drain(*b), 1u);
 }

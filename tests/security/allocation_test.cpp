@@ -7,8 +7,8 @@
 #include <new>
 
 #include "support/allocation_counter.hpp"
-#include "telementor/hrtc/memory_transport.hpp"
-#include "telementor/hrtc/security.hpp"
+#include "telementor/core/memory_transport.hpp"
+#include "telementor/security/authenticator.hpp"
 
 using telementor::test::g_allocations;
 
@@ -37,7 +37,7 @@ TEST(Allocation, TenThousandSealOpenAllocateNothing) {
   Authenticator a(key, config(1, 2));
   Authenticator b(key, config(2, 1));
   std::array<std::byte, 96> payload{};
-  std::array<std::byte, kMaxDatagramBytes> wire{};
+  std::array<std::byte, core::kMaxDatagramBytes> wire{};
   std::size_t accepted = 0;
   const std::size_t before = g_allocations.load();
   for (int i = 0; i < 10'000; ++i) {
@@ -45,11 +45,11 @@ TEST(Allocation, TenThousandSealOpenAllocateNothing) {
     std::size_t n = 0;
     if (a.seal(payload, wire, n) != SecurityStatus::ok) break;
     std::span<const std::byte> out;
-    if (b.open(std::span(wire.data(), n), Endpoint{}, out) == SecurityStatus::ok) ++accepted;
+    if (b.open(std::span(wire.data(), n), core::Endpoint{}, out) == SecurityStatus::ok) ++accepted;
     // A replay and a forgery (fresh sequence number, so the MAC is what fails) on the drop path too.
-    b.open(std::span(wire.data(), n), Endpoint{}, out);
+    b.open(std::span(wire.data(), n), core::Endpoint{}, out);
     wire[12] ^= std::byte{0x80};
-    b.open(std::span(wire.data(), n), Endpoint{}, out);
+    b.open(std::span(wire.data(), n), core::Endpoint{}, out);
     (void)b.counters();
   }
   const std::size_t after = g_allocations.load();
@@ -60,8 +60,8 @@ TEST(Allocation, TenThousandSealOpenAllocateNothing) {
 }
 
 TEST(Allocation, AuthenticatedTransportSteadyStateAllocatesNothing) {
-  SimulatedClock clock;
-  auto [x, y] = MemoryTransport::make_pair(clock, 16);
+  core::SimulatedClock clock;
+  auto [x, y] = core::MemoryTransport::make_pair(clock, 16);
   const SessionKey key = SessionKey::generate();
   Authenticator a(key, config(1, 2));
   Authenticator b(key, config(2, 1));
@@ -74,7 +74,7 @@ TEST(Allocation, AuthenticatedTransportSteadyStateAllocatesNothing) {
   for (int i = 0; i < 10'000; ++i) {
     payload[1] = static_cast<std::byte>(i);
     if (ta.send(payload)) break;
-    DatagramInfo info;
+    core::DatagramInfo info;
     if (!tb.receive(rx, info) && info.size == payload.size()) ++got;
   }
   EXPECT_EQ(g_allocations.load() - before, 0u);

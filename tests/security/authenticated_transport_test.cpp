@@ -4,18 +4,18 @@
 #include <random>
 #include <vector>
 
-#include "telementor/hrtc/memory_transport.hpp"
-#include "telementor/hrtc/security.hpp"
+#include "telementor/core/memory_transport.hpp"
+#include "telementor/security/authenticator.hpp"
 
 namespace telementor::security {
 namespace {
 
 // A wire that damages what passes through it (what netem's corruption or a hostile router
 // does), placed between the authenticator and the memory pipe, as netem would be.
-class CorruptingTransport final : public DatagramTransport {
+class CorruptingTransport final : public core::DatagramTransport {
  public:
   enum class Mode { pass, flip_bit, truncate, extend, replay };
-  explicit CorruptingTransport(DatagramTransport& inner) : inner_(inner) {}
+  explicit CorruptingTransport(core::DatagramTransport& inner) : inner_(inner) {}
   std::error_code send(std::span<const std::byte> payload) noexcept override {
     std::vector<std::byte> d(payload.begin(), payload.end());
     switch (mode) {
@@ -29,23 +29,23 @@ class CorruptingTransport final : public DatagramTransport {
     }
     return inner_.send(d);
   }
-  std::error_code receive(std::span<std::byte> b, DatagramInfo& i) noexcept override { return inner_.receive(b, i); }
+  std::error_code receive(std::span<std::byte> b, core::DatagramInfo& i) noexcept override { return inner_.receive(b, i); }
   Mode mode = Mode::pass;
   std::mt19937 rng{7};
 
  private:
-  DatagramTransport& inner_;
+  core::DatagramTransport& inner_;
 };
 
 struct Link {
-  SimulatedClock clock;
-  std::unique_ptr<MemoryTransport> a_end, b_end;
+  core::SimulatedClock clock;
+  std::unique_ptr<core::MemoryTransport> a_end, b_end;
   SessionKey key = SessionKey::generate();
   std::unique_ptr<Authenticator> a_auth, b_auth;
   std::unique_ptr<CorruptingTransport> wire;
   std::unique_ptr<AuthenticatedTransport> a, b;
   Link() {
-    auto [x, y] = MemoryTransport::make_pair(clock, 8192);
+    auto [x, y] = core::MemoryTransport::make_pair(clock, 8192);
     a_end = std::move(x);
     b_end = std::move(y);
     AuthenticatorConfig ca;
@@ -68,8 +68,8 @@ struct Link {
   // neither delivers nor drops); returns the number of datagrams delivered.
   int drain() {
     int n = 0;
-    std::array<std::byte, kMaxDatagramBytes> buf{};
-    DatagramInfo info;
+    std::array<std::byte, core::kMaxDatagramBytes> buf{};
+    core::DatagramInfo info;
     for (;;) {
       const std::uint64_t dropped = b_auth->counters().dropped();
       if (!b->receive(buf, info)) {
@@ -91,20 +91,20 @@ TEST(AuthenticatedTransport, DeliversPayloadsIntact) {
   Link l;
   ASSERT_FALSE(l.a->send(sample(3)));
   std::array<std::byte, 128> buf{};
-  DatagramInfo info;
+  core::DatagramInfo info;
   ASSERT_FALSE(l.b->receive(buf, info));
   EXPECT_EQ(info.size, 40u);
   EXPECT_FALSE(info.truncated);
   EXPECT_EQ(info.from, l.a_end->local());
   EXPECT_EQ(std::memcmp(buf.data(), sample(3).data(), 40), 0);
-  EXPECT_EQ(l.b->receive(buf, info), TransportErrc::would_block);
+  EXPECT_EQ(l.b->receive(buf, info), core::TransportErrc::would_block);
 }
 
 TEST(AuthenticatedTransport, ShortCallerBufferIsReportedAsTruncated) {
   Link l;
   ASSERT_FALSE(l.a->send(sample(3)));
   std::array<std::byte, 10> buf{};
-  DatagramInfo info;
+  core::DatagramInfo info;
   ASSERT_FALSE(l.b->receive(buf, info));
   EXPECT_EQ(info.size, 10u);
   EXPECT_TRUE(info.truncated);
@@ -151,16 +151,16 @@ TEST(AuthenticatedTransport, DuplicatedDatagramsAreDeliveredOnce) {
 TEST(AuthenticatedTransport, SpoofedSourceIsDropped) {
   Link l;
   // A third party on another port sends a well-formed datagram sealed with the right key.
-  SimulatedClock clock;
-  auto [evil, victim] = MemoryTransport::make_pair(clock, 16, Endpoint{0x7f000001, 6666}, Endpoint{0x7f000001, 40002});
+  core::SimulatedClock clock;
+  auto [evil, victim] = core::MemoryTransport::make_pair(clock, 16, core::Endpoint{0x7f000001, 6666}, core::Endpoint{0x7f000001, 40002});
   AuthenticatorConfig c = l.a_auth->config();
   Authenticator forger(l.key, c);
   AuthenticatedTransport evil_t(*evil, forger);
   AuthenticatedTransport victim_t(*victim, *l.b_auth);
   ASSERT_FALSE(evil_t.send(sample(1)));
   std::array<std::byte, 128> buf{};
-  DatagramInfo info;
-  EXPECT_EQ(victim_t.receive(buf, info), TransportErrc::would_block);
+  core::DatagramInfo info;
+  EXPECT_EQ(victim_t.receive(buf, info), core::TransportErrc::would_block);
   EXPECT_EQ(l.b_auth->counters().count(SecurityStatus::unknown_address), 1u);
 }
 
@@ -171,9 +171,9 @@ TEST(AuthenticatedTransport, FloodIsDrainedInBoundedSteps) {
   l.wire->mode = CorruptingTransport::Mode::pass;
   ASSERT_FALSE(l.a->send(sample(1)));
   std::array<std::byte, 128> buf{};
-  DatagramInfo info;
+  core::DatagramInfo info;
   // First call gives up after kMaxDropsPerReceive drops; the next finds the good one.
-  EXPECT_EQ(l.b->receive(buf, info), TransportErrc::would_block);
+  EXPECT_EQ(l.b->receive(buf, info), core::TransportErrc::would_block);
   EXPECT_FALSE(l.b->receive(buf, info));
   EXPECT_EQ(l.b_auth->counters().dropped(), static_cast<std::uint64_t>(AuthenticatedTransport::kMaxDropsPerReceive + 5));
 }
@@ -181,11 +181,11 @@ TEST(AuthenticatedTransport, FloodIsDrainedInBoundedSteps) {
 TEST(AuthenticatedTransport, OversizedPayloadIsRefused) {
   Link l;
   std::vector<std::byte> big(kMaxPayloadBytes + 1);
-  EXPECT_EQ(l.a->send(big), TransportErrc::too_large);
+  EXPECT_EQ(l.a->send(big), core::TransportErrc::too_large);
   big.pop_back();
   EXPECT_FALSE(l.a->send(big));
-  std::vector<std::byte> buf(kMaxDatagramBytes);
-  DatagramInfo info;
+  std::vector<std::byte> buf(core::kMaxDatagramBytes);
+  core::DatagramInfo info;
   EXPECT_FALSE(l.b->receive(buf, info));
   EXPECT_EQ(info.size, kMaxPayloadBytes);
 }

@@ -4,7 +4,7 @@
 #include <cstring>
 #include <vector>
 
-#include "telementor/hrtc/security.hpp"
+#include "telementor/security/authenticator.hpp"
 
 namespace telementor::security {
 namespace {
@@ -15,8 +15,8 @@ SessionKey key_from(std::uint8_t fill) {
   return SessionKey(b);
 }
 
-const Endpoint kMentor{0x0a000001, 40001};
-const Endpoint kTrainee{0x0a000002, 40002};
+const core::Endpoint kMentor{0x0a000001, 40001};
+const core::Endpoint kTrainee{0x0a000002, 40002};
 
 AuthenticatorConfig mentor_config() {
   AuthenticatorConfig c;
@@ -50,13 +50,13 @@ struct Pair {
 
   // Seals on the mentor side and returns the datagram.
   std::vector<std::byte> seal(std::string_view payload) {
-    std::vector<std::byte> out(kMaxDatagramBytes);
+    std::vector<std::byte> out(core::kMaxDatagramBytes);
     std::size_t n = 0;
     EXPECT_EQ(mentor.seal(bytes(payload), out, n), SecurityStatus::ok);
     out.resize(n);
     return out;
   }
-  SecurityStatus open(const std::vector<std::byte>& d, Endpoint from = kMentor) {
+  SecurityStatus open(const std::vector<std::byte>& d, core::Endpoint from = kMentor) {
     std::span<const std::byte> payload;
     return trainee.open(d, from, payload);
   }
@@ -204,9 +204,9 @@ TEST(Authenticator, ReflectedDatagramIsDropped) {
 TEST(Authenticator, UnknownAddressIsDroppedBeforeAnythingElse) {
   Pair p;
   const auto d = p.seal("hi");
-  EXPECT_EQ(p.open(d, Endpoint{0x0a000063, 40001}), SecurityStatus::unknown_address);
-  EXPECT_EQ(p.open(d, Endpoint{kMentor.address, 40009}), SecurityStatus::unknown_address);
-  EXPECT_EQ(p.open({}, Endpoint{0x0a000063, 1}), SecurityStatus::unknown_address);
+  EXPECT_EQ(p.open(d, core::Endpoint{0x0a000063, 40001}), SecurityStatus::unknown_address);
+  EXPECT_EQ(p.open(d, core::Endpoint{kMentor.address, 40009}), SecurityStatus::unknown_address);
+  EXPECT_EQ(p.open({}, core::Endpoint{0x0a000063, 1}), SecurityStatus::unknown_address);
   EXPECT_EQ(p.trainee.counters().count(SecurityStatus::unknown_address), 3u);
   EXPECT_EQ(p.open(d), SecurityStatus::ok);
 }
@@ -214,14 +214,14 @@ TEST(Authenticator, UnknownAddressIsDroppedBeforeAnythingElse) {
 TEST(Authenticator, PortZeroAcceptsAnyPortOfThePeer) {
   SessionKey key = key_from(3);
   AuthenticatorConfig c = trainee_config();
-  c.peer = Endpoint{kMentor.address, 0};
+  c.peer = core::Endpoint{kMentor.address, 0};
   Authenticator m(key, mentor_config());
   Authenticator t(key, c);
   std::array<std::byte, 64> out{};
   std::size_t n = 0;
   ASSERT_EQ(m.seal(bytes("p"), out, n), SecurityStatus::ok);
   std::span<const std::byte> payload;
-  EXPECT_EQ(t.open(std::span(out.data(), n), Endpoint{kMentor.address, 5555}, payload), SecurityStatus::ok);
+  EXPECT_EQ(t.open(std::span(out.data(), n), core::Endpoint{kMentor.address, 5555}, payload), SecurityStatus::ok);
 }
 
 TEST(Authenticator, ReplayedAndTooOldAreDropped) {
@@ -258,13 +258,13 @@ TEST(Authenticator, BadMagicAndVersionAreBadHeader) {
 TEST(Authenticator, SealRefusals) {
   Pair p;
   std::vector<std::byte> big(kMaxPayloadBytes + 1);
-  std::vector<std::byte> out(kMaxDatagramBytes + 64);
+  std::vector<std::byte> out(core::kMaxDatagramBytes + 64);
   std::size_t n = 99;
   EXPECT_EQ(p.mentor.seal(big, out, n), SecurityStatus::payload_too_large);
   EXPECT_EQ(n, 0u);
   big.pop_back();
   EXPECT_EQ(p.mentor.seal(big, out, n), SecurityStatus::ok);
-  EXPECT_EQ(n, kMaxDatagramBytes);
+  EXPECT_EQ(n, core::kMaxDatagramBytes);
   std::array<std::byte, kOverheadBytes + 3> small{};
   EXPECT_EQ(p.mentor.seal(bytes("four"), small, n), SecurityStatus::buffer_too_small);
   const auto c = p.mentor.counters();

@@ -6,7 +6,7 @@
 #include <filesystem>
 #include <fstream>
 
-#include "telementor/hrtc/key_file.hpp"
+#include "telementor/security/key_file.hpp"
 
 namespace telementor::security {
 namespace {

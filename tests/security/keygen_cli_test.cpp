@@ -10,7 +10,7 @@
 #include <filesystem>
 #include <string>
 
-#include "telementor/hrtc/key_file.hpp"
+#include "telementor/security/key_file.hpp"
 
 namespace {
 

@@ -7,8 +7,8 @@
 #include <set>
 #include <vector>
 
-#include "telementor/hrtc/memory_transport.hpp"
-#include "telementor/hrtc/security.hpp"
+#include "telementor/core/memory_transport.hpp"
+#include "telementor/security/authenticator.hpp"
 #include "telementor/netem/netem.hpp"
 
 namespace telementor::security {
@@ -22,8 +22,8 @@ std::array<std::byte, 64> payload_for(std::uint32_t index) {
 }
 
 TEST(NetemBelowAuthenticator, CorruptionAndDuplicatesNeverGetThrough) {
-  SimulatedClock clock;
-  auto [a_end, b_end] = MemoryTransport::make_pair(clock, 8192);
+  core::SimulatedClock clock;
+  auto [a_end, b_end] = core::MemoryTransport::make_pair(clock, 8192);
   netem::NetemTransport wire(*a_end,
                              netem::NetemConfig::parse("delay 5ms 2ms corrupt 20% duplicate 10% loss 2%"),
                              /*seed=*/20261213, clock);
@@ -45,9 +45,9 @@ TEST(NetemBelowAuthenticator, CorruptionAndDuplicatesNeverGetThrough) {
 
   constexpr std::uint32_t kSent = 3000;
   std::set<std::uint32_t> got;
-  std::array<std::byte, kMaxDatagramBytes> buf{};
+  std::array<std::byte, core::kMaxDatagramBytes> buf{};
   const auto drain = [&] {
-    DatagramInfo info;
+    core::DatagramInfo info;
     for (;;) {
       const std::uint64_t dropped = auth_b.counters().dropped();
       if (!receiver.receive(buf, info)) {

@@ -3,7 +3,7 @@
 #include <random>
 #include <set>
 
-#include "telementor/hrtc/security.hpp"
+#include "telementor/security/authenticator.hpp"
 
 namespace telementor::security {
 namespace {

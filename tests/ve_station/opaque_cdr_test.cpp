@@ -6,7 +6,7 @@
 #include <fastcdr/FastBuffer.h>
 #include <gtest/gtest.h>
 
-namespace td = telementor::ve::dds;
+namespace td = telementor::ve_station::dds;
 namespace fc = eprosima::fastcdr;
 
 namespace {

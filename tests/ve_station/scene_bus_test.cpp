@@ -1,7 +1,8 @@
 // Two (and three) DDS participants in one process on loopback, through the real
 // profile in configs/dds_profile.xml. Domain ids are picked from the pid so parallel
 // test runs on the host do not see each other.
-#include <telementor/ve/scene_bus.hpp>
+#include <telementor/ve_link/ve_link_types.hpp>
+#include <telementor/ve_station/scene_bus.hpp>
 
 #include <gtest/gtest.h>
 
@@ -13,7 +14,8 @@
 #include <thread>
 #include <unistd.h>
 
-namespace tv = telementor::ve;
+namespace tv = telementor::ve_station;
+namespace tl = telementor::ve_link;
 namespace tp = telementor::proto;
 using namespace std::chrono_literals;
 

@@ -1,5 +1,6 @@
-#include <telementor/ve/pose_recorder.hpp>
-#include <telementor/ve/scene_view.hpp>
+#include <telementor/ve_link/ve_link_types.hpp>
+#include <telementor/ve_station/pose_recorder.hpp>
+#include <telementor/ve_station/scene_view.hpp>
 
 #include <gtest/gtest.h>
 
@@ -8,7 +9,8 @@
 #include <sstream>
 #include <unistd.h>
 
-namespace tv = telementor::ve;
+namespace tv = telementor::ve_station;
+namespace tl = telementor::ve_link;
 namespace tp = telementor::proto;
 
 namespace {

@@ -6,8 +6,8 @@
 //   ve_feed --role mentor|trainee [--port P | --port-file FILE] [--rate-hz 100]
 //           [--duration S] [--seed N]
 // Prints "ve_feed: listening on 127.0.0.1:PORT" and, at exit, its server counters.
-#include <telementor/ve/proto_convert.hpp>
-#include <telementor/ve/ve_link_server.hpp>
+#include <telementor/ve_link/proto_convert.hpp>
+#include <telementor/ve_link/ve_link_server.hpp>
 
 #include <atomic>
 #include <chrono>
@@ -20,7 +20,7 @@
 #include <string>
 #include <thread>
 
-namespace tv = telementor::ve;
+namespace tv = telementor::ve_link;
 using namespace std::chrono;
 
 namespace {

@@ -1,7 +1,7 @@
 // VeStation glue in one process: a VeLinkServer playing the HRTC, a mentor station and
 // an observer on a private DDS domain. Bounded polls, no timing assertions.
-#include <telementor/ve/ve_link_server.hpp>
-#include <telementor/ve/ve_station.hpp>
+#include <telementor/ve_link/ve_link_server.hpp>
+#include <telementor/ve_station/ve_station.hpp>
 
 #include <gtest/gtest.h>
 
@@ -12,7 +12,8 @@
 #include <thread>
 #include <unistd.h>
 
-namespace tv = telementor::ve;
+namespace tv = telementor::ve_station;
+namespace tl = telementor::ve_link;
 namespace tp = telementor::proto;
 using namespace std::chrono_literals;
 
@@ -39,16 +40,16 @@ class Hrtc {
   Hrtc() : server_(config()) {
     server_.start();
     thread_ = std::thread([this] {
-      tv::StatusSnapshot s;
-      s.role = tv::Role::mentor;
-      s.link_status = tv::LinkStatus::up;
+      tl::StatusSnapshot s;
+      s.role = tl::Role::mentor;
+      s.link_status = tl::LinkStatus::up;
       std::int64_t t = 0;
       while (!stop_) {
-        tv::Command c;
+        tl::Command c;
         while (server_.poll_command(c)) {
-          if (c.kind == tv::CommandKind::start_mentoring) s.mentoring = true;
-          if (c.kind == tv::CommandKind::set_predictor) s.predictor = c.predictor;
-          server_.reply(c.id, tv::CommandResult::ok);
+          if (c.kind == tl::CommandKind::start_mentoring) s.mentoring = true;
+          if (c.kind == tl::CommandKind::set_predictor) s.predictor = c.predictor;
+          server_.reply(c.id, tl::CommandResult::ok);
         }
         ++s.seq;
         t += 5'000'000;
@@ -66,12 +67,12 @@ class Hrtc {
   std::uint16_t port() const { return server_.port(); }
 
  private:
-  static tv::VeLinkServerConfig config() {
-    tv::VeLinkServerConfig c;
-    c.role = tv::Role::mentor;
+  static tl::VeLinkServerConfig config() {
+    tl::VeLinkServerConfig c;
+    c.role = tl::Role::mentor;
     return c;
   }
-  tv::VeLinkServer server_;
+  tl::VeLinkServer server_;
   std::atomic<bool> stop_{false};
   std::thread thread_;
 };
@@ -81,7 +82,7 @@ TEST(VeStation, MentorPublishesObserverSeesItAndCommandsAreAcked) {
   Hrtc hrtc;
   tv::VeStationConfig mc;
   mc.hrtc_port = hrtc.port();
-  mc.role = tv::Role::mentor;
+  mc.role = tl::Role::mentor;
   mc.name = "m";
   mc.bus = bus(0);
   tv::VeStation mentor(mc);
@@ -136,7 +137,7 @@ TEST(VeStation, ConfigIsValidated) {
   c.hrtc_port = 0;
   EXPECT_THROW(c.validate(), std::invalid_argument);
   c.hrtc_port = 1234;
-  c.role = tv::Role::observer;
+  c.role = tl::Role::observer;
   EXPECT_THROW(c.validate(), std::invalid_argument);
   c.observe = true;
   c.bus.domain_id = 999;

@@ -46,9 +46,9 @@
 #include <thread>
 #include <vector>
 
-#include "telementor/hrtc/asio_udp_transport.hpp"
-#include "telementor/hrtc/haptic_link.hpp"
-#include "telementor/hrtc/thread_priority.hpp"
+#include "telementor/link/asio_udp_transport.hpp"
+#include "telementor/link/haptic_link.hpp"
+#include "telementor/core/thread_priority.hpp"
 #include "telementor/netem/netem.hpp"
 
 namespace {
@@ -63,7 +63,7 @@ using std::chrono::milliseconds;
 struct Options {
   int samples = 5000;
   int priority = 0;
-  Nanos wake_ahead{0};
+  core::Nanos wake_ahead{0};
   lk::AsioUdpConfig::Receive receive = lk::AsioUdpConfig::Receive::caller;
   bool json = false;
 };
@@ -73,7 +73,7 @@ struct Figures {
   std::size_t n = 0;
 };
 
-Figures figures(std::vector<Nanos> v) {
+Figures figures(std::vector<core::Nanos> v) {
   Figures f;
   if (v.empty()) return f;
   std::sort(v.begin(), v.end());
@@ -92,7 +92,7 @@ nlohmann::json to_json(const Figures& f) {
   return {{"n", f.n}, {"median", f.median_us}, {"p99", f.p99_us}, {"max", f.max_us}};
 }
 
-Nanos steady_now() { return std::chrono::steady_clock::now().time_since_epoch(); }
+core::Nanos steady_now() { return std::chrono::steady_clock::now().time_since_epoch(); }
 
 // The bare path: a plain Asio socket pair, receiver thread blocked in receive_from.
 class Bare {
@@ -103,7 +103,7 @@ class Bare {
     one_way_.reserve(static_cast<std::size_t>(samples_hint) + 16);
     rtt_.reserve(static_cast<std::size_t>(samples_hint) + 16);
     echo_ = std::thread([this] { echo(); });
-    note_ = lk::set_realtime_priority(echo_, priority);
+    note_ = telementor::core::set_realtime_priority(echo_, priority);
   }
   ~Bare() {
     const std::int64_t stop = -1;
@@ -111,7 +111,7 @@ class Bare {
     echo_.join();
   }
   void ping(bool record) {
-    const Nanos t0 = steady_now();
+    const core::Nanos t0 = steady_now();
     const std::int64_t stamp = record ? t0.count() : 0;
     std::memcpy(msg_.data(), &stamp, sizeof stamp);
     a_.send_to(asio::buffer(msg_), b_.local_endpoint());
@@ -120,8 +120,8 @@ class Bare {
     if (record) rtt_.push_back(steady_now() - t0);
   }
   const std::string& note() const { return note_; }
-  std::vector<Nanos> one_way() const { return one_way_; }
-  std::vector<Nanos> rtt() const { return rtt_; }
+  std::vector<core::Nanos> one_way() const { return one_way_; }
+  std::vector<core::Nanos> rtt() const { return rtt_; }
 
  private:
   void echo() {
@@ -129,11 +129,11 @@ class Bare {
     udp::endpoint from;
     for (;;) {
       const std::size_t n = b_.receive_from(asio::buffer(buf), from);
-      const Nanos now = steady_now();
+      const core::Nanos now = steady_now();
       std::int64_t stamp = 0;
       std::memcpy(&stamp, buf.data(), sizeof stamp);
       if (stamp < 0) return;
-      if (stamp > 0 && one_way_.size() < one_way_.capacity()) one_way_.push_back(now - Nanos{stamp});
+      if (stamp > 0 && one_way_.size() < one_way_.capacity()) one_way_.push_back(now - core::Nanos{stamp});
       b_.send_to(asio::buffer(buf.data(), n), from);
     }
   }
@@ -141,24 +141,24 @@ class Bare {
   udp::socket a_, b_;
   std::array<std::byte, 200> msg_{};  // about a haptic sample's size
   std::array<std::byte, 256> back_{};
-  std::vector<Nanos> one_way_, rtt_;  // one_way_: echo thread only until join
+  std::vector<core::Nanos> one_way_, rtt_;  // one_way_: echo thread only until join
   std::thread echo_;
   std::string note_;
 };
 
 // Per sample sequence: when each stage happened (0 = not seen).
 struct Stamps {
-  std::vector<Nanos> push, sent, read, ready;
+  std::vector<core::Nanos> push, sent, read, ready;
   explicit Stamps(std::size_t n) : push(n), sent(n), read(n), ready(n) {}
 };
 
 // Between the mentor's channel and its emulator: stamps when the channel hands a sample to
 // the transport. The datagram goes on first; the parse for its sequence comes after.
-class SendStamp final : public DatagramTransport {
+class SendStamp final : public core::DatagramTransport {
  public:
-  SendStamp(DatagramTransport& inner, const Clock& clock, Stamps& stamps) : inner_(inner), clock_(clock), st_(stamps) {}
+  SendStamp(core::DatagramTransport& inner, const core::Clock& clock, Stamps& stamps) : inner_(inner), clock_(clock), st_(stamps) {}
   std::error_code send(std::span<const std::byte> payload) noexcept override {
-    const Nanos t = clock_.now();
+    const core::Nanos t = clock_.now();
     const std::error_code ec = inner_.send(payload);
     const lk::RejectReason r = probe_.decode(payload, m_);
     if ((r == lk::RejectReason::accepted || r == lk::RejectReason::wrong_session) && m_.kind == lk::MessageKind::sample &&
@@ -167,38 +167,38 @@ class SendStamp final : public DatagramTransport {
     }
     return ec;
   }
-  std::error_code receive(std::span<std::byte> buffer, DatagramInfo& info) noexcept override {
+  std::error_code receive(std::span<std::byte> buffer, core::DatagramInfo& info) noexcept override {
     return inner_.receive(buffer, info);
   }
-  [[nodiscard]] Nanos next_event_time() const noexcept override { return inner_.next_event_time(); }
-  void wait_readable(Nanos timeout) noexcept override { inner_.wait_readable(timeout); }
+  [[nodiscard]] core::Nanos next_event_time() const noexcept override { return inner_.next_event_time(); }
+  void wait_readable(core::Nanos timeout) noexcept override { inner_.wait_readable(timeout); }
 
  private:
-  DatagramTransport& inner_;
-  const Clock& clock_;
+  core::DatagramTransport& inner_;
+  const core::Clock& clock_;
   Stamps& st_;
   lk::Decoder probe_;  // expects session 0: our session 1 parses, then "wrong_session"
   lk::Message m_;
 };
 
 struct Watch final : lk::PlayoutSink {
-  Watch(const Clock& c, Stamps& s, std::size_t frames) : clock(c), st(s) { lateness.reserve(frames); }
+  Watch(const core::Clock& c, Stamps& s, std::size_t frames) : clock(c), st(s) { lateness.reserve(frames); }
   void on_frame(const lk::PlayoutFrame& f) noexcept override {
     if (measuring.load(std::memory_order_relaxed) && lateness.size() < lateness.capacity()) {
       lateness.push_back(f.release_time - f.due_time);
     }
   }
-  void on_sample_received(const lk::SampleMessage& s, Nanos rx_time) noexcept override {
-    const Nanos now = clock.now();
-    if (s.sequence < st.ready.size() && st.ready[s.sequence] == Nanos{0}) {
+  void on_sample_received(const lk::SampleMessage& s, core::Nanos rx_time) noexcept override {
+    const core::Nanos now = clock.now();
+    if (s.sequence < st.ready.size() && st.ready[s.sequence] == core::Nanos{0}) {
       st.ready[s.sequence] = now;
       st.read[s.sequence] = rx_time;
       st.push[s.sequence] = s.send_time;  // the servo call's clock.now(), carried on the wire
     }
   }
-  const Clock& clock;
+  const core::Clock& clock;
   Stamps& st;
-  std::vector<Nanos> lateness;
+  std::vector<core::Nanos> lateness;
   std::atomic<bool> measuring{false};
 };
 
@@ -231,7 +231,7 @@ Options parse(int argc, char** argv) {
 
 int run(const Options& o) {
   std::vector<std::string> notes;
-  SteadyClock clock;
+  core::SteadyClock clock;
   const auto n = static_cast<std::size_t>(o.samples) + 20000;  // + handshake and warm-up pushes
   Stamps st(n);
 
@@ -260,23 +260,23 @@ int run(const Options& o) {
   lk::HapticLink mentor(stamp, clock, cfg, &udp_mentor.doorbell());
   lk::HapticLink trainee(trainee_out, clock, tcfg, &udp_trainee.doorbell(), nullptr, &watch);
   for (const std::string& note : {udp_trainee.priority_note(), udp_mentor.priority_note(), mentor.start(),
-                                  trainee.start(), lk::set_this_thread_realtime_priority(o.priority > 0 ? o.priority + 1 : 0)}) {
+                                  trainee.start(), telementor::core::set_this_thread_realtime_priority(o.priority > 0 ? o.priority + 1 : 0)}) {
     notes.push_back(note);
   }
   notes.erase(std::remove(notes.begin(), notes.end(), std::string{}), notes.end());
 
   // Handshake (hello + clock sync), then a warm-up second at the servo rate, then measure.
-  const Nanos give_up = clock.now() + std::chrono::seconds(5);
-  while (trainee.remote(clock.now()).status != hrtc::LinkStatus::up && clock.now() < give_up) {
+  const core::Nanos give_up = clock.now() + std::chrono::seconds(5);
+  while (trainee.remote(clock.now()).status != link::LinkStatus::up && clock.now() < give_up) {
     lk::LocalSample s;
     s.time = clock.now();
     (void)mentor.push(s);
     std::this_thread::sleep_for(milliseconds(1));
   }
-  const bool up = trainee.remote(clock.now()).status == hrtc::LinkStatus::up;
+  const bool up = trainee.remote(clock.now()).status == link::LinkStatus::up;
   const int warm = 1000;
-  Nanos measure_from{0}, measure_to{0};
-  Nanos tick = clock.now();
+  core::Nanos measure_from{0}, measure_to{0};
+  core::Nanos tick = clock.now();
   for (int i = 0; i < warm + o.samples; ++i) {
     const bool record = i >= warm;
     if (i == warm) {
@@ -305,13 +305,13 @@ int run(const Options& o) {
   const std::uint64_t dropped = mentor.dropped_pushes();
 
   // Sequences are 1..sent; the measured ones were pushed in [measure_from, measure_to].
-  std::vector<Nanos> total, handoff, wire, ingest;
+  std::vector<core::Nanos> total, handoff, wire, ingest;
   std::uint64_t not_stamped_sent = 0;
   for (std::size_t seq = 1; seq < n && seq <= sent; ++seq) {
-    const Nanos push = st.push[seq];
+    const core::Nanos push = st.push[seq];
     if (push < measure_from || push > measure_to) continue;
-    if (st.sent[seq] == Nanos{0}) ++not_stamped_sent;
-    if (st.ready[seq] == Nanos{0} || st.sent[seq] == Nanos{0}) continue;
+    if (st.sent[seq] == core::Nanos{0}) ++not_stamped_sent;
+    if (st.ready[seq] == core::Nanos{0} || st.sent[seq] == core::Nanos{0}) continue;
     total.push_back(st.ready[seq] - push);
     handoff.push_back(st.sent[seq] - push);
     wire.push_back(st.read[seq] - st.sent[seq]);

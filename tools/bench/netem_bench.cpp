@@ -7,26 +7,26 @@
 #include <array>
 #include <cstring>
 
-#include "telementor/hrtc/clock.hpp"
+#include "telementor/core/clock.hpp"
 #include "telementor/netem/netem.hpp"
 
 namespace {
 
 // The wire: accepts and forgets (the emulator's own cost is what is measured).
-class NullTransport final : public telementor::DatagramTransport {
+class NullTransport final : public telementor::core::DatagramTransport {
  public:
   std::error_code send(std::span<const std::byte> payload) noexcept override {
     bytes_ += payload.size();
     return {};
   }
-  std::error_code receive(std::span<std::byte>, telementor::DatagramInfo&) noexcept override {
-    return telementor::TransportErrc::would_block;
+  std::error_code receive(std::span<std::byte>, telementor::core::DatagramInfo&) noexcept override {
+    return telementor::core::TransportErrc::would_block;
   }
   std::uint64_t bytes_ = 0;
 };
 
-void run(benchmark::State& state, const char* profile, telementor::Nanos period) {
-  telementor::SimulatedClock clock;
+void run(benchmark::State& state, const char* profile, telementor::core::Nanos period) {
+  telementor::core::SimulatedClock clock;
   NullTransport wire;
   telementor::netem::NetemTransport netem(wire, telementor::netem::NetemConfig::parse(profile), 1, clock, 65536);
   std::array<std::byte, 128> payload{};

@@ -7,7 +7,7 @@
 #include <cstdint>
 #include <vector>
 
-#include "telementor/hrtc/security.hpp"
+#include "telementor/security/authenticator.hpp"
 
 namespace {
 
@@ -31,7 +31,7 @@ const SessionKey& key() {
 void BM_Seal(benchmark::State& state) {
   Authenticator a(key(), config(1, 2));
   std::vector<std::byte> payload(static_cast<std::size_t>(state.range(0)));
-  std::array<std::byte, kMaxDatagramBytes> wire{};
+  std::array<std::byte, core::kMaxDatagramBytes> wire{};
   std::size_t n = 0;
   for (auto _ : state) {
     benchmark::DoNotOptimize(a.seal(payload, wire, n));
@@ -45,12 +45,12 @@ void BM_SealOpen(benchmark::State& state) {
   Authenticator a(key(), config(1, 2));
   Authenticator b(key(), config(2, 1));
   std::vector<std::byte> payload(static_cast<std::size_t>(state.range(0)));
-  std::array<std::byte, kMaxDatagramBytes> wire{};
+  std::array<std::byte, core::kMaxDatagramBytes> wire{};
   std::size_t n = 0;
   std::span<const std::byte> out;
   for (auto _ : state) {
     a.seal(payload, wire, n);
-    benchmark::DoNotOptimize(b.open(std::span(wire.data(), n), Endpoint{}, out));
+    benchmark::DoNotOptimize(b.open(std::span(wire.data(), n), core::Endpoint{}, out));
   }
 }
 BENCHMARK(BM_SealOpen)->Arg(100)->Arg(512);
@@ -59,12 +59,12 @@ void BM_DropReplay(benchmark::State& state) {
   Authenticator a(key(), config(1, 2));
   Authenticator b(key(), config(2, 1));
   std::array<std::byte, 100> payload{};
-  std::array<std::byte, kMaxDatagramBytes> wire{};
+  std::array<std::byte, core::kMaxDatagramBytes> wire{};
   std::size_t n = 0;
   std::span<const std::byte> out;
   a.seal(payload, wire, n);
-  b.open(std::span(wire.data(), n), Endpoint{}, out);
-  for (auto _ : state) benchmark::DoNotOptimize(b.open(std::span(wire.data(), n), Endpoint{}, out));
+  b.open(std::span(wire.data(), n), core::Endpoint{}, out);
+  for (auto _ : state) benchmark::DoNotOptimize(b.open(std::span(wire.data(), n), core::Endpoint{}, out));
 }
 BENCHMARK(BM_DropReplay);
 
@@ -72,11 +72,11 @@ void BM_DropForgery(benchmark::State& state) {
   Authenticator b(key(), config(2, 1));
   Authenticator forger(SessionKey::generate(), config(1, 2));
   std::array<std::byte, 100> payload{};
-  std::array<std::byte, kMaxDatagramBytes> wire{};
+  std::array<std::byte, core::kMaxDatagramBytes> wire{};
   std::size_t n = 0;
   std::span<const std::byte> out;
   forger.seal(payload, wire, n);
-  for (auto _ : state) benchmark::DoNotOptimize(b.open(std::span(wire.data(), n), Endpoint{}, out));
+  for (auto _ : state) benchmark::DoNotOptimize(b.open(std::span(wire.data(), n), core::Endpoint{}, out));
 }
 BENCHMARK(BM_DropForgery);
 

@@ -18,9 +18,9 @@
 #include <vector>
 
 #include "command.hpp"
-#include "telementor/hrtc/asio_udp_transport.hpp"
-#include "telementor/hrtc/haptic_link.hpp"
-#include "telementor/hrtc/thread_priority.hpp"
+#include "telementor/link/asio_udp_transport.hpp"
+#include "telementor/link/haptic_link.hpp"
+#include "telementor/core/thread_priority.hpp"
 #include "telementor/netem/netem.hpp"
 #include "telementor/predictor/trajectory.hpp"
 
@@ -45,7 +45,7 @@ struct Options {
 };
 
 // "10s", "250ms", "1.5s", "2min" -> ns; UsageError naming the flag otherwise.
-Nanos parse_duration(const std::string& flag, const std::string& text) {
+core::Nanos parse_duration(const std::string& flag, const std::string& text) {
   double value = 0;
   const char* begin = text.data();
   const char* end = text.data() + text.size();
@@ -59,7 +59,7 @@ Nanos parse_duration(const std::string& flag, const std::string& text) {
   if (ec != std::errc{} || ptr == begin || scale == 0 || !std::isfinite(value) || value <= 0) {
     throw UsageError(flag + ": expected a positive duration like 10s, 500ms or 2min, got '" + text + "'");
   }
-  return Nanos{static_cast<std::int64_t>(value * scale)};
+  return core::Nanos{static_cast<std::int64_t>(value * scale)};
 }
 
 netem::NetemConfig parse_netem(const std::string& flag, const std::string& text) {
@@ -72,9 +72,9 @@ netem::NetemConfig parse_netem(const std::string& flag, const std::string& text)
 
 // A tap between the mentor's channel and its emulator: remembers, per send() index (the
 // emulator log's `index`), which sample sequence went out (0 for control datagrams).
-class SendTap final : public DatagramTransport {
+class SendTap final : public core::DatagramTransport {
  public:
-  SendTap(DatagramTransport& inner, std::size_t expected) : inner_(inner) { sequences_.reserve(expected); }
+  SendTap(core::DatagramTransport& inner, std::size_t expected) : inner_(inner) { sequences_.reserve(expected); }
   std::error_code send(std::span<const std::byte> payload) noexcept override {
     lk::Message m;
     const lk::RejectReason r = probe_.decode(payload, m);  // session 0 expected: only parsing matters
@@ -86,16 +86,16 @@ class SendTap final : public DatagramTransport {
     }
     return inner_.send(payload);
   }
-  std::error_code receive(std::span<std::byte> buffer, DatagramInfo& info) noexcept override {
+  std::error_code receive(std::span<std::byte> buffer, core::DatagramInfo& info) noexcept override {
     return inner_.receive(buffer, info);
   }
-  [[nodiscard]] Nanos next_event_time() const noexcept override { return inner_.next_event_time(); }
-  void wait_readable(Nanos timeout) noexcept override { inner_.wait_readable(timeout); }
+  [[nodiscard]] core::Nanos next_event_time() const noexcept override { return inner_.next_event_time(); }
+  void wait_readable(core::Nanos timeout) noexcept override { inner_.wait_readable(timeout); }
   [[nodiscard]] const std::vector<std::uint64_t>& sequences() const noexcept { return sequences_; }
   [[nodiscard]] std::uint64_t untracked() const noexcept { return untracked_; }
 
  private:
-  DatagramTransport& inner_;
+  core::DatagramTransport& inner_;
   lk::Decoder probe_;
   std::vector<std::uint64_t> sequences_;
   std::uint64_t untracked_ = 0;
@@ -115,30 +115,30 @@ class PlayoutWatch final : public lk::PlayoutSink {
     last_release_ = f.release_time;
     ++frames_;
   }
-  void on_max_delay_changed(Nanos, Nanos, Nanos) noexcept override { ++budget_changes_; }
-  void on_link_down(Nanos) noexcept override { ++downs_; }
+  void on_max_delay_changed(core::Nanos, core::Nanos, core::Nanos) noexcept override { ++budget_changes_; }
+  void on_link_down(core::Nanos) noexcept override { ++downs_; }
   lk::DurationHistogram error_, true_error_;
   std::uint64_t frames_ = 0, order_violations_ = 0, budget_changes_ = 0, downs_ = 0;
   std::uint64_t last_sequence_ = 0;
-  Nanos last_release_{0};
+  core::Nanos last_release_{0};
 };
 
 // A looping minimum-jerk path through points on a tilted ellipse (mm), one every 0.4 s.
-predictor::MinimumJerkTrajectory make_path(Nanos duration) {
+predictor::MinimumJerkTrajectory make_path(core::Nanos duration) {
   std::vector<predictor::ViaPoint> via;
-  const double end = to_seconds(duration) + 1.0;
-  for (int i = 0; to_seconds(Nanos{0}) + 0.4 * i <= end + 0.4; ++i) {
+  const double end = core::to_seconds(duration) + 1.0;
+  for (int i = 0; core::to_seconds(core::Nanos{0}) + 0.4 * i <= end + 0.4; ++i) {
     const double a = 0.9 * i;
     via.push_back({predictor::Vec3{60 * std::cos(a), 40 * std::sin(a), 15 * std::sin(2 * a)}, 0.4 * i});
   }
   return predictor::MinimumJerkTrajectory(via);
 }
 
-double ms(Nanos d) { return static_cast<double>(d.count()) * 1e-6; }
+double ms(core::Nanos d) { return static_cast<double>(d.count()) * 1e-6; }
 
 
 int run(const Options& o) {
-  const Nanos duration = parse_duration("--duration", o.duration);
+  const core::Nanos duration = parse_duration("--duration", o.duration);
   if (!(o.rate_hz >= 10 && o.rate_hz <= 10'000)) {
     throw UsageError("--rate: expected a sample rate in 10..10000 Hz, got " + std::to_string(o.rate_hz));
   }
@@ -149,7 +149,7 @@ int run(const Options& o) {
       o.reverse_netem == "same" ? forward : parse_netem("--reverse-netem", o.reverse_netem);
 
   lk::HapticLinkConfig mentor_cfg;
-  mentor_cfg.channel.sample_period = from_seconds(1.0 / o.rate_hz);
+  mentor_cfg.channel.sample_period = core::from_seconds(1.0 / o.rate_hz);
   mentor_cfg.predictor.method = *method;
   if (o.max_delay != "auto") {
     mentor_cfg.channel.jitter.mode = lk::DelayBudgetMode::preset;
@@ -164,7 +164,7 @@ int run(const Options& o) {
     throw UsageError(std::string("--max-delay/--rate: ") + e.what());
   }
 
-  SteadyClock clock;
+  core::SteadyClock clock;
   if (o.rt_priority < 0 || o.rt_priority > 99) {
     throw UsageError("--rt-priority: expected 0 (off) or a SCHED_FIFO priority 1..99, got " +
                      std::to_string(o.rt_priority));
@@ -174,7 +174,7 @@ int run(const Options& o) {
   }
   mentor_cfg.realtime_priority = trainee_cfg.realtime_priority = o.rt_priority;
   mentor_cfg.wake_ahead = trainee_cfg.wake_ahead =
-      o.wake_ahead == "0" || o.wake_ahead == "0us" ? Nanos{0} : parse_duration("--wake-ahead", o.wake_ahead);
+      o.wake_ahead == "0" || o.wake_ahead == "0us" ? core::Nanos{0} : parse_duration("--wake-ahead", o.wake_ahead);
   lk::AsioUdpConfig trainee_udp{{0x7f000001, 0}, std::nullopt, 8192};
   trainee_udp.realtime_priority = o.rt_priority;
   trainee_udp.receive = o.receive == "caller" ? lk::AsioUdpConfig::Receive::caller : lk::AsioUdpConfig::Receive::io_thread;
@@ -185,7 +185,7 @@ int run(const Options& o) {
   std::vector<std::string> priority_notes{udp_trainee.priority_note(), udp_mentor.priority_note()};
   // Datagrams per second: samples + ~100 control; x2 for duplicates and slack.
   const auto expected =
-      static_cast<std::size_t>((o.rate_hz + 200.0) * (to_seconds(duration) + 10.0) * 2.0);
+      static_cast<std::size_t>((o.rate_hz + 200.0) * (core::to_seconds(duration) + 10.0) * 2.0);
   netem::NetemTransport mentor_out(udp_mentor, forward, o.seed, clock, 65536, expected);
   netem::NetemTransport trainee_out(udp_trainee, backward, o.seed + 1, clock, 65536, 0);
   SendTap tap(mentor_out, expected);
@@ -197,36 +197,36 @@ int run(const Options& o) {
   priority_notes.push_back(mentor.start());
   priority_notes.push_back(trainee.start());
   // This thread plays the servo: it outranks the link threads, as the hrtc servo does.
-  priority_notes.push_back(lk::set_this_thread_realtime_priority(o.rt_priority > 0 ? std::min(o.rt_priority + 1, 99) : 0));
+  priority_notes.push_back(telementor::core::set_this_thread_realtime_priority(o.rt_priority > 0 ? std::min(o.rt_priority + 1, 99) : 0));
   for (const std::string& note : priority_notes) {
     if (!note.empty()) std::cerr << "telementor channel: real-time priority refused, running without: " << note << "\n";
   }
   // This thread plays both servo loops at the sample rate on absolute deadlines.
-  const Nanos period = mentor_cfg.channel.sample_period;
-  const Nanos start = clock.now();
+  const core::Nanos period = mentor_cfg.channel.sample_period;
+  const core::Nanos start = clock.now();
   // Its own wake-up lateness tells machine stalls (this thread outranks the link threads)
   // apart from the link's timing.
-  Nanos servo_max_late{0};
+  core::Nanos servo_max_late{0};
   std::uint64_t servo_late_ticks = 0;  // more than 5 ms late
-  for (Nanos next = start; next - start < duration; next += period) {
+  for (core::Nanos next = start; next - start < duration; next += period) {
     std::this_thread::sleep_until(std::chrono::steady_clock::time_point(next));
-    const Nanos now = clock.now();
+    const core::Nanos now = clock.now();
     servo_max_late = std::max(servo_max_late, now - next);
     if (now - next > std::chrono::milliseconds(5)) ++servo_late_ticks;
     lk::LocalSample s;
     s.time = now;
-    s.state = path.evaluate(to_seconds(now - start));
+    s.state = path.evaluate(core::to_seconds(now - start));
     (void)mentor.push(s);
     s.state = lk::MotionState{};  // the trainee holds still: the guidance flows mentor -> trainee
     (void)trainee.push(s);
   }
   // Drain: let everything the emulator holds arrive, then the mentor says bye.
-  const Nanos drain = forward.delay + 6 * forward.jitter + std::chrono::milliseconds(200);
+  const core::Nanos drain = forward.delay + 6 * forward.jitter + std::chrono::milliseconds(200);
   std::this_thread::sleep_for(drain);
   mentor.stop();
   // The mentor's channel thread is gone: this thread now owns its emulator and flushes the
   // bye and any control datagrams still held.
-  const Nanos flush_until = clock.now() + drain;
+  const core::Nanos flush_until = clock.now() + drain;
   while (mentor_out.queued() > 0 && clock.now() < flush_until) {
     mentor_out.poll();
     std::this_thread::sleep_for(std::chrono::microseconds(200));
@@ -317,7 +317,7 @@ int run(const Options& o) {
     std::cout << j.dump(2) << "\n";
   } else {
     std::cout << std::fixed << std::setprecision(3);
-    std::cout << "telementor channel: " << to_seconds(duration) << " s at " << o.rate_hz << " Hz, netem \""
+    std::cout << "telementor channel: " << core::to_seconds(duration) << " s at " << o.rate_hz << " Hz, netem \""
               << forward.to_string() << "\", seed " << o.seed << "\n";
     std::cout << "samples  sent " << mentor.status().counters.samples_sent << "  received " << c.samples.received
               << "  lost " << c.samples.lost() << "  late " << c.samples.late << "  duplicates "

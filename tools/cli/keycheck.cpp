@@ -3,7 +3,7 @@
 #include <iostream>
 
 #include "command.hpp"
-#include "telementor/hrtc/key_file.hpp"
+#include "telementor/security/key_file.hpp"
 
 namespace {
 

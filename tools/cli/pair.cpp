@@ -43,7 +43,7 @@
 #include <vector>
 
 #include "command.hpp"
-#include "telementor/hrtc/key_file.hpp"
+#include "telementor/security/key_file.hpp"
 #include "telementor/hrtc/report.hpp"
 #include "telementor/predictor/csv.hpp"
 

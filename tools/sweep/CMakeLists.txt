@@ -1,12 +1,10 @@
 # tools/sweep/: the delay-sweep experiment (telementor sweep) as a library for the CLI and tests.
-find_package(nlohmann_json 3 REQUIRED)
-find_package(Boost 1.74 REQUIRED)
 add_library(telementor_sweep experiment.cpp pipeline.cpp plot.cpp)
 add_library(telementor::sweep ALIAS telementor_sweep)
 target_include_directories(telementor_sweep PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)
 target_link_libraries(telementor_sweep
-  PUBLIC telementor::predictor telementor::hrtc telementor::link telementor::netem nlohmann_json::nlohmann_json
-  PRIVATE Boost::headers Threads::Threads)
+  PUBLIC telementor::predictor nlohmann_json::nlohmann_json
+  PRIVATE telementor::hrtc telementor::link telementor::netem Boost::headers Threads::Threads)
 target_compile_definitions(telementor_sweep PRIVATE
   TELEMENTOR_SWEEP_PLOT_SCRIPT="${CMAKE_CURRENT_SOURCE_DIR}/../plot_sweep.py")
 telementor_add_warnings(telementor_sweep)

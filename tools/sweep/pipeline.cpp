@@ -9,11 +9,11 @@
 #include <memory>
 #include <thread>
 
-#include "telementor/hrtc/asio_udp_transport.hpp"
-#include "telementor/hrtc/haptic_channel.hpp"
-#include "telementor/hrtc/memory_transport.hpp"
+#include "telementor/link/asio_udp_transport.hpp"
+#include "telementor/link/haptic_channel.hpp"
+#include "telementor/core/memory_transport.hpp"
 #include "telementor/hrtc/site.hpp"
-#include "telementor/hrtc/state_predictor.hpp"
+#include "telementor/link/state_predictor.hpp"
 #include "telementor/netem/netem.hpp"
 #include "telementor/predictor/sensor.hpp"
 
@@ -57,14 +57,14 @@ class FanOutPredictor final : public link::StatePredictor {
   mutable std::vector<tp::MotionState> latest_;  // sized at setup; written, never resized
 };
 
-Nanos period_of(const SweepConfig& c) { return from_seconds(1.0 / c.sample_rate_hz); }
+core::Nanos period_of(const SweepConfig& c) { return core::from_seconds(1.0 / c.sample_rate_hz); }
 
-Nanos max_delay_of(const SweepConfig& c, double delay_ms) {
-  return from_seconds((delay_ms + c.jitter_ms + c.margin_ms) * 1e-3);
+core::Nanos max_delay_of(const SweepConfig& c, double delay_ms) {
+  return core::from_seconds((delay_ms + c.jitter_ms + c.margin_ms) * 1e-3);
 }
 
 // Time for the handshake before the trajectory starts, so the scored part is all played.
-Nanos handshake_time(const SweepConfig& c, double delay_ms) {
+core::Nanos handshake_time(const SweepConfig& c, double delay_ms) {
   return std::chrono::milliseconds(300) + 3 * max_delay_of(c, delay_ms);
 }
 
@@ -107,7 +107,7 @@ link::HapticChannelConfig channel_config(const SweepConfig& c, double delay_ms, 
 // The receive side: the trainee's channel predictors, recording each method's playout.
 class Receiver final : public link::PlayoutSink {
  public:
-  Receiver(const PipelineSetup& s, Nanos epoch)
+  Receiver(const PipelineSetup& s, core::Nanos epoch)
       : traj_(*s.trajectory), epoch_(epoch), rate_hz_(s.config->sample_rate_hz), fan_(s.config->predictor, s.methods) {
     const std::size_t n = traj_.position_mm.size();
     truth_mm_.assign(n, Vec3::Zero());
@@ -118,7 +118,7 @@ class Receiver final : public link::PlayoutSink {
 
   void on_frame(const link::PlayoutFrame& f) noexcept override {
     // The frame is the remote state for sender instant send_time + T_d^max.
-    const double t = to_seconds(f.send_time + f.max_delay - epoch_);
+    const double t = core::to_seconds(f.send_time + f.max_delay - epoch_);
     const double k = std::round(t * rate_hz_);
     if (k < 0.0 || k >= static_cast<double>(have_.size())) return;
     const auto i = static_cast<std::size_t>(k);
@@ -143,7 +143,7 @@ class Receiver final : public link::PlayoutSink {
 
  private:
   const Trajectory& traj_;
-  Nanos epoch_;
+  core::Nanos epoch_;
   double rate_hz_;
   FanOutPredictor fan_;
   std::vector<std::vector<Vec3>> predicted_mm_;  // per method
@@ -165,7 +165,7 @@ netem::NetemConfig netem_config(const PipelineSetup& s) { return netem::NetemCon
 // profile, so the clock-sync estimate sees a symmetric path as on a real network.
 template <class Wire>
 struct Link {
-  Link(const PipelineSetup& s, Nanos epoch, const Clock& clock, Wire wire)
+  Link(const PipelineSetup& s, core::Nanos epoch, const core::Clock& clock, Wire wire)
       : wire_ends(std::move(wire)),
         forward(*wire_ends.first, netem_config(s), s.seed, clock, queue_capacity(s)),
         backward(*wire_ends.second, netem_config(s), s.seed ^ 0xb4c4ULL, clock, queue_capacity(s)),
@@ -184,28 +184,28 @@ struct Link {
 PipelineOutput run_offline(const PipelineSetup& s) {
   const SweepConfig& c = *s.config;
   const Trajectory& traj = *s.trajectory;
-  const Nanos period = period_of(c);
+  const core::Nanos period = period_of(c);
   const std::size_t n = traj.position_mm.size();
   // The sender's estimates, once: every method's mentor channel sends the same states.
   std::vector<tp::MotionState> states(n);
   {
     SenderEstimator est(c, s.seed);
-    for (std::size_t k = 0; k < n; ++k) states[k] = est.sample(traj.position_mm[k], k == 0 ? 0.0 : to_seconds(period));
+    for (std::size_t k = 0; k < n; ++k) states[k] = est.sample(traj.position_mm[k], k == 0 ? 0.0 : core::to_seconds(period));
   }
-  SimulatedClock clock;
-  using Wire = std::pair<std::unique_ptr<MemoryTransport>, std::unique_ptr<MemoryTransport>>;
+  core::SimulatedClock clock;
+  using Wire = std::pair<std::unique_ptr<core::MemoryTransport>, std::unique_ptr<core::MemoryTransport>>;
   // As in loopback: the handshake and clock sync first, so the receiver plays the trajectory
   // from its first sample (the sender estimator's start included) and both modes see the same.
-  const Nanos epoch = handshake_time(c, s.delay_ms);
-  const auto l = std::make_unique<Link<Wire>>(s, epoch, clock, MemoryTransport::make_pair(clock, 128));
+  const core::Nanos epoch = handshake_time(c, s.delay_ms);
+  const auto l = std::make_unique<Link<Wire>>(s, epoch, clock, core::MemoryTransport::make_pair(clock, 128));
 
-  const Nanos end = epoch + period * static_cast<std::int64_t>(n) + max_delay_of(c, s.delay_ms) + 2 * period;
-  const auto poll_all = [&](Nanos now) {
+  const core::Nanos end = epoch + period * static_cast<std::int64_t>(n) + max_delay_of(c, s.delay_ms) + 2 * period;
+  const auto poll_all = [&](core::Nanos now) {
     l->mentor.poll(now);
     l->trainee.poll(now);
   };
   for (std::int64_t tick_index = 0;; ++tick_index) {
-    const Nanos tick = period * tick_index;
+    const core::Nanos tick = period * tick_index;
     if (tick > end) break;
     clock.set(tick);
     if (tick >= epoch) {
@@ -214,9 +214,9 @@ PipelineOutput run_offline(const PipelineSetup& s) {
     }
     poll_all(tick);
     // Events between ticks (emulator releases with jitter, sync timers): jump to each.
-    const Nanos next_tick = tick + period;
+    const core::Nanos next_tick = tick + period;
     for (;;) {
-      const Nanos next = std::min({next_tick, l->mentor.next_event_time(), l->trainee.next_event_time()});
+      const core::Nanos next = std::min({next_tick, l->mentor.next_event_time(), l->trainee.next_event_time()});
       if (next >= next_tick || next <= clock.now()) break;
       clock.set(next);
       poll_all(next);
@@ -224,7 +224,7 @@ PipelineOutput run_offline(const PipelineSetup& s) {
   }
   PipelineOutput out;
   out.sent = l->mentor.counters().samples_sent;
-  out.max_delay_ms = to_seconds(l->trainee.jitter_buffer().max_delay()) * 1e3;
+  out.max_delay_ms = core::to_seconds(l->trainee.jitter_buffer().max_delay()) * 1e3;
   out.receivers = l->receiver.finish(l->trainee.counters().samples);
   return out;
 }
@@ -232,7 +232,7 @@ PipelineOutput run_offline(const PipelineSetup& s) {
 PipelineOutput run_loopback(const PipelineSetup& s) {
   const SweepConfig& c = *s.config;
   const Trajectory& traj = *s.trajectory;
-  SteadyClock clock;
+  core::SteadyClock clock;
   using Wire = std::pair<std::unique_ptr<link::AsioUdpTransport>, std::unique_ptr<link::AsioUdpTransport>>;
   const auto udp_pair = [&] {
     link::AsioUdpConfig mentor_cfg;  // peer "any": learnt from the trainee's first hello
@@ -244,17 +244,17 @@ PipelineOutput run_loopback(const PipelineSetup& s) {
     auto trainee_end = std::make_unique<link::AsioUdpTransport>(trainee_cfg, clock);
     return Wire{std::move(mentor_end), std::move(trainee_end)};
   };
-  const Nanos period = period_of(c);
-  const Nanos epoch = clock.now() + handshake_time(c, s.delay_ms);
+  const core::Nanos period = period_of(c);
+  const core::Nanos epoch = clock.now() + handshake_time(c, s.delay_ms);
   const auto l = std::make_unique<Link<Wire>>(s, epoch, clock, udp_pair());
 
   const std::size_t n = traj.position_mm.size();
-  const Nanos end = epoch + period * static_cast<std::int64_t>(n) + max_delay_of(c, s.delay_ms) + 5 * period;
-  const auto sleep_until = [&](Nanos t) {
+  const core::Nanos end = epoch + period * static_cast<std::int64_t>(n) + max_delay_of(c, s.delay_ms) + 5 * period;
+  const auto sleep_until = [&](core::Nanos t) {
     // t may be Nanos::min() (next_event_time(): "due at once"); t - now would overflow.
-    const Nanos now = clock.now();
+    const core::Nanos now = clock.now();
     if (t <= now) return;
-    const Nanos wait = t - now;
+    const core::Nanos wait = t - now;
     if (wait > std::chrono::microseconds(80)) std::this_thread::sleep_for(wait - std::chrono::microseconds(60));
     while (clock.now() < t) {
     }
@@ -263,31 +263,31 @@ PipelineOutput run_loopback(const PipelineSetup& s) {
   // channels (and their emulators) polled at their next events in between.
   std::thread mentor_thread([&] {
     SenderEstimator est(c, s.seed);
-    Nanos previous{0};
+    core::Nanos previous{0};
     std::size_t k = 0;
     for (;;) {
-      const Nanos now = clock.now();
+      const core::Nanos now = clock.now();
       if (now >= end) break;
       l->mentor.poll(now);
-      const Nanos tick = epoch + period * static_cast<std::int64_t>(k);
+      const core::Nanos tick = epoch + period * static_cast<std::int64_t>(k);
       if (k < n && now >= tick) {
-        const double dt = k == 0 ? 0.0 : to_seconds(now - previous);
+        const double dt = k == 0 ? 0.0 : core::to_seconds(now - previous);
         previous = now;
-        const tp::MotionState state = est.sample(traj.at(to_seconds(now - epoch)), dt);
+        const tp::MotionState state = est.sample(traj.at(core::to_seconds(now - epoch)), dt);
         (void)l->mentor.send_sample(now, state);
         ++k;
         continue;
       }
-      const Nanos next = std::min(k < n ? tick : end, l->mentor.next_event_time());
+      const core::Nanos next = std::min(k < n ? tick : end, l->mentor.next_event_time());
       sleep_until(std::min(next, now + period));
     }
   });
   // The trainee side here: poll when a datagram or a playout slot is due.
   for (;;) {
-    const Nanos now = clock.now();
+    const core::Nanos now = clock.now();
     if (now >= end) break;
     l->trainee.poll(now);
-    const Nanos next = std::min({end, now + period, l->trainee.next_event_time()});
+    const core::Nanos next = std::min({end, now + period, l->trainee.next_event_time()});
     // No need to wake on arrivals: the I/O thread stamps them, and poll() takes every
     // waiting datagram before it plays the slots due.
     sleep_until(next);
@@ -295,7 +295,7 @@ PipelineOutput run_loopback(const PipelineSetup& s) {
   mentor_thread.join();
   PipelineOutput out;
   out.sent = l->mentor.counters().samples_sent;
-  out.max_delay_ms = to_seconds(l->trainee.jitter_buffer().max_delay()) * 1e3;
+  out.max_delay_ms = core::to_seconds(l->trainee.jitter_buffer().max_delay()) * 1e3;
   out.receivers = l->receiver.finish(l->trainee.counters().samples);
   return out;
 }

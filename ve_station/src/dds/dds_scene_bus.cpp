@@ -2,7 +2,7 @@
 // opaque_bytes_type.cpp) that includes Fast DDS headers.
 #include "opaque_bytes_type.hpp"
 
-#include <telementor/ve/scene_bus.hpp>
+#include <telementor/ve_station/scene_bus.hpp>
 
 #include <fastdds/dds/domain/DomainParticipant.hpp>
 #include <fastdds/dds/domain/DomainParticipantFactory.hpp>
@@ -30,7 +30,7 @@
 #define TELEMENTOR_DEFAULT_DDS_PROFILE ""
 #endif
 
-namespace telementor::ve {
+namespace telementor::ve_station {
 
 namespace fdds = eprosima::fastdds::dds;
 using eprosima::fastrtps::types::ReturnCode_t;
@@ -280,4 +280,4 @@ std::unique_ptr<SceneBus> make_dds_scene_bus(const SceneBusConfig& config, Scene
   return std::make_unique<DdsSceneBus>(config, std::move(on_pose), std::move(on_session));
 }
 
-}  // namespace telementor::ve
+}  // namespace telementor::ve_station

@@ -4,7 +4,7 @@
 
 #include <fastdds/rtps/common/SerializedPayload.h>
 
-namespace telementor::ve::dds {
+namespace telementor::ve_station::dds {
 
 OpaqueBytesType::OpaqueBytesType(std::uint32_t max_bytes) : max_bytes_(max_bytes) {
   setName(kTypeName);
@@ -41,4 +41,4 @@ void OpaqueBytesType::deleteData(void* data) { delete static_cast<OpaqueBytes*>(
 
 bool OpaqueBytesType::getKey(void*, eprosima::fastrtps::rtps::InstanceHandle_t*, bool) { return false; }
 
-}  // namespace telementor::ve::dds
+}  // namespace telementor::ve_station::dds

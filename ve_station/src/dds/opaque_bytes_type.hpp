@@ -9,7 +9,7 @@
 #include <cstdint>
 #include <vector>
 
-namespace telementor::ve::dds {
+namespace telementor::ve_station::dds {
 
 struct OpaqueBytes {
   std::vector<std::uint8_t> data;
@@ -33,4 +33,4 @@ class OpaqueBytesType final : public eprosima::fastdds::dds::TopicDataType {
   std::uint32_t max_bytes_;
 };
 
-}  // namespace telementor::ve::dds
+}  // namespace telementor::ve_station::dds

@@ -2,7 +2,7 @@
 
 #include <cstring>
 
-namespace telementor::ve::dds {
+namespace telementor::ve_station::dds {
 
 std::size_t write_opaque_cdr(std::span<const std::uint8_t> data, std::uint8_t* out, std::size_t cap) noexcept {
   if (data.size() > 0xFFFFFFFFu || cap < kOpaqueHeaderBytes || cap - kOpaqueHeaderBytes < data.size()) return 0;
@@ -34,4 +34,4 @@ bool read_opaque_cdr(std::span<const std::uint8_t> in, std::size_t max_bytes, st
   return true;
 }
 
-}  // namespace telementor::ve::dds
+}  // namespace telementor::ve_station::dds

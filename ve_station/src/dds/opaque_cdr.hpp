@@ -12,7 +12,7 @@
 #include <span>
 #include <vector>
 
-namespace telementor::ve::dds {
+namespace telementor::ve_station::dds {
 
 inline constexpr std::size_t kOpaqueHeaderBytes = 8;
 
@@ -23,4 +23,4 @@ std::size_t write_opaque_cdr(std::span<const std::uint8_t> data, std::uint8_t* o
 /// input, or more than max_bytes.
 bool read_opaque_cdr(std::span<const std::uint8_t> in, std::size_t max_bytes, std::vector<std::uint8_t>& out);
 
-}  // namespace telementor::ve::dds
+}  // namespace telementor::ve_station::dds

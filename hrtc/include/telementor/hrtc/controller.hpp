@@ -13,10 +13,13 @@
 #include <atomic>
 #include <vector>
 
-#include "telementor/hrtc/remote_link.hpp"
-#include "telementor/hrtc/triple_buffer.hpp"
+#include "telementor/link/remote_link.hpp"
+#include "telementor/core/triple_buffer.hpp"
 
 namespace telementor::hrtc {
+
+using predictor::MotionState;
+using Vec3 = Eigen::Vector3d;
 
 /// PD gains at one point of the schedule.
 struct Gains {
@@ -70,7 +73,7 @@ class Controller {
   explicit Controller(ControllerConfig config = {});
 
   /// The guiding force for this tick, N (not yet clamped: the device does that).
-  [[nodiscard]] Vec3 compute(Nanos now, const MotionState& local, const RemoteView& remote) noexcept;
+  [[nodiscard]] Vec3 compute(core::Nanos now, const MotionState& local, const link::RemoteView& remote) noexcept;
 
   /// Starts the stop ramp (any thread). stopped() turns true once the force is zero.
   void request_stop() noexcept { stop_requested_.store(true, std::memory_order_release); }
@@ -108,14 +111,14 @@ class Controller {
   double delay_ms_ = 0.0;
   bool have_delay_ = false;
   bool have_time_ = false;
-  Nanos last_{0};
+  core::Nanos last_{0};
   Gains gains_{};
   struct GainOverride {
     bool active = false;
     Gains gains{};
   };
   std::atomic<bool> guiding_{true};
-  link::TripleBuffer<GainOverride> gain_override_{};
+  core::TripleBuffer<GainOverride> gain_override_{};
   GainOverride override_now_{};  // servo thread's copy
 };
 

@@ -22,7 +22,7 @@
 #include <string_view>
 #include <vector>
 
-#include "telementor/hrtc/clock.hpp"
+#include "telementor/core/clock.hpp"
 #include "telementor/predictor/csv.hpp"
 #include "telementor/predictor/sensor.hpp"
 
@@ -65,7 +65,7 @@ class HapticDevice {
 
   /// Starts a servo frame at `now` (servo clock). Simulated devices integrate their
   /// dynamics up to `now` here; real drivers latch encoders (hdBeginFrame).
-  void begin_frame(Nanos now) noexcept { do_begin_frame(now); }
+  void begin_frame(core::Nanos now) noexcept { do_begin_frame(now); }
   /// Stylus tip position, mm, device frame, as the encoders report it (quantized).
   [[nodiscard]] Vec3 read_position() noexcept { return do_read_position(); }
   /// Commands a force, N, device frame; clamped here to force_limit_n() (the only path).
@@ -84,7 +84,7 @@ class HapticDevice {
 
  protected:
   // The driver seam. do_write_force receives an already clamped, finite force.
-  virtual void do_begin_frame(Nanos now) noexcept { (void)now; }
+  virtual void do_begin_frame(core::Nanos now) noexcept { (void)now; }
   virtual Vec3 do_read_position() noexcept = 0;
   virtual void do_write_force(const Vec3& clamped_force_n) noexcept = 0;
   virtual void do_end_frame() noexcept {}
@@ -181,7 +181,7 @@ class SimulatedDevice final : public HapticDevice {
 
   /// Integrates the dynamics from the last frame to t. Called by begin_frame; public so
   /// a simulated plant can be stepped without a servo loop.
-  void advance_to(Nanos t) noexcept;
+  void advance_to(core::Nanos t) noexcept;
 
   /// Ground truth (no quantization), for tests and logs.
   [[nodiscard]] const Vec3& true_position_mm() const noexcept { return position_mm_; }
@@ -194,7 +194,7 @@ class SimulatedDevice final : public HapticDevice {
   [[nodiscard]] std::string_view name() const noexcept override { return config_.name; }
 
  protected:
-  void do_begin_frame(Nanos now) noexcept override { advance_to(now); }
+  void do_begin_frame(core::Nanos now) noexcept override { advance_to(now); }
   Vec3 do_read_position() noexcept override;
   void do_write_force(const Vec3& clamped_force_n) noexcept override { motor_force_n_ = clamped_force_n; }
 
@@ -207,7 +207,7 @@ class SimulatedDevice final : public HapticDevice {
   Vec3 velocity_mm_s_ = Vec3::Zero();
   Vec3 motor_force_n_ = Vec3::Zero();
   Vec3 hand_force_n_ = Vec3::Zero();
-  Nanos time_{0};
+  core::Nanos time_{0};
   bool started_ = false;
 };
 
@@ -227,7 +227,7 @@ class ReplayDevice final : public HapticDevice {
   [[nodiscard]] std::string_view name() const noexcept override { return name_; }
 
  protected:
-  void do_begin_frame(Nanos now) noexcept override;
+  void do_begin_frame(core::Nanos now) noexcept override;
   Vec3 do_read_position() noexcept override { return current_mm_; }
   void do_write_force(const Vec3&) noexcept override {}
 
@@ -236,7 +236,7 @@ class ReplayDevice final : public HapticDevice {
   bool loop_;
   std::string name_;
   Workspace workspace_;
-  Nanos start_{0};
+  core::Nanos start_{0};
   bool started_ = false;
   mutable std::size_t cursor_ = 0;  // last interpolation segment: O(1) for monotone time
   Vec3 current_mm_;

@@ -29,7 +29,7 @@ struct SiteReport {
   std::string predictor;       ///< receive-side method at the end
   std::string link_status;     ///< at the end
   double delay_ms = 0.0;       ///< controller's filtered one-way delay at the end
-  LinkCounters link{};
+  link::LinkCounters link{};
   std::string link_json = "";  ///< extra link figures as a JSON object ("" = none)
   std::uint64_t log_written = 0;
   std::uint64_t log_dropped = 0;
@@ -39,7 +39,7 @@ struct SiteReport {
 [[nodiscard]] std::string to_json(const SiteReport& r);
 /// A few human-readable lines.
 [[nodiscard]] std::string to_text(const SiteReport& r);
-[[nodiscard]] std::string_view to_string(LinkStatus s) noexcept;
+[[nodiscard]] std::string_view to_string(link::LinkStatus s) noexcept;
 
 /// Per-axis RMSE of `follower` against `reference` (Eq. 3.51) on their common timeline:
 /// every reference sample from max(starts) + skip_s to min(ends), the follower linearly

@@ -20,17 +20,17 @@
 #include "telementor/hrtc/controller.hpp"
 #include "telementor/hrtc/device.hpp"
 #include "telementor/hrtc/estimator.hpp"
-#include "telementor/hrtc/remote_link.hpp"
+#include "telementor/link/remote_link.hpp"
 
 namespace telementor::hrtc {
 
 /// Everything one tick saw and did (for observers and tests).
 struct TickState {
-  Nanos now{0};                ///< servo clock at the start of the tick
+  core::Nanos now{0};                ///< servo clock at the start of the tick
   double dt_s = 0.0;           ///< since the previous tick (0 on the first)
   Vec3 measured_mm = Vec3::Zero();  ///< device reading, device frame
   MotionState local{};         ///< sender-side estimate that went to the link
-  RemoteView remote{};         ///< what the link returned
+  link::RemoteView remote{};         ///< what the link returned
   Vec3 commanded_n = Vec3::Zero();  ///< controller output before the clamp
   Vec3 sent_n = Vec3::Zero();       ///< what the device actually got
   double envelope = 0.0;       ///< controller envelope 0…1
@@ -55,24 +55,24 @@ struct ServoFaults {
 /// simulated driver); other threads read only atomics (ticks()).
 class ServoLoop {
  public:
-  ServoLoop(HapticDevice& device, MotionEstimator& estimator, RemoteLink& link, Controller& controller,
+  ServoLoop(HapticDevice& device, MotionEstimator& estimator, link::RemoteLink& link, Controller& controller,
             TickObserver* observer = nullptr) noexcept;
 
   /// One servo tick at servo-clock time `now` (monotone). noexcept, allocation-, lock-
   /// and I/O-free.
-  void tick(Nanos now) noexcept;
+  void tick(core::Nanos now) noexcept;
 
   [[nodiscard]] const TickState& last() const noexcept { return last_; }
   [[nodiscard]] std::uint64_t ticks() const noexcept { return ticks_.load(std::memory_order_relaxed); }
   [[nodiscard]] const ServoFaults& faults() const noexcept { return faults_; }
   [[nodiscard]] HapticDevice& device() noexcept { return device_; }
   [[nodiscard]] Controller& controller() noexcept { return controller_; }
-  [[nodiscard]] RemoteLink& link() noexcept { return link_; }
+  [[nodiscard]] link::RemoteLink& link() noexcept { return link_; }
 
  private:
   HapticDevice& device_;
   MotionEstimator& estimator_;
-  RemoteLink& link_;
+  link::RemoteLink& link_;
   Controller& controller_;
   TickObserver* observer_;
   TickState last_{};
@@ -96,20 +96,20 @@ struct LatencySummary {
 class LatencyHistogram {
  public:
   static constexpr std::size_t kBins = 20000;
-  static constexpr Nanos kBinWidth = std::chrono::microseconds(1);
+  static constexpr core::Nanos kBinWidth = std::chrono::microseconds(1);
 
-  void record(Nanos d) noexcept;
+  void record(core::Nanos d) noexcept;
   void clear() noexcept;
   [[nodiscard]] std::uint64_t count() const noexcept { return count_; }
-  [[nodiscard]] Nanos max() const noexcept { return max_; }
+  [[nodiscard]] core::Nanos max() const noexcept { return max_; }
   /// Smallest duration d such that a fraction q (0…1) of samples are ≤ d.
-  [[nodiscard]] Nanos percentile(double q) const noexcept;
+  [[nodiscard]] core::Nanos percentile(double q) const noexcept;
   [[nodiscard]] LatencySummary summary() const noexcept;
 
  private:
   std::array<std::uint32_t, kBins + 1> bins_{};
   std::uint64_t count_ = 0;
-  Nanos max_{0};
+  core::Nanos max_{0};
   long double sum_ns_ = 0.0L;
 };
 
@@ -118,7 +118,7 @@ class LatencyHistogram {
 class ServoTiming {
  public:
   /// One tick that was due at `deadline`, woke at `wake` and finished at `done`.
-  void record(Nanos deadline, Nanos wake, Nanos done, Nanos period) noexcept;
+  void record(core::Nanos deadline, core::Nanos wake, core::Nanos done, core::Nanos period) noexcept;
   /// Counts deadlines skipped to catch up after an overrun.
   void add_missed(std::uint64_t n) noexcept { missed_ += n; }
 
@@ -133,7 +133,7 @@ class ServoTiming {
   LatencyHistogram period_;
   LatencyHistogram compute_;
   LatencyHistogram lateness_;
-  Nanos last_wake_{0};
+  core::Nanos last_wake_{0};
   bool have_wake_ = false;
   std::uint64_t ticks_ = 0;
   std::uint64_t overruns_ = 0;
@@ -143,16 +143,16 @@ class ServoTiming {
 /// The deadline after `deadline` given that the tick finished at `done`: deadline +
 /// period, or, after an overrun, the first deadline on the same grid still in the future
 /// (the skipped ones are returned in `missed`). Shared by the real and simulated drivers.
-[[nodiscard]] Nanos next_deadline(Nanos deadline, Nanos done, Nanos period, std::uint64_t& missed) noexcept;
+[[nodiscard]] core::Nanos next_deadline(core::Nanos deadline, core::Nanos done, core::Nanos period, std::uint64_t& missed) noexcept;
 
 /// Runs `ticks` servo ticks in simulated time: for each, sets the clock to the deadline,
 /// ticks, then calls `after(now)` (tests step fakes there; it may advance the clock to
 /// emulate compute time). Deadlines, overruns and timing as the real thread.
-void run_simulated(ServoLoop& loop, SimulatedClock& clock, Nanos period, std::uint64_t ticks,
-                   ServoTiming* timing = nullptr, const std::function<void(Nanos)>& after = {});
+void run_simulated(ServoLoop& loop, core::SimulatedClock& clock, core::Nanos period, std::uint64_t ticks,
+                   ServoTiming* timing = nullptr, const std::function<void(core::Nanos)>& after = {});
 
 struct ServoThreadConfig {
-  Nanos period = std::chrono::milliseconds(1);  ///< 1 kHz
+  core::Nanos period = std::chrono::milliseconds(1);  ///< 1 kHz
   bool realtime = true;     ///< try SCHED_FIFO at `priority`
   int priority = 80;        ///< SCHED_FIFO priority 1…99
   int cpu = -1;             ///< pin to this CPU (−1: no affinity)
@@ -170,7 +170,7 @@ class ServoThread {
   ServoThread& operator=(const ServoThread&) = delete;
 
   /// Starts ticking; returns once the thread has applied its real-time settings.
-  void start(ServoLoop& loop, const Clock& servo_clock);
+  void start(ServoLoop& loop, const core::Clock& servo_clock);
   /// Stops after the current tick and joins. Idempotent.
   void stop() noexcept;
   [[nodiscard]] bool running() const noexcept { return running_.load(std::memory_order_acquire); }
@@ -183,7 +183,7 @@ class ServoThread {
   [[nodiscard]] const ServoThreadConfig& config() const noexcept { return config_; }
 
  private:
-  void run(ServoLoop& loop, const Clock& servo_clock) noexcept;
+  void run(ServoLoop& loop, const core::Clock& servo_clock) noexcept;
 
   ServoThreadConfig config_;
   std::unique_ptr<ServoTiming> timing_;  // ~240 KB: on the heap, allocated at setup

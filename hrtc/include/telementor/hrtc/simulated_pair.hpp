@@ -11,20 +11,15 @@
 #include <cstdint>
 
 #include "telementor/hrtc/config.hpp"
-#include "telementor/hrtc/remote_link.hpp"
-
-#if __has_include("telementor/hrtc/haptic_link.hpp")
-#include "telementor/hrtc/haptic_link.hpp"
-#endif
+#include "telementor/link/haptic_link.hpp"
+#include "telementor/link/remote_link.hpp"
 
 namespace telementor::hrtc {
 
-#if __has_include("telementor/hrtc/haptic_link.hpp")
 /// The haptic link's settings from a site's config: role, sample period, handshake,
 /// jitter buffer (Appendix C.4) and the receive-side predictor. One mapping for the UDP
 /// link of the hrtc executable and for the simulated pair.
 [[nodiscard]] link::HapticLinkConfig haptic_link_config(const HrtcConfig& config);
-#endif
 
 /// What one site did during a simulated session.
 struct SimulatedSiteResult {
@@ -32,7 +27,7 @@ struct SimulatedSiteResult {
   double force_limit_n = 0.0;
   std::uint64_t clamped = 0;       ///< ticks whose force was clamped to the limit
   double rms_force_n = 0.0;        ///< over the scored interval
-  LinkCounters link{};             ///< this site's receive side at the end
+  link::LinkCounters link{};             ///< this site's receive side at the end
   double max_delay_ms = 0.0;       ///< T_d^max at the end
   double up_fraction = 0.0;        ///< of the scored ticks, with the link up
   /// RMS error of this site's view of the remote tip (RemoteView::state, what the

@@ -33,7 +33,7 @@ class PositionLog final : public TickObserver {
  public:
   /// Opens `path` (throws std::runtime_error naming it); logs one tick in `every_n`.
   /// Times are written on `log_clock` (the host monotonic clock for pair), s.
-  PositionLog(const std::string& path, int every_n, const Clock& log_clock);
+  PositionLog(const std::string& path, int every_n, const core::Clock& log_clock);
   ~PositionLog() override;
   void on_tick(const TickState& tick) noexcept override;
   /// Drains what is left and closes the file (idempotent).
@@ -46,7 +46,7 @@ class PositionLog final : public TickObserver {
   void drain();
   std::FILE* file_ = nullptr;
   int every_n_;
-  const Clock& clock_;
+  const core::Clock& clock_;
   std::unique_ptr<Ring> ring_;
   std::atomic<bool> stop_{false};
   std::atomic<std::uint64_t> dropped_{0};
@@ -58,7 +58,7 @@ class PositionLog final : public TickObserver {
 class Site {
  public:
   /// Builds everything the config names; `link` and `observer` must outlive the Site.
-  Site(const HrtcConfig& config, RemoteLink& link, TickObserver* observer = nullptr);
+  Site(const HrtcConfig& config, link::RemoteLink& link, TickObserver* observer = nullptr);
 
   [[nodiscard]] ServoLoop& loop() noexcept { return *loop_; }
   [[nodiscard]] Controller& controller() noexcept { return *controller_; }

@@ -56,7 +56,7 @@
 #include <string_view>
 #include <vector>
 
-#include "telementor/hrtc/clock.hpp"
+#include "telementor/core/clock.hpp"
 
 namespace telementor::netem {
 
@@ -97,7 +97,7 @@ struct LossConfig {
 
 /// One line of a delay trace.
 struct TraceEntry {
-  Nanos delay{0};     ///< extra delay for this datagram, ns (>= 0)
+  core::Nanos delay{0};     ///< extra delay for this datagram, ns (>= 0)
   bool lost = false;  ///< drop this datagram
   friend bool operator==(const TraceEntry&, const TraceEntry&) = default;
 };
@@ -113,8 +113,8 @@ struct TraceConfig {
 /// A scheduled outage (`blackout FROM DURATION`): submissions in [from, from + duration) after
 /// the emulator's construction are dropped.
 struct BlackoutConfig {
-  Nanos from{0};      ///< start, after the NetemTransport was constructed (>= 0)
-  Nanos duration{0};  ///< length (> 0)
+  core::Nanos from{0};      ///< start, after the NetemTransport was constructed (>= 0)
+  core::Nanos duration{0};  ///< length (> 0)
   friend bool operator==(const BlackoutConfig&, const BlackoutConfig&) = default;
 };
 
@@ -122,8 +122,8 @@ struct BlackoutConfig {
 struct NetemConfig {
   std::uint32_t limit = 0;  ///< max datagrams held (0: the transport's queue capacity)
 
-  Nanos delay{0};                  ///< mean (uniform: centre) extra delay, ns
-  Nanos jitter{0};                 ///< uniform: half-width; tables: scale ("sigma"), ns
+  core::Nanos delay{0};                  ///< mean (uniform: centre) extra delay, ns
+  core::Nanos jitter{0};                 ///< uniform: half-width; tables: scale ("sigma"), ns
   double delay_correlation = 0.0;  ///< netem rho in [0, 1] (see NetemTransport's notes)
   Distribution distribution = Distribution::uniform;
   std::optional<DistributionFile> distribution_file;  ///< set iff distribution == file
@@ -173,7 +173,7 @@ struct NetemConfig {
 
 /// Serialization time of one packet of `bytes` at the config's rate, as the kernel's
 /// packet_time_ns(): overhead and cells applied, integer ns. 0 when there is no rate.
-[[nodiscard]] Nanos packet_time(const NetemConfig& config, std::size_t bytes) noexcept;
+[[nodiscard]] core::Nanos packet_time(const NetemConfig& config, std::size_t bytes) noexcept;
 
 /// Bytes netem's rate accounting adds to a UDP payload before PACKETOVERHEAD: what the
 /// kernel qdisc sees on an Ethernet device (14 MAC + 20 IPv4 + 8 UDP).

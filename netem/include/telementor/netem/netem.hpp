@@ -15,8 +15,8 @@
 #include <thread>
 #include <vector>
 
-#include "telementor/hrtc/clock.hpp"
-#include "telementor/hrtc/transport.hpp"
+#include "telementor/core/clock.hpp"
+#include "telementor/core/transport.hpp"
 #include "telementor/netem/config.hpp"
 
 namespace telementor::netem {
@@ -66,10 +66,10 @@ struct PacketRecord {
   std::uint8_t corrupt_bit = 0;
   std::uint32_t corrupt_byte = 0;
   std::uint32_t size = 0;      ///< payload bytes
-  Nanos submit_time{0};        ///< clock.now() at send()
-  Nanos sampled_delay{0};      ///< the delay drawn (distribution or trace), before rate/noreorder
-  Nanos release_time = Nanos::max();  ///< scheduled release (max: never queued)
-  Nanos forward_time = Nanos::max();  ///< when poll() handed it on (max: not yet / never)
+  core::Nanos submit_time{0};        ///< clock.now() at send()
+  core::Nanos sampled_delay{0};      ///< the delay drawn (distribution or trace), before rate/noreorder
+  core::Nanos release_time = core::Nanos::max();  ///< scheduled release (max: never queued)
+  core::Nanos forward_time = core::Nanos::max();  ///< when poll() handed it on (max: not yet / never)
 };
 
 /// Egress emulator over any DatagramTransport (one per direction; it shapes only what is sent).
@@ -97,13 +97,13 @@ struct PacketRecord {
 /// no explicit poll() while a separate receiving thread never touches the queue.
 /// next_event_time() is safe from any thread. tally() and log() must be read on the sending
 /// thread (or after it stopped).
-class NetemTransport final : public DatagramTransport {
+class NetemTransport final : public core::DatagramTransport {
  public:
   /// `seed` makes every decision repeatable. `queue_capacity` datagrams may be held at once
   /// (config.limit, if set, must not exceed it). `log_capacity` PacketRecords are kept (0:
   /// no log); later copies are counted in log_overflow(). Throws std::invalid_argument on an
   /// invalid config or limit > queue_capacity.
-  NetemTransport(DatagramTransport& inner, NetemConfig config, std::uint64_t seed, const Clock& clock,
+  NetemTransport(core::DatagramTransport& inner, NetemConfig config, std::uint64_t seed, const core::Clock& clock,
                  std::size_t queue_capacity = 65536, std::size_t log_capacity = 0);
   ~NetemTransport() override;
   NetemTransport(const NetemTransport&) = delete;
@@ -113,11 +113,11 @@ class NetemTransport final : public DatagramTransport {
   /// model drops it, as tc), too_large over kMaxDatagramBytes, would_block on queue overflow.
   std::error_code send(std::span<const std::byte> payload) noexcept override;
   /// Passes through to inner.receive() (after a poll() when on the sending thread).
-  std::error_code receive(std::span<std::byte> buffer, DatagramInfo& info) noexcept override;
+  std::error_code receive(std::span<std::byte> buffer, core::DatagramInfo& info) noexcept override;
   /// Earliest of the next held release time and inner.next_event_time(); Nanos::max() if none.
-  [[nodiscard]] Nanos next_event_time() const noexcept override;
+  [[nodiscard]] core::Nanos next_event_time() const noexcept override;
   /// Passes through to inner.wait_readable().
-  void wait_readable(Nanos timeout) noexcept override;
+  void wait_readable(core::Nanos timeout) noexcept override;
 
   /// Forwards every held datagram due at clock.now() (sending thread only).
   void poll() noexcept;
@@ -133,27 +133,27 @@ class NetemTransport final : public DatagramTransport {
   /// The profile in use.
   [[nodiscard]] const NetemConfig& config() const noexcept { return config_; }
   /// clock.now() at construction: the origin of `blackout FROM DURATION`.
-  [[nodiscard]] Nanos created() const noexcept { return created_; }
+  [[nodiscard]] core::Nanos created() const noexcept { return created_; }
 
  private:
   struct Impl;
-  bool enqueue(std::span<const std::byte> payload, Nanos now, std::uint64_t index, std::uint8_t copy,
-               bool may_duplicate, Nanos trace_delay, bool trace_lost) noexcept;
-  void forward(std::uint32_t slot, Nanos now) noexcept;
+  bool enqueue(std::span<const std::byte> payload, core::Nanos now, std::uint64_t index, std::uint8_t copy,
+               bool may_duplicate, core::Nanos trace_delay, bool trace_lost) noexcept;
+  void forward(std::uint32_t slot, core::Nanos now) noexcept;
   std::uint32_t add_record(const PacketRecord& r) noexcept;
   void publish_next_release() noexcept;
 
-  DatagramTransport& inner_;
+  core::DatagramTransport& inner_;
   NetemConfig config_;
-  const Clock& clock_;
-  Nanos created_{0};
+  const core::Clock& clock_;
+  core::Nanos created_{0};
   std::unique_ptr<Impl> impl_;
   std::vector<std::uint32_t> heap_;  // slot indices, min-heap by (release, order)
   std::vector<PacketRecord> log_;
   std::size_t log_capacity_ = 0;
   std::uint64_t log_overflow_ = 0;
   Tally tally_;
-  std::atomic<std::int64_t> next_release_ns_{Nanos::max().count()};
+  std::atomic<std::int64_t> next_release_ns_{core::Nanos::max().count()};
   std::atomic<std::thread::id> sender_thread_{};
 };
 

@@ -1,0 +1,13 @@
+# core/: what every layer shares and nothing of ours is below: the clock and datagram-transport
+# seams, the in-memory transport, the triple buffer and doorbell, SCHED_FIFO set-up and the
+# address allow-list (telementor::core).
+add_library(telementor_core
+  src/allow_list.cpp
+  src/doorbell.cpp
+  src/memory_transport.cpp
+  src/thread_priority.cpp
+  src/transport.cpp)
+add_library(telementor::core ALIAS telementor_core)
+target_include_directories(telementor_core PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)
+target_link_libraries(telementor_core PUBLIC Threads::Threads)
+telementor_add_warnings(telementor_core)

@@ -1,0 +1,243 @@
+#include "telementor/hrtc/servo.hpp"
+
+#include <pthread.h>
+#include <sched.h>
+#include <sys/mman.h>
+#include <time.h>
+
+#include <algorithm>
+#include <cerrno>
+#include <cmath>
+#include <cstring>
+#include <stdexcept>
+
+namespace telementor::hrtc {
+
+namespace {
+
+bool all_finite(const MotionState& s) noexcept {
+  return s.position_mm.allFinite() && s.velocity_mm_s.allFinite() && s.acceleration_mm_s2.allFinite() &&
+         s.jerk_mm_s3.allFinite();
+}
+
+core::Nanos monotonic_now() noexcept {
+  timespec ts{};
+  clock_gettime(CLOCK_MONOTONIC, &ts);
+  return core::Nanos{static_cast<std::int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec};
+}
+
+void sleep_until_monotonic(core::Nanos t) noexcept {
+  timespec ts{};
+  ts.tv_sec = static_cast<time_t>(t.count() / 1'000'000'000);
+  ts.tv_nsec = static_cast<long>(t.count() % 1'000'000'000);
+  while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr) == EINTR) {
+  }
+}
+
+}  // namespace
+
+ServoLoop::ServoLoop(HapticDevice& device, MotionEstimator& estimator, link::RemoteLink& link, Controller& controller,
+                     TickObserver* observer) noexcept
+    : device_(device), estimator_(estimator), link_(link), controller_(controller), observer_(observer) {}
+
+void ServoLoop::tick(core::Nanos now) noexcept {
+  TickState s;
+  s.now = now;
+  s.dt_s = have_last_ ? std::max(0.0, core::to_seconds(now - last_.now)) : 0.0;
+  s.index = ticks_.load(std::memory_order_relaxed);
+
+  device_.begin_frame(now);
+  s.measured_mm = device_.read_position();
+  bool ok = true;
+  if (!s.measured_mm.allFinite()) {
+    // A broken reading must neither reach the peer nor poison the filter.
+    ++faults_.bad_position;
+    estimator_.reset();
+    s.local = last_.local;
+    ok = false;
+  } else {
+    s.local = estimator_.update(s.measured_mm, s.dt_s);
+    if (!all_finite(s.local)) {
+      ++faults_.bad_estimate;
+      estimator_.reset();
+      s.local = MotionState{};
+      s.local.position_mm = s.measured_mm;
+      ok = false;
+    }
+  }
+  if (ok) link_.push_local(now, s.local);
+  s.remote = link_.remote(now);
+  // The controller runs every tick so its ramps and delay filter keep time.
+  s.commanded_n = controller_.compute(now, s.local, s.remote);
+  if (!ok) s.commanded_n.setZero();
+  s.sent_n = device_.write_force(s.commanded_n);
+  device_.end_frame();
+  s.envelope = controller_.envelope();
+
+  last_ = s;
+  have_last_ = true;
+  ticks_.store(s.index + 1, std::memory_order_relaxed);
+  if (observer_ != nullptr) observer_->on_tick(last_);
+}
+
+void LatencyHistogram::record(core::Nanos d) noexcept {
+  if (d < core::Nanos{0}) d = core::Nanos{0};
+  // Bin i holds ((i−1)·w, i·w]: its upper edge, the reported percentile, is never below a sample.
+  const auto bin = static_cast<std::size_t>((d.count() + kBinWidth.count() - 1) / kBinWidth.count());
+  ++bins_[std::min(bin, kBins)];
+  ++count_;
+  max_ = std::max(max_, d);
+  sum_ns_ += static_cast<long double>(d.count());
+}
+
+void LatencyHistogram::clear() noexcept {
+  bins_.fill(0);
+  count_ = 0;
+  max_ = core::Nanos{0};
+  sum_ns_ = 0.0L;
+}
+
+core::Nanos LatencyHistogram::percentile(double q) const noexcept {
+  if (count_ == 0) return core::Nanos{0};
+  q = std::clamp(q, 0.0, 1.0);
+  const auto need = static_cast<std::uint64_t>(std::ceil(q * static_cast<double>(count_)));
+  std::uint64_t seen = 0;
+  for (std::size_t i = 0; i < kBins; ++i) {
+    seen += bins_[i];
+    if (seen >= std::max<std::uint64_t>(need, 1)) return std::min(max_, kBinWidth * static_cast<std::int64_t>(i));
+  }
+  return max_;  // in the overflow bin: the only exact value there is the max
+}
+
+LatencySummary LatencyHistogram::summary() const noexcept {
+  LatencySummary s;
+  s.count = count_;
+  if (count_ == 0) return s;
+  auto us = [](core::Nanos d) { return static_cast<double>(d.count()) * 1e-3; };
+  s.mean_us = static_cast<double>(sum_ns_ / static_cast<long double>(count_)) * 1e-3;
+  s.p50_us = us(percentile(0.50));
+  s.p99_us = us(percentile(0.99));
+  s.p999_us = us(percentile(0.999));
+  s.max_us = us(max_);
+  return s;
+}
+
+void ServoTiming::record(core::Nanos deadline, core::Nanos wake, core::Nanos done, core::Nanos period) noexcept {
+  if (have_wake_) period_.record(wake - last_wake_);
+  last_wake_ = wake;
+  have_wake_ = true;
+  compute_.record(done - wake);
+  lateness_.record(wake - deadline);
+  ++ticks_;
+  if (done > deadline + period) ++overruns_;
+}
+
+core::Nanos next_deadline(core::Nanos deadline, core::Nanos done, core::Nanos period, std::uint64_t& missed) noexcept {
+  missed = 0;
+  core::Nanos next = deadline + period;
+  if (period > core::Nanos{0} && done >= next) {
+    missed = static_cast<std::uint64_t>((done - next) / period) + 1;
+    next += period * static_cast<std::int64_t>(missed);
+  }
+  return next;
+}
+
+void run_simulated(ServoLoop& loop, core::SimulatedClock& clock, core::Nanos period, std::uint64_t ticks, ServoTiming* timing,
+                   const std::function<void(core::Nanos)>& after) {
+  if (period <= core::Nanos{0}) throw std::invalid_argument("run_simulated: period must be > 0");
+  core::Nanos deadline = clock.now();
+  for (std::uint64_t i = 0; i < ticks; ++i) {
+    if (clock.now() < deadline) clock.set(deadline);
+    const core::Nanos wake = clock.now();
+    loop.tick(wake);
+    if (after) after(wake);
+    const core::Nanos done = clock.now();
+    std::uint64_t missed = 0;
+    const core::Nanos next = next_deadline(deadline, done, period, missed);
+    if (timing != nullptr) {
+      timing->record(deadline, wake, done, period);
+      timing->add_missed(missed);
+    }
+    deadline = next;
+  }
+}
+
+ServoThread::ServoThread(ServoThreadConfig config) : config_(config), timing_(std::make_unique<ServoTiming>()) {
+  if (config_.period <= core::Nanos{0}) throw std::invalid_argument("servo thread: period must be > 0");
+  if (config_.priority < 1 || config_.priority > 99)
+    throw std::invalid_argument("servo thread: SCHED_FIFO priority must be 1..99");
+}
+
+ServoThread::~ServoThread() { stop(); }
+
+void ServoThread::start(ServoLoop& loop, const core::Clock& servo_clock) {
+  if (thread_.joinable()) throw std::logic_error("servo thread: already started");
+  go_.store(false);
+  stop_.store(false);
+  thread_ = std::thread([this, &loop, &servo_clock] {
+    while (!go_.load(std::memory_order_acquire)) std::this_thread::yield();
+    run(loop, servo_clock);
+  });
+  // Real-time settings are applied here (setup), each failure reported, none fatal:
+  // a shared CI box or a container without CAP_SYS_NICE still runs the servo.
+  std::string ok;
+  std::string refused;
+  auto note = [](std::string& list, const std::string& what) { list += (list.empty() ? "" : ", ") + what; };
+  if (config_.realtime) {
+    sched_param sp{};
+    sp.sched_priority = config_.priority;
+    const int rc = pthread_setschedparam(thread_.native_handle(), SCHED_FIFO, &sp);
+    if (rc == 0) note(ok, "SCHED_FIFO " + std::to_string(config_.priority));
+    else note(refused, "SCHED_FIFO " + std::to_string(config_.priority) + " (" + std::strerror(rc) + ")");
+  }
+  if (config_.cpu >= 0) {
+    cpu_set_t set;
+    CPU_ZERO(&set);
+    CPU_SET(config_.cpu, &set);
+    const int rc = pthread_setaffinity_np(thread_.native_handle(), sizeof(set), &set);
+    if (rc == 0) note(ok, "cpu " + std::to_string(config_.cpu));
+    else note(refused, "cpu " + std::to_string(config_.cpu) + " (" + std::strerror(rc) + ")");
+  }
+  if (config_.lock_memory) {
+    // MCL_ONFAULT: lock pages as they are touched instead of populating every future
+    // mapping at once. Without it each new thread stack and malloc arena was faulted in
+    // whole, and with the haptic link's threads running the servo thread stalled for
+    // seconds (seen as 16 ticks in 13 s under SCHED_FIFO).
+#ifdef MCL_ONFAULT
+    const int flags = MCL_CURRENT | MCL_FUTURE | MCL_ONFAULT;
+#else
+    const int flags = MCL_CURRENT | MCL_FUTURE;
+#endif
+    if (mlockall(flags) == 0) note(ok, "mlockall");
+    else note(refused, std::string("mlockall (") + std::strerror(errno) + ")");
+  }
+  rt_report_ = "servo " + std::to_string(1e9 / static_cast<double>(config_.period.count())).substr(0, 6) +
+               " Hz: " + (ok.empty() ? std::string("no real-time settings") : ok) +
+               (refused.empty() ? std::string() : "; refused: " + refused);
+  running_.store(true, std::memory_order_release);
+  go_.store(true, std::memory_order_release);
+}
+
+void ServoThread::stop() noexcept {
+  stop_.store(true, std::memory_order_release);
+  go_.store(true, std::memory_order_release);
+  if (thread_.joinable()) thread_.join();
+  running_.store(false, std::memory_order_release);
+}
+
+void ServoThread::run(ServoLoop& loop, const core::Clock& servo_clock) noexcept {
+  const core::Nanos period = config_.period;
+  core::Nanos deadline = monotonic_now() + period;
+  while (!stop_.load(std::memory_order_acquire)) {
+    sleep_until_monotonic(deadline);
+    const core::Nanos wake = monotonic_now();
+    loop.tick(servo_clock.now());
+    const core::Nanos done = monotonic_now();
+    timing_->record(deadline, wake, done, period);
+    std::uint64_t missed = 0;
+    deadline = next_deadline(deadline, done, period, missed);
+    timing_->add_missed(missed);
+  }
+}
+
+}  // namespace telementor::hrtc

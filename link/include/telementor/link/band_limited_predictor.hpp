@@ -1,0 +1,45 @@
+#pragma once
+// Band-limited delay compensation. The receive-side predictors extrapolate over the whole
+// playout delay T_d^max (tens of ms) with a Taylor series in p, v, a, j, whose gain grows
+// like (ωτ)³ with frequency: a few millimetres of 8 Hz hand-arm vibration at the other site
+// come out as centimetres, and in the bilateral telementoring loop (each site's guiding
+// force moves the other's stylus) that gain closes the loop above one — the forces
+// saturate. Human intended motion lives below a few hertz (minimum-jerk strokes), so only
+// that part is worth predicting: this decorator passes the prediction's increment over the
+// newest received state through a critically damped second-order low-pass at
+// `bandwidth_hz`, so low frequencies get the full compensation and high frequencies see the
+// plain delayed state (the `none` predictor's behaviour, which the loop tolerates).
+//
+// Times in seconds on the sender's clock (the StatePredictor seam); predict() is called once
+// per playout slot in increasing time and carries the filter state (mutable).
+// Real-time safety: noexcept, allocation-free.
+
+#include "telementor/link/state_predictor.hpp"
+
+namespace telementor::link {
+
+class BandLimitedPredictor final : public StatePredictor {
+ public:
+  /// Longest horizon compensated, s: beyond it the state is predicted this far only.
+  static constexpr double kMaxHorizonS = 0.25;
+  /// `inner` outlives this. bandwidth_hz <= 0 passes `inner` through unchanged.
+  BandLimitedPredictor(StatePredictor& inner, double bandwidth_hz) noexcept : inner_(inner), bandwidth_hz_(bandwidth_hz) {}
+  void reset() noexcept override;
+  void observe(double t_s, const predictor::MotionState& state) noexcept override;
+  [[nodiscard]] predictor::MotionState predict(double t_s) const noexcept override;
+  void set_bandwidth_hz(double hz) noexcept { bandwidth_hz_ = hz; }
+  [[nodiscard]] double bandwidth_hz() const noexcept { return bandwidth_hz_; }
+
+ private:
+  StatePredictor& inner_;
+  double bandwidth_hz_;
+  predictor::MotionState last_{};
+  double last_t_s_ = 0.0;
+  bool have_last_ = false;
+  // Two cascaded first-order stages per component (critically damped), on the increment.
+  mutable predictor::MotionState stage1_{}, stage2_{};
+  mutable double last_predict_t_s_ = 0.0;
+  mutable bool have_filter_ = false;
+};
+
+}  // namespace telementor::link

@@ -1,0 +1,154 @@
+#pragma once
+// One site's end of the haptic channel (Appendix C.2 item 2 and 4, C.4), over any
+// DatagramTransport and driven by explicit time, so exactly this code runs
+//  (a) in simulated time: MemoryTransport + netem::NetemTransport, a SimulatedClock, and a
+//      driver that calls poll() at next_event_time() (the offline delay-sweep experiment), and
+//  (b) in real time: AsioUdpTransport on the channel thread of HapticLink (haptic_link.hpp).
+//
+// What it does per poll(now): receive every waiting datagram, decode + validate it (refused
+// ones are counted by reason, never passed on), answer hellos and clock-sync requests, feed
+// samples to the jitter buffer, send due hellos / sync requests / status reports, and play out
+// every slot due at `now` to the PlayoutSink.
+//
+// Session life: handshaking (hellos + fast clock sync) → up once the peer's hello was seen
+// and the clock offset is known → down when the jitter buffer times out (Case II) or the
+// peer says bye; from down only a fresh hello from the peer (then sync) brings it back up.
+//
+// Real-time safety: after construction every member is noexcept and allocation-free. Not
+// thread-safe: one thread (the channel thread or the simulation) owns it.
+
+#include <array>
+#include <cstdint>
+#include <functional>
+
+#include "telementor/core/clock.hpp"
+#include "telementor/link/clock_sync.hpp"
+#include "telementor/link/jitter_buffer.hpp"
+#include "telementor/link/link_codec.hpp"
+#include "telementor/core/transport.hpp"
+
+namespace telementor::link {
+
+enum class LinkState : std::uint8_t { handshaking = 0, up = 1, down = 2 };
+[[nodiscard]] std::string_view to_string(LinkState s) noexcept;
+
+struct HapticChannelConfig {
+  Role role = Role::mentor;                          ///< this site; the peer is peer_of(role)
+  std::uint64_t session_id = 1;                      ///< both sites must agree
+  core::Nanos sample_period{std::chrono::milliseconds(1)}; ///< T_s (the servo rate)
+  core::Nanos hello_interval{std::chrono::milliseconds(100)};  ///< while not up
+  core::Nanos status_interval{std::chrono::seconds(1)};        ///< StatusReport to the peer
+  /// Clock-sync exchanges needed before the link comes up: playout is scheduled with the
+  /// offset, and one exchange alone can be off by half the jitter.
+  std::uint64_t min_sync_samples = 8;
+  JitterBufferConfig jitter;                         ///< jitter.sample_period is set to sample_period
+  ClockSyncConfig clock_sync;
+  ValidationLimits limits;
+  /// Throws std::invalid_argument naming the field.
+  void validate() const;
+};
+
+/// Every counter of one site's channel, exact. Plain data (copyable snapshot).
+struct ChannelCounters {
+  // Send side.
+  std::uint64_t samples_sent = 0;      ///< samples the transport accepted
+  std::uint64_t datagrams_sent = 0;    ///< all kinds
+  std::uint64_t send_failures = 0;     ///< the transport refused (would_block, io_error, ...)
+  // Receive side.
+  std::uint64_t datagrams_received = 0;  ///< everything the transport handed us
+  std::uint64_t malformed = 0;           ///< unreadable (RejectCounters::malformed)
+  std::uint64_t rejected = 0;            ///< readable but refused (RejectCounters::rejected)
+  RejectCounters reject_reasons;
+  JitterCounters samples;                ///< received/unique/duplicate/reordered/late/lost/...
+  std::uint64_t sync_requests_sent = 0, sync_replies_sent = 0, sync_samples = 0, sync_rejected = 0;
+  std::uint64_t hellos_sent = 0, hellos_received = 0, byes_received = 0, status_received = 0;
+  std::uint64_t state_changes = 0;
+  core::Nanos time_down{0};                    ///< total time in the down state
+};
+
+/// A consistent view of the channel for reports and the servo (copyable, fixed size).
+struct ChannelStatus {
+  LinkState state = LinkState::handshaking;
+  core::Nanos max_delay{0};           ///< T_d^max in use
+  core::Nanos clock_offset{0};        ///< remote - local estimate
+  bool clock_offset_valid = false;
+  core::Nanos rtt{0};                 ///< smallest rtt in the clock-sync window
+  DurationSummary one_way_delay;   ///< of first copies of samples
+  core::Nanos jitter{0};                 ///< RFC 3550
+  DurationSummary playout_error;   ///< release - due
+  ChannelCounters counters;
+  StatusMessage peer_report;       ///< the peer's last StatusReport (its view of our samples)
+  bool have_peer_report = false;
+};
+
+class HapticChannel {
+ public:
+  /// `sink` (optional) gets every playout frame and event, on the polling thread.
+  HapticChannel(core::DatagramTransport& transport, StatePredictor& predictor, const HapticChannelConfig& config,
+                PlayoutSink* sink = nullptr);
+
+  /// Sends one local device state sampled at local time `now` (stamped as its send time).
+  /// Assigns the next sequence number. Returns the transport's status.
+  std::error_code send_sample(core::Nanos now, const MotionState& state, const Vec3& force_n = Vec3::Zero(),
+                              std::uint32_t flags = 0) noexcept;
+
+  /// Does everything due at `now` (see the file comment).
+  void poll(core::Nanos now) noexcept;
+
+  /// When poll() next has timed work: a playout slot, a hello / sync / status timer, or the
+  /// transport's next_event_time() (an emulator's release). Nanos::max() when none.
+  [[nodiscard]] core::Nanos next_event_time() const noexcept;
+
+  /// Tells the peer we are leaving (Bye with our last sequence). Idempotent.
+  void send_bye(core::Nanos now) noexcept;
+
+  [[nodiscard]] LinkState state() const noexcept { return state_; }
+  [[nodiscard]] ChannelStatus status(core::Nanos now) const noexcept;
+  [[nodiscard]] const ChannelCounters& counters() const noexcept;
+  [[nodiscard]] const JitterBuffer& jitter_buffer() const noexcept { return jitter_; }
+  [[nodiscard]] const ClockSync& clock_sync() const noexcept { return sync_; }
+  [[nodiscard]] const HapticChannelConfig& config() const noexcept { return config_; }
+  [[nodiscard]] std::uint64_t last_sequence_sent() const noexcept { return next_sequence_ - 1; }
+
+ private:
+  struct SinkAdapter final : PlayoutSink {
+    HapticChannel* self = nullptr;
+    void on_frame(const PlayoutFrame& f) noexcept override;
+    void on_max_delay_changed(core::Nanos old_value, core::Nanos new_value, core::Nanos now) noexcept override;
+    void on_link_down(core::Nanos now) noexcept override;
+  };
+  static HapticChannelConfig normalized(HapticChannelConfig c);
+  bool send_message(MessageKind kind) noexcept;  // encodes message_ (kind set) and sends
+  void handle(const Message& m, const core::DatagramInfo& info, core::Nanos now) noexcept;
+  void set_state(LinkState s, core::Nanos now) noexcept;
+  void maybe_come_up(core::Nanos now) noexcept;
+  void run_timers(core::Nanos now) noexcept;
+
+  HapticChannelConfig config_;
+  core::DatagramTransport& transport_;
+  Encoder encoder_;
+  Decoder decoder_;
+  ClockSync sync_;
+  JitterBuffer jitter_;
+  SinkAdapter adapter_;
+  PlayoutSink* user_sink_;
+
+  Message message_;  // reused for every outgoing datagram
+  Message incoming_;
+  std::array<std::byte, core::kMaxDatagramBytes> tx_buffer_{};
+  std::array<std::byte, core::kMaxDatagramBytes> rx_buffer_{};
+
+  LinkState state_ = LinkState::handshaking;
+  core::Nanos state_since_{0};
+  bool peer_hello_seen_ = false;
+  std::uint64_t sync_samples_ = 0;  // since the last reset
+  bool bye_sent_ = false;
+  std::uint64_t next_sequence_ = 1;
+  core::Nanos next_hello_{core::Nanos::min()};
+  core::Nanos next_status_{core::Nanos::min()};
+  StatusMessage peer_report_;
+  bool have_peer_report_ = false;
+  mutable ChannelCounters counters_;
+};
+
+}  // namespace telementor::link

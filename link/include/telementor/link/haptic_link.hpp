@@ -1,0 +1,148 @@
+#pragma once
+// The haptic link in real time: a HapticChannel on its own channel thread, with the
+// servo-facing RemoteLink API on top.
+//
+//   servo thread (1 kHz)                         channel thread
+//   --------------------                         --------------
+//   push_local(now, state) / push(sample) ──► spsc_queue ──► HapticChannel::send_sample
+//                                                            HapticChannel::poll(now):
+//                                                              receive, sync, hello, playout
+//   remote(now) / latest()  ◄── triple buffer ◄── newest frame + state + T_d^max + counters
+//
+// Servo-side calls (push_local, push, remote, latest, set_method, method) are noexcept,
+// lock-free, allocation-free and do no I/O: one boost::lockfree::spsc_queue push, one
+// triple-buffer swap and a copy. They may be called from ONE servo thread. push() also
+// rings a doorbell so the channel thread sends at once (one futex-wake or eventfd-write
+// syscall, only while that thread sleeps; none while it is polling, see wake_ahead).
+//
+// remote(now) returns the newest playout frame — the remote state predicted to its send
+// time + T_d^max, i.e. to the frame's due time on our clock — advanced to `now` by a
+// constant-jerk Taylor step of at most 2·T_s (frames come every T_s; this only bridges the
+// phase between the servo tick and the playout tick). `fresh` is false for concealed
+// (extrapolated, Case II/III) frames and whenever the link is not up.
+//
+// status() hands a full ChannelStatus (delay quantiles, playout error, all counters) to ONE
+// other monitoring thread, refreshed every status_interval.
+//
+// The channel thread sleeps until the channel's next event (playout slot, timers, emulator
+// release), a datagram (when given the transport's doorbell; with AsioUdpConfig::Receive::caller
+// the kernel wakes it straight from the socket), or a servo push; with wake_ahead it wakes
+// early and polls for the next one instead of paying a wake-up per event.
+
+#include <atomic>
+#include <memory>
+#include <string>
+#include <thread>
+
+#include "telementor/core/clock.hpp"
+#include "telementor/core/doorbell.hpp"
+#include "telementor/link/haptic_channel.hpp"
+#include "telementor/link/remote_link.hpp"
+#include "telementor/link/state_predictor.hpp"
+#include "telementor/core/triple_buffer.hpp"
+
+namespace telementor::link {
+
+/// One local device state for the channel (what push() takes).
+struct LocalSample {
+  core::Nanos time{0};               ///< servo clock when sampled (becomes the send timestamp)
+  MotionState state;           ///< mm, mm/s, mm/s², mm/s³, device frame
+  Vec3 force_n = Vec3::Zero(); ///< guiding force applied locally, N
+  std::uint32_t flags = 0;     ///< sample_flags bits
+};
+
+/// What the channel thread publishes for the servo after every change.
+struct RemoteSnapshot {
+  LinkState state = LinkState::handshaking;
+  bool have_frame = false;
+  PlayoutFrame frame;          ///< newest playout frame (valid when have_frame)
+  core::Nanos max_delay{0};          ///< T_d^max in use
+  core::Nanos mean_delay{0};         ///< mean one-way delay so far (0 until measured)
+  ChannelCounters counters;    ///< newest counters
+  std::uint64_t sequence = 0;  ///< publication number (increments per publish)
+};
+
+struct HapticLinkConfig {
+  HapticChannelConfig channel;
+  predictor::RemotePredictorConfig predictor;  ///< the receive-side predictor
+  /// Band limit of the compensation (BandLimitedPredictor), Hz; 0 = the predictor as is.
+  double prediction_bandwidth_hz = 0.0;
+  std::size_t queue_capacity = 1024;           ///< servo → channel samples waiting at most
+  core::Nanos max_sleep{std::chrono::milliseconds(5)};    ///< longest channel-thread sleep
+  core::Nanos status_interval{std::chrono::milliseconds(100)};  ///< status() refresh period
+  int realtime_priority = 0;  ///< SCHED_FIFO priority of the channel thread (0 = normal), best effort
+  /// Wake-ahead (0 = off): the channel thread ends each sleep this long before its next
+  /// expected event — a playout slot, a timer, or the servo's next push (one T_s after the
+  /// previous one, while pushes keep coming) — and polls for it instead: a push is then sent
+  /// and a slot released without paying a thread wake-up (futex + IPI + scheduler, tens of
+  /// µs, far more on a loaded machine). Costs about (wake_ahead + that event's lateness) of
+  /// CPU per event. Applies only while the channel thread runs under SCHED_FIFO (the
+  /// realtime_priority was granted): at normal priority the polling competes with every
+  /// other task for the CPU and costs more than it saves. See tools/bench/link_bench.
+  core::Nanos wake_ahead{0};
+};
+
+class HapticLink final : public RemoteLink {
+ public:
+  /// `transport` and `clock` outlive the link. `wake`: a doorbell the transport rings on
+  /// arrivals (AsioUdpTransport::doorbell()), or nullptr (then arrivals are noticed at the
+  /// next timed event or push). `predictor`: nullptr = a RemoteStatePredictor from
+  /// config.predictor. `observer` gets every playout frame and event on the channel thread.
+  /// Throws std::invalid_argument on a bad config. Call start() to run.
+  HapticLink(core::DatagramTransport& transport, const core::Clock& clock, const HapticLinkConfig& config,
+             core::Doorbell* wake = nullptr, StatePredictor* predictor = nullptr, PlayoutSink* observer = nullptr);
+  ~HapticLink() override;
+  HapticLink(const HapticLink&) = delete;
+  HapticLink& operator=(const HapticLink&) = delete;
+
+  /// Starts the channel thread (setup time). Returns "" or why the real-time priority was refused.
+  std::string start();
+  /// Sends bye, stops and joins the channel thread. Idempotent.
+  void stop() noexcept;
+
+  // --- servo thread -------------------------------------------------------------------
+  /// RemoteLink: this tick's local state (no force, no flags).
+  void push_local(core::Nanos now, const MotionState& local) noexcept override;
+  /// This tick's local state with force and flags. False when the queue is full (counted).
+  bool push(const LocalSample& sample) noexcept;
+  /// RemoteLink: the remote state to track at `now` (see the file comment).
+  [[nodiscard]] RemoteView remote(core::Nanos now) noexcept override;
+  /// The newest published snapshot (frame, state, T_d^max, counters).
+  [[nodiscard]] const RemoteSnapshot& latest() noexcept;
+  /// Switches the receive-side predictor (any thread; applied by the channel thread).
+  void set_method(predictor::Method method) noexcept override;
+  [[nodiscard]] predictor::Method method() const noexcept override;
+
+  // --- one monitoring thread -------------------------------------------------------------
+  /// Full status, refreshed every status_interval by the channel thread.
+  [[nodiscard]] ChannelStatus status() noexcept;
+  /// Samples refused by push() because the queue was full.
+  [[nodiscard]] std::uint64_t dropped_pushes() const noexcept { return dropped_.load(std::memory_order_relaxed); }
+  /// Passes of the channel thread's loop (a liveness figure).
+  [[nodiscard]] std::uint64_t loops() const noexcept { return loops_.load(std::memory_order_relaxed); }
+
+ private:
+  struct Impl;
+  void run() noexcept;
+
+  std::unique_ptr<Impl> impl_;
+  std::atomic<bool> running_{false};
+  std::atomic<std::uint8_t> method_;
+  std::atomic<std::uint64_t> dropped_{0};
+  std::atomic<std::uint64_t> loops_{0};
+  std::atomic<std::int64_t> wake_ahead_ns_{0};  // config.wake_ahead once SCHED_FIFO is granted, else 0
+  std::thread thread_;
+};
+
+/// The servo-facing view of a playout frame at servo time `now`: the frame advanced by a
+/// constant-jerk Taylor step of at most `bridge_limit` (the playout-to-servo phase), the
+/// link status, freshness and counters. Shared by HapticLink and InlineLink. A frame
+/// older than 2·bridge_limit is not fresh (the channel thread is not keeping up).
+[[nodiscard]] RemoteView view_of(core::Nanos now, LinkState state, bool have_frame, const PlayoutFrame& frame,
+                                       core::Nanos mean_delay, const ChannelCounters& counters,
+                                       core::Nanos bridge_limit) noexcept;
+
+/// LinkStatus for a LinkState.
+[[nodiscard]] LinkStatus to_link_status(LinkState s) noexcept;
+
+}  // namespace telementor::link

@@ -1,0 +1,266 @@
+#include "telementor/link/haptic_channel.hpp"
+
+#include <algorithm>
+#include <stdexcept>
+
+namespace telementor::link {
+
+std::string_view to_string(LinkState s) noexcept {
+  switch (s) {
+    case LinkState::handshaking: return "handshaking";
+    case LinkState::up: return "up";
+    case LinkState::down: return "down";
+  }
+  return "?";
+}
+
+void HapticChannelConfig::validate() const {
+  if (role == Role::unspecified) throw std::invalid_argument("channel.role must be mentor or trainee");
+  if (sample_period <= core::Nanos{0}) throw std::invalid_argument("channel.sample_period must be > 0");
+  if (hello_interval <= core::Nanos{0}) throw std::invalid_argument("channel.hello_interval must be > 0");
+  if (status_interval <= core::Nanos{0}) throw std::invalid_argument("channel.status_interval must be > 0");
+  JitterBufferConfig j = jitter;
+  j.sample_period = sample_period;
+  j.validate();
+  clock_sync.validate();
+  limits.validate();
+}
+
+HapticChannelConfig HapticChannel::normalized(HapticChannelConfig c) {
+  c.jitter.sample_period = c.sample_period;
+  c.validate();
+  return c;
+}
+
+HapticChannel::HapticChannel(core::DatagramTransport& transport, StatePredictor& predictor,
+                             const HapticChannelConfig& config, PlayoutSink* sink)
+    : config_(normalized(config)),
+      transport_(transport),
+      decoder_(PeerExpectation{config_.session_id, peer_of(config_.role)}, config_.limits),
+      sync_(config_.clock_sync),
+      jitter_(config_.jitter, predictor),
+      user_sink_(sink) {
+  adapter_.self = this;
+  message_.session_id = config_.session_id;
+  message_.sender = config_.role;
+  message_.version = kProtocolVersion;
+}
+
+bool HapticChannel::send_message(MessageKind kind) noexcept {
+  message_.kind = kind;
+  const std::size_t n = encoder_.encode(message_, tx_buffer_);
+  if (n == 0 || transport_.send(std::span(tx_buffer_).first(n))) {
+    ++counters_.send_failures;
+    return false;
+  }
+  ++counters_.datagrams_sent;
+  return true;
+}
+
+std::error_code HapticChannel::send_sample(core::Nanos now, const MotionState& state, const Vec3& force_n,
+                                           std::uint32_t flags) noexcept {
+  SampleMessage& s = message_.sample;
+  s.sequence = next_sequence_++;
+  s.send_time = now;
+  s.state = state;
+  s.force_n = force_n;
+  s.flags = flags;
+  message_.kind = MessageKind::sample;
+  const std::size_t n = encoder_.encode(message_, tx_buffer_);
+  if (n == 0) {
+    ++counters_.send_failures;
+    return make_error_code(core::TransportErrc::too_large);
+  }
+  const std::error_code ec = transport_.send(std::span(tx_buffer_).first(n));
+  if (ec) {
+    ++counters_.send_failures;
+    return ec;
+  }
+  ++counters_.datagrams_sent;
+  ++counters_.samples_sent;
+  return {};
+}
+
+void HapticChannel::send_bye(core::Nanos now) noexcept {
+  (void)now;
+  message_.bye = {next_sequence_ - 1, 0};
+  // A few copies: on a lossy link one bye alone would often leave the peer waiting for
+  // its Case II timeout, and without the exact trailing-loss count. The peer's handling is idempotent.
+  for (int i = 0; i < 3; ++i) {
+    if (send_message(MessageKind::bye)) bye_sent_ = true;
+  }
+}
+
+void HapticChannel::set_state(LinkState s, core::Nanos now) noexcept {
+  if (s == state_) return;
+  if (state_ == LinkState::down) counters_.time_down += now - state_since_;
+  state_ = s;
+  state_since_ = now;
+  ++counters_.state_changes;
+}
+
+void HapticChannel::maybe_come_up(core::Nanos now) noexcept {
+  if (state_ == LinkState::up || !peer_hello_seen_ || !sync_.valid() || sync_samples_ < config_.min_sync_samples) {
+    return;
+  }
+  jitter_.set_clock_offset(sync_.offset());
+  jitter_.set_clock_offset_valid(true);
+  jitter_.start(now);
+  set_state(LinkState::up, now);
+}
+
+void HapticChannel::handle(const Message& m, const core::DatagramInfo& info, core::Nanos now) noexcept {
+  switch (m.kind) {
+    case MessageKind::sample:
+      (void)jitter_.on_sample(m.sample, info.rx_time);
+      if (user_sink_ != nullptr) user_sink_->on_sample_received(m.sample, info.rx_time);
+      break;
+    case MessageKind::sync_request:
+      // t2: when the request reached our socket; t3: now, but never before t2 (the datagram
+      // may have landed after this poll() took its `now`).
+      message_.sync_reply = ClockSync::make_reply(m.sync_request, info.rx_time, std::max(now, info.rx_time));
+      if (send_message(MessageKind::sync_reply)) ++counters_.sync_replies_sent;
+      break;
+    case MessageKind::sync_reply:
+      if (sync_.on_reply(m.sync_reply, info.rx_time)) ++sync_samples_;
+      if (sync_.valid()) {
+        jitter_.set_clock_offset(sync_.offset());
+        jitter_.set_clock_offset_valid(true);
+      }
+      maybe_come_up(now);
+      break;
+    case MessageKind::hello:
+      ++counters_.hellos_received;
+      if (!m.hello.ack) {
+        message_.hello = {true, config_.sample_period, now};
+        if (send_message(MessageKind::hello)) ++counters_.hellos_sent;
+      }
+      peer_hello_seen_ = true;
+      if (state_ == LinkState::down) set_state(LinkState::handshaking, now);
+      maybe_come_up(now);
+      break;
+    case MessageKind::bye:
+      ++counters_.byes_received;
+      jitter_.note_last_sent(m.bye.last_sequence);
+      if (state_ != LinkState::down) {
+        jitter_.stop();
+        sync_.reset();
+        sync_samples_ = 0;
+        peer_hello_seen_ = false;
+        set_state(LinkState::down, now);
+        if (user_sink_ != nullptr) user_sink_->on_link_down(now);
+      }
+      break;
+    case MessageKind::status:
+      ++counters_.status_received;
+      peer_report_ = m.status;
+      have_peer_report_ = true;
+      break;
+    case MessageKind::none:
+      break;
+  }
+}
+
+void HapticChannel::run_timers(core::Nanos now) noexcept {
+  if (state_ != LinkState::up && now >= next_hello_) {
+    message_.hello = {false, config_.sample_period, now};
+    if (send_message(MessageKind::hello)) ++counters_.hellos_sent;
+    next_hello_ = now + config_.hello_interval;
+  }
+  if (auto request = sync_.poll(now)) {
+    message_.sync_request = *request;
+    if (send_message(MessageKind::sync_request)) ++counters_.sync_requests_sent;
+  }
+  if (now >= next_status_) {
+    const ChannelStatus s = status(now);
+    const ChannelCounters& c = s.counters;
+    StatusMessage& st = message_.status;
+    st.sent = c.samples_sent;
+    st.received = c.samples.received;
+    st.lost = c.samples.lost();
+    st.late = c.samples.late;
+    st.duplicate = c.samples.duplicate;
+    st.reordered = c.samples.reordered;
+    st.malformed = c.malformed;
+    st.rejected = c.rejected;
+    st.delay_p50 = s.one_way_delay.p50;
+    st.delay_p99 = s.one_way_delay.p99;
+    st.jitter = s.jitter;
+    st.max_delay_budget = s.max_delay;
+    st.clock_offset = s.clock_offset;
+    st.rtt = s.rtt;
+    st.link_state = static_cast<std::uint32_t>(state_);
+    (void)send_message(MessageKind::status);
+    next_status_ = now + config_.status_interval;
+  }
+}
+
+void HapticChannel::poll(core::Nanos now) noexcept {
+  // Bounded so a flood cannot starve playout; the rest waits for the next poll.
+  for (int i = 0; i < 4096; ++i) {
+    core::DatagramInfo info;
+    if (transport_.receive(rx_buffer_, info)) break;
+    ++counters_.datagrams_received;
+    if (decoder_.decode(std::span(rx_buffer_).first(info.size), incoming_, info.truncated) !=
+        RejectReason::accepted) {
+      continue;
+    }
+    handle(incoming_, info, now);
+  }
+  run_timers(now);
+  jitter_.advance(now, adapter_);
+}
+
+core::Nanos HapticChannel::next_event_time() const noexcept {
+  core::Nanos t = std::min({jitter_.next_due(), sync_.next_request_time(), next_status_, transport_.next_event_time()});
+  if (state_ != LinkState::up) t = std::min(t, next_hello_);
+  return t;
+}
+
+const ChannelCounters& HapticChannel::counters() const noexcept {
+  const RejectCounters& r = decoder_.counters();
+  counters_.reject_reasons = r;
+  counters_.malformed = r.malformed();
+  counters_.rejected = r.rejected();
+  counters_.samples = jitter_.counters();
+  counters_.sync_samples = sync_.samples();
+  counters_.sync_rejected = sync_.rejected();
+  return counters_;
+}
+
+ChannelStatus HapticChannel::status(core::Nanos now) const noexcept {
+  ChannelStatus s;
+  s.state = state_;
+  s.max_delay = jitter_.max_delay();
+  s.clock_offset = sync_.offset();
+  s.clock_offset_valid = sync_.valid();
+  s.rtt = sync_.rtt();
+  s.one_way_delay = summarize(jitter_.delay());
+  s.jitter = jitter_.jitter().value();
+  s.playout_error = summarize(jitter_.playout_error());
+  s.counters = counters();
+  if (state_ == LinkState::down) s.counters.time_down += now - state_since_;
+  s.peer_report = peer_report_;
+  s.have_peer_report = have_peer_report_;
+  return s;
+}
+
+void HapticChannel::SinkAdapter::on_frame(const PlayoutFrame& f) noexcept {
+  if (self->user_sink_ != nullptr) self->user_sink_->on_frame(f);
+}
+
+void HapticChannel::SinkAdapter::on_max_delay_changed(core::Nanos old_value, core::Nanos new_value, core::Nanos now) noexcept {
+  if (self->user_sink_ != nullptr) self->user_sink_->on_max_delay_changed(old_value, new_value, now);
+}
+
+void HapticChannel::SinkAdapter::on_link_down(core::Nanos now) noexcept {
+  // The jitter buffer has already cleared itself; a fresh handshake is needed to come back.
+  self->sync_.reset();
+  self->sync_samples_ = 0;
+  self->peer_hello_seen_ = false;
+  self->next_hello_ = now;
+  self->set_state(LinkState::down, now);
+  if (self->user_sink_ != nullptr) self->user_sink_->on_link_down(now);
+}
+
+}  // namespace telementor::link

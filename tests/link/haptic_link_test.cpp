@@ -1,0 +1,136 @@
+// HapticLink in real time: two sites on 127.0.0.1 over real UDP sockets, the servo-facing API.
+#include "telementor/link/haptic_link.hpp"
+
+#include <gtest/gtest.h>
+
+#include <atomic>
+#include <cmath>
+#include <cstdlib>
+#include <new>
+#include <thread>
+
+#include "telementor/link/asio_udp_transport.hpp"
+
+#include "support/allocation_counter.hpp"
+
+namespace telementor::link {
+namespace {
+
+using std::chrono::milliseconds;
+
+MotionState circle(double t) {
+  MotionState s;
+  s.position_mm = {40 * std::cos(t), 40 * std::sin(t), 0};
+  s.velocity_mm_s = {-40 * std::sin(t), 40 * std::cos(t), 0};
+  s.acceleration_mm_s2 = {-40 * std::cos(t), -40 * std::sin(t), 0};
+  return s;
+}
+
+struct Wiring {
+  AsioUdpConfig::Receive receive = AsioUdpConfig::Receive::io_thread;
+  core::Nanos wake_ahead{0};
+  int realtime_priority = 0;
+};
+
+// Two sites in real time; the servo-facing calls must never allocate, whatever the wiring.
+void two_sites_track_each_other(const Wiring& w) {
+  core::SteadyClock clock;
+  AsioUdpConfig tu{{0x7f000001, 0}, std::nullopt};
+  tu.receive = w.receive;
+  AsioUdpTransport udp_trainee(tu, clock);
+  AsioUdpConfig mu = tu;
+  mu.peer = udp_trainee.local_endpoint();
+  AsioUdpTransport udp_mentor(mu, clock);
+  HapticLinkConfig mentor_cfg;
+  mentor_cfg.wake_ahead = w.wake_ahead;
+  mentor_cfg.realtime_priority = w.realtime_priority;
+  mentor_cfg.channel.role = Role::mentor;
+  mentor_cfg.channel.jitter.mode = DelayBudgetMode::preset;
+  mentor_cfg.channel.jitter.preset_max_delay = milliseconds(5);
+  mentor_cfg.predictor.method = predictor::Method::first_order;
+  HapticLinkConfig trainee_cfg = mentor_cfg;
+  trainee_cfg.channel.role = Role::trainee;
+  HapticLink mentor(udp_mentor, clock, mentor_cfg, &udp_mentor.doorbell());
+  HapticLink trainee(udp_trainee, clock, trainee_cfg, &udp_trainee.doorbell());
+  (void)mentor.start();
+  (void)trainee.start();
+
+  // Mentor's servo thread: push at 1 kHz, and read the remote view each tick.
+  std::uint64_t servo_allocations = 0;
+  const core::Nanos start = clock.now();
+  core::Nanos next = start;
+  std::uint64_t ticks = 0;
+  while (clock.now() - start < milliseconds(1500)) {
+    std::this_thread::sleep_until(std::chrono::steady_clock::time_point(next));
+    const core::Nanos now = clock.now();
+    const double t = core::to_seconds(now - start);
+    const std::uint64_t before = test::t_allocations;
+    mentor.push_local(now, circle(t));
+    trainee.push_local(now, circle(t + 1.0));
+    const link::RemoteView mv = mentor.remote(now);
+    const link::RemoteView tv = trainee.remote(now);
+    servo_allocations += test::t_allocations - before;
+    (void)mv;
+    (void)tv;
+    next += milliseconds(1);
+    ++ticks;
+  }
+  EXPECT_EQ(servo_allocations, 0U);  // the servo-facing calls never allocate
+
+  const RemoteSnapshot snap = trainee.latest();  // a copy: remote() below may swap in a newer one
+  const core::Nanos now = clock.now();
+  const link::RemoteView v = trainee.remote(now);
+  ASSERT_EQ(v.status, link::LinkStatus::up);
+  EXPECT_GT(v.counters.received, ticks / 2);
+  EXPECT_EQ(snap.max_delay, milliseconds(5));
+  EXPECT_EQ(snap.state, LinkState::up);
+  ASSERT_TRUE(snap.have_frame);
+  // The trainee sees the mentor's circle: the newest frame carries it predicted (first
+  // order) to its send time + T_d^max = 5 ms, within a fraction of a mm.
+  const MotionState at_due = circle(core::to_seconds(snap.frame.send_time + snap.frame.max_delay - start));
+  EXPECT_LT((snap.frame.state.position_mm - at_due.position_mm).norm(), 1.0);
+  // remote(now) bridges the playout phase (≤ 2·T_s) to where the mentor is now; only
+  // checkable when the channel thread was not starved (the frame is that recent).
+  if (now - snap.frame.due_time <= 2 * mentor_cfg.channel.sample_period) {
+    EXPECT_LT((v.state.position_mm - circle(core::to_seconds(now - start)).position_mm).norm(), 1.0);
+  }
+
+  mentor.stop();  // sends bye
+  std::this_thread::sleep_for(milliseconds(30));
+  trainee.stop();
+  const ChannelStatus s = trainee.status();
+  EXPECT_GE(s.counters.byes_received, 1U);
+  EXPECT_EQ(s.counters.malformed + s.counters.rejected, 0U);
+  EXPECT_LT(s.one_way_delay.p50, milliseconds(2));  // loopback, same clock
+  EXPECT_LT(std::abs(core::to_seconds(s.clock_offset)), 0.001);
+  EXPECT_EQ(mentor.dropped_pushes(), 0U);
+}
+
+TEST(HapticLink, TwoSitesOverLoopbackUdpComeUpAndTrackEachOther) { two_sites_track_each_other({}); }
+
+TEST(HapticLink, SocketReadOnTheChannelThreadWithWakeAheadWorksTheSame) {
+  // The low-latency wiring (see tools/bench/link_bench): no I/O thread, the channel thread
+  // wakes ahead of pushes and slots and polls for them (only under SCHED_FIFO: asked for,
+  // best effort; refused, the link runs the same without polling).
+  two_sites_track_each_other({AsioUdpConfig::Receive::caller, std::chrono::microseconds(100), 10});
+}
+
+TEST(HapticLink, SetMethodIsAppliedAndReported) {
+  core::SteadyClock clock;
+  AsioUdpTransport udp(AsioUdpConfig{{0x7f000001, 0}, std::nullopt}, clock);
+  HapticLinkConfig cfg;
+  HapticLink link(udp, clock, cfg, &udp.doorbell());
+  (void)link.start();
+  EXPECT_EQ(link.method(), predictor::Method::adaptive);
+  link.set_method(predictor::Method::kf4);
+  EXPECT_EQ(link.method(), predictor::Method::kf4);
+  // No peer: the link handshakes forever and says so.
+  std::this_thread::sleep_for(milliseconds(50));
+  EXPECT_EQ(link.remote(clock.now()).status, link::LinkStatus::handshaking);
+  EXPECT_FALSE(link.remote(clock.now()).fresh);
+  EXPECT_GT(link.loops(), 0U);
+  link.stop();
+}
+
+}  // namespace
+}  // namespace telementor::link

@@ -1,0 +1,91 @@
+#pragma once
+// Plain data exchanged between the HRTC and its VE station over the local TCP channel.
+// Fixed-size and trivially copyable so the HRTC can hand them across threads through
+// lock-free queues without allocating. Units: mm, mm/s, N, ms, µs as named.
+
+#include <array>
+#include <cstdint>
+#include <string_view>
+#include <type_traits>
+
+namespace telementor::ve_link {
+
+using Vec3d = std::array<double, 3>;
+
+/// Which site this is.
+enum class Role : std::uint8_t { unspecified, mentor, trainee, observer };
+/// State of the haptic link between the two HRTCs.
+enum class LinkStatus : std::uint8_t { down, handshaking, up };
+/// Receive-side predictor; mirrors telementor::predictor::Method one to one.
+enum class Predictor : std::uint8_t { none, first_order, kf4, adaptive, auto_select };
+
+/// "mentor", "trainee", "observer", "unspecified".
+[[nodiscard]] std::string_view to_string(Role r) noexcept;
+/// "down", "handshaking", "up".
+[[nodiscard]] std::string_view to_string(LinkStatus s) noexcept;
+/// "none", "first-order", "kf4", "adaptive", "auto" (the predictor library's spelling).
+[[nodiscard]] std::string_view to_string(Predictor p) noexcept;
+
+/// A tool's state in the device frame.
+struct ToolState {
+  Vec3d position_mm{};
+  Vec3d velocity_mm_s{};
+};
+
+/// Haptic link health as the HRTC measures it.
+struct LinkCounters {
+  std::uint64_t packets_sent = 0;
+  std::uint64_t packets_received = 0;
+  std::uint64_t packets_lost = 0;
+  std::uint64_t packets_late = 0;
+  double delay_ms = 0.0;     ///< one-way delay estimate
+  double jitter_ms = 0.0;    ///< delay variation estimate
+  double td_max_ms = 0.0;    ///< T_d^max, the jitter buffer's delay bound (Appendix C)
+};
+
+/// Servo loop timing over the HRTC's last report window.
+struct ServoTiming {
+  double period_us = 1000.0;  ///< nominal period
+  double tick_mean_us = 0.0;
+  double tick_max_us = 0.0;
+  std::uint64_t overruns = 0;  ///< ticks past their deadline since start
+  std::uint64_t ticks = 0;
+};
+
+/// One HRTC → VE status report. Trivially copyable, 300-odd bytes.
+struct StatusSnapshot {
+  std::uint64_t seq = 0;          ///< the HRTC's counter; the server does not alter it
+  std::int64_t hrtc_time_ns = 0;  ///< HRTC clock when sampled, monotonic ns: the server decimates on it
+  Role role = Role::unspecified;
+  ToolState local{};              ///< this site's tool
+  ToolState predicted_remote{};   ///< the other site's tool as predicted now
+  Vec3d guiding_force_n{};        ///< force commanded to the local device
+  LinkCounters link{};
+  LinkStatus link_status = LinkStatus::down;
+  ServoTiming servo{};
+  Predictor predictor = Predictor::adaptive;
+  bool mentoring = false;
+  double kp_n_mm = 0.0;
+  double kd_n_s_mm = 0.0;
+};
+static_assert(std::is_trivially_copyable_v<StatusSnapshot>);
+
+/// What a VE station may ask of its HRTC.
+enum class CommandKind : std::uint8_t { start_mentoring, stop_mentoring, set_predictor, set_gains };
+
+/// A validated command from the VE station (gains already checked against the limits).
+struct Command {
+  std::uint32_t id = 0;  ///< echo it in VeLinkServer::reply()
+  CommandKind kind = CommandKind::start_mentoring;
+  Predictor predictor = Predictor::adaptive;  ///< set_predictor only
+  double kp_n_mm = 0.0;                       ///< set_gains only
+  double kd_n_s_mm = 0.0;                     ///< set_gains only
+};
+static_assert(std::is_trivially_copyable_v<Command>);
+
+/// The answer to one command.
+enum class CommandResult : std::uint8_t { ok, invalid, out_of_limits, rejected, busy, timeout };
+/// "ok", "invalid", "out of limits", "rejected", "busy", "timeout".
+[[nodiscard]] std::string_view to_string(CommandResult r) noexcept;
+
+}  // namespace telementor::ve_link

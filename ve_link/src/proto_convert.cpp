@@ -1,0 +1,173 @@
+#include <telementor/ve_link/proto_convert.hpp>
+
+namespace telementor::ve_link {
+
+std::string_view to_string(Role r) noexcept {
+  switch (r) {
+    case Role::mentor: return "mentor";
+    case Role::trainee: return "trainee";
+    case Role::observer: return "observer";
+    case Role::unspecified: break;
+  }
+  return "unspecified";
+}
+
+std::string_view to_string(LinkStatus s) noexcept {
+  switch (s) {
+    case LinkStatus::down: return "down";
+    case LinkStatus::handshaking: return "handshaking";
+    case LinkStatus::up: return "up";
+  }
+  return "down";
+}
+
+std::string_view to_string(Predictor p) noexcept {
+  switch (p) {
+    case Predictor::none: return "none";
+    case Predictor::first_order: return "first-order";
+    case Predictor::kf4: return "kf4";
+    case Predictor::adaptive: return "adaptive";
+    case Predictor::auto_select: return "auto";
+  }
+  return "unknown";
+}
+
+std::string_view to_string(CommandResult r) noexcept {
+  switch (r) {
+    case CommandResult::ok: return "ok";
+    case CommandResult::invalid: return "invalid";
+    case CommandResult::out_of_limits: return "out of limits";
+    case CommandResult::rejected: return "rejected";
+    case CommandResult::busy: return "busy";
+    case CommandResult::timeout: return "timeout";
+  }
+  return "unknown";
+}
+
+proto::VeRole to_proto(Role r) noexcept {
+  switch (r) {
+    case Role::mentor: return proto::VE_ROLE_MENTOR;
+    case Role::trainee: return proto::VE_ROLE_TRAINEE;
+    case Role::observer: return proto::VE_ROLE_OBSERVER;
+    case Role::unspecified: break;
+  }
+  return proto::VE_ROLE_UNSPECIFIED;
+}
+
+proto::VeLinkStatus to_proto(LinkStatus s) noexcept {
+  switch (s) {
+    case LinkStatus::down: return proto::VE_LINK_DOWN;
+    case LinkStatus::handshaking: return proto::VE_LINK_HANDSHAKING;
+    case LinkStatus::up: return proto::VE_LINK_UP;
+  }
+  return proto::VE_LINK_UNSPECIFIED;
+}
+
+proto::VePredictor to_proto(Predictor p) noexcept {
+  switch (p) {
+    case Predictor::none: return proto::VE_PREDICTOR_NONE;
+    case Predictor::first_order: return proto::VE_PREDICTOR_FIRST_ORDER;
+    case Predictor::kf4: return proto::VE_PREDICTOR_KF4;
+    case Predictor::adaptive: return proto::VE_PREDICTOR_ADAPTIVE;
+    case Predictor::auto_select: return proto::VE_PREDICTOR_AUTO;
+  }
+  return proto::VE_PREDICTOR_UNSPECIFIED;
+}
+
+proto::VeCommandResult to_proto(CommandResult r) noexcept {
+  switch (r) {
+    case CommandResult::ok: return proto::VE_RESULT_OK;
+    case CommandResult::invalid: return proto::VE_RESULT_INVALID;
+    case CommandResult::out_of_limits: return proto::VE_RESULT_OUT_OF_LIMITS;
+    case CommandResult::rejected: return proto::VE_RESULT_REJECTED;
+    case CommandResult::busy: return proto::VE_RESULT_BUSY;
+    case CommandResult::timeout: return proto::VE_RESULT_TIMEOUT;
+  }
+  return proto::VE_RESULT_UNSPECIFIED;
+}
+
+Role from_proto(proto::VeRole r) noexcept {
+  switch (r) {
+    case proto::VE_ROLE_MENTOR: return Role::mentor;
+    case proto::VE_ROLE_TRAINEE: return Role::trainee;
+    case proto::VE_ROLE_OBSERVER: return Role::observer;
+    default: return Role::unspecified;
+  }
+}
+
+LinkStatus from_proto(proto::VeLinkStatus s) noexcept {
+  switch (s) {
+    case proto::VE_LINK_UP: return LinkStatus::up;
+    case proto::VE_LINK_HANDSHAKING: return LinkStatus::handshaking;
+    default: return LinkStatus::down;
+  }
+}
+
+std::optional<Predictor> from_proto(proto::VePredictor p) noexcept {
+  switch (p) {
+    case proto::VE_PREDICTOR_NONE: return Predictor::none;
+    case proto::VE_PREDICTOR_FIRST_ORDER: return Predictor::first_order;
+    case proto::VE_PREDICTOR_KF4: return Predictor::kf4;
+    case proto::VE_PREDICTOR_ADAPTIVE: return Predictor::adaptive;
+    case proto::VE_PREDICTOR_AUTO: return Predictor::auto_select;
+    default: return std::nullopt;
+  }
+}
+
+void to_proto(const Vec3d& v, proto::Vec3& out) {
+  out.set_x(v[0]);
+  out.set_y(v[1]);
+  out.set_z(v[2]);
+}
+
+Vec3d from_proto(const proto::Vec3& v) noexcept { return {v.x(), v.y(), v.z()}; }
+
+namespace {
+void tool_to_proto(const ToolState& t, proto::VeToolState& out) {
+  to_proto(t.position_mm, *out.mutable_position_mm());
+  to_proto(t.velocity_mm_s, *out.mutable_velocity_mm_s());
+}
+}  // namespace
+
+void to_proto(const StatusSnapshot& s, proto::VeStatus& out) {
+  out.set_seq(s.seq);
+  out.set_hrtc_time_ns(s.hrtc_time_ns);
+  out.set_role(to_proto(s.role));
+  tool_to_proto(s.local, *out.mutable_local());
+  tool_to_proto(s.predicted_remote, *out.mutable_predicted_remote());
+  to_proto(s.guiding_force_n, *out.mutable_guiding_force_n());
+  auto& l = *out.mutable_link();
+  l.set_packets_sent(s.link.packets_sent);
+  l.set_packets_received(s.link.packets_received);
+  l.set_packets_lost(s.link.packets_lost);
+  l.set_packets_late(s.link.packets_late);
+  l.set_delay_ms(s.link.delay_ms);
+  l.set_jitter_ms(s.link.jitter_ms);
+  l.set_td_max_ms(s.link.td_max_ms);
+  out.set_link_status(to_proto(s.link_status));
+  auto& v = *out.mutable_servo();
+  v.set_period_us(s.servo.period_us);
+  v.set_tick_mean_us(s.servo.tick_mean_us);
+  v.set_tick_max_us(s.servo.tick_max_us);
+  v.set_overruns(s.servo.overruns);
+  v.set_ticks(s.servo.ticks);
+  out.set_predictor(to_proto(s.predictor));
+  out.set_mentoring(s.mentoring);
+  out.set_kp_n_mm(s.kp_n_mm);
+  out.set_kd_n_s_mm(s.kd_n_s_mm);
+}
+
+std::optional<Role> parse_role(std::string_view text) noexcept {
+  if (text == "mentor") return Role::mentor;
+  if (text == "trainee") return Role::trainee;
+  if (text == "observer") return Role::observer;
+  return std::nullopt;
+}
+
+std::optional<Predictor> parse_predictor(std::string_view text) noexcept {
+  for (auto p : {Predictor::none, Predictor::first_order, Predictor::kf4, Predictor::adaptive, Predictor::auto_select})
+    if (to_string(p) == text) return p;
+  return std::nullopt;
+}
+
+}  // namespace telementor::ve_link

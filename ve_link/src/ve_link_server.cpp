@@ -1,0 +1,589 @@
+#include <telementor/ve_link/proto_convert.hpp>
+#include <telementor/ve_link/ve_link_server.hpp>
+
+#include <utility>  // before Asio: GCC 12 + Boost 1.74 need std::exchange declared first
+#include <boost/asio.hpp>
+#include <boost/lockfree/spsc_queue.hpp>
+
+#include <algorithm>
+#include <array>
+#include <atomic>
+#include <cmath>
+#include <deque>
+#include <map>
+#include <mutex>
+#include <stdexcept>
+#include <thread>
+
+namespace telementor::ve_link {
+
+namespace asio = boost::asio;
+using asio::ip::tcp;
+using Clock = std::chrono::steady_clock;
+
+std::optional<PeerNetwork> parse_peer_network(std::string_view text) {
+  const auto slash = text.find('/');
+  boost::system::error_code ec;
+  const auto addr = asio::ip::make_address(std::string(text.substr(0, slash)), ec);
+  if (ec) return std::nullopt;
+  const int max_bits = addr.is_v4() ? 32 : 128;
+  int bits = max_bits;
+  if (slash != std::string_view::npos) {
+    const auto digits = text.substr(slash + 1);
+    if (digits.empty() || digits.size() > 3) return std::nullopt;
+    bits = 0;
+    for (char c : digits) {
+      if (c < '0' || c > '9') return std::nullopt;
+      bits = bits * 10 + (c - '0');
+    }
+    if (bits > max_bits) return std::nullopt;
+  }
+  PeerNetwork n;
+  n.prefix_bits = bits;
+  n.v4 = addr.is_v4();
+  if (n.v4) {
+    const auto b = addr.to_v4().to_bytes();
+    std::copy(b.begin(), b.end(), n.bytes.begin());
+  } else {
+    n.bytes = addr.to_v6().to_bytes();
+  }
+  // Host bits set ("10.0.0.1/8") is most likely a typo: refuse rather than guess.
+  for (int i = bits; i < max_bits; ++i)
+    if (n.bytes[static_cast<std::size_t>(i / 8)] & (0x80 >> (i % 8))) return std::nullopt;
+  return n;
+}
+
+bool PeerNetwork::contains(const std::array<std::uint8_t, 16>& addr_bytes, bool addr_v4) const noexcept {
+  if (addr_v4 != v4) return false;
+  for (int i = 0; i < prefix_bits; ++i) {
+    const auto byte = static_cast<std::size_t>(i / 8);
+    const int bit = 0x80 >> (i % 8);
+    if ((addr_bytes[byte] & bit) != (bytes[byte] & bit)) return false;
+  }
+  return true;
+}
+
+void VeLinkServerConfig::validate() const {
+  auto fail = [](const std::string& what) { throw std::invalid_argument("VeLinkServerConfig: " + what); };
+  boost::system::error_code ec;
+  asio::ip::make_address(bind_address, ec);
+  if (ec) fail("bind_address '" + bind_address + "' is not an IP address literal");
+  for (std::size_t i = 0; i < allowed_peers.size(); ++i) {
+    if (!parse_peer_network(allowed_peers[i]))
+      fail("allowed_peers[" + std::to_string(i) + "] '" + allowed_peers[i] +
+           "' is not an IP address or network (e.g. 10.1.2.3, 10.1.0.0/16, ::1)");
+  }
+  if (!(status_rate_hz > 0.0 && status_rate_hz <= 10000.0))
+    fail("status_rate_hz must be in (0, 10000], got " + std::to_string(status_rate_hz));
+  if (outbound_queue_frames < 2) fail("outbound_queue_frames must be >= 2");
+  if (status_queue_capacity < 2) fail("status_queue_capacity must be >= 2");
+  if (command_queue_capacity < 1) fail("command_queue_capacity must be >= 1");
+  if (max_payload_bytes < 1024) fail("max_payload_bytes must be >= 1024");
+  if (handshake_timeout.count() <= 0) fail("handshake_timeout must be > 0 ms");
+  if (command_timeout.count() <= 0) fail("command_timeout must be > 0 ms");
+  if (socket_send_buffer_bytes < 0) fail("socket_send_buffer_bytes must be >= 0");
+  const auto& l = limits;
+  if (!(std::isfinite(l.kp_min_n_mm) && std::isfinite(l.kp_max_n_mm) && l.kp_min_n_mm >= 0 &&
+        l.kp_min_n_mm <= l.kp_max_n_mm))
+    fail("limits.kp must satisfy 0 <= kp_min_n_mm <= kp_max_n_mm");
+  if (!(std::isfinite(l.kd_min_n_s_mm) && std::isfinite(l.kd_max_n_s_mm) && l.kd_min_n_s_mm >= 0 &&
+        l.kd_min_n_s_mm <= l.kd_max_n_s_mm))
+    fail("limits.kd must satisfy 0 <= kd_min_n_s_mm <= kd_max_n_s_mm");
+}
+
+namespace {
+
+struct Reply {
+  std::uint32_t id = 0;
+  CommandResult result = CommandResult::ok;
+};
+
+struct Counters {
+  std::atomic<std::uint64_t> connections_accepted{0}, connections_refused{0}, connections_replaced{0},
+      handshakes_failed{0}, protocol_errors{0}, status_published{0}, status_feed_overflow{0}, status_sent{0},
+      status_dropped{0}, commands_received{0}, commands_rejected{0}, commands_forwarded{0}, commands_timed_out{0},
+      replies_sent{0};
+  std::atomic<bool> client_connected{false};
+};
+
+void bump(std::atomic<std::uint64_t>& c) noexcept { c.fetch_add(1, std::memory_order_relaxed); }
+
+std::string fmt(double v) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%g", v);
+  return buf;
+}
+
+}  // namespace
+
+struct VeLinkServer::Impl {
+  struct Outgoing {
+    FrameType type;
+    std::vector<std::uint8_t> bytes;
+  };
+
+  // One VE station connection. Lives on the I/O thread only.
+  struct Session : std::enable_shared_from_this<Session> {
+    Session(Impl& owner, tcp::socket s)
+        : impl(owner), socket(std::move(s)), decoder(owner.config.max_payload_bytes), handshake_timer(socket.get_executor()) {}
+
+    Impl& impl;
+    tcp::socket socket;
+    FrameDecoder decoder;
+    asio::steady_timer handshake_timer;
+    std::array<std::uint8_t, 8192> read_buf{};
+    std::deque<Outgoing> outbound;
+    bool writing = false;
+    bool handshaken = false;
+    bool closing = false;   // close after the queue drains (refused handshake)
+    bool closed = false;
+    std::string peer;
+  };
+
+  explicit Impl(VeLinkServerConfig c)
+      : config(std::move(c)),
+        acceptor(io),
+        status_q(config.status_queue_capacity),
+        command_q(config.command_queue_capacity),
+        reply_q(config.command_queue_capacity * 2),
+        tick_timer(io) {
+    for (const auto& a : config.allowed_peers) allowed.push_back(*parse_peer_network(a));
+    const tcp::endpoint ep(asio::ip::make_address(config.bind_address), config.port);
+    try {
+      acceptor.open(ep.protocol());
+      acceptor.set_option(tcp::acceptor::reuse_address(true));
+      acceptor.bind(ep);
+      acceptor.listen();
+    } catch (const boost::system::system_error& e) {
+      throw std::runtime_error("VeLinkServer: cannot listen on " + config.bind_address + ":" +
+                               std::to_string(config.port) + ": " + e.code().message());
+    }
+    bound_port = acceptor.local_endpoint().port();
+    const double period_s = 1.0 / config.status_rate_hz;
+    status_period = std::chrono::nanoseconds(static_cast<std::int64_t>(period_s * 1e9));
+    // Wake at twice the status rate (but at least every 5 ms) so replies and
+    // timeouts are handled promptly and decimation sees every snapshot.
+    decimation_slack_ns = std::min<std::int64_t>(status_period.count() / 4, 500'000);
+    tick_period = std::min<std::chrono::nanoseconds>(status_period / 2, std::chrono::milliseconds(5));
+  }
+
+  VeLinkServerConfig config;
+  asio::io_context io;
+  tcp::acceptor acceptor;
+  std::vector<PeerNetwork> allowed;
+  std::uint16_t bound_port = 0;
+  boost::lockfree::spsc_queue<StatusSnapshot> status_q;
+  boost::lockfree::spsc_queue<Command> command_q;
+  boost::lockfree::spsc_queue<Reply> reply_q;
+  asio::steady_timer tick_timer;
+  std::chrono::nanoseconds status_period{};
+  std::chrono::nanoseconds tick_period{};
+  std::thread thread;
+  std::atomic<bool> running{false};
+  Counters counters;
+  mutable std::mutex error_mutex;
+  std::string last_error;
+
+  // I/O-thread state.
+  std::shared_ptr<Session> session;
+  std::map<std::uint32_t, Clock::time_point> pending;  // forwarded command id → deadline
+  bool have_next_due = false;
+  std::int64_t next_due_ns = 0;
+  std::int64_t decimation_slack_ns = 0;
+  proto::VeStatus status_msg;  // reused to keep allocations down
+
+  void set_error(std::string e) {
+    std::lock_guard lock(error_mutex);
+    last_error = std::move(e);
+  }
+
+  bool peer_allowed(asio::ip::address a) const {
+    // An IPv4 peer on a dual-stack socket shows up as ::ffff:a.b.c.d.
+    if (a.is_v6() && a.to_v6().is_v4_mapped()) a = asio::ip::make_address_v4(asio::ip::v4_mapped, a.to_v6());
+    if (allowed.empty()) return a.is_loopback();
+    std::array<std::uint8_t, 16> bytes{};
+    if (a.is_v4()) {
+      const auto b = a.to_v4().to_bytes();
+      std::copy(b.begin(), b.end(), bytes.begin());
+    } else {
+      bytes = a.to_v6().to_bytes();
+    }
+    for (const auto& n : allowed)
+      if (n.contains(bytes, a.is_v4())) return true;
+    return false;
+  }
+
+  void do_accept() {
+    acceptor.async_accept([this](boost::system::error_code ec, tcp::socket socket) {
+      if (ec) {
+        if (ec == asio::error::operation_aborted) return;
+        set_error("accept: " + ec.message());
+        do_accept();
+        return;
+      }
+      boost::system::error_code ep_ec;
+      const auto remote = socket.remote_endpoint(ep_ec);
+      if (ep_ec || !peer_allowed(remote.address())) {
+        bump(counters.connections_refused);
+        set_error("refused VE connection from " + (ep_ec ? std::string("unknown peer") : remote.address().to_string()) +
+                  ": address not allowed");
+        socket.close(ep_ec);
+        do_accept();
+        return;
+      }
+      bump(counters.connections_accepted);
+      if (session) {
+        bump(counters.connections_replaced);
+        close_session(session, "replaced by a new connection");
+      }
+      boost::system::error_code opt_ec;
+      socket.set_option(tcp::no_delay(true), opt_ec);
+      if (config.socket_send_buffer_bytes > 0)
+        socket.set_option(asio::socket_base::send_buffer_size(config.socket_send_buffer_bytes), opt_ec);
+      auto s = std::make_shared<Session>(*this, std::move(socket));
+      s->peer = remote.address().to_string() + ":" + std::to_string(remote.port());
+      session = s;
+      pending.clear();
+      start_handshake_timer(s);
+      do_read(s);
+      do_accept();
+    });
+  }
+
+  void start_handshake_timer(const std::shared_ptr<Session>& s) {
+    s->handshake_timer.expires_after(config.handshake_timeout);
+    s->handshake_timer.async_wait([this, s](boost::system::error_code ec) {
+      if (ec || s->closed || s->handshaken) return;
+      bump(counters.handshakes_failed);
+      close_session(s, "no VeHello within " + std::to_string(config.handshake_timeout.count()) + " ms");
+    });
+  }
+
+  void close_session(const std::shared_ptr<Session>& s, const std::string& why) {
+    if (s->closed) return;
+    s->closed = true;
+    if (!why.empty()) set_error("VE station " + s->peer + ": " + why);
+    boost::system::error_code ec;
+    s->handshake_timer.cancel();
+    s->socket.shutdown(tcp::socket::shutdown_both, ec);
+    s->socket.close(ec);
+    if (session == s) {
+      session.reset();
+      counters.client_connected.store(false, std::memory_order_relaxed);
+      pending.clear();
+    }
+  }
+
+  void do_read(const std::shared_ptr<Session>& s) {
+    s->socket.async_read_some(asio::buffer(s->read_buf), [this, s](boost::system::error_code ec, std::size_t n) {
+      if (s->closed) return;
+      if (ec) {
+        if (ec == asio::error::eof) {
+          if (!s->decoder.finish()) {
+            bump(counters.protocol_errors);
+            close_session(s, s->decoder.error());
+          } else {
+            close_session(s, "VE station disconnected");
+          }
+        } else {
+          close_session(s, "read: " + ec.message());
+        }
+        return;
+      }
+      s->decoder.feed(std::span<const std::uint8_t>(s->read_buf.data(), n));
+      Frame f;
+      for (;;) {
+        const auto r = s->decoder.next(f);
+        if (r == FrameDecoder::Result::need_more) break;
+        if (r == FrameDecoder::Result::error) {
+          bump(s->handshaken ? counters.protocol_errors : counters.handshakes_failed);
+          close_session(s, s->decoder.error());
+          return;
+        }
+        if (!on_frame(s, f)) return;
+      }
+      do_read(s);
+    });
+  }
+
+  // Returns false when the session was closed.
+  bool on_frame(const std::shared_ptr<Session>& s, const Frame& f) {
+    std::string reason;
+    if (!s->handshaken) {
+      if (f.type != FrameType::hello) {
+        bump(counters.handshakes_failed);
+        close_session(s, "expected a hello frame first, got " + std::string(to_string(f.type)));
+        return false;
+      }
+      proto::VeHello hello;
+      if (!parse_frame(f, hello, reason)) {
+        bump(counters.handshakes_failed);
+        close_session(s, reason);
+        return false;
+      }
+      proto::VeHelloAck ack;
+      ack.set_protocol_version(kProtocolVersion);
+      ack.set_hrtc_role(to_proto(config.role));
+      ack.set_status_rate_hz(config.status_rate_hz);
+      ack.set_kp_min_n_mm(config.limits.kp_min_n_mm);
+      ack.set_kp_max_n_mm(config.limits.kp_max_n_mm);
+      ack.set_kd_min_n_s_mm(config.limits.kd_min_n_s_mm);
+      ack.set_kd_max_n_s_mm(config.limits.kd_max_n_s_mm);
+      const Role claimed = from_proto(hello.role());
+      if (hello.protocol_version() != kProtocolVersion) {
+        ack.set_reason("protocol version " + std::to_string(hello.protocol_version()) + " not supported (this HRTC speaks " +
+                       std::to_string(kProtocolVersion) + ")");
+      } else if (claimed != Role::unspecified && config.role != Role::unspecified && claimed != config.role) {
+        ack.set_reason("VE station is configured as " + std::string(to_string(claimed)) + " but this HRTC is the " +
+                       std::string(to_string(config.role)));
+      } else {
+        ack.set_accepted(true);
+      }
+      enqueue(s, FrameType::hello_ack, ack);
+      if (!ack.accepted()) {
+        bump(counters.handshakes_failed);
+        set_error("VE station " + s->peer + ": handshake refused: " + ack.reason());
+        s->closing = true;  // closed once the refusal is written
+        return true;
+      }
+      s->handshaken = true;
+      s->handshake_timer.cancel();
+      counters.client_connected.store(true, std::memory_order_relaxed);
+      return true;
+    }
+    if (f.type != FrameType::command) {
+      bump(counters.protocol_errors);
+      close_session(s, "unexpected " + std::string(to_string(f.type)) + " frame from the VE station");
+      return false;
+    }
+    proto::VeCommand cmd;
+    if (!parse_frame(f, cmd, reason)) {
+      bump(counters.protocol_errors);
+      close_session(s, reason);
+      return false;
+    }
+    bump(counters.commands_received);
+    on_command(s, cmd);
+    return true;
+  }
+
+  void answer(const std::shared_ptr<Session>& s, std::uint32_t id, CommandResult r, const std::string& message) {
+    proto::VeCommandReply reply;
+    reply.set_command_id(id);
+    reply.set_result(to_proto(r));
+    reply.set_message(message);
+    enqueue(s, FrameType::command_reply, reply);
+    bump(counters.replies_sent);
+  }
+
+  void reject(const std::shared_ptr<Session>& s, std::uint32_t id, CommandResult r, const std::string& message) {
+    bump(counters.commands_rejected);
+    answer(s, id, r, message);
+  }
+
+  void on_command(const std::shared_ptr<Session>& s, const proto::VeCommand& in) {
+    Command c;
+    c.id = in.command_id();
+    if (pending.count(c.id) != 0) return reject(s, c.id, CommandResult::invalid, "command id " + std::to_string(c.id) + " is already in flight");
+    switch (in.kind_case()) {
+      case proto::VeCommand::kStartMentoring: c.kind = CommandKind::start_mentoring; break;
+      case proto::VeCommand::kStopMentoring: c.kind = CommandKind::stop_mentoring; break;
+      case proto::VeCommand::kSetPredictor: {
+        const auto p = from_proto(in.set_predictor().predictor());
+        if (!p)
+          return reject(s, c.id, CommandResult::invalid,
+                        "set_predictor: unknown predictor " + std::to_string(in.set_predictor().predictor()));
+        c.kind = CommandKind::set_predictor;
+        c.predictor = *p;
+        break;
+      }
+      case proto::VeCommand::kSetGains: {
+        const auto& g = in.set_gains();
+        const auto& l = config.limits;
+        if (!(g.kp_n_mm() >= l.kp_min_n_mm && g.kp_n_mm() <= l.kp_max_n_mm))
+          return reject(s, c.id, CommandResult::out_of_limits,
+                        "set_gains: kp " + fmt(g.kp_n_mm()) + " N/mm outside [" + fmt(l.kp_min_n_mm) + ", " +
+                            fmt(l.kp_max_n_mm) + "]");
+        if (!(g.kd_n_s_mm() >= l.kd_min_n_s_mm && g.kd_n_s_mm() <= l.kd_max_n_s_mm))
+          return reject(s, c.id, CommandResult::out_of_limits,
+                        "set_gains: kd " + fmt(g.kd_n_s_mm()) + " N*s/mm outside [" + fmt(l.kd_min_n_s_mm) + ", " +
+                            fmt(l.kd_max_n_s_mm) + "]");
+        c.kind = CommandKind::set_gains;
+        c.kp_n_mm = g.kp_n_mm();
+        c.kd_n_s_mm = g.kd_n_s_mm();
+        break;
+      }
+      case proto::VeCommand::KIND_NOT_SET:
+        return reject(s, c.id, CommandResult::invalid, "command " + std::to_string(c.id) + " names no action");
+    }
+    if (pending.size() >= config.command_queue_capacity || !command_q.push(c))
+      return reject(s, c.id, CommandResult::busy, "too many commands in flight");
+    pending.emplace(c.id, Clock::now() + config.command_timeout);
+    bump(counters.commands_forwarded);
+  }
+
+  void enqueue(const std::shared_ptr<Session>& s, FrameType type, const google::protobuf::MessageLite& m) {
+    Outgoing o{type, {}};
+    if (!append_frame(type, m, o.bytes, config.max_payload_bytes)) {
+      set_error("could not encode a " + std::string(to_string(type)) + " frame");
+      return;
+    }
+    if (s->outbound.size() >= config.outbound_queue_frames) {
+      // Drop the oldest status frame that is not being written (the front is in flight).
+      for (auto it = s->outbound.begin() + (s->writing ? 1 : 0); it != s->outbound.end(); ++it) {
+        if (it->type == FrameType::status) {
+          s->outbound.erase(it);
+          bump(counters.status_dropped);
+          break;
+        }
+      }
+      if (s->outbound.size() >= config.outbound_queue_frames && type == FrameType::status) {
+        bump(counters.status_dropped);
+        return;
+      }
+    }
+    s->outbound.push_back(std::move(o));
+    if (!s->writing) do_write(s);
+  }
+
+  void do_write(const std::shared_ptr<Session>& s) {
+    if (s->outbound.empty() || s->closed) {
+      s->writing = false;
+      if (s->closing && !s->closed) close_session(s, "");
+      return;
+    }
+    s->writing = true;
+    asio::async_write(s->socket, asio::buffer(s->outbound.front().bytes),
+                      [this, s](boost::system::error_code ec, std::size_t) {
+                        if (s->closed) return;
+                        if (ec) {
+                          close_session(s, "write: " + ec.message());
+                          return;
+                        }
+                        if (s->outbound.front().type == FrameType::status) bump(counters.status_sent);
+                        s->outbound.pop_front();
+                        do_write(s);
+                      });
+  }
+
+  void on_tick() {
+    // Status: drain everything the producer queued; forward at most one per status period
+    // of the snapshots' own time line, so the feed rate and this timer never alias.
+    StatusSnapshot snap;
+    while (status_q.pop(snap)) {
+      const std::int64_t t = snap.hrtc_time_ns;
+      const std::int64_t period = status_period.count();
+      const bool due = !have_next_due || t >= next_due_ns - decimation_slack_ns || t < next_due_ns - 2 * period;
+      if (!due) continue;
+      // Advance on the nominal grid so a feed at exactly the status rate, with some
+      // jitter in its stamps, is passed through one for one; resync after a gap.
+      next_due_ns = have_next_due ? next_due_ns + period : t + period;
+      if (next_due_ns <= t) next_due_ns = t + period;
+      have_next_due = true;
+      if (session && session->handshaken) send_status(snap);
+    }
+    // Replies from the HRTC.
+    Reply r;
+    while (reply_q.pop(r)) {
+      auto it = pending.find(r.id);
+      if (it == pending.end() || !session) continue;  // timed out already, or client gone
+      pending.erase(it);
+      answer(session, r.id, r.result, r.result == CommandResult::ok ? "" : std::string(to_string(r.result)));
+    }
+    const auto now = Clock::now();
+    for (auto it = pending.begin(); it != pending.end();) {
+      if (it->second <= now) {
+        bump(counters.commands_timed_out);
+        if (session)
+          answer(session, it->first, CommandResult::timeout,
+                 "the HRTC did not answer within " + std::to_string(config.command_timeout.count()) + " ms");
+        it = pending.erase(it);
+      } else {
+        ++it;
+      }
+    }
+    tick_timer.expires_after(tick_period);
+    tick_timer.async_wait([this](boost::system::error_code ec) {
+      if (!ec) on_tick();
+    });
+  }
+
+  void send_status(const StatusSnapshot& s) {
+    status_msg.Clear();
+    to_proto(s, status_msg);
+    status_msg.set_status_dropped(counters.status_dropped.load(std::memory_order_relaxed));
+    enqueue(session, FrameType::status, status_msg);
+  }
+};
+
+VeLinkServer::VeLinkServer(VeLinkServerConfig config) {
+  config.validate();  // before any queue is sized from it
+  impl_ = std::make_unique<Impl>(std::move(config));
+}
+
+VeLinkServer::~VeLinkServer() { stop(); }
+
+void VeLinkServer::start() {
+  if (impl_->running.exchange(true)) throw std::logic_error("VeLinkServer::start called twice");
+  impl_->do_accept();
+  impl_->on_tick();
+  impl_->thread = std::thread([this] { impl_->io.run(); });
+}
+
+void VeLinkServer::stop() noexcept {
+  if (!impl_ || !impl_->running.exchange(false)) return;
+  asio::post(impl_->io, [this] {
+    boost::system::error_code ec;
+    impl_->acceptor.close(ec);
+    impl_->tick_timer.cancel();
+    if (impl_->session) impl_->close_session(impl_->session, "");
+    impl_->io.stop();
+  });
+  if (impl_->thread.joinable()) impl_->thread.join();
+}
+
+std::uint16_t VeLinkServer::port() const noexcept { return impl_->bound_port; }
+
+bool VeLinkServer::publish_status(const StatusSnapshot& snapshot) noexcept {
+  if (impl_->status_q.push(snapshot)) {
+    bump(impl_->counters.status_published);
+    return true;
+  }
+  bump(impl_->counters.status_feed_overflow);
+  return false;
+}
+
+bool VeLinkServer::poll_command(Command& out) noexcept { return impl_->command_q.pop(out); }
+
+bool VeLinkServer::reply(std::uint32_t id, CommandResult result) noexcept { return impl_->reply_q.push(Reply{id, result}); }
+
+VeLinkServerStats VeLinkServer::stats() const noexcept {
+  const auto& c = impl_->counters;
+  auto g = [](const std::atomic<std::uint64_t>& a) { return a.load(std::memory_order_relaxed); };
+  VeLinkServerStats s;
+  s.connections_accepted = g(c.connections_accepted);
+  s.connections_refused = g(c.connections_refused);
+  s.connections_replaced = g(c.connections_replaced);
+  s.handshakes_failed = g(c.handshakes_failed);
+  s.protocol_errors = g(c.protocol_errors);
+  s.status_published = g(c.status_published);
+  s.status_feed_overflow = g(c.status_feed_overflow);
+  s.status_sent = g(c.status_sent);
+  s.status_dropped = g(c.status_dropped);
+  s.commands_received = g(c.commands_received);
+  s.commands_rejected = g(c.commands_rejected);
+  s.commands_forwarded = g(c.commands_forwarded);
+  s.commands_timed_out = g(c.commands_timed_out);
+  s.replies_sent = g(c.replies_sent);
+  s.client_connected = c.client_connected.load(std::memory_order_relaxed);
+  return s;
+}
+
+std::string VeLinkServer::last_error() const {
+  std::lock_guard lock(impl_->error_mutex);
+  return impl_->last_error;
+}
+
+const VeLinkServerConfig& VeLinkServer::config() const noexcept { return impl_->config; }
+
+}  // namespace telementor::ve_link

@@ -1,0 +1,93 @@
+#pragma once
+// What a VE station knows of the session: every participant's newest pose and status
+// (from DDS, and for a station its own HRTC's report), the session entries, receive
+// rates and DDS latency. Thread-safe (one mutex; DDS and TCP threads write, the
+// terminal view reads). Not real-time code.
+
+#include <telementor/proto/ve.pb.h>
+
+#include <cstdint>
+#include <deque>
+#include <map>
+#include <mutex>
+#include <optional>
+#include <string>
+#include <vector>
+
+namespace telementor::ve_station {
+
+/// p50/p99/max of a set of samples (ms); count 0 = no samples.
+struct LatencySummary {
+  std::size_t count = 0;
+  double p50_ms = 0.0;
+  double p99_ms = 0.0;
+  double max_ms = 0.0;
+};
+/// Nearest-rank percentiles of `samples_ms` (copied; the input is untouched).
+[[nodiscard]] LatencySummary summarize(std::vector<double> samples_ms);
+
+struct ParticipantView {
+  std::uint64_t station_id = 0;
+  proto::VePose pose;                 ///< newest received
+  std::int64_t last_receive_ns = 0;
+  std::uint64_t received = 0;
+  std::uint64_t seq_gaps = 0;         ///< poses missing between received seq numbers
+  double rate_hz = 0.0;               ///< over the last second
+  LatencySummary latency_recent;      ///< DDS source → receive, last ~2 s
+  bool local = false;                 ///< this station's own tool (from its HRTC)
+};
+
+struct SessionView {
+  std::map<std::uint64_t, proto::VeSessionState> entries;  ///< by station_id, newest revision
+  std::optional<proto::VeSessionState> mentor;             ///< the mentor's entry, if any
+  std::optional<proto::VeSessionState> trainee;
+};
+
+struct SceneSnapshot {
+  std::vector<ParticipantView> participants;  ///< mentor first, then trainee, then others
+  SessionView session;
+  std::optional<double> tracking_error_mm;    ///< |mentor − trainee| from the newest poses
+  std::optional<proto::VeStatus> hrtc;        ///< a station's newest report from its own HRTC
+};
+
+class SceneView {
+ public:
+  /// Participants silent for longer than this are dropped from snapshots.
+  explicit SceneView(std::int64_t stale_after_ns = 3'000'000'000);
+
+  /// A pose received over DDS (or the station's own, with local = true).
+  void on_pose(const proto::VePose& pose, std::int64_t receive_ns, bool local = false);
+  void on_session(const proto::VeSessionState& state);
+  /// The station's own HRTC report (predicted remote, guiding force, gains...).
+  void on_hrtc_status(const proto::VeStatus& status, std::int64_t receive_ns);
+  [[nodiscard]] SceneSnapshot snapshot(std::int64_t now_ns) const;
+
+  /// All latency samples of remote poses since start, per station (for the exit report).
+  [[nodiscard]] std::map<std::uint64_t, std::pair<proto::VeRole, LatencySummary>> latency_report() const;
+  /// The same samples pooled per role (a restarted station adds its samples to its
+  /// role's), and over all remote poses (role unspecified).
+  [[nodiscard]] std::map<proto::VeRole, LatencySummary> latency_by_role() const;
+  /// Mean receive rate of remote poses per station since its first pose, Hz.
+  [[nodiscard]] std::map<std::uint64_t, double> mean_rates_hz() const;
+
+ private:
+  struct Entry {
+    ParticipantView view;
+    std::deque<std::int64_t> recent_receive_ns;
+    std::deque<std::pair<std::int64_t, double>> recent_latency;  // (receive ns, ms)
+    std::vector<double> all_latency_ms;
+    std::int64_t first_receive_ns = 0;
+  };
+  std::int64_t stale_after_ns_;
+  mutable std::mutex mutex_;
+  std::map<std::uint64_t, Entry> entries_;
+  std::map<std::uint64_t, proto::VeSessionState> sessions_;
+  std::optional<proto::VeStatus> hrtc_;
+  std::int64_t hrtc_receive_ns_ = 0;
+};
+
+/// Renders a snapshot for the terminal. ansi = clear screen and colours (a TTY);
+/// otherwise one compact line per participant, for logs.
+[[nodiscard]] std::string render(const SceneSnapshot& s, const std::string& title, bool ansi);
+
+}  // namespace telementor::ve_station

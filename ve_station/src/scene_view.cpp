@@ -1,0 +1,245 @@
+#include <telementor/ve_link/proto_convert.hpp>
+#include <telementor/ve_station/scene_view.hpp>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+
+namespace telementor::ve_station {
+
+LatencySummary summarize(std::vector<double> v) {
+  LatencySummary s;
+  s.count = v.size();
+  if (v.empty()) return s;
+  std::sort(v.begin(), v.end());
+  auto rank = [&](double q) {
+    const auto k = static_cast<std::size_t>(std::ceil(q * static_cast<double>(v.size())));
+    return v[std::min(v.size() - 1, k == 0 ? 0 : k - 1)];
+  };
+  s.p50_ms = rank(0.50);
+  s.p99_ms = rank(0.99);
+  s.max_ms = v.back();
+  return s;
+}
+
+SceneView::SceneView(std::int64_t stale_after_ns) : stale_after_ns_(stale_after_ns) {}
+
+void SceneView::on_pose(const proto::VePose& pose, std::int64_t receive_ns, bool local) {
+  std::lock_guard lock(mutex_);
+  auto& e = entries_[pose.station_id()];
+  auto& v = e.view;
+  if (v.received > 0 && pose.seq() > v.pose.seq() + 1) v.seq_gaps += pose.seq() - v.pose.seq() - 1;
+  if (v.received == 0) e.first_receive_ns = receive_ns;
+  v.station_id = pose.station_id();
+  v.pose = pose;
+  v.local = local;
+  v.last_receive_ns = receive_ns;
+  ++v.received;
+  e.recent_receive_ns.push_back(receive_ns);
+  while (!e.recent_receive_ns.empty() && e.recent_receive_ns.front() < receive_ns - 1'000'000'000)
+    e.recent_receive_ns.pop_front();
+  if (!local) {
+    const double ms = static_cast<double>(receive_ns - pose.source_time_ns()) * 1e-6;
+    e.recent_latency.emplace_back(receive_ns, ms);
+    while (!e.recent_latency.empty() && e.recent_latency.front().first < receive_ns - 2'000'000'000)
+      e.recent_latency.pop_front();
+    if (e.all_latency_ms.size() < 10'000'000) e.all_latency_ms.push_back(ms);
+  }
+}
+
+void SceneView::on_session(const proto::VeSessionState& state) {
+  std::lock_guard lock(mutex_);
+  auto it = sessions_.find(state.station_id());
+  // Reliable delivery keeps order per writer, but a restarted station starts at
+  // revision 1 again: accept older revisions when they are newer in time.
+  if (it == sessions_.end() || state.revision() >= it->second.revision() ||
+      state.source_time_ns() > it->second.source_time_ns())
+    sessions_[state.station_id()] = state;
+}
+
+void SceneView::on_hrtc_status(const proto::VeStatus& status, std::int64_t receive_ns) {
+  std::lock_guard lock(mutex_);
+  hrtc_ = status;
+  hrtc_receive_ns_ = receive_ns;
+}
+
+SceneSnapshot SceneView::snapshot(std::int64_t now_ns) const {
+  std::lock_guard lock(mutex_);
+  SceneSnapshot s;
+  if (hrtc_ && now_ns - hrtc_receive_ns_ <= stale_after_ns_) s.hrtc = hrtc_;
+  for (const auto& [id, e] : entries_) {
+    if (now_ns - e.view.last_receive_ns > stale_after_ns_) continue;
+    ParticipantView v = e.view;
+    std::size_t in_window = 0;
+    for (auto t : e.recent_receive_ns)
+      if (t >= now_ns - 1'000'000'000) ++in_window;
+    v.rate_hz = static_cast<double>(in_window);
+    std::vector<double> lat;
+    for (const auto& [t, ms] : e.recent_latency) lat.push_back(ms);
+    v.latency_recent = summarize(std::move(lat));
+    s.participants.push_back(std::move(v));
+  }
+  auto order = [](const ParticipantView& p) {
+    switch (p.pose.role()) {
+      case proto::VE_ROLE_MENTOR: return 0;
+      case proto::VE_ROLE_TRAINEE: return 1;
+      default: return 2;
+    }
+  };
+  std::stable_sort(s.participants.begin(), s.participants.end(),
+                   [&](const auto& a, const auto& b) { return order(a) < order(b); });
+  const ParticipantView* m = nullptr;
+  const ParticipantView* t = nullptr;
+  for (const auto& p : s.participants) {
+    if (p.pose.role() == proto::VE_ROLE_MENTOR && !m) m = &p;
+    if (p.pose.role() == proto::VE_ROLE_TRAINEE && !t) t = &p;
+  }
+  if (m && t) {
+    const auto& a = m->pose.tool().position_mm();
+    const auto& b = t->pose.tool().position_mm();
+    s.tracking_error_mm = std::sqrt((a.x() - b.x()) * (a.x() - b.x()) + (a.y() - b.y()) * (a.y() - b.y()) +
+                                    (a.z() - b.z()) * (a.z() - b.z()));
+  }
+  s.session.entries = sessions_;
+  for (const auto& [id, st] : sessions_) {
+    if (st.leaving()) continue;
+    // Capture by init-capture: clang before 16 cannot capture structured bindings.
+    auto newer = [&st = st](const std::optional<proto::VeSessionState>& cur) {
+      return !cur || st.source_time_ns() > cur->source_time_ns();
+    };
+    if (st.role() == proto::VE_ROLE_MENTOR && newer(s.session.mentor)) s.session.mentor = st;
+    if (st.role() == proto::VE_ROLE_TRAINEE && newer(s.session.trainee)) s.session.trainee = st;
+  }
+  return s;
+}
+
+std::map<std::uint64_t, std::pair<proto::VeRole, LatencySummary>> SceneView::latency_report() const {
+  std::lock_guard lock(mutex_);
+  std::map<std::uint64_t, std::pair<proto::VeRole, LatencySummary>> out;
+  for (const auto& [id, e] : entries_)
+    if (!e.view.local) out[id] = {e.view.pose.role(), summarize(e.all_latency_ms)};
+  return out;
+}
+
+std::map<proto::VeRole, LatencySummary> SceneView::latency_by_role() const {
+  std::map<proto::VeRole, std::vector<double>> pooled;
+  {
+    std::lock_guard lock(mutex_);
+    for (const auto& [id, e] : entries_) {
+      if (e.view.local) continue;
+      auto& role = pooled[e.view.pose.role()];
+      role.insert(role.end(), e.all_latency_ms.begin(), e.all_latency_ms.end());
+      auto& all = pooled[proto::VE_ROLE_UNSPECIFIED];
+      all.insert(all.end(), e.all_latency_ms.begin(), e.all_latency_ms.end());
+    }
+  }
+  std::map<proto::VeRole, LatencySummary> out;
+  for (auto& [role, samples] : pooled) out[role] = summarize(std::move(samples));
+  return out;
+}
+
+std::map<std::uint64_t, double> SceneView::mean_rates_hz() const {
+  std::lock_guard lock(mutex_);
+  std::map<std::uint64_t, double> out;
+  for (const auto& [id, e] : entries_) {
+    if (e.view.local || e.view.received < 2) continue;
+    const double span_s = static_cast<double>(e.view.last_receive_ns - e.first_receive_ns) * 1e-9;
+    out[id] = span_s > 0 ? static_cast<double>(e.view.received - 1) / span_s : 0.0;
+  }
+  return out;
+}
+
+namespace {
+
+std::string role_name(proto::VeRole r) { return std::string(ve_link::to_string(ve_link::from_proto(r))); }
+std::string predictor_name(proto::VePredictor p) {
+  const auto v = ve_link::from_proto(p);
+  return v ? std::string(ve_link::to_string(*v)) : "?";
+}
+std::string link_name(proto::VeLinkStatus s) { return std::string(ve_link::to_string(ve_link::from_proto(s))); }
+std::string ms3(double v) {
+  char b[32];
+  std::snprintf(b, sizeof b, "%.3f", v);
+  return b;
+}
+std::string hrtc_line(const proto::VeStatus& h) {
+  char b[400];
+  const auto& r = h.predicted_remote().position_mm();
+  const auto& f = h.guiding_force_n();
+  std::snprintf(b, sizeof b,
+                "HRTC: predicted remote (%.2f, %.2f, %.2f) mm | guiding force (%.2f, %.2f, %.2f) N | mentoring %s | "
+                "kp %.3g N/mm kd %.3g N*s/mm | T_d^max %.1f ms | late %llu | status drops %llu",
+                r.x(), r.y(), r.z(), f.x(), f.y(), f.z(), h.mentoring() ? "on" : "off", h.kp_n_mm(), h.kd_n_s_mm(),
+                h.link().td_max_ms(), static_cast<unsigned long long>(h.link().packets_late()),
+                static_cast<unsigned long long>(h.status_dropped()));
+  return b;
+}
+
+}  // namespace
+
+std::string render(const SceneSnapshot& s, const std::string& title, bool ansi) {
+  std::string out;
+  char line[512];
+  auto session_line = [&] {
+    std::string text = "session:";
+    text += " mentor=" + (s.session.mentor ? s.session.mentor->station_name() : std::string("-"));
+    text += " trainee=" + (s.session.trainee ? s.session.trainee->station_name() : std::string("-"));
+    const auto& lead = s.session.mentor ? s.session.mentor : s.session.trainee;
+    text += std::string(" mentoring=") + (lead ? (lead->mentoring() ? "on" : "off") : "?");
+    text += " predictor=" + (lead ? predictor_name(lead->predictor()) : std::string("?"));
+    return text;
+  };
+  if (ansi) {
+    out += "\x1b[H\x1b[2J";  // home + clear
+    out += "\x1b[1m" + title + "\x1b[0m\n" + session_line() + "\n\n";
+    std::snprintf(line, sizeof line, "%-8s %-14s %9s %9s %9s %7s %8s %8s %-11s %8s %8s %7s %-11s %14s %9s\n", "role", "name",
+                  "x_mm", "y_mm", "z_mm", "Hz", "dds_p50", "dds_p99", "link", "delay_ms", "jitter", "lost", "predictor",
+                  "servo_us m/max", "overruns");
+    out += line;
+    for (const auto& p : s.participants) {
+      const auto& q = p.pose;
+      const auto& pos = q.tool().position_mm();
+      const char* colour = q.link_status() == proto::VE_LINK_UP ? "\x1b[32m" : "\x1b[33m";
+      std::snprintf(line, sizeof line,
+                    "%-8s %-14.14s %9.2f %9.2f %9.2f %7.1f %8s %8s %s%-11s\x1b[0m %8.2f %8.2f %7llu %-11s %6.1f/%-7.1f %9llu\n",
+                    role_name(q.role()).c_str(), (q.station_name() + (p.local ? "*" : "")).c_str(), pos.x(), pos.y(),
+                    pos.z(), p.rate_hz, p.local ? "-" : ms3(p.latency_recent.p50_ms).c_str(),
+                    p.local ? "-" : ms3(p.latency_recent.p99_ms).c_str(), colour,
+                    link_name(q.link_status()).c_str(), q.link().delay_ms(), q.link().jitter_ms(),
+                    static_cast<unsigned long long>(q.link().packets_lost()), predictor_name(q.predictor()).c_str(),
+                    q.servo().tick_mean_us(), q.servo().tick_max_us(), static_cast<unsigned long long>(q.servo().overruns()));
+      out += line;
+    }
+    if (s.participants.empty()) out += "(no participant seen yet)\n";
+    out += "\n";
+    if (s.tracking_error_mm) {
+      std::snprintf(line, sizeof line, "tracking error |mentor - trainee|: %.2f mm\n", *s.tracking_error_mm);
+      out += line;
+    }
+    if (s.hrtc) out += hrtc_line(*s.hrtc) + "\n";
+    out += "(* = this station's tool, from its HRTC)\n";
+    return out;
+  }
+  out += title + " | " + session_line();
+  if (s.tracking_error_mm) {
+    std::snprintf(line, sizeof line, " | error %.2f mm", *s.tracking_error_mm);
+    out += line;
+  }
+  out += "\n";
+  if (s.hrtc) out += "  " + hrtc_line(*s.hrtc) + "\n";
+  for (const auto& p : s.participants) {
+    const auto& q = p.pose;
+    const auto& pos = q.tool().position_mm();
+    std::snprintf(line, sizeof line,
+                  "  %s %s%s pos=(%.2f, %.2f, %.2f) mm rate=%.0f Hz dds_p99=%.3f ms link=%s delay=%.2f ms "
+                  "jitter=%.2f ms lost=%llu predictor=%s servo=%.1f/%.1f us overruns=%llu\n",
+                  role_name(q.role()).c_str(), q.station_name().c_str(), p.local ? "*" : "", pos.x(), pos.y(), pos.z(),
+                  p.rate_hz, p.latency_recent.p99_ms, link_name(q.link_status()).c_str(), q.link().delay_ms(),
+                  q.link().jitter_ms(), static_cast<unsigned long long>(q.link().packets_lost()),
+                  predictor_name(q.predictor()).c_str(), q.servo().tick_mean_us(), q.servo().tick_max_us(), static_cast<unsigned long long>(q.servo().overruns()));
+    out += line;
+  }
+  return out;
+}
+
+}  // namespace telementor::ve_station
