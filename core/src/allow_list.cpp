@@ -1,3 +1,4 @@
+#include "telementor/error.hpp"
 #include "telementor/core/allow_list.hpp"
 
 #include <charconv>
@@ -20,24 +21,24 @@ Ipv4Network Ipv4Network::parse(std::string_view text) {
   Ipv4Network n;
   // Endpoint::parse does the dotted quad; a port would be meaningless here.
   if (addr.find(':') != std::string_view::npos) {
-    throw std::invalid_argument("expected an IPv4 address or CIDR a.b.c.d[/n], got " + quoted + " (no port here)");
+    throw InvalidArgument("expected an IPv4 address or CIDR a.b.c.d[/n], got " + quoted + " (no port here)");
   }
   try {
     n.address = Endpoint::parse(std::string(addr)).address;
-  } catch (const std::invalid_argument&) {
-    throw std::invalid_argument("expected an IPv4 address or CIDR a.b.c.d[/n], got " + quoted);
+  } catch (const InvalidArgument&) {
+    throw InvalidArgument("expected an IPv4 address or CIDR a.b.c.d[/n], got " + quoted);
   }
   if (slash != std::string_view::npos) {
     const std::string_view bits = text.substr(slash + 1);
     int value = -1;
     const auto [end, ec] = std::from_chars(bits.data(), bits.data() + bits.size(), value);
     if (bits.empty() || ec != std::errc{} || end != bits.data() + bits.size() || value < 0 || value > 32) {
-      throw std::invalid_argument("expected a prefix length 0..32 after '/' in " + quoted);
+      throw InvalidArgument("expected a prefix length 0..32 after '/' in " + quoted);
     }
     n.prefix_bits = value;
   }
   if ((n.address & ~mask_of(n.prefix_bits)) != 0) {
-    throw std::invalid_argument("host bits set in " + quoted + "; did you mean " +
+    throw InvalidArgument("host bits set in " + quoted + "; did you mean " +
                                 Ipv4Network{n.address & mask_of(n.prefix_bits), n.prefix_bits}.to_string() + "?");
   }
   return n;
@@ -62,8 +63,8 @@ AddressAllowList AddressAllowList::from_strings(const std::vector<std::string>& 
   for (std::size_t i = 0; i < entries.size(); ++i) {
     try {
       nets.push_back(Ipv4Network::parse(entries[i]));
-    } catch (const std::invalid_argument& e) {
-      throw std::invalid_argument("allow-list entry " + std::to_string(i) + ": " + e.what());
+    } catch (const InvalidArgument& e) {
+      throw InvalidArgument("allow-list entry " + std::to_string(i) + ": " + e.what());
     }
   }
   return AddressAllowList(std::move(nets));

@@ -1,3 +1,4 @@
+#include "telementor/error.hpp"
 #include "telementor/core/doorbell.hpp"
 
 #include <linux/futex.h>
@@ -33,7 +34,7 @@ Doorbell::~Doorbell() {
 void Doorbell::watch(int fd) {
   if (event_fd_ < 0) {
     event_fd_ = ::eventfd(0, EFD_NONBLOCK | EFD_CLOEXEC);
-    if (event_fd_ < 0) throw std::system_error(errno, std::system_category(), "doorbell eventfd");
+    if (event_fd_ < 0) throw IoError("doorbell eventfd", std::error_code(errno, std::system_category()));
   }
   watched_fd_ = fd;
 }

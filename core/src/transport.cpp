@@ -1,3 +1,4 @@
+#include "telementor/error.hpp"
 #include "telementor/core/transport.hpp"
 
 #include <charconv>
@@ -40,17 +41,17 @@ Endpoint Endpoint::parse(const std::string& text) {
     unsigned octet = 0;
     auto [next, ec] = std::from_chars(p, end, octet);
     if (ec != std::errc{} || octet > 255 || (i < 3 && (next == end || *next != '.'))) {
-      throw std::invalid_argument("expected an IPv4 address a.b.c.d[:port], got '" + text + "'");
+      throw InvalidArgument("expected an IPv4 address a.b.c.d[:port], got '" + text + "'");
     }
     e.address = (e.address << 8) | octet;
     p = (i < 3) ? next + 1 : next;
   }
   if (p != end) {
     unsigned port = 0;
-    if (*p != ':') throw std::invalid_argument("expected ':' before the port in '" + text + "'");
+    if (*p != ':') throw InvalidArgument("expected ':' before the port in '" + text + "'");
     auto [next, ec] = std::from_chars(p + 1, end, port);
     if (ec != std::errc{} || next != end || port > 65535) {
-      throw std::invalid_argument("expected a port 0..65535 in '" + text + "'");
+      throw InvalidArgument("expected a port 0..65535 in '" + text + "'");
     }
     e.port = static_cast<std::uint16_t>(port);
   }

@@ -170,7 +170,7 @@ int main(int argc, char** argv) {
   try {
     config = config_path.empty() ? parse_config("", "<defaults>", std::filesystem::current_path() / "configs", overrides)
                                  : load_config(config_path, overrides);
-  } catch (const ConfigError& e) {
+  } catch (const telementor::ConfigError& e) {
     std::cerr << "hrtc: " << e.what() << "\n";
     return 2;
   }

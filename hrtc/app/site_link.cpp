@@ -3,6 +3,7 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "telementor/error.hpp"
 #include "telementor/hrtc/simulated_pair.hpp"
 #include "telementor/link/asio_udp_transport.hpp"
 #include "telementor/link/haptic_link.hpp"
@@ -36,10 +37,9 @@ constexpr security::SecurityStatus kDropReasons[] = {
 };
 
 [[noreturn]] void refuse_unauthenticated(const HrtcConfig& c) {
-  const std::string where = c.source.empty() ? std::string("the config") : c.source;
-  throw std::runtime_error(
-      "network.authenticate is true but no network.key_file is set (" + where +
-      "). Make a session key with `telementor keygen -o site.key` (mode 0600), copy it to the other site over a "
+  throw telementor::ConfigError(
+      c.source, 0, 0, "network.key_file",
+      "network.authenticate is true but no key file is set. Make a session key with `telementor keygen -o site.key` (mode 0600), copy it to the other site over a "
       "trusted channel, then set network.key_file: site.key in both configs or pass --key-file site.key; "
       "`telementor pair` makes a fresh key per run by itself. Only on a trusted test network: "
       "network.authenticate: false.");
@@ -73,9 +73,9 @@ class UdpSiteLink final : public SiteLink {
       security::SessionKey key;
       try {
         key = security::load_key_file(c.network.key_file);
-      } catch (const security::KeyFileError& e) {
-        throw std::runtime_error(std::string("network.key_file: ") + e.what() +
-                                 " (make a key with `telementor keygen -o FILE`)");
+      } catch (const telementor::KeyFileError& e) {
+        throw telementor::KeyFileError(std::string("network.key_file: ") + e.what() + " (make a key with `telementor keygen -o FILE`)",
+                           e.file(), e.line());
       }
       const link::Role me = c.role == Role::mentor ? link::Role::mentor : link::Role::trainee;
       security::AuthenticatorConfig ac;

@@ -1,3 +1,4 @@
+#include "telementor/error.hpp"
 #include "telementor/hrtc/config.hpp"
 
 #include <yaml-cpp/yaml.h>
@@ -14,18 +15,6 @@
 namespace telementor::hrtc {
 
 namespace {
-
-std::string format_error(const std::string& file, int line, int column, const std::string& key,
-                         const std::string& problem) {
-  std::string m = file.empty() ? std::string("<config>") : file;
-  if (line > 0) {
-    m += ":" + std::to_string(line);
-    if (column > 0) m += ":" + std::to_string(column);
-  }
-  m += ": ";
-  if (!key.empty()) m += key + ": ";
-  return m + problem;
-}
 
 // One YAML mapping being read: records which keys the program knows so that any other
 // key is an error, and turns every conversion failure into a ConfigError at its mark.
@@ -322,7 +311,7 @@ HrtcConfig read(const YAML::Node& root, const std::string& file, const std::file
   if (c.hand.script == HandSection::Script::letters) {
     try {
       (void)letters_script(c.hand.text, c.hand.height_mm, c.hand.speed_mm_s, c.hand.lift_mm, c.hand.centre_mm);
-    } catch (const std::invalid_argument& e) {
+    } catch (const InvalidArgument& e) {
       hand.fail(hand.find("text"), e.what(), "text");
     }
   }
@@ -440,13 +429,6 @@ std::string read_file(const std::filesystem::path& path) {
 }
 
 }  // namespace
-
-ConfigError::ConfigError(std::string file, int line, int column, std::string key, const std::string& problem)
-    : std::runtime_error(format_error(file, line, column, key, problem)),
-      file_(std::move(file)),
-      line_(line),
-      column_(column),
-      key_(std::move(key)) {}
 
 std::string_view to_string(Role r) noexcept { return r == Role::mentor ? "mentor" : "trainee"; }
 

@@ -1,3 +1,4 @@
+#include "telementor/error.hpp"
 #include "telementor/hrtc/controller.hpp"
 
 #include <algorithm>
@@ -10,17 +11,17 @@
 namespace telementor::hrtc {
 
 GainSchedule::GainSchedule(std::vector<GainPoint> rows) : rows_(std::move(rows)) {
-  if (rows_.empty()) throw std::invalid_argument("gain schedule: needs at least one row");
+  if (rows_.empty()) throw InvalidArgument("gain schedule: needs at least one row");
   for (std::size_t i = 0; i < rows_.size(); ++i) {
     const GainPoint& r = rows_[i];
     const std::string where = "gain schedule row " + std::to_string(i) + ": ";
-    if (!std::isfinite(r.delay_ms) || r.delay_ms < 0.0) throw std::invalid_argument(where + "delay_ms must be >= 0");
+    if (!std::isfinite(r.delay_ms) || r.delay_ms < 0.0) throw InvalidArgument(where + "delay_ms must be >= 0");
     if (!(r.gains.kp_n_mm >= 0.0) || !std::isfinite(r.gains.kp_n_mm))
-      throw std::invalid_argument(where + "kp_n_mm must be finite and >= 0");
+      throw InvalidArgument(where + "kp_n_mm must be finite and >= 0");
     if (!(r.gains.kd_n_s_mm >= 0.0) || !std::isfinite(r.gains.kd_n_s_mm))
-      throw std::invalid_argument(where + "kd_n_s_mm must be finite and >= 0");
+      throw InvalidArgument(where + "kd_n_s_mm must be finite and >= 0");
     if (i > 0 && !(r.delay_ms > rows_[i - 1].delay_ms))
-      throw std::invalid_argument(where + "delay_ms must increase from row to row");
+      throw InvalidArgument(where + "delay_ms must increase from row to row");
   }
 }
 
@@ -53,7 +54,7 @@ Vec3 guiding_force(const Gains& g, const MotionState& local, const MotionState& 
 
 Controller::Controller(ControllerConfig config) : config_(std::move(config)) {
   if (!(config_.ramp_up_s >= 0.0) || !(config_.ramp_down_s >= 0.0) || !(config_.delay_filter_s >= 0.0))
-    throw std::invalid_argument("controller: ramp and filter times must be >= 0 s");
+    throw InvalidArgument("controller: ramp and filter times must be >= 0 s");
 }
 
 void Controller::reset() noexcept {

@@ -1,3 +1,4 @@
+#include "telementor/error.hpp"
 #include "telementor/hrtc/device.hpp"
 
 #include <algorithm>
@@ -73,10 +74,10 @@ SimulatedDevice::SimulatedDevice(const SimulatedDeviceConfig& config, const Posi
       sensor_(sensor != nullptr ? sensor : &ideal_),
       hand_(hand),
       position_mm_(config.workspace.clamp(config.start_mm)) {
-  if (!(config.mass_kg.array() > 0.0).all()) throw std::invalid_argument("simulated device: mass must be > 0 kg");
+  if (!(config.mass_kg.array() > 0.0).all()) throw InvalidArgument("simulated device: mass must be > 0 kg");
   if (!(config.damping_kg_s.array() >= 0.0).all())
-    throw std::invalid_argument("simulated device: damping must be >= 0 kg/s");
-  if (!(config.force_limit_n > 0.0)) throw std::invalid_argument("simulated device: force limit must be > 0 N");
+    throw InvalidArgument("simulated device: damping must be >= 0 kg/s");
+  if (!(config.force_limit_n > 0.0)) throw InvalidArgument("simulated device: force limit must be > 0 N");
 }
 
 void SimulatedDevice::set_sensor(const PositionSensor* sensor) noexcept { sensor_ = sensor != nullptr ? sensor : &ideal_; }
@@ -136,15 +137,15 @@ void SimulatedDevice::advance_to(core::Nanos t) noexcept {
 
 ReplayDevice::ReplayDevice(predictor::PositionTrack track, double force_limit_n, bool loop, std::string name)
     : HapticDevice(force_limit_n), track_(std::move(track)), loop_(loop), name_(std::move(name)) {
-  if (track_.size() == 0) throw std::invalid_argument("replay device: the recording has no samples");
+  if (track_.size() == 0) throw InvalidArgument("replay device: the recording has no samples");
   if (track_.position_mm.size() != track_.t_s.size())
-    throw std::invalid_argument("replay device: times and positions differ in number");
+    throw InvalidArgument("replay device: times and positions differ in number");
   workspace_.min_mm = workspace_.max_mm = track_.position_mm.front();
   for (std::size_t i = 0; i < track_.size(); ++i) {
     if (!std::isfinite(track_.t_s[i]) || !track_.position_mm[i].allFinite())
-      throw std::invalid_argument("replay device: sample " + std::to_string(i) + " is not finite");
+      throw InvalidArgument("replay device: sample " + std::to_string(i) + " is not finite");
     if (i > 0 && !(track_.t_s[i] > track_.t_s[i - 1]))
-      throw std::invalid_argument("replay device: time does not increase at sample " + std::to_string(i));
+      throw InvalidArgument("replay device: time does not increase at sample " + std::to_string(i));
     workspace_.min_mm = workspace_.min_mm.cwiseMin(track_.position_mm[i]);
     workspace_.max_mm = workspace_.max_mm.cwiseMax(track_.position_mm[i]);
   }

@@ -1,3 +1,4 @@
+#include "telementor/error.hpp"
 #include "telementor/hrtc/hand.hpp"
 
 #include <algorithm>
@@ -21,16 +22,16 @@ double wrap_time(double t_s, double duration_s, bool repeat) noexcept {
 
 predictor::MinimumJerkTrajectory StrokePath::make(const std::vector<Vec3>& points_mm,
                                                   const std::vector<double>& durations_s) {
-  if (points_mm.size() < 2) throw std::invalid_argument("stroke path: needs at least 2 points");
+  if (points_mm.size() < 2) throw InvalidArgument("stroke path: needs at least 2 points");
   if (durations_s.size() + 1 != points_mm.size())
-    throw std::invalid_argument("stroke path: needs one duration per segment");
+    throw InvalidArgument("stroke path: needs one duration per segment");
   std::vector<predictor::ViaPoint> via;
   via.reserve(points_mm.size());
   double t = 0.0;
   for (std::size_t i = 0; i < points_mm.size(); ++i) {
     if (i > 0) {
       if (!(durations_s[i - 1] > 0.0) || !std::isfinite(durations_s[i - 1]))
-        throw std::invalid_argument("stroke path: segment " + std::to_string(i - 1) + " duration must be > 0 s");
+        throw InvalidArgument("stroke path: segment " + std::to_string(i - 1) + " duration must be > 0 s");
       t += durations_s[i - 1];
     }
     via.push_back({points_mm[i], t});
@@ -43,7 +44,7 @@ StrokePath::StrokePath(std::vector<Vec3> points_mm, std::vector<double> duration
 
 StrokePath StrokePath::from_speed(std::vector<Vec3> points_mm, double mean_speed_mm_s, double min_segment_s,
                                   bool repeat) {
-  if (!(mean_speed_mm_s > 0.0)) throw std::invalid_argument("stroke path: speed must be > 0 mm/s");
+  if (!(mean_speed_mm_s > 0.0)) throw InvalidArgument("stroke path: speed must be > 0 mm/s");
   std::vector<double> durations;
   for (std::size_t i = 1; i < points_mm.size(); ++i)
     durations.push_back(std::max(min_segment_s, (points_mm[i] - points_mm[i - 1]).norm() / mean_speed_mm_s));
@@ -57,10 +58,10 @@ PathPoint StrokePath::at(double t_s) const noexcept {
 
 SampledPath::SampledPath(predictor::PositionTrack track, bool repeat) : track_(std::move(track)), repeat_(repeat) {
   if (track_.size() < 2 || track_.position_mm.size() != track_.size())
-    throw std::invalid_argument("sampled path: needs at least 2 samples with one position per time");
+    throw InvalidArgument("sampled path: needs at least 2 samples with one position per time");
   for (std::size_t i = 1; i < track_.size(); ++i)
     if (!(track_.t_s[i] > track_.t_s[i - 1]))
-      throw std::invalid_argument("sampled path: time does not increase at sample " + std::to_string(i));
+      throw InvalidArgument("sampled path: time does not increase at sample " + std::to_string(i));
 }
 
 double SampledPath::duration_s() const noexcept { return track_.t_s.back() - track_.t_s.front(); }
@@ -82,9 +83,9 @@ PathPoint SampledPath::at(double t_s) const noexcept {
 TransformedPath::TransformedPath(std::shared_ptr<const ReferencePath> base, Vec3 offset_mm, double scale,
                                  double lag_s, Vec3 pivot_mm)
     : base_(std::move(base)), offset_mm_(offset_mm), scale_(scale), lag_s_(lag_s), pivot_mm_(pivot_mm) {
-  if (!base_) throw std::invalid_argument("transformed path: no base path");
+  if (!base_) throw InvalidArgument("transformed path: no base path");
   if (!std::isfinite(scale) || !std::isfinite(lag_s) || !offset_mm.allFinite())
-    throw std::invalid_argument("transformed path: offset, scale and lag must be finite");
+    throw InvalidArgument("transformed path: offset, scale and lag must be finite");
 }
 
 PathPoint TransformedPath::at(double t_s) const noexcept {
@@ -118,7 +119,7 @@ const std::map<char, std::vector<Stroke>>& letter_strokes() {
 
 StrokePath letters_script(const std::string& text, double height_mm, double speed_mm_s, double lift_mm,
                           Vec3 centre_mm) {
-  if (!(height_mm > 0.0)) throw std::invalid_argument("letters script: height must be > 0 mm");
+  if (!(height_mm > 0.0)) throw InvalidArgument("letters script: height must be > 0 mm");
   const double advance = 0.85;  // letter pitch in letter-height units
   std::vector<Vec3> pts;
   const double width_units = advance * static_cast<double>(text.size()) - (advance - 0.6);
@@ -130,7 +131,7 @@ StrokePath letters_script(const std::string& text, double height_mm, double spee
     if (c != ' ') {
       const auto it = letter_strokes().find(c);
       if (it == letter_strokes().end())
-        throw std::invalid_argument(std::string("letters script: cannot write '") + raw +
+        throw InvalidArgument(std::string("letters script: cannot write '") + raw +
                                     "' (known: CEFHILMNTVWZ and space)");
       for (const Stroke& stroke : it->second) {
         bool first = true;
@@ -147,7 +148,7 @@ StrokePath letters_script(const std::string& text, double height_mm, double spee
     }
     pen_x += advance;
   }
-  if (pts.empty()) throw std::invalid_argument("letters script: nothing to write");
+  if (pts.empty()) throw InvalidArgument("letters script: nothing to write");
   // Start and end lifted above the first stroke so the script repeats seamlessly.
   pts.insert(pts.begin(), pts.front());
   pts.push_back(pts.front());
@@ -161,9 +162,9 @@ StrokePath letters_script(const std::string& text, double height_mm, double spee
 
 Hand::Hand(std::shared_ptr<const ReferencePath> path, HandImpedance impedance)
     : path_(std::move(path)), impedance_(impedance) {
-  if (!path_) throw std::invalid_argument("hand: no path");
+  if (!path_) throw InvalidArgument("hand: no path");
   if (!(impedance.stiffness_n_mm >= 0.0) || !(impedance.damping_n_s_mm >= 0.0) || !(impedance.max_force_n >= 0.0))
-    throw std::invalid_argument("hand: stiffness, damping and max force must be >= 0");
+    throw InvalidArgument("hand: stiffness, damping and max force must be >= 0");
 }
 
 PathPoint Hand::reference(double t_s) const noexcept { return path_->at(started_ ? t_s - start_s_ : 0.0); }

@@ -1,3 +1,4 @@
+#include "telementor/error.hpp"
 #include "telementor/hrtc/report.hpp"
 
 #include <algorithm>
@@ -93,12 +94,12 @@ std::string to_text(const SiteReport& r) {
 
 TrackingResult tracking_rmse(const predictor::PositionTrack& reference, const predictor::PositionTrack& follower,
                              double skip_s) {
-  if (reference.size() < 2 || follower.size() < 2) throw std::invalid_argument("tracking: a log has < 2 samples");
+  if (reference.size() < 2 || follower.size() < 2) throw InvalidArgument("tracking: a log has < 2 samples");
   TrackingResult r;
   r.from_s = std::max(reference.t_s.front(), follower.t_s.front()) + skip_s;
   r.to_s = std::min(reference.t_s.back(), follower.t_s.back());
   if (!(r.to_s > r.from_s))
-    throw std::invalid_argument("tracking: the logs do not overlap by more than " + num(skip_s) + " s");
+    throw InvalidArgument("tracking: the logs do not overlap by more than " + num(skip_s) + " s");
   Vec3 sum = Vec3::Zero();
   std::size_t j = 0;
   for (std::size_t i = 0; i < reference.size(); ++i) {
@@ -111,7 +112,7 @@ TrackingResult tracking_rmse(const predictor::PositionTrack& reference, const pr
     sum += (reference.position_mm[i] - f).cwiseAbs2();
     ++r.samples;
   }
-  if (r.samples == 0) throw std::invalid_argument("tracking: no reference samples on the common timeline");
+  if (r.samples == 0) throw InvalidArgument("tracking: no reference samples on the common timeline");
   r.rmse_mm = (sum / static_cast<double>(r.samples)).cwiseSqrt();
   return r;
 }

@@ -1,3 +1,4 @@
+#include "telementor/error.hpp"
 #include "telementor/hrtc/servo.hpp"
 
 #include <pthread.h>
@@ -144,7 +145,7 @@ core::Nanos next_deadline(core::Nanos deadline, core::Nanos done, core::Nanos pe
 
 void run_simulated(ServoLoop& loop, core::SimulatedClock& clock, core::Nanos period, std::uint64_t ticks, ServoTiming* timing,
                    const std::function<void(core::Nanos)>& after) {
-  if (period <= core::Nanos{0}) throw std::invalid_argument("run_simulated: period must be > 0");
+  if (period <= core::Nanos{0}) throw InvalidArgument("run_simulated: period must be > 0");
   core::Nanos deadline = clock.now();
   for (std::uint64_t i = 0; i < ticks; ++i) {
     if (clock.now() < deadline) clock.set(deadline);
@@ -163,15 +164,15 @@ void run_simulated(ServoLoop& loop, core::SimulatedClock& clock, core::Nanos per
 }
 
 ServoThread::ServoThread(ServoThreadConfig config) : config_(config), timing_(std::make_unique<ServoTiming>()) {
-  if (config_.period <= core::Nanos{0}) throw std::invalid_argument("servo thread: period must be > 0");
+  if (config_.period <= core::Nanos{0}) throw InvalidArgument("servo thread: period must be > 0");
   if (config_.priority < 1 || config_.priority > 99)
-    throw std::invalid_argument("servo thread: SCHED_FIFO priority must be 1..99");
+    throw InvalidArgument("servo thread: SCHED_FIFO priority must be 1..99");
 }
 
 ServoThread::~ServoThread() { stop(); }
 
 void ServoThread::start(ServoLoop& loop, const core::Clock& servo_clock) {
-  if (thread_.joinable()) throw std::logic_error("servo thread: already started");
+  if (thread_.joinable()) throw StateError("servo thread: already started");
   go_.store(false);
   stop_.store(false);
   thread_ = std::thread([this, &loop, &servo_clock] {

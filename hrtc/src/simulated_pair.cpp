@@ -1,3 +1,4 @@
+#include "telementor/error.hpp"
 #include "telementor/hrtc/simulated_pair.hpp"
 
 #include <cmath>
@@ -104,11 +105,11 @@ link::HapticLinkConfig haptic_link_config(const HrtcConfig& c) {
 
 SimulatedPairResult run_simulated_pair(const HrtcConfig& mc, const HrtcConfig& tc, const SimulatedPairOptions& o) {
   if (mc.role != Role::mentor || tc.role != Role::trainee)
-    throw std::invalid_argument("simulated pair: needs a mentor config and a trainee config");
+    throw InvalidArgument("simulated pair: needs a mentor config and a trainee config");
   if (mc.servo.thread.period != tc.servo.thread.period)
-    throw std::invalid_argument("simulated pair: both sites must run at the same servo rate");
+    throw InvalidArgument("simulated pair: both sites must run at the same servo rate");
   if (!(o.duration_s > o.skip_s) || o.skip_s < 0.0)
-    throw std::invalid_argument("simulated pair: duration_s must be > skip_s >= 0");
+    throw InvalidArgument("simulated pair: duration_s must be > skip_s >= 0");
   core::SimulatedClock clock;
   auto wire = core::MemoryTransport::make_pair(clock, 1 << 14);
   Egress mentor_out(*wire.first, mc, clock), trainee_out(*wire.second, tc, clock);
@@ -118,7 +119,7 @@ SimulatedPairResult run_simulated_pair(const HrtcConfig& mc, const HrtcConfig& t
   Site mentor(mc, mentor_link, &mentor_score);
   Site trainee(tc, trainee_link, &trainee_score);
   if (mentor.simulated() == nullptr || trainee.simulated() == nullptr)
-    throw std::invalid_argument("simulated pair: both devices must be simulated");
+    throw InvalidArgument("simulated pair: both devices must be simulated");
 
   const core::Nanos period = mc.servo.thread.period;
   const auto ticks = static_cast<std::uint64_t>(std::llround(o.duration_s / core::to_seconds(period)));

@@ -1,3 +1,4 @@
+#include "telementor/error.hpp"
 #include "telementor/hrtc/site.hpp"
 
 #include <boost/lockfree/spsc_queue.hpp>
@@ -104,7 +105,7 @@ struct PositionLog::Ring {
 PositionLog::PositionLog(const std::string& path, int every_n, const core::Clock& log_clock)
     : every_n_(every_n < 1 ? 1 : every_n), clock_(log_clock), ring_(std::make_unique<Ring>()) {
   file_ = std::fopen(path.c_str(), "w");
-  if (file_ == nullptr) throw std::runtime_error("position log: cannot open " + path + ": " + std::strerror(errno));
+  if (file_ == nullptr) throw IoError("position log: cannot open " + path, std::error_code(errno, std::system_category()));
   // t,x,y,z is what pair and predictor::read_position_csv read; the rest is for the
   // link-down checks (force sent, link status 0 down/1 handshaking/2 up, envelope).
   std::fputs("t,x,y,z,fx,fy,fz,status,envelope,remote_x,remote_y,remote_z,playout_ms\n", file_);

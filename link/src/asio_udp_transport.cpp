@@ -1,5 +1,6 @@
 #include <utility>  // before Asio: Boost 1.74 Asio + GCC 12 needs std::exchange declared first
 
+#include "telementor/error.hpp"
 #include "telementor/link/asio_udp_transport.hpp"
 #include "telementor/core/thread_priority.hpp"
 
@@ -115,7 +116,7 @@ AsioUdpTransport::AsioUdpTransport(const AsioUdpConfig& config, const core::Cloc
     : impl_(std::make_unique<Impl>(config, clock, doorbell_)) {
   Impl& im = *impl_;
   const auto fail = [&](const boost::system::error_code& ec, const std::string& what) {
-    throw std::system_error(ec.value(), std::system_category(), "UDP " + what);
+    throw IoError("UDP " + what, ec);
   };
   boost::system::error_code ec;
   im.socket.open(udp::v4(), ec);

@@ -1,3 +1,4 @@
+#include "telementor/error.hpp"
 #include "telementor/link/clock_sync.hpp"
 
 #include <algorithm>
@@ -8,17 +9,17 @@
 namespace telementor::link {
 
 void ClockSyncConfig::validate() const {
-  if (interval <= core::Nanos{0}) throw std::invalid_argument("clock_sync.interval must be > 0");
-  if (fast_interval <= core::Nanos{0}) throw std::invalid_argument("clock_sync.fast_interval must be > 0");
+  if (interval <= core::Nanos{0}) throw InvalidArgument("clock_sync.interval must be > 0");
+  if (fast_interval <= core::Nanos{0}) throw InvalidArgument("clock_sync.fast_interval must be > 0");
   if (window == 0 || window > kMaxWindow) {
-    throw std::invalid_argument("clock_sync.window must be 1.." + std::to_string(kMaxWindow) + ", got " +
+    throw InvalidArgument("clock_sync.window must be 1.." + std::to_string(kMaxWindow) + ", got " +
                                 std::to_string(window));
   }
-  if (max_rtt <= core::Nanos{0}) throw std::invalid_argument("clock_sync.max_rtt must be > 0");
-  if (step_confirm > 16) throw std::invalid_argument("clock_sync.step_confirm must be 0..16");
-  if (step_confirm > 0 && step_threshold <= core::Nanos{0}) throw std::invalid_argument("clock_sync.step_threshold must be > 0");
+  if (max_rtt <= core::Nanos{0}) throw InvalidArgument("clock_sync.max_rtt must be > 0");
+  if (step_confirm > 16) throw InvalidArgument("clock_sync.step_confirm must be 0..16");
+  if (step_confirm > 0 && step_threshold <= core::Nanos{0}) throw InvalidArgument("clock_sync.step_threshold must be > 0");
   if (!(outlier_fence > 0.0)) {
-    throw std::invalid_argument("clock_sync.outlier_fence must be > 0, got " + std::to_string(outlier_fence));
+    throw InvalidArgument("clock_sync.outlier_fence must be > 0, got " + std::to_string(outlier_fence));
   }
 }
 

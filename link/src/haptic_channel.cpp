@@ -1,3 +1,4 @@
+#include "telementor/error.hpp"
 #include "telementor/link/haptic_channel.hpp"
 
 #include <algorithm>
@@ -15,10 +16,10 @@ std::string_view to_string(LinkState s) noexcept {
 }
 
 void HapticChannelConfig::validate() const {
-  if (role == Role::unspecified) throw std::invalid_argument("channel.role must be mentor or trainee");
-  if (sample_period <= core::Nanos{0}) throw std::invalid_argument("channel.sample_period must be > 0");
-  if (hello_interval <= core::Nanos{0}) throw std::invalid_argument("channel.hello_interval must be > 0");
-  if (status_interval <= core::Nanos{0}) throw std::invalid_argument("channel.status_interval must be > 0");
+  if (role == Role::unspecified) throw InvalidArgument("channel.role must be mentor or trainee");
+  if (sample_period <= core::Nanos{0}) throw InvalidArgument("channel.sample_period must be > 0");
+  if (hello_interval <= core::Nanos{0}) throw InvalidArgument("channel.hello_interval must be > 0");
+  if (status_interval <= core::Nanos{0}) throw InvalidArgument("channel.status_interval must be > 0");
   JitterBufferConfig j = jitter;
   j.sample_period = sample_period;
   j.validate();

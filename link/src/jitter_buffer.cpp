@@ -1,3 +1,4 @@
+#include "telementor/error.hpp"
 #include "telementor/link/jitter_buffer.hpp"
 
 #include <algorithm>
@@ -7,7 +8,7 @@
 namespace telementor::link {
 
 void JitterBufferConfig::validate() const {
-  const auto fail = [](const std::string& what) { throw std::invalid_argument("jitter_buffer." + what); };
+  const auto fail = [](const std::string& what) { throw InvalidArgument("jitter_buffer." + what); };
   if (sample_period <= core::Nanos{0}) fail("sample_period must be > 0");
   if (preset_max_delay < core::Nanos{0}) fail("preset_max_delay must be >= 0");
   if (!(percentile > 0.0 && percentile <= 1.0)) fail("percentile must be in (0, 1]");

@@ -1,3 +1,4 @@
+#include "telementor/error.hpp"
 #include "telementor/link/link_codec.hpp"
 
 #include <google/protobuf/arena.h>
@@ -63,7 +64,7 @@ std::string_view to_string(RejectReason r) noexcept {
 void ValidationLimits::validate() const {
   const auto check = [](double v, const char* name) {
     if (!std::isfinite(v) || v <= 0.0) {
-      throw std::invalid_argument(std::string("link validation limit '") + name +
+      throw InvalidArgument(std::string("link validation limit '") + name +
                                   "' must be finite and > 0, got " + std::to_string(v));
     }
   };

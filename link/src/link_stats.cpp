@@ -1,3 +1,4 @@
+#include "telementor/error.hpp"
 #include "telementor/link/link_stats.hpp"
 
 #include <bit>
@@ -85,7 +86,7 @@ core::Nanos DurationHistogram::quantile(double q) const noexcept {
 }
 
 SlidingWindow::SlidingWindow(std::size_t capacity) : values_(capacity, 0), scratch_(capacity, 0) {
-  if (capacity == 0) throw std::invalid_argument("SlidingWindow capacity must be > 0");
+  if (capacity == 0) throw InvalidArgument("SlidingWindow capacity must be > 0");
 }
 
 void SlidingWindow::add(core::Nanos value) noexcept {

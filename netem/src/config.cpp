@@ -1,3 +1,4 @@
+#include "telementor/error.hpp"
 #include "telementor/netem/config.hpp"
 
 #include <algorithm>
@@ -202,7 +203,7 @@ class Parser {
           DistributionFile file{std::string(t.text), {}};
           try {
             file.table = load_distribution_file(resolve(file.path));
-          } catch (const std::invalid_argument& e) {
+          } catch (const InvalidArgument& e) {
             fail(t, std::string("a readable iproute2 .dist table: ") + e.what());
           }
           c.distribution = Distribution::file;
@@ -244,7 +245,7 @@ class Parser {
         }
         try {
           trace.entries = load_trace_csv(resolve(trace.path));
-        } catch (const std::invalid_argument& e) {
+        } catch (const InvalidArgument& e) {
           fail(t, std::string("a readable trace CSV: ") + e.what());
         }
         c.trace = std::move(trace);
@@ -273,7 +274,7 @@ class Parser {
     }
     try {
       c.validate();
-    } catch (const std::invalid_argument& e) {
+    } catch (const InvalidArgument& e) {
       fail_whole(e.what());
     }
     return c;
@@ -287,17 +288,17 @@ class Parser {
   }
 
   [[noreturn]] void fail(const Token& t, const std::string& expected) const {
-    throw std::invalid_argument("netem profile '" + std::string(text_) + "': token " + std::to_string(t.number) +
+    throw InvalidArgument("netem profile '" + std::string(text_) + "': token " + std::to_string(t.number) +
                                 " ('" + std::string(t.text) + "') at character " + std::to_string(t.offset) +
                                 ": expected " + expected);
   }
   [[noreturn]] void fail_whole(const std::string& why) const {
-    throw std::invalid_argument("netem profile '" + std::string(text_) + "': " + why);
+    throw InvalidArgument("netem profile '" + std::string(text_) + "': " + why);
   }
 
   Token next(const Token& after, const std::string& expected) {
     if (i_ >= tokens_.size()) {
-      throw std::invalid_argument("netem profile '" + std::string(text_) + "': token " +
+      throw InvalidArgument("netem profile '" + std::string(text_) + "': token " +
                                   std::to_string(after.number + 1) + " (end of text, after '" +
                                   std::string(after.text) + "' at character " + std::to_string(after.offset) +
                                   "): expected " + expected);
@@ -425,11 +426,11 @@ NetemConfig NetemConfig::parse(std::string_view text, const std::filesystem::pat
 void NetemConfig::validate() const {
   auto check_fraction = [](double v, const char* what) {
     if (!(v >= 0.0 && v <= 1.0)) {
-      throw std::invalid_argument(std::string("netem: ") + what + " must be a probability in [0, 1] (0..100%), got " +
+      throw InvalidArgument(std::string("netem: ") + what + " must be a probability in [0, 1] (0..100%), got " +
                                   std::to_string(v));
     }
   };
-  if (delay.count() < 0 || jitter.count() < 0) throw std::invalid_argument("netem: delay and jitter must be >= 0");
+  if (delay.count() < 0 || jitter.count() < 0) throw InvalidArgument("netem: delay and jitter must be >= 0");
   check_fraction(delay_correlation, "delay correlation");
   check_fraction(loss.probability, "loss probability");
   check_fraction(loss.correlation, "loss correlation");
@@ -443,43 +444,43 @@ void NetemConfig::validate() const {
   check_fraction(reorder_correlation, "reorder correlation");
   if (loss.model == LossModel::state) {
     if (loss.p13 + loss.p14 > 1.0 + 1e-12) {
-      throw std::invalid_argument("netem: loss state needs p13 + p14 <= 100% (both leave state 1)");
+      throw InvalidArgument("netem: loss state needs p13 + p14 <= 100% (both leave state 1)");
     }
     if (loss.p31 + loss.p32 > 1.0 + 1e-12) {
-      throw std::invalid_argument("netem: loss state needs p31 + p32 <= 100% (both leave state 3)");
+      throw InvalidArgument("netem: loss state needs p31 + p32 <= 100% (both leave state 3)");
     }
   }
   if (distribution != Distribution::uniform && jitter.count() == 0) {
-    throw std::invalid_argument("netem: a delay distribution needs a jitter ('delay TIME JITTER distribution ...')");
+    throw InvalidArgument("netem: a delay distribution needs a jitter ('delay TIME JITTER distribution ...')");
   }
   if (reorder > 0.0 && delay.count() == 0 && !trace) {
-    throw std::invalid_argument("netem: reordering is not possible without some delay ('delay TIME reorder ...'), as in tc");
+    throw InvalidArgument("netem: reordering is not possible without some delay ('delay TIME reorder ...'), as in tc");
   }
   if (gap > 0 && reorder == 0.0) {
-    throw std::invalid_argument("netem: gap needs a reorder probability ('reorder PERCENT gap N'), as in tc");
+    throw InvalidArgument("netem: gap needs a reorder probability ('reorder PERCENT gap N'), as in tc");
   }
   if ((distribution == Distribution::file) != distribution_file.has_value()) {
-    throw std::invalid_argument("netem: distribution 'file' goes with distribution_file (and only with it)");
+    throw InvalidArgument("netem: distribution 'file' goes with distribution_file (and only with it)");
   }
   if (distribution_file && (distribution_file->table.empty() || distribution_file->table.size() > 16384)) {
-    throw std::invalid_argument("netem: a distribution table needs 1..16384 entries");
+    throw InvalidArgument("netem: a distribution table needs 1..16384 entries");
   }
   if (trace && trace->entries.empty()) {
-    throw std::invalid_argument("netem: trace '" + trace->path + "' has no entries (load them with load_trace_csv)");
+    throw InvalidArgument("netem: trace '" + trace->path + "' has no entries (load them with load_trace_csv)");
   }
   if (trace && (trace->path.empty() || std::any_of(trace->path.begin(), trace->path.end(), [](char ch) {
                   return std::isspace(static_cast<unsigned char>(ch)) != 0;
                 }))) {
-    throw std::invalid_argument("netem: a trace path must be non-empty and without blanks (the profile is blank-separated)");
+    throw InvalidArgument("netem: a trace path must be non-empty and without blanks (the profile is blank-separated)");
   }
   if (trace && (delay.count() != 0 || jitter.count() != 0)) {
-    throw std::invalid_argument("netem: 'trace' replaces 'delay'; give one or the other");
+    throw InvalidArgument("netem: 'trace' replaces 'delay'; give one or the other");
   }
   if (blackout && (blackout->from < core::Nanos{0} || blackout->duration <= core::Nanos{0})) {
-    throw std::invalid_argument("netem: a blackout needs a start >= 0 and a length > 0 ('blackout 3s 5s')");
+    throw InvalidArgument("netem: a blackout needs a start >= 0 and a length > 0 ('blackout 3s 5s')");
   }
   if (rate_bytes_per_s == 0 && (packet_overhead != 0 || cell_size != 0 || cell_overhead != 0)) {
-    throw std::invalid_argument("netem: packet/cell overheads need a rate");
+    throw InvalidArgument("netem: packet/cell overheads need a rate");
   }
 }
 
@@ -547,15 +548,15 @@ namespace {
 std::ifstream open_data_file(const std::filesystem::path& file, const char* what, std::uintmax_t max_bytes) {
   std::error_code ec;
   if (!std::filesystem::is_regular_file(file, ec)) {
-    throw std::invalid_argument(std::string(what) + " '" + file.string() + "': cannot be opened (not a regular file)");
+    throw InvalidArgument(std::string(what) + " '" + file.string() + "': cannot be opened (not a regular file)");
   }
   const std::uintmax_t size = std::filesystem::file_size(file, ec);
   if (ec || size > max_bytes) {
-    throw std::invalid_argument(std::string(what) + " '" + file.string() + "': larger than " +
+    throw InvalidArgument(std::string(what) + " '" + file.string() + "': larger than " +
                                 std::to_string(max_bytes) + " bytes");
   }
   std::ifstream in(file);
-  if (!in) throw std::invalid_argument(std::string(what) + " '" + file.string() + "': cannot be opened");
+  if (!in) throw InvalidArgument(std::string(what) + " '" + file.string() + "': cannot be opened");
   return in;
 }
 }  // namespace
@@ -586,19 +587,19 @@ std::vector<std::int16_t> load_distribution_file(const std::filesystem::path& fi
       }
       if (used != word.size() || v < std::numeric_limits<std::int16_t>::min() ||
           v > std::numeric_limits<std::int16_t>::max()) {
-        throw std::invalid_argument("distribution file '" + file.string() + "' line " + std::to_string(line_no) +
+        throw InvalidArgument("distribution file '" + file.string() + "' line " + std::to_string(line_no) +
                                     " field " + std::to_string(field) +
                                     ": expected an integer -32768..32767 (a quantile x 8192), got '" + word + "'");
       }
       if (table.size() >= 16384) {
-        throw std::invalid_argument("distribution file '" + file.string() + "' line " + std::to_string(line_no) +
+        throw InvalidArgument("distribution file '" + file.string() + "' line " + std::to_string(line_no) +
                                     ": more than 16384 values (netem's limit)");
       }
       table.push_back(static_cast<std::int16_t>(v));
       i = j;
     }
   }
-  if (table.empty()) throw std::invalid_argument("distribution file '" + file.string() + "': no values");
+  if (table.empty()) throw InvalidArgument("distribution file '" + file.string() + "': no values");
   return table;
 }
 
@@ -634,7 +635,7 @@ std::vector<TraceEntry> load_trace_csv(const std::filesystem::path& file) {
     };
     std::uint64_t ns = 0;
     if (!parse_scaled_decimal(delay_field, 1'000'000, ns)) {
-      throw std::invalid_argument(where(1) + ": expected a delay in milliseconds >= 0 (e.g. 12.5), got '" +
+      throw InvalidArgument(where(1) + ": expected a delay in milliseconds >= 0 (e.g. 12.5), got '" +
                                   std::string(delay_field) + "'");
     }
     TraceEntry e;
@@ -642,14 +643,14 @@ std::vector<TraceEntry> load_trace_csv(const std::filesystem::path& file) {
     if (comma != std::string_view::npos) {
       if (lost_field == "1") e.lost = true;
       else if (lost_field == "0" || lost_field.empty()) e.lost = false;
-      else throw std::invalid_argument(where(2) + ": expected a loss marker 0 or 1, got '" + std::string(lost_field) + "'");
+      else throw InvalidArgument(where(2) + ": expected a loss marker 0 or 1, got '" + std::string(lost_field) + "'");
       if (lost_field.find(',') != std::string_view::npos) {
-        throw std::invalid_argument(where(3) + ": expected at most two fields (DELAY_MS,LOST)");
+        throw InvalidArgument(where(3) + ": expected at most two fields (DELAY_MS,LOST)");
       }
     }
     entries.push_back(e);
   }
-  if (entries.empty()) throw std::invalid_argument("trace file '" + file.string() + "': no delay lines");
+  if (entries.empty()) throw InvalidArgument("trace file '" + file.string() + "': no delay lines");
   return entries;
 }
 

@@ -4,6 +4,7 @@
 #include <stdexcept>
 
 #include "random.hpp"
+#include "telementor/error.hpp"
 #include "telementor/netem/distribution.hpp"
 #include "telementor/netem/netem.hpp"
 
@@ -159,16 +160,16 @@ NetemTransport::NetemTransport(core::DatagramTransport& inner, NetemConfig confi
     : inner_(inner), config_(std::move(config)), clock_(clock), created_(clock.now()), log_capacity_(log_capacity) {
   config_.validate();
   if (queue_capacity == 0 || queue_capacity >= kNone) {
-    throw std::invalid_argument("NetemTransport: queue_capacity must be 1..4294967294, got " +
+    throw InvalidArgument("NetemTransport: queue_capacity must be 1..4294967294, got " +
                                 std::to_string(queue_capacity));
   }
   if (config_.limit > queue_capacity) {
-    throw std::invalid_argument("NetemTransport: 'limit " + std::to_string(config_.limit) +
+    throw InvalidArgument("NetemTransport: 'limit " + std::to_string(config_.limit) +
                                 "' exceeds the queue capacity " + std::to_string(queue_capacity) +
                                 " (construct with a larger queue_capacity)");
   }
   if (config_.jitter.count() > std::numeric_limits<std::int32_t>::max()) {
-    throw std::invalid_argument("NetemTransport: jitter over 2.147483647s (netem keeps it in s32 ns)");
+    throw InvalidArgument("NetemTransport: jitter over 2.147483647s (netem keeps it in s32 ns)");
   }
   impl_ = std::make_unique<Impl>(config_, seed, queue_capacity);
   impl_->limit = config_.limit != 0 ? config_.limit : queue_capacity;

@@ -1,3 +1,4 @@
+#include "telementor/error.hpp"
 #include "telementor/predictor/csv.hpp"
 
 #include <array>
@@ -11,15 +12,6 @@
 namespace telementor::predictor {
 
 namespace {
-
-std::string compose(const std::string& file, std::size_t line, const std::string& column,
-                    const std::string& problem) {
-  std::string m = file;
-  if (line > 0) m += ":" + std::to_string(line);
-  m += ": ";
-  if (!column.empty()) m += "column '" + column + "': ";
-  return m + problem;
-}
 
 std::string_view trim(std::string_view s) noexcept {
   while (!s.empty() && (s.front() == ' ' || s.front() == '\t')) s.remove_prefix(1);
@@ -69,12 +61,6 @@ std::string slurp(const std::filesystem::path& path) {
 }
 
 }  // namespace
-
-CsvError::CsvError(std::string file, std::size_t line, std::string column, const std::string& problem)
-    : std::runtime_error(compose(file, line, column, problem)),
-      file_(std::move(file)),
-      line_(line),
-      column_(std::move(column)) {}
 
 CsvColumns parse_csv_columns(std::string_view text, std::string_view source,
                              std::span<const std::string_view> wanted) {
@@ -180,7 +166,7 @@ PositionTrack read_position_csv(const std::filesystem::path& path) {
 
 CsvWriter::CsvWriter(const std::filesystem::path& path, std::vector<std::string> header)
     : path_(path), columns_(header.size()), out_(path, std::ios::binary | std::ios::trunc) {
-  if (header.empty()) throw std::invalid_argument("CsvWriter: the header needs at least one column");
+  if (header.empty()) throw InvalidArgument("CsvWriter: the header needs at least one column");
   if (!out_) {
     const int err = errno;
     throw CsvError(path.string(), 0, "",
@@ -188,7 +174,7 @@ CsvWriter::CsvWriter(const std::filesystem::path& path, std::vector<std::string>
   }
   for (std::size_t i = 0; i < header.size(); ++i) {
     if (header[i].empty() || header[i].find_first_of(",\n\r") != std::string::npos)
-      throw std::invalid_argument("CsvWriter: header name '" + header[i] + "' is empty or holds a comma/newline");
+      throw InvalidArgument("CsvWriter: header name '" + header[i] + "' is empty or holds a comma/newline");
     out_ << (i == 0 ? "" : ",") << header[i];
   }
   out_ << '\n';
@@ -202,9 +188,9 @@ CsvWriter::~CsvWriter() {
 }
 
 void CsvWriter::row(std::span<const double> values) {
-  if (closed_) throw std::logic_error("CsvWriter: row() after close() on " + path_.string());
+  if (closed_) throw StateError("CsvWriter: row() after close() on " + path_.string());
   if (values.size() != columns_)
-    throw std::invalid_argument("CsvWriter: row of " + std::to_string(values.size()) + " values for " +
+    throw InvalidArgument("CsvWriter: row of " + std::to_string(values.size()) + " values for " +
                                 std::to_string(columns_) + " columns in " + path_.string());
   line_.clear();
   std::array<char, 32> buf{};
@@ -229,7 +215,7 @@ void CsvWriter::close() {
 
 void write_position_csv(const std::filesystem::path& path, const PositionTrack& track) {
   if (track.t_s.size() != track.position_mm.size())
-    throw std::invalid_argument("write_position_csv: " + std::to_string(track.t_s.size()) + " times for " +
+    throw InvalidArgument("write_position_csv: " + std::to_string(track.t_s.size()) + " times for " +
                                 std::to_string(track.position_mm.size()) + " positions");
   CsvWriter w(path, {"t", "x", "y", "z"});
   for (std::size_t i = 0; i < track.size(); ++i) {

@@ -1,3 +1,4 @@
+#include "telementor/error.hpp"
 #include "telementor/predictor/estimation.hpp"
 
 #include <algorithm>
@@ -34,7 +35,7 @@ bool is_adaptive_kf(EstimatorMethod m) {
 }
 
 void require(bool ok, const std::string& what) {
-  if (!ok) throw std::invalid_argument(what);
+  if (!ok) throw InvalidArgument(what);
 }
 
 // Rejects filter parameters the chosen method does not use, so a typo'd run is not silently
@@ -71,7 +72,7 @@ KinematicFilterConfig<N> kf_config(const EstimatorOptions& o) {
     for (const auto& [field, flag] : kFlags) {
       if (err.rfind(field, 0) == 0) err = std::string(flag) + err.substr(field.size());
     }
-    throw std::invalid_argument(err);
+    throw InvalidArgument(err);
   }
   return c;
 }

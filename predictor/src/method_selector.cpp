@@ -1,3 +1,4 @@
+#include "telementor/error.hpp"
 #include "telementor/predictor/method_selector.hpp"
 
 #include <Eigen/LU>
@@ -12,7 +13,7 @@ namespace {
 
 void require(bool ok, const char* field, const char* expected, double got) {
   if (!ok)
-    throw std::invalid_argument(std::string("predictor config: auto_select.") + field + " must be " + expected +
+    throw InvalidArgument(std::string("predictor config: auto_select.") + field + " must be " + expected +
                                 ", got " + std::to_string(got));
 }
 

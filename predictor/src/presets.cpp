@@ -1,3 +1,4 @@
+#include "telementor/error.hpp"
 #include "telementor/predictor/presets.hpp"
 
 #include <algorithm>
@@ -67,7 +68,7 @@ StrokeTrajectory::StrokeTrajectory(std::array<std::vector<Stroke>, 3> axes) : ax
   for (int i = 0; i < 3; ++i) {
     const auto& a = axes_[static_cast<std::size_t>(i)];
     const auto fail = [&](std::size_t k, const std::string& what) {
-      throw std::invalid_argument("stroke trajectory: axis " + std::to_string(i) + " stroke " + std::to_string(k) +
+      throw InvalidArgument("stroke trajectory: axis " + std::to_string(i) + " stroke " + std::to_string(k) +
                                   ": " + what);
     };
     if (a.empty()) fail(0, "no strokes");
@@ -114,12 +115,12 @@ std::span<const TrajectoryPresetInfo> trajectory_presets() noexcept { return kPr
 
 StrokeTrajectory make_preset_trajectory(std::string_view name, double duration_s) {
   if (!std::isfinite(duration_s) || duration_s <= 0.0)
-    throw std::invalid_argument("trajectory preset: duration must be finite and > 0 s, got " + std::to_string(duration_s));
+    throw InvalidArgument("trajectory preset: duration must be finite and > 0 s, got " + std::to_string(duration_s));
   if (name == "hand3d") return hand3d(duration_s);
   if (name == "drawing") return drawing(duration_s);
   std::string known;
   for (const auto& p : kPresets) known += (known.empty() ? "" : ", ") + std::string(p.name);
-  throw std::invalid_argument("unknown trajectory preset '" + std::string(name) + "' (known: " + known + ")");
+  throw InvalidArgument("unknown trajectory preset '" + std::string(name) + "' (known: " + known + ")");
 }
 
 }  // namespace telementor::predictor

@@ -1,3 +1,4 @@
+#include "telementor/error.hpp"
 #include "telementor/predictor/remote_predictor.hpp"
 
 #include "telementor/predictor/models.hpp"
@@ -18,7 +19,7 @@ bool finite(const MotionState& s) noexcept {
 }
 
 void require(bool ok, const std::string& field, const std::string& expected, double got) {
-  if (!ok) throw std::invalid_argument("predictor config: " + field + " must be " + expected + ", got " + std::to_string(got));
+  if (!ok) throw InvalidArgument("predictor config: " + field + " must be " + expected + ", got " + std::to_string(got));
 }
 
 // Moves w toward `target` (0 or 1) over dt at the rate 1/blend (blend 0: at once).

@@ -1,3 +1,4 @@
+#include "telementor/error.hpp"
 #include "telementor/predictor/sensor.hpp"
 
 #include <algorithm>
@@ -44,9 +45,9 @@ Vec3 encoder_reading(const Vec3& joint_rad, const Vec3& resolution_rad) noexcept
 OmniKinematics::OmniKinematics(const OmniGeometry& geometry) : geometry_(geometry) {
   if (!std::isfinite(geometry.l1_mm) || !(geometry.l1_mm > 0.0) || !std::isfinite(geometry.l2_mm) ||
       !(geometry.l2_mm > 0.0))
-    throw std::invalid_argument("Omni link lengths must be finite and > 0 mm, got l1_mm=" +
+    throw InvalidArgument("Omni link lengths must be finite and > 0 mm, got l1_mm=" +
                                 std::to_string(geometry.l1_mm) + " l2_mm=" + std::to_string(geometry.l2_mm));
-  if (!geometry.center_joint_rad.allFinite()) throw std::invalid_argument("Omni centre joint angles must be finite");
+  if (!geometry.center_joint_rad.allFinite()) throw InvalidArgument("Omni centre joint angles must be finite");
   center_offset_mm_ = forward_zero_frame(geometry.center_joint_rad);
 }
 

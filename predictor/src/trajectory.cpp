@@ -1,3 +1,4 @@
+#include "telementor/error.hpp"
 #include "telementor/predictor/trajectory.hpp"
 
 #include <Eigen/LU>
@@ -26,9 +27,9 @@ Row6 monomial_derivative(int order, double u) noexcept {
 void check_strictly_increasing(std::span<const double> t, const char* what) {
   for (std::size_t i = 0; i < t.size(); ++i) {
     if (!std::isfinite(t[i]))
-      throw std::invalid_argument(std::string(what) + " " + std::to_string(i) + ": time is not finite");
+      throw InvalidArgument(std::string(what) + " " + std::to_string(i) + ": time is not finite");
     if (i > 0 && !(t[i] > t[i - 1]))
-      throw std::invalid_argument(std::string(what) + " " + std::to_string(i) + ": time " + std::to_string(t[i]) +
+      throw InvalidArgument(std::string(what) + " " + std::to_string(i) + ": time " + std::to_string(t[i]) +
                                   " s is not after the previous " + std::to_string(t[i - 1]) + " s");
   }
 }
@@ -37,12 +38,12 @@ void check_strictly_increasing(std::span<const double> t, const char* what) {
 
 MinimumJerkTrajectory::MinimumJerkTrajectory(std::span<const ViaPoint> via) : via_(via.begin(), via.end()) {
   if (via_.size() < 2)
-    throw std::invalid_argument("minimum-jerk trajectory needs at least 2 via points, got " +
+    throw InvalidArgument("minimum-jerk trajectory needs at least 2 via points, got " +
                                 std::to_string(via_.size()));
   std::vector<double> times;
   for (std::size_t i = 0; i < via_.size(); ++i) {
     if (!via_[i].position_mm.allFinite())
-      throw std::invalid_argument("via point " + std::to_string(i) + ": position is not finite");
+      throw InvalidArgument("via point " + std::to_string(i) + ": position is not finite");
     times.push_back(via_[i].t_s);
   }
   check_strictly_increasing(times, "via point");
@@ -111,11 +112,11 @@ MotionState MinimumJerkTrajectory::evaluate(double t_s) const noexcept {
 
 PositionTrack resample(const PositionTrack& track, double rate_hz, Interpolation method) {
   if (track.t_s.size() != track.position_mm.size())
-    throw std::invalid_argument("resample: " + std::to_string(track.t_s.size()) + " times for " +
+    throw InvalidArgument("resample: " + std::to_string(track.t_s.size()) + " times for " +
                                 std::to_string(track.position_mm.size()) + " positions");
-  if (track.size() < 2) throw std::invalid_argument("resample: needs at least 2 samples, got " + std::to_string(track.size()));
+  if (track.size() < 2) throw InvalidArgument("resample: needs at least 2 samples, got " + std::to_string(track.size()));
   if (!std::isfinite(rate_hz) || rate_hz <= 0.0)
-    throw std::invalid_argument("resample: rate must be a finite number > 0 Hz, got " + std::to_string(rate_hz));
+    throw InvalidArgument("resample: rate must be a finite number > 0 Hz, got " + std::to_string(rate_hz));
   check_strictly_increasing(track.t_s, "resample: sample");
 
   const std::size_t n = track.size();

@@ -5,6 +5,7 @@
 #include <stdexcept>
 #include <string>
 
+#include "telementor/error.hpp"
 #include "telementor/security/authenticator.hpp"
 
 namespace telementor::security {
@@ -17,7 +18,7 @@ static_assert(kKeyBytes == crypto_kdf_KEYBYTES);
 namespace {
 
 void init_sodium() {
-  if (sodium_init() < 0) throw std::runtime_error("libsodium failed to initialise (sodium_init)");
+  if (sodium_init() < 0) throw IoError("libsodium failed to initialise (sodium_init)");
 }
 
 // A MAC key per (session, sender): a datagram authenticated for one direction or session
@@ -27,7 +28,7 @@ std::array<std::uint8_t, kKeyBytes> derive(const SessionKey& master, std::uint32
   const std::uint64_t subkey_id = (static_cast<std::uint64_t>(session) << 8) | sender;
   static constexpr char kContext[crypto_kdf_CONTEXTBYTES] = {'t', 'm', 'h', 'a', 'p', 't', 'i', 'c'};
   if (crypto_kdf_derive_from_key(sub.data(), sub.size(), subkey_id, kContext, master.bytes().data()) != 0) {
-    throw std::runtime_error("libsodium crypto_kdf_derive_from_key failed");
+    throw IoError("libsodium crypto_kdf_derive_from_key failed");
   }
   return sub;
 }
@@ -152,11 +153,11 @@ void ReplayWindow::reset() noexcept {
 Authenticator::Authenticator(const SessionKey& key, const AuthenticatorConfig& config) : config_(config) {
   init_sodium();
   if (config.local_id == 0 || config.peer_id == 0) {
-    throw std::invalid_argument("authenticator: sender ids must be 1..255 (local_id " +
+    throw InvalidArgument("authenticator: sender ids must be 1..255 (local_id " +
                                 std::to_string(config.local_id) + ", peer_id " + std::to_string(config.peer_id) + ")");
   }
   if (config.local_id == config.peer_id) {
-    throw std::invalid_argument("authenticator: local_id and peer_id must differ (both " +
+    throw InvalidArgument("authenticator: local_id and peer_id must differ (both " +
                                 std::to_string(config.local_id) + "); each site needs its own sender id");
   }
   KeySlot& s = slots_[0];
@@ -182,7 +183,7 @@ Authenticator::~Authenticator() {
 
 void Authenticator::accept_key(std::uint32_t key_id, const SessionKey& key) {
   if (find_slot(key_id) != nullptr) {
-    throw std::invalid_argument("authenticator: key id " + std::to_string(key_id) + " is already in use");
+    throw InvalidArgument("authenticator: key id " + std::to_string(key_id) + " is already in use");
   }
   for (KeySlot& s : slots_) {
     if (!s.used) {
@@ -193,7 +194,7 @@ void Authenticator::accept_key(std::uint32_t key_id, const SessionKey& key) {
       return;
     }
   }
-  throw std::invalid_argument("authenticator: at most " + std::to_string(kMaxKeys) + " keys may be accepted at once");
+  throw InvalidArgument("authenticator: at most " + std::to_string(kMaxKeys) + " keys may be accepted at once");
 }
 
 Authenticator::KeySlot* Authenticator::find_slot(std::uint32_t key_id) noexcept {

@@ -1,3 +1,4 @@
+#include "telementor/error.hpp"
 #include "telementor/security/key_file.hpp"
 
 #include <fcntl.h>
@@ -242,7 +243,7 @@ void write_key_file(const std::filesystem::path& path, const SessionKey& key, bo
 }
 
 std::string key_fingerprint(const SessionKey& key) {
-  if (sodium_init() < 0) throw std::runtime_error("libsodium failed to initialise (sodium_init)");
+  if (sodium_init() < 0) throw IoError("libsodium failed to initialise (sodium_init)");
   static constexpr unsigned char kDomain[] = "telementor key fingerprint v1";
   crypto_generichash_state st;
   unsigned char digest[32];

@@ -1,6 +1,7 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include "telementor/error.hpp"
 #include "telementor/core/allow_list.hpp"
 
 namespace telementor::security {
@@ -11,7 +12,7 @@ using ::testing::HasSubstr;
 std::string error_of(const std::vector<std::string>& entries) {
   try {
     (void)core::AddressAllowList::from_strings(entries);
-  } catch (const std::invalid_argument& e) {
+  } catch (const telementor::InvalidArgument& e) {
     return e.what();
   }
   return "(no error)";

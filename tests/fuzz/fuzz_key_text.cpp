@@ -15,7 +15,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     const SessionKey k = parse_key_text(text, "fuzz.key");
     FUZZ_CHECK(parse_key_text(format_key_text(k, KeyEncoding::hex), "again").equals(k));
     FUZZ_CHECK(parse_key_text(format_key_text(k, KeyEncoding::base64), "again").equals(k));
-  } catch (const KeyFileError& e) {
+  } catch (const telementor::KeyFileError& e) {
     FUZZ_CHECK(std::string_view(e.what()).substr(0, 8) == "fuzz.key");
   }
   return 0;

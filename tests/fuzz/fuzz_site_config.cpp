@@ -16,7 +16,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   if (text.find("profile") != std::string_view::npos || text.find("trace") != std::string_view::npos) return 0;
   try {
     (void)parse_config(text, "fuzz.yaml", "/nonexistent-telementor-fuzz");
-  } catch (const ConfigError& e) {
+  } catch (const telementor::ConfigError& e) {
     FUZZ_CHECK(std::string_view(e.what()).find("fuzz.yaml") != std::string_view::npos);
   }
   return 0;

@@ -15,7 +15,7 @@ const std::filesystem::path kConfigs = std::filesystem::path(TELEMENTOR_SOURCE_D
 std::string error_text(const std::string& yaml) {
   try {
     (void)parse_config(yaml, "site.yaml", "/etc/telementor");
-  } catch (const ConfigError& e) {
+  } catch (const telementor::ConfigError& e) {
     return e.what();
   }
   return "(no error)";

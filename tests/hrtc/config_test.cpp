@@ -11,14 +11,14 @@ namespace {
 
 const std::filesystem::path kConfigs = std::filesystem::path(TELEMENTOR_SOURCE_DIR) / "configs";
 
-ConfigError error_of(const std::string& yaml) {
+telementor::ConfigError error_of(const std::string& yaml) {
   try {
     (void)parse_config(yaml, "test.yaml", kConfigs);
-  } catch (const ConfigError& e) {
+  } catch (const telementor::ConfigError& e) {
     return e;
   }
   ADD_FAILURE() << "no ConfigError for:\n" << yaml;
-  return ConfigError("", 0, 0, "", "");
+  return telementor::ConfigError("", 0, 0, "", "");
 }
 
 TEST(Config, EmptyFileGivesTheDefaults) {
@@ -64,7 +64,7 @@ TEST(Config, NetemProfilesLoad) {
 }
 
 TEST(ConfigErrors, UnknownKeyNamesFileLineAndKey) {
-  const ConfigError e = error_of("role: mentor\nhand:\n  mode: passive\n  stifness_n_mm: 0.1\n");
+  const telementor::ConfigError e = error_of("role: mentor\nhand:\n  mode: passive\n  stifness_n_mm: 0.1\n");
   EXPECT_EQ(e.file(), "test.yaml");
   EXPECT_EQ(e.line(), 4);
   EXPECT_EQ(e.column(), 3);
@@ -75,7 +75,7 @@ TEST(ConfigErrors, UnknownKeyNamesFileLineAndKey) {
 }
 
 TEST(ConfigErrors, WrongTypes) {
-  ConfigError e = error_of("servo:\n  rate_hz: fast\n");
+  telementor::ConfigError e = error_of("servo:\n  rate_hz: fast\n");
   EXPECT_EQ(e.line(), 2);
   EXPECT_EQ(e.key(), "servo.rate_hz");
   EXPECT_NE(std::string(e.what()).find("expected a finite number"), std::string::npos);
@@ -95,7 +95,7 @@ TEST(ConfigErrors, OutOfRangeAndBadChoices) {
   EXPECT_EQ(error_of("device:\n  force_limit_n: 0\n").key(), "device.force_limit_n");
   EXPECT_EQ(error_of("device:\n  workspace_min_mm: [0, 0, 0]\n  workspace_max_mm: [10, 0, 10]\n").key(),
             "device.workspace_max_mm");
-  const ConfigError m = error_of("predictor:\n  method: psychic\n");
+  const telementor::ConfigError m = error_of("predictor:\n  method: psychic\n");
   EXPECT_EQ(m.key(), "predictor.method");
   EXPECT_NE(std::string(m.what()).find("none, first-order, kf4, adaptive"), std::string::npos) << m.what();
   EXPECT_EQ(error_of("predictor:\n  gain: 1.5\n").key(), "predictor.gain");
@@ -126,7 +126,7 @@ TEST(Config, AutoSettingsAreReadAndValidated) {
   EXPECT_EQ(error_of("predictor:\n  auto:\n    forgetting_s: 0\n").key(), "predictor.auto.forgetting_s");
   EXPECT_EQ(error_of("predictor:\n  auto:\n    horizon_change_keep: 1.5\n").key(), "predictor.auto.horizon_change_keep");
   EXPECT_EQ(error_of("predictor:\n  auto:\n    combination: vote\n").key(), "predictor.auto.combination");
-  const ConfigError e = error_of("predictor:\n  auto:\n    forget_s: 2\n");
+  const telementor::ConfigError e = error_of("predictor:\n  auto:\n    forget_s: 2\n");
   EXPECT_EQ(e.key(), "predictor.auto.forget_s");
   EXPECT_EQ(e.line(), 3);
   // The shipped configs spell out auto's defaults: they must be the struct's.
@@ -142,7 +142,7 @@ TEST(Config, AutoSettingsAreReadAndValidated) {
 }
 
 TEST(ConfigErrors, GainSchedule) {
-  const ConfigError e = error_of(
+  const telementor::ConfigError e = error_of(
       "controller:\n  gain_schedule:\n    - {delay_ms: 50, kp_n_mm: 0.1, kd_n_s_mm: 0}\n"
       "    - {delay_ms: 20, kp_n_mm: 0.1, kd_n_s_mm: 0}\n");
   EXPECT_EQ(e.line(), 4);
@@ -173,7 +173,7 @@ TEST(ConfigErrors, BadOverridesNameTheOverride) {
   try {
     (void)load_config(kConfigs / "mentor.yaml", {{"servo.rate_hz", "-1"}});
     FAIL();
-  } catch (const ConfigError& e) {
+  } catch (const telementor::ConfigError& e) {
     EXPECT_EQ(e.file(), "--set servo.rate_hz=-1");
     EXPECT_EQ(e.key(), "servo.rate_hz");
     EXPECT_EQ(e.line(), 0);
@@ -182,22 +182,22 @@ TEST(ConfigErrors, BadOverridesNameTheOverride) {
   try {
     (void)load_config(kConfigs / "mentor.yaml", {{"servo.colour", "blue"}});
     FAIL();
-  } catch (const ConfigError& e) {
+  } catch (const telementor::ConfigError& e) {
     EXPECT_EQ(e.key(), "servo.colour");
     EXPECT_EQ(e.file(), "--set servo.colour=blue");
   }
-  EXPECT_THROW((void)load_config(kConfigs / "mentor.yaml", {{"role.x", "1"}}), ConfigError);
-  EXPECT_THROW((void)load_config(kConfigs / "mentor.yaml", {{"new.section.key", "1"}}), ConfigError);
+  EXPECT_THROW((void)load_config(kConfigs / "mentor.yaml", {{"role.x", "1"}}), telementor::ConfigError);
+  EXPECT_THROW((void)load_config(kConfigs / "mentor.yaml", {{"new.section.key", "1"}}), telementor::ConfigError);
 }
 
 TEST(ConfigErrors, SyntaxAndMissingFile) {
-  const ConfigError e = error_of("servo:\n  rate_hz: [1, 2\n");
+  const telementor::ConfigError e = error_of("servo:\n  rate_hz: [1, 2\n");
   EXPECT_GT(e.line(), 0);
   EXPECT_NE(std::string(e.what()).find("not valid YAML"), std::string::npos);
   try {
     (void)load_config("/nonexistent/site.yaml");
     FAIL();
-  } catch (const ConfigError& x) {
+  } catch (const telementor::ConfigError& x) {
     EXPECT_EQ(x.file(), "/nonexistent/site.yaml");
     EXPECT_NE(std::string(x.what()).find("cannot open"), std::string::npos);
   }

@@ -8,14 +8,14 @@ using namespace telementor::hrtc;
 
 namespace {
 
-ConfigError error_of(const std::string& yaml) {
+telementor::ConfigError error_of(const std::string& yaml) {
   try {
     (void)parse_config(yaml, "ve.yaml");
-  } catch (const ConfigError& e) {
+  } catch (const telementor::ConfigError& e) {
     return e;
   }
   ADD_FAILURE() << "no ConfigError for:\n" << yaml;
-  return ConfigError("", 0, 0, "", "");
+  return telementor::ConfigError("", 0, 0, "", "");
 }
 
 TEST(ConfigVe, DefaultsListenOnLoopbackAnyPortAt100Hz) {
@@ -39,7 +39,7 @@ TEST(ConfigVe, EmptyTurnsTheChannelOffAndAFixedPortIsKept) {
 }
 
 TEST(ConfigVe, BadValuesNameTheirKeyAndPlace) {
-  const ConfigError e = error_of("role: mentor\nnetwork:\n  ve_listen: localhost:7600\n");
+  const telementor::ConfigError e = error_of("role: mentor\nnetwork:\n  ve_listen: localhost:7600\n");
   EXPECT_EQ(e.key(), "network.ve_listen");
   EXPECT_EQ(e.line(), 3);
   EXPECT_EQ(e.column(), 14);

@@ -1,3 +1,4 @@
+#include "telementor/error.hpp"
 #include "telementor/hrtc/controller.hpp"
 
 #include <gtest/gtest.h>
@@ -50,9 +51,9 @@ TEST(GainSchedule, InterpolatesLinearlyAndHoldsTheEnds) {
   // Lower gains at higher delay in the default.
   GainSchedule d;
   for (double ms = 0; ms < 300; ms += 5) EXPECT_GE(d.at(ms).kp_n_mm, d.at(ms + 5).kp_n_mm);
-  EXPECT_THROW(GainSchedule(std::vector<GainPoint>{}), std::invalid_argument);
-  EXPECT_THROW(GainSchedule(std::vector<GainPoint>{{10.0, {0.1, 0}}, {10.0, {0.1, 0}}}), std::invalid_argument);
-  EXPECT_THROW(GainSchedule(std::vector<GainPoint>{{0.0, {-0.1, 0}}}), std::invalid_argument);
+  EXPECT_THROW(GainSchedule(std::vector<GainPoint>{}), telementor::InvalidArgument);
+  EXPECT_THROW(GainSchedule(std::vector<GainPoint>{{10.0, {0.1, 0}}, {10.0, {0.1, 0}}}), telementor::InvalidArgument);
+  EXPECT_THROW(GainSchedule(std::vector<GainPoint>{{0.0, {-0.1, 0}}}), telementor::InvalidArgument);
 }
 
 TEST(Controller, RampsUpSmoothlyOnStart) {

@@ -1,3 +1,4 @@
+#include "telementor/error.hpp"
 #include "telementor/hrtc/device.hpp"
 
 #include <gtest/gtest.h>
@@ -163,8 +164,8 @@ TEST(ReplayDevice, InterpolatesTheRecordingAtServoTime) {
   dev.begin_frame(t0 + std::chrono::seconds(2));
   EXPECT_EQ(dev.read_position(), Vec3(10, 20, 0));  // holds the end
   EXPECT_LE(dev.write_force(Vec3(100, 0, 0)).norm(), 3.3);
-  EXPECT_THROW(ReplayDevice(predictor::PositionTrack{}), std::invalid_argument);
-  EXPECT_THROW(ReplayDevice(predictor::PositionTrack{{0.0, 0.0}, {Vec3::Zero(), Vec3::Ones()}}), std::invalid_argument);
+  EXPECT_THROW(ReplayDevice(predictor::PositionTrack{}), telementor::InvalidArgument);
+  EXPECT_THROW(ReplayDevice(predictor::PositionTrack{{0.0, 0.0}, {Vec3::Zero(), Vec3::Ones()}}), telementor::InvalidArgument);
 }
 
 TEST(ReplayDevice, LoopsWhenAsked) {

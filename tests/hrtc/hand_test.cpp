@@ -1,3 +1,4 @@
+#include "telementor/error.hpp"
 #include "telementor/hrtc/hand.hpp"
 
 #include <gtest/gtest.h>
@@ -20,8 +21,8 @@ TEST(StrokePath, PassesThroughItsViaPointsOnTime) {
   const double h = 1e-6;
   const Vec3 fd = (path.at(0.8 + h).position_mm - path.at(0.8 - h).position_mm) / (2 * h);
   EXPECT_NEAR((fd - path.at(0.8).velocity_mm_s).norm(), 0.0, 1e-4);
-  EXPECT_THROW(StrokePath({Vec3::Zero()}, {}), std::invalid_argument);
-  EXPECT_THROW(StrokePath({Vec3::Zero(), Vec3::Ones()}, {0.0}), std::invalid_argument);
+  EXPECT_THROW(StrokePath({Vec3::Zero()}, {}), telementor::InvalidArgument);
+  EXPECT_THROW(StrokePath({Vec3::Zero(), Vec3::Ones()}, {0.0}), telementor::InvalidArgument);
 }
 
 TEST(StrokePath, RepeatsAfterItsLastPoint) {
@@ -43,8 +44,8 @@ TEST(LettersScript, WritesKnownLettersInsideTheWorkspaceAndRejectsOthers) {
   EXPECT_LT(max_speed, 600.0);
   // Continuous at the repeat.
   EXPECT_NEAR((s.at(0.0).position_mm - s.at(s.duration_s() - 1e-9).position_mm).norm(), 0.0, 1e-6);
-  EXPECT_THROW((void)letters_script("Q"), std::invalid_argument);
-  EXPECT_THROW((void)letters_script(""), std::invalid_argument);
+  EXPECT_THROW((void)letters_script("Q"), telementor::InvalidArgument);
+  EXPECT_THROW((void)letters_script(""), telementor::InvalidArgument);
 }
 
 TEST(Hand, ImpedanceForceAndStartTime) {

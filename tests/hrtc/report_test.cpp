@@ -1,3 +1,4 @@
+#include "telementor/error.hpp"
 #include "telementor/hrtc/report.hpp"
 
 #include <gtest/gtest.h>
@@ -32,7 +33,7 @@ TEST(Tracking, RmsePerAxisOnTheCommonTimeline) {
   EXPECT_GT(r.rmse_mm.y(), 0.0);
   EXPECT_LT(r.rmse_mm.y(), 0.1);
   EXPECT_NEAR(static_cast<double>(r.samples), 8000.0, 2.0);
-  EXPECT_THROW((void)tracking_rmse(ref, line(200.0, 201.0, 0.01, Vec3::Zero(), 0.0), 0.0), std::invalid_argument);
+  EXPECT_THROW((void)tracking_rmse(ref, line(200.0, 201.0, 0.01, Vec3::Zero(), 0.0), 0.0), telementor::InvalidArgument);
 }
 
 TEST(Report, JsonHasTheFieldsPairReads) {

@@ -1,5 +1,6 @@
 // The whole two-site session in simulated time (run_simulated_pair): the same Site, link,
 // jitter buffer, predictor and emulator code as the hrtc processes, deterministic.
+#include "telementor/error.hpp"
 #include "telementor/hrtc/simulated_pair.hpp"
 
 #include <gtest/gtest.h>
@@ -114,7 +115,7 @@ TEST(SimulatedPair, IsDeterministic) {
 
 TEST(SimulatedPair, RejectsMismatchedRoles) {
   const HrtcConfig mc = load_config(kConfigs / "mentor.yaml");
-  EXPECT_THROW((void)run_simulated_pair(mc, mc), std::invalid_argument);
+  EXPECT_THROW((void)run_simulated_pair(mc, mc), telementor::InvalidArgument);
 }
 
 }  // namespace

@@ -1,4 +1,5 @@
 // The real UDP transport on 127.0.0.1: delivery, peer learning, filtering, timestamps, wake-ups.
+#include "telementor/error.hpp"
 #include "telementor/link/asio_udp_transport.hpp"
 
 #include <gtest/gtest.h>
@@ -148,7 +149,8 @@ TEST_P(AsioUdp, BindFailureNamesTheAddress) {
   try {
     AsioUdpTransport clash(config(a.local_endpoint(), std::nullopt), clock);
     FAIL() << "bound the same port twice";
-  } catch (const std::system_error& e) {
+  } catch (const telementor::IoError& e) {
+    EXPECT_TRUE(e.code());
     EXPECT_NE(std::string(e.what()).find(a.local_endpoint().to_string()), std::string::npos) << e.what();
   }
 }

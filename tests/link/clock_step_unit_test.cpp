@@ -1,6 +1,7 @@
 // A peer's clock stepped by 1 s: clock sync must see a step (not drift) and re-converge in
 // well under a second, and never see one in ordinary jitter. (End to end, with real
 // processes: tests/integration/clock_step_test.cpp.)
+#include "telementor/error.hpp"
 #include "telementor/link/clock_sync.hpp"
 
 #include <gtest/gtest.h>
@@ -82,10 +83,10 @@ TEST(ClockSyncStep, OrdinaryJitterIsNeverAStep) {
 TEST(ClockSyncStep, BadStepConfigIsRefused) {
   ClockSyncConfig c;
   c.step_confirm = 17;
-  EXPECT_THROW(ClockSync{c}, std::invalid_argument);
+  EXPECT_THROW(ClockSync{c}, telementor::InvalidArgument);
   c.step_confirm = 3;
   c.step_threshold = core::Nanos{0};
-  EXPECT_THROW(ClockSync{c}, std::invalid_argument);
+  EXPECT_THROW(ClockSync{c}, telementor::InvalidArgument);
 }
 
 }  // namespace

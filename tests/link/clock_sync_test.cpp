@@ -1,6 +1,7 @@
 // Clock-sync estimator: four-timestamp exchanges in simulated time over jittery paths.
 // (The end-to-end version through the emulator on both directions is in
 // haptic_channel_test.cpp; this one isolates the estimator and its filters.)
+#include "telementor/error.hpp"
 #include "telementor/link/clock_sync.hpp"
 
 #include <gtest/gtest.h>
@@ -111,7 +112,7 @@ TEST(ClockSync, RttAndOffsetOfOneExchange) {
 TEST(ClockSync, BadConfigIsRefused) {
   ClockSyncConfig c;
   c.window = 0;
-  EXPECT_THROW(ClockSync{c}, std::invalid_argument);
+  EXPECT_THROW(ClockSync{c}, telementor::InvalidArgument);
 }
 
 }  // namespace

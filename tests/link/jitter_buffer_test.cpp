@@ -1,4 +1,5 @@
 // The jitter buffer's cases I, II and III in simulated time (Appendix C.4).
+#include "telementor/error.hpp"
 #include "telementor/link/jitter_buffer.hpp"
 
 #include <gtest/gtest.h>
@@ -376,12 +377,12 @@ TEST(JitterBuffer, BadConfigIsRefusedWithTheField) {
   try {
     JitterBuffer b(c, p);
     FAIL();
-  } catch (const std::invalid_argument& e) {
+  } catch (const telementor::InvalidArgument& e) {
     EXPECT_NE(std::string(e.what()).find("capacity"), std::string::npos);
   }
   c = {};
   c.percentile = 1.5;
-  EXPECT_THROW(JitterBuffer(c, p), std::invalid_argument);
+  EXPECT_THROW(JitterBuffer(c, p), telementor::InvalidArgument);
 }
 
 }  // namespace

@@ -1,4 +1,5 @@
 // The wire codec: round trips, every rejection reason, size budget, no heap in steady state.
+#include "telementor/error.hpp"
 #include "telementor/link/link_codec.hpp"
 
 #include <gtest/gtest.h>
@@ -281,8 +282,8 @@ TEST(LinkCodec, RejectsAbsurdValues) {
 TEST(LinkCodec, BadLimitsAreRefusedAtSetup) {
   ValidationLimits limits;
   limits.max_speed_mm_s = -1;
-  EXPECT_THROW(limits.validate(), std::invalid_argument);
-  EXPECT_THROW(Decoder(PeerExpectation{}, limits), std::invalid_argument);
+  EXPECT_THROW(limits.validate(), telementor::InvalidArgument);
+  EXPECT_THROW(Decoder(PeerExpectation{}, limits), telementor::InvalidArgument);
 }
 
 TEST(LinkCodec, SteadyStateEncodeDecodeNeverAllocates) {

@@ -1,3 +1,4 @@
+#include "telementor/error.hpp"
 #include "telementor/netem/config.hpp"
 
 #include <gmock/gmock.h>
@@ -17,7 +18,7 @@ namespace {
 std::string error_of(std::string_view profile, const std::filesystem::path& base = {}) {
   try {
     (void)tn::NetemConfig::parse(profile, base);
-  } catch (const std::invalid_argument& e) {
+  } catch (const telementor::InvalidArgument& e) {
     return e.what();
   }
   return "<no error>";
@@ -295,24 +296,24 @@ TEST(NetemConfig, ValidateCatchesHandBuiltMistakes) {
   tn::NetemConfig c;
   c.loss.model = tn::LossModel::random;
   c.loss.probability = 1.5;
-  EXPECT_THROW(c.validate(), std::invalid_argument);
+  EXPECT_THROW(c.validate(), telementor::InvalidArgument);
   c = {};
   c.distribution = tn::Distribution::pareto;
-  EXPECT_THROW(c.validate(), std::invalid_argument);
+  EXPECT_THROW(c.validate(), telementor::InvalidArgument);
   c = {};
   c.delay = -1ms;
-  EXPECT_THROW(c.validate(), std::invalid_argument);
+  EXPECT_THROW(c.validate(), telementor::InvalidArgument);
   c = {};
   c.packet_overhead = 4;
-  EXPECT_THROW(c.validate(), std::invalid_argument);
+  EXPECT_THROW(c.validate(), telementor::InvalidArgument);
   c = {};
   c.trace = tn::TraceConfig{"x.csv", true, {}};
-  EXPECT_THROW(c.validate(), std::invalid_argument);
+  EXPECT_THROW(c.validate(), telementor::InvalidArgument);
   c.trace = tn::TraceConfig{"my trace.csv", true, {tn::TraceEntry{}}};
-  EXPECT_THROW(c.validate(), std::invalid_argument);
+  EXPECT_THROW(c.validate(), telementor::InvalidArgument);
   c.trace->path = "trace.csv";
   EXPECT_NO_THROW(c.validate());
-  EXPECT_THROW(tn::NetemConfig::parse("delay 100000000000000000000000000s"), std::invalid_argument);
+  EXPECT_THROW(tn::NetemConfig::parse("delay 100000000000000000000000000s"), telementor::InvalidArgument);
 }
 
 TEST(NetemConfig, PacketTimeMatchesKernelFormula) {

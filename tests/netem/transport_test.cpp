@@ -10,6 +10,7 @@
 #include <thread>
 
 #include "netem_test_util.hpp"
+#include "telementor/error.hpp"
 #include "telementor/core/memory_transport.hpp"
 
 namespace tn = telementor::netem;
@@ -320,8 +321,8 @@ TEST(NetemTransport, QueueLimitOverflowsWithWouldBlock) {
   EXPECT_EQ(netem.tally().dropped, 1u);
   EXPECT_EQ(netem.log().back().fate, tn::Fate::overflow);
   EXPECT_EQ(netem.queued(), 10u);
-  EXPECT_THROW(tn::NetemTransport(sink, tn::NetemConfig::parse("limit 100"), 1, clock, 16), std::invalid_argument);
-  EXPECT_THROW(tn::NetemTransport(sink, tn::NetemConfig{}, 1, clock, 0), std::invalid_argument);
+  EXPECT_THROW(tn::NetemTransport(sink, tn::NetemConfig::parse("limit 100"), 1, clock, 16), telementor::InvalidArgument);
+  EXPECT_THROW(tn::NetemTransport(sink, tn::NetemConfig{}, 1, clock, 0), telementor::InvalidArgument);
 }
 
 TEST(NetemTransport, RefusesOversizedDatagrams) {

@@ -1,3 +1,4 @@
+#include "telementor/error.hpp"
 #include "telementor/predictor/csv.hpp"
 
 #include <gmock/gmock.h>
@@ -17,14 +18,14 @@ namespace {
 const std::filesystem::path kData = std::filesystem::path(TELEMENTOR_SOURCE_DIR) / "tests/data/fmkit-leap";
 
 // Runs parse_position_csv and returns the CsvError it must throw.
-tp::CsvError position_error(const std::string& text) {
+telementor::CsvError position_error(const std::string& text) {
   try {
     (void)tp::parse_position_csv(text, "rec.csv");
-  } catch (const tp::CsvError& e) {
+  } catch (const telementor::CsvError& e) {
     return e;
   }
   ADD_FAILURE() << "no CsvError for:\n" << text;
-  return tp::CsvError("", 0, "", "none");
+  return telementor::CsvError("", 0, "", "none");
 }
 
 std::filesystem::path temp_file(const std::string& name) {
@@ -58,7 +59,7 @@ TEST(Csv, SkipsAUtf8ByteOrderMark) {
 TEST(Csv, MissingColumnNamesItAndTheHeader) {
   const auto e = position_error("t,x,z\n0,1,2\n");
   EXPECT_EQ(e.line(), 1U);
-  EXPECT_EQ(e.column(), "y");
+  EXPECT_EQ(e.column_name(), "y");
   EXPECT_THAT(e.what(), HasSubstr("rec.csv:1: column 'y': missing from the header"));
   EXPECT_THAT(e.what(), HasSubstr("'t,x,z'"));
 }
@@ -66,7 +67,7 @@ TEST(Csv, MissingColumnNamesItAndTheHeader) {
 TEST(Csv, NonNumericCellNamesLineColumnAndText) {
   const auto e = position_error("t,x,y,z\n0,1,2,3\n0.1,1,abc,3\n");
   EXPECT_EQ(e.line(), 3U);
-  EXPECT_EQ(e.column(), "y");
+  EXPECT_EQ(e.column_name(), "y");
   EXPECT_THAT(e.what(), HasSubstr("rec.csv:3: column 'y': expected a number, got 'abc'"));
 }
 
@@ -84,7 +85,7 @@ TEST(Csv, NanAndInfAreRejected) {
 TEST(Csv, NonIncreasingTimeIsAnError) {
   const auto e = position_error("t,x,y,z\n0,1,2,3\n0.2,1,2,3\n0.2,1,2,3\n");
   EXPECT_EQ(e.line(), 4U);
-  EXPECT_EQ(e.column(), "t");
+  EXPECT_EQ(e.column_name(), "t");
   EXPECT_THAT(e.what(), HasSubstr("time must strictly increase: 0.2 s follows 0.2 s (line 3)"));
   EXPECT_THAT(position_error("t,x,y,z\n1,1,2,3\n0.5,1,2,3\n").what(), HasSubstr("rec.csv:3: column 't'"));
 }
@@ -111,12 +112,12 @@ TEST(Csv, UnreadableFileNamesThePath) {
   try {
     (void)tp::read_position_csv(missing);
     FAIL() << "expected CsvError";
-  } catch (const tp::CsvError& e) {
+  } catch (const telementor::CsvError& e) {
     EXPECT_EQ(e.file(), missing.string());
     EXPECT_THAT(e.what(), HasSubstr("cannot open for reading"));
   }
   // A directory opens but cannot be read as a file.
-  EXPECT_THROW((void)tp::read_position_csv(std::filesystem::temp_directory_path()), tp::CsvError);
+  EXPECT_THROW((void)tp::read_position_csv(std::filesystem::temp_directory_path()), telementor::CsvError);
 }
 
 TEST(Csv, GenericColumnsKeepRequestedOrderAndLines) {
@@ -152,7 +153,7 @@ TEST(Csv, WriterChecksRowWidthAndUnwritablePath) {
   {
     tp::CsvWriter w(path, {"a", "b"});
     const std::array<double, 3> three{1, 2, 3};
-    EXPECT_THROW(w.row(three), std::invalid_argument);
+    EXPECT_THROW(w.row(three), telementor::InvalidArgument);
     const std::array<double, 2> two{1, 2};
     w.row(two);
     w.close();
@@ -161,7 +162,7 @@ TEST(Csv, WriterChecksRowWidthAndUnwritablePath) {
   std::string all((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
   EXPECT_EQ(all, "a,b\n1,2\n");
   std::filesystem::remove(path);
-  EXPECT_THROW(tp::CsvWriter(std::filesystem::path("/nonexistent_dir_telementor/x.csv"), {"a"}), tp::CsvError);
+  EXPECT_THROW(tp::CsvWriter(std::filesystem::path("/nonexistent_dir_telementor/x.csv"), {"a"}), telementor::CsvError);
 }
 
 TEST(Csv, ReadsTheFmkitLeapRecordings) {

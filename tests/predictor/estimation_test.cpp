@@ -1,5 +1,6 @@
 // The offline estimators behind `telementor estimate`, and the §3.6.1 comparison behind
 // `telementor estimate-bench`: Table 3.4's targets asserted on the bench's own computation.
+#include "telementor/error.hpp"
 #include "telementor/predictor/estimation.hpp"
 
 #include <gtest/gtest.h>
@@ -113,22 +114,22 @@ TEST(Estimation, RejectsOptionsThatDoNotApply) {
   tp::EstimatorOptions o;
   o.method = tp::EstimatorMethod::ls;
   o.sigma_min = 1e4;
-  EXPECT_THROW((void)tp::estimate_track(track, o), std::invalid_argument);
+  EXPECT_THROW((void)tp::estimate_track(track, o), telementor::InvalidArgument);
   o = {};
   o.method = tp::EstimatorMethod::kf4;
   o.sigma_step = 10.0;  // fixed-σ filter: no adaptation step
-  EXPECT_THROW((void)tp::estimate_track(track, o), std::invalid_argument);
+  EXPECT_THROW((void)tp::estimate_track(track, o), telementor::InvalidArgument);
   o = {};
   o.window = 1;
   o.method = tp::EstimatorMethod::ls;
-  EXPECT_THROW((void)tp::estimate_track(track, o), std::invalid_argument);
+  EXPECT_THROW((void)tp::estimate_track(track, o), telementor::InvalidArgument);
   o = {};
   o.sigma_min = 5.0;
   o.sigma_max = 1.0;
-  EXPECT_THROW((void)tp::estimate_track(track, o), std::invalid_argument);
+  EXPECT_THROW((void)tp::estimate_track(track, o), telementor::InvalidArgument);
   o = {};
   track.t_s[5] = track.t_s[4];
-  EXPECT_THROW((void)tp::estimate_track(track, o), std::invalid_argument);
+  EXPECT_THROW((void)tp::estimate_track(track, o), telementor::InvalidArgument);
 }
 
 TEST(Estimation, EveryMethodRecoversAConstantVelocity) {

@@ -1,5 +1,6 @@
 // The UD kinematic filters: initialization, tracking, prediction, irregular steps, bad
 // input, adaptation, the 3-axis wrapper, and agreement with the covariance form.
+#include "telementor/error.hpp"
 #include "telementor/predictor/kalman.hpp"
 
 #include <gtest/gtest.h>
@@ -104,14 +105,14 @@ TEST(Kalman, ConfigIsValidatedAtConstruction) {
   tp::JerkFilterConfig cfg;
   EXPECT_TRUE(cfg.validate().empty());
   cfg.resolution_mm = 0.0;
-  EXPECT_THROW(tp::JerkKalmanFilter{cfg}, std::invalid_argument);
+  EXPECT_THROW(tp::JerkKalmanFilter{cfg}, telementor::InvalidArgument);
   cfg = {};
   cfg.sigma_max = cfg.sigma_min / 2;
   EXPECT_NE(cfg.validate().find("sigma_max"), std::string::npos);
-  EXPECT_THROW(tp::JerkKalmanFilter3{cfg}, std::invalid_argument);
+  EXPECT_THROW(tp::JerkKalmanFilter3{cfg}, telementor::InvalidArgument);
   cfg = {};
   cfg.alpha_per_s = std::nan("");
-  EXPECT_THROW(tp::AccelKalmanFilter{tp::AccelFilterConfig{.alpha_per_s = -1.0}}, std::invalid_argument);
+  EXPECT_THROW(tp::AccelKalmanFilter{tp::AccelFilterConfig{.alpha_per_s = -1.0}}, telementor::InvalidArgument);
   EXPECT_FALSE(cfg.validate().empty());
   EXPECT_DOUBLE_EQ(tp::JerkFilterConfig{}.measurement_variance_mm2(), 0.03 * 0.03 / 3.0);
   EXPECT_DOUBLE_EQ(tp::JerkFilterConfig{}.threshold(), 0.03);

@@ -1,3 +1,4 @@
+#include "telementor/error.hpp"
 #include "telementor/predictor/method_selector.hpp"
 
 #include <gtest/gtest.h>
@@ -50,7 +51,7 @@ TEST(MethodSelector, ValidatesEveryField) {
   const auto bad = [](auto edit) {
     tp::AutoSelectConfig c;
     edit(c);
-    EXPECT_THROW(MethodSelector{c}, std::invalid_argument);
+    EXPECT_THROW(MethodSelector{c}, telementor::InvalidArgument);
   };
   bad([](tp::AutoSelectConfig& c) { c.forgetting_s = -1.0; });
   bad([](tp::AutoSelectConfig& c) { c.ridge = -1e-3; });

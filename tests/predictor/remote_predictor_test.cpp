@@ -1,3 +1,4 @@
+#include "telementor/error.hpp"
 #include "telementor/predictor/remote_predictor.hpp"
 
 #include <gtest/gtest.h>
@@ -59,7 +60,7 @@ TEST(RemotePredictor, ValidatesItsConfig) {
   auto bad = [](auto edit) {
     tp::RemotePredictorConfig c;
     edit(c);
-    EXPECT_THROW(tp::RemotePredictor{c}, std::invalid_argument);
+    EXPECT_THROW(tp::RemotePredictor{c}, telementor::InvalidArgument);
   };
   bad([](auto& c) { c.adaptive.gain = 0.3; });
   bad([](auto& c) { c.adaptive.ls_window = 1; });
@@ -72,7 +73,7 @@ TEST(RemotePredictor, ValidatesItsConfig) {
     c.adaptive.gain = 2.0;
     tp::RemotePredictor p(c);
     FAIL();
-  } catch (const std::invalid_argument& e) {
+  } catch (const telementor::InvalidArgument& e) {
     EXPECT_NE(std::string(e.what()).find("adaptive.gain"), std::string::npos) << e.what();
   }
   EXPECT_NO_THROW(tp::RemotePredictor{});
@@ -490,13 +491,13 @@ TEST(RemotePredictorAuto, NameRoundTripsAndItValidates) {
   EXPECT_EQ(tp::to_string(Method::auto_select), "auto");
   tp::RemotePredictorConfig c = with_method(Method::auto_select);
   c.auto_select.forgetting_s = 0.0;
-  EXPECT_THROW(tp::RemotePredictor{c}, std::invalid_argument);
+  EXPECT_THROW(tp::RemotePredictor{c}, telementor::InvalidArgument);
   c = with_method(Method::auto_select);
   c.auto_initial = Method::auto_select;
-  EXPECT_THROW(tp::RemotePredictor{c}, std::invalid_argument);
+  EXPECT_THROW(tp::RemotePredictor{c}, telementor::InvalidArgument);
   c = with_method(Method::auto_select);
   c.auto_select.hysteresis = 1.0;
-  EXPECT_THROW(tp::RemotePredictor{c}, std::invalid_argument);
+  EXPECT_THROW(tp::RemotePredictor{c}, telementor::InvalidArgument);
 }
 
 TEST(RemotePredictorAuto, LearnsToHoldWhenExtrapolationOnlyAddsNoise) {

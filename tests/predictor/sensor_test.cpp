@@ -1,3 +1,4 @@
+#include "telementor/error.hpp"
 #include "telementor/predictor/sensor.hpp"
 
 #include <gtest/gtest.h>
@@ -160,6 +161,6 @@ TEST(OmniKinematics, MeasuredPositionIsWithinTheResolutionOfTheTruth) {
 }
 
 TEST(OmniKinematics, RejectsBadGeometry) {
-  EXPECT_THROW(tp::OmniKinematics(tp::OmniGeometry{0.0, 133.35, Vec3::Zero()}), std::invalid_argument);
-  EXPECT_THROW(tp::OmniKinematics(tp::OmniGeometry{133.35, NAN, Vec3::Zero()}), std::invalid_argument);
+  EXPECT_THROW(tp::OmniKinematics(tp::OmniGeometry{0.0, 133.35, Vec3::Zero()}), telementor::InvalidArgument);
+  EXPECT_THROW(tp::OmniKinematics(tp::OmniGeometry{133.35, NAN, Vec3::Zero()}), telementor::InvalidArgument);
 }

@@ -1,3 +1,4 @@
+#include "telementor/error.hpp"
 #include "telementor/predictor/trajectory.hpp"
 
 #include <gtest/gtest.h>
@@ -120,16 +121,16 @@ TEST(MinimumJerk, HasLowerJerkCostThanAPerturbedAdmissiblePath) {
 }
 
 TEST(MinimumJerk, RejectsBadViaPoints) {
-  EXPECT_THROW(tp::MinimumJerkTrajectory(std::vector<tp::ViaPoint>{{Vec3::Zero(), 0.0}}), std::invalid_argument);
+  EXPECT_THROW(tp::MinimumJerkTrajectory(std::vector<tp::ViaPoint>{{Vec3::Zero(), 0.0}}), telementor::InvalidArgument);
   const std::vector<tp::ViaPoint> repeated{{Vec3::Zero(), 0.0}, {Vec3::Ones(), 0.5}, {Vec3::Zero(), 0.5}};
   try {
     (void)tp::MinimumJerkTrajectory(repeated);
     FAIL();
-  } catch (const std::invalid_argument& e) {
+  } catch (const telementor::InvalidArgument& e) {
     EXPECT_NE(std::string(e.what()).find("via point 2"), std::string::npos) << e.what();
   }
   const std::vector<tp::ViaPoint> nan{{Vec3::Zero(), 0.0}, {Vec3(0, std::nan(""), 0), 0.5}};
-  EXPECT_THROW((void)tp::MinimumJerkTrajectory(nan), std::invalid_argument);
+  EXPECT_THROW((void)tp::MinimumJerkTrajectory(nan), telementor::InvalidArgument);
 }
 
 TEST(Resample, LinearIsExactOnLinesAndHitsTheRate) {
@@ -175,11 +176,11 @@ TEST(Resample, RejectsBadInput) {
   tp::PositionTrack in;
   in.t_s = {0.0, 0.1};
   in.position_mm = {Vec3::Zero(), Vec3::Ones()};
-  EXPECT_THROW((void)tp::resample(in, 0.0, tp::Interpolation::linear), std::invalid_argument);
-  EXPECT_THROW((void)tp::resample(in, std::nan(""), tp::Interpolation::linear), std::invalid_argument);
+  EXPECT_THROW((void)tp::resample(in, 0.0, tp::Interpolation::linear), telementor::InvalidArgument);
+  EXPECT_THROW((void)tp::resample(in, std::nan(""), tp::Interpolation::linear), telementor::InvalidArgument);
   in.t_s = {0.0, 0.0};
-  EXPECT_THROW((void)tp::resample(in, 100.0, tp::Interpolation::cubic), std::invalid_argument);
+  EXPECT_THROW((void)tp::resample(in, 100.0, tp::Interpolation::cubic), telementor::InvalidArgument);
   in.t_s = {0.0};
   in.position_mm = {Vec3::Zero()};
-  EXPECT_THROW((void)tp::resample(in, 100.0, tp::Interpolation::cubic), std::invalid_argument);
+  EXPECT_THROW((void)tp::resample(in, 100.0, tp::Interpolation::cubic), telementor::InvalidArgument);
 }

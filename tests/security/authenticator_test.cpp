@@ -4,6 +4,7 @@
 #include <cstring>
 #include <vector>
 
+#include "telementor/error.hpp"
 #include "telementor/security/authenticator.hpp"
 
 namespace telementor::security {
@@ -304,7 +305,7 @@ TEST(Authenticator, RotatedOutKeyIsStillAcceptedWithItsOwnWindow) {
   tc.key_id = 8;
   Authenticator trainee(new_key, tc);
   trainee.accept_key(7, old_key);
-  EXPECT_THROW(trainee.accept_key(9, old_key), std::invalid_argument);  // only two slots
+  EXPECT_THROW(trainee.accept_key(9, old_key), telementor::InvalidArgument);  // only two slots
   Authenticator mentor_old(old_key, mentor_config());
   AuthenticatorConfig mc = mentor_config();
   mc.key_id = 8;
@@ -325,9 +326,9 @@ TEST(Authenticator, RejectsBadConfigs) {
   SessionKey key = key_from(3);
   AuthenticatorConfig c = mentor_config();
   c.peer_id = c.local_id;
-  EXPECT_THROW(Authenticator(key, c), std::invalid_argument);
+  EXPECT_THROW(Authenticator(key, c), telementor::InvalidArgument);
   c.peer_id = 0;
-  EXPECT_THROW(Authenticator(key, c), std::invalid_argument);
+  EXPECT_THROW(Authenticator(key, c), telementor::InvalidArgument);
 }
 
 TEST(Authenticator, StatusNamesAndErrorCodes) {

@@ -43,7 +43,7 @@ class KeyFileTest : public ::testing::Test {
   static std::string error_of(const fs::path& p) {
     try {
       (void)load_key_file(p);
-    } catch (const KeyFileError& e) {
+    } catch (const telementor::KeyFileError& e) {
       return e.what();
     }
     return "(no error)";
@@ -68,7 +68,7 @@ TEST(ParseKeyText, ErrorsNameTheFileLineAndColumn) {
   const auto err = [](const std::string& text) {
     try {
       (void)parse_key_text(text, "site.key");
-    } catch (const KeyFileError& e) {
+    } catch (const telementor::KeyFileError& e) {
       return std::string(e.what());
     }
     return std::string("(no error)");
@@ -142,7 +142,7 @@ TEST_F(KeyFileTest, WriteRefusesToOverwriteUnlessAsked) {
   try {
     write_key_file(p, SessionKey::generate(), false);
     FAIL() << "overwrote";
-  } catch (const KeyFileError& e) {
+  } catch (const telementor::KeyFileError& e) {
     EXPECT_THAT(std::string(e.what()), HasSubstr("already exists"));
     EXPECT_THAT(std::string(e.what()), HasSubstr("--force"));
   }

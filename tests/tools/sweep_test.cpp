@@ -11,6 +11,7 @@
 #include <string>
 #include <vector>
 
+#include "telementor/error.hpp"
 #include "telementor/predictor/presets.hpp"
 #include "telementor/sweep/experiment.hpp"
 #include "telementor/sweep/pipeline.hpp"
@@ -199,15 +200,15 @@ TEST(Sweep, LoopbackAgreesWithOffline) {
 }
 
 TEST(Sweep, BadInputIsRefusedWithAClearMessage) {
-  EXPECT_THROW((void)sw::load_trajectory("no-such-preset", 1000.0), std::invalid_argument);
-  EXPECT_THROW((void)sw::parse_method_spec("kalman"), std::invalid_argument);
+  EXPECT_THROW((void)sw::load_trajectory("no-such-preset", 1000.0), telementor::InvalidArgument);
+  EXPECT_THROW((void)sw::parse_method_spec("kalman"), telementor::InvalidArgument);
   sw::SweepConfig c;
   c.runs = 0;
-  EXPECT_THROW(c.validate(), std::invalid_argument);
+  EXPECT_THROW(c.validate(), telementor::InvalidArgument);
   c = {};
   c.netem_extra = "bogus 3";
   const sw::Trajectory traj = sw::load_trajectory("drawing", 1000.0, 1.0);
-  EXPECT_THROW((void)sw::run_sweep(traj, c), std::invalid_argument);
+  EXPECT_THROW((void)sw::run_sweep(traj, c), telementor::InvalidArgument);
 }
 
 TEST(Presets, HandIsFastWithSharpTurnsAndDrawingIsSlow) {

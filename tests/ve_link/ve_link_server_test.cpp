@@ -1,5 +1,6 @@
 // VeLinkServer against a fake VE station (raw socket + the frame codec) and against
 // the real VeLinkClient. Waits are bounded polls on counters, never timing assertions.
+#include "telementor/error.hpp"
 #include <telementor/proto/ve.pb.h>
 #include <telementor/ve_link/frame_codec.hpp>
 #include <telementor/ve_link/proto_convert.hpp>
@@ -366,18 +367,18 @@ TEST(VeLinkServer, RefusesPeersOutsideTheAllowList) {
 TEST(VeLinkServer, ConfigValidationNamesTheField) {
   auto cfg = base_config();
   cfg.status_rate_hz = 0;
-  EXPECT_THROW({ tv::VeLinkServer s(cfg); }, std::invalid_argument);
+  EXPECT_THROW({ tv::VeLinkServer s(cfg); }, telementor::InvalidArgument);
   cfg = base_config();
   cfg.bind_address = "localhost:80";
   try {
     cfg.validate();
     FAIL();
-  } catch (const std::invalid_argument& e) {
+  } catch (const telementor::InvalidArgument& e) {
     EXPECT_NE(std::string(e.what()).find("bind_address"), std::string::npos);
   }
   cfg = base_config();
   cfg.limits.kp_min_n_mm = 3.0;  // above kp_max
-  EXPECT_THROW(cfg.validate(), std::invalid_argument);
+  EXPECT_THROW(cfg.validate(), telementor::InvalidArgument);
 }
 
 TEST(VeLinkServer, ClientReconnectsAfterItRestartsAndAfterTheServerRestarts) {
@@ -483,7 +484,7 @@ TEST(VeLinkServer, AllowListTakesAddressesAndNetworks) {
   try {
     cfg.validate();
     FAIL();
-  } catch (const std::invalid_argument& e) {
+  } catch (const telementor::InvalidArgument& e) {
     EXPECT_NE(std::string(e.what()).find("allowed_peers[1] '10.0.0.1/8'"), std::string::npos) << e.what();
   }
   // A listed loopback network lets the local VE station in.

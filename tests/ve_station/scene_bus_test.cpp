@@ -1,6 +1,7 @@
 // Two (and three) DDS participants in one process on loopback, through the real
 // profile in configs/dds_profile.xml. Domain ids are picked from the pid so parallel
 // test runs on the host do not see each other.
+#include "telementor/error.hpp"
 #include <telementor/ve_link/ve_link_types.hpp>
 #include <telementor/ve_station/scene_bus.hpp>
 
@@ -152,7 +153,7 @@ TEST(SceneBus, BadProfileFailsWithAReason) {
   EXPECT_THROW((void)tv::make_dds_scene_bus(c, {}, {}), std::runtime_error);
   c = config(test_domain(2), "x");
   c.domain_id = 400;
-  EXPECT_THROW((void)tv::make_dds_scene_bus(c, {}, {}), std::invalid_argument);
+  EXPECT_THROW((void)tv::make_dds_scene_bus(c, {}, {}), telementor::InvalidArgument);
 }
 
 TEST(SceneBus, OversizedPayloadIsRefused) {

@@ -1,5 +1,6 @@
 // VeStation glue in one process: a VeLinkServer playing the HRTC, a mentor station and
 // an observer on a private DDS domain. Bounded polls, no timing assertions.
+#include "telementor/error.hpp"
 #include <telementor/ve_link/ve_link_server.hpp>
 #include <telementor/ve_station/ve_station.hpp>
 
@@ -135,11 +136,11 @@ TEST(VeStation, MentorPublishesObserverSeesItAndCommandsAreAcked) {
 TEST(VeStation, ConfigIsValidated) {
   tv::VeStationConfig c;
   c.hrtc_port = 0;
-  EXPECT_THROW(c.validate(), std::invalid_argument);
+  EXPECT_THROW(c.validate(), telementor::InvalidArgument);
   c.hrtc_port = 1234;
   c.role = tl::Role::observer;
-  EXPECT_THROW(c.validate(), std::invalid_argument);
+  EXPECT_THROW(c.validate(), telementor::InvalidArgument);
   c.observe = true;
   c.bus.domain_id = 999;
-  EXPECT_THROW(c.validate(), std::invalid_argument);
+  EXPECT_THROW(c.validate(), telementor::InvalidArgument);
 }

@@ -46,6 +46,7 @@
 #include <thread>
 #include <vector>
 
+#include "telementor/error.hpp"
 #include "telementor/link/asio_udp_transport.hpp"
 #include "telementor/link/haptic_link.hpp"
 #include "telementor/core/thread_priority.hpp"
@@ -214,7 +215,7 @@ Options parse(int argc, char** argv) {
       const std::string v = argv[++i];
       if (v == "caller") o.receive = lk::AsioUdpConfig::Receive::caller;
       else if (v == "io_thread") o.receive = lk::AsioUdpConfig::Receive::io_thread;
-      else throw std::invalid_argument("--receive: expected caller or io_thread, got '" + v + "'");
+      else throw InvalidArgument("--receive: expected caller or io_thread, got '" + v + "'");
     } else if (!a.empty() && a[0] != '-' && positional < 3) {
       const int v = std::atoi(a.c_str());
       if (positional == 0) o.samples = std::max(100, v);
@@ -222,7 +223,7 @@ Options parse(int argc, char** argv) {
       if (positional == 2) o.wake_ahead = microseconds(std::max(0, v));
       ++positional;
     } else {
-      throw std::invalid_argument("usage: link_bench [samples] [rt_priority] [wake_ahead_us] "
+      throw InvalidArgument("usage: link_bench [samples] [rt_priority] [wake_ahead_us] "
                                   "[--receive caller|io_thread] [--json]; got '" + a + "'");
     }
   }

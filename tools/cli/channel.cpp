@@ -18,6 +18,7 @@
 #include <vector>
 
 #include "command.hpp"
+#include "telementor/error.hpp"
 #include "telementor/link/asio_udp_transport.hpp"
 #include "telementor/link/haptic_link.hpp"
 #include "telementor/core/thread_priority.hpp"
@@ -57,7 +58,7 @@ core::Nanos parse_duration(const std::string& flag, const std::string& text) {
   else if (unit == "us") scale = 1e3;
   else if (unit == "min") scale = 60e9;
   if (ec != std::errc{} || ptr == begin || scale == 0 || !std::isfinite(value) || value <= 0) {
-    throw UsageError(flag + ": expected a positive duration like 10s, 500ms or 2min, got '" + text + "'");
+    throw telementor::UsageError(flag + ": expected a positive duration like 10s, 500ms or 2min, got '" + text + "'");
   }
   return core::Nanos{static_cast<std::int64_t>(value * scale)};
 }
@@ -66,7 +67,7 @@ netem::NetemConfig parse_netem(const std::string& flag, const std::string& text)
   try {
     return netem::NetemConfig::parse(text);
   } catch (const std::exception& e) {
-    throw UsageError(flag + ": " + e.what());
+    throw telementor::UsageError(flag + ": " + e.what());
   }
 }
 
@@ -140,10 +141,10 @@ double ms(core::Nanos d) { return static_cast<double>(d.count()) * 1e-6; }
 int run(const Options& o) {
   const core::Nanos duration = parse_duration("--duration", o.duration);
   if (!(o.rate_hz >= 10 && o.rate_hz <= 10'000)) {
-    throw UsageError("--rate: expected a sample rate in 10..10000 Hz, got " + std::to_string(o.rate_hz));
+    throw telementor::UsageError("--rate: expected a sample rate in 10..10000 Hz, got " + std::to_string(o.rate_hz));
   }
   const auto method = predictor::parse_method(o.method);
-  if (!method) throw UsageError("--method: expected none, first-order, kf4, adaptive or auto, got '" + o.method + "'");
+  if (!method) throw telementor::UsageError("--method: expected none, first-order, kf4, adaptive or auto, got '" + o.method + "'");
   const netem::NetemConfig forward = parse_netem("--netem", o.netem);
   const netem::NetemConfig backward =
       o.reverse_netem == "same" ? forward : parse_netem("--reverse-netem", o.reverse_netem);
@@ -160,17 +161,17 @@ int run(const Options& o) {
   trainee_cfg.channel.role = lk::Role::trainee;
   try {
     mentor_cfg.channel.validate();
-  } catch (const std::invalid_argument& e) {
-    throw UsageError(std::string("--max-delay/--rate: ") + e.what());
+  } catch (const telementor::InvalidArgument& e) {
+    throw telementor::UsageError(std::string("--max-delay/--rate: ") + e.what());
   }
 
   core::SteadyClock clock;
   if (o.rt_priority < 0 || o.rt_priority > 99) {
-    throw UsageError("--rt-priority: expected 0 (off) or a SCHED_FIFO priority 1..99, got " +
+    throw telementor::UsageError("--rt-priority: expected 0 (off) or a SCHED_FIFO priority 1..99, got " +
                      std::to_string(o.rt_priority));
   }
   if (o.receive != "caller" && o.receive != "io_thread") {
-    throw UsageError("--receive: expected caller or io_thread, got '" + o.receive + "'");
+    throw telementor::UsageError("--receive: expected caller or io_thread, got '" + o.receive + "'");
   }
   mentor_cfg.realtime_priority = trainee_cfg.realtime_priority = o.rt_priority;
   mentor_cfg.wake_ahead = trainee_cfg.wake_ahead =

@@ -5,17 +5,15 @@
 // that runs it (returning the process exit code).
 
 #include <CLI/CLI.hpp>
+
+#include "telementor/error.hpp"
+
 #include <functional>
 #include <stdexcept>
 #include <string>
 #include <vector>
 
 namespace telementor::cli {
-
-/// Thrown by a command for bad input: printed as "telementor <cmd>: <what>", exit code 2.
-struct UsageError : std::runtime_error {
-  using std::runtime_error::runtime_error;
-};
 
 using Runner = std::function<int()>;
 

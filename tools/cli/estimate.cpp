@@ -9,6 +9,7 @@
 #include <string>
 
 #include "command.hpp"
+#include "telementor/error.hpp"
 #include "telementor/predictor/csv.hpp"
 #include "telementor/predictor/estimation.hpp"
 
@@ -46,13 +47,13 @@ std::string method_list() {
 
 int run(const Options& o) {
   const auto method = tp::parse_estimator_method(o.method);
-  if (!method) throw UsageError("--method: unknown method '" + o.method + "' (expected " + method_list() + ")");
+  if (!method) throw telementor::UsageError("--method: unknown method '" + o.method + "' (expected " + method_list() + ")");
   tp::EstimatorOptions options;
   options.method = *method;
   options.noise_mm = o.noise_mm;
   options.window = o.window;
   if (o.window_option->count() > 0 && *method != tp::EstimatorMethod::ls && *method != tp::EstimatorMethod::ls_adaptive)
-    throw UsageError("--window applies to ls and ls-adaptive, not " + o.method);
+    throw telementor::UsageError("--window applies to ls and ls-adaptive, not " + o.method);
   options.alpha_per_s = o.alpha.get();
   options.sigma = o.sigma.get();
   options.sigma_min = o.sigma_min.get();
@@ -63,14 +64,14 @@ int run(const Options& o) {
   tp::PositionTrack track;
   try {
     track = tp::read_position_csv(o.input);
-  } catch (const tp::CsvError& e) {
-    throw UsageError(e.what());
+  } catch (const telementor::CsvError& e) {
+    throw telementor::UsageError(e.what());
   }
   tp::EstimatedTrack est;
   try {
     est = tp::estimate_track(track, options);
-  } catch (const std::invalid_argument& e) {
-    throw UsageError(e.what());
+  } catch (const telementor::InvalidArgument& e) {
+    throw telementor::UsageError(e.what());
   }
   tp::CsvWriter out(o.output, {"t", "x", "y", "z", "vx", "vy", "vz", "ax", "ay", "az"});
   for (std::size_t k = 0; k < est.states.size(); ++k) {

@@ -25,7 +25,7 @@ nlohmann::json stats_json(const tp::ErrorStats& s) {
 }
 
 int run(const Options& o) {
-  if (o.seeds == 0 || o.seeds > 1000) throw UsageError("--seeds must be between 1 and 1000");
+  if (o.seeds == 0 || o.seeds > 1000) throw telementor::UsageError("--seeds must be between 1 and 1000");
   tp::EstimateBenchConfig cfg;
   cfg.seeds.resize(o.seeds);
   std::iota(cfg.seeds.begin(), cfg.seeds.end(), std::uint64_t{1});

@@ -18,7 +18,7 @@ const bool registered = telementor::cli::register_command(
          try {
            const SessionKey key = load_key_file(*path);
            std::cout << *path << ": ok, fingerprint " << key_fingerprint(key) << "\n";
-         } catch (const KeyFileError& e) {
+         } catch (const telementor::KeyFileError& e) {
            std::cerr << "telementor keycheck: " << e.what() << "\n";
            return 1;
          }

@@ -19,12 +19,12 @@ const bool registered = telementor::cli::register_command(
        sub.add_flag("--force", *force, "Replace an existing key file");
        sub.add_flag("--base64", *base64, "Write the key as base64 instead of hex");
        return [=]() {
-         if (path->empty()) throw telementor::cli::UsageError("--output must name a file");
+         if (path->empty()) throw telementor::UsageError("--output must name a file");
          const SessionKey key = SessionKey::generate();
          try {
            write_key_file(*path, key, *force, *base64 ? KeyEncoding::base64 : KeyEncoding::hex);
-         } catch (const KeyFileError& e) {
-           throw telementor::cli::UsageError(e.what());
+         } catch (const telementor::KeyFileError& e) {
+           throw telementor::UsageError(e.what());
          }
          std::cout << "wrote " << *path << " (mode 0600), fingerprint " << key_fingerprint(key)
                    << "\ncopy it to the other site over a trusted channel and compare fingerprints with "

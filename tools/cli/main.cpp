@@ -45,11 +45,10 @@ int main(int argc, char** argv) {
   const std::string name = app.get_subcommands().front()->get_name();
   try {
     return runners.at(name)();
-  } catch (const UsageError& e) {
-    std::cerr << "telementor " << name << ": " << e.what() << "\n";
-    return 2;
   } catch (const std::exception& e) {
-    std::cerr << "telementor " << name << ": error: " << e.what() << "\n";
-    return 1;
+    // Usage and input errors say what to change; anything else failed while running.
+    const int code = telementor::exit_code(e);
+    std::cerr << "telementor " << name << ": " << (code == 2 ? "" : "error: ") << e.what() << "\n";
+    return code;
   }
 }

@@ -43,6 +43,7 @@
 #include <vector>
 
 #include "command.hpp"
+#include "telementor/error.hpp"
 #include "telementor/security/key_file.hpp"
 #include "telementor/hrtc/report.hpp"
 #include "telementor/predictor/csv.hpp"
@@ -61,7 +62,7 @@ double parse_duration_s(const std::string& text, const char* flag) {
   try {
     v = std::stod(text, &used);
   } catch (...) {
-    throw UsageError(std::string(flag) + ": expected a duration like 50ms or 20s, got '" + text + "'");
+    throw telementor::UsageError(std::string(flag) + ": expected a duration like 50ms or 20s, got '" + text + "'");
   }
   const std::string unit = text.substr(used);
   double scale = 0.0;
@@ -69,8 +70,8 @@ double parse_duration_s(const std::string& text, const char* flag) {
   else if (unit == "ms") scale = 1e-3;
   else if (unit == "us") scale = 1e-6;
   else if (unit == "min") scale = 60.0;
-  else throw UsageError(std::string(flag) + ": unknown unit '" + unit + "' in '" + text + "' (s, ms, us, min)");
-  if (!std::isfinite(v) || v < 0.0) throw UsageError(std::string(flag) + ": must be >= 0, got '" + text + "'");
+  else throw telementor::UsageError(std::string(flag) + ": unknown unit '" + unit + "' in '" + text + "' (s, ms, us, min)");
+  if (!std::isfinite(v) || v < 0.0) throw telementor::UsageError(std::string(flag) + ": must be >= 0, got '" + text + "'");
   return v * scale;
 }
 
@@ -81,11 +82,11 @@ double parse_percent(const std::string& text, const char* flag) {
   try {
     v = std::stod(text, &used);
   } catch (...) {
-    throw UsageError(std::string(flag) + ": expected a percentage like 1%, got '" + text + "'");
+    throw telementor::UsageError(std::string(flag) + ": expected a percentage like 1%, got '" + text + "'");
   }
   const std::string rest = text.substr(used);
   if (!(rest.empty() || rest == "%") || !(v >= 0.0 && v <= 100.0))
-    throw UsageError(std::string(flag) + ": expected a percentage in [0, 100], got '" + text + "'");
+    throw telementor::UsageError(std::string(flag) + ": expected a percentage in [0, 100], got '" + text + "'");
   return v;
 }
 
@@ -98,7 +99,7 @@ std::string ms_text(double s) {
 // A UDP port on 127.0.0.1 that was free a moment ago (the kernel picks it).
 std::uint16_t free_udp_port() {
   const int fd = ::socket(AF_INET, SOCK_DGRAM, 0);
-  if (fd < 0) throw std::runtime_error("pair: socket() failed");
+  if (fd < 0) throw telementor::IoError("pair: socket() failed", std::error_code(errno, std::system_category()));
   sockaddr_in a{};
   a.sin_family = AF_INET;
   a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
@@ -107,7 +108,7 @@ std::uint16_t free_udp_port() {
   if (::bind(fd, reinterpret_cast<sockaddr*>(&a), sizeof a) != 0 ||
       ::getsockname(fd, reinterpret_cast<sockaddr*>(&a), &len) != 0) {
     ::close(fd);
-    throw std::runtime_error("pair: cannot get a free UDP port");
+    throw telementor::IoError("pair: cannot get a free UDP port");
   }
   ::close(fd);
   return ntohs(a.sin_port);
@@ -164,7 +165,7 @@ int choose_dds_domain() {
     for (int p = 0; p < 4 && free; ++p) free = udp_port_free(static_cast<std::uint16_t>(7400 + 250 * d + 10 + 2 * p));
     if (free) return d;
   }
-  throw std::runtime_error("pair: every DDS domain 1..100 seems busy; give --domain N");
+  throw telementor::RunError("pair: every DDS domain 1..100 seems busy; give --domain N");
 }
 
 fs::path find_configs(const std::string& given) {
@@ -173,7 +174,7 @@ fs::path find_configs(const std::string& given) {
   for (const fs::path& p : {fs::current_path() / "configs", self_dir() / ".." / ".." / "configs",
                             self_dir() / ".." / "share" / "telementor" / "configs"})
     if (fs::exists(p / "mentor.yaml")) return fs::weakly_canonical(p);
-  throw UsageError("cannot find configs/mentor.yaml: give --configs DIR or set TELEMENTOR_CONFIGS");
+  throw telementor::UsageError("cannot find configs/mentor.yaml: give --configs DIR or set TELEMENTOR_CONFIGS");
 }
 
 struct Child {
@@ -207,7 +208,7 @@ Child spawn(const std::string& name, const fs::path& exe, const std::vector<std:
   const int rc = posix_spawnp(&c.pid, argv[0], &fa, &attr, argv.data(), environ);
   posix_spawn_file_actions_destroy(&fa);
   posix_spawnattr_destroy(&attr);
-  if (rc != 0) throw std::runtime_error("pair: cannot start " + exe.string() + ": " + std::strerror(rc));
+  if (rc != 0) throw telementor::IoError("pair: cannot start " + exe.string() + ": " + std::strerror(rc));
   return c;
 }
 
@@ -236,11 +237,11 @@ std::string tail_of(const fs::path& p) {
 
 nlohmann::json read_json(const fs::path& p, const Child& c, const fs::path& out) {
   std::ifstream in(p);
-  if (!in) throw std::runtime_error("pair: " + c.name + " wrote no stats (" + p.string() + "); its output:\n" + tail_of(out));
+  if (!in) throw telementor::RunError("pair: " + c.name + " wrote no stats (" + p.string() + "); its output:\n" + tail_of(out));
   try {
     return nlohmann::json::parse(in);
   } catch (const std::exception& e) {
-    throw std::runtime_error("pair: " + c.name + " stats " + p.string() + " are not JSON: " + e.what());
+    throw telementor::RunError("pair: " + c.name + " stats " + p.string() + " are not JSON: " + e.what());
   }
 }
 
@@ -258,10 +259,10 @@ std::uint16_t wait_port_file(const fs::path& file, Child& c, const fs::path& out
     long port = 0;
     if (in >> port && port > 0 && port < 65536) return static_cast<std::uint16_t>(port);
     if (wait_for(c, std::chrono::milliseconds(0)))
-      throw std::runtime_error("pair: " + c.name + " exited before its VE channel was up; its output:\n" + tail_of(out));
+      throw telementor::RunError("pair: " + c.name + " exited before its VE channel was up; its output:\n" + tail_of(out));
     std::this_thread::sleep_for(std::chrono::milliseconds(20));
   }
-  throw std::runtime_error("pair: " + c.name + " did not report its VE port in " + file.string());
+  throw telementor::RunError("pair: " + c.name + " did not report its VE port in " + file.string());
 }
 
 // A VE station or observer that pair keeps running for the whole session.
@@ -290,7 +291,7 @@ nlohmann::json station_report(const Station& s, const fs::path& dir) {
   j["name"] = s.name;
   j["restarts"] = s.restarts;
   std::ifstream in(dir / (s.name + ".json"));
-  if (!in) throw std::runtime_error("pair: " + s.name + " wrote no stats; its output:\n" + tail_of(s.out));
+  if (!in) throw telementor::RunError("pair: " + s.name + " wrote no stats; its output:\n" + tail_of(s.out));
   const nlohmann::json st = nlohmann::json::parse(in);
   for (const char* k : {"role", "station_id", "poses_received", "dds_latency_ms", "by_role", "first_session_ms",
                         "first_pose_ms", "poses_published", "hrtc"})
@@ -337,12 +338,12 @@ int run(const Options& o) {
   const double loss_pct = parse_percent(o.loss, "--loss");
   const double duration_s = parse_duration_s(o.duration, "--duration");
   const double skip_s = parse_duration_s(o.skip, "--skip");
-  if (duration_s <= skip_s) throw UsageError("--duration must be longer than --skip (" + o.skip + ")");
+  if (duration_s <= skip_s) throw telementor::UsageError("--duration must be longer than --skip (" + o.skip + ")");
   const double observers_after_s = parse_duration_s(o.observers_after, "--observers-after");
-  if (o.observers < 0 || o.observers > 14) throw UsageError("--observers: expected 0..14 (16 participants per domain)");
-  if (o.no_ve && o.observers > 0) throw UsageError("--observers needs the VE stations (drop --no-ve)");
-  if (o.domain != -1 && (o.domain < 0 || o.domain > 232)) throw UsageError("--domain: expected 0..232");
-  if (observers_after_s >= duration_s && o.observers > 0) throw UsageError("--observers-after must be shorter than --duration");
+  if (o.observers < 0 || o.observers > 14) throw telementor::UsageError("--observers: expected 0..14 (16 participants per domain)");
+  if (o.no_ve && o.observers > 0) throw telementor::UsageError("--observers needs the VE stations (drop --no-ve)");
+  if (o.domain != -1 && (o.domain < 0 || o.domain > 232)) throw telementor::UsageError("--domain: expected 0..232");
+  if (observers_after_s >= duration_s && o.observers > 0) throw telementor::UsageError("--observers-after must be shorter than --duration");
   std::string netem = o.netem;
   if (netem.empty()) {
     if (delay_s > 0.0 || jitter_s > 0.0) netem = "delay " + ms_text(delay_s) + (jitter_s > 0.0 ? " " + ms_text(jitter_s) : "");
@@ -356,7 +357,7 @@ int run(const Options& o) {
   if (!o.no_ve) {
     ve_exe = find_ve_station(o.ve_station);
     if (ve_exe.empty() && (o.observers > 0 || !o.ve_station.empty()))
-      throw UsageError("cannot find ve_station: give --ve-station FILE or set TELEMENTOR_VE_STATION");
+      throw telementor::UsageError("cannot find ve_station: give --ve-station FILE or set TELEMENTOR_VE_STATION");
     if (ve_exe.empty()) std::cerr << "pair: no ve_station found; running without VE stations (as --no-ve)\n";
   }
   const bool with_ve = !ve_exe.empty();
@@ -364,7 +365,7 @@ int run(const Options& o) {
   fs::path dir = o.out_dir;
   if (dir.empty()) {
     std::string tmpl = (fs::temp_directory_path() / "telementor-pair-XXXXXX").string();
-    if (::mkdtemp(tmpl.data()) == nullptr) throw std::runtime_error("pair: cannot make a temporary directory");
+    if (::mkdtemp(tmpl.data()) == nullptr) throw telementor::IoError("pair: cannot make a temporary directory", std::error_code(errno, std::system_category()));
     dir = tmpl;
   } else {
     fs::create_directories(dir);
@@ -377,7 +378,7 @@ int run(const Options& o) {
   // One key and session id for both sites, new each run: datagrams recorded in an earlier
   // run can never be replayed into this one (docs/security.md, "Sequence numbers across restarts").
   std::vector<std::string> auth_args;
-  if (o.no_auth && !o.key_file.empty()) throw UsageError("--key-file and --no-auth contradict each other");
+  if (o.no_auth && !o.key_file.empty()) throw telementor::UsageError("--key-file and --no-auth contradict each other");
   if (o.no_auth) {
     auth_args = {"--set", "network.authenticate=false"};
   } else {
@@ -502,7 +503,7 @@ int run(const Options& o) {
   for (Child* c : {&mentor, &trainee}) {
     const bool ok = c->exited && WIFEXITED(c->status) && WEXITSTATUS(c->status) == 0;
     if (!ok)
-      throw std::runtime_error("pair: " + c->name + " did not stop cleanly (" +
+      throw telementor::RunError("pair: " + c->name + " did not stop cleanly (" +
                                (killed ? std::string("killed after SIGTERM timeout") : "status " + std::to_string(c->status)) +
                                "); its output:\n" + tail_of(dir / (c->name + ".out")));
   }
@@ -511,7 +512,7 @@ int run(const Options& o) {
     for (const Station& s : *list) {
       const bool ok = s.child.exited && WIFEXITED(s.child.status) && WEXITSTATUS(s.child.status) == 0;
       if (!ok)
-        throw std::runtime_error("pair: " + s.name + " did not stop cleanly (status " + std::to_string(s.child.status) +
+        throw telementor::RunError("pair: " + s.name + " did not stop cleanly (status " + std::to_string(s.child.status) +
                                  "); its output:\n" + tail_of(s.out));
     }
   nlohmann::json jstations = nlohmann::json::array(), jobservers = nlohmann::json::array();

@@ -19,6 +19,7 @@
 #include <vector>
 
 #include "command.hpp"
+#include "telementor/error.hpp"
 #include "telementor/sweep/experiment.hpp"
 #include "telementor/sweep/plot.hpp"
 
@@ -55,7 +56,7 @@ double number(std::string_view text, std::string_view option, std::string_view u
   double v = 0.0;
   const auto [ptr, ec] = std::from_chars(t.data(), t.data() + t.size(), v);
   if (t.empty() || ec != std::errc{} || ptr != t.data() + t.size() || !std::isfinite(v))
-    throw UsageError(std::string(option) + ": '" + std::string(text) + "' is not a number" +
+    throw telementor::UsageError(std::string(option) + ": '" + std::string(text) + "' is not a number" +
                      (unit.empty() ? "" : " (optionally followed by " + std::string(unit) + ")"));
   return v;
 }
@@ -73,17 +74,17 @@ std::vector<double> parse_delays(const std::string& text) {
   std::vector<double> out;
   if (text.find(':') != std::string::npos) {
     const auto parts = split(text, ':');
-    if (parts.size() != 3) throw UsageError("--delays: expected start:stop:step in ms, got '" + text + "'");
+    if (parts.size() != 3) throw telementor::UsageError("--delays: expected start:stop:step in ms, got '" + text + "'");
     const double a = number(parts[0], "--delays start", "ms"), b = number(parts[1], "--delays stop", "ms"),
                  step = number(parts[2], "--delays step", "ms");
-    if (!(step > 0.0) || b < a) throw UsageError("--delays: need step > 0 and stop >= start, got '" + text + "'");
+    if (!(step > 0.0) || b < a) throw telementor::UsageError("--delays: need step > 0 and stop >= start, got '" + text + "'");
     const int n = static_cast<int>(std::floor((b - a) / step + 1e-9));
-    if (n > 1000) throw UsageError("--delays: more than 1000 grid points");
+    if (n > 1000) throw telementor::UsageError("--delays: more than 1000 grid points");
     for (int i = 0; i <= n; ++i) out.push_back(a + i * step);
   } else {
     for (const auto& p : split(text, ',')) out.push_back(number(p, "--delays", "ms"));
   }
-  if (out.empty()) throw UsageError("--delays: no delay given");
+  if (out.empty()) throw telementor::UsageError("--delays: no delay given");
   return out;
 }
 
@@ -145,7 +146,7 @@ int run(const Options& o) {
   } else if (o.mode == "loopback") {
     c.mode = sw::Mode::loopback;
   } else {
-    throw UsageError("--mode: expected offline or loopback, got '" + o.mode + "'");
+    throw telementor::UsageError("--mode: expected offline or loopback, got '" + o.mode + "'");
   }
   c.runs = o.runs > 0 ? o.runs : (c.mode == sw::Mode::offline ? 5 : 1);
   c.seed = o.seed;
@@ -155,15 +156,15 @@ int run(const Options& o) {
   try {
     c.validate();
     for (double d : c.delays_ms) (void)sw::netem_profile(c, d);
-  } catch (const std::invalid_argument& e) {
-    throw UsageError(e.what());
+  } catch (const telementor::InvalidArgument& e) {
+    throw telementor::UsageError(e.what());
   }
   const double duration = o.duration_s > 0.0 ? o.duration_s : (c.mode == sw::Mode::loopback ? 5.0 : 0.0);
   sw::Trajectory traj;
   try {
     traj = sw::load_trajectory(o.trajectory, c.sample_rate_hz, duration);
-  } catch (const std::invalid_argument& e) {
-    throw UsageError(std::string("--trajectory: ") + e.what());
+  } catch (const telementor::InvalidArgument& e) {
+    throw telementor::UsageError(std::string("--trajectory: ") + e.what());
   }
   if (c.mode == sw::Mode::loopback) {
     const double wall = static_cast<double>(c.delays_ms.size() * static_cast<std::size_t>(c.runs)) *
@@ -192,12 +193,12 @@ int run(const Options& o) {
     const std::filesystem::path dir(o.out);
     std::error_code ec;
     std::filesystem::create_directories(dir, ec);
-    if (ec) throw std::runtime_error("--out: cannot create " + dir.string() + ": " + ec.message());
+    if (ec) throw telementor::IoError("--out: cannot create " + dir.string(), ec);
     sw::write_sweep_csv(dir / "sweep.csv", result);
     {
       std::ofstream f(dir / "summary.json");
       f << sw::summary_json(result).dump(2) << "\n";
-      if (!f) throw std::runtime_error("cannot write " + (dir / "summary.json").string());
+      if (!f) throw telementor::IoError("cannot write " + (dir / "summary.json").string());
     }
     std::string plot_note;
     if (o.no_plot) {

@@ -46,7 +46,7 @@ double parse_number(std::string_view text, std::string_view point, std::string_v
   double value = 0.0;
   const auto [ptr, ec] = std::from_chars(digits.data(), digits.data() + digits.size(), value);
   if (digits.empty() || ec != std::errc{} || ptr != digits.data() + digits.size() || !std::isfinite(value))
-    throw UsageError("--via: in '" + std::string(point) + "', " + std::string(what) + " '" + std::string(text) +
+    throw telementor::UsageError("--via: in '" + std::string(point) + "', " + std::string(what) + " '" + std::string(text) +
                      "' is not a finite number (expected x,y,z@t)");
   return value;
 }
@@ -61,12 +61,12 @@ std::vector<tp::ViaPoint> parse_via(std::string_view text) {
     start = end + 1;
     if (point.find_first_not_of(' ') == std::string_view::npos) {
       if (end == text.size() && !via.empty()) break;  // a trailing ';' is fine
-      throw UsageError("--via: empty point " + std::to_string(via.size() + 1) + " in '" + std::string(text) +
+      throw telementor::UsageError("--via: empty point " + std::to_string(via.size() + 1) + " in '" + std::string(text) +
                        "' (expected \"x,y,z@t;x,y,z@t;...\", mm and s)");
     }
     const std::size_t at = point.find('@');
     if (at == std::string_view::npos || point.find('@', at + 1) != std::string_view::npos)
-      throw UsageError("--via: point '" + std::string(point) + "' needs exactly one '@' (expected x,y,z@t)");
+      throw telementor::UsageError("--via: point '" + std::string(point) + "' needs exactly one '@' (expected x,y,z@t)");
     const std::string_view xyz = point.substr(0, at);
     std::array<std::string_view, 3> parts{};
     std::size_t from = 0;
@@ -74,7 +74,7 @@ std::vector<tp::ViaPoint> parse_via(std::string_view text) {
       const std::size_t comma = xyz.find(',', from);
       const bool last = i == 2;
       if (last != (comma == std::string_view::npos))
-        throw UsageError("--via: point '" + std::string(point) + "' needs 3 coordinates x,y,z before '@'");
+        throw telementor::UsageError("--via: point '" + std::string(point) + "' needs 3 coordinates x,y,z before '@'");
       parts[static_cast<std::size_t>(i)] = xyz.substr(from, last ? std::string_view::npos : comma - from);
       from = comma + 1;
     }
@@ -83,25 +83,25 @@ std::vector<tp::ViaPoint> parse_via(std::string_view text) {
                      parse_number(parts[2], point, "z")};
     v.t_s = parse_number(point.substr(at + 1), point, "time");
     if (!via.empty() && !(v.t_s > via.back().t_s))
-      throw UsageError("--via: point " + std::to_string(via.size() + 1) + " '" + std::string(point) +
+      throw telementor::UsageError("--via: point " + std::to_string(via.size() + 1) + " '" + std::string(point) +
                        "': time must be after the previous point's " + show(via.back().t_s) + " s");
     via.push_back(v);
   }
-  if (via.size() < 2) throw UsageError("--via: needs at least 2 points, got " + std::to_string(via.size()) + " in '" +
+  if (via.size() < 2) throw telementor::UsageError("--via: needs at least 2 points, got " + std::to_string(via.size()) + " in '" +
                                        std::string(text) + "'");
   return via;
 }
 
 int run(const Options& o) {
   if (!std::isfinite(o.rate_hz) || o.rate_hz <= 0.0)
-    throw UsageError("--rate: must be a finite number > 0 Hz, got " + show(o.rate_hz));
+    throw telementor::UsageError("--rate: must be a finite number > 0 Hz, got " + show(o.rate_hz));
   if (!std::isfinite(o.noise_mm) || o.noise_mm < 0.0)
-    throw UsageError("--noise-mm: must be a finite number >= 0 mm, got " + show(o.noise_mm));
+    throw telementor::UsageError("--noise-mm: must be a finite number >= 0 mm, got " + show(o.noise_mm));
   const std::vector<tp::ViaPoint> via = parse_via(o.via);
   const tp::MinimumJerkTrajectory traj(via);
   const double span = traj.end_time_s() - traj.start_time_s();
   if (span * o.rate_hz > 1e8)
-    throw UsageError("--rate: " + show(o.rate_hz) + " Hz over " + show(span) +
+    throw telementor::UsageError("--rate: " + show(o.rate_hz) + " Hz over " + show(span) +
                      " s would write more than 1e8 samples");
   const auto samples = static_cast<std::size_t>(std::floor(span * o.rate_hz * (1.0 + 1e-12) + 1e-9)) + 1;
 

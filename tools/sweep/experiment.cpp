@@ -1,3 +1,4 @@
+#include "telementor/error.hpp"
 #include "telementor/sweep/experiment.hpp"
 
 #include <algorithm>
@@ -39,8 +40,8 @@ std::vector<std::string> trajectory_preset_names() {
 }
 
 Trajectory load_trajectory(const std::string& spec, double rate_hz, double duration_s) {
-  if (!std::isfinite(rate_hz) || rate_hz <= 0.0) throw std::invalid_argument("trajectory: rate must be > 0 Hz");
-  if (!std::isfinite(duration_s) || duration_s < 0.0) throw std::invalid_argument("trajectory: duration must be >= 0 s");
+  if (!std::isfinite(rate_hz) || rate_hz <= 0.0) throw InvalidArgument("trajectory: rate must be > 0 Hz");
+  if (!std::isfinite(duration_s) || duration_s < 0.0) throw InvalidArgument("trajectory: duration must be >= 0 s");
   Trajectory out;
   out.name = spec;
   out.rate_hz = rate_hz;
@@ -63,10 +64,10 @@ Trajectory load_trajectory(const std::string& spec, double rate_hz, double durat
   if (!std::filesystem::exists(spec)) {
     std::string known;
     for (const auto& n : names) known += (known.empty() ? "" : ", ") + n;
-    throw std::invalid_argument("trajectory '" + spec + "': neither a preset (" + known + ") nor an existing CSV file");
+    throw InvalidArgument("trajectory '" + spec + "': neither a preset (" + known + ") nor an existing CSV file");
   }
   tp::PositionTrack track = tp::read_position_csv(spec);
-  if (track.size() < 2) throw std::invalid_argument("trajectory '" + spec + "': needs at least 2 samples");
+  if (track.size() < 2) throw InvalidArgument("trajectory '" + spec + "': needs at least 2 samples");
   const double t0 = track.t_s.front();
   for (double& t : track.t_s) t -= t0;
   tp::PositionTrack uniform = tp::resample(track, rate_hz, tp::Interpolation::cubic);
@@ -78,11 +79,11 @@ Trajectory load_trajectory(const std::string& spec, double rate_hz, double durat
 
 MethodSpec parse_method_spec(const std::string& name) {
   if (const auto m = tp::parse_method(name)) return {name, *m};
-  throw std::invalid_argument("unknown method '" + name + "' (known: none, first-order, kf4, adaptive, auto)");
+  throw InvalidArgument("unknown method '" + name + "' (known: none, first-order, kf4, adaptive, auto)");
 }
 
 void SweepConfig::validate() const {
-  const auto fail = [](const std::string& what) { throw std::invalid_argument("sweep: " + what); };
+  const auto fail = [](const std::string& what) { throw InvalidArgument("sweep: " + what); };
   if (delays_ms.empty()) fail("no delays");
   for (double d : delays_ms)
     if (!std::isfinite(d) || d < 0.0 || d > 900.0) fail("delay " + std::to_string(d) + " ms is not in [0, 900] ms");
@@ -262,7 +263,7 @@ std::vector<std::string> SweepResult::best_by_delay(int axis, bool include_auto)
 
 SweepResult run_sweep(const Trajectory& trajectory, const SweepConfig& config, const Progress& progress) {
   config.validate();
-  if (trajectory.position_mm.size() < 2) throw std::invalid_argument("sweep: the trajectory is empty");
+  if (trajectory.position_mm.size() < 2) throw InvalidArgument("sweep: the trajectory is empty");
   std::vector<MethodSpec> methods;
   for (const auto& m : config.methods) methods.push_back(parse_method_spec(m));
   struct Job {
@@ -349,10 +350,10 @@ void write_sweep_csv(const std::filesystem::path& path, const SweepResult& resul
         << a.max_error_mm << ',' << a.overshoot_mm << '\n';
     }
   std::ofstream f(path, std::ios::binary | std::ios::trunc);
-  if (!f) throw std::runtime_error("cannot write " + path.string());
+  if (!f) throw IoError("cannot write " + path.string());
   f << s.str();
   f.close();
-  if (!f) throw std::runtime_error("error writing " + path.string());
+  if (!f) throw IoError("error writing " + path.string());
 }
 
 namespace {

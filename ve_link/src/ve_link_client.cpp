@@ -1,3 +1,4 @@
+#include "telementor/error.hpp"
 #include <telementor/ve_link/proto_convert.hpp>
 #include <telementor/ve_link/ve_link_client.hpp>
 
@@ -20,7 +21,7 @@ using asio::ip::tcp;
 using SteadyTime = std::chrono::steady_clock;
 
 void VeLinkClientConfig::validate() const {
-  auto fail = [](const std::string& what) { throw std::invalid_argument("VeLinkClientConfig: " + what); };
+  auto fail = [](const std::string& what) { throw InvalidArgument("VeLinkClientConfig: " + what); };
   if (host.empty()) fail("host must not be empty");
   if (port == 0) fail("port must be 1..65535");
   if (retry_interval.count() <= 0) fail("retry_interval must be > 0 ms");
@@ -300,7 +301,7 @@ VeLinkClient::VeLinkClient(VeLinkClientConfig config, StatusHandler on_status, C
 VeLinkClient::~VeLinkClient() { stop(); }
 
 void VeLinkClient::start() {
-  if (impl_->running.exchange(true)) throw std::logic_error("VeLinkClient::start called twice");
+  if (impl_->running.exchange(true)) throw StateError("VeLinkClient::start called twice");
   asio::post(impl_->io, [this] {
     impl_->connect();
     impl_->arm_watchdog();

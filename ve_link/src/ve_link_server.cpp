@@ -1,3 +1,4 @@
+#include "telementor/error.hpp"
 #include <telementor/ve_link/proto_convert.hpp>
 #include <telementor/ve_link/ve_link_server.hpp>
 
@@ -64,7 +65,7 @@ bool PeerNetwork::contains(const std::array<std::uint8_t, 16>& addr_bytes, bool 
 }
 
 void VeLinkServerConfig::validate() const {
-  auto fail = [](const std::string& what) { throw std::invalid_argument("VeLinkServerConfig: " + what); };
+  auto fail = [](const std::string& what) { throw InvalidArgument("VeLinkServerConfig: " + what); };
   boost::system::error_code ec;
   asio::ip::make_address(bind_address, ec);
   if (ec) fail("bind_address '" + bind_address + "' is not an IP address literal");
@@ -155,7 +156,7 @@ struct VeLinkServer::Impl {
       acceptor.bind(ep);
       acceptor.listen();
     } catch (const boost::system::system_error& e) {
-      throw std::runtime_error("VeLinkServer: cannot listen on " + config.bind_address + ":" +
+      throw IoError("VeLinkServer: cannot listen on " + config.bind_address + ":" +
                                std::to_string(config.port) + ": " + e.code().message());
     }
     bound_port = acceptor.local_endpoint().port();
@@ -524,7 +525,7 @@ VeLinkServer::VeLinkServer(VeLinkServerConfig config) {
 VeLinkServer::~VeLinkServer() { stop(); }
 
 void VeLinkServer::start() {
-  if (impl_->running.exchange(true)) throw std::logic_error("VeLinkServer::start called twice");
+  if (impl_->running.exchange(true)) throw StateError("VeLinkServer::start called twice");
   impl_->do_accept();
   impl_->on_tick();
   impl_->thread = std::thread([this] { impl_->io.run(); });

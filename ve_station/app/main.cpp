@@ -3,6 +3,7 @@
 //   ve_station --observe --domain N [--record FILE.csv] [--stats] [--stats-json FILE]
 // Commands for the HRTC are read from stdin, one per line: start | stop |
 // predictor NAME | gains KP KD.
+#include "telementor/error.hpp"
 #include <telementor/ve_station/pose_recorder.hpp>
 #include <telementor/ve_link/proto_convert.hpp>
 #include <telementor/ve_link/ve_link_client.hpp>
@@ -188,7 +189,7 @@ int main(int argc, char** argv) {
     cfg.hrtc_host = hrtc.substr(0, colon);
     try {
       const long port = std::stol(hrtc.substr(colon + 1));
-      if (port < 1 || port > 65535) throw std::out_of_range("port");
+      if (port < 1 || port > 65535) throw telementor::InvalidArgument("port");
       cfg.hrtc_port = static_cast<std::uint16_t>(port);
     } catch (const std::exception&) {
       std::fprintf(stderr, "ve_station: --hrtc '%s': port must be 1..65535\n", hrtc.c_str());
@@ -201,7 +202,7 @@ int main(int argc, char** argv) {
   std::unique_ptr<tv::VeStation> station;
   try {
     station = std::make_unique<tv::VeStation>(cfg);
-  } catch (const std::invalid_argument& e) {
+  } catch (const telementor::InvalidArgument& e) {
     std::fprintf(stderr, "%s\n", e.what());
     return 2;
   } catch (const std::exception& e) {

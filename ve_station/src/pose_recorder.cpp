@@ -1,3 +1,4 @@
+#include "telementor/error.hpp"
 #include <telementor/ve_station/pose_recorder.hpp>
 #include <telementor/ve_link/proto_convert.hpp>
 
@@ -9,7 +10,7 @@ namespace telementor::ve_station {
 
 PoseRecorder::PoseRecorder(const std::string& path) : path_(path) {
   file_ = std::fopen(path.c_str(), "w");
-  if (file_ == nullptr) throw std::runtime_error("cannot open record file '" + path + "': " + std::strerror(errno));
+  if (file_ == nullptr) throw IoError("cannot open record file '" + path + "'", std::error_code(errno, std::system_category()));
   std::fputs(
       "receive_time_s,station_id,role,station_name,seq,x_mm,y_mm,z_mm,vx_mm_s,vy_mm_s,vz_mm_s,source_time_s,latency_ms\n",
       file_);

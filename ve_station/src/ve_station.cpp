@@ -1,3 +1,4 @@
+#include "telementor/error.hpp"
 #include <telementor/ve_station/pose_recorder.hpp>
 #include <telementor/ve_link/proto_convert.hpp>
 #include <telementor/ve_link/ve_link_client.hpp>
@@ -11,7 +12,7 @@
 namespace telementor::ve_station {
 
 void VeStationConfig::validate() const {
-  auto fail = [](const std::string& what) { throw std::invalid_argument("ve_station: " + what); };
+  auto fail = [](const std::string& what) { throw InvalidArgument("ve_station: " + what); };
   if (!observe) {
     if (hrtc_port == 0) fail("--hrtc HOST:PORT is required (port 1..65535) unless --observe");
     if (role != ve_link::Role::mentor && role != ve_link::Role::trainee) fail("--role must be mentor or trainee");

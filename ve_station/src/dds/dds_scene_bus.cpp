@@ -1,5 +1,6 @@
 // Fast DDS implementation of SceneBus. The only translation unit (with
 // opaque_bytes_type.cpp) that includes Fast DDS headers.
+#include "telementor/error.hpp"
 #include "opaque_bytes_type.hpp"
 
 #include <telementor/ve_station/scene_bus.hpp>
@@ -36,7 +37,7 @@ namespace fdds = eprosima::fastdds::dds;
 using eprosima::fastrtps::types::ReturnCode_t;
 
 void SceneBusConfig::validate() const {
-  auto fail = [](const std::string& what) { throw std::invalid_argument("SceneBusConfig: " + what); };
+  auto fail = [](const std::string& what) { throw InvalidArgument("SceneBusConfig: " + what); };
   if (domain_id < 0 || domain_id > 232) fail("domain_id must be 0..232, got " + std::to_string(domain_id));
   if (profile_name.empty()) fail("profile_name must not be empty");
   if (pose_reader_depth < 1) fail("pose_reader_depth must be >= 1");
@@ -68,13 +69,13 @@ void load_profile_file(const std::string& file) {
   for (const auto& f : g_loaded_profiles)
     if (f == file) return;
   if (!std::filesystem::exists(file))
-    throw std::runtime_error("DDS profile file '" + file + "' does not exist (set --dds-profile or TELEMENTOR_DDS_PROFILE)");
+    throw InvalidArgument("DDS profile file '" + file + "' does not exist (set --dds-profile or TELEMENTOR_DDS_PROFILE)");
   auto* factory = fdds::DomainParticipantFactory::get_instance();
   // Anything named by FASTRTPS_DEFAULT_PROFILES_FILE first, then ours on top; both before
   // any default QoS is read, or the profile silently does not apply.
   factory->load_profiles();
   if (factory->load_XML_profiles_file(file) != ReturnCode_t::RETCODE_OK)
-    throw std::runtime_error("DDS profile file '" + file + "' could not be parsed (see the Fast DDS log above)");
+    throw InvalidArgument("DDS profile file '" + file + "' could not be parsed (see the Fast DDS log above)");
   g_loaded_profiles.push_back(file);
 }
 
@@ -116,11 +117,11 @@ class DdsSceneBus final : public SceneBus {
     auto* factory = fdds::DomainParticipantFactory::get_instance();
     fdds::DomainParticipantQos pqos;
     if (factory->get_participant_qos_from_profile(config.profile_name, pqos) != ReturnCode_t::RETCODE_OK)
-      throw std::runtime_error("DDS profile '" + config.profile_name + "' not found in '" + file + "'");
+      throw InvalidArgument("DDS profile '" + config.profile_name + "' not found in '" + file + "'");
     pqos.name(config.participant_name);
     participant_ = factory->create_participant(static_cast<fdds::DomainId_t>(config.domain_id), pqos);
     if (participant_ == nullptr)
-      throw std::runtime_error("could not create a DDS participant on domain " + std::to_string(config.domain_id));
+      throw IoError("could not create a DDS participant on domain " + std::to_string(config.domain_id));
     try {
       build(config);
     } catch (...) {
@@ -185,13 +186,13 @@ class DdsSceneBus final : public SceneBus {
  private:
   void build(const SceneBusConfig& config) {
     if (type_.register_type(participant_) != ReturnCode_t::RETCODE_OK)
-      throw std::runtime_error("could not register the DDS type " + std::string(dds::OpaqueBytesType::kTypeName));
+      throw IoError("could not register the DDS type " + std::string(dds::OpaqueBytesType::kTypeName));
     pose_topic_ = participant_->create_topic(kPoseTopic, type_.get_type_name(), fdds::TOPIC_QOS_DEFAULT);
     session_topic_ = participant_->create_topic(kSessionTopic, type_.get_type_name(), fdds::TOPIC_QOS_DEFAULT);
     publisher_ = participant_->create_publisher(fdds::PUBLISHER_QOS_DEFAULT);
     subscriber_ = participant_->create_subscriber(fdds::SUBSCRIBER_QOS_DEFAULT);
     if (!pose_topic_ || !session_topic_ || !publisher_ || !subscriber_)
-      throw std::runtime_error("could not create the DDS topics, publisher or subscriber");
+      throw IoError("could not create the DDS topics, publisher or subscriber");
 
     // Poses: the newest is all that matters; a lost one is replaced 10 ms later.
     fdds::DataWriterQos pw = publisher_->get_default_datawriter_qos();
@@ -226,7 +227,7 @@ class DdsSceneBus final : public SceneBus {
     session_reader_ = subscriber_->create_datareader(session_topic_, sr, &session_listener_);
 
     if (!pose_writer_ || !pose_reader_ || !session_writer_ || !session_reader_)
-      throw std::runtime_error("could not create the DDS readers/writers (QoS refused?)");
+      throw IoError("could not create the DDS readers/writers (QoS refused?)");
   }
 
   template <class M>

@@ -12,6 +12,7 @@
 #include <string_view>
 #include <vector>
 
+#include "telementor/error.hpp"
 #include "telementor/hrtc/controller.hpp"
 #include "telementor/hrtc/device.hpp"
 #include "telementor/hrtc/hand.hpp"
@@ -19,23 +20,6 @@
 #include "telementor/predictor/remote_predictor.hpp"
 
 namespace telementor::hrtc {
-
-/// A bad configuration. what(): "<file>:<line>:<column>: <key>: <problem>" (line/column
-/// 1-based, omitted when unknown).
-class ConfigError : public std::runtime_error {
- public:
-  ConfigError(std::string file, int line, int column, std::string key, const std::string& problem);
-  [[nodiscard]] const std::string& file() const noexcept { return file_; }
-  [[nodiscard]] int line() const noexcept { return line_; }      ///< 1-based; 0 unknown
-  [[nodiscard]] int column() const noexcept { return column_; }  ///< 1-based; 0 unknown
-  [[nodiscard]] const std::string& key() const noexcept { return key_; }  ///< dotted path, e.g. "hand.stiffness_n_mm"
-
- private:
-  std::string file_;
-  int line_;
-  int column_;
-  std::string key_;
-};
 
 enum class Role : std::uint8_t { mentor, trainee };
 [[nodiscard]] std::string_view to_string(Role r) noexcept;

@@ -17,27 +17,10 @@
 #include <string_view>
 #include <vector>
 
+#include "telementor/error.hpp"
 #include "telementor/predictor/motion_state.hpp"
 
 namespace telementor::predictor {
-
-/// A malformed or unreadable CSV file. what() reads "<file>:<line>: column '<name>': <problem>"
-/// (line and column omitted where they do not apply).
-class CsvError : public std::runtime_error {
- public:
-  CsvError(std::string file, std::size_t line, std::string column, const std::string& problem);
-  /// The file (or source name) the error is in.
-  [[nodiscard]] const std::string& file() const noexcept { return file_; }
-  /// 1-based line number; 0 when the error concerns the whole file.
-  [[nodiscard]] std::size_t line() const noexcept { return line_; }
-  /// The column's header name; empty when the error is not about one column.
-  [[nodiscard]] const std::string& column() const noexcept { return column_; }
-
- private:
-  std::string file_;
-  std::size_t line_;
-  std::string column_;
-};
 
 /// Selected numeric columns of a CSV file, in the order they were asked for.
 struct CsvColumns {

@@ -7,7 +7,7 @@
 // derivative's σ can adapt within [σ_min, σ_max] as in Fig. 3.8.
 //
 // Units: position mm, time s; σ of the top derivative in mm/s³ (jerk) or mm/s² (accel).
-// Real-time safety: construction validates the config and may throw std::invalid_argument;
+// Real-time safety: construction validates the config and may throw InvalidArgument;
 // every other member is noexcept, fixed-size and allocation-free.
 
 #include <Eigen/Core>
@@ -19,6 +19,7 @@
 #include <stdexcept>
 #include <string>
 
+#include "telementor/error.hpp"
 #include "telementor/predictor/models.hpp"
 #include "telementor/predictor/motion_state.hpp"
 #include "telementor/predictor/ud.hpp"
@@ -129,7 +130,7 @@ class KinematicKalmanFilter {
   /// Throws std::invalid_argument if config.validate() fails (setup time only).
   explicit KinematicKalmanFilter(const Config& config) : config_(config) {
     if (const std::string err = config.validate(); !err.empty()) {
-      throw std::invalid_argument("kinematic Kalman filter config: " + err);
+      throw InvalidArgument("kinematic Kalman filter config: " + err);
     }
     r_ = config_.measurement_variance_mm2();
     reset();

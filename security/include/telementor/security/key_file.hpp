@@ -13,14 +13,10 @@
 #include <string>
 #include <string_view>
 
+#include "telementor/error.hpp"
 #include "telementor/security/authenticator.hpp"
 
 namespace telementor::security {
-
-/// Why a key file was refused; what() names the file (and line where there is one).
-struct KeyFileError : std::runtime_error {
-  using std::runtime_error::runtime_error;
-};
 
 /// Parses key-file text; `name` (the file name) prefixes every error ("name:line: ...").
 /// Throws KeyFileError on anything but exactly one well-formed 32-byte key line.

@@ -34,6 +34,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "telementor/error.hpp"
 #include "telementor/predictor/csv.hpp"
 #include "telementor/predictor/remote_predictor.hpp"
 
@@ -60,7 +61,7 @@ struct Trajectory {
 /// A preset name, or a t,x,y,z CSV file (resampled to rate_hz with a natural cubic spline).
 /// duration_s > 0 cuts the trajectory (presets are generated that long; files are cut, never
 /// extended); 0 = the preset's default 20 s or the whole file. Throws std::invalid_argument
-/// (unknown preset) or predictor::CsvError (bad file: file, line, column).
+/// (unknown preset) or telementor::CsvError (bad file: file, line, column).
 [[nodiscard]] Trajectory load_trajectory(const std::string& spec, double rate_hz, double duration_s = 0.0);
 
 enum class Mode : std::uint8_t { offline, loopback };
@@ -153,7 +154,7 @@ struct Crossover {
 [[nodiscard]] std::vector<Crossover> crossovers(const SweepResult& result, bool include_auto = false);
 
 /// sweep.csv: delay_ms,method,axis,run,rmse_mm,max_error_mm,overshoot_mm (one row per
-/// delay × method × axis × run). Throws predictor::CsvError / std::runtime_error on I/O errors.
+/// delay × method × axis × run). Throws telementor::CsvError / std::runtime_error on I/O errors.
 void write_sweep_csv(const std::filesystem::path& path, const SweepResult& result);
 /// The --json document: {"delays_ms":[..],"methods":{m:{"rmse_mm":{"x":[..],..},"rmse_std_mm":..}},
 /// "crossovers_ms":{"x":[{"from":..,"to":..,"delay_ms":..}],..}}.
