@@ -8,7 +8,8 @@ add_library(telementor_core
   src/error.cpp
   src/memory_transport.cpp
   src/thread_priority.cpp
-  src/transport.cpp)
+  src/transport.cpp
+  src/vocabulary.cpp)
 add_library(telementor::core ALIAS telementor_core)
 target_include_directories(telementor_core PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)
 target_link_libraries(telementor_core PUBLIC Threads::Threads)

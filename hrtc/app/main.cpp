@@ -229,7 +229,7 @@ int main(int argc, char** argv) {
     const auto deadline = config.duration_s > 0.0 ? t0 + std::chrono::duration_cast<std::chrono::steady_clock::duration>(
                                                              std::chrono::duration<double>(config.duration_s))
                                                    : std::chrono::steady_clock::time_point::max();
-    link::LinkStatus last_status = link::LinkStatus::down;
+    core::LinkState last_status = core::LinkState::down;
     while (std::chrono::steady_clock::now() < deadline) {
       const timespec wait{0, ve ? static_cast<long>(ve->service_period().count()) : 100'000'000L};
       const int sig = sigtimedwait(&signals, nullptr, &wait);
@@ -240,9 +240,9 @@ int main(int argc, char** argv) {
         std::cout << config.name << ": predictor -> " << method_name(m) << std::endl;
       }
       if (ve) ve->service();
-      const link::LinkStatus s = link->status();
+      const core::LinkState s = link->status();
       if (s != last_status) {
-        std::cout << config.name << ": link " << to_string(s) << std::endl;
+        std::cout << config.name << ": link " << core::to_string(s) << std::endl;
         last_status = s;
       }
     }
@@ -275,7 +275,7 @@ int main(int argc, char** argv) {
     r.device_counters = site.device().counters();
     r.faults = site.loop().faults();
     r.predictor = method_name(link->remote_link().method());
-    r.link_status = std::string(to_string(site.loop().last().remote.status));
+    r.link_status = std::string(core::to_string(site.loop().last().remote.status));
     r.delay_ms = site.controller().filtered_delay_ms();
     r.link = site.loop().last().remote.counters;
     r.link_json = link->stats_json();

@@ -21,7 +21,7 @@ class SoloLink final : public SiteLink {
   link::RemoteLink& remote_link() noexcept override { return link_; }
   void start() override {}
   void stop() noexcept override {}
-  [[nodiscard]] link::LinkStatus status() noexcept override { return link::LinkStatus::down; }
+  [[nodiscard]] core::LinkState status() noexcept override { return core::LinkState::down; }
 
  private:
   link::NullLink link_;
@@ -77,11 +77,11 @@ class UdpSiteLink final : public SiteLink {
         throw telementor::KeyFileError(std::string("network.key_file: ") + e.what() + " (make a key with `telementor keygen -o FILE`)",
                            e.file(), e.line());
       }
-      const link::Role me = c.role == Role::mentor ? link::Role::mentor : link::Role::trainee;
+      const core::Role me = c.role == core::Role::mentor ? core::Role::mentor : core::Role::trainee;
       security::AuthenticatorConfig ac;
       ac.session_id = c.network.session_id;
       ac.local_id = static_cast<std::uint8_t>(me);
-      ac.peer_id = static_cast<std::uint8_t>(link::peer_of(me));
+      ac.peer_id = static_cast<std::uint8_t>(core::peer_of(me));
       ac.key_id = c.network.key_id;
       ac.peer = u.peer;
       auth_ = std::make_unique<security::Authenticator>(key, ac);
@@ -103,16 +103,16 @@ class UdpSiteLink final : public SiteLink {
   void start() override { link_->start(); }
   void stop() noexcept override { link_->stop(); }
   // Called from the main thread only: HapticLink::status() serves one monitoring thread.
-  [[nodiscard]] link::LinkStatus status() noexcept override { return link::to_link_status(link_->status().state); }
+  [[nodiscard]] core::LinkState status() noexcept override { return link_->status().state; }
   [[nodiscard]] LinkHealth health() noexcept override {
     const link::ChannelStatus s = link_->status();
-    return {link::to_link_status(s.state), core::to_seconds(s.max_delay) * 1e3, core::to_seconds(s.jitter) * 1e3};
+    return {s.state, core::to_seconds(s.max_delay) * 1e3, core::to_seconds(s.jitter) * 1e3};
   }
   [[nodiscard]] std::string stats_json() override {
     const link::ChannelStatus s = link_->status();
     const link::ChannelCounters& k = s.counters;
     std::ostringstream o;
-    o << "{\"state\":\"" << link::to_string(s.state) << "\",\"max_delay_ms\":" << core::to_seconds(s.max_delay) * 1e3
+    o << "{\"state\":\"" << core::to_string(s.state) << "\",\"max_delay_ms\":" << core::to_seconds(s.max_delay) * 1e3
       << ",\"rtt_ms\":" << core::to_seconds(s.rtt) * 1e3 << ",\"jitter_ms\":" << core::to_seconds(s.jitter) * 1e3
       << ",\"clock_offset_ms\":" << core::to_seconds(s.clock_offset) * 1e3
       << ",\"clock_offset_valid\":" << (s.clock_offset_valid ? "true" : "false")

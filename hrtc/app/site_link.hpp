@@ -12,7 +12,7 @@ namespace telementor::hrtc {
 
 /// Link figures the VE station shows next to the servo's own view.
 struct LinkHealth {
-  link::LinkStatus status = link::LinkStatus::down;
+  core::LinkState status = core::LinkState::down;
   double max_delay_ms = 0.0;  ///< T_d^max in use
   double jitter_ms = 0.0;     ///< RFC 3550 interarrival jitter
 };
@@ -27,7 +27,7 @@ class SiteLink {
   /// Sends bye, stops and joins the threads. Idempotent.
   virtual void stop() noexcept = 0;
   /// Status for the console (the one monitoring thread: main).
-  [[nodiscard]] virtual link::LinkStatus status() noexcept = 0;
+  [[nodiscard]] virtual core::LinkState status() noexcept = 0;
   /// Status with T_d^max and jitter (the monitoring thread: main).
   [[nodiscard]] virtual LinkHealth health() noexcept { return {status(), 0.0, 0.0}; }
   /// Extra figures as a JSON object, or "" (the monitoring thread).

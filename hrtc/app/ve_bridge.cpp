@@ -13,13 +13,13 @@ namespace {
 
 ve_link::Vec3d to_array(const Vec3& v) { return {v.x(), v.y(), v.z()}; }
 
-ve_link::LinkStatus to_ve(link::LinkStatus s) {
+core::LinkState to_ve(core::LinkState s) {
   switch (s) {
-    case link::LinkStatus::down: return ve_link::LinkStatus::down;
-    case link::LinkStatus::handshaking: return ve_link::LinkStatus::handshaking;
-    case link::LinkStatus::up: return ve_link::LinkStatus::up;
+    case core::LinkState::down: return core::LinkState::down;
+    case core::LinkState::handshaking: return core::LinkState::handshaking;
+    case core::LinkState::up: return core::LinkState::up;
   }
-  return ve_link::LinkStatus::down;
+  return core::LinkState::down;
 }
 
 // The two enums mirror each other one to one (ve_link_types.hpp says so); spelled out
@@ -67,7 +67,7 @@ VeBridge::VeBridge(const VeBridgeSettings& settings, SiteLink& link, const core:
   ve_link::VeLinkServerConfig c;
   c.bind_address = settings.bind_address;
   c.port = settings.port;
-  c.role = settings.role == Role::mentor ? ve_link::Role::mentor : ve_link::Role::trainee;
+  c.role = settings.role == core::Role::mentor ? core::Role::mentor : core::Role::trainee;
   c.status_rate_hz = settings.status_rate_hz;
   c.limits.kp_max_n_mm = settings.kp_max_n_mm;
   c.limits.kd_max_n_s_mm = settings.kd_max_n_s_mm;
@@ -153,7 +153,7 @@ void VeBridge::service() {
   ve_link::StatusSnapshot out;
   out.seq = ++seq_;
   out.hrtc_time_ns = s.tick.now.count();
-  out.role = settings_.role == Role::mentor ? ve_link::Role::mentor : ve_link::Role::trainee;
+  out.role = settings_.role == core::Role::mentor ? core::Role::mentor : core::Role::trainee;
   out.local.position_mm = to_array(s.tick.local.position_mm);
   out.local.velocity_mm_s = to_array(s.tick.local.velocity_mm_s);
   out.predicted_remote.position_mm = to_array(s.tick.remote.state.position_mm);

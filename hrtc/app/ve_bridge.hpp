@@ -38,7 +38,7 @@ struct VeBridgeSettings {
   double status_rate_hz = 100.0;
   double kp_max_n_mm = 1.0;
   double kd_max_n_s_mm = 0.02;
-  Role role = Role::mentor;
+  core::Role role = core::Role::mentor;
   core::Nanos servo_period = std::chrono::milliseconds(1);
   [[nodiscard]] static VeBridgeSettings from(const HrtcConfig& config);
 };

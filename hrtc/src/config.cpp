@@ -213,7 +213,7 @@ HrtcConfig read(const YAML::Node& root, const std::string& file, const std::file
   HrtcConfig c;
   c.source = file;
   Map top(root, "", file);
-  top.choice("role", c.role, {{"mentor", Role::mentor}, {"trainee", Role::trainee}});
+  top.choice("role", c.role, {{"mentor", core::Role::mentor}, {"trainee", core::Role::trainee}});
   top.string("name", c.name);
   top.number("duration_s", c.duration_s, 0.0, 1e7, "s");
 
@@ -429,8 +429,6 @@ std::string read_file(const std::filesystem::path& path) {
 }
 
 }  // namespace
-
-std::string_view to_string(Role r) noexcept { return r == Role::mentor ? "mentor" : "trainee"; }
 
 HrtcConfig parse_config(std::string_view yaml, const std::string& source, const std::filesystem::path& base_dir,
                         const std::vector<ConfigOverride>& overrides) {

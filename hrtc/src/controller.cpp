@@ -77,7 +77,7 @@ Vec3 Controller::compute(core::Nanos now, const MotionState& local, const link::
   // network's one-way delay under it; the latter only when the link does not say.
   const core::Nanos loop_delay = remote.playout_delay > core::Nanos{0} ? remote.playout_delay : remote.one_way_delay;
   const double measured_ms = core::to_seconds(loop_delay) * 1e3;
-  if (remote.status == link::LinkStatus::up && std::isfinite(measured_ms) && measured_ms > 0.0) {
+  if (remote.status == core::LinkState::up && std::isfinite(measured_ms) && measured_ms > 0.0) {
     if (!have_delay_ || config_.delay_filter_s <= 0.0) {
       delay_ms_ = measured_ms;
       have_delay_ = true;
@@ -92,7 +92,7 @@ Vec3 Controller::compute(core::Nanos now, const MotionState& local, const link::
   const bool stopping = stop_requested_.load(std::memory_order_acquire);
   const bool paused = !guiding_.load(std::memory_order_acquire);
   auto step = [dt_s](double ramp_s) { return ramp_s > 0.0 ? dt_s / ramp_s : 1.0; };
-  if (remote.status != link::LinkStatus::up) {
+  if (remote.status != core::LinkState::up) {
     // Link down (or not yet up): nothing to track; zero now, not after a ramp.
     ramp_ = 0.0;
     state_ = stopping ? EnvelopeState::stopped : EnvelopeState::off;

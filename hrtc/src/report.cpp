@@ -42,15 +42,6 @@ std::string latency(const LatencySummary& s) {
 
 }  // namespace
 
-std::string_view to_string(link::LinkStatus s) noexcept {
-  switch (s) {
-    case link::LinkStatus::down: return "down";
-    case link::LinkStatus::handshaking: return "handshaking";
-    case link::LinkStatus::up: return "up";
-  }
-  return "?";
-}
-
 std::string to_json(const SiteReport& r) {
   std::ostringstream o;
   o << "{\"role\":" << str(r.role) << ",\"name\":" << str(r.name) << ",\"predictor\":" << str(r.predictor)

@@ -40,13 +40,13 @@ struct SiteScore final : TickObserver {
     if (!scoring) return;
     ++ticks;
     force2 += t.sent_n.squaredNorm();
-    if (t.remote.status == link::LinkStatus::up) ++up;
+    if (t.remote.status == core::LinkState::up) ++up;
     last_counters = t.remote.counters;
     last_remote = t.remote;
   }
   // The view of the remote against the remote's truth at the same tick.
   void score_remote(const SimulatedDevice& remote) noexcept {
-    if (!scoring || last_remote.status != link::LinkStatus::up) return;
+    if (!scoring || last_remote.status != core::LinkState::up) return;
     const Vec3 ep = last_remote.state.position_mm - remote.true_position_mm();
     const Vec3 ev = last_remote.state.velocity_mm_s - remote.true_velocity_mm_s();
     pos2 += ep.cwiseProduct(ep);
@@ -81,7 +81,7 @@ SimulatedSiteResult result_of(Site& site, const SiteScore& score, const link::In
 
 link::HapticLinkConfig haptic_link_config(const HrtcConfig& c) {
   link::HapticLinkConfig lc;
-  lc.channel.role = c.role == Role::mentor ? link::Role::mentor : link::Role::trainee;
+  lc.channel.role = c.role == core::Role::mentor ? core::Role::mentor : core::Role::trainee;
   lc.channel.sample_period = c.servo.thread.period;
   lc.channel.hello_interval = core::from_seconds(std::min(c.network.handshake_timeout_s, 0.2));
   const JitterBufferSection& j = c.jitter_buffer;
@@ -104,7 +104,7 @@ link::HapticLinkConfig haptic_link_config(const HrtcConfig& c) {
 }
 
 SimulatedPairResult run_simulated_pair(const HrtcConfig& mc, const HrtcConfig& tc, const SimulatedPairOptions& o) {
-  if (mc.role != Role::mentor || tc.role != Role::trainee)
+  if (mc.role != core::Role::mentor || tc.role != core::Role::trainee)
     throw InvalidArgument("simulated pair: needs a mentor config and a trainee config");
   if (mc.servo.thread.period != tc.servo.thread.period)
     throw InvalidArgument("simulated pair: both sites must run at the same servo rate");

@@ -6,17 +6,8 @@
 
 namespace telementor::link {
 
-std::string_view to_string(LinkState s) noexcept {
-  switch (s) {
-    case LinkState::handshaking: return "handshaking";
-    case LinkState::up: return "up";
-    case LinkState::down: return "down";
-  }
-  return "?";
-}
-
 void HapticChannelConfig::validate() const {
-  if (role == Role::unspecified) throw InvalidArgument("channel.role must be mentor or trainee");
+  if (role == core::Role::unspecified) throw InvalidArgument("channel.role must be mentor or trainee");
   if (sample_period <= core::Nanos{0}) throw InvalidArgument("channel.sample_period must be > 0");
   if (hello_interval <= core::Nanos{0}) throw InvalidArgument("channel.hello_interval must be > 0");
   if (status_interval <= core::Nanos{0}) throw InvalidArgument("channel.status_interval must be > 0");
@@ -37,7 +28,7 @@ HapticChannel::HapticChannel(core::DatagramTransport& transport, StatePredictor&
                              const HapticChannelConfig& config, PlayoutSink* sink)
     : config_(normalized(config)),
       transport_(transport),
-      decoder_(PeerExpectation{config_.session_id, peer_of(config_.role)}, config_.limits),
+      decoder_(PeerExpectation{config_.session_id, core::peer_of(config_.role)}, config_.limits),
       sync_(config_.clock_sync),
       jitter_(config_.jitter, predictor),
       user_sink_(sink) {
@@ -92,22 +83,22 @@ void HapticChannel::send_bye(core::Nanos now) noexcept {
   }
 }
 
-void HapticChannel::set_state(LinkState s, core::Nanos now) noexcept {
+void HapticChannel::set_state(core::LinkState s, core::Nanos now) noexcept {
   if (s == state_) return;
-  if (state_ == LinkState::down) counters_.time_down += now - state_since_;
+  if (state_ == core::LinkState::down) counters_.time_down += now - state_since_;
   state_ = s;
   state_since_ = now;
   ++counters_.state_changes;
 }
 
 void HapticChannel::maybe_come_up(core::Nanos now) noexcept {
-  if (state_ == LinkState::up || !peer_hello_seen_ || !sync_.valid() || sync_samples_ < config_.min_sync_samples) {
+  if (state_ == core::LinkState::up || !peer_hello_seen_ || !sync_.valid() || sync_samples_ < config_.min_sync_samples) {
     return;
   }
   jitter_.set_clock_offset(sync_.offset());
   jitter_.set_clock_offset_valid(true);
   jitter_.start(now);
-  set_state(LinkState::up, now);
+  set_state(core::LinkState::up, now);
 }
 
 void HapticChannel::handle(const Message& m, const core::DatagramInfo& info, core::Nanos now) noexcept {
@@ -137,18 +128,18 @@ void HapticChannel::handle(const Message& m, const core::DatagramInfo& info, cor
         if (send_message(MessageKind::hello)) ++counters_.hellos_sent;
       }
       peer_hello_seen_ = true;
-      if (state_ == LinkState::down) set_state(LinkState::handshaking, now);
+      if (state_ == core::LinkState::down) set_state(core::LinkState::handshaking, now);
       maybe_come_up(now);
       break;
     case MessageKind::bye:
       ++counters_.byes_received;
       jitter_.note_last_sent(m.bye.last_sequence);
-      if (state_ != LinkState::down) {
+      if (state_ != core::LinkState::down) {
         jitter_.stop();
         sync_.reset();
         sync_samples_ = 0;
         peer_hello_seen_ = false;
-        set_state(LinkState::down, now);
+        set_state(core::LinkState::down, now);
         if (user_sink_ != nullptr) user_sink_->on_link_down(now);
       }
       break;
@@ -163,7 +154,7 @@ void HapticChannel::handle(const Message& m, const core::DatagramInfo& info, cor
 }
 
 void HapticChannel::run_timers(core::Nanos now) noexcept {
-  if (state_ != LinkState::up && now >= next_hello_) {
+  if (state_ != core::LinkState::up && now >= next_hello_) {
     message_.hello = {false, config_.sample_period, now};
     if (send_message(MessageKind::hello)) ++counters_.hellos_sent;
     next_hello_ = now + config_.hello_interval;
@@ -214,7 +205,7 @@ void HapticChannel::poll(core::Nanos now) noexcept {
 
 core::Nanos HapticChannel::next_event_time() const noexcept {
   core::Nanos t = std::min({jitter_.next_due(), sync_.next_request_time(), next_status_, transport_.next_event_time()});
-  if (state_ != LinkState::up) t = std::min(t, next_hello_);
+  if (state_ != core::LinkState::up) t = std::min(t, next_hello_);
   return t;
 }
 
@@ -240,7 +231,7 @@ ChannelStatus HapticChannel::status(core::Nanos now) const noexcept {
   s.jitter = jitter_.jitter().value();
   s.playout_error = summarize(jitter_.playout_error());
   s.counters = counters();
-  if (state_ == LinkState::down) s.counters.time_down += now - state_since_;
+  if (state_ == core::LinkState::down) s.counters.time_down += now - state_since_;
   s.peer_report = peer_report_;
   s.have_peer_report = have_peer_report_;
   return s;
@@ -260,7 +251,7 @@ void HapticChannel::SinkAdapter::on_link_down(core::Nanos now) noexcept {
   self->sync_samples_ = 0;
   self->peer_hello_seen_ = false;
   self->next_hello_ = now;
-  self->set_state(LinkState::down, now);
+  self->set_state(core::LinkState::down, now);
   if (self->user_sink_ != nullptr) self->user_sink_->on_link_down(now);
 }
 

@@ -9,15 +9,6 @@
 
 namespace telementor::link {
 
-LinkStatus to_link_status(LinkState s) noexcept {
-  switch (s) {
-    case LinkState::up: return LinkStatus::up;
-    case LinkState::handshaking: return LinkStatus::handshaking;
-    case LinkState::down: break;
-  }
-  return LinkStatus::down;
-}
-
 namespace {
 // How long until `t` (0 if it is past), without overflowing for t = Nanos::min().
 core::Nanos time_until(core::Nanos t, core::Nanos now) noexcept { return t <= now ? core::Nanos{0} : t - now; }
@@ -66,7 +57,7 @@ struct HapticLink::Impl final : PlayoutSink {
   void publish(core::Nanos now) noexcept {
     RemoteSnapshot& s = snapshots.back();
     s.state = channel.state();
-    s.have_frame = have_frame && s.state == LinkState::up;
+    s.have_frame = have_frame && s.state == core::LinkState::up;
     s.frame = last_frame;
     s.max_delay = channel.jitter_buffer().max_delay();
     s.mean_delay = channel.jitter_buffer().delay().mean();
@@ -147,7 +138,7 @@ void HapticLink::run() noexcept {
 
     const core::Nanos now = im.clock.now();
     if (pushed) last_push = now;
-    const LinkState before = im.channel.state();
+    const core::LinkState before = im.channel.state();
     im.channel.poll(now);
     if (im.dirty || im.channel.state() != before || now >= im.next_publish) im.publish(now);
     if (now >= im.next_status) {
@@ -213,17 +204,17 @@ const RemoteSnapshot& HapticLink::latest() noexcept {
   return impl_->snapshots.front();
 }
 
-RemoteView view_of(core::Nanos now, LinkState state, bool have_frame, const PlayoutFrame& frame, core::Nanos mean_delay,
+RemoteView view_of(core::Nanos now, core::LinkState state, bool have_frame, const PlayoutFrame& frame, core::Nanos mean_delay,
                          const ChannelCounters& c, core::Nanos bridge_limit) noexcept {
   RemoteView v;
-  v.status = to_link_status(state);
+  v.status = state;
   v.counters.sent = c.samples_sent;
   v.counters.received = c.samples.played;
   v.counters.lost = c.samples.lost();
   v.counters.late = c.samples.late;
   v.counters.duplicates = c.samples.duplicate;
   v.counters.held = c.samples.concealed;
-  if (!have_frame || state != LinkState::up) return v;
+  if (!have_frame || state != core::LinkState::up) return v;
   // Bridge the phase between the playout tick and this servo tick.
   const double tau = core::to_seconds(std::clamp(now - frame.due_time, core::Nanos{0}, bridge_limit));
   const MotionState& f = frame.state;

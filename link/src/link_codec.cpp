@@ -15,15 +15,6 @@ namespace telementor::link {
 
 namespace pb = telementor::proto;
 
-std::string_view to_string(Role r) noexcept {
-  switch (r) {
-    case Role::mentor: return "mentor";
-    case Role::trainee: return "trainee";
-    case Role::unspecified: break;
-  }
-  return "unspecified";
-}
-
 std::string_view to_string(MessageKind k) noexcept {
   switch (k) {
     case MessageKind::none: return "none";
@@ -112,21 +103,21 @@ void to_pb(const Vec3& v, pb::Vec3* out) noexcept {
 }
 Vec3 from_pb(const pb::Vec3& v) noexcept { return {v.x(), v.y(), v.z()}; }
 
-pb::Role to_pb(Role r) noexcept {
+pb::Role to_pb(core::Role r) noexcept {
   switch (r) {
-    case Role::mentor: return pb::ROLE_MENTOR;
-    case Role::trainee: return pb::ROLE_TRAINEE;
-    case Role::unspecified: break;
+    case core::Role::mentor: return pb::ROLE_MENTOR;
+    case core::Role::trainee: return pb::ROLE_TRAINEE;
+    case core::Role::unspecified: break;
   }
   return pb::ROLE_UNSPECIFIED;
 }
-Role from_pb(pb::Role r) noexcept {
+core::Role from_pb(pb::Role r) noexcept {
   switch (r) {
-    case pb::ROLE_MENTOR: return Role::mentor;
-    case pb::ROLE_TRAINEE: return Role::trainee;
+    case pb::ROLE_MENTOR: return core::Role::mentor;
+    case pb::ROLE_TRAINEE: return core::Role::trainee;
     default: break;
   }
-  return Role::unspecified;
+  return core::Role::unspecified;
 }
 
 std::uint32_t to_us(core::Nanos d) noexcept {
@@ -143,7 +134,7 @@ bool finite(const Vec3& v) noexcept { return v.allFinite(); }
 RejectReason validate(const Message& m, const PeerExpectation& peer, const ValidationLimits& limits) noexcept {
   if (m.version != kProtocolVersion) return RejectReason::unknown_version;
   if (m.session_id != peer.session_id) return RejectReason::wrong_session;
-  if (peer.peer_role != Role::unspecified && m.sender != peer.peer_role) return RejectReason::wrong_role;
+  if (peer.peer_role != core::Role::unspecified && m.sender != peer.peer_role) return RejectReason::wrong_role;
   if (m.kind == MessageKind::none) return RejectReason::no_body;
   if (m.kind != MessageKind::sample) return RejectReason::accepted;
   const SampleMessage& s = m.sample;

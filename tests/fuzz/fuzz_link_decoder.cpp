@@ -15,7 +15,7 @@ using namespace telementor::link;
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   if (size == 0) return 0;
-  static const PeerExpectation peer{0x5eed, Role::mentor};
+  static const PeerExpectation peer{0x5eed, telementor::core::Role::mentor};
   static Decoder decoder(peer);
   static Decoder again(peer);
   static Encoder encoder;

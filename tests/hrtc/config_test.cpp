@@ -23,7 +23,7 @@ telementor::ConfigError error_of(const std::string& yaml) {
 
 TEST(Config, EmptyFileGivesTheDefaults) {
   const HrtcConfig c = parse_config("", "empty.yaml");
-  EXPECT_EQ(c.role, Role::mentor);
+  EXPECT_EQ(c.role, core::Role::mentor);
   EXPECT_EQ(c.name, "mentor");
   EXPECT_EQ(c.servo.thread.period, std::chrono::milliseconds(1));
   EXPECT_DOUBLE_EQ(c.device.simulated.force_limit_n, 3.3);
@@ -33,7 +33,7 @@ TEST(Config, EmptyFileGivesTheDefaults) {
 TEST(Config, ShippedFilesLoadAndTheMentorFileStatesTheDefaults) {
   const HrtcConfig m = load_config(kConfigs / "mentor.yaml");
   const HrtcConfig d = parse_config("", "empty.yaml");
-  EXPECT_EQ(m.role, Role::mentor);
+  EXPECT_EQ(m.role, core::Role::mentor);
   EXPECT_EQ(m.network.local, d.network.local);
   EXPECT_EQ(m.device.simulated.mass_kg, d.device.simulated.mass_kg);
   EXPECT_EQ(m.device.simulated.damping_kg_s, d.device.simulated.damping_kg_s);
@@ -45,7 +45,7 @@ TEST(Config, ShippedFilesLoadAndTheMentorFileStatesTheDefaults) {
   }
   EXPECT_EQ(m.jitter_buffer.max_missing_steps, d.jitter_buffer.max_missing_steps);
   const HrtcConfig t = load_config(kConfigs / "trainee.yaml");
-  EXPECT_EQ(t.role, Role::trainee);
+  EXPECT_EQ(t.role, core::Role::trainee);
   EXPECT_EQ(t.hand.mode, HandSection::Mode::passive);
   EXPECT_EQ(t.network.local, m.network.peer);
   EXPECT_EQ(t.network.peer, m.network.local);
@@ -166,7 +166,7 @@ TEST(Config, OverridesAreAppliedAndValidated) {
   EXPECT_EQ(c.network.peer, "127.0.0.1:5000");
   EXPECT_EQ(c.predictor.config.method, predictor::Method::kf4);
   EXPECT_EQ(c.duration_s, 7.5);
-  EXPECT_EQ(c.role, Role::trainee);
+  EXPECT_EQ(c.role, core::Role::trainee);
 }
 
 TEST(ConfigErrors, BadOverridesNameTheOverride) {

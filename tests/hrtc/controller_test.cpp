@@ -21,7 +21,7 @@ MotionState at(Vec3 p, Vec3 v = Vec3::Zero()) {
 
 link::RemoteView up(const MotionState& s, double delay_ms = 0.0) {
   link::RemoteView r;
-  r.status = link::LinkStatus::up;
+  r.status = core::LinkState::up;
   r.fresh = true;
   r.state = s;
   r.one_way_delay = core::from_seconds(delay_ms * 1e-3);
@@ -84,13 +84,13 @@ TEST(Controller, LinkDownZeroesTheForceWithinOneTickAndRampsBackUp) {
   core::Nanos t{0};
   for (int i = 0; i < 500; ++i, t += kTick) (void)c.compute(t, local, r);
   ASSERT_GT(c.compute(t, local, r).norm(), 0.5);
-  r.status = link::LinkStatus::down;
+  r.status = core::LinkState::down;
   t += kTick;
   EXPECT_EQ(c.compute(t, local, r), Vec3::Zero());  // the very next tick
-  r.status = link::LinkStatus::handshaking;
+  r.status = core::LinkState::handshaking;
   t += kTick;
   EXPECT_EQ(c.compute(t, local, r), Vec3::Zero());
-  r.status = link::LinkStatus::up;
+  r.status = core::LinkState::up;
   t += kTick;
   const double first = c.compute(t, local, r).norm();
   EXPECT_GT(first, 0.0);

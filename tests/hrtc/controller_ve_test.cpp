@@ -14,7 +14,7 @@ constexpr core::Nanos kTick = std::chrono::milliseconds(1);
 
 link::RemoteView up_at(const Vec3& p, double delay_ms) {
   link::RemoteView r;
-  r.status = link::LinkStatus::up;
+  r.status = core::LinkState::up;
   r.fresh = true;
   r.state.position_mm = p;
   r.one_way_delay = core::from_seconds(delay_ms * 1e-3);

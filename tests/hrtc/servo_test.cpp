@@ -117,7 +117,7 @@ TEST(ServoLoop, CutWireDrivesTheTraineeForceToZeroAndStatusDown) {
   fakes::connect(mentor.wire, trainee.wire);
   core::SimulatedClock clock;
   run_simulated(mentor.loop, clock, milliseconds(1), 3000, nullptr, [&](core::Nanos now) { trainee.loop.tick(now); });
-  ASSERT_EQ(trainee.loop.last().remote.status, link::LinkStatus::up);
+  ASSERT_EQ(trainee.loop.last().remote.status, core::LinkState::up);
   ASSERT_GT(trainee.loop.last().sent_n.norm(), 0.0);
   mentor.wire.cut = true;  // the mentor dies
   const core::Nanos cut_at = clock.now();
@@ -127,7 +127,7 @@ TEST(ServoLoop, CutWireDrivesTheTraineeForceToZeroAndStatusDown) {
     trainee.loop.tick(now);
     const TickState& s = trainee.loop.last();
     if (zero_at < core::Nanos{0} && s.sent_n == Vec3::Zero()) zero_at = now;
-    if (down_at < core::Nanos{0} && s.remote.status == link::LinkStatus::down) down_at = now;
+    if (down_at < core::Nanos{0} && s.remote.status == core::LinkState::down) down_at = now;
     if (down_at >= core::Nanos{0}) {
       EXPECT_EQ(s.sent_n, Vec3::Zero());
     }
@@ -140,7 +140,7 @@ TEST(ServoLoop, CutWireDrivesTheTraineeForceToZeroAndStatusDown) {
   // The mentor comes back: the trainee follows again, ramping up.
   mentor.wire.cut = false;
   run_simulated(mentor.loop, clock, milliseconds(1), 2000, nullptr, [&](core::Nanos now) { trainee.loop.tick(now); });
-  EXPECT_EQ(trainee.loop.last().remote.status, link::LinkStatus::up);
+  EXPECT_EQ(trainee.loop.last().remote.status, core::LinkState::up);
   EXPECT_NEAR(trainee.controller.envelope(), 1.0, 1e-12);
 }
 

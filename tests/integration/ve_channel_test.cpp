@@ -77,7 +77,7 @@ TEST(VeChannel, RealHrtcServesStatusAndAnswersEveryCommand) {
   Received rx;
   tv::VeLinkClientConfig cfg;
   cfg.port = port;
-  cfg.role = tv::Role::mentor;
+  cfg.role = telementor::core::Role::mentor;
   cfg.station_name = "test-station";
   auto client = std::make_unique<tv::VeLinkClient>(
       cfg,

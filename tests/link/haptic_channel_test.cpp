@@ -87,9 +87,9 @@ struct SimPair {
         netem_ba(*wires.second, netem::NetemConfig::parse(b_to_a), seed + 1, remote_clock, 4096, 1 << 15),
         site_a(netem_ab, clock),
         site_b(netem_ba, remote_clock),
-        a(site_a, pa, with_role(base, Role::mentor), &rec_a),
-        b(site_b, pb, with_role(base, Role::trainee), &rec_b) {}
-  static HapticChannelConfig with_role(HapticChannelConfig c, Role r) {
+        a(site_a, pa, with_role(base, core::Role::mentor), &rec_a),
+        b(site_b, pb, with_role(base, core::Role::trainee), &rec_b) {}
+  static HapticChannelConfig with_role(HapticChannelConfig c, core::Role r) {
     c.role = r;
     return c;
   }
@@ -135,8 +135,8 @@ TEST(HapticChannel, ClockOffsetConvergesWithin2sThroughTheEmulatorBothWays) {
       if (!ok) converged_at = core::Nanos::max();
     }
     EXPECT_LE(converged_at, seconds(2)) << "seed " << seed;
-    EXPECT_EQ(p.a.state(), LinkState::up);
-    EXPECT_EQ(p.b.state(), LinkState::up);
+    EXPECT_EQ(p.a.state(), core::LinkState::up);
+    EXPECT_EQ(p.b.state(), core::LinkState::up);
     // One-way delay measured through the offset: ~20 ms mean.
     const ChannelStatus s = p.b.status(p.remote_clock.now());
     EXPECT_NEAR(core::to_seconds(s.one_way_delay.mean), 0.020, 0.001);
@@ -151,7 +151,7 @@ TEST(HapticChannel, ImpairedLinkPlaysOutInOrderAtConstantDelayAndCountsMatchTheE
   p.a.send_bye(p.clock.now());
   p.run_until(seconds(6), /*send_samples=*/false);  // drain: the emulator's queue empties
 
-  ASSERT_EQ(p.a.state(), LinkState::up);
+  ASSERT_EQ(p.a.state(), core::LinkState::up);
   ASSERT_FALSE(p.rec_b.frames.empty());
   // Playout: consecutive sequences, release times non-decreasing, constant delay.
   const auto& frames = p.rec_b.frames;
@@ -250,7 +250,7 @@ TEST(HapticChannel, OutageTakesTheLinkDownAndAFreshHandshakeBringsItBack) {
   cfg.jitter.max_missing_steps = 20;
   SimPair p("delay 10ms", "delay 10ms", core::Nanos{0}, 5, cfg);
   p.run_until(seconds(1));
-  ASSERT_EQ(p.b.state(), LinkState::up);
+  ASSERT_EQ(p.b.state(), core::LinkState::up);
   // a stops sending samples (its control traffic continues): b must go down after M steps.
   const core::Nanos silence_from = p.clock.now();
   p.run_until(seconds(1) + milliseconds(200), /*send_samples=*/false);
@@ -263,7 +263,7 @@ TEST(HapticChannel, OutageTakesTheLinkDownAndAFreshHandshakeBringsItBack) {
   // but nothing is played until samples flow again.
   const std::size_t frames_before = p.rec_b.frames.size();
   p.run_until(seconds(2), /*send_samples=*/true);
-  EXPECT_EQ(p.b.state(), LinkState::up);
+  EXPECT_EQ(p.b.state(), core::LinkState::up);
   EXPECT_GT(p.rec_b.frames.size(), frames_before + 500);
   const ChannelStatus s = p.b.status(p.remote_clock.now());
   EXPECT_GE(s.counters.state_changes, 3U);  // up, down, handshaking, up
@@ -280,7 +280,7 @@ TEST(HapticChannel, GarbageAndForeignSessionsAreCountedNeverPlayed) {
   Encoder enc;
   Message m;
   m.session_id = 999;
-  m.sender = Role::mentor;
+  m.sender = core::Role::mentor;
   m.kind = MessageKind::sample;
   m.sample.sequence = 1'000'000;
   std::array<std::byte, kMaxWireBytes> buf{};

@@ -44,12 +44,12 @@ void two_sites_track_each_other(const Wiring& w) {
   HapticLinkConfig mentor_cfg;
   mentor_cfg.wake_ahead = w.wake_ahead;
   mentor_cfg.realtime_priority = w.realtime_priority;
-  mentor_cfg.channel.role = Role::mentor;
+  mentor_cfg.channel.role = core::Role::mentor;
   mentor_cfg.channel.jitter.mode = DelayBudgetMode::preset;
   mentor_cfg.channel.jitter.preset_max_delay = milliseconds(5);
   mentor_cfg.predictor.method = predictor::Method::first_order;
   HapticLinkConfig trainee_cfg = mentor_cfg;
-  trainee_cfg.channel.role = Role::trainee;
+  trainee_cfg.channel.role = core::Role::trainee;
   HapticLink mentor(udp_mentor, clock, mentor_cfg, &udp_mentor.doorbell());
   HapticLink trainee(udp_trainee, clock, trainee_cfg, &udp_trainee.doorbell());
   (void)mentor.start();
@@ -80,10 +80,10 @@ void two_sites_track_each_other(const Wiring& w) {
   const RemoteSnapshot snap = trainee.latest();  // a copy: remote() below may swap in a newer one
   const core::Nanos now = clock.now();
   const link::RemoteView v = trainee.remote(now);
-  ASSERT_EQ(v.status, link::LinkStatus::up);
+  ASSERT_EQ(v.status, core::LinkState::up);
   EXPECT_GT(v.counters.received, ticks / 2);
   EXPECT_EQ(snap.max_delay, milliseconds(5));
-  EXPECT_EQ(snap.state, LinkState::up);
+  EXPECT_EQ(snap.state, core::LinkState::up);
   ASSERT_TRUE(snap.have_frame);
   // The trainee sees the mentor's circle: the newest frame carries it predicted (first
   // order) to its send time + T_d^max = 5 ms, within a fraction of a mm.
@@ -126,7 +126,7 @@ TEST(HapticLink, SetMethodIsAppliedAndReported) {
   EXPECT_EQ(link.method(), predictor::Method::kf4);
   // No peer: the link handshakes forever and says so.
   std::this_thread::sleep_for(milliseconds(50));
-  EXPECT_EQ(link.remote(clock.now()).status, link::LinkStatus::handshaking);
+  EXPECT_EQ(link.remote(clock.now()).status, core::LinkState::handshaking);
   EXPECT_FALSE(link.remote(clock.now()).fresh);
   EXPECT_GT(link.loops(), 0U);
   link.stop();

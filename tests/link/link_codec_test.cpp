@@ -25,7 +25,7 @@ constexpr std::uint64_t kSession = 0xC0FFEE1234ULL;
 Message sample_message(std::uint64_t seq) {
   Message m;
   m.session_id = kSession;
-  m.sender = Role::mentor;
+  m.sender = core::Role::mentor;
   m.kind = MessageKind::sample;
   m.sample.sequence = seq;
   m.sample.send_time = core::Nanos{1'234'567'890'123LL + static_cast<std::int64_t>(seq) * 1'000'000};
@@ -38,7 +38,7 @@ Message sample_message(std::uint64_t seq) {
   return m;
 }
 
-Decoder make_decoder() { return Decoder(PeerExpectation{kSession, Role::mentor}); }
+Decoder make_decoder() { return Decoder(PeerExpectation{kSession, core::Role::mentor}); }
 
 std::vector<std::byte> encode(const Message& m) {
   Encoder enc;
@@ -58,7 +58,7 @@ TEST(LinkCodec, SampleRoundTrip) {
   EXPECT_EQ(out.kind, MessageKind::sample);
   EXPECT_EQ(out.version, kProtocolVersion);
   EXPECT_EQ(out.session_id, kSession);
-  EXPECT_EQ(out.sender, Role::mentor);
+  EXPECT_EQ(out.sender, core::Role::mentor);
   EXPECT_EQ(out.sample.sequence, 42U);
   EXPECT_EQ(out.sample.send_time, in.sample.send_time);
   EXPECT_EQ(out.sample.state.position_mm, in.sample.state.position_mm);
@@ -73,7 +73,7 @@ TEST(LinkCodec, ControlMessagesRoundTrip) {
   Decoder dec = make_decoder();
   Message m;
   m.session_id = kSession;
-  m.sender = Role::mentor;
+  m.sender = core::Role::mentor;
 
   m.kind = MessageKind::sync_request;
   m.sync_request = {7, core::Nanos{-5}};
@@ -143,7 +143,7 @@ TEST(LinkCodec, MaximumEncodedSizeFitsWithRoomToSpare) {
   Message s;
   s.kind = MessageKind::status;
   s.session_id = m.session_id;
-  s.sender = Role::trainee;
+  s.sender = core::Role::trainee;
   s.status.sent = s.status.received = s.status.lost = s.status.late = s.status.duplicate = s.status.reordered =
       s.status.malformed = s.status.rejected = std::numeric_limits<std::uint64_t>::max();
   s.status.delay_p50 = s.status.delay_p99 = s.status.jitter = s.status.max_delay_budget = s.status.rtt =
@@ -228,7 +228,7 @@ TEST(LinkCodec, RejectsHeaderMismatches) {
   m.session_id = kSession + 1;
   EXPECT_EQ(dec.decode(encode(m), out), RejectReason::wrong_session);
   m = sample_message(1);
-  m.sender = Role::trainee;
+  m.sender = core::Role::trainee;
   EXPECT_EQ(dec.decode(encode(m), out), RejectReason::wrong_role);
   m = sample_message(0);
   EXPECT_EQ(dec.decode(encode(m), out), RejectReason::bad_sequence);
@@ -243,7 +243,7 @@ TEST(LinkCodec, RejectsAbsurdValues) {
   limits.max_acceleration_mm_s2 = 1e5;
   limits.max_jerk_mm_s3 = 1e7;
   limits.max_force_n = 10;
-  Decoder dec(PeerExpectation{kSession, Role::mentor}, limits);
+  Decoder dec(PeerExpectation{kSession, core::Role::mentor}, limits);
   Message out;
   const double nan = std::numeric_limits<double>::quiet_NaN();
   const double inf = std::numeric_limits<double>::infinity();
@@ -293,7 +293,7 @@ TEST(LinkCodec, SteadyStateEncodeDecodeNeverAllocates) {
   Message in = sample_message(1);
   Message sync;
   sync.session_id = kSession;
-  sync.sender = Role::mentor;
+  sync.sender = core::Role::mentor;
   sync.kind = MessageKind::sync_reply;
   Message out;
   // Warm-up: first use of each kind may allocate (lazy protobuf defaults).

@@ -53,10 +53,10 @@ class FakeLinkEnd final : public link::RemoteLink {
       ++counters_.received;
     }
     if (best == nullptr || now - newest_arrival_ > down_after) {
-      v.status = link::LinkStatus::down;
+      v.status = core::LinkState::down;
       return v;
     }
-    v.status = link::LinkStatus::up;
+    v.status = core::LinkState::up;
     v.fresh = now - newest_arrival_ <= stale_after;
     v.state = best->state;
     const double tau = core::to_seconds(now - best->sent);

@@ -15,12 +15,12 @@ tp::VeStatus sample_status() {
   tv::StatusSnapshot s;
   s.seq = 42;
   s.hrtc_time_ns = 123456789;
-  s.role = tv::Role::mentor;
+  s.role = telementor::core::Role::mentor;
   s.local.position_mm = {1.5, -2.0, 30.25};
   s.predicted_remote.velocity_mm_s = {100.0, 0.0, -5.0};
   s.link.packets_lost = 7;
   s.link.delay_ms = 50.0;
-  s.link_status = tv::LinkStatus::up;
+  s.link_status = telementor::core::LinkState::up;
   s.predictor = tv::Predictor::kf4;
   tp::VeStatus m;
   tv::to_proto(s, m);

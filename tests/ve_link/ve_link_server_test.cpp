@@ -116,7 +116,7 @@ class FakeVe {
 
 tv::VeLinkServerConfig base_config() {
   tv::VeLinkServerConfig c;
-  c.role = tv::Role::mentor;
+  c.role = telementor::core::Role::mentor;
   c.limits.kp_max_n_mm = 2.0;
   c.limits.kd_max_n_s_mm = 0.01;
   c.command_timeout = 300ms;
@@ -127,9 +127,9 @@ tv::StatusSnapshot snapshot(std::uint64_t seq, std::int64_t t_ns) {
   tv::StatusSnapshot s;
   s.seq = seq;
   s.hrtc_time_ns = t_ns;
-  s.role = tv::Role::mentor;
+  s.role = telementor::core::Role::mentor;
   s.local.position_mm = {static_cast<double>(seq), 0.0, 0.0};
-  s.link_status = tv::LinkStatus::up;
+  s.link_status = telementor::core::LinkState::up;
   return s;
 }
 
@@ -389,7 +389,7 @@ TEST(VeLinkServer, ClientReconnectsAfterItRestartsAndAfterTheServerRestarts) {
   std::atomic<std::uint64_t> seen{0};
   tv::VeLinkClientConfig ccfg;
   ccfg.port = port;
-  ccfg.role = tv::Role::mentor;
+  ccfg.role = telementor::core::Role::mentor;
   ccfg.retry_interval = 50ms;
   ccfg.silence_timeout = 500ms;
   std::atomic<std::int64_t> t_ns{0};

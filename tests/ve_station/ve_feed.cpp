@@ -57,8 +57,8 @@ int main(int argc, char** argv) {
     };
     try {
       if (a == "--role") {
-        const auto r = tv::parse_role(value());
-        if (!r || *r == tv::Role::observer) usage("--role must be mentor or trainee");
+        const auto r = telementor::core::parse_role(value());
+        if (!r || *r == telementor::core::Role::observer) usage("--role must be mentor or trainee");
         cfg.role = *r;
       } else if (a == "--port") {
         cfg.port = static_cast<std::uint16_t>(std::stoi(value()));
@@ -77,8 +77,8 @@ int main(int argc, char** argv) {
       usage(("bad value for " + a).c_str());
     }
   }
-  if (cfg.role == tv::Role::unspecified) usage("--role is required");
-  if (seed == 0) seed = cfg.role == tv::Role::mentor ? 1 : 2;
+  if (cfg.role == telementor::core::Role::unspecified) usage("--role is required");
+  if (seed == 0) seed = cfg.role == telementor::core::Role::mentor ? 1 : 2;
   std::signal(SIGINT, on_signal);
   std::signal(SIGTERM, on_signal);
 
@@ -101,7 +101,7 @@ int main(int argc, char** argv) {
   std::uniform_real_distribution<double> unit(0.0, 1.0);
   tv::StatusSnapshot s;
   s.role = cfg.role;
-  s.link_status = tv::LinkStatus::handshaking;
+  s.link_status = telementor::core::LinkState::handshaking;
   s.predictor = tv::Predictor::adaptive;
   s.kp_n_mm = 0.2;
   s.kd_n_s_mm = 0.002;
@@ -125,7 +125,7 @@ int main(int argc, char** argv) {
       tv::CommandResult r = tv::CommandResult::ok;
       switch (c.kind) {
         case tv::CommandKind::start_mentoring:
-          if (s.link_status != tv::LinkStatus::up) r = tv::CommandResult::rejected;
+          if (s.link_status != telementor::core::LinkState::up) r = tv::CommandResult::rejected;
           else s.mentoring = true;
           break;
         case tv::CommandKind::stop_mentoring: s.mentoring = false; break;
@@ -138,7 +138,7 @@ int main(int argc, char** argv) {
       server->reply(c.id, r);
     }
 
-    const bool mentor = cfg.role == tv::Role::mentor;
+    const bool mentor = cfg.role == telementor::core::Role::mentor;
     const double local_t = mentor ? t : t - delay_s;
     s.local.position_mm = figure(local_t);
     s.local.velocity_mm_s = figure_velocity(local_t);
@@ -151,7 +151,7 @@ int main(int argc, char** argv) {
       s.guiding_force_n[k] = s.mentoring ? std::clamp(s.kp_n_mm * e, -3.0, 3.0) : 0.0;
     }
     ++s.link.packets_sent;
-    if (t > 0.3) s.link_status = tv::LinkStatus::up;  // after a pretend handshake
+    if (t > 0.3) s.link_status = telementor::core::LinkState::up;  // after a pretend handshake
     if (unit(rng) < 0.01) ++s.link.packets_lost;
     else ++s.link.packets_received;
     s.link.delay_ms = delay_s * 1e3 + 2.0 * unit(rng);

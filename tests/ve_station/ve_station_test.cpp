@@ -42,8 +42,8 @@ class Hrtc {
     server_.start();
     thread_ = std::thread([this] {
       tl::StatusSnapshot s;
-      s.role = tl::Role::mentor;
-      s.link_status = tl::LinkStatus::up;
+      s.role = telementor::core::Role::mentor;
+      s.link_status = telementor::core::LinkState::up;
       std::int64_t t = 0;
       while (!stop_) {
         tl::Command c;
@@ -70,7 +70,7 @@ class Hrtc {
  private:
   static tl::VeLinkServerConfig config() {
     tl::VeLinkServerConfig c;
-    c.role = tl::Role::mentor;
+    c.role = telementor::core::Role::mentor;
     return c;
   }
   tl::VeLinkServer server_;
@@ -83,7 +83,7 @@ TEST(VeStation, MentorPublishesObserverSeesItAndCommandsAreAcked) {
   Hrtc hrtc;
   tv::VeStationConfig mc;
   mc.hrtc_port = hrtc.port();
-  mc.role = tl::Role::mentor;
+  mc.role = telementor::core::Role::mentor;
   mc.name = "m";
   mc.bus = bus(0);
   tv::VeStation mentor(mc);
@@ -138,7 +138,7 @@ TEST(VeStation, ConfigIsValidated) {
   c.hrtc_port = 0;
   EXPECT_THROW(c.validate(), telementor::InvalidArgument);
   c.hrtc_port = 1234;
-  c.role = tl::Role::observer;
+  c.role = telementor::core::Role::observer;
   EXPECT_THROW(c.validate(), telementor::InvalidArgument);
   c.observe = true;
   c.bus.domain_id = 999;

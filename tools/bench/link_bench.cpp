@@ -255,8 +255,8 @@ int run(const Options& o) {
   cfg.realtime_priority = o.priority;
   cfg.wake_ahead = o.wake_ahead;
   lk::HapticLinkConfig tcfg = cfg;
-  cfg.channel.role = lk::Role::mentor;
-  tcfg.channel.role = lk::Role::trainee;
+  cfg.channel.role = core::Role::mentor;
+  tcfg.channel.role = core::Role::trainee;
   Watch watch(clock, st, static_cast<std::size_t>(o.samples) + 64);
   lk::HapticLink mentor(stamp, clock, cfg, &udp_mentor.doorbell());
   lk::HapticLink trainee(trainee_out, clock, tcfg, &udp_trainee.doorbell(), nullptr, &watch);
@@ -268,13 +268,13 @@ int run(const Options& o) {
 
   // Handshake (hello + clock sync), then a warm-up second at the servo rate, then measure.
   const core::Nanos give_up = clock.now() + std::chrono::seconds(5);
-  while (trainee.remote(clock.now()).status != link::LinkStatus::up && clock.now() < give_up) {
+  while (trainee.remote(clock.now()).status != core::LinkState::up && clock.now() < give_up) {
     lk::LocalSample s;
     s.time = clock.now();
     (void)mentor.push(s);
     std::this_thread::sleep_for(milliseconds(1));
   }
-  const bool up = trainee.remote(clock.now()).status == link::LinkStatus::up;
+  const bool up = trainee.remote(clock.now()).status == core::LinkState::up;
   const int warm = 1000;
   core::Nanos measure_from{0}, measure_to{0};
   core::Nanos tick = clock.now();

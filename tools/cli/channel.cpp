@@ -157,8 +157,8 @@ int run(const Options& o) {
     mentor_cfg.channel.jitter.preset_max_delay = parse_duration("--max-delay", o.max_delay);
   }
   lk::HapticLinkConfig trainee_cfg = mentor_cfg;
-  mentor_cfg.channel.role = lk::Role::mentor;
-  trainee_cfg.channel.role = lk::Role::trainee;
+  mentor_cfg.channel.role = core::Role::mentor;
+  trainee_cfg.channel.role = core::Role::trainee;
   try {
     mentor_cfg.channel.validate();
   } catch (const telementor::InvalidArgument& e) {

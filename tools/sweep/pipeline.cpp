@@ -89,7 +89,7 @@ class SenderEstimator {
   std::unique_ptr<hrtc::MotionEstimator> estimator_;
 };
 
-link::HapticChannelConfig channel_config(const SweepConfig& c, double delay_ms, link::Role role) {
+link::HapticChannelConfig channel_config(const SweepConfig& c, double delay_ms, core::Role role) {
   link::HapticChannelConfig cc;
   cc.role = role;
   cc.session_id = kSession;
@@ -170,8 +170,8 @@ struct Link {
         forward(*wire_ends.first, netem_config(s), s.seed, clock, queue_capacity(s)),
         backward(*wire_ends.second, netem_config(s), s.seed ^ 0xb4c4ULL, clock, queue_capacity(s)),
         receiver(s, epoch),
-        mentor(forward, mentor_predictor, channel_config(*s.config, s.delay_ms, link::Role::mentor)),
-        trainee(backward, receiver.predictor(), channel_config(*s.config, s.delay_ms, link::Role::trainee), &receiver) {}
+        mentor(forward, mentor_predictor, channel_config(*s.config, s.delay_ms, core::Role::mentor)),
+        trainee(backward, receiver.predictor(), channel_config(*s.config, s.delay_ms, core::Role::trainee), &receiver) {}
   Wire wire_ends;
   netem::NetemTransport forward, backward;
   Receiver receiver;

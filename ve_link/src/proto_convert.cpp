@@ -2,25 +2,6 @@
 
 namespace telementor::ve_link {
 
-std::string_view to_string(Role r) noexcept {
-  switch (r) {
-    case Role::mentor: return "mentor";
-    case Role::trainee: return "trainee";
-    case Role::observer: return "observer";
-    case Role::unspecified: break;
-  }
-  return "unspecified";
-}
-
-std::string_view to_string(LinkStatus s) noexcept {
-  switch (s) {
-    case LinkStatus::down: return "down";
-    case LinkStatus::handshaking: return "handshaking";
-    case LinkStatus::up: return "up";
-  }
-  return "down";
-}
-
 std::string_view to_string(Predictor p) noexcept {
   switch (p) {
     case Predictor::none: return "none";
@@ -44,21 +25,21 @@ std::string_view to_string(CommandResult r) noexcept {
   return "unknown";
 }
 
-proto::VeRole to_proto(Role r) noexcept {
+proto::VeRole to_proto(core::Role r) noexcept {
   switch (r) {
-    case Role::mentor: return proto::VE_ROLE_MENTOR;
-    case Role::trainee: return proto::VE_ROLE_TRAINEE;
-    case Role::observer: return proto::VE_ROLE_OBSERVER;
-    case Role::unspecified: break;
+    case core::Role::mentor: return proto::VE_ROLE_MENTOR;
+    case core::Role::trainee: return proto::VE_ROLE_TRAINEE;
+    case core::Role::observer: return proto::VE_ROLE_OBSERVER;
+    case core::Role::unspecified: break;
   }
   return proto::VE_ROLE_UNSPECIFIED;
 }
 
-proto::VeLinkStatus to_proto(LinkStatus s) noexcept {
+proto::VeLinkStatus to_proto(core::LinkState s) noexcept {
   switch (s) {
-    case LinkStatus::down: return proto::VE_LINK_DOWN;
-    case LinkStatus::handshaking: return proto::VE_LINK_HANDSHAKING;
-    case LinkStatus::up: return proto::VE_LINK_UP;
+    case core::LinkState::down: return proto::VE_LINK_DOWN;
+    case core::LinkState::handshaking: return proto::VE_LINK_HANDSHAKING;
+    case core::LinkState::up: return proto::VE_LINK_UP;
   }
   return proto::VE_LINK_UNSPECIFIED;
 }
@@ -86,20 +67,20 @@ proto::VeCommandResult to_proto(CommandResult r) noexcept {
   return proto::VE_RESULT_UNSPECIFIED;
 }
 
-Role from_proto(proto::VeRole r) noexcept {
+core::Role from_proto(proto::VeRole r) noexcept {
   switch (r) {
-    case proto::VE_ROLE_MENTOR: return Role::mentor;
-    case proto::VE_ROLE_TRAINEE: return Role::trainee;
-    case proto::VE_ROLE_OBSERVER: return Role::observer;
-    default: return Role::unspecified;
+    case proto::VE_ROLE_MENTOR: return core::Role::mentor;
+    case proto::VE_ROLE_TRAINEE: return core::Role::trainee;
+    case proto::VE_ROLE_OBSERVER: return core::Role::observer;
+    default: return core::Role::unspecified;
   }
 }
 
-LinkStatus from_proto(proto::VeLinkStatus s) noexcept {
+core::LinkState from_proto(proto::VeLinkStatus s) noexcept {
   switch (s) {
-    case proto::VE_LINK_UP: return LinkStatus::up;
-    case proto::VE_LINK_HANDSHAKING: return LinkStatus::handshaking;
-    default: return LinkStatus::down;
+    case proto::VE_LINK_UP: return core::LinkState::up;
+    case proto::VE_LINK_HANDSHAKING: return core::LinkState::handshaking;
+    default: return core::LinkState::down;
   }
 }
 
@@ -155,13 +136,6 @@ void to_proto(const StatusSnapshot& s, proto::VeStatus& out) {
   out.set_mentoring(s.mentoring);
   out.set_kp_n_mm(s.kp_n_mm);
   out.set_kd_n_s_mm(s.kd_n_s_mm);
-}
-
-std::optional<Role> parse_role(std::string_view text) noexcept {
-  if (text == "mentor") return Role::mentor;
-  if (text == "trainee") return Role::trainee;
-  if (text == "observer") return Role::observer;
-  return std::nullopt;
 }
 
 std::optional<Predictor> parse_predictor(std::string_view text) noexcept {

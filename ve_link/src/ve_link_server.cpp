@@ -330,11 +330,11 @@ struct VeLinkServer::Impl {
       ack.set_kp_max_n_mm(config.limits.kp_max_n_mm);
       ack.set_kd_min_n_s_mm(config.limits.kd_min_n_s_mm);
       ack.set_kd_max_n_s_mm(config.limits.kd_max_n_s_mm);
-      const Role claimed = from_proto(hello.role());
+      const core::Role claimed = from_proto(hello.role());
       if (hello.protocol_version() != kProtocolVersion) {
         ack.set_reason("protocol version " + std::to_string(hello.protocol_version()) + " not supported (this HRTC speaks " +
                        std::to_string(kProtocolVersion) + ")");
-      } else if (claimed != Role::unspecified && config.role != Role::unspecified && claimed != config.role) {
+      } else if (claimed != core::Role::unspecified && config.role != core::Role::unspecified && claimed != config.role) {
         ack.set_reason("VE station is configured as " + std::string(to_string(claimed)) + " but this HRTC is the " +
                        std::string(to_string(config.role)));
       } else {

@@ -76,7 +76,7 @@ void print_stats(const tv::VeStation& station) {
     const auto& [role, s] = entry;
     const auto r = rates.count(id) ? rates.at(id) : 0.0;
     std::printf("  %-8s %llu  n=%zu  rate=%.1f Hz  p50=%.3f ms  p99=%.3f ms  max=%.3f ms\n",
-                std::string(tl::to_string(tl::from_proto(role))).c_str(), static_cast<unsigned long long>(id), s.count, r,
+                std::string(telementor::core::to_string(tl::from_proto(role))).c_str(), static_cast<unsigned long long>(id), s.count, r,
                 s.p50_ms, s.p99_ms, s.max_ms);
   }
   const auto first = station.first_session_after_ns();
@@ -111,7 +111,7 @@ bool write_stats_json(const tv::VeStation& station, const std::string& path) {
   };
   const auto& cfg = station.config();
   nlohmann::json j;
-  j["role"] = cfg.observe ? std::string("observer") : std::string(tl::to_string(cfg.role));
+  j["role"] = cfg.observe ? std::string("observer") : std::string(telementor::core::to_string(cfg.role));
   j["name"] = cfg.name;
   j["station_id"] = station.station_id();
   j["domain"] = cfg.bus.domain_id;
@@ -121,12 +121,12 @@ bool write_stats_json(const tv::VeStation& station, const std::string& path) {
   j["by_role"] = nlohmann::json::object();
   for (const auto& [role, summary] : by_role)
     if (role != telementor::proto::VE_ROLE_UNSPECIFIED)
-      j["by_role"][std::string(tl::to_string(tl::from_proto(role)))] = json_latency(summary);
+      j["by_role"][std::string(telementor::core::to_string(tl::from_proto(role)))] = json_latency(summary);
   j["stations"] = nlohmann::json::array();
   for (const auto& [id, entry] : station.view().latency_report()) {
     const auto r = rates.find(id);
     j["stations"].push_back({{"station_id", id},
-                             {"role", std::string(tl::to_string(tl::from_proto(entry.first)))},
+                             {"role", std::string(telementor::core::to_string(tl::from_proto(entry.first)))},
                              {"rate_hz", r == rates.end() ? 0.0 : r->second},
                              {"latency_ms", json_latency(entry.second)}});
   }
@@ -195,7 +195,7 @@ int main(int argc, char** argv) {
       std::fprintf(stderr, "ve_station: --hrtc '%s': port must be 1..65535\n", hrtc.c_str());
       return 2;
     }
-    cfg.role = *tl::parse_role(role);
+    cfg.role = *telementor::core::parse_role(role);
   }
 
   install_signal_handlers();

@@ -32,7 +32,7 @@ void PoseRecorder::record(const proto::VePose& p, std::int64_t receive_ns) {
   if (file_ == nullptr) return;
   std::fprintf(file_, "%.6f,%llu,%s,%s,%llu,%.4f,%.4f,%.4f,%.3f,%.3f,%.3f,%.6f,%.4f\n",
                static_cast<double>(receive_ns) * 1e-9, static_cast<unsigned long long>(p.station_id()),
-               std::string(ve_link::to_string(ve_link::from_proto(p.role()))).c_str(), name.c_str(),
+               std::string(core::to_string(ve_link::from_proto(p.role()))).c_str(), name.c_str(),
                static_cast<unsigned long long>(p.seq()), pos.x(), pos.y(), pos.z(), vel.x(), vel.y(), vel.z(),
                static_cast<double>(p.source_time_ns()) * 1e-9,
                static_cast<double>(receive_ns - p.source_time_ns()) * 1e-6);

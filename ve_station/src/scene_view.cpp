@@ -151,12 +151,12 @@ std::map<std::uint64_t, double> SceneView::mean_rates_hz() const {
 
 namespace {
 
-std::string role_name(proto::VeRole r) { return std::string(ve_link::to_string(ve_link::from_proto(r))); }
+std::string role_name(proto::VeRole r) { return std::string(core::to_string(ve_link::from_proto(r))); }
 std::string predictor_name(proto::VePredictor p) {
   const auto v = ve_link::from_proto(p);
   return v ? std::string(ve_link::to_string(*v)) : "?";
 }
-std::string link_name(proto::VeLinkStatus s) { return std::string(ve_link::to_string(ve_link::from_proto(s))); }
+std::string link_name(proto::VeLinkStatus s) { return std::string(core::to_string(ve_link::from_proto(s))); }
 std::string ms3(double v) {
   char b[32];
   std::snprintf(b, sizeof b, "%.3f", v);

@@ -15,7 +15,7 @@ void VeStationConfig::validate() const {
   auto fail = [](const std::string& what) { throw InvalidArgument("ve_station: " + what); };
   if (!observe) {
     if (hrtc_port == 0) fail("--hrtc HOST:PORT is required (port 1..65535) unless --observe");
-    if (role != ve_link::Role::mentor && role != ve_link::Role::trainee) fail("--role must be mentor or trainee");
+    if (role != core::Role::mentor && role != core::Role::trainee) fail("--role must be mentor or trainee");
   }
   bus.validate();
 }
@@ -31,8 +31,8 @@ std::uint64_t random_station_id() {
 VeStation::VeStation(VeStationConfig config)
     : config_(std::move(config)), station_id_(random_station_id()), started_ns_(monotonic_now_ns()) {
   config_.validate();
-  if (config_.observe) config_.role = ve_link::Role::observer;
-  if (config_.name.empty()) config_.name = std::string(ve_link::to_string(config_.role)) + "-" + std::to_string(::getpid());
+  if (config_.observe) config_.role = core::Role::observer;
+  if (config_.name.empty()) config_.name = std::string(core::to_string(config_.role)) + "-" + std::to_string(::getpid());
   if (config_.bus.participant_name == "ve_station") config_.bus.participant_name = config_.name;
   if (!config_.record_path.empty()) recorder_ = std::make_unique<PoseRecorder>(config_.record_path);
 

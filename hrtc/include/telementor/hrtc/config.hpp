@@ -12,6 +12,7 @@
 #include <string_view>
 #include <vector>
 
+#include "telementor/core/role.hpp"
 #include "telementor/error.hpp"
 #include "telementor/hrtc/controller.hpp"
 #include "telementor/hrtc/device.hpp"
@@ -21,8 +22,6 @@
 
 namespace telementor::hrtc {
 
-enum class Role : std::uint8_t { mentor, trainee };
-[[nodiscard]] std::string_view to_string(Role r) noexcept;
 
 /// network: where this site listens and where its peer is.
 struct NetworkConfig {
@@ -132,7 +131,7 @@ struct LogSection {
 };
 
 struct HrtcConfig {
-  Role role = Role::mentor;
+  core::Role role = core::Role::mentor;
   std::string name = "";  ///< label in logs and stats (default: the role)
   double duration_s = 0.0;  ///< stop by itself after this long (0 = until SIGINT/SIGTERM)
   NetworkConfig network{};

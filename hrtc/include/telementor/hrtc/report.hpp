@@ -39,7 +39,6 @@ struct SiteReport {
 [[nodiscard]] std::string to_json(const SiteReport& r);
 /// A few human-readable lines.
 [[nodiscard]] std::string to_text(const SiteReport& r);
-[[nodiscard]] std::string_view to_string(link::LinkStatus s) noexcept;
 
 /// Per-axis RMSE of `follower` against `reference` (Eq. 3.51) on their common timeline:
 /// every reference sample from max(starts) + skip_s to min(ends), the follower linearly

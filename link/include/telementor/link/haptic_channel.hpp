@@ -21,6 +21,8 @@
 #include <cstdint>
 #include <functional>
 
+#include "telementor/core/role.hpp"
+#include "telementor/core/link_state.hpp"
 #include "telementor/core/clock.hpp"
 #include "telementor/link/clock_sync.hpp"
 #include "telementor/link/jitter_buffer.hpp"
@@ -29,11 +31,9 @@
 
 namespace telementor::link {
 
-enum class LinkState : std::uint8_t { handshaking = 0, up = 1, down = 2 };
-[[nodiscard]] std::string_view to_string(LinkState s) noexcept;
 
 struct HapticChannelConfig {
-  Role role = Role::mentor;                          ///< this site; the peer is peer_of(role)
+  core::Role role = core::Role::mentor;                          ///< this site; the peer is core::peer_of(role)
   std::uint64_t session_id = 1;                      ///< both sites must agree
   core::Nanos sample_period{std::chrono::milliseconds(1)}; ///< T_s (the servo rate)
   core::Nanos hello_interval{std::chrono::milliseconds(100)};  ///< while not up
@@ -68,7 +68,7 @@ struct ChannelCounters {
 
 /// A consistent view of the channel for reports and the servo (copyable, fixed size).
 struct ChannelStatus {
-  LinkState state = LinkState::handshaking;
+  core::LinkState state = core::LinkState::handshaking;
   core::Nanos max_delay{0};           ///< T_d^max in use
   core::Nanos clock_offset{0};        ///< remote - local estimate
   bool clock_offset_valid = false;
@@ -102,7 +102,7 @@ class HapticChannel {
   /// Tells the peer we are leaving (Bye with our last sequence). Idempotent.
   void send_bye(core::Nanos now) noexcept;
 
-  [[nodiscard]] LinkState state() const noexcept { return state_; }
+  [[nodiscard]] core::LinkState state() const noexcept { return state_; }
   [[nodiscard]] ChannelStatus status(core::Nanos now) const noexcept;
   [[nodiscard]] const ChannelCounters& counters() const noexcept;
   [[nodiscard]] const JitterBuffer& jitter_buffer() const noexcept { return jitter_; }
@@ -120,7 +120,7 @@ class HapticChannel {
   static HapticChannelConfig normalized(HapticChannelConfig c);
   bool send_message(MessageKind kind) noexcept;  // encodes message_ (kind set) and sends
   void handle(const Message& m, const core::DatagramInfo& info, core::Nanos now) noexcept;
-  void set_state(LinkState s, core::Nanos now) noexcept;
+  void set_state(core::LinkState s, core::Nanos now) noexcept;
   void maybe_come_up(core::Nanos now) noexcept;
   void run_timers(core::Nanos now) noexcept;
 
@@ -138,7 +138,7 @@ class HapticChannel {
   std::array<std::byte, core::kMaxDatagramBytes> tx_buffer_{};
   std::array<std::byte, core::kMaxDatagramBytes> rx_buffer_{};
 
-  LinkState state_ = LinkState::handshaking;
+  core::LinkState state_ = core::LinkState::handshaking;
   core::Nanos state_since_{0};
   bool peer_hello_seen_ = false;
   std::uint64_t sync_samples_ = 0;  // since the last reset

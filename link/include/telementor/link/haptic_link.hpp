@@ -53,7 +53,7 @@ struct LocalSample {
 
 /// What the channel thread publishes for the servo after every change.
 struct RemoteSnapshot {
-  LinkState state = LinkState::handshaking;
+  core::LinkState state = core::LinkState::handshaking;
   bool have_frame = false;
   PlayoutFrame frame;          ///< newest playout frame (valid when have_frame)
   core::Nanos max_delay{0};          ///< T_d^max in use
@@ -138,11 +138,9 @@ class HapticLink final : public RemoteLink {
 /// constant-jerk Taylor step of at most `bridge_limit` (the playout-to-servo phase), the
 /// link status, freshness and counters. Shared by HapticLink and InlineLink. A frame
 /// older than 2·bridge_limit is not fresh (the channel thread is not keeping up).
-[[nodiscard]] RemoteView view_of(core::Nanos now, LinkState state, bool have_frame, const PlayoutFrame& frame,
+[[nodiscard]] RemoteView view_of(core::Nanos now, core::LinkState state, bool have_frame, const PlayoutFrame& frame,
                                        core::Nanos mean_delay, const ChannelCounters& counters,
                                        core::Nanos bridge_limit) noexcept;
 
-/// LinkStatus for a LinkState.
-[[nodiscard]] LinkStatus to_link_status(LinkState s) noexcept;
 
 }  // namespace telementor::link

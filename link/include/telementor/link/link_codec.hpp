@@ -17,6 +17,7 @@
 #include <span>
 #include <string_view>
 
+#include "telementor/core/role.hpp"
 #include "telementor/core/clock.hpp"
 #include "telementor/predictor/remote_predictor.hpp"
 
@@ -35,13 +36,6 @@ inline constexpr std::size_t kCrcBytes = 4;
 /// CRC-32 (IEEE 802.3, as zlib) of the protobuf bytes: the datagram's 4-byte trailer.
 [[nodiscard]] std::uint32_t wire_crc32(std::span<const std::byte> bytes) noexcept;
 
-/// Which site sent a datagram.
-enum class Role : std::uint8_t { unspecified = 0, mentor = 1, trainee = 2 };
-[[nodiscard]] std::string_view to_string(Role r) noexcept;
-/// The other site's role (mentor <-> trainee).
-[[nodiscard]] constexpr Role peer_of(Role r) noexcept {
-  return r == Role::mentor ? Role::trainee : (r == Role::trainee ? Role::mentor : Role::unspecified);
-}
 
 /// Bits of SampleMessage::flags (haptic.proto SampleFlag).
 namespace sample_flags {
@@ -95,7 +89,7 @@ enum class MessageKind : std::uint8_t { none = 0, sample, sync_request, sync_rep
 struct Message {
   std::uint32_t version = kProtocolVersion;
   std::uint64_t session_id = 0;
-  Role sender = Role::unspecified;
+  core::Role sender = core::Role::unspecified;
   MessageKind kind = MessageKind::none;
   SampleMessage sample;
   SyncRequestMessage sync_request;
@@ -143,7 +137,7 @@ struct ValidationLimits {
 /// Who we accept datagrams from.
 struct PeerExpectation {
   std::uint64_t session_id = 0;
-  Role peer_role = Role::unspecified;  ///< unspecified: any role but our own is not checked
+  core::Role peer_role = core::Role::unspecified;  ///< unspecified: any role but our own is not checked
 };
 
 /// Counts of refused datagrams by reason (index = RejectReason). Plain, single-threaded.

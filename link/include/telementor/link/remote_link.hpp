@@ -9,6 +9,7 @@
 
 #include <cstdint>
 
+#include "telementor/core/link_state.hpp"
 #include "telementor/core/clock.hpp"
 #include "telementor/predictor/remote_predictor.hpp"
 
@@ -16,13 +17,6 @@ namespace telementor::link {
 
 using predictor::MotionState;
 using Vec3 = Eigen::Vector3d;
-
-/// Link state as the servo sees it.
-enum class LinkStatus : std::uint8_t {
-  down,         ///< no peer, or the peer has been silent longer than M·T_s + T_d^max
-  handshaking,  ///< a peer is answering but the session (clock sync) is not ready
-  up,           ///< samples are flowing; the remote state is usable
-};
 
 /// Counters of one direction of the link, monotone over a session.
 struct LinkCounters {
@@ -36,7 +30,7 @@ struct LinkCounters {
 
 /// The remote site's state for this tick.
 struct RemoteView {
-  LinkStatus status = LinkStatus::down;
+  core::LinkState status = core::LinkState::down;
   /// False while the playout is holding or extrapolating stale data (Case II, m > 0):
   /// the controller ramps its force down rather than trusting it.
   bool fresh = false;

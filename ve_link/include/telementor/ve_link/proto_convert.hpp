@@ -9,21 +9,19 @@
 
 namespace telementor::ve_link {
 
-[[nodiscard]] proto::VeRole to_proto(Role r) noexcept;
-[[nodiscard]] proto::VeLinkStatus to_proto(LinkStatus s) noexcept;
+[[nodiscard]] proto::VeRole to_proto(core::Role r) noexcept;
+[[nodiscard]] proto::VeLinkStatus to_proto(core::LinkState s) noexcept;
 [[nodiscard]] proto::VePredictor to_proto(Predictor p) noexcept;
 [[nodiscard]] proto::VeCommandResult to_proto(CommandResult r) noexcept;
 
-[[nodiscard]] Role from_proto(proto::VeRole r) noexcept;
-[[nodiscard]] LinkStatus from_proto(proto::VeLinkStatus s) noexcept;
+[[nodiscard]] core::Role from_proto(proto::VeRole r) noexcept;
+[[nodiscard]] core::LinkState from_proto(proto::VeLinkStatus s) noexcept;
 /// nullopt for VE_PREDICTOR_UNSPECIFIED and values outside the enum.
 [[nodiscard]] std::optional<Predictor> from_proto(proto::VePredictor p) noexcept;
 
 void to_proto(const Vec3d& v, proto::Vec3& out);
 [[nodiscard]] Vec3d from_proto(const proto::Vec3& v) noexcept;
 void to_proto(const StatusSnapshot& s, proto::VeStatus& out);
-/// "mentor"/"trainee"/"observer" → Role; nullopt otherwise.
-[[nodiscard]] std::optional<Role> parse_role(std::string_view text) noexcept;
 /// The predictor library's spelling ("none", "first-order", "kf4", "adaptive", "auto").
 [[nodiscard]] std::optional<Predictor> parse_predictor(std::string_view text) noexcept;
 

@@ -19,7 +19,7 @@ struct VeLinkClientConfig {
   std::string host = "127.0.0.1";  ///< the HRTC (IP literal or name)
   std::uint16_t port = 0;
   std::string station_name = "ve_station";
-  Role role = Role::unspecified;   ///< claimed in VeHello; the HRTC refuses a mismatch
+  core::Role role = core::Role::unspecified;   ///< claimed in VeHello; the HRTC refuses a mismatch
   std::chrono::milliseconds retry_interval{200};
   std::chrono::milliseconds handshake_timeout{2000};
   /// No frame from the HRTC for this long while connected = dead link, reconnect

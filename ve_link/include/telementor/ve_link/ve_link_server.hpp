@@ -71,7 +71,7 @@ struct VeLinkServerConfig {
   /// Peers allowed to connect: addresses or networks ("10.1.2.3", "10.1.0.0/16",
   /// "fd00::/8"). Empty = loopback only. Set bind_address too (e.g. "0.0.0.0").
   std::vector<std::string> allowed_peers;
-  Role role = Role::unspecified;              ///< this HRTC's role; a VE station claiming another is refused
+  core::Role role = core::Role::unspecified;              ///< this HRTC's role; a VE station claiming another is refused
   double status_rate_hz = 100.0;              ///< max status frames per second to the VE station
   std::size_t outbound_queue_frames = 64;     ///< per-connection frames waiting for the socket
   std::size_t status_queue_capacity = 256;    ///< producer → I/O thread snapshots (power of two not needed)

@@ -8,21 +8,16 @@
 #include <string_view>
 #include <type_traits>
 
+#include "telementor/core/role.hpp"
+#include "telementor/core/link_state.hpp"
+
 namespace telementor::ve_link {
 
 using Vec3d = std::array<double, 3>;
 
-/// Which site this is.
-enum class Role : std::uint8_t { unspecified, mentor, trainee, observer };
-/// State of the haptic link between the two HRTCs.
-enum class LinkStatus : std::uint8_t { down, handshaking, up };
 /// Receive-side predictor; mirrors telementor::predictor::Method one to one.
 enum class Predictor : std::uint8_t { none, first_order, kf4, adaptive, auto_select };
 
-/// "mentor", "trainee", "observer", "unspecified".
-[[nodiscard]] std::string_view to_string(Role r) noexcept;
-/// "down", "handshaking", "up".
-[[nodiscard]] std::string_view to_string(LinkStatus s) noexcept;
 /// "none", "first-order", "kf4", "adaptive", "auto" (the predictor library's spelling).
 [[nodiscard]] std::string_view to_string(Predictor p) noexcept;
 
@@ -56,12 +51,12 @@ struct ServoTiming {
 struct StatusSnapshot {
   std::uint64_t seq = 0;          ///< the HRTC's counter; the server does not alter it
   std::int64_t hrtc_time_ns = 0;  ///< HRTC clock when sampled, monotonic ns: the server decimates on it
-  Role role = Role::unspecified;
+  core::Role role = core::Role::unspecified;
   ToolState local{};              ///< this site's tool
   ToolState predicted_remote{};   ///< the other site's tool as predicted now
   Vec3d guiding_force_n{};        ///< force commanded to the local device
   LinkCounters link{};
-  LinkStatus link_status = LinkStatus::down;
+  core::LinkState link_status = core::LinkState::down;
   ServoTiming servo{};
   Predictor predictor = Predictor::adaptive;
   bool mentoring = false;

@@ -27,7 +27,7 @@ struct VeStationConfig {
   bool observe = false;               ///< observer: no HRTC, only watches the session
   std::string hrtc_host = "127.0.0.1";
   std::uint16_t hrtc_port = 0;
-  ve_link::Role role = ve_link::Role::mentor;           ///< mentor or trainee (ignored when observing)
+  core::Role role = core::Role::mentor;           ///< mentor or trainee (ignored when observing)
   std::string name;                   ///< shown to others; default "<role>-<pid>"
   std::string record_path;            ///< empty = no recording
   SceneBusConfig bus;                 ///< domain id, DDS profile
