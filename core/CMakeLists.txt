@@ -5,6 +5,7 @@
 add_library(telementor_core
   src/allow_list.cpp
   src/doorbell.cpp
+  src/duration.cpp
   src/error.cpp
   src/memory_transport.cpp
   src/thread_priority.cpp

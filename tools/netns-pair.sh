@@ -12,11 +12,11 @@ Usage: tools/netns-pair.sh [options] [-- extra hrtc arguments for both sites]
 
 Runs a telementoring session between two network namespaces joined by a veth pair:
 the mentor on MENTOR_ADDR in namespace <prefix>-m, the trainee on TRAINEE_ADDR in
-<prefix>-t, for DURATION seconds; then prints both sites' stats (JSON) and deletes the
+<prefix>-t, for DURATION; then prints both sites' stats (JSON) and deletes the
 namespaces. Needs root (ip netns add) and iproute2.
 
 Options:
-  -d, --duration S      session length in seconds (default 10)
+  -d, --duration D      session length with its unit, e.g. 10s or 500ms (default 10s)
   -b, --build DIR       build tree with hrtc/hrtc (default build/release, else build/dev,
                         else build/ci); or give the program with --hrtc
       --hrtc FILE       the hrtc executable
@@ -30,11 +30,11 @@ Options:
   -h, --help            this help
 
 Example:
-  sudo tools/netns-pair.sh --duration 5 --netem "delay 30ms 5ms"
+  sudo tools/netns-pair.sh --duration 5s --netem "delay 30ms 5ms"
 EOF
 }
 
-duration=10
+duration=10s
 build=""
 hrtc=""
 subnet="10.77.0"
@@ -62,7 +62,16 @@ while [[ $# -gt 0 ]]; do
 done
 
 die() { echo "netns-pair.sh: $*" >&2; exit 2; }
-[[ "$duration" =~ ^[0-9]+([.][0-9]+)?$ ]] || die "--duration: expected seconds, got '$duration'"
+# The project's one duration rule (core/duration.hpp): a unit is required.
+if [[ "$duration" =~ ^([0-9]+([.][0-9]+)?)(ms|s|min)$ ]]; then
+  case "${BASH_REMATCH[3]}" in
+    ms) duration_s=$(awk -v v="${BASH_REMATCH[1]}" 'BEGIN { print v / 1000 }') ;;
+    s) duration_s=${BASH_REMATCH[1]} ;;
+    min) duration_s=$(awk -v v="${BASH_REMATCH[1]}" 'BEGIN { print v * 60 }') ;;
+  esac
+else
+  die "--duration: expected a number with a unit, such as 10s, 500ms or 2min; got '$duration'"
+fi
 [[ "$port" =~ ^[0-9]+$ ]] && (( port > 0 && port < 65536 )) || die "--port: expected 1..65535, got '$port'"
 [[ "$subnet" =~ ^[0-9]{1,3}\.[0-9]{1,3}\.[0-9]{1,3}$ ]] || die "--subnet: expected A.B.C (a /24), got '$subnet'"
 [[ "$prefix" =~ ^[A-Za-z0-9_-]{1,20}$ ]] || die "--prefix: expected 1..20 letters, digits, '-' or '_'"
@@ -120,10 +129,10 @@ site() {  # site ROLE NS LOCAL PEER
   ip netns exec "$2" "$hrtc" "${args[@]}" "${extra[@]}" >"$out/$1.out" 2>&1 &
   pids+=($!)
 }
-echo "netns-pair: mentor $am (netns $ns_m) <-> trainee $at (netns $ns_t), ${duration}s${netem:+, netem \"$netem\"}"
+echo "netns-pair: mentor $am (netns $ns_m) <-> trainee $at (netns $ns_t), ${duration}${netem:+, netem \"$netem\"}"
 site trainee "$ns_t" "$at" "$am"
 site mentor "$ns_m" "$am" "$at"
-sleep "$duration"
+sleep "$duration_s"
 
 # Mentor first, so the trainee sees the mentor's bye; then the trainee.
 status=0

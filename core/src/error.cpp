@@ -8,23 +8,24 @@ namespace {
 
 std::string config_message(const std::string& file, int line, int column, const std::string& key,
                            const std::string& problem) {
+  // append(), not operator+: GCC 12 -O2/-O3 warns falsely (-Wrestrict) on the temporaries.
   std::string m = file.empty() ? std::string("<config>") : file;
   if (line > 0) {
-    m += ":" + std::to_string(line);
-    if (column > 0) m += ":" + std::to_string(column);
+    m.append(":").append(std::to_string(line));
+    if (column > 0) m.append(":").append(std::to_string(column));
   }
-  m += ": ";
-  if (!key.empty()) m += key + ": ";
-  return m + problem;
+  m.append(": ");
+  if (!key.empty()) m.append(key).append(": ");
+  return m.append(problem);
 }
 
 std::string csv_message(const std::string& file, std::size_t line, const std::string& column,
                         const std::string& problem) {
   std::string m = file;
-  if (line > 0) m += ":" + std::to_string(line);
-  m += ": ";
-  if (!column.empty()) m += "column '" + column + "': ";
-  return m + problem;
+  if (line > 0) m.append(":").append(std::to_string(line));
+  m.append(": ");
+  if (!column.empty()) m.append("column '").append(column).append("': ");
+  return m.append(problem);
 }
 
 std::size_t non_negative(int v) noexcept { return v > 0 ? static_cast<std::size_t>(v) : 0; }

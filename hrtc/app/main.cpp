@@ -34,6 +34,7 @@
 #include "site_link.hpp"
 #include "stepped_clock.hpp"
 #include "ve_bridge.hpp"
+#include "telementor/core/duration.hpp"
 #include "telementor/hrtc/config.hpp"
 #include "telementor/hrtc/report.hpp"
 #include "telementor/hrtc/site.hpp"
@@ -54,26 +55,6 @@ predictor::Method next_method(predictor::Method m) {
   return predictor::Method::adaptive;
 }
 
-// "3s", "500ms", "-1s", "250us", "2" (seconds) → ns; false on anything else.
-bool parse_duration(const std::string& text, core::Nanos& out) {
-  std::size_t used = 0;
-  double v = 0.0;
-  try {
-    v = std::stod(text, &used);
-  } catch (...) {
-    return false;
-  }
-  const std::string unit = text.substr(used);
-  double scale = 0.0;
-  if (unit == "s" || unit.empty()) scale = 1.0;
-  else if (unit == "ms") scale = 1e-3;
-  else if (unit == "us") scale = 1e-6;
-  else return false;
-  if (!std::isfinite(v) || std::abs(v * scale) > 1e6) return false;
-  out = core::from_seconds(v * scale);
-  return true;
-}
-
 const char* method_name(predictor::Method m) {
   switch (m) {
     case predictor::Method::none: return "none";
@@ -92,7 +73,7 @@ int main(int argc, char** argv) {
   std::string config_path;
   std::vector<std::string> sets;
   std::string role, local, peer, predictor_name, netem, position_log, stats_json, script, text, ve_listen, ve_port_file;
-  double duration_s = -1.0;
+  std::string duration;
   bool solo = false;
   app.add_option("-c,--config", config_path, "site configuration (YAML), e.g. configs/mentor.yaml")->check(CLI::ExistingFile);
   app.add_option("--set", sets, "override a key: --set network.peer=127.0.0.1:47002 (repeatable)");
@@ -101,7 +82,7 @@ int main(int argc, char** argv) {
   app.add_option("--peer", peer, "peer address a.b.c.d:port (network.peer)");
   app.add_option("--predictor", predictor_name, "none | first-order | kf4 | adaptive (predictor.method)");
   app.add_option("--netem", netem, "egress impairment, tc-netem syntax (emulator.netem)");
-  app.add_option("--duration", duration_s, "stop after this many seconds (duration_s; 0 = until a signal)");
+  app.add_option("--duration", duration, "stop after this long, e.g. 30s or 2min (duration_s; 0s = until a signal)");
   app.add_option("--script", script, "letters | via_points | csv (hand.script)");
   app.add_option("--text", text, "letters to write (hand.text)");
   app.add_option("--position-log", position_log, "write t,x,y,z of the stylus here (log.position_csv)");
@@ -124,14 +105,19 @@ int main(int argc, char** argv) {
     std::cerr << "hrtc: --clock-step and --clock-step-at go together\n";
     return 2;
   }
-  if (!clock_step.empty() && (!parse_duration(clock_step_at, step_at) || step_at < core::Nanos{0})) {
-    std::cerr << "hrtc: --clock-step-at: expected a duration >= 0 like 3s or 500ms, got '" << clock_step_at << "'\n";
+  // Every duration flag by the one rule (core/duration.hpp): a unit is required.
+  auto duration_flag = [](const char* flag, const std::string& text, core::DurationRule rule, core::Nanos& out) {
+    std::string why;
+    const std::optional<core::Nanos> d = core::parse_duration(text, rule, &why);
+    if (!d) std::cerr << "hrtc: " << flag << ": " << why << "\n";
+    else out = *d;
+    return d.has_value();
+  };
+  if (!clock_step.empty() && (!duration_flag("--clock-step-at", clock_step_at, {}, step_at) ||
+                              !duration_flag("--clock-step", clock_step, {.allow_zero = true, .allow_negative = true}, step_by)))
     return 2;
-  }
-  if (!clock_step.empty() && !parse_duration(clock_step, step_by)) {
-    std::cerr << "hrtc: --clock-step: expected a duration like 1s, -1s or 200ms, got '" << clock_step << "'\n";
-    return 2;
-  }
+  core::Nanos run_for{0};
+  if (!duration.empty() && !duration_flag("--duration", duration, {}, run_for)) return 2;
 
   std::vector<ConfigOverride> overrides;
   for (const std::string& s : sets) {
@@ -155,7 +141,7 @@ int main(int argc, char** argv) {
   set("hand.text", text);
   set("log.position_csv", position_log);
   set("log.stats_json", stats_json);
-  if (duration_s >= 0.0) overrides.push_back({"duration_s", std::to_string(duration_s)});
+  if (!duration.empty()) overrides.push_back({"duration_s", std::to_string(core::to_seconds(run_for))});
   if (!key_file.empty()) {
     // Relative to where hrtc was started (unlike the key in a config, which is relative to it).
     std::string quoted;

@@ -107,7 +107,8 @@ pb::Role to_pb(core::Role r) noexcept {
   switch (r) {
     case core::Role::mentor: return pb::ROLE_MENTOR;
     case core::Role::trainee: return pb::ROLE_TRAINEE;
-    case core::Role::unspecified: break;
+    case core::Role::unspecified:
+    case core::Role::observer: break;  // observers never send haptic samples
   }
   return pb::ROLE_UNSPECIFIED;
 }

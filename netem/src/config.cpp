@@ -1,3 +1,4 @@
+#include "telementor/core/duration.hpp"
 #include "telementor/error.hpp"
 #include "telementor/netem/config.hpp"
 
@@ -312,19 +313,13 @@ class Parser {
     return i_ < tokens_.size() && (starts_with_digit(tokens_[i_].text) || tokens_[i_].text.starts_with('-'));
   }
 
+  // tc's times, read by the project's one duration rule (core/duration.hpp): a unit is
+  // required, since a bare number means different things to different tools.
   core::Nanos time(const Token& t, const char* what) const {
-    const auto [number, unit] = split_number_unit(t.text);
-    std::uint64_t scale = 0;
-    if (unit == "s" || unit == "sec" || unit == "secs") scale = 1'000'000'000;
-    else if (unit == "ms" || unit == "msec" || unit == "msecs") scale = 1'000'000;
-    else if (unit == "us" || unit == "usec" || unit == "usecs") scale = 1'000;
-    else if (unit == "ns" || unit == "nsec" || unit == "nsecs") scale = 1;
-    std::uint64_t ns = 0;
-    if (scale == 0 || !parse_scaled_decimal(number, scale, ns)) {
-      fail(t, std::string("a time for the ") + what + ": a number >= 0 with a unit ns, us, ms or s (e.g. 50ms)" +
-                  (unit.empty() && !number.empty() ? "; a bare number is ambiguous in tc, so write the unit" : ""));
-    }
-    return core::Nanos{static_cast<std::int64_t>(ns)};
+    std::string why;
+    const std::optional<core::Nanos> d = core::parse_duration(t.text, {}, &why);
+    if (!d) fail(t, std::string("a time for the ") + what + ": " + why);
+    return *d;
   }
 
   double percent(const Token& t, const char* what) const {

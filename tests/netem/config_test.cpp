@@ -152,7 +152,7 @@ TEST(NetemConfig, Blackout) {
   EXPECT_EQ(tn::NetemConfig::parse("blackout 0s 1.5s").blackout, (tn::BlackoutConfig{0s, 1500ms}));
   EXPECT_FALSE(tn::NetemConfig::parse("delay 10ms").blackout.has_value());
   EXPECT_THAT(error_of("blackout 3s"), AllOf(HasSubstr("end of text"), HasSubstr("blackout's length")));
-  EXPECT_THAT(error_of("blackout 3 5s"), AllOf(HasSubstr("token 2 ('3')"), HasSubstr("write the unit")));
+  EXPECT_THAT(error_of("blackout 3 5s"), AllOf(HasSubstr("token 2 ('3')"), HasSubstr("'3' has no unit")));
   EXPECT_THAT(error_of("blackout 3s 0s"), HasSubstr("a length > 0"));
   EXPECT_THAT(error_of("blackout 1s 1s blackout 2s 1s"), HasSubstr("at most once"));
 }
@@ -236,8 +236,8 @@ TEST(NetemConfig, ErrorsNameTokenPositionAndExpectation) {
   EXPECT_THAT(error_of("delay 50ms bogus"),
               AllOf(HasSubstr("token 3 ('bogus') at character 11"), HasSubstr("expected an option")));
   EXPECT_THAT(error_of("delay"), AllOf(HasSubstr("end of text"), HasSubstr("expected a time")));
-  EXPECT_THAT(error_of("delay 50"), AllOf(HasSubstr("token 2 ('50')"), HasSubstr("write the unit")));
-  EXPECT_THAT(error_of("delay 50xs"), AllOf(HasSubstr("token 2 ('50xs')"), HasSubstr("unit ns, us, ms or s")));
+  EXPECT_THAT(error_of("delay 50"), AllOf(HasSubstr("token 2 ('50')"), HasSubstr("'50' has no unit")));
+  EXPECT_THAT(error_of("delay 50xs"), AllOf(HasSubstr("token 2 ('50xs')"), HasSubstr("unknown unit 'xs'")));
   EXPECT_THAT(error_of("delay -5ms"), HasSubstr("token 2 ('-5ms')"));
   EXPECT_THAT(error_of("delay 10ms 1x"), AllOf(HasSubstr("token 3 ('1x')"), HasSubstr("jitter")));
   EXPECT_THAT(error_of("delay 10ms 1ms 200%"), AllOf(HasSubstr("token 4 ('200%')"), HasSubstr("percentage 0..100")));

@@ -9,6 +9,7 @@
 #include <filesystem>
 #include <fstream>
 #include <string>
+#include <vector>
 
 namespace {
 
@@ -95,3 +96,36 @@ TEST(CliErrors, EverySubcommandHasHelp) {
 }
 
 }  // namespace
+
+// One duration rule everywhere (core/duration.hpp): a bare number is refused before anything
+// runs, and so are negative and non-finite values, with the flag named.
+TEST(CliErrors, DurationsWithoutAUnitAreRefusedEverywhere) {
+  struct Case {
+    std::string args, flag;
+  };
+  for (const Case& c : std::vector<Case>{{"pair --delay 80 --duration 5s", "--delay"},
+                                         {"pair --duration 5", "--duration"},
+                                         {"pair --jitter -3ms", "--jitter"},
+                                         {"sweep --delays 80", "--delays"},
+                                         {"sweep --delays 10:100:10", "--delays start"},
+                                         {"sweep --margin 1", "--margin"},
+                                         {"channel --duration 3", "--duration"}}) {
+    const Result r = run(c.args);
+    EXPECT_EQ(r.exit_code, 2) << c.args << "\n" << r.output;
+    EXPECT_NE(r.output.find(c.flag + ":"), std::string::npos) << c.args << "\n" << r.output;
+  }
+}
+
+TEST(CliErrors, HrtcRefusesNegativeNonFiniteAndBareDurations) {
+  const std::string hrtc = std::string(TELEMENTOR_BINARY_DIR) + "/hrtc/hrtc --solo --duration ";
+  for (const char* bad : {"-3s", "nan", "3", "inf"}) {
+    FILE* pipe = popen((hrtc + bad + " 2>&1").c_str(), "r");
+    ASSERT_NE(pipe, nullptr);
+    std::string out;
+    std::array<char, 4096> buf{};
+    while (std::fgets(buf.data(), buf.size(), pipe) != nullptr) out += buf.data();
+    const int status = pclose(pipe);
+    EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 2) << bad << "\n" << out;
+    EXPECT_NE(out.find("hrtc: --duration: "), std::string::npos) << bad << "\n" << out;
+  }
+}

@@ -19,4 +19,4 @@ for role in mentor trainee; do
 done
 sleep 1
 echo "pose rate $RATE Hz, $DUR s, domain $DOMAIN, load: $(cut -d' ' -f1-3 /proc/loadavg)"
-"$BUILD/ve_station/ve_station" --observe --domain "$DOMAIN" --view none --stats --duration "$DUR"
+"$BUILD/ve_station/ve_station" --observe --domain "$DOMAIN" --view none --stats --duration "${DUR}s"

@@ -43,7 +43,7 @@ sleep 1.5
 printf 'start\npredictor kf4\ngains 5 0\n' >&3
 
 sleep 1.0   # the observer joins a running session
-"$STATION" --observe --domain $DOMAIN --record obs.csv --stats --view plain --duration 8 \
+"$STATION" --observe --domain $DOMAIN --record obs.csv --stats --view plain --duration 8s \
   > obs.log 2> obs.err & OBS=$!; PIDS+=($OBS)
 
 sleep 5.0

@@ -18,6 +18,7 @@
 #include <vector>
 
 #include "command.hpp"
+#include "telementor/core/duration.hpp"
 #include "telementor/error.hpp"
 #include "telementor/link/asio_udp_transport.hpp"
 #include "telementor/link/haptic_link.hpp"
@@ -46,21 +47,12 @@ struct Options {
 };
 
 // "10s", "250ms", "1.5s", "2min" -> ns; UsageError naming the flag otherwise.
-core::Nanos parse_duration(const std::string& flag, const std::string& text) {
-  double value = 0;
-  const char* begin = text.data();
-  const char* end = text.data() + text.size();
-  const auto [ptr, ec] = std::from_chars(begin, end, value);
-  const std::string unit(ptr, end);
-  double scale = 0;
-  if (unit == "s") scale = 1e9;
-  else if (unit == "ms") scale = 1e6;
-  else if (unit == "us") scale = 1e3;
-  else if (unit == "min") scale = 60e9;
-  if (ec != std::errc{} || ptr == begin || scale == 0 || !std::isfinite(value) || value <= 0) {
-    throw telementor::UsageError(flag + ": expected a positive duration like 10s, 500ms or 2min, got '" + text + "'");
-  }
-  return core::Nanos{static_cast<std::int64_t>(value * scale)};
+// A duration flag by the one rule (core/duration.hpp: a unit is required), > 0 unless said.
+core::Nanos parse_duration(const std::string& flag, const std::string& text, core::DurationRule rule = {.allow_zero = false}) {
+  std::string why;
+  const std::optional<core::Nanos> d = core::parse_duration(text, rule, &why);
+  if (!d) throw telementor::UsageError(flag + ": " + why);
+  return *d;
 }
 
 netem::NetemConfig parse_netem(const std::string& flag, const std::string& text) {
@@ -175,7 +167,7 @@ int run(const Options& o) {
   }
   mentor_cfg.realtime_priority = trainee_cfg.realtime_priority = o.rt_priority;
   mentor_cfg.wake_ahead = trainee_cfg.wake_ahead =
-      o.wake_ahead == "0" || o.wake_ahead == "0us" ? core::Nanos{0} : parse_duration("--wake-ahead", o.wake_ahead);
+      parse_duration("--wake-ahead", o.wake_ahead, {.allow_zero = true});
   lk::AsioUdpConfig trainee_udp{{0x7f000001, 0}, std::nullopt, 8192};
   trainee_udp.realtime_priority = o.rt_priority;
   trainee_udp.receive = o.receive == "caller" ? lk::AsioUdpConfig::Receive::caller : lk::AsioUdpConfig::Receive::io_thread;

@@ -43,6 +43,7 @@
 #include <vector>
 
 #include "command.hpp"
+#include "telementor/core/duration.hpp"
 #include "telementor/error.hpp"
 #include "telementor/security/key_file.hpp"
 #include "telementor/hrtc/report.hpp"
@@ -55,24 +56,12 @@ namespace {
 
 namespace fs = std::filesystem;
 
-// "50ms", "1.5s", "200us", "20" (seconds) → seconds.
+// A duration flag, by the one rule (core/duration.hpp: a unit is required), in seconds.
 double parse_duration_s(const std::string& text, const char* flag) {
-  std::size_t used = 0;
-  double v = 0.0;
-  try {
-    v = std::stod(text, &used);
-  } catch (...) {
-    throw telementor::UsageError(std::string(flag) + ": expected a duration like 50ms or 20s, got '" + text + "'");
-  }
-  const std::string unit = text.substr(used);
-  double scale = 0.0;
-  if (unit == "s" || unit.empty()) scale = 1.0;
-  else if (unit == "ms") scale = 1e-3;
-  else if (unit == "us") scale = 1e-6;
-  else if (unit == "min") scale = 60.0;
-  else throw telementor::UsageError(std::string(flag) + ": unknown unit '" + unit + "' in '" + text + "' (s, ms, us, min)");
-  if (!std::isfinite(v) || v < 0.0) throw telementor::UsageError(std::string(flag) + ": must be >= 0, got '" + text + "'");
-  return v * scale;
+  std::string why;
+  const std::optional<core::Nanos> d = core::parse_duration(text, {}, &why);
+  if (!d) throw telementor::UsageError(std::string(flag) + ": " + why);
+  return core::to_seconds(*d);
 }
 
 // "1%", "1" → percent.
@@ -397,7 +386,7 @@ int run(const Options& o) {
                   const std::vector<std::string>& sets) {
     std::vector<std::string> a{"--config", cfg.string(), "--local", local, "--peer", peer, "--predictor", o.predictor,
                                "--position-log", (dir / (who + ".csv")).string(), "--stats-json",
-                               (dir / (who + ".json")).string(), "--duration", "0"};
+                               (dir / (who + ".json")).string(), "--duration", "0s"};
     if (!netem.empty()) a.insert(a.end(), {"--netem", netem});
     if (o.solo) a.emplace_back("--solo");
     a.insert(a.end(), auth_args.begin(), auth_args.end());

@@ -19,6 +19,7 @@
 #include <vector>
 
 #include "command.hpp"
+#include "telementor/core/duration.hpp"
 #include "telementor/error.hpp"
 #include "telementor/sweep/experiment.hpp"
 #include "telementor/sweep/plot.hpp"
@@ -30,7 +31,7 @@ namespace {
 namespace sw = telementor::sweep;
 
 struct Options {
-  std::string delays = "10:100:10";
+  std::string delays = "10ms:100ms:10ms";
   std::string jitter = "0ms";
   std::string loss = "0%";
   std::string netem;
@@ -41,9 +42,9 @@ struct Options {
   std::string mode = "offline";
   std::string out;
   bool json = false;
-  double duration_s = 0.0;  // 0: 20 s offline (whole file for a CSV), 5 s loopback
+  std::string duration = "0s";  // 0s: 20 s offline (whole file for a CSV), 5 s loopback
   double noise_mm = 0.03;
-  double margin_ms = 1.0;
+  std::string margin = "1ms";
   int threads = 0;
   bool no_plot = false;
 };
@@ -69,20 +70,28 @@ std::vector<std::string> split(const std::string& s, char sep) {
   return out;
 }
 
-// "10:100:10" (start:stop:step, stop included) or "10,20,50".
+// A duration flag by the one rule (core/duration.hpp: a unit is required), in ms.
+double duration_ms(std::string_view text, std::string_view option, core::DurationRule rule = {}) {
+  std::string why;
+  const std::optional<core::Nanos> d = core::parse_duration(text, rule, &why);
+  if (!d) throw telementor::UsageError(std::string(option) + ": " + why);
+  return static_cast<double>(d->count()) / 1e6;  // exact for whole ms: 10ms is 10.0, not 10.000000000000002
+}
+
+// "10ms:100ms:10ms" (start:stop:step, stop included) or "10ms,20ms,50ms".
 std::vector<double> parse_delays(const std::string& text) {
   std::vector<double> out;
   if (text.find(':') != std::string::npos) {
     const auto parts = split(text, ':');
-    if (parts.size() != 3) throw telementor::UsageError("--delays: expected start:stop:step in ms, got '" + text + "'");
-    const double a = number(parts[0], "--delays start", "ms"), b = number(parts[1], "--delays stop", "ms"),
-                 step = number(parts[2], "--delays step", "ms");
-    if (!(step > 0.0) || b < a) throw telementor::UsageError("--delays: need step > 0 and stop >= start, got '" + text + "'");
+    if (parts.size() != 3) throw telementor::UsageError("--delays: expected start:stop:step such as 10ms:100ms:10ms, got '" + text + "'");
+    const double a = duration_ms(parts[0], "--delays start"), b = duration_ms(parts[1], "--delays stop"),
+                 step = duration_ms(parts[2], "--delays step", {.allow_zero = false});
+    if (b < a) throw telementor::UsageError("--delays: need stop >= start, got '" + text + "'");
     const int n = static_cast<int>(std::floor((b - a) / step + 1e-9));
     if (n > 1000) throw telementor::UsageError("--delays: more than 1000 grid points");
     for (int i = 0; i <= n; ++i) out.push_back(a + i * step);
   } else {
-    for (const auto& p : split(text, ',')) out.push_back(number(p, "--delays", "ms"));
+    for (const auto& p : split(text, ',')) out.push_back(duration_ms(p, "--delays"));
   }
   if (out.empty()) throw telementor::UsageError("--delays: no delay given");
   return out;
@@ -137,7 +146,7 @@ std::string axis_table(const sw::SweepResult& r) {
 int run(const Options& o) {
   sw::SweepConfig c;
   c.delays_ms = parse_delays(o.delays);
-  c.jitter_ms = number(o.jitter, "--jitter", "ms");
+  c.jitter_ms = duration_ms(o.jitter, "--jitter");
   c.loss_percent = number(o.loss, "--loss", "%");
   c.netem_extra = o.netem;
   c.methods = split(o.methods, ',');
@@ -151,7 +160,7 @@ int run(const Options& o) {
   c.runs = o.runs > 0 ? o.runs : (c.mode == sw::Mode::offline ? 5 : 1);
   c.seed = o.seed;
   c.noise_mm = o.noise_mm;
-  c.margin_ms = o.margin_ms;
+  c.margin_ms = duration_ms(o.margin, "--margin");
   c.threads = o.threads;
   try {
     c.validate();
@@ -159,7 +168,8 @@ int run(const Options& o) {
   } catch (const telementor::InvalidArgument& e) {
     throw telementor::UsageError(e.what());
   }
-  const double duration = o.duration_s > 0.0 ? o.duration_s : (c.mode == sw::Mode::loopback ? 5.0 : 0.0);
+  const double duration_s = duration_ms(o.duration, "--duration") / 1e3;
+  const double duration = duration_s > 0.0 ? duration_s : (c.mode == sw::Mode::loopback ? 5.0 : 0.0);
   sw::Trajectory traj;
   try {
     traj = sw::load_trajectory(o.trajectory, c.sample_rate_hz, duration);
@@ -225,7 +235,8 @@ const bool registered = register_command(
     {"sweep", "Delay-sweep RMSE experiment of the receive-side predictors (Fig. 3.14d), offline or over loopback UDP",
      [](CLI::App& sub) -> Runner {
        auto o = std::make_shared<Options>();
-       sub.add_option("--delays", o->delays, "one-way delays, ms: start:stop:step or a,b,c")->capture_default_str();
+       sub.add_option("--delays", o->delays, "one-way delays: start:stop:step or a,b,c, each with its unit")
+           ->capture_default_str();
        sub.add_option("--jitter", o->jitter, "netem uniform jitter (half-width), e.g. 5ms")->capture_default_str();
        sub.add_option("--loss", o->loss, "netem random loss, e.g. 1%")->capture_default_str();
        sub.add_option("--netem", o->netem, "more tc-netem options appended to 'delay D J loss L', e.g. 'duplicate 1%'");
@@ -239,10 +250,11 @@ const bool registered = register_command(
            ->capture_default_str();
        sub.add_option("--out", o->out, "directory for sweep.csv, summary.json and rmse.png");
        sub.add_flag("--json", o->json, "print the RMSE curves and crossovers as JSON on stdout");
-       sub.add_option("--duration", o->duration_s,
-                      "trajectory length, s (default: 20 s presets / whole CSV offline, 5 s loopback)");
+       sub.add_option("--duration", o->duration,
+                      "trajectory length, e.g. 4s (0s: 20 s presets / whole CSV offline, 5 s loopback)")
+           ->capture_default_str();
        sub.add_option("--noise-mm", o->noise_mm, "sensor noise, uniform +-mm per axis")->capture_default_str();
-       sub.add_option("--margin", o->margin_ms, "T_d^max = delay + jitter + margin, ms")->capture_default_str();
+       sub.add_option("--margin", o->margin, "T_d^max = delay + jitter + margin, e.g. 1ms")->capture_default_str();
        sub.add_option("--threads", o->threads, "offline worker threads (0 = all cores)")->capture_default_str();
        sub.add_flag("--no-plot", o->no_plot, "do not run tools/plot_sweep.py");
        return [o] { return run(*o); };

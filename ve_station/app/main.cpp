@@ -4,6 +4,7 @@
 // Commands for the HRTC are read from stdin, one per line: start | stop |
 // predictor NAME | gains KP KD.
 #include "telementor/error.hpp"
+#include <telementor/core/duration.hpp>
 #include <telementor/ve_station/pose_recorder.hpp>
 #include <telementor/ve_link/proto_convert.hpp>
 #include <telementor/ve_link/ve_link_client.hpp>
@@ -155,7 +156,7 @@ int main(int argc, char** argv) {
   std::string role = "mentor";
   std::string view_mode = "auto";
   double refresh_hz = 4.0;
-  double duration_s = 0.0;
+  std::string duration = "0s";
   bool stats = false;
   std::string stats_json;
   tv::VeStationConfig cfg;
@@ -170,11 +171,18 @@ int main(int argc, char** argv) {
   app.add_option("--view", view_mode, "auto (ANSI on a TTY, lines otherwise) | ansi | plain | none")
       ->check(CLI::IsMember({"auto", "ansi", "plain", "none"}));
   app.add_option("--refresh-hz", refresh_hz, "view refresh rate")->check(CLI::Range(0.1, 30.0));
-  app.add_option("--duration", duration_s, "exit after this many seconds (0 = until SIGINT/SIGTERM)")
-      ->check(CLI::NonNegativeNumber);
+  app.add_option("--duration", duration, "exit after this long, e.g. 10s (0s = until SIGINT/SIGTERM)")
+      ->capture_default_str();
   app.add_flag("--stats", stats, "print DDS latency (p50/p99) and receive rates per station at exit");
   app.add_option("--stats-json", stats_json, "write the exit report (receive counts, DDS latency) as JSON here");
   CLI11_PARSE(app, argc, argv);
+  std::string why;
+  const std::optional<telementor::core::Nanos> run_for = telementor::core::parse_duration(duration, {}, &why);
+  if (!run_for) {
+    std::fprintf(stderr, "ve_station: --duration: %s\n", why.c_str());
+    return 2;
+  }
+  const double duration_s = telementor::core::to_seconds(*run_for);
 
   if (cfg.observe && !hrtc.empty()) {
     std::fprintf(stderr, "ve_station: --observe takes no --hrtc\n");
