@@ -18,7 +18,7 @@ include(TelementorDependencies)
 
 # The components, one layer after another: each links only what is added before it.
 #   core        clock, datagram transport seam, in-memory transport, wake-ups, thread priority,
-#               allow-list                                              (no telementor deps)
+#               allow-list, duration histogram                          (no telementor deps)
 #   predictor   estimation and prediction (Chapter 3)                    core
 #   proto       Protobuf schemas of the haptic link and the VE channel
 #   netem       the network emulator, a DatagramTransport decorator     core

@@ -1,12 +1,13 @@
 # core/: what every layer shares and nothing of ours is below: the exception hierarchy
 # (telementor::Error, in telementor/error.hpp), the clock and datagram-transport seams, the
-# in-memory transport, the triple buffer and doorbell, SCHED_FIFO set-up and the address
+# in-memory transport, the duration histogram, the triple buffer and doorbell, SCHED_FIFO set-up and the address
 # allow-list (telementor::core).
 add_library(telementor_core
   src/allow_list.cpp
   src/doorbell.cpp
   src/duration.cpp
   src/error.cpp
+  src/histogram.cpp
   src/memory_transport.cpp
   src/thread_priority.cpp
   src/transport.cpp

@@ -13,7 +13,7 @@ add_library(telementor_hrtc
 add_library(telementor::hrtc ALIAS telementor_hrtc)
 target_include_directories(telementor_hrtc PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)
 target_link_libraries(telementor_hrtc
-  PUBLIC telementor::core telementor::predictor telementor::link Eigen3::Eigen
+  PUBLIC telementor::core telementor::predictor telementor::link Eigen3::Eigen nlohmann_json::nlohmann_json
   PRIVATE telementor::netem yaml-cpp Boost::headers)
 telementor_add_warnings(telementor_hrtc)
 

@@ -108,48 +108,53 @@ class UdpSiteLink final : public SiteLink {
     const link::ChannelStatus s = link_->status();
     return {s.state, core::to_seconds(s.max_delay) * 1e3, core::to_seconds(s.jitter) * 1e3};
   }
-  [[nodiscard]] std::string stats_json() override {
+  [[nodiscard]] nlohmann::ordered_json stats_json() override {
     const link::ChannelStatus s = link_->status();
     const link::ChannelCounters& k = s.counters;
-    std::ostringstream o;
-    o << "{\"state\":\"" << core::to_string(s.state) << "\",\"max_delay_ms\":" << core::to_seconds(s.max_delay) * 1e3
-      << ",\"rtt_ms\":" << core::to_seconds(s.rtt) * 1e3 << ",\"jitter_ms\":" << core::to_seconds(s.jitter) * 1e3
-      << ",\"clock_offset_ms\":" << core::to_seconds(s.clock_offset) * 1e3
-      << ",\"clock_offset_valid\":" << (s.clock_offset_valid ? "true" : "false")
-      << ",\"sync_samples\":" << k.sync_samples << ",\"sync_rejected\":" << k.sync_rejected
-      << ",\"clock_steps\":" << k.samples.clock_steps << ",\"max_delay_changes\":" << k.samples.max_delay_changes
-      << ",\"down_events\":" << k.samples.down_events
-      << ",\"samples_sent\":" << k.samples_sent << ",\"datagrams_sent\":" << k.datagrams_sent
-      << ",\"send_failures\":" << k.send_failures << ",\"datagrams_received\":" << k.datagrams_received
-      << ",\"malformed\":" << k.malformed << ",\"rejected\":" << k.rejected
-      << ",\"hellos_received\":" << k.hellos_received << ",\"byes_received\":" << k.byes_received
-      << ",\"state_changes\":" << k.state_changes << ",\"time_down_s\":" << core::to_seconds(k.time_down)
-      << ",\"dropped_pushes\":" << link_->dropped_pushes()
-      // The jitter buffer's own books (JitterCounters: received = unique + duplicate +
-      // too_old; unique = played + late - too_old + idle + overrun + cleared + buffered), so
-      // a test balances them exactly; sent - (unique + lost) is what this side never saw.
-      << ",\"samples\":{\"received\":" << k.samples.received << ",\"unique\":" << k.samples.unique
-      << ",\"duplicate\":" << k.samples.duplicate << ",\"late\":" << k.samples.late
-      << ",\"too_old\":" << k.samples.too_old << ",\"idle\":" << k.samples.idle
-      << ",\"overrun\":" << k.samples.overrun << ",\"cleared\":" << k.samples.cleared
-      << ",\"buffered\":" << k.samples.buffered
-      << ",\"played\":" << k.samples.played << ",\"concealed\":" << k.samples.concealed
-      << ",\"lost\":" << k.samples.lost() << ",\"sequence_restarts\":" << k.samples.sequence_restarts
-      << ",\"rescheduled\":" << k.samples.rescheduled << "}";
+    const link::JitterCounters& j = k.samples;
+    nlohmann::ordered_json o = {
+        {"state", core::to_string(s.state)},
+        {"max_delay_ms", core::to_ms(s.max_delay)},
+        {"rtt_ms", core::to_ms(s.rtt)},
+        {"jitter_ms", core::to_ms(s.jitter)},
+        {"clock_offset_ms", core::to_ms(s.clock_offset)},
+        {"clock_offset_valid", s.clock_offset_valid},
+        {"sync_samples", k.sync_samples},
+        {"sync_rejected", k.sync_rejected},
+        {"clock_steps", j.clock_steps},
+        {"max_delay_changes", j.max_delay_changes},
+        {"down_events", j.down_events},
+        {"samples_sent", k.samples_sent},
+        {"datagrams_sent", k.datagrams_sent},
+        {"send_failures", k.send_failures},
+        {"datagrams_received", k.datagrams_received},
+        {"malformed", k.malformed},
+        {"rejected", k.rejected},
+        {"hellos_received", k.hellos_received},
+        {"byes_received", k.byes_received},
+        {"state_changes", k.state_changes},
+        {"time_down_s", core::to_seconds(k.time_down)},
+        {"dropped_pushes", link_->dropped_pushes()},
+        // The jitter buffer's own books (JitterCounters: received = unique + duplicate +
+        // too_old; unique = played + late - too_old + idle + overrun + cleared + buffered), so
+        // a test balances them exactly; sent - (unique + lost) is what this side never saw.
+        {"samples",
+         {{"received", j.received}, {"unique", j.unique}, {"duplicate", j.duplicate}, {"late", j.late},
+          {"too_old", j.too_old}, {"idle", j.idle}, {"overrun", j.overrun}, {"cleared", j.cleared},
+          {"buffered", j.buffered}, {"played", j.played}, {"concealed", j.concealed}, {"lost", j.lost()},
+          {"sequence_restarts", j.sequence_restarts}, {"rescheduled", j.rescheduled}}}};
     const link::UdpCounters u = udp_->counters();
-    o << ",\"udp\":{\"received\":" << u.received << ",\"foreign\":" << u.foreign
-      << ",\"ring_overflow\":" << u.ring_overflow << ",\"truncated\":" << u.truncated
-      << ",\"receive_errors\":" << u.receive_errors << ",\"sent\":" << u.sent
-      << ",\"send_would_block\":" << u.send_would_block << ",\"send_errors\":" << u.send_errors << "}";
-    o << ",\"security\":" << security_json(u);
+    o["udp"] = {{"received", u.received},         {"foreign", u.foreign},
+                {"ring_overflow", u.ring_overflow}, {"truncated", u.truncated},
+                {"receive_errors", u.receive_errors}, {"sent", u.sent},
+                {"send_would_block", u.send_would_block}, {"send_errors", u.send_errors}};
+    o["security"] = security_json(u);
     if (netem_) {
       const netem::Tally& t = netem_->tally();
-      o << ",\"netem\":{\"submitted\":" << t.submitted << ",\"dropped\":" << t.dropped
-        << ",\"delivered\":" << t.delivered << ",\"duplicated\":" << t.duplicated << ",\"reordered\":" << t.reordered
-        << "}";
+      o["netem"] = {{"submitted", t.submitted}, {"dropped", t.dropped},         {"delivered", t.delivered},
+                    {"duplicated", t.duplicated}, {"reordered", t.reordered}};
     }
-    o << "}";
-    return o.str();
+    return o;
   }
 
   [[nodiscard]] std::string security_text() override {
@@ -176,27 +181,27 @@ class UdpSiteLink final : public SiteLink {
  private:
   // Receive-side drops by reason. unknown_address also counts what the socket itself turned
   // away (datagrams from anyone but the configured peer never reach the authenticator).
-  [[nodiscard]] std::string security_json(const link::UdpCounters& u) const {
-    std::ostringstream o;
-    if (auth_) {
-      const security::SecurityCounters k = auth_->counters();
-      o << "{\"authenticate\":true,\"session_id\":" << session_id_ << ",\"key_id\":" << key_id_
-        << ",\"key_fingerprint\":\"" << fingerprint_ << "\",\"sealed\":" << k.sealed << ",\"accepted\":" << k.accepted
-        << ",\"dropped\":" << k.dropped() + u.foreign << ",\"dropped_by_reason\":{";
-      const char* sep = "";
-      for (security::SecurityStatus r : kDropReasons) {
-        const std::uint64_t n = k.count(r) + (r == security::SecurityStatus::unknown_address ? u.foreign : 0);
-        o << sep << "\"" << security::to_string(r) << "\":" << n;
-        sep = ",";
-      }
-      o << "},\"send_refused\":{\"payload_too_large\":" << k.count(security::SecurityStatus::payload_too_large)
-        << ",\"buffer_too_small\":" << k.count(security::SecurityStatus::buffer_too_small)
-        << ",\"sequence_exhausted\":" << k.count(security::SecurityStatus::sequence_exhausted) << "}}";
-      return o.str();
+  [[nodiscard]] nlohmann::ordered_json security_json(const link::UdpCounters& u) const {
+    if (!auth_) {
+      return {{"authenticate", false}, {"session_id", session_id_}, {"dropped_by_reason", {{"unknown_address", u.foreign}}}};
     }
-    o << "{\"authenticate\":false,\"session_id\":" << session_id_ << ",\"dropped_by_reason\":{\"unknown_address\":"
-      << u.foreign << "}}";
-    return o.str();
+    const security::SecurityCounters k = auth_->counters();
+    nlohmann::ordered_json by_reason = nlohmann::ordered_json::object();
+    for (security::SecurityStatus r : kDropReasons) {
+      by_reason[security::to_string(r)] = k.count(r) + (r == security::SecurityStatus::unknown_address ? u.foreign : 0);
+    }
+    return {{"authenticate", true},
+            {"session_id", session_id_},
+            {"key_id", key_id_},
+            {"key_fingerprint", fingerprint_},
+            {"sealed", k.sealed},
+            {"accepted", k.accepted},
+            {"dropped", k.dropped() + u.foreign},
+            {"dropped_by_reason", std::move(by_reason)},
+            {"send_refused",
+             {{"payload_too_large", k.count(security::SecurityStatus::payload_too_large)},
+              {"buffer_too_small", k.count(security::SecurityStatus::buffer_too_small)},
+              {"sequence_exhausted", k.count(security::SecurityStatus::sequence_exhausted)}}}};
   }
 
   std::unique_ptr<link::AsioUdpTransport> udp_;

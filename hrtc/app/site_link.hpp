@@ -3,6 +3,7 @@
 // (I/O and clock-sync threads, bye on stop) and the link's own figures for the report.
 
 #include <memory>
+#include <nlohmann/json.hpp>
 #include <string>
 
 #include "telementor/hrtc/config.hpp"
@@ -30,8 +31,9 @@ class SiteLink {
   [[nodiscard]] virtual core::LinkState status() noexcept = 0;
   /// Status with T_d^max and jitter (the monitoring thread: main).
   [[nodiscard]] virtual LinkHealth health() noexcept { return {status(), 0.0, 0.0}; }
-  /// Extra figures as a JSON object, or "" (the monitoring thread).
-  [[nodiscard]] virtual std::string stats_json() { return ""; }
+  /// Extra figures as a JSON object, or null (the monitoring thread). Integration tests and
+  /// `telementor pair` read them as the stats file's link.detail.
+  [[nodiscard]] virtual nlohmann::ordered_json stats_json() { return nullptr; }
   /// One line on the authentication of the link ("security: accepted N, dropped M (bad_mac 2)"),
   /// or "" (the monitoring thread).
   [[nodiscard]] virtual std::string security_text() { return ""; }

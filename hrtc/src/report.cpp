@@ -11,6 +11,7 @@ namespace telementor::hrtc {
 
 namespace {
 
+// Figures for the text report: %.6g, "null" for a non-finite one (as the JSON shows it).
 std::string num(double v) {
   if (!std::isfinite(v)) return "null";
   char buf[32];
@@ -18,56 +19,57 @@ std::string num(double v) {
   return buf;
 }
 
-std::string str(const std::string& s) {
-  std::string out = "\"";
-  for (const char c : s) {
-    if (c == '"' || c == '\\') {
-      out += '\\';
-      out += c;
-    } else if (static_cast<unsigned char>(c) < 0x20) {
-      char buf[8];
-      std::snprintf(buf, sizeof buf, "\\u%04x", c);
-      out += buf;
-    } else {
-      out += c;
-    }
-  }
-  return out + "\"";
-}
+// Key order kept as written (ordered_json): `telementor pair` and people read these files.
+using Json = nlohmann::ordered_json;
 
-std::string latency(const LatencySummary& s) {
-  return "{\"p50\":" + num(s.p50_us) + ",\"p99\":" + num(s.p99_us) + ",\"p999\":" + num(s.p999_us) +
-         ",\"max\":" + num(s.max_us) + ",\"mean\":" + num(s.mean_us) + ",\"count\":" + std::to_string(s.count) + "}";
+// Not-a-number (no figure) as null, as JSON has no NaN.
+Json number(double v) { return std::isfinite(v) ? Json(v) : Json(nullptr); }
+
+Json latency_us(const core::DurationSummary& s) {
+  return {{"p50", core::to_us(s.p50)}, {"p99", core::to_us(s.p99)}, {"p999", core::to_us(s.p999)},
+          {"max", core::to_us(s.max)}, {"mean", core::to_us(s.mean)}, {"count", s.count}};
 }
 
 }  // namespace
 
 std::string to_json(const SiteReport& r) {
-  std::ostringstream o;
-  o << "{\"role\":" << str(r.role) << ",\"name\":" << str(r.name) << ",\"predictor\":" << str(r.predictor)
-    << ",\"servo\":{\"rate_hz\":" << num(r.rate_hz) << ",\"duration_s\":" << num(r.duration_s)
-    << ",\"realtime\":" << str(r.realtime) << ",\"period_us\":" << latency(r.period)
-    << ",\"compute_us\":" << latency(r.compute) << ",\"lateness_us\":" << latency(r.lateness)
-    << ",\"ticks\":" << r.ticks << ",\"overruns\":" << r.overruns << ",\"missed\":" << r.missed
-    << ",\"faults\":{\"bad_position\":" << r.faults.bad_position << ",\"bad_estimate\":" << r.faults.bad_estimate
-    << "}},\"device\":{\"name\":" << str(r.device) << ",\"force_limit_n\":" << num(r.force_limit_n)
-    << ",\"writes\":" << r.device_counters.writes << ",\"clamped\":" << r.device_counters.clamped
-    << ",\"non_finite\":" << r.device_counters.non_finite
-    << ",\"max_commanded_n\":" << num(r.device_counters.max_commanded_n)
-    << ",\"max_sent_n\":" << num(r.device_counters.max_sent_n) << "},\"link\":{\"status\":" << str(r.link_status)
-    << ",\"delay_ms\":" << num(r.delay_ms) << ",\"sent\":" << r.link.sent << ",\"received\":" << r.link.received
-    << ",\"lost\":" << r.link.lost << ",\"late\":" << r.link.late << ",\"duplicates\":" << r.link.duplicates
-    << ",\"held\":" << r.link.held;
-  if (!r.link_json.empty()) o << ",\"detail\":" << r.link_json;
-  o << "},\"log\":{\"written\":" << r.log_written << ",\"dropped\":" << r.log_dropped << "}}";
-  return o.str();
+  Json servo = {{"rate_hz", number(r.rate_hz)},
+                {"duration_s", number(r.duration_s)},
+                {"realtime", r.realtime},
+                {"period_us", latency_us(r.period)},
+                {"compute_us", latency_us(r.compute)},
+                {"lateness_us", latency_us(r.lateness)},
+                {"ticks", r.ticks},
+                {"overruns", r.overruns},
+                {"missed", r.missed},
+                {"faults", {{"bad_position", r.faults.bad_position}, {"bad_estimate", r.faults.bad_estimate}}}};
+  Json device = {{"name", r.device},
+                 {"force_limit_n", number(r.force_limit_n)},
+                 {"writes", r.device_counters.writes},
+                 {"clamped", r.device_counters.clamped},
+                 {"non_finite", r.device_counters.non_finite},
+                 {"max_commanded_n", number(r.device_counters.max_commanded_n)},
+                 {"max_sent_n", number(r.device_counters.max_sent_n)}};
+  Json link = {{"status", r.link_status},   {"delay_ms", number(r.delay_ms)},   {"sent", r.link.sent},
+               {"received", r.link.received}, {"lost", r.link.lost},            {"late", r.link.late},
+               {"duplicates", r.link.duplicates}, {"held", r.link.held}};
+  if (!r.link_json.is_null()) link["detail"] = r.link_json;
+  Json j = {{"role", r.role},
+            {"name", r.name},
+            {"predictor", r.predictor},
+            {"servo", std::move(servo)},
+            {"device", std::move(device)},
+            {"link", std::move(link)},
+            {"log", {{"written", r.log_written}, {"dropped", r.log_dropped}}}};
+  // Invalid UTF-8 in a name or a device string is replaced, not thrown at the end of a run.
+  return j.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace);
 }
 
 std::string to_text(const SiteReport& r) {
   std::ostringstream o;
-  auto lat = [&](const char* what, const LatencySummary& s) {
-    o << "  " << what << " p50 " << num(s.p50_us) << " us, p99 " << num(s.p99_us) << ", p99.9 " << num(s.p999_us)
-      << ", max " << num(s.max_us) << "\n";
+  auto lat = [&](const char* what, const core::DurationSummary& s) {
+    o << "  " << what << " p50 " << num(core::to_us(s.p50)) << " us, p99 " << num(core::to_us(s.p99)) << ", p99.9 "
+      << num(core::to_us(s.p999)) << ", max " << num(core::to_us(s.max)) << "\n";
   };
   o << r.name << " (" << r.role << "): " << r.ticks << " ticks in " << num(r.duration_s) << " s at "
     << num(r.rate_hz) << " Hz, " << r.overruns << " overruns, " << r.missed << " missed deadlines\n";

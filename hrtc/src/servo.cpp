@@ -81,54 +81,12 @@ void ServoLoop::tick(core::Nanos now) noexcept {
   if (observer_ != nullptr) observer_->on_tick(last_);
 }
 
-void LatencyHistogram::record(core::Nanos d) noexcept {
-  if (d < core::Nanos{0}) d = core::Nanos{0};
-  // Bin i holds ((i−1)·w, i·w]: its upper edge, the reported percentile, is never below a sample.
-  const auto bin = static_cast<std::size_t>((d.count() + kBinWidth.count() - 1) / kBinWidth.count());
-  ++bins_[std::min(bin, kBins)];
-  ++count_;
-  max_ = std::max(max_, d);
-  sum_ns_ += static_cast<long double>(d.count());
-}
-
-void LatencyHistogram::clear() noexcept {
-  bins_.fill(0);
-  count_ = 0;
-  max_ = core::Nanos{0};
-  sum_ns_ = 0.0L;
-}
-
-core::Nanos LatencyHistogram::percentile(double q) const noexcept {
-  if (count_ == 0) return core::Nanos{0};
-  q = std::clamp(q, 0.0, 1.0);
-  const auto need = static_cast<std::uint64_t>(std::ceil(q * static_cast<double>(count_)));
-  std::uint64_t seen = 0;
-  for (std::size_t i = 0; i < kBins; ++i) {
-    seen += bins_[i];
-    if (seen >= std::max<std::uint64_t>(need, 1)) return std::min(max_, kBinWidth * static_cast<std::int64_t>(i));
-  }
-  return max_;  // in the overflow bin: the only exact value there is the max
-}
-
-LatencySummary LatencyHistogram::summary() const noexcept {
-  LatencySummary s;
-  s.count = count_;
-  if (count_ == 0) return s;
-  auto us = [](core::Nanos d) { return static_cast<double>(d.count()) * 1e-3; };
-  s.mean_us = static_cast<double>(sum_ns_ / static_cast<long double>(count_)) * 1e-3;
-  s.p50_us = us(percentile(0.50));
-  s.p99_us = us(percentile(0.99));
-  s.p999_us = us(percentile(0.999));
-  s.max_us = us(max_);
-  return s;
-}
-
 void ServoTiming::record(core::Nanos deadline, core::Nanos wake, core::Nanos done, core::Nanos period) noexcept {
-  if (have_wake_) period_.record(wake - last_wake_);
+  if (have_wake_) period_.add(wake - last_wake_);
   last_wake_ = wake;
   have_wake_ = true;
-  compute_.record(done - wake);
-  lateness_.record(wake - deadline);
+  compute_.add(done - wake);
+  lateness_.add(wake - deadline);
   ++ticks_;
   if (done > deadline + period) ++overruns_;
 }

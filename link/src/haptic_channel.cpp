@@ -227,9 +227,9 @@ ChannelStatus HapticChannel::status(core::Nanos now) const noexcept {
   s.clock_offset = sync_.offset();
   s.clock_offset_valid = sync_.valid();
   s.rtt = sync_.rtt();
-  s.one_way_delay = summarize(jitter_.delay());
+  s.one_way_delay = jitter_.delay().summary();
   s.jitter = jitter_.jitter().value();
-  s.playout_error = summarize(jitter_.playout_error());
+  s.playout_error = jitter_.playout_error().summary();
   s.counters = counters();
   if (state_ == core::LinkState::down) s.counters.time_down += now - state_since_;
   s.peer_report = peer_report_;

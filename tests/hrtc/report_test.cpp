@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <nlohmann/json.hpp>
 
 using namespace telementor;
 using namespace telementor::hrtc;
@@ -40,16 +41,29 @@ TEST(Report, JsonHasTheFieldsPairReads) {
   SiteReport r;
   r.role = "mentor";
   r.name = "m\"1";
-  r.period.p50_us = 1000.0;
+  r.period.p50 = std::chrono::microseconds(1000);
+  r.period.p999 = std::chrono::microseconds(1250);
+  r.period.count = 42;
   r.overruns = 3;
   r.link.lost = 7;
+  r.delay_ms = std::nan("");
+  r.link_json = {{"state", "up"}, {"udp", {{"received", 5}}}};
   const std::string j = to_json(r);
   EXPECT_NE(j.find("\"servo\":{"), std::string::npos);
   EXPECT_NE(j.find("\"period_us\":{\"p50\":1000"), std::string::npos);
   EXPECT_NE(j.find("\"overruns\":3"), std::string::npos);
   EXPECT_NE(j.find("\"lost\":7"), std::string::npos);
   EXPECT_NE(j.find("\"m\\\"1\""), std::string::npos);
+  const nlohmann::json p = nlohmann::json::parse(j);
+  EXPECT_EQ(p["name"], "m\"1");
+  EXPECT_DOUBLE_EQ(p["servo"]["period_us"]["p999"].get<double>(), 1250.0);
+  EXPECT_EQ(p["servo"]["period_us"]["count"], 42);
+  EXPECT_TRUE(p["link"]["delay_ms"].is_null());  // no figure, not a NaN
+  EXPECT_EQ(p["link"]["detail"]["udp"]["received"], 5);
+  EXPECT_EQ(p["log"]["dropped"], 0);
   EXPECT_FALSE(to_text(r).empty());
+  r.link_json = nullptr;
+  EXPECT_FALSE(nlohmann::json::parse(to_json(r))["link"].contains("detail"));
 }
 
 }  // namespace

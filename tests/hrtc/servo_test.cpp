@@ -14,22 +14,6 @@ using std::chrono::milliseconds;
 
 namespace {
 
-TEST(LatencyHistogram, PercentilesOfAKnownDistribution) {
-  LatencyHistogram h;
-  for (int us = 1000; us >= 1; --us) h.record(microseconds(us));
-  const LatencySummary s = h.summary();
-  EXPECT_EQ(s.count, 1000u);
-  EXPECT_DOUBLE_EQ(s.p50_us, 500.0);
-  EXPECT_DOUBLE_EQ(s.p99_us, 990.0);
-  EXPECT_DOUBLE_EQ(s.p999_us, 999.0);
-  EXPECT_DOUBLE_EQ(s.max_us, 1000.0);
-  EXPECT_NEAR(s.mean_us, 500.5, 1e-9);
-  h.record(std::chrono::seconds(1));  // beyond the last bin: overflow, exact max kept
-  EXPECT_EQ(h.percentile(1.0), std::chrono::seconds(1));
-  h.clear();
-  EXPECT_EQ(h.summary().count, 0u);
-}
-
 // A device whose frame "takes" a scripted compute time on the simulated clock.
 class SlowDevice final : public HapticDevice {
  public:
@@ -62,12 +46,15 @@ TEST(ServoTiming, StatsAndOverrunsOnASimulatedClock) {
   EXPECT_EQ(loop.ticks(), 1000u);
   EXPECT_EQ(timing.overruns(), 10u);  // every 100th tick ran 2.5 ms past a 1 ms period
   EXPECT_EQ(timing.missed(), 20u);    // ...and each skipped two deadlines to get back on the grid
-  const LatencySummary c = timing.compute().summary();
-  EXPECT_DOUBLE_EQ(c.p50_us, 200.0);
-  EXPECT_DOUBLE_EQ(c.max_us, 2500.0);
-  const LatencySummary p = timing.period().summary();
-  EXPECT_DOUBLE_EQ(p.p50_us, 1000.0);
-  EXPECT_DOUBLE_EQ(p.max_us, 3000.0);
+  // Quantiles within one histogram bucket (1/128 of the value); max exact.
+  const core::DurationSummary c = timing.compute().summary();
+  EXPECT_NEAR(core::to_us(c.p50), 200.0, 200.0 / 128);
+  EXPECT_EQ(c.max, microseconds(2500));
+  EXPECT_EQ(c.count, 1000u);
+  const core::DurationSummary p = timing.period().summary();
+  EXPECT_NEAR(core::to_us(p.p50), 1000.0, 1000.0 / 128);
+  EXPECT_EQ(p.max, microseconds(3000));
+  EXPECT_EQ(p.count, 999u);  // between wake-ups: one fewer than ticks
   EXPECT_EQ(timing.lateness().max(), core::Nanos{0});  // simulated wake-ups are exact
 }
 

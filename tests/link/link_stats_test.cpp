@@ -1,9 +1,8 @@
-// Link statistics: RFC 3550 jitter against a hand computation, histogram and window quantiles.
+// Link statistics: RFC 3550 jitter against a hand computation, sliding-window quantiles.
 #include "telementor/link/link_stats.hpp"
 
 #include <gtest/gtest.h>
 
-#include <random>
 
 namespace telementor::link {
 namespace {
@@ -32,44 +31,6 @@ TEST(InterarrivalJitter, ConstantDelayHasNoJitter) {
   InterarrivalJitter j;
   for (int i = 0; i < 100; ++i) j.add(milliseconds(i), milliseconds(i) + milliseconds(50));
   EXPECT_EQ(j.value_ns(), 0.0);
-}
-
-TEST(DurationHistogram, ExactStatsAndQuantilesWithinBucketWidth) {
-  DurationHistogram h;
-  EXPECT_EQ(h.quantile(0.5), core::Nanos{0});
-  std::mt19937_64 rng(7);
-  std::uniform_int_distribution<std::int64_t> dist(10'000'000, 90'000'000);  // 10..90 ms
-  std::vector<std::int64_t> values;
-  long double sum = 0;
-  for (int i = 0; i < 20'000; ++i) {
-    const std::int64_t v = dist(rng);
-    values.push_back(v);
-    sum += v;
-    h.add(core::Nanos{v});
-  }
-  std::sort(values.begin(), values.end());
-  EXPECT_EQ(h.count(), values.size());
-  EXPECT_EQ(h.min(), core::Nanos{values.front()});
-  EXPECT_EQ(h.max(), core::Nanos{values.back()});
-  EXPECT_NEAR(static_cast<double>(h.mean().count()), static_cast<double>(sum / values.size()), 1.0);
-  for (double q : {0.01, 0.5, 0.9, 0.99, 0.999}) {
-    const auto exact = static_cast<double>(values[static_cast<std::size_t>(std::ceil(q * values.size())) - 1]);
-    EXPECT_NEAR(static_cast<double>(h.quantile(q).count()), exact, exact / 128.0) << q;
-  }
-  EXPECT_EQ(h.quantile(1.0), h.max());
-}
-
-TEST(DurationHistogram, SmallAndNegativeValues) {
-  DurationHistogram h;
-  for (int v : {-300, -5, 0, 3, 100, 127}) h.add(core::Nanos{v});
-  EXPECT_EQ(h.quantile(0.0), core::Nanos{-300});  // the exact min
-  EXPECT_EQ(h.quantile(2.0 / 6.0), core::Nanos{-5});  // exact below 128 ns
-  EXPECT_EQ(h.quantile(0.5), core::Nanos{0});
-  EXPECT_EQ(h.quantile(4.0 / 6.0), core::Nanos{3});
-  EXPECT_EQ(h.quantile(1.0), core::Nanos{127});
-  EXPECT_EQ(h.mean(), core::Nanos{-13});  // -75 / 6 = -12.5, rounded to nearest (away from 0)
-  h.clear();
-  EXPECT_EQ(h.count(), 0U);
 }
 
 TEST(SlidingWindow, ExactQuantileOfTheLastValues) {

@@ -26,16 +26,32 @@ tp::VePose pose(std::uint64_t id, tp::VeRole role, std::uint64_t seq, double x, 
 }
 }  // namespace
 
-TEST(Summarize, NearestRankPercentiles) {
-  std::vector<double> v;
-  for (int i = 1; i <= 100; ++i) v.push_back(i);
-  const auto s = tv::summarize(v);
-  EXPECT_EQ(s.count, 100u);
-  EXPECT_DOUBLE_EQ(s.p50_ms, 50.0);
-  EXPECT_DOUBLE_EQ(s.p99_ms, 99.0);
-  EXPECT_DOUBLE_EQ(s.max_ms, 100.0);
-  EXPECT_EQ(tv::summarize({}).count, 0u);
-  EXPECT_DOUBLE_EQ(tv::summarize({7.0}).p99_ms, 7.0);
+TEST(SceneView, LatencyReportPerStationAndPooledPerRole) {
+  tv::SceneView view;
+  const std::int64_t ms = 1'000'000;
+  // Two trainee stations (one restarted under a new id) at 1 and 3 ms, a mentor at 2 ms.
+  for (std::uint64_t k = 1; k <= 100; ++k) {
+    const std::int64_t t = static_cast<std::int64_t>(k) * 10 * ms;
+    view.on_pose(pose(1, tp::VE_ROLE_TRAINEE, k, 0.0, t), t + ms);
+    view.on_pose(pose(2, tp::VE_ROLE_TRAINEE, k, 0.0, t), t + 3 * ms);
+    view.on_pose(pose(3, tp::VE_ROLE_MENTOR, k, 0.0, t), t + 2 * ms);
+  }
+  const auto per_station = view.latency_report();
+  ASSERT_EQ(per_station.size(), 3u);
+  EXPECT_EQ(per_station.at(1).first, tp::VE_ROLE_TRAINEE);
+  EXPECT_EQ(per_station.at(1).second.count, 100u);
+  EXPECT_EQ(per_station.at(2).second.p50, std::chrono::milliseconds(3));  // one value: exact
+  const auto by_role = view.latency_by_role();
+  const auto& trainee = by_role.at(tp::VE_ROLE_TRAINEE);
+  EXPECT_EQ(trainee.count, 200u);
+  EXPECT_EQ(trainee.min, std::chrono::milliseconds(1));
+  EXPECT_EQ(trainee.max, std::chrono::milliseconds(3));
+  EXPECT_EQ(trainee.mean, std::chrono::milliseconds(2));
+  EXPECT_NEAR(telementor::core::to_ms(trainee.p50), 1.0, 1.0 / 128);  // nearest rank: the 100th of 200
+  const auto& all = by_role.at(tp::VE_ROLE_UNSPECIFIED);
+  EXPECT_EQ(all.count, 300u);
+  EXPECT_NEAR(telementor::core::to_ms(all.p50), 2.0, 2.0 / 128);
+  EXPECT_EQ(by_role.at(tp::VE_ROLE_MENTOR).count, 100u);
 }
 
 TEST(SceneView, TracksRatesGapsLatencyAndTrackingError) {
@@ -53,8 +69,8 @@ TEST(SceneView, TracksRatesGapsLatencyAndTrackingError) {
   EXPECT_EQ(s.participants[0].seq_gaps, 1u);
   EXPECT_EQ(s.participants[0].received, 99u);
   EXPECT_NEAR(s.participants[0].rate_hz, 99.0, 1.0);
-  EXPECT_NEAR(s.participants[0].latency_recent.p99_ms, 1.0, 1e-9);
-  EXPECT_NEAR(s.participants[1].latency_recent.p50_ms, 2.0, 1e-9);
+  EXPECT_EQ(s.participants[0].latency_recent.p99, std::chrono::milliseconds(1));
+  EXPECT_EQ(s.participants[1].latency_recent.p50, std::chrono::milliseconds(2));
   ASSERT_TRUE(s.tracking_error_mm);
   EXPECT_NEAR(*s.tracking_error_mm, 3.0, 1e-9);
   const auto rates = view.mean_rates_hz();

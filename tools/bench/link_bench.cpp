@@ -49,6 +49,7 @@
 #include "telementor/error.hpp"
 #include "telementor/link/asio_udp_transport.hpp"
 #include "telementor/link/haptic_link.hpp"
+#include "telementor/core/histogram.hpp"
 #include "telementor/core/thread_priority.hpp"
 #include "telementor/netem/netem.hpp"
 
@@ -69,28 +70,14 @@ struct Options {
   bool json = false;
 };
 
-struct Figures {
-  double median_us = 0, p99_us = 0, max_us = 0;
-  std::size_t n = 0;
-};
-
-Figures figures(std::vector<core::Nanos> v) {
-  Figures f;
-  if (v.empty()) return f;
-  std::sort(v.begin(), v.end());
-  const auto at = [&](double q) {
-    const auto i = std::min(v.size() - 1, static_cast<std::size_t>(q * static_cast<double>(v.size())));
-    return static_cast<double>(v[i].count()) * 1e-3;
-  };
-  f.median_us = at(0.5);
-  f.p99_us = at(0.99);
-  f.max_us = static_cast<double>(v.back().count()) * 1e-3;
-  f.n = v.size();
-  return f;
+core::DurationSummary figures(const std::vector<core::Nanos>& v) {
+  core::DurationHistogram h;
+  for (const core::Nanos d : v) h.add(d);
+  return h.summary();
 }
 
-nlohmann::json to_json(const Figures& f) {
-  return {{"n", f.n}, {"median", f.median_us}, {"p99", f.p99_us}, {"max", f.max_us}};
+nlohmann::json to_json(const core::DurationSummary& f) {
+  return {{"n", f.count}, {"median", core::to_us(f.p50)}, {"p99", core::to_us(f.p99)}, {"max", core::to_us(f.max)}};
 }
 
 core::Nanos steady_now() { return std::chrono::steady_clock::now().time_since_epoch(); }
@@ -318,10 +305,11 @@ int run(const Options& o) {
     wire.push_back(st.read[seq] - st.sent[seq]);
     ingest.push_back(st.ready[seq] - st.read[seq]);
   }
-  const Figures b1 = figures(bare.one_way()), br = figures(bare.rtt()), s = figures(total);
-  const Figures fh = figures(handoff), fw = figures(wire), fi = figures(ingest), fl = figures(watch.lateness);
-  const double over_median = s.median_us - b1.median_us, over_p99 = s.p99_us - b1.p99_us;
-  const bool met = s.n > 0 && b1.n > 0 && over_p99 < 100.0;
+  const core::DurationSummary b1 = figures(bare.one_way()), br = figures(bare.rtt()), s = figures(total);
+  const core::DurationSummary fh = figures(handoff), fw = figures(wire), fi = figures(ingest),
+                              fl = figures(watch.lateness);
+  const double over_median = core::to_us(s.p50 - b1.p50), over_p99 = core::to_us(s.p99 - b1.p99);
+  const bool met = s.count > 0 && b1.count > 0 && over_p99 < 100.0;
   const char* receive = o.receive == lk::AsioUdpConfig::Receive::caller ? "caller" : "io_thread";
   if (o.json) {
     nlohmann::json j;
@@ -350,9 +338,9 @@ int run(const Options& o) {
               o.receive == lk::AsioUdpConfig::Receive::caller ? "channel thread (caller)" : "Asio I/O thread");
   for (const std::string& note : notes) std::printf("  real-time priority refused: %s\n", note.c_str());
   if (!up) std::printf("  LINK NEVER CAME UP\n");
-  const auto print = [](const char* name, const Figures& f) {
-    std::printf("%-40s n=%5zu  median %8.1f us  p99 %8.1f us  max %9.1f us\n", name, f.n, f.median_us, f.p99_us,
-                f.max_us);
+  const auto print = [](const char* name, const core::DurationSummary& f) {
+    std::printf("%-40s n=%5llu  median %8.1f us  p99 %8.1f us  max %9.1f us\n", name,
+                static_cast<unsigned long long>(f.count), core::to_us(f.p50), core::to_us(f.p99), core::to_us(f.max));
   };
   print("bare Asio UDP one-way", b1);
   print("bare Asio UDP round trip", br);

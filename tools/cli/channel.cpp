@@ -110,7 +110,7 @@ class PlayoutWatch final : public lk::PlayoutSink {
   }
   void on_max_delay_changed(core::Nanos, core::Nanos, core::Nanos) noexcept override { ++budget_changes_; }
   void on_link_down(core::Nanos) noexcept override { ++downs_; }
-  lk::DurationHistogram error_, true_error_;
+  core::DurationHistogram error_, true_error_;
   std::uint64_t frames_ = 0, order_violations_ = 0, budget_changes_ = 0, downs_ = 0;
   std::uint64_t last_sequence_ = 0;
   core::Nanos last_release_{0};
@@ -259,8 +259,8 @@ int run(const Options& o) {
   const bool agree = complete && identity && c.datagrams_received == t.delivered &&
                      c.samples.received == exp_received && c.samples.duplicate == exp_duplicates &&
                      c.samples.lost() == exp_lost && c.malformed == t.corrupted;
-  const lk::DurationSummary perr = lk::summarize(watch.error_);
-  const lk::DurationSummary terr = lk::summarize(watch.true_error_);
+  const core::DurationSummary perr = watch.error_.summary();
+  const core::DurationSummary terr = watch.true_error_.summary();
 
   if (o.json) {
     nlohmann::json j;

@@ -76,9 +76,10 @@ void print_stats(const tv::VeStation& station) {
   for (const auto& [id, entry] : lat) {
     const auto& [role, s] = entry;
     const auto r = rates.count(id) ? rates.at(id) : 0.0;
-    std::printf("  %-8s %llu  n=%zu  rate=%.1f Hz  p50=%.3f ms  p99=%.3f ms  max=%.3f ms\n",
-                std::string(telementor::core::to_string(tl::from_proto(role))).c_str(), static_cast<unsigned long long>(id), s.count, r,
-                s.p50_ms, s.p99_ms, s.max_ms);
+    std::printf("  %-8s %llu  n=%llu  rate=%.1f Hz  p50=%.3f ms  p99=%.3f ms  max=%.3f ms\n",
+                std::string(telementor::core::to_string(tl::from_proto(role))).c_str(), static_cast<unsigned long long>(id),
+                static_cast<unsigned long long>(s.count), r, telementor::core::to_ms(s.p50),
+                telementor::core::to_ms(s.p99), telementor::core::to_ms(s.max));
   }
   const auto first = station.first_session_after_ns();
   if (first >= 0)
@@ -94,8 +95,9 @@ void print_stats(const tv::VeStation& station) {
   std::fflush(stdout);
 }
 
-nlohmann::json json_latency(const tv::LatencySummary& s) {
-  return {{"count", s.count}, {"p50", s.p50_ms}, {"p99", s.p99_ms}, {"max", s.max_ms}};
+nlohmann::json json_latency(const telementor::core::DurationSummary& s) {
+  namespace tc = telementor::core;
+  return {{"count", s.count}, {"p50", tc::to_ms(s.p50)}, {"p99", tc::to_ms(s.p99)}, {"max", tc::to_ms(s.max)}};
 }
 
 // The exit report as one JSON object, for telementor pair and scripts:
@@ -108,7 +110,7 @@ bool write_stats_json(const tv::VeStation& station, const std::string& path) {
   const auto rates = station.view().mean_rates_hz();
   const auto summary_of = [&](telementor::proto::VeRole r) {
     const auto it = by_role.find(r);
-    return it == by_role.end() ? tv::LatencySummary{} : it->second;
+    return it == by_role.end() ? telementor::core::DurationSummary{} : it->second;
   };
   const auto& cfg = station.config();
   nlohmann::json j;

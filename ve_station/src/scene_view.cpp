@@ -7,21 +7,6 @@
 
 namespace telementor::ve_station {
 
-LatencySummary summarize(std::vector<double> v) {
-  LatencySummary s;
-  s.count = v.size();
-  if (v.empty()) return s;
-  std::sort(v.begin(), v.end());
-  auto rank = [&](double q) {
-    const auto k = static_cast<std::size_t>(std::ceil(q * static_cast<double>(v.size())));
-    return v[std::min(v.size() - 1, k == 0 ? 0 : k - 1)];
-  };
-  s.p50_ms = rank(0.50);
-  s.p99_ms = rank(0.99);
-  s.max_ms = v.back();
-  return s;
-}
-
 SceneView::SceneView(std::int64_t stale_after_ns) : stale_after_ns_(stale_after_ns) {}
 
 void SceneView::on_pose(const proto::VePose& pose, std::int64_t receive_ns, bool local) {
@@ -39,11 +24,11 @@ void SceneView::on_pose(const proto::VePose& pose, std::int64_t receive_ns, bool
   while (!e.recent_receive_ns.empty() && e.recent_receive_ns.front() < receive_ns - 1'000'000'000)
     e.recent_receive_ns.pop_front();
   if (!local) {
-    const double ms = static_cast<double>(receive_ns - pose.source_time_ns()) * 1e-6;
-    e.recent_latency.emplace_back(receive_ns, ms);
+    const core::Nanos latency{receive_ns - pose.source_time_ns()};
+    e.recent_latency.emplace_back(receive_ns, latency);
     while (!e.recent_latency.empty() && e.recent_latency.front().first < receive_ns - 2'000'000'000)
       e.recent_latency.pop_front();
-    if (e.all_latency_ms.size() < 10'000'000) e.all_latency_ms.push_back(ms);
+    e.all_latency.add(latency);
   }
 }
 
@@ -74,9 +59,9 @@ SceneSnapshot SceneView::snapshot(std::int64_t now_ns) const {
     for (auto t : e.recent_receive_ns)
       if (t >= now_ns - 1'000'000'000) ++in_window;
     v.rate_hz = static_cast<double>(in_window);
-    std::vector<double> lat;
-    for (const auto& [t, ms] : e.recent_latency) lat.push_back(ms);
-    v.latency_recent = summarize(std::move(lat));
+    core::DurationHistogram recent;
+    for (const auto& [t, latency] : e.recent_latency) recent.add(latency);
+    v.latency_recent = recent.summary();
     s.participants.push_back(std::move(v));
   }
   auto order = [](const ParticipantView& p) {
@@ -113,28 +98,26 @@ SceneSnapshot SceneView::snapshot(std::int64_t now_ns) const {
   return s;
 }
 
-std::map<std::uint64_t, std::pair<proto::VeRole, LatencySummary>> SceneView::latency_report() const {
+std::map<std::uint64_t, std::pair<proto::VeRole, core::DurationSummary>> SceneView::latency_report() const {
   std::lock_guard lock(mutex_);
-  std::map<std::uint64_t, std::pair<proto::VeRole, LatencySummary>> out;
+  std::map<std::uint64_t, std::pair<proto::VeRole, core::DurationSummary>> out;
   for (const auto& [id, e] : entries_)
-    if (!e.view.local) out[id] = {e.view.pose.role(), summarize(e.all_latency_ms)};
+    if (!e.view.local) out[id] = {e.view.pose.role(), e.all_latency.summary()};
   return out;
 }
 
-std::map<proto::VeRole, LatencySummary> SceneView::latency_by_role() const {
-  std::map<proto::VeRole, std::vector<double>> pooled;
+std::map<proto::VeRole, core::DurationSummary> SceneView::latency_by_role() const {
+  std::map<proto::VeRole, core::DurationHistogram> pooled;
   {
     std::lock_guard lock(mutex_);
     for (const auto& [id, e] : entries_) {
       if (e.view.local) continue;
-      auto& role = pooled[e.view.pose.role()];
-      role.insert(role.end(), e.all_latency_ms.begin(), e.all_latency_ms.end());
-      auto& all = pooled[proto::VE_ROLE_UNSPECIFIED];
-      all.insert(all.end(), e.all_latency_ms.begin(), e.all_latency_ms.end());
+      pooled[e.view.pose.role()].merge(e.all_latency);
+      pooled[proto::VE_ROLE_UNSPECIFIED].merge(e.all_latency);
     }
   }
-  std::map<proto::VeRole, LatencySummary> out;
-  for (auto& [role, samples] : pooled) out[role] = summarize(std::move(samples));
+  std::map<proto::VeRole, core::DurationSummary> out;
+  for (const auto& [role, histogram] : pooled) out[role] = histogram.summary();
   return out;
 }
 
@@ -203,8 +186,8 @@ std::string render(const SceneSnapshot& s, const std::string& title, bool ansi) 
       std::snprintf(line, sizeof line,
                     "%-8s %-14.14s %9.2f %9.2f %9.2f %7.1f %8s %8s %s%-11s\x1b[0m %8.2f %8.2f %7llu %-11s %6.1f/%-7.1f %9llu\n",
                     role_name(q.role()).c_str(), (q.station_name() + (p.local ? "*" : "")).c_str(), pos.x(), pos.y(),
-                    pos.z(), p.rate_hz, p.local ? "-" : ms3(p.latency_recent.p50_ms).c_str(),
-                    p.local ? "-" : ms3(p.latency_recent.p99_ms).c_str(), colour,
+                    pos.z(), p.rate_hz, p.local ? "-" : ms3(core::to_ms(p.latency_recent.p50)).c_str(),
+                    p.local ? "-" : ms3(core::to_ms(p.latency_recent.p99)).c_str(), colour,
                     link_name(q.link_status()).c_str(), q.link().delay_ms(), q.link().jitter_ms(),
                     static_cast<unsigned long long>(q.link().packets_lost()), predictor_name(q.predictor()).c_str(),
                     q.servo().tick_mean_us(), q.servo().tick_max_us(), static_cast<unsigned long long>(q.servo().overruns()));
@@ -234,7 +217,7 @@ std::string render(const SceneSnapshot& s, const std::string& title, bool ansi) 
                   "  %s %s%s pos=(%.2f, %.2f, %.2f) mm rate=%.0f Hz dds_p99=%.3f ms link=%s delay=%.2f ms "
                   "jitter=%.2f ms lost=%llu predictor=%s servo=%.1f/%.1f us overruns=%llu\n",
                   role_name(q.role()).c_str(), q.station_name().c_str(), p.local ? "*" : "", pos.x(), pos.y(), pos.z(),
-                  p.rate_hz, p.latency_recent.p99_ms, link_name(q.link_status()).c_str(), q.link().delay_ms(),
+                  p.rate_hz, core::to_ms(p.latency_recent.p99), link_name(q.link_status()).c_str(), q.link().delay_ms(),
                   q.link().jitter_ms(), static_cast<unsigned long long>(q.link().packets_lost()),
                   predictor_name(q.predictor()).c_str(), q.servo().tick_mean_us(), q.servo().tick_max_us(), static_cast<unsigned long long>(q.servo().overruns()));
     out += line;

@@ -62,6 +62,9 @@ class OffsetClock final : public Clock {
 
 /// Seconds as double from a duration (for filters, which take dt in s).
 [[nodiscard]] constexpr double to_seconds(Nanos d) noexcept { return static_cast<double>(d.count()) * 1e-9; }
+/// Milliseconds and microseconds as double (for reports).
+[[nodiscard]] constexpr double to_ms(Nanos d) noexcept { return static_cast<double>(d.count()) * 1e-6; }
+[[nodiscard]] constexpr double to_us(Nanos d) noexcept { return static_cast<double>(d.count()) * 1e-3; }
 /// Duration from seconds (rounded to the nearest ns).
 [[nodiscard]] constexpr Nanos from_seconds(double s) noexcept {
   return Nanos{static_cast<std::int64_t>(s * 1e9 + (s >= 0 ? 0.5 : -0.5))};

@@ -2,8 +2,10 @@
 // What a site reports when it stops (stdout text and JSON for `telementor pair`), and the
 // tracking comparison of two sites' position logs. Not real-time code.
 
+#include <nlohmann/json.hpp>
 #include <string>
 
+#include "telementor/core/histogram.hpp"
 #include "telementor/hrtc/servo.hpp"
 #include "telementor/predictor/csv.hpp"
 
@@ -16,9 +18,9 @@ struct SiteReport {
   std::string realtime;      ///< ServoThread::realtime_report()
   double rate_hz = 0.0;
   double duration_s = 0.0;   ///< wall time the servo ran
-  LatencySummary period{};   ///< servo period between wake-ups, µs
-  LatencySummary compute{};  ///< tick compute time, µs
-  LatencySummary lateness{}; ///< wake-up after the deadline, µs
+  core::DurationSummary period{};   ///< servo period between wake-ups
+  core::DurationSummary compute{};  ///< tick compute time
+  core::DurationSummary lateness{}; ///< wake-up after the deadline
   std::uint64_t ticks = 0;
   std::uint64_t overruns = 0;
   std::uint64_t missed = 0;
@@ -30,12 +32,13 @@ struct SiteReport {
   std::string link_status;     ///< at the end
   double delay_ms = 0.0;       ///< controller's filtered one-way delay at the end
   link::LinkCounters link{};
-  std::string link_json = "";  ///< extra link figures as a JSON object ("" = none)
+  nlohmann::ordered_json link_json;  ///< extra link figures as a JSON object (null = none)
   std::uint64_t log_written = 0;
   std::uint64_t log_dropped = 0;
 };
 
-/// {"role":..,"servo":{"period_us":{"p50":..,"p99":..,"p999":..,"max":..,"mean":..},..},"link":{..},..}
+/// {"role":..,"servo":{"period_us":{"p50":..,"p99":..,"p999":..,"max":..,"mean":..,"count":..},..},
+///  "device":{..},"link":{..,"detail":link_json},"log":{..}}, keys in that order; durations in µs.
 [[nodiscard]] std::string to_json(const SiteReport& r);
 /// A few human-readable lines.
 [[nodiscard]] std::string to_text(const SiteReport& r);

@@ -9,7 +9,6 @@
 // allocation, take no locks and do no I/O (tests/hrtc/servo_alloc_test.cpp counts
 // allocations over 10^4 ticks). Everything else here is setup or reporting.
 
-#include <array>
 #include <atomic>
 #include <cstdint>
 #include <functional>
@@ -17,6 +16,7 @@
 #include <string>
 #include <thread>
 
+#include "telementor/core/histogram.hpp"
 #include "telementor/hrtc/controller.hpp"
 #include "telementor/hrtc/device.hpp"
 #include "telementor/hrtc/estimator.hpp"
@@ -81,40 +81,9 @@ class ServoLoop {
   std::atomic<std::uint64_t> ticks_{0};
 };
 
-/// Summary of a latency distribution, µs.
-struct LatencySummary {
-  std::uint64_t count = 0;
-  double mean_us = 0.0;
-  double p50_us = 0.0;
-  double p99_us = 0.0;
-  double p999_us = 0.0;
-  double max_us = 0.0;
-};
-
-/// A fixed-size histogram of durations: 1 µs bins up to 20 ms, one overflow bin, the
-/// exact maximum. record() is real-time safe; percentiles are the bins' upper edges.
-class LatencyHistogram {
- public:
-  static constexpr std::size_t kBins = 20000;
-  static constexpr core::Nanos kBinWidth = std::chrono::microseconds(1);
-
-  void record(core::Nanos d) noexcept;
-  void clear() noexcept;
-  [[nodiscard]] std::uint64_t count() const noexcept { return count_; }
-  [[nodiscard]] core::Nanos max() const noexcept { return max_; }
-  /// Smallest duration d such that a fraction q (0…1) of samples are ≤ d.
-  [[nodiscard]] core::Nanos percentile(double q) const noexcept;
-  [[nodiscard]] LatencySummary summary() const noexcept;
-
- private:
-  std::array<std::uint32_t, kBins + 1> bins_{};
-  std::uint64_t count_ = 0;
-  core::Nanos max_{0};
-  long double sum_ns_ = 0.0L;
-};
-
 /// A servo thread's own timing: period between wake-ups, compute time of the tick,
 /// lateness of the wake-up, and overruns (a tick that ended after the next deadline).
+/// The histograms are allocated by the constructor (setup time); record() is real-time safe.
 class ServoTiming {
  public:
   /// One tick that was due at `deadline`, woke at `wake` and finished at `done`.
@@ -122,17 +91,17 @@ class ServoTiming {
   /// Counts deadlines skipped to catch up after an overrun.
   void add_missed(std::uint64_t n) noexcept { missed_ += n; }
 
-  [[nodiscard]] const LatencyHistogram& period() const noexcept { return period_; }
-  [[nodiscard]] const LatencyHistogram& compute() const noexcept { return compute_; }
-  [[nodiscard]] const LatencyHistogram& lateness() const noexcept { return lateness_; }
+  [[nodiscard]] const core::DurationHistogram& period() const noexcept { return period_; }
+  [[nodiscard]] const core::DurationHistogram& compute() const noexcept { return compute_; }
+  [[nodiscard]] const core::DurationHistogram& lateness() const noexcept { return lateness_; }
   [[nodiscard]] std::uint64_t ticks() const noexcept { return ticks_; }
   [[nodiscard]] std::uint64_t overruns() const noexcept { return overruns_; }
   [[nodiscard]] std::uint64_t missed() const noexcept { return missed_; }
 
  private:
-  LatencyHistogram period_;
-  LatencyHistogram compute_;
-  LatencyHistogram lateness_;
+  core::DurationHistogram period_;
+  core::DurationHistogram compute_;
+  core::DurationHistogram lateness_;
   core::Nanos last_wake_{0};
   bool have_wake_ = false;
   std::uint64_t ticks_ = 0;
@@ -186,7 +155,7 @@ class ServoThread {
   void run(ServoLoop& loop, const core::Clock& servo_clock) noexcept;
 
   ServoThreadConfig config_;
-  std::unique_ptr<ServoTiming> timing_;  // ~240 KB: on the heap, allocated at setup
+  std::unique_ptr<ServoTiming> timing_;  // allocated at setup
   std::atomic<bool> stop_{false};
   std::atomic<bool> go_{false};  // released once the real-time settings are applied
   std::atomic<bool> running_{false};

@@ -24,6 +24,7 @@
 #include "telementor/core/role.hpp"
 #include "telementor/core/link_state.hpp"
 #include "telementor/core/clock.hpp"
+#include "telementor/core/histogram.hpp"
 #include "telementor/link/clock_sync.hpp"
 #include "telementor/link/jitter_buffer.hpp"
 #include "telementor/link/link_codec.hpp"
@@ -73,9 +74,9 @@ struct ChannelStatus {
   core::Nanos clock_offset{0};        ///< remote - local estimate
   bool clock_offset_valid = false;
   core::Nanos rtt{0};                 ///< smallest rtt in the clock-sync window
-  DurationSummary one_way_delay;   ///< of first copies of samples
+  core::DurationSummary one_way_delay;   ///< of first copies of samples
   core::Nanos jitter{0};                 ///< RFC 3550
-  DurationSummary playout_error;   ///< release - due
+  core::DurationSummary playout_error;   ///< release - due
   ChannelCounters counters;
   StatusMessage peer_report;       ///< the peer's last StatusReport (its view of our samples)
   bool have_peer_report = false;

@@ -28,6 +28,7 @@
 #include <vector>
 
 #include "telementor/core/clock.hpp"
+#include "telementor/core/histogram.hpp"
 #include "telementor/link/link_codec.hpp"
 #include "telementor/link/link_stats.hpp"
 #include "telementor/link/state_predictor.hpp"
@@ -184,9 +185,9 @@ class JitterBuffer {
   [[nodiscard]] core::Nanos max_delay() const noexcept { return max_delay_; }
   [[nodiscard]] const JitterCounters& counters() const noexcept { return counters_; }
   /// One-way delays of first copies (arrival - (send - offset)); only while the offset is valid.
-  [[nodiscard]] const DurationHistogram& delay() const noexcept { return delay_; }
+  [[nodiscard]] const core::DurationHistogram& delay() const noexcept { return delay_; }
   /// release_time - due_time of every released frame.
-  [[nodiscard]] const DurationHistogram& playout_error() const noexcept { return playout_error_; }
+  [[nodiscard]] const core::DurationHistogram& playout_error() const noexcept { return playout_error_; }
   [[nodiscard]] const InterarrivalJitter& jitter() const noexcept { return jitter_; }
   [[nodiscard]] const JitterBufferConfig& config() const noexcept { return config_; }
 
@@ -242,8 +243,8 @@ class JitterBuffer {
   SampleMessage last_observed_;
 
   JitterCounters counters_;
-  DurationHistogram delay_;
-  DurationHistogram playout_error_;
+  core::DurationHistogram delay_;
+  core::DurationHistogram playout_error_;
   SlidingWindow delay_window_;
   InterarrivalJitter jitter_;
 };

@@ -1,7 +1,7 @@
 #pragma once
-// Link statistics that are exact, cheap and heap-free per sample: a log-linear histogram
-// (quantiles within 0.8 % of the value), a sliding window with exact quantiles, and the
-// RFC 3550 interarrival jitter.
+// Link statistics that are exact, cheap and heap-free per sample: a sliding window with
+// exact quantiles and the RFC 3550 interarrival jitter (the histogram of durations is
+// core::DurationHistogram, telementor/core/histogram.hpp).
 //
 // Real-time safety: every member except constructors is noexcept and allocation-free.
 // Not thread-safe: one owner thread; publish copies (snapshots) to others.
@@ -15,39 +15,6 @@
 #include "telementor/core/clock.hpp"
 
 namespace telementor::link {
-
-/// Histogram of signed durations (ns) in log-linear buckets: exact below 128 ns, then 128
-/// sub-buckets per power of two (relative bucket width ≤ 1/128). |values| ≥ 2^40 ns (~18 min)
-/// share the last bucket. Mean, min and max are exact.
-class DurationHistogram {
- public:
-  DurationHistogram();
-  /// Adds one value. O(1), noexcept, no allocation.
-  void add(core::Nanos value) noexcept;
-  void clear() noexcept;
-  [[nodiscard]] std::uint64_t count() const noexcept { return count_; }
-  /// Exact mean (0 when empty).
-  [[nodiscard]] core::Nanos mean() const noexcept;
-  [[nodiscard]] core::Nanos min() const noexcept { return count_ ? core::Nanos{min_} : core::Nanos{0}; }
-  [[nodiscard]] core::Nanos max() const noexcept { return count_ ? core::Nanos{max_} : core::Nanos{0}; }
-  /// The q-quantile (0 ≤ q ≤ 1) to within one bucket, clamped to [min, max]; 0 when empty.
-  /// O(buckets) (~9k): for reports, not per sample.
-  [[nodiscard]] core::Nanos quantile(double q) const noexcept;
-
- private:
-  static constexpr int kSubBits = 7;
-  static constexpr std::size_t kSub = std::size_t{1} << kSubBits;
-  static constexpr int kMaxExponent = 40 - kSubBits;  // values up to 2^40 ns
-  static constexpr std::size_t kSideBuckets = kSub + (kMaxExponent + 1) * kSub;
-  static std::size_t bucket_of(std::uint64_t magnitude) noexcept;
-  static std::uint64_t bucket_mid(std::size_t bucket) noexcept;
-
-  std::vector<std::uint64_t> negative_;  // sized once in the constructor
-  std::vector<std::uint64_t> positive_;
-  std::uint64_t count_ = 0;
-  long double sum_ = 0;
-  std::int64_t min_ = 0, max_ = 0;
-};
 
 /// The last `capacity` durations, with exact quantiles (nth_element on an owned scratch copy).
 class SlidingWindow {
@@ -83,12 +50,5 @@ class InterarrivalJitter {
   std::int64_t previous_transit_ = 0;
   double jitter_ns_ = 0.0;
 };
-
-/// Summary of a duration distribution for reports.
-struct DurationSummary {
-  std::uint64_t count = 0;
-  core::Nanos mean{0}, p50{0}, p99{0}, max{0}, min{0};
-};
-[[nodiscard]] DurationSummary summarize(const DurationHistogram& h) noexcept;
 
 }  // namespace telementor::link

@@ -6,6 +6,8 @@
 
 #include <telementor/proto/ve.pb.h>
 
+#include <telementor/core/histogram.hpp>
+
 #include <cstdint>
 #include <deque>
 #include <map>
@@ -16,16 +18,6 @@
 
 namespace telementor::ve_station {
 
-/// p50/p99/max of a set of samples (ms); count 0 = no samples.
-struct LatencySummary {
-  std::size_t count = 0;
-  double p50_ms = 0.0;
-  double p99_ms = 0.0;
-  double max_ms = 0.0;
-};
-/// Nearest-rank percentiles of `samples_ms` (copied; the input is untouched).
-[[nodiscard]] LatencySummary summarize(std::vector<double> samples_ms);
-
 struct ParticipantView {
   std::uint64_t station_id = 0;
   proto::VePose pose;                 ///< newest received
@@ -33,7 +25,7 @@ struct ParticipantView {
   std::uint64_t received = 0;
   std::uint64_t seq_gaps = 0;         ///< poses missing between received seq numbers
   double rate_hz = 0.0;               ///< over the last second
-  LatencySummary latency_recent;      ///< DDS source → receive, last ~2 s
+  core::DurationSummary latency_recent;  ///< DDS source → receive, last ~2 s
   bool local = false;                 ///< this station's own tool (from its HRTC)
 };
 
@@ -63,10 +55,10 @@ class SceneView {
   [[nodiscard]] SceneSnapshot snapshot(std::int64_t now_ns) const;
 
   /// All latency samples of remote poses since start, per station (for the exit report).
-  [[nodiscard]] std::map<std::uint64_t, std::pair<proto::VeRole, LatencySummary>> latency_report() const;
+  [[nodiscard]] std::map<std::uint64_t, std::pair<proto::VeRole, core::DurationSummary>> latency_report() const;
   /// The same samples pooled per role (a restarted station adds its samples to its
   /// role's), and over all remote poses (role unspecified).
-  [[nodiscard]] std::map<proto::VeRole, LatencySummary> latency_by_role() const;
+  [[nodiscard]] std::map<proto::VeRole, core::DurationSummary> latency_by_role() const;
   /// Mean receive rate of remote poses per station since its first pose, Hz.
   [[nodiscard]] std::map<std::uint64_t, double> mean_rates_hz() const;
 
@@ -74,8 +66,8 @@ class SceneView {
   struct Entry {
     ParticipantView view;
     std::deque<std::int64_t> recent_receive_ns;
-    std::deque<std::pair<std::int64_t, double>> recent_latency;  // (receive ns, ms)
-    std::vector<double> all_latency_ms;
+    std::deque<std::pair<std::int64_t, core::Nanos>> recent_latency;  // (receive ns, latency)
+    core::DurationHistogram all_latency;  // every remote pose since start, in constant memory
     std::int64_t first_receive_ns = 0;
   };
   std::int64_t stale_after_ns_;
