@@ -51,9 +51,7 @@ void JitterBuffer::clear_playout() noexcept {
   counters_.cleared += counters_.buffered;
   counters_.buffered = 0;
   predictor_.reset();
-  started_ = false;
-  released_any_ = false;
-  have_epoch_ = false;
+  if (playout_ != Playout::stopped) playout_ = Playout::waiting;
 }
 
 void JitterBuffer::set_clock_offset(core::Nanos remote_minus_local) noexcept {
@@ -65,7 +63,7 @@ void JitterBuffer::set_clock_offset(core::Nanos remote_minus_local) noexcept {
   }
   have_offset_ = true;
   offset_target_ = remote_minus_local;
-  if (!playing_ || !started_) offset_ = remote_minus_local;  // nothing scheduled yet: jump
+  if (!scheduling()) offset_ = remote_minus_local;  // nothing scheduled yet: jump
 }
 
 void JitterBuffer::slew_offset(core::Nanos now) noexcept {
@@ -80,7 +78,7 @@ void JitterBuffer::slew_offset(core::Nanos now) noexcept {
 
 void JitterBuffer::start(core::Nanos now) noexcept {
   clear_playout();
-  playing_ = true;
+  playout_ = Playout::waiting;
   check_sequence_space_ = true;
   offset_ = offset_target_;
   last_slew_ = now;
@@ -90,7 +88,7 @@ void JitterBuffer::start(core::Nanos now) noexcept {
 
 void JitterBuffer::stop() noexcept {
   clear_playout();
-  playing_ = false;
+  playout_ = Playout::stopped;
   check_sequence_space_ = true;
 }
 
@@ -178,25 +176,24 @@ JitterBuffer::Arrival JitterBuffer::on_sample(const SampleMessage& sample, core:
       delay_window_.add(delay);
     }
   }
-  if (!playing_) {
+  if (playout_ == Playout::stopped) {
     ++c.idle;
     return Arrival::idle;
   }
   const core::Nanos due = due_of_send(sample.send_time);
-  if (!started_) {
-    started_ = true;
+  if (playout_ == Playout::waiting) {
+    playout_ = Playout::scheduled;
     next_sequence_ = seq;
     reference_sequence_ = seq;
     reference_send_ = sample.send_time;
     newest_send_ = sample.send_time;
     epoch_ = sample.send_time;
-    have_epoch_ = true;
-  } else if (!released_any_ && seq < next_sequence_ && due >= rx_time) {
+  } else if (playout_ == Playout::scheduled && seq < next_sequence_ && due >= rx_time) {
     // The very first arrival was itself out of order: start from this earlier one.
     next_sequence_ = seq;
     reference_sequence_ = seq;
     reference_send_ = sample.send_time;
-  } else if (seq < next_sequence_ && seq > reference_sequence_ && released_any_ &&
+  } else if (playout_ == Playout::releasing && seq < next_sequence_ && seq > reference_sequence_ &&
              sample.send_time > last_released_send_ && due >= rx_time) {
     // Its slot was concealed at a send time estimated from the sequence, yet it was really
     // sent later than every frame released so far: the sender skipped ticks (its host
@@ -236,11 +233,11 @@ core::Nanos JitterBuffer::next_send_time() const noexcept {
 }
 
 double JitterBuffer::relative_seconds(core::Nanos send_time) const noexcept {
-  return have_epoch_ ? core::to_seconds(send_time - epoch_) : 0.0;
+  return scheduling() ? core::to_seconds(send_time - epoch_) : 0.0;
 }
 
 core::Nanos JitterBuffer::next_due() const noexcept {
-  if (!playing_ || !started_) return core::Nanos::max();
+  if (!scheduling()) return core::Nanos::max();
   return due_of_send(next_send_time());
 }
 
@@ -289,8 +286,8 @@ void JitterBuffer::update_max_delay(core::Nanos now, PlayoutSink& sink) noexcept
 }
 
 void JitterBuffer::advance(core::Nanos now, PlayoutSink& sink) noexcept {
-  if (!playing_) return;
-  if (step_pending_ && started_) {
+  if (playout_ == Playout::stopped) return;
+  if (step_pending_ && scheduling()) {
     // Everything scheduled is on the old time line: drop it and restart playout on the new
     // offset at the next sample (the consumer sees a gap of about T_d^max, not 1 s of lag).
     clear_playout();
@@ -299,7 +296,7 @@ void JitterBuffer::advance(core::Nanos now, PlayoutSink& sink) noexcept {
   slew_offset(now);
   update_max_delay(now, sink);
   step_pending_ = false;
-  if (!started_) return;
+  if (!scheduling()) return;
   const core::Nanos down_after = config_.sample_period * config_.max_missing_steps;
   for (;;) {
     const core::Nanos send = next_send_time();
@@ -338,7 +335,7 @@ void JitterBuffer::advance(core::Nanos now, PlayoutSink& sink) noexcept {
     frame.force_n = last_observed_.force_n;
     frame.flags = last_observed_.flags;
     playout_error_.add(now - due);
-    released_any_ = true;
+    playout_ = Playout::releasing;
     ++next_sequence_;
     sink.on_frame(frame);
   }

@@ -160,7 +160,7 @@ class JitterBuffer {
   void start(core::Nanos now) noexcept;
   /// Stops playout and clears the buffer and predictor (as on a Case II timeout, unreported).
   void stop() noexcept;
-  [[nodiscard]] bool playing() const noexcept { return playing_; }
+  [[nodiscard]] bool playing() const noexcept { return playout_ != Playout::stopped; }
 
   /// The clock-sync estimate (remote - local). Delays are measured with it at once; the
   /// offset that schedules playout follows it at most offset_slew_per_s (jumps only while
@@ -217,24 +217,34 @@ class JitterBuffer {
   /// A first sample this far below the highest seen after the link came back: a restart.
   static constexpr std::uint64_t kRestartRegression = 1024;
   std::vector<std::uint64_t> seen_bits_;
-  bool check_sequence_space_ = false;  // set by start(): is the peer numbering from scratch?
 
-  bool playing_ = false;
-  bool started_ = false;           // first sample since start() scheduled
-  bool released_any_ = false;
+  // Where playout is. start() → waiting; the first sample → scheduled (it fixes the
+  // sequence count, the send-time reference and the predictor's epoch); the first frame
+  // released → releasing; stop(), a Case II timeout → stopped; clear_playout() (a clock
+  // step, a restart) → back to waiting if playing.
+  enum class Playout : std::uint8_t {
+    stopped,    // samples are counted idle, nothing is scheduled
+    waiting,    // playing, no sample scheduled yet
+    scheduled,  // samples scheduled, no frame released yet (an earlier first arrival may still restart the count)
+    releasing,  // frames released: the time line is fixed
+  };
+  Playout playout_ = Playout::stopped;
+  [[nodiscard]] bool scheduling() const noexcept { return playout_ == Playout::scheduled || playout_ == Playout::releasing; }
+
+  // Flags orthogonal to the playout state (each is its own fact, set and cleared apart):
+  bool check_sequence_space_ = false;  // set by start()/stop(): is the next first sample's peer numbering from scratch?
+  bool offset_valid_ = false;  // the clock-sync estimate is real (delays are measured only then)
+  bool have_offset_ = false;   // offset_target_ holds an estimate (kept across link downs)
+  bool step_pending_ = false;  // a clock step to act on in the next advance()
   core::Nanos last_released_send_{0};    // send time (actual or estimated) of the last frame released
   std::uint64_t next_sequence_ = 0;
   core::Nanos reference_send_{0};        // send time of reference_sequence_ (last observed)
   std::uint64_t reference_sequence_ = 0;
   core::Nanos newest_send_{0};           // newest buffered/played sample's send time
-  core::Nanos epoch_{0};                 // send-time origin for the predictor's seconds
-  bool have_epoch_ = false;
+  core::Nanos epoch_{0};                 // send-time origin for the predictor's seconds (while scheduling())
   core::Nanos offset_{0};         // schedules playout (slewed)
   core::Nanos offset_target_{0};  // the latest estimate (measures delays)
   core::Nanos last_slew_{core::Nanos::min()};
-  bool offset_valid_ = false;
-  bool have_offset_ = false;   // offset_target_ holds an estimate (kept across link downs)
-  bool step_pending_ = false;  // a clock step to act on in the next advance()
   core::Nanos delay_guard_until_{core::Nanos::min()};  // no delays measured before (straddling a step)
   core::Nanos max_delay_{0};
   core::Nanos next_budget_update_{core::Nanos::min()};
