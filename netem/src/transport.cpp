@@ -135,6 +135,87 @@ struct NetemTransport::Impl {
     return prng.next() > a3;
   }
 
+  // --- One datagram's draws, in sch_netem netem_enqueue()'s order (the PRNG sequence is
+  // the model: reordering these calls changes every later decision). -------------------
+
+  // Duplicate draw ("count = 2"): only for originals, and only with duplication on.
+  bool draw_duplicate(bool may_duplicate) noexcept {
+    return may_duplicate && dup_p != 0 && dup_p >= dup_cor.next(prng);
+  }
+
+  // Loss draw of the configured model, then a trace's loss marker: Fate::queued = kept.
+  Fate draw_loss(const LossConfig& loss, bool trace_lost) noexcept {
+    Fate f = Fate::queued;
+    switch (loss.model) {
+      case LossModel::none: break;
+      case LossModel::random:
+        if (loss_p != 0 && loss_p >= loss_cor.next(prng)) f = Fate::lost_random;
+        break;
+      case LossModel::state:
+        if (loss_4state()) f = Fate::lost_state;
+        break;
+      case LossModel::gemodel:
+        if (loss_gilbert_elliott()) f = Fate::lost_gemodel;
+        break;
+    }
+    if (f == Fate::queued && trace_lost) f = Fate::lost_trace;
+    return f;
+  }
+
+  // Corruption draw: one random bit of one random byte of a non-empty payload.
+  struct BitFlip {
+    bool drawn = false;
+    std::uint32_t byte = 0;
+    std::uint8_t bit = 0;
+  };
+  BitFlip draw_corruption(std::size_t size) noexcept {
+    BitFlip f;
+    if (corrupt_p != 0 && corrupt_p >= corrupt_cor.next(prng) && size != 0) {
+      f.drawn = true;
+      f.byte = prng.next() % static_cast<std::uint32_t>(size);
+      f.bit = static_cast<std::uint8_t>(prng.next() % 8);
+    }
+    return f;
+  }
+
+  // When the datagram leaves: reorder/gap sends it at once; otherwise the delay (the
+  // distribution or the trace), then rate and noreorder against what is already held.
+  struct Release {
+    core::Nanos time{0};
+    core::Nanos sampled{0};  // the delay drawn, before rate and noreorder
+    bool gap_reorder = false;
+  };
+  Release draw_release(const NetemConfig& c, core::Nanos now, std::size_t size, core::Nanos trace_delay,
+                       bool queue_empty) noexcept {
+    Release r;
+    r.time = now;
+    r.gap_reorder = gap != 0 && counter >= gap - 1 && reorder_p >= reorder_cor.next(prng);
+    if (r.gap_reorder) {
+      counter = 0;  // tc: "put one out of N packets at the front of the queue"
+    } else {
+      if (c.trace) {
+        r.sampled = trace_delay;
+      } else {
+        const std::int64_t sigma = c.jitter.count();
+        const std::uint32_t rnd = sigma != 0 ? delay_cor.next(prng) : 0;  // tabledist draws only with jitter
+        r.sampled = core::Nanos{tabledist(c.delay.count(), sigma, rnd, table)};
+      }
+      // A negative draw (jitter > delay) leaves at once; the kernel would also put it ahead
+      // of already-due packets, which poll() has forwarded by now anyway.
+      r.time = now + std::max(r.sampled, core::Nanos{0});
+      if (c.rate_bytes_per_s != 0) {
+        // sch_netem: the last packet in the queue is the reference point; its remaining time is
+        // credited against this packet's delay, then this packet's serialization time is added.
+        if (!queue_empty) r.time = std::max(r.time, latest_release);
+        r.time += packet_time(c, size);
+      }
+      if (c.no_reorder) r.time = std::max(r.time, latest_release);
+      ++counter;
+    }
+    latest_release = std::max(latest_release, r.time);
+    return r;
+  }
+
   std::vector<Slot> slots;
   std::unique_ptr<std::byte[]> payload;
   std::vector<std::uint32_t> free_slots;
@@ -195,40 +276,46 @@ std::error_code NetemTransport::send(std::span<const std::byte> payload) noexcep
   }
   sender_thread_.store(std::this_thread::get_id(), std::memory_order_relaxed);
   poll();
-  Impl& m = *impl_;
   const core::Nanos now = clock_.now();
   const std::uint64_t index = tally_.submitted++;
-  core::Nanos trace_delay{0};
-  bool trace_lost = false;
-  if (config_.trace) {
-    const auto& entries = config_.trace->entries;
-    if (m.trace_pos < entries.size()) {
-      trace_delay = entries[m.trace_pos].delay;
-      trace_lost = entries[m.trace_pos].lost;
-    }
-    ++m.trace_pos;
-    if (config_.trace->repeat && m.trace_pos == entries.size()) m.trace_pos = 0;
+  const TraceStep trace = next_trace_step();
+  if (in_blackout(now)) {
+    PacketRecord rec;
+    rec.index = index;
+    rec.fate = Fate::lost_blackout;
+    rec.size = static_cast<std::uint32_t>(payload.size());
+    rec.submit_time = now;
+    add_record(rec);
+    ++tally_.dropped;
+    return {};  // a loss, not a refusal (as tc reports its own losses)
   }
-  if (config_.blackout) {
-    const core::Nanos from = created_ + config_.blackout->from;
-    if (now >= from && now - from < config_.blackout->duration) {
-      PacketRecord rec;
-      rec.index = index;
-      rec.fate = Fate::lost_blackout;
-      rec.size = static_cast<std::uint32_t>(payload.size());
-      rec.submit_time = now;
-      add_record(rec);
-      ++tally_.dropped;
-      return {};  // a loss, not a refusal (as tc reports its own losses)
-    }
-  }
-  const bool accepted = enqueue(payload, now, index, 0, true, trace_delay, trace_lost);
+  const bool accepted = enqueue(payload, now, index, 0, true, trace);
   poll();
   return accepted ? std::error_code{} : make_error_code(core::TransportErrc::would_block);
 }
 
+NetemTransport::TraceStep NetemTransport::next_trace_step() noexcept {
+  TraceStep step;
+  if (!config_.trace) return step;
+  Impl& m = *impl_;
+  const auto& entries = config_.trace->entries;
+  if (m.trace_pos < entries.size()) {
+    step.delay = entries[m.trace_pos].delay;
+    step.lost = entries[m.trace_pos].lost;
+  }
+  ++m.trace_pos;
+  if (config_.trace->repeat && m.trace_pos == entries.size()) m.trace_pos = 0;
+  return step;
+}
+
+bool NetemTransport::in_blackout(core::Nanos now) const noexcept {
+  if (!config_.blackout) return false;
+  const core::Nanos from = created_ + config_.blackout->from;
+  return now >= from && now - from < config_.blackout->duration;
+}
+
 bool NetemTransport::enqueue(std::span<const std::byte> payload, core::Nanos now, std::uint64_t index, std::uint8_t copy,
-                             bool may_duplicate, core::Nanos trace_delay, bool trace_lost) noexcept {
+                             bool may_duplicate, const TraceStep& trace) noexcept {
   Impl& m = *impl_;
   PacketRecord rec;
   rec.index = index;
@@ -240,23 +327,8 @@ bool NetemTransport::enqueue(std::span<const std::byte> payload, core::Nanos now
     if (rec_id != kNone) f(log_[rec_id]);
   };
 
-  // Duplicate draw, then loss draw (sch_netem netem_enqueue order).
-  const bool duplicate = may_duplicate && m.dup_p != 0 && m.dup_p >= m.dup_cor.next(m.prng);
-  Fate loss = Fate::queued;
-  switch (config_.loss.model) {
-    case LossModel::none: break;
-    case LossModel::random:
-      if (m.loss_p != 0 && m.loss_p >= m.loss_cor.next(m.prng)) loss = Fate::lost_random;
-      break;
-    case LossModel::state:
-      if (m.loss_4state()) loss = Fate::lost_state;
-      break;
-    case LossModel::gemodel:
-      if (m.loss_gilbert_elliott()) loss = Fate::lost_gemodel;
-      break;
-  }
-  if (loss == Fate::queued && trace_lost) loss = Fate::lost_trace;
-
+  const bool duplicate = m.draw_duplicate(may_duplicate);
+  const Fate loss = m.draw_loss(config_.loss, trace.lost);
   if (duplicate) {
     ++tally_.duplicated;
     update([](PacketRecord& r) { r.duplicated = true; });
@@ -269,7 +341,7 @@ bool NetemTransport::enqueue(std::span<const std::byte> payload, core::Nanos now
       ++tally_.dropped;
     } else {
       // The copy re-enters netem from the top with duplication off (tc re-enqueues at the root).
-      enqueue(payload, now, index, 1, false, trace_delay, false);
+      enqueue(payload, now, index, 1, false, {trace.delay, false});
     }
   } else if (loss != Fate::queued) {
     ++tally_.dropped;
@@ -277,58 +349,35 @@ bool NetemTransport::enqueue(std::span<const std::byte> payload, core::Nanos now
     return true;  // tc reports success for a netem loss
   }
 
-  // Corruption: one random bit of one random byte.
-  bool corrupt = false;
-  std::uint32_t corrupt_byte = 0;
-  std::uint8_t corrupt_bit = 0;
-  if (m.corrupt_p != 0 && m.corrupt_p >= m.corrupt_cor.next(m.prng) && !payload.empty()) {
-    corrupt = true;
-    corrupt_byte = m.prng.next() % static_cast<std::uint32_t>(payload.size());
-    corrupt_bit = static_cast<std::uint8_t>(m.prng.next() % 8);
-  }
-
+  const Impl::BitFlip flip = m.draw_corruption(payload.size());
   if (heap_.size() >= m.limit || m.free_slots.empty()) {
     ++tally_.overflow;
     ++tally_.dropped;
     update([](PacketRecord& r) { r.fate = Fate::overflow; });
     return false;
   }
-  if (corrupt) {
+  if (flip.drawn) {
     ++tally_.corrupted;
     update([&](PacketRecord& r) {
       r.corrupted = true;
-      r.corrupt_byte = corrupt_byte;
-      r.corrupt_bit = corrupt_bit;
+      r.corrupt_byte = flip.byte;
+      r.corrupt_bit = flip.bit;
     });
   }
+  const Impl::Release release = m.draw_release(config_, now, payload.size(), trace.delay, heap_.empty());
+  std::byte* held = hold(payload, index, rec_id, release.time);
+  if (flip.drawn) held[flip.byte] ^= static_cast<std::byte>(1U << flip.bit);
+  update([&](PacketRecord& r) {
+    r.reorder_gap = release.gap_reorder;
+    r.sampled_delay = release.sampled;
+    r.release_time = release.time;
+  });
+  return true;
+}
 
-  core::Nanos release = now;
-  core::Nanos sampled{0};
-  const bool gap_reorder = m.gap != 0 && m.counter >= m.gap - 1 && m.reorder_p >= m.reorder_cor.next(m.prng);
-  if (!gap_reorder) {
-    if (config_.trace) {
-      sampled = trace_delay;
-    } else {
-      const std::int64_t sigma = config_.jitter.count();
-      const std::uint32_t rnd = sigma != 0 ? m.delay_cor.next(m.prng) : 0;  // tabledist draws only with jitter
-      sampled = core::Nanos{tabledist(config_.delay.count(), sigma, rnd, m.table)};
-    }
-    // A negative draw (jitter > delay) leaves at once; the kernel would also put it ahead
-    // of already-due packets, which poll() has forwarded by now anyway.
-    release = now + std::max(sampled, core::Nanos{0});
-    if (config_.rate_bytes_per_s != 0) {
-      // sch_netem: the last packet in the queue is the reference point; its remaining time is
-      // credited against this packet's delay, then this packet's serialization time is added.
-      if (!heap_.empty()) release = std::max(release, m.latest_release);
-      release += packet_time(config_, payload.size());
-    }
-    if (config_.no_reorder) release = std::max(release, m.latest_release);
-    ++m.counter;
-  } else {
-    m.counter = 0;  // tc: "put one out of N packets at the front of the queue"
-  }
-  m.latest_release = std::max(m.latest_release, release);
-
+std::byte* NetemTransport::hold(std::span<const std::byte> payload, std::uint64_t index, std::uint32_t record,
+                                core::Nanos release) noexcept {
+  Impl& m = *impl_;
   const std::uint32_t slot = m.free_slots.back();
   m.free_slots.pop_back();
   Impl::Slot& s = m.slots[slot];
@@ -336,19 +385,13 @@ bool NetemTransport::enqueue(std::span<const std::byte> payload, core::Nanos now
   s.order = m.order++;
   s.index = index;
   s.size = static_cast<std::uint32_t>(payload.size());
-  s.record = rec_id;
+  s.record = record;
   if (!payload.empty()) std::memcpy(m.data(slot), payload.data(), payload.size());
-  if (corrupt) m.data(slot)[corrupt_byte] ^= static_cast<std::byte>(1U << corrupt_bit);
   m.link(slot);
   heap_.push_back(slot);
   std::push_heap(heap_.begin(), heap_.end(), m.later());
-  update([&](PacketRecord& r) {
-    r.reorder_gap = gap_reorder;
-    r.sampled_delay = sampled;
-    r.release_time = release;
-  });
   publish_next_release();
-  return true;
+  return m.data(slot);
 }
 
 void NetemTransport::poll() noexcept {

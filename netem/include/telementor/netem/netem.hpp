@@ -137,8 +137,19 @@ class NetemTransport final : public core::DatagramTransport {
 
  private:
   struct Impl;
+  // What a trace prescribes for the datagram being sent (nothing without a trace).
+  struct TraceStep {
+    core::Nanos delay{0};
+    bool lost = false;
+  };
+  [[nodiscard]] TraceStep next_trace_step() noexcept;  // uses up one trace entry
+  [[nodiscard]] bool in_blackout(core::Nanos now) const noexcept;
+  // The draws and bookkeeping of one copy; false on queue overflow.
   bool enqueue(std::span<const std::byte> payload, core::Nanos now, std::uint64_t index, std::uint8_t copy,
-               bool may_duplicate, core::Nanos trace_delay, bool trace_lost) noexcept;
+               bool may_duplicate, const TraceStep& trace) noexcept;
+  // Copies the datagram into a free slot, queues it for `release`; returns the held bytes.
+  std::byte* hold(std::span<const std::byte> payload, std::uint64_t index, std::uint32_t record,
+                  core::Nanos release) noexcept;
   void forward(std::uint32_t slot, core::Nanos now) noexcept;
   std::uint32_t add_record(const PacketRecord& r) noexcept;
   void publish_next_release() noexcept;
