@@ -23,7 +23,8 @@ include(TelementorDependencies)
 #   proto       Protobuf schemas of the haptic link and the VE channel
 #   netem       the network emulator, a DatagramTransport decorator     core
 #   security    datagram authentication, key files                      core
-#   link        the haptic link: codec, channel, jitter buffer, UDP      core predictor proto
+#   link        the haptic link: codec, channel, jitter buffer, UDP,     core predictor proto netem
+#               the link stack (socket, emulator, authentication)        security
 #   ve_link     the HRTC <-> VE station TCP channel (no DDS)            core proto
 #   hrtc        servo thread, devices, controller, config; the hrtc     link ve_link security netem
 #   ve_station  the VE station, Fast DDS scene sharing                   ve_link
