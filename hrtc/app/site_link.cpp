@@ -5,11 +5,8 @@
 
 #include "telementor/error.hpp"
 #include "telementor/hrtc/simulated_pair.hpp"
-#include "telementor/link/asio_udp_transport.hpp"
 #include "telementor/link/haptic_link.hpp"
-#include "telementor/netem/config.hpp"
-#include "telementor/netem/netem.hpp"
-#include "telementor/security/authenticator.hpp"
+#include "telementor/link/stack.hpp"
 #include "telementor/security/key_file.hpp"
 
 namespace telementor::hrtc {
@@ -45,13 +42,24 @@ constexpr security::SecurityStatus kDropReasons[] = {
       "network.authenticate: false.");
 }
 
-// UDP socket ← (optional) egress emulator ← authenticator ← haptic channel on its own thread.
-// The emulator sits on the wire, below the MAC: its corruption is caught like the real thing.
+// The link stack (link/stack.hpp: UDP socket ← optional egress emulator ← authenticator)
+// under the haptic channel on its own thread.
 class UdpSiteLink final : public SiteLink {
  public:
   UdpSiteLink(const HrtcConfig& c, const core::Clock& clock) {
     if (c.network.authenticate && c.network.key_file.empty()) refuse_unauthenticated(c);
-    link::AsioUdpConfig u;
+    std::optional<security::SessionKey> key;
+    if (c.network.authenticate) {
+      try {
+        key = security::load_key_file(c.network.key_file);
+      } catch (const telementor::KeyFileError& e) {
+        throw telementor::KeyFileError(std::string("network.key_file: ") + e.what() + " (make a key with `telementor keygen -o FILE`)",
+                           e.file(), e.line());
+      }
+      fingerprint_ = security::key_fingerprint(*key);
+    }
+    link::LinkStackOptions o = link_stack_options(c, key);
+    link::AsioUdpConfig& u = o.udp.emplace();
     u.local = core::Endpoint::parse(c.network.local);
     u.peer = core::Endpoint::parse(c.network.peer);
     // Received samples are stamped on this thread: starved, it stamps them late, the
@@ -61,41 +69,14 @@ class UdpSiteLink final : public SiteLink {
     // The channel thread reads the socket itself: one hand-off (and one thread to starve)
     // less between a datagram and its playout slot (tools/bench/link_bench).
     u.receive = link::AsioUdpConfig::Receive::caller;
-    udp_ = std::make_unique<link::AsioUdpTransport>(u, clock);
-    core::DatagramTransport* transport = udp_.get();
-    if (!c.emulator.resolved.empty()) {
-      const std::filesystem::path base = c.source.empty() ? std::filesystem::path{} : std::filesystem::path(c.source).parent_path();
-      netem_ = std::make_unique<netem::NetemTransport>(*udp_, netem::NetemConfig::parse(c.emulator.resolved, base),
-                                                       c.emulator.seed, clock);
-      transport = netem_.get();
-    }
-    if (c.network.authenticate) {
-      security::SessionKey key;
-      try {
-        key = security::load_key_file(c.network.key_file);
-      } catch (const telementor::KeyFileError& e) {
-        throw telementor::KeyFileError(std::string("network.key_file: ") + e.what() + " (make a key with `telementor keygen -o FILE`)",
-                           e.file(), e.line());
-      }
-      const core::Role me = c.role == core::Role::mentor ? core::Role::mentor : core::Role::trainee;
-      security::AuthenticatorConfig ac;
-      ac.session_id = c.network.session_id;
-      ac.local_id = static_cast<std::uint8_t>(me);
-      ac.peer_id = static_cast<std::uint8_t>(core::peer_of(me));
-      ac.key_id = c.network.key_id;
-      ac.peer = u.peer;
-      auth_ = std::make_unique<security::Authenticator>(key, ac);
-      secure_ = std::make_unique<security::AuthenticatedTransport>(*transport, *auth_);
-      transport = secure_.get();
-      fingerprint_ = security::key_fingerprint(key);
-    }
+    stack_ = std::make_unique<link::LinkStack>(o, clock);
     session_id_ = c.network.session_id;
     key_id_ = c.network.key_id;
     link::HapticLinkConfig lc = haptic_link_config(c);
     // The channel thread feeds the servo its playout frames every T_s: starved by other
     // work it hands over stale, jerky states, so it runs real-time just below the servo.
     lc.realtime_priority = c.servo.thread.realtime ? std::max(1, c.servo.thread.priority - 10) : 0;
-    link_ = std::make_unique<link::HapticLink>(*transport, clock, lc, &udp_->doorbell());
+    link_ = std::make_unique<link::HapticLink>(stack_->top(), clock, lc, stack_->doorbell());
   }
   ~UdpSiteLink() override { stop(); }
 
@@ -143,14 +124,15 @@ class UdpSiteLink final : public SiteLink {
           {"too_old", j.too_old}, {"idle", j.idle}, {"overrun", j.overrun}, {"cleared", j.cleared},
           {"buffered", j.buffered}, {"played", j.played}, {"concealed", j.concealed}, {"lost", j.lost()},
           {"sequence_restarts", j.sequence_restarts}, {"rescheduled", j.rescheduled}}}};
-    const link::UdpCounters u = udp_->counters();
+    const link::LinkStackCounters layers = stack_->counters();
+    const link::UdpCounters& u = *layers.udp;
     o["udp"] = {{"received", u.received},         {"foreign", u.foreign},
                 {"ring_overflow", u.ring_overflow}, {"truncated", u.truncated},
                 {"receive_errors", u.receive_errors}, {"sent", u.sent},
                 {"send_would_block", u.send_would_block}, {"send_errors", u.send_errors}};
-    o["security"] = security_json(u);
-    if (netem_) {
-      const netem::Tally& t = netem_->tally();
+    o["security"] = security_json(u, layers.security);
+    if (layers.netem) {  // read after stop(): the emulator belongs to the channel thread
+      const netem::Tally& t = *layers.netem;
       o["netem"] = {{"submitted", t.submitted}, {"dropped", t.dropped},         {"delivered", t.delivered},
                     {"duplicated", t.duplicated}, {"reordered", t.reordered}};
     }
@@ -158,10 +140,11 @@ class UdpSiteLink final : public SiteLink {
   }
 
   [[nodiscard]] std::string security_text() override {
-    const link::UdpCounters u = udp_->counters();
+    const link::LinkStackCounters layers = stack_->counters();
+    const link::UdpCounters& u = *layers.udp;
     std::ostringstream o;
-    if (auth_) {
-      const security::SecurityCounters k = auth_->counters();
+    if (layers.security) {
+      const security::SecurityCounters& k = *layers.security;
       o << "security: session " << session_id_ << ", key " << fingerprint_ << "; sealed " << k.sealed << ", accepted "
         << k.accepted << ", dropped " << k.dropped() + u.foreign;
       const char* sep = " (";
@@ -181,11 +164,12 @@ class UdpSiteLink final : public SiteLink {
  private:
   // Receive-side drops by reason. unknown_address also counts what the socket itself turned
   // away (datagrams from anyone but the configured peer never reach the authenticator).
-  [[nodiscard]] nlohmann::ordered_json security_json(const link::UdpCounters& u) const {
-    if (!auth_) {
+  [[nodiscard]] nlohmann::ordered_json security_json(const link::UdpCounters& u,
+                                                     const std::optional<security::SecurityCounters>& sk) const {
+    if (!sk) {
       return {{"authenticate", false}, {"session_id", session_id_}, {"dropped_by_reason", {{"unknown_address", u.foreign}}}};
     }
-    const security::SecurityCounters k = auth_->counters();
+    const security::SecurityCounters& k = *sk;
     nlohmann::ordered_json by_reason = nlohmann::ordered_json::object();
     for (security::SecurityStatus r : kDropReasons) {
       by_reason[security::to_string(r)] = k.count(r) + (r == security::SecurityStatus::unknown_address ? u.foreign : 0);
@@ -204,10 +188,7 @@ class UdpSiteLink final : public SiteLink {
               {"sequence_exhausted", k.count(security::SecurityStatus::sequence_exhausted)}}}};
   }
 
-  std::unique_ptr<link::AsioUdpTransport> udp_;
-  std::unique_ptr<netem::NetemTransport> netem_;
-  std::unique_ptr<security::Authenticator> auth_;
-  std::unique_ptr<security::AuthenticatedTransport> secure_;
+  std::unique_ptr<link::LinkStack> stack_;
   std::string fingerprint_;
   std::uint32_t session_id_ = 0;
   std::uint32_t key_id_ = 0;

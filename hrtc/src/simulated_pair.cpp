@@ -10,29 +10,19 @@
 
 #include "telementor/link/inline_link.hpp"
 #include "telementor/netem/config.hpp"
-#include "telementor/netem/netem.hpp"
 
 namespace telementor::hrtc {
 
 namespace {
 core::Nanos ms(double v) { return core::from_seconds(v * 1e-3); }
 
-// One site's egress: the emulator when the config asks for one, else the wire itself.
-struct Egress {
-  Egress(core::DatagramTransport& wire, const HrtcConfig& c, const core::Clock& clock) {
-    if (c.emulator.resolved.empty()) {
-      transport = &wire;
-      return;
-    }
-    const std::filesystem::path base =
-        c.source.empty() ? std::filesystem::path{} : std::filesystem::path(c.source).parent_path();
-    netem = std::make_unique<netem::NetemTransport>(wire, netem::NetemConfig::parse(c.emulator.resolved, base),
-                                                    c.emulator.seed, clock);
-    transport = netem.get();
-  }
-  std::unique_ptr<netem::NetemTransport> netem;
-  core::DatagramTransport* transport = nullptr;
-};
+// One site's stack over its end of the in-memory wire.
+std::unique_ptr<link::LinkStack> site_stack(const HrtcConfig& c, core::DatagramTransport& wire,
+                                            const std::optional<security::SessionKey>& key, const core::Clock& clock) {
+  link::LinkStackOptions o = link_stack_options(c, key);
+  o.wire = &wire;
+  return std::make_unique<link::LinkStack>(o, clock);
+}
 
 // Scores one site over the scored ticks.
 struct SiteScore final : TickObserver {
@@ -103,6 +93,26 @@ link::HapticLinkConfig haptic_link_config(const HrtcConfig& c) {
   return lc;
 }
 
+link::LinkStackOptions link_stack_options(const HrtcConfig& c, const std::optional<security::SessionKey>& key) {
+  link::LinkStackOptions o;
+  o.role = c.role == core::Role::mentor ? core::Role::mentor : core::Role::trainee;
+  if (!c.emulator.resolved.empty()) {
+    const std::filesystem::path base =
+        c.source.empty() ? std::filesystem::path{} : std::filesystem::path(c.source).parent_path();
+    o.netem = netem::NetemConfig::parse(c.emulator.resolved, base);
+    o.netem_seed = c.emulator.seed;
+  }
+  if (c.network.authenticate) {
+    if (!key) throw InvalidArgument("link stack: network.authenticate is true but no session key was given");
+    link::StackAuthentication a;
+    a.key = *key;
+    a.session_id = c.network.session_id;
+    a.key_id = c.network.key_id;
+    o.authentication = a;
+  }
+  return o;
+}
+
 SimulatedPairResult run_simulated_pair(const HrtcConfig& mc, const HrtcConfig& tc, const SimulatedPairOptions& o) {
   if (mc.role != core::Role::mentor || tc.role != core::Role::trainee)
     throw InvalidArgument("simulated pair: needs a mentor config and a trainee config");
@@ -112,9 +122,13 @@ SimulatedPairResult run_simulated_pair(const HrtcConfig& mc, const HrtcConfig& t
     throw InvalidArgument("simulated pair: duration_s must be > skip_s >= 0");
   core::SimulatedClock clock;
   auto wire = core::MemoryTransport::make_pair(clock, 1 << 14);
-  Egress mentor_out(*wire.first, mc, clock), trainee_out(*wire.second, tc, clock);
-  link::InlineLink mentor_link(*mentor_out.transport, haptic_link_config(mc));
-  link::InlineLink trainee_link(*trainee_out.transport, haptic_link_config(tc));
+  // Both sites in one process: one key made for the run stands for the key file they share.
+  std::optional<security::SessionKey> key;
+  if (mc.network.authenticate || tc.network.authenticate) key = security::SessionKey::generate();
+  const auto mentor_stack = site_stack(mc, *wire.first, key, clock);
+  const auto trainee_stack = site_stack(tc, *wire.second, key, clock);
+  link::InlineLink mentor_link(mentor_stack->top(), haptic_link_config(mc));
+  link::InlineLink trainee_link(trainee_stack->top(), haptic_link_config(tc));
   SiteScore mentor_score, trainee_score;
   Site mentor(mc, mentor_link, &mentor_score);
   Site trainee(tc, trainee_link, &trainee_score);

@@ -1,18 +1,22 @@
 #pragma once
 // A whole telementoring session in one process and in simulated time: the mentor's and the
 // trainee's Site (device, hand, estimator, controller, servo loop) built from their configs,
-// joined by the real wire codec, HapticChannel, jitter buffer and predictor, with each
-// site's egress emulator (netem) between them, on one SimulatedClock. Deterministic for a
-// given pair of configs (emulator seeds included) and much faster than real time, so gains,
-// predictors and delays can be explored, and tested, without real-time noise.
+// joined by the hrtc's own link stack (link/stack.hpp: each site's egress emulator and, with
+// network.authenticate as in the configs, the datagram authentication, with a key made for
+// the run) and the real wire codec, HapticChannel, jitter buffer and predictor, on one
+// SimulatedClock. Deterministic for a given pair of configs (emulator seeds included) and
+// much faster than real time, so gains, predictors and delays can be explored, and tested,
+// without real-time noise.
 //
 // Setup code: allocates and throws (std::invalid_argument, ConfigError). Units: mm, N, s.
 
 #include <cstdint>
+#include <optional>
 
 #include "telementor/hrtc/config.hpp"
 #include "telementor/link/haptic_link.hpp"
 #include "telementor/link/remote_link.hpp"
+#include "telementor/link/stack.hpp"
 
 namespace telementor::hrtc {
 
@@ -20,6 +24,15 @@ namespace telementor::hrtc {
 /// jitter buffer (Appendix C.4) and the receive-side predictor. One mapping for the UDP
 /// link of the hrtc executable and for the simulated pair.
 [[nodiscard]] link::HapticLinkConfig haptic_link_config(const HrtcConfig& config);
+
+/// The link stack a site's config asks for, wire left to the caller (a UDP socket for the
+/// hrtc, one end of a MemoryTransport for the simulated pair): the role, the emulator
+/// section (profile resolved against the config file's folder, seed) and, when
+/// network.authenticate, the session (network.session_id, key_id) sealed with `key`.
+/// Throws InvalidArgument: a profile netem refuses (load_config has checked it) or
+/// network.authenticate without a key.
+[[nodiscard]] link::LinkStackOptions link_stack_options(const HrtcConfig& config,
+                                                        const std::optional<security::SessionKey>& key);
 
 /// What one site did during a simulated session.
 struct SimulatedSiteResult {
