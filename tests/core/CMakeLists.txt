@@ -1,2 +1,2 @@
 telementor_add_tests(LABELS core LIBS telementor::core TESTS
-  allow_list_test duration_test histogram_test)
+  allow_list_test doorbell_test duration_test histogram_test memory_transport_test)

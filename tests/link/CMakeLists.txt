@@ -1,3 +1,3 @@
 telementor_add_tests(LABELS link LIBS telementor::link telementor::netem TESTS
   asio_udp_transport_test band_limited_predictor_test clock_step_unit_test clock_sync_test haptic_channel_test haptic_link_test
-  jitter_buffer_test link_codec_test link_stats_test stack_test)
+  inline_link_test jitter_buffer_test link_codec_test link_stats_test stack_test)

@@ -77,32 +77,38 @@ void two_sites_track_each_other(const Wiring& w) {
   }
   EXPECT_EQ(servo_allocations, 0U);  // the servo-facing calls never allocate
 
-  const RemoteSnapshot snap = trainee.latest();  // a copy: remote() below may swap in a newer one
-  const core::Nanos now = clock.now();
-  const link::RemoteView v = trainee.remote(now);
-  ASSERT_EQ(v.status, core::LinkState::up);
-  EXPECT_GT(v.counters.received, ticks / 2);
-  EXPECT_EQ(snap.max_delay, milliseconds(5));
-  EXPECT_EQ(snap.state, core::LinkState::up);
+  // The trainee stops first (its bye goes to the mentor): its channel thread publishes no
+  // more, so the snapshot read below is the one every remote() call after it sees.
+  trainee.stop();
+  const RemoteSnapshot snap = trainee.latest();
+  ASSERT_EQ(snap.state, core::LinkState::up);
   ASSERT_TRUE(snap.have_frame);
+  EXPECT_EQ(snap.max_delay, milliseconds(5));
+  EXPECT_GT(snap.counters.samples.played, ticks / 2);
   // The trainee sees the mentor's circle: the newest frame carries it predicted (first
   // order) to its send time + T_d^max = 5 ms, within a fraction of a mm.
   const MotionState at_due = circle(core::to_seconds(snap.frame.send_time + snap.frame.max_delay - start));
   EXPECT_LT((snap.frame.state.position_mm - at_due.position_mm).norm(), 1.0);
-  // remote(now) bridges the playout phase (≤ 2·T_s) to where the mentor is now; only
-  // checkable when the channel thread was not starved (the frame is that recent).
-  if (now - snap.frame.due_time <= 2 * mentor_cfg.channel.sample_period) {
-    EXPECT_LT((v.state.position_mm - circle(core::to_seconds(now - start)).position_mm).norm(), 1.0);
-  }
+  // remote(now) bridges the phase between the playout tick and the servo tick (≤ 2·T_s):
+  // asked one period after the frame's slot, it is where the mentor was then.
+  const core::Nanos asked = snap.frame.due_time + mentor_cfg.channel.sample_period;
+  const link::RemoteView v = trainee.remote(asked);
+  ASSERT_EQ(v.status, core::LinkState::up);
+  EXPECT_GT(v.counters.received, ticks / 2);
+  EXPECT_LT((v.state.position_mm - circle(core::to_seconds(asked - start)).position_mm).norm(), 1.0);
+  // Past the bridge limit the view is held, not extrapolated further, and no longer fresh.
+  const link::RemoteView late = trainee.remote(snap.frame.due_time + 10 * mentor_cfg.channel.sample_period);
+  const core::Nanos limit = 2 * mentor_cfg.channel.sample_period;
+  EXPECT_LT((late.state.position_mm - circle(core::to_seconds(snap.frame.due_time + limit - start)).position_mm).norm(), 1.0);
+  EXPECT_FALSE(late.fresh);
 
-  mentor.stop();  // sends bye
-  std::this_thread::sleep_for(milliseconds(30));
-  trainee.stop();
-  const ChannelStatus s = trainee.status();
-  EXPECT_GE(s.counters.byes_received, 1U);
+  const ChannelStatus s = trainee.status();  // final: published when its thread stopped
   EXPECT_EQ(s.counters.malformed + s.counters.rejected, 0U);
   EXPECT_LT(s.one_way_delay.p50, milliseconds(2));  // loopback, same clock
   EXPECT_LT(std::abs(core::to_seconds(s.clock_offset)), 0.001);
+  std::this_thread::sleep_for(milliseconds(30));  // the trainee's bye reaches the mentor
+  mentor.stop();
+  EXPECT_GE(mentor.status().counters.byes_received, 1U);
   EXPECT_EQ(mentor.dropped_pushes(), 0U);
 }
 

@@ -1,2 +1,2 @@
 telementor_add_tests(LABELS netem LIBS telementor::netem TESTS
-  config_test statistics_test transport_test)
+  config_test distribution_test statistics_test transport_test)
