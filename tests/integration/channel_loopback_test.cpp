@@ -1,7 +1,8 @@
 // The haptic channel end to end on 127.0.0.1: `telementor channel` runs a mentor and a
-// trainee over real UDP sockets through the emulator (50 ± 10 ms normal jitter, 5 % loss,
-// 1 % duplication and reordering); its report must show in-order playout at a constant
-// delay and counters equal to the emulator's per-packet log.
+// trainee on the hrtc's link stack (real UDP sockets, the emulator: 50 ± 10 ms normal
+// jitter, 5 % loss, 1 % duplication and reordering; the datagram authentication); its
+// report must show in-order playout at a constant delay and counters equal to the
+// emulator's per-packet log.
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -84,8 +85,16 @@ TEST(ChannelLoopback, ImpairedLinkPlaysOutAtConstantDelayWithEveryPacketAccounte
   EXPECT_EQ(j["received"], expected["received"]);
   EXPECT_EQ(j["duplicates"], expected["duplicates"]);
   EXPECT_EQ(j["lost"], expected["lost"]);
-  EXPECT_EQ(j["datagrams_received"], j["netem"]["delivered"]);
-  EXPECT_EQ(j["malformed"], j["netem"]["corrupted"]);
+  // Authenticated, as the hrtc: what the emulator delivered either passed the authenticator
+  // (and reached the channel) or was dropped and counted there; the emulator's duplicates
+  // are replays to it, so none reaches the jitter buffer.
+  const auto& sec = j["security"];
+  ASSERT_TRUE(sec["authenticated"].get<bool>());
+  EXPECT_EQ(j["datagrams_received"], expected["datagrams_passed"]);
+  EXPECT_EQ(j["datagrams_received"], sec["accepted"]);
+  EXPECT_EQ(sec["accepted"].get<std::uint64_t>() + sec["dropped"].get<std::uint64_t>(), j["netem"]["delivered"].get<std::uint64_t>());
+  EXPECT_EQ(j["malformed"], 0);
+  EXPECT_EQ(j["duplicates"], 0);
   const auto& n = j["netem"];
   EXPECT_EQ(n["submitted"].get<std::uint64_t>() + n["duplicated"].get<std::uint64_t>(),
             n["delivered"].get<std::uint64_t>() + n["dropped"].get<std::uint64_t>() +
@@ -94,7 +103,7 @@ TEST(ChannelLoopback, ImpairedLinkPlaysOutAtConstantDelayWithEveryPacketAccounte
   const double loss = j["lost"].get<double>() / j["sent"].get<double>();
   EXPECT_GT(loss, 0.03);
   EXPECT_LT(loss, 0.07);
-  EXPECT_GT(j["duplicates"].get<int>(), 0);
+  EXPECT_GT(sec["replayed"].get<int>(), 0);  // the emulator's duplicates, caught as replays
   EXPECT_GT(n["reordered"].get<int>(), 0);
   EXPECT_EQ(j["udp"]["ring_overflow"], 0);  // nothing lost between the kernel and the channel
   EXPECT_EQ(j["realtime"]["receive"], "caller");

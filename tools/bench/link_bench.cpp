@@ -7,18 +7,20 @@
 //               receive_from takes now - stamp (bare one-way) and echoes it back, and the
 //               sender takes the round trip;
 //   at +500 µs  pushes one sample into the mentor's HapticLink (the servo call; its
-//               timestamp is the sample's send time) — the stack path is
-//                 push -> spsc queue -> mentor channel thread -> encode -> NetemTransport
-//                 (zero delay) -> AsioUdpTransport::send -> kernel -> trainee's socket ->
-//                 receive -> decode/validate -> jitter buffer (playout-ready)
+//               timestamp is the sample's send time) — the stack path is the hrtc's own
+//               (link/stack.hpp):
+//                 push -> spsc queue -> mentor channel thread -> encode -> seal (HMAC) ->
+//                 NetemTransport (zero delay) -> AsioUdpTransport::send -> kernel ->
+//                 trainee's socket -> receive -> verify (HMAC, replay window) ->
+//                 decode/validate -> jitter buffer (playout-ready)
 //               and "playout-ready" is taken on the trainee's channel thread the moment the
 //               sample sits in the playout buffer (HapticChannel's on_sample_received): from
 //               then on the only wait is the T_d^max the design asks for.
 // Both paths share the same minutes of machine noise, so their difference is the stack's
 // own cost. Stages of the stack (per sample, same clock everywhere):
-//   hand-off  push -> the mentor channel thread hands the datagram to the transport
-//   wire      that -> the trainee reads it off its socket (emulator, kernel, wake-up)
-//   ingest    read -> in the playout buffer (decode, validate, jitter buffer)
+//   hand-off  push -> the mentor channel thread hands the datagram to the stack
+//   wire      that -> the trainee reads it off its socket (seal, emulator, kernel, wake-up)
+//   ingest    read -> in the playout buffer (verify, decode, validate, jitter buffer)
 // plus the playout lateness of the trainee's frames (release - due: the channel thread's timer).
 // Overhead = stack quantile - bare one-way quantile (median and p99). Target: p99 < 100 µs.
 //
@@ -29,7 +31,8 @@
 // On a loaded shared 2-core machine the p99s of both paths are mostly the scheduler's.
 //
 //   link_bench [samples=5000] [rt_priority=0] [wake_ahead_us=0]
-//              [--receive caller|io_thread] [--json]
+//              [--receive caller|io_thread] [--no-auth] [--json]
+// --no-auth leaves the authentication out of the stack (what the MAC costs: the difference).
 // rt_priority > 0: SCHED_FIFO for the channel, socket and bare receiver threads at that
 // priority and for the servo thread one above (as in service: the servo outranks the link).
 // wake_ahead_us (HapticLinkConfig::wake_ahead) takes effect only with rt_priority > 0 granted.
@@ -47,11 +50,10 @@
 #include <vector>
 
 #include "telementor/error.hpp"
-#include "telementor/link/asio_udp_transport.hpp"
 #include "telementor/link/haptic_link.hpp"
+#include "telementor/link/stack.hpp"
 #include "telementor/core/histogram.hpp"
 #include "telementor/core/thread_priority.hpp"
-#include "telementor/netem/netem.hpp"
 
 namespace {
 
@@ -67,6 +69,7 @@ struct Options {
   int priority = 0;
   core::Nanos wake_ahead{0};
   lk::AsioUdpConfig::Receive receive = lk::AsioUdpConfig::Receive::caller;
+  bool authenticate = true;
   bool json = false;
 };
 
@@ -198,6 +201,8 @@ Options parse(int argc, char** argv) {
     const std::string a = argv[i];
     if (a == "--json") {
       o.json = true;
+    } else if (a == "--no-auth") {
+      o.authenticate = false;
     } else if (a == "--receive" && i + 1 < argc) {
       const std::string v = argv[++i];
       if (v == "caller") o.receive = lk::AsioUdpConfig::Receive::caller;
@@ -211,7 +216,7 @@ Options parse(int argc, char** argv) {
       ++positional;
     } else {
       throw InvalidArgument("usage: link_bench [samples] [rt_priority] [wake_ahead_us] "
-                                  "[--receive caller|io_thread] [--json]; got '" + a + "'");
+                                  "[--receive caller|io_thread] [--no-auth] [--json]; got '" + a + "'");
     }
   }
   return o;
@@ -225,16 +230,22 @@ int run(const Options& o) {
 
   Bare bare(o.samples, o.priority);
   notes.push_back(bare.note());
-  lk::AsioUdpConfig tu{{0x7f000001, 0}, std::nullopt};
+  // The hrtc's stack on each side: socket, emulator (zero delay), authenticator.
+  lk::LinkStackOptions to;
+  to.role = core::Role::trainee;
+  lk::AsioUdpConfig& tu = to.udp.emplace(lk::AsioUdpConfig{{0x7f000001, 0}, std::nullopt});
   tu.realtime_priority = o.priority;
   tu.receive = o.receive;
-  lk::AsioUdpTransport udp_trainee(tu, clock);
-  lk::AsioUdpConfig mu = tu;
-  mu.peer = udp_trainee.local_endpoint();
-  lk::AsioUdpTransport udp_mentor(mu, clock);
-  netem::NetemTransport mentor_out(udp_mentor, netem::NetemConfig::parse(""), 1, clock);
-  netem::NetemTransport trainee_out(udp_trainee, netem::NetemConfig::parse(""), 2, clock);
-  SendStamp stamp(mentor_out, clock, st);
+  to.netem = netem::NetemConfig::parse("");
+  to.netem_seed = 2;
+  if (o.authenticate) to.authentication = lk::generated_authentication();
+  lk::LinkStack trainee_stack(to, clock);
+  lk::LinkStackOptions mo = to;
+  mo.role = core::Role::mentor;
+  mo.udp->peer = trainee_stack.udp()->local_endpoint();
+  mo.netem_seed = 1;
+  lk::LinkStack mentor_stack(mo, clock);
+  SendStamp stamp(mentor_stack.top(), clock, st);
   lk::HapticLinkConfig cfg;
   cfg.channel.jitter.mode = lk::DelayBudgetMode::preset;
   cfg.channel.jitter.preset_max_delay = milliseconds(5);
@@ -245,9 +256,9 @@ int run(const Options& o) {
   cfg.channel.role = core::Role::mentor;
   tcfg.channel.role = core::Role::trainee;
   Watch watch(clock, st, static_cast<std::size_t>(o.samples) + 64);
-  lk::HapticLink mentor(stamp, clock, cfg, &udp_mentor.doorbell());
-  lk::HapticLink trainee(trainee_out, clock, tcfg, &udp_trainee.doorbell(), nullptr, &watch);
-  for (const std::string& note : {udp_trainee.priority_note(), udp_mentor.priority_note(), mentor.start(),
+  lk::HapticLink mentor(stamp, clock, cfg, mentor_stack.doorbell());
+  lk::HapticLink trainee(trainee_stack.top(), clock, tcfg, trainee_stack.doorbell(), nullptr, &watch);
+  for (const std::string& note : {trainee_stack.udp()->priority_note(), mentor_stack.udp()->priority_note(), mentor.start(),
                                   trainee.start(), telementor::core::set_this_thread_realtime_priority(o.priority > 0 ? o.priority + 1 : 0)}) {
     notes.push_back(note);
   }
@@ -315,7 +326,7 @@ int run(const Options& o) {
     nlohmann::json j;
     j["config"] = {{"samples", o.samples}, {"rt_priority", o.priority},
                    {"wake_ahead_us", static_cast<double>(o.wake_ahead.count()) * 1e-3}, {"receive", receive},
-                   {"priority_refused", notes}, {"link_up", up}};
+                   {"authenticated", o.authenticate}, {"priority_refused", notes}, {"link_up", up}};
     j["bare_us"] = {{"one_way", to_json(b1)}, {"round_trip", to_json(br)}};
     j["stack_us"] = {{"push_to_playout_ready", to_json(s)}, {"handoff", to_json(fh)}, {"wire", to_json(fw)},
                      {"ingest", to_json(fi)}, {"playout_lateness", to_json(fl)}};
@@ -332,10 +343,11 @@ int run(const Options& o) {
   }
   std::printf("link_bench: %d ticks at 1 kHz on 127.0.0.1 (bare at +0 us, stack at +500 us of each tick)\n",
               o.samples);
-  std::printf("  SCHED_FIFO %s, wake-ahead %lld us, socket read by the %s\n",
+  std::printf("  SCHED_FIFO %s, wake-ahead %lld us, socket read by the %s, %s\n",
               o.priority > 0 ? std::to_string(o.priority).c_str() : "off",
               static_cast<long long>(o.wake_ahead.count() / 1000),
-              o.receive == lk::AsioUdpConfig::Receive::caller ? "channel thread (caller)" : "Asio I/O thread");
+              o.receive == lk::AsioUdpConfig::Receive::caller ? "channel thread (caller)" : "Asio I/O thread",
+              o.authenticate ? "authenticated" : "NOT authenticated (--no-auth)");
   for (const std::string& note : notes) std::printf("  real-time priority refused: %s\n", note.c_str());
   if (!up) std::printf("  LINK NEVER CAME UP\n");
   const auto print = [](const char* name, const core::DurationSummary& f) {

@@ -47,6 +47,7 @@ struct Options {
   std::string margin = "1ms";
   int threads = 0;
   bool no_plot = false;
+  bool no_auth = false;
 };
 
 double number(std::string_view text, std::string_view option, std::string_view unit) {
@@ -162,6 +163,7 @@ int run(const Options& o) {
   c.noise_mm = o.noise_mm;
   c.margin_ms = duration_ms(o.margin, "--margin");
   c.threads = o.threads;
+  c.authenticate = !o.no_auth;
   try {
     c.validate();
     for (double d : c.delays_ms) (void)sw::netem_profile(c, d);
@@ -225,7 +227,8 @@ int run(const Options& o) {
     std::cout << "trajectory " << result.trajectory << " (" << std::fixed << std::setprecision(1)
               << result.trajectory_duration_s << " s), " << (c.mode == sw::Mode::offline ? "offline" : "loopback")
               << ", netem '" << sw::netem_profile(c, c.delays_ms.front()) << "' ..., T_d^max = delay + jitter + "
-              << c.margin_ms << " ms\n"
+              << c.margin_ms << " ms, " << (c.authenticate ? "authenticated" : "NOT authenticated (--no-auth)")
+              << "\n"
               << axis_table(result);
   }
   return 0;
@@ -257,6 +260,8 @@ const bool registered = register_command(
        sub.add_option("--margin", o->margin, "T_d^max = delay + jitter + margin, e.g. 1ms")->capture_default_str();
        sub.add_option("--threads", o->threads, "offline worker threads (0 = all cores)")->capture_default_str();
        sub.add_flag("--no-plot", o->no_plot, "do not run tools/plot_sweep.py");
+       sub.add_flag("--no-auth", o->no_auth,
+                    "leave the datagram authentication out of the link stack (the hrtc authenticates by default)");
        return [o] { return run(*o); };
      }});
 

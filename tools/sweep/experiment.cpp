@@ -418,6 +418,7 @@ nlohmann::json summary_json(const SweepResult& result) {
                  {"jitter_ms", c.jitter_ms},
                  {"loss_percent", c.loss_percent},
                  {"netem_extra", c.netem_extra},
+                 {"authenticated", c.authenticate},
                  {"netem_profiles", [&] {
                     std::vector<std::string> p;
                     for (double d : c.delays_ms) p.push_back(netem_profile(c, d));

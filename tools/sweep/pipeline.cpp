@@ -9,12 +9,11 @@
 #include <memory>
 #include <thread>
 
-#include "telementor/link/asio_udp_transport.hpp"
-#include "telementor/link/haptic_channel.hpp"
 #include "telementor/core/memory_transport.hpp"
 #include "telementor/hrtc/site.hpp"
+#include "telementor/link/haptic_channel.hpp"
+#include "telementor/link/stack.hpp"
 #include "telementor/link/state_predictor.hpp"
-#include "telementor/netem/netem.hpp"
 #include "telementor/predictor/sensor.hpp"
 
 namespace telementor::sweep {
@@ -23,7 +22,7 @@ namespace tp = telementor::predictor;
 
 namespace {
 
-constexpr std::uint64_t kSession = 0x5eeb;
+constexpr std::uint32_t kSession = 0x5eeb;  // the channel's and the authenticator's
 
 // Every method's predictor behind the one jitter buffer: all observe the same played samples
 // and are asked for the same instants (the buffer's timing never depends on the predictor),
@@ -160,20 +159,51 @@ std::size_t queue_capacity(const PipelineSetup& s) {
 
 netem::NetemConfig netem_config(const PipelineSetup& s) { return netem::NetemConfig::parse(netem_profile(*s.config, s.delay_ms)); }
 
-// The whole link: mentor channel → emulator → wire → trainee channel (every method's predictor), and the
-// reverse direction (hellos, clock sync, status) through its own emulator with the same
-// profile, so the clock-sync estimate sees a symmetric path as on a real network.
-template <class Wire>
+// One site's link stack (link/stack.hpp), as the hrtc builds it: the emulator on its egress
+// with the run's profile and seed, and, unless the config says not to, the authenticator;
+// over `wire` (offline: one end of the in-memory pair) or a socket on 127.0.0.1 (loopback).
+link::LinkStackOptions stack_options(const PipelineSetup& s, core::Role role, core::DatagramTransport* wire,
+                                     const std::optional<link::StackAuthentication>& auth) {
+  link::LinkStackOptions o;
+  o.role = role;
+  if (wire != nullptr) {
+    o.wire = wire;
+  } else {
+    o.udp.emplace().local = {0x7f000001, 0};  // the mentor's peer is "any": learnt from the trainee's first hello
+  }
+  o.netem = netem_config(s);
+  o.netem_seed = role == core::Role::mentor ? s.seed : s.seed ^ 0xb4c4ULL;
+  o.netem_queue_capacity = queue_capacity(s);
+  o.authentication = auth;
+  return o;
+}
+
+// The whole link: mentor channel → its stack (authenticator, emulator) → wire → trainee's
+// stack → trainee channel (every method's predictor), and the reverse direction (hellos,
+// clock sync, status) through the trainee's emulator with the same profile, so the
+// clock-sync estimate sees a symmetric path as on a real network. `wire`: the in-memory
+// pair (offline), or nullptr: the stacks open sockets (loopback).
 struct Link {
-  Link(const PipelineSetup& s, core::Nanos epoch, const core::Clock& clock, Wire wire)
-      : wire_ends(std::move(wire)),
-        forward(*wire_ends.first, netem_config(s), s.seed, clock, queue_capacity(s)),
-        backward(*wire_ends.second, netem_config(s), s.seed ^ 0xb4c4ULL, clock, queue_capacity(s)),
+  Link(const PipelineSetup& s, core::Nanos epoch, const core::Clock& clock, core::MemoryTransport* mentor_wire,
+       core::MemoryTransport* trainee_wire)
+      : auth(s.config->authenticate ? std::optional(link::generated_authentication(kSession)) : std::nullopt),
+        mentor_stack(stack_options(s, core::Role::mentor, mentor_wire, auth), clock),
+        trainee_stack(trainee_options(s, trainee_wire, auth, mentor_stack), clock),
         receiver(s, epoch),
-        mentor(forward, mentor_predictor, channel_config(*s.config, s.delay_ms, core::Role::mentor)),
-        trainee(backward, receiver.predictor(), channel_config(*s.config, s.delay_ms, core::Role::trainee), &receiver) {}
-  Wire wire_ends;
-  netem::NetemTransport forward, backward;
+        mentor(mentor_stack.top(), mentor_predictor, channel_config(*s.config, s.delay_ms, core::Role::mentor)),
+        trainee(trainee_stack.top(), receiver.predictor(), channel_config(*s.config, s.delay_ms, core::Role::trainee),
+                &receiver) {}
+
+  static link::LinkStackOptions trainee_options(const PipelineSetup& s, core::MemoryTransport* wire,
+                                                const std::optional<link::StackAuthentication>& auth,
+                                                link::LinkStack& mentor_stack) {
+    link::LinkStackOptions o = stack_options(s, core::Role::trainee, wire, auth);
+    if (o.udp) o.udp->peer = mentor_stack.udp()->local_endpoint();
+    return o;
+  }
+
+  std::optional<link::StackAuthentication> auth;  // one key for the run, both ends
+  link::LinkStack mentor_stack, trainee_stack;
   Receiver receiver;
   link::RemoteStatePredictor mentor_predictor;  // the mentor receives no samples here
   link::HapticChannel mentor, trainee;
@@ -193,11 +223,11 @@ PipelineOutput run_offline(const PipelineSetup& s) {
     for (std::size_t k = 0; k < n; ++k) states[k] = est.sample(traj.position_mm[k], k == 0 ? 0.0 : core::to_seconds(period));
   }
   core::SimulatedClock clock;
-  using Wire = std::pair<std::unique_ptr<core::MemoryTransport>, std::unique_ptr<core::MemoryTransport>>;
+  const auto wire = core::MemoryTransport::make_pair(clock, 128);
   // As in loopback: the handshake and clock sync first, so the receiver plays the trajectory
   // from its first sample (the sender estimator's start included) and both modes see the same.
   const core::Nanos epoch = handshake_time(c, s.delay_ms);
-  const auto l = std::make_unique<Link<Wire>>(s, epoch, clock, core::MemoryTransport::make_pair(clock, 128));
+  const auto l = std::make_unique<Link>(s, epoch, clock, wire.first.get(), wire.second.get());
 
   const core::Nanos end = epoch + period * static_cast<std::int64_t>(n) + max_delay_of(c, s.delay_ms) + 2 * period;
   const auto poll_all = [&](core::Nanos now) {
@@ -233,20 +263,9 @@ PipelineOutput run_loopback(const PipelineSetup& s) {
   const SweepConfig& c = *s.config;
   const Trajectory& traj = *s.trajectory;
   core::SteadyClock clock;
-  using Wire = std::pair<std::unique_ptr<link::AsioUdpTransport>, std::unique_ptr<link::AsioUdpTransport>>;
-  const auto udp_pair = [&] {
-    link::AsioUdpConfig mentor_cfg;  // peer "any": learnt from the trainee's first hello
-    mentor_cfg.local = {0x7f000001, 0};
-    auto mentor_end = std::make_unique<link::AsioUdpTransport>(mentor_cfg, clock);
-    link::AsioUdpConfig trainee_cfg;
-    trainee_cfg.local = {0x7f000001, 0};
-    trainee_cfg.peer = mentor_end->local_endpoint();
-    auto trainee_end = std::make_unique<link::AsioUdpTransport>(trainee_cfg, clock);
-    return Wire{std::move(mentor_end), std::move(trainee_end)};
-  };
   const core::Nanos period = period_of(c);
   const core::Nanos epoch = clock.now() + handshake_time(c, s.delay_ms);
-  const auto l = std::make_unique<Link<Wire>>(s, epoch, clock, udp_pair());
+  const auto l = std::make_unique<Link>(s, epoch, clock, nullptr, nullptr);
 
   const std::size_t n = traj.position_mm.size();
   const core::Nanos end = epoch + period * static_cast<std::int64_t>(n) + max_delay_of(c, s.delay_ms) + 5 * period;

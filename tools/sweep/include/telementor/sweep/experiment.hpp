@@ -5,8 +5,9 @@
 // One run = one trajectory through the HRTC's own haptic path, for one delay and one
 // receive-side method:
 //   truth p(t) ─ sensor (uniform ±noise_mm, seeded) ─ sender estimator (hrtc::make_estimator
-//   "kf4": the adaptive jerk-constrained 4-state KF) ─ link codec ─ NetemTransport
-//   ("delay D [jitter J] [loss L] [extra]", seeded) ─ transport ─ decoder ─ JitterBuffer
+//   "kf4": the adaptive jerk-constrained 4-state KF) ─ link codec ─ the hrtc's link stack
+//   (authentication, NetemTransport "delay D [jitter J] [loss L] [extra]" seeded, the
+//   wire, link/stack.hpp) ─ decoder ─ JitterBuffer
 //   (preset T_d^max = D + J + margin) ─ predictor (the HRTC's link::RemoteStatePredictor,
 //   one per method: none / first-order / kf4 / adaptive / auto)
 // and the receiver's playout output for instant t is compared with the TRUE position p(t)
@@ -89,6 +90,11 @@ struct SweepConfig {
   double warmup_s = 0.25;      ///< played frames before this (sender time) are not scored
   double turn_prominence_mm = 2.0;
   int threads = 0;             ///< offline worker threads; 0 = hardware concurrency (≤ 2 used well here)
+  /// Authenticate every datagram as the hrtc does (link/stack.hpp, a key made per run). Off
+  /// only to measure the link without it: in simulated time it changes no figure unless the
+  /// profile has a rate limit (the MAC makes datagrams 52 bytes longer) or corruption
+  /// (caught by the MAC instead of the codec's CRC) or duplicates (replays to the MAC).
+  bool authenticate = true;
   /// method overridden per run; auto's settings are predictor.auto_select.
   predictor::RemotePredictorConfig predictor;
   /// Throws std::invalid_argument naming the field.
