@@ -36,10 +36,11 @@ struct PipelineOutput {
   double max_delay_ms = 0.0;  ///< T_d^max
 };
 
-/// Simulated time: SimulatedClock, MemoryTransport pair, NetemTransport on the sender's egress.
+/// Simulated time: SimulatedClock, a MemoryTransport pair as the wire under each site's
+/// link::LinkStack (emulator on its egress, authenticator unless config.authenticate is off).
 [[nodiscard]] PipelineOutput run_offline(const PipelineSetup& setup);
-/// Real time: AsioUdpTransport pair on 127.0.0.1 (netem on the sender's egress), sender on
-/// its own thread. Takes the trajectory's duration plus T_d^max of wall time.
+/// Real time: the same stacks over sockets on 127.0.0.1, sender on its own thread. Takes
+/// the trajectory's duration plus T_d^max of wall time.
 [[nodiscard]] PipelineOutput run_loopback(const PipelineSetup& setup);
 
 /// Per-axis metrics of one receiver (see experiment.hpp for the definitions). `turns_truth`
