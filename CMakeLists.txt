@@ -18,12 +18,13 @@ include(TelementorDependencies)
 
 # The components, one layer after another: each links only what is added before it.
 #   core        clock, datagram transport seam, in-memory transport, wake-ups, thread priority,
-#               allow-list                                              (no telementor deps)
+#               allow-list, duration histogram                          (no telementor deps)
 #   predictor   estimation and prediction (Chapter 3)                    core
 #   proto       Protobuf schemas of the haptic link and the VE channel
 #   netem       the network emulator, a DatagramTransport decorator     core
 #   security    datagram authentication, key files                      core
-#   link        the haptic link: codec, channel, jitter buffer, UDP      core predictor proto
+#   link        the haptic link: codec, channel, jitter buffer, UDP,     core predictor proto netem
+#               the link stack (socket, emulator, authentication)        security
 #   ve_link     the HRTC <-> VE station TCP channel (no DDS)            core proto
 #   hrtc        servo thread, devices, controller, config; the hrtc     link ve_link security netem
 #   ve_station  the VE station, Fast DDS scene sharing                   ve_link

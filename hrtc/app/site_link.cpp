@@ -5,11 +5,8 @@
 
 #include "telementor/error.hpp"
 #include "telementor/hrtc/simulated_pair.hpp"
-#include "telementor/link/asio_udp_transport.hpp"
 #include "telementor/link/haptic_link.hpp"
-#include "telementor/netem/config.hpp"
-#include "telementor/netem/netem.hpp"
-#include "telementor/security/authenticator.hpp"
+#include "telementor/link/stack.hpp"
 #include "telementor/security/key_file.hpp"
 
 namespace telementor::hrtc {
@@ -45,13 +42,24 @@ constexpr security::SecurityStatus kDropReasons[] = {
       "network.authenticate: false.");
 }
 
-// UDP socket ← (optional) egress emulator ← authenticator ← haptic channel on its own thread.
-// The emulator sits on the wire, below the MAC: its corruption is caught like the real thing.
+// The link stack (link/stack.hpp: UDP socket ← optional egress emulator ← authenticator)
+// under the haptic channel on its own thread.
 class UdpSiteLink final : public SiteLink {
  public:
   UdpSiteLink(const HrtcConfig& c, const core::Clock& clock) {
     if (c.network.authenticate && c.network.key_file.empty()) refuse_unauthenticated(c);
-    link::AsioUdpConfig u;
+    std::optional<security::SessionKey> key;
+    if (c.network.authenticate) {
+      try {
+        key = security::load_key_file(c.network.key_file);
+      } catch (const telementor::KeyFileError& e) {
+        throw telementor::KeyFileError(std::string("network.key_file: ") + e.what() + " (make a key with `telementor keygen -o FILE`)",
+                           e.file(), e.line());
+      }
+      fingerprint_ = security::key_fingerprint(*key);
+    }
+    link::LinkStackOptions o = link_stack_options(c, key);
+    link::AsioUdpConfig& u = o.udp.emplace();
     u.local = core::Endpoint::parse(c.network.local);
     u.peer = core::Endpoint::parse(c.network.peer);
     // Received samples are stamped on this thread: starved, it stamps them late, the
@@ -61,41 +69,14 @@ class UdpSiteLink final : public SiteLink {
     // The channel thread reads the socket itself: one hand-off (and one thread to starve)
     // less between a datagram and its playout slot (tools/bench/link_bench).
     u.receive = link::AsioUdpConfig::Receive::caller;
-    udp_ = std::make_unique<link::AsioUdpTransport>(u, clock);
-    core::DatagramTransport* transport = udp_.get();
-    if (!c.emulator.resolved.empty()) {
-      const std::filesystem::path base = c.source.empty() ? std::filesystem::path{} : std::filesystem::path(c.source).parent_path();
-      netem_ = std::make_unique<netem::NetemTransport>(*udp_, netem::NetemConfig::parse(c.emulator.resolved, base),
-                                                       c.emulator.seed, clock);
-      transport = netem_.get();
-    }
-    if (c.network.authenticate) {
-      security::SessionKey key;
-      try {
-        key = security::load_key_file(c.network.key_file);
-      } catch (const telementor::KeyFileError& e) {
-        throw telementor::KeyFileError(std::string("network.key_file: ") + e.what() + " (make a key with `telementor keygen -o FILE`)",
-                           e.file(), e.line());
-      }
-      const core::Role me = c.role == core::Role::mentor ? core::Role::mentor : core::Role::trainee;
-      security::AuthenticatorConfig ac;
-      ac.session_id = c.network.session_id;
-      ac.local_id = static_cast<std::uint8_t>(me);
-      ac.peer_id = static_cast<std::uint8_t>(core::peer_of(me));
-      ac.key_id = c.network.key_id;
-      ac.peer = u.peer;
-      auth_ = std::make_unique<security::Authenticator>(key, ac);
-      secure_ = std::make_unique<security::AuthenticatedTransport>(*transport, *auth_);
-      transport = secure_.get();
-      fingerprint_ = security::key_fingerprint(key);
-    }
+    stack_ = std::make_unique<link::LinkStack>(o, clock);
     session_id_ = c.network.session_id;
     key_id_ = c.network.key_id;
     link::HapticLinkConfig lc = haptic_link_config(c);
     // The channel thread feeds the servo its playout frames every T_s: starved by other
     // work it hands over stale, jerky states, so it runs real-time just below the servo.
     lc.realtime_priority = c.servo.thread.realtime ? std::max(1, c.servo.thread.priority - 10) : 0;
-    link_ = std::make_unique<link::HapticLink>(*transport, clock, lc, &udp_->doorbell());
+    link_ = std::make_unique<link::HapticLink>(stack_->top(), clock, lc, stack_->doorbell());
   }
   ~UdpSiteLink() override { stop(); }
 
@@ -108,55 +89,62 @@ class UdpSiteLink final : public SiteLink {
     const link::ChannelStatus s = link_->status();
     return {s.state, core::to_seconds(s.max_delay) * 1e3, core::to_seconds(s.jitter) * 1e3};
   }
-  [[nodiscard]] std::string stats_json() override {
+  [[nodiscard]] nlohmann::ordered_json stats_json() override {
     const link::ChannelStatus s = link_->status();
     const link::ChannelCounters& k = s.counters;
-    std::ostringstream o;
-    o << "{\"state\":\"" << core::to_string(s.state) << "\",\"max_delay_ms\":" << core::to_seconds(s.max_delay) * 1e3
-      << ",\"rtt_ms\":" << core::to_seconds(s.rtt) * 1e3 << ",\"jitter_ms\":" << core::to_seconds(s.jitter) * 1e3
-      << ",\"clock_offset_ms\":" << core::to_seconds(s.clock_offset) * 1e3
-      << ",\"clock_offset_valid\":" << (s.clock_offset_valid ? "true" : "false")
-      << ",\"sync_samples\":" << k.sync_samples << ",\"sync_rejected\":" << k.sync_rejected
-      << ",\"clock_steps\":" << k.samples.clock_steps << ",\"max_delay_changes\":" << k.samples.max_delay_changes
-      << ",\"down_events\":" << k.samples.down_events
-      << ",\"samples_sent\":" << k.samples_sent << ",\"datagrams_sent\":" << k.datagrams_sent
-      << ",\"send_failures\":" << k.send_failures << ",\"datagrams_received\":" << k.datagrams_received
-      << ",\"malformed\":" << k.malformed << ",\"rejected\":" << k.rejected
-      << ",\"hellos_received\":" << k.hellos_received << ",\"byes_received\":" << k.byes_received
-      << ",\"state_changes\":" << k.state_changes << ",\"time_down_s\":" << core::to_seconds(k.time_down)
-      << ",\"dropped_pushes\":" << link_->dropped_pushes()
-      // The jitter buffer's own books (JitterCounters: received = unique + duplicate +
-      // too_old; unique = played + late - too_old + idle + overrun + cleared + buffered), so
-      // a test balances them exactly; sent - (unique + lost) is what this side never saw.
-      << ",\"samples\":{\"received\":" << k.samples.received << ",\"unique\":" << k.samples.unique
-      << ",\"duplicate\":" << k.samples.duplicate << ",\"late\":" << k.samples.late
-      << ",\"too_old\":" << k.samples.too_old << ",\"idle\":" << k.samples.idle
-      << ",\"overrun\":" << k.samples.overrun << ",\"cleared\":" << k.samples.cleared
-      << ",\"buffered\":" << k.samples.buffered
-      << ",\"played\":" << k.samples.played << ",\"concealed\":" << k.samples.concealed
-      << ",\"lost\":" << k.samples.lost() << ",\"sequence_restarts\":" << k.samples.sequence_restarts
-      << ",\"rescheduled\":" << k.samples.rescheduled << "}";
-    const link::UdpCounters u = udp_->counters();
-    o << ",\"udp\":{\"received\":" << u.received << ",\"foreign\":" << u.foreign
-      << ",\"ring_overflow\":" << u.ring_overflow << ",\"truncated\":" << u.truncated
-      << ",\"receive_errors\":" << u.receive_errors << ",\"sent\":" << u.sent
-      << ",\"send_would_block\":" << u.send_would_block << ",\"send_errors\":" << u.send_errors << "}";
-    o << ",\"security\":" << security_json(u);
-    if (netem_) {
-      const netem::Tally& t = netem_->tally();
-      o << ",\"netem\":{\"submitted\":" << t.submitted << ",\"dropped\":" << t.dropped
-        << ",\"delivered\":" << t.delivered << ",\"duplicated\":" << t.duplicated << ",\"reordered\":" << t.reordered
-        << "}";
+    const link::JitterCounters& j = k.samples;
+    nlohmann::ordered_json o = {
+        {"state", core::to_string(s.state)},
+        {"max_delay_ms", core::to_ms(s.max_delay)},
+        {"rtt_ms", core::to_ms(s.rtt)},
+        {"jitter_ms", core::to_ms(s.jitter)},
+        {"clock_offset_ms", core::to_ms(s.clock_offset)},
+        {"clock_offset_valid", s.clock_offset_valid},
+        {"sync_samples", k.sync_samples},
+        {"sync_rejected", k.sync_rejected},
+        {"clock_steps", j.clock_steps},
+        {"max_delay_changes", j.max_delay_changes},
+        {"down_events", j.down_events},
+        {"samples_sent", k.samples_sent},
+        {"datagrams_sent", k.datagrams_sent},
+        {"send_failures", k.send_failures},
+        {"datagrams_received", k.datagrams_received},
+        {"malformed", k.malformed},
+        {"rejected", k.rejected},
+        {"hellos_received", k.hellos_received},
+        {"byes_received", k.byes_received},
+        {"state_changes", k.state_changes},
+        {"time_down_s", core::to_seconds(k.time_down)},
+        {"dropped_pushes", link_->dropped_pushes()},
+        // The jitter buffer's own books (JitterCounters: received = unique + duplicate +
+        // too_old; unique = played + late - too_old + idle + overrun + cleared + buffered), so
+        // a test balances them exactly; sent - (unique + lost) is what this side never saw.
+        {"samples",
+         {{"received", j.received}, {"unique", j.unique}, {"duplicate", j.duplicate}, {"late", j.late},
+          {"too_old", j.too_old}, {"idle", j.idle}, {"overrun", j.overrun}, {"cleared", j.cleared},
+          {"buffered", j.buffered}, {"played", j.played}, {"concealed", j.concealed}, {"lost", j.lost()},
+          {"sequence_restarts", j.sequence_restarts}, {"rescheduled", j.rescheduled}}}};
+    const link::LinkStackCounters layers = stack_->counters();
+    const link::UdpCounters& u = *layers.udp;
+    o["udp"] = {{"received", u.received},         {"foreign", u.foreign},
+                {"ring_overflow", u.ring_overflow}, {"truncated", u.truncated},
+                {"receive_errors", u.receive_errors}, {"sent", u.sent},
+                {"send_would_block", u.send_would_block}, {"send_errors", u.send_errors}};
+    o["security"] = security_json(u, layers.security);
+    if (layers.netem) {  // read after stop(): the emulator belongs to the channel thread
+      const netem::Tally& t = *layers.netem;
+      o["netem"] = {{"submitted", t.submitted}, {"dropped", t.dropped},         {"delivered", t.delivered},
+                    {"duplicated", t.duplicated}, {"reordered", t.reordered}};
     }
-    o << "}";
-    return o.str();
+    return o;
   }
 
   [[nodiscard]] std::string security_text() override {
-    const link::UdpCounters u = udp_->counters();
+    const link::LinkStackCounters layers = stack_->counters();
+    const link::UdpCounters& u = *layers.udp;
     std::ostringstream o;
-    if (auth_) {
-      const security::SecurityCounters k = auth_->counters();
+    if (layers.security) {
+      const security::SecurityCounters& k = *layers.security;
       o << "security: session " << session_id_ << ", key " << fingerprint_ << "; sealed " << k.sealed << ", accepted "
         << k.accepted << ", dropped " << k.dropped() + u.foreign;
       const char* sep = " (";
@@ -176,33 +164,31 @@ class UdpSiteLink final : public SiteLink {
  private:
   // Receive-side drops by reason. unknown_address also counts what the socket itself turned
   // away (datagrams from anyone but the configured peer never reach the authenticator).
-  [[nodiscard]] std::string security_json(const link::UdpCounters& u) const {
-    std::ostringstream o;
-    if (auth_) {
-      const security::SecurityCounters k = auth_->counters();
-      o << "{\"authenticate\":true,\"session_id\":" << session_id_ << ",\"key_id\":" << key_id_
-        << ",\"key_fingerprint\":\"" << fingerprint_ << "\",\"sealed\":" << k.sealed << ",\"accepted\":" << k.accepted
-        << ",\"dropped\":" << k.dropped() + u.foreign << ",\"dropped_by_reason\":{";
-      const char* sep = "";
-      for (security::SecurityStatus r : kDropReasons) {
-        const std::uint64_t n = k.count(r) + (r == security::SecurityStatus::unknown_address ? u.foreign : 0);
-        o << sep << "\"" << security::to_string(r) << "\":" << n;
-        sep = ",";
-      }
-      o << "},\"send_refused\":{\"payload_too_large\":" << k.count(security::SecurityStatus::payload_too_large)
-        << ",\"buffer_too_small\":" << k.count(security::SecurityStatus::buffer_too_small)
-        << ",\"sequence_exhausted\":" << k.count(security::SecurityStatus::sequence_exhausted) << "}}";
-      return o.str();
+  [[nodiscard]] nlohmann::ordered_json security_json(const link::UdpCounters& u,
+                                                     const std::optional<security::SecurityCounters>& sk) const {
+    if (!sk) {
+      return {{"authenticate", false}, {"session_id", session_id_}, {"dropped_by_reason", {{"unknown_address", u.foreign}}}};
     }
-    o << "{\"authenticate\":false,\"session_id\":" << session_id_ << ",\"dropped_by_reason\":{\"unknown_address\":"
-      << u.foreign << "}}";
-    return o.str();
+    const security::SecurityCounters& k = *sk;
+    nlohmann::ordered_json by_reason = nlohmann::ordered_json::object();
+    for (security::SecurityStatus r : kDropReasons) {
+      by_reason[security::to_string(r)] = k.count(r) + (r == security::SecurityStatus::unknown_address ? u.foreign : 0);
+    }
+    return {{"authenticate", true},
+            {"session_id", session_id_},
+            {"key_id", key_id_},
+            {"key_fingerprint", fingerprint_},
+            {"sealed", k.sealed},
+            {"accepted", k.accepted},
+            {"dropped", k.dropped() + u.foreign},
+            {"dropped_by_reason", std::move(by_reason)},
+            {"send_refused",
+             {{"payload_too_large", k.count(security::SecurityStatus::payload_too_large)},
+              {"buffer_too_small", k.count(security::SecurityStatus::buffer_too_small)},
+              {"sequence_exhausted", k.count(security::SecurityStatus::sequence_exhausted)}}}};
   }
 
-  std::unique_ptr<link::AsioUdpTransport> udp_;
-  std::unique_ptr<netem::NetemTransport> netem_;
-  std::unique_ptr<security::Authenticator> auth_;
-  std::unique_ptr<security::AuthenticatedTransport> secure_;
+  std::unique_ptr<link::LinkStack> stack_;
   std::string fingerprint_;
   std::uint32_t session_id_ = 0;
   std::uint32_t key_id_ = 0;
