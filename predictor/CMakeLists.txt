@@ -3,6 +3,7 @@ add_library(telementor_predictor
   src/csv.cpp
   src/estimation.cpp
   src/least_squares.cpp
+  src/method.cpp
   src/method_selector.cpp
   src/models.cpp
   src/presets.cpp

@@ -8,7 +8,7 @@
 //   hrtc --config configs/mentor.yaml --ve-listen 127.0.0.1:7600   # VE station: ve_station --hrtc 127.0.0.1:7600
 //
 // SIGUSR1 switches the receive-side predictor to the next method at run time
-// (none → first-order → kf4 → adaptive → none).
+// (none → first-order → kf4 → adaptive → auto → none).
 //
 // The haptic link is authenticated (docs/security.md): give the session key with
 // network.key_file or --key-file FILE (make one with `telementor keygen -o FILE`).
@@ -42,32 +42,6 @@
 using namespace telementor;
 using namespace telementor::hrtc;
 
-namespace {
-
-predictor::Method next_method(predictor::Method m) {
-  switch (m) {
-    case predictor::Method::none: return predictor::Method::first_order;
-    case predictor::Method::first_order: return predictor::Method::kf4;
-    case predictor::Method::kf4: return predictor::Method::adaptive;
-    case predictor::Method::adaptive: return predictor::Method::auto_select;
-    case predictor::Method::auto_select: return predictor::Method::none;
-  }
-  return predictor::Method::adaptive;
-}
-
-const char* method_name(predictor::Method m) {
-  switch (m) {
-    case predictor::Method::none: return "none";
-    case predictor::Method::first_order: return "first-order";
-    case predictor::Method::kf4: return "kf4";
-    case predictor::Method::auto_select: return "auto";
-    case predictor::Method::adaptive: return "adaptive";
-  }
-  return "?";
-}
-
-}  // namespace
-
 int main(int argc, char** argv) {
   CLI::App app{"hrtc: one haptic telementoring site (servo thread, haptic channel, clock sync)", "hrtc"};
   std::string config_path;
@@ -80,7 +54,7 @@ int main(int argc, char** argv) {
   app.add_option("--role", role, "mentor | trainee (role)");
   app.add_option("--local", local, "UDP bind address a.b.c.d:port (network.local)");
   app.add_option("--peer", peer, "peer address a.b.c.d:port (network.peer)");
-  app.add_option("--predictor", predictor_name, "none | first-order | kf4 | adaptive (predictor.method)");
+  app.add_option("--predictor", predictor_name, predictor::method_names(" | ") + " (predictor.method)");
   app.add_option("--netem", netem, "egress impairment, tc-netem syntax (emulator.netem)");
   app.add_option("--duration", duration, "stop after this long, e.g. 30s or 2min (duration_s; 0s = until a signal)");
   app.add_option("--script", script, "letters | via_points | csv (hand.script)");
@@ -208,7 +182,7 @@ int main(int argc, char** argv) {
     std::cout << config.name << ": " << servo.realtime_report() << "\n"
               << config.name << ": " << to_string(config.role) << " on " << config.network.local << " -> "
               << (solo ? std::string("(solo)") : config.network.peer) << ", predictor "
-              << method_name(link->remote_link().method())
+              << predictor::to_string(link->remote_link().method())
               << (config.emulator.resolved.empty() ? std::string() : ", netem \"" + config.emulator.resolved + "\"")
               << std::endl;
 
@@ -221,9 +195,9 @@ int main(int argc, char** argv) {
       const int sig = sigtimedwait(&signals, nullptr, &wait);
       if (sig == SIGINT || sig == SIGTERM) break;
       if (sig == SIGUSR1) {
-        const predictor::Method m = next_method(link->remote_link().method());
+        const predictor::Method m = predictor::next_method(link->remote_link().method());
         link->remote_link().set_method(m);
-        std::cout << config.name << ": predictor -> " << method_name(m) << std::endl;
+        std::cout << config.name << ": predictor -> " << predictor::to_string(m) << std::endl;
       }
       if (ve) ve->service();
       const core::LinkState s = link->status();
@@ -260,7 +234,7 @@ int main(int argc, char** argv) {
     r.force_limit_n = site.device().force_limit_n();
     r.device_counters = site.device().counters();
     r.faults = site.loop().faults();
-    r.predictor = method_name(link->remote_link().method());
+    r.predictor = predictor::to_string(link->remote_link().method());
     r.link_status = std::string(core::to_string(site.loop().last().remote.status));
     r.delay_ms = site.controller().filtered_delay_ms();
     r.link = site.loop().last().remote.counters;

@@ -13,39 +13,6 @@ namespace {
 
 ve_link::Vec3d to_array(const Vec3& v) { return {v.x(), v.y(), v.z()}; }
 
-core::LinkState to_ve(core::LinkState s) {
-  switch (s) {
-    case core::LinkState::down: return core::LinkState::down;
-    case core::LinkState::handshaking: return core::LinkState::handshaking;
-    case core::LinkState::up: return core::LinkState::up;
-  }
-  return core::LinkState::down;
-}
-
-// The two enums mirror each other one to one (ve_link_types.hpp says so); spelled out
-// so a new method is a compile-time question rather than a silent cast.
-ve_link::Predictor to_ve(predictor::Method m) {
-  switch (m) {
-    case predictor::Method::none: return ve_link::Predictor::none;
-    case predictor::Method::first_order: return ve_link::Predictor::first_order;
-    case predictor::Method::kf4: return ve_link::Predictor::kf4;
-    case predictor::Method::adaptive: return ve_link::Predictor::adaptive;
-    case predictor::Method::auto_select: return ve_link::Predictor::auto_select;
-  }
-  return ve_link::Predictor::adaptive;
-}
-
-predictor::Method from_ve(ve_link::Predictor p) {
-  switch (p) {
-    case ve_link::Predictor::none: return predictor::Method::none;
-    case ve_link::Predictor::first_order: return predictor::Method::first_order;
-    case ve_link::Predictor::kf4: return predictor::Method::kf4;
-    case ve_link::Predictor::adaptive: return predictor::Method::adaptive;
-    case ve_link::Predictor::auto_select: return predictor::Method::auto_select;
-  }
-  return predictor::Method::adaptive;
-}
-
 }  // namespace
 
 VeBridgeSettings VeBridgeSettings::from(const HrtcConfig& config) {
@@ -123,7 +90,7 @@ void VeBridge::apply_commands() {
         else controller_->set_guiding(c.kind == ve_link::CommandKind::start_mentoring);
         break;
       case ve_link::CommandKind::set_predictor:
-        link_.remote_link().set_method(from_ve(c.predictor));
+        link_.remote_link().set_method(c.predictor);
         break;
       case ve_link::CommandKind::set_gains:
         // The server has checked them against the configured limits already.
@@ -167,13 +134,13 @@ void VeBridge::service() {
   out.link.delay_ms = core::to_seconds(s.tick.remote.one_way_delay) * 1e3;
   out.link.jitter_ms = h.jitter_ms;
   out.link.td_max_ms = h.max_delay_ms;
-  out.link_status = to_ve(s.tick.remote.status);
+  out.link_status = s.tick.remote.status;
   out.servo.period_us = static_cast<double>(settings_.servo_period.count()) * 1e-3;
   out.servo.tick_mean_us = s.window_ticks > 0 ? s.window_compute_sum_us / static_cast<double>(s.window_ticks) : 0.0;
   out.servo.tick_max_us = s.window_compute_max_us;
   out.servo.overruns = s.overruns;
   out.servo.ticks = s.tick.index + 1;
-  out.predictor = to_ve(link_.remote_link().method());
+  out.predictor = link_.remote_link().method();
   out.mentoring = controller_ != nullptr && controller_->guiding();
   out.kp_n_mm = s.gains.kp_n_mm;
   out.kd_n_s_mm = s.gains.kd_n_s_mm;

@@ -102,6 +102,15 @@ class Map {
     }
     fail(n, "expected one of " + list + ", got " + describe(n), key);
   }
+  // A scalar named by `parse` (text -> std::optional<E>); `expected` lists the names for the error.
+  template <class E, class Parse>
+  void named(const char* key, E& out, Parse parse, const std::string& expected) {
+    YAML::Node n = find(key);
+    if (!n) return;
+    const std::optional<E> v = n.IsScalar() ? parse(n.Scalar()) : std::nullopt;
+    if (!v) fail(n, "expected one of " + expected + ", got " + describe(n), key);
+    out = *v;
+  }
   void vec3(const char* key, Vec3& out, double lo, double hi, const char* unit = "") {
     YAML::Node n = find(key);
     if (!n) return;
@@ -326,9 +335,7 @@ HrtcConfig read(const YAML::Node& root, const std::string& file, const std::file
 
   Map pred = top.map("predictor");
   predictor::RemotePredictorConfig& pc = c.predictor.config;
-  pred.choice("method", pc.method, {{"none", predictor::Method::none}, {"first-order", predictor::Method::first_order},
-                                    {"kf4", predictor::Method::kf4}, {"adaptive", predictor::Method::adaptive},
-                                    {"auto", predictor::Method::auto_select}});
+  pred.named("method", pc.method, [](const std::string& t) { return predictor::parse_method(t); }, predictor::method_names());
   pred.number("jerk_rate_per_s", pc.jerk_rate_per_s, 0.0, 1000.0, "1/s");
   pred.positive("speed_threshold_mm_s", pc.adaptive.speed_threshold_mm_s, 1e5, "mm/s");
   {

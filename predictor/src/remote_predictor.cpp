@@ -30,28 +30,6 @@ double approach(double w, bool to_adaptive, double dt_s, double blend_s) noexcep
 
 }  // namespace
 
-std::string_view to_string(Method m) noexcept {
-  switch (m) {
-    case Method::none:
-      return "none";
-    case Method::first_order:
-      return "first-order";
-    case Method::kf4:
-      return "kf4";
-    case Method::adaptive:
-      return "adaptive";
-    case Method::auto_select:
-      return "auto";
-  }
-  return "unknown";
-}
-
-std::optional<Method> parse_method(std::string_view text) noexcept {
-  for (const Method m : {Method::none, Method::first_order, Method::kf4, Method::adaptive, Method::auto_select})
-    if (text == to_string(m)) return m;
-  return std::nullopt;
-}
-
 void validate(const RemotePredictorConfig& c) {
   const AdaptiveSwitchConfig& a = c.adaptive;
   require(std::isfinite(c.jerk_rate_per_s) && c.jerk_rate_per_s >= 0.0, "jerk_rate_per_s", "finite and >= 0 1/s",
@@ -66,7 +44,7 @@ void validate(const RemotePredictorConfig& c) {
           a.blend_out_s);
   require(a.ls_window >= 2 && a.ls_window <= static_cast<int>(RemotePredictor::kMaxLsWindow), "adaptive.ls_window",
           "in [2, " + std::to_string(RemotePredictor::kMaxLsWindow) + "] samples", a.ls_window);
-  require(parse_method(to_string(c.method)).has_value(), "method", "none, first-order, kf4, adaptive or auto",
+  require(parse_method(to_string(c.method)).has_value(), "method", "one of " + method_names(),
           static_cast<double>(c.method));
   require(parse_method(to_string(c.auto_initial)).has_value() && c.auto_initial != Method::auto_select, "auto_initial",
           "none, first-order, kf4 or adaptive", static_cast<double>(c.auto_initial));

@@ -50,10 +50,19 @@ MotionState braking(double v_x) {
 }  // namespace
 
 TEST(RemotePredictor, MethodNamesRoundTrip) {
-  for (const Method m : {Method::none, Method::first_order, Method::kf4, Method::adaptive})
-    EXPECT_EQ(tp::parse_method(tp::to_string(m)), m);
+  for (const Method m : tp::kMethods) EXPECT_EQ(tp::parse_method(tp::to_string(m)), m);
   EXPECT_FALSE(tp::parse_method("kalman").has_value());
   EXPECT_EQ(tp::to_string(Method::first_order), "first-order");
+  EXPECT_EQ(tp::method_names(" | "), "none | first-order | kf4 | adaptive | auto");
+}
+
+TEST(RemotePredictor, NextMethodCyclesThroughEveryMethodOnce) {
+  Method m = Method::none;
+  for (const Method expected : tp::kMethods) {
+    EXPECT_EQ(m, expected);
+    m = tp::next_method(m);
+  }
+  EXPECT_EQ(m, Method::none);
 }
 
 TEST(RemotePredictor, ValidatesItsConfig) {

@@ -21,7 +21,7 @@ tp::VeStatus sample_status() {
   s.link.packets_lost = 7;
   s.link.delay_ms = 50.0;
   s.link_status = telementor::core::LinkState::up;
-  s.predictor = tv::Predictor::kf4;
+  s.predictor = telementor::predictor::Method::kf4;
   tp::VeStatus m;
   tv::to_proto(s, m);
   return m;

@@ -1,6 +1,7 @@
-// The VE link's spellings of the predictor against the predictor library's: a VE station can
-// name, send and show every method the HRTC runs, "auto" included.
-#include <telementor/predictor/remote_predictor.hpp>
+// The VE link's wire enum against the one spelling of the predictor methods
+// (predictor/method.hpp): a VE station can name, send and show every method the HRTC runs,
+// "auto" included.
+#include <telementor/predictor/method.hpp>
 #include <telementor/ve_link/proto_convert.hpp>
 
 #include <gtest/gtest.h>
@@ -11,28 +12,22 @@ namespace pr = telementor::predictor;
 
 namespace {
 
-TEST(ProtoConvert, EveryPredictorRoundTripsThroughItsNameAndTheWire) {
-  const tv::Predictor all[] = {tv::Predictor::none, tv::Predictor::first_order, tv::Predictor::kf4,
-                               tv::Predictor::adaptive, tv::Predictor::auto_select};
-  for (const tv::Predictor p : all) {
-    const std::string_view name = tv::to_string(p);
-    EXPECT_EQ(tv::parse_predictor(name), p) << name;
-    const tp::VePredictor wire = tv::to_proto(p);
+TEST(ProtoConvert, EveryMethodRoundTripsThroughItsNameAndTheWire) {
+  for (const pr::Method m : pr::kMethods) {
+    const std::string_view name = pr::to_string(m);
+    EXPECT_EQ(pr::parse_method(name), m) << name;
+    const tp::VePredictor wire = tv::to_proto(m);
     EXPECT_NE(wire, tp::VE_PREDICTOR_UNSPECIFIED) << name;
-    EXPECT_EQ(tv::from_proto(wire), p) << name;
-    // The same word selects the same method in the HRTC's own configuration and CLI.
-    const auto method = pr::parse_method(name);
-    ASSERT_TRUE(method.has_value()) << name;
-    EXPECT_EQ(pr::to_string(*method), name);
+    EXPECT_EQ(tv::from_proto(wire), m) << name;
   }
-  EXPECT_EQ(tv::to_string(tv::Predictor::auto_select), "auto");
-  EXPECT_EQ(tv::to_proto(tv::Predictor::auto_select), tp::VE_PREDICTOR_AUTO);
+  EXPECT_EQ(pr::to_string(pr::Method::auto_select), "auto");
+  EXPECT_EQ(tv::to_proto(pr::Method::auto_select), tp::VE_PREDICTOR_AUTO);
 }
 
 TEST(ProtoConvert, UnknownPredictorsAreRefused) {
-  EXPECT_FALSE(tv::parse_predictor("fancy").has_value());
-  EXPECT_FALSE(tv::parse_predictor("").has_value());
-  EXPECT_FALSE(tv::parse_predictor("Auto").has_value());
+  EXPECT_FALSE(pr::parse_method("fancy").has_value());
+  EXPECT_FALSE(pr::parse_method("").has_value());
+  EXPECT_FALSE(pr::parse_method("Auto").has_value());
   EXPECT_FALSE(tv::from_proto(tp::VE_PREDICTOR_UNSPECIFIED).has_value());
   EXPECT_FALSE(tv::from_proto(static_cast<tp::VePredictor>(99)).has_value());
 }

@@ -102,7 +102,7 @@ int main(int argc, char** argv) {
   tv::StatusSnapshot s;
   s.role = cfg.role;
   s.link_status = telementor::core::LinkState::handshaking;
-  s.predictor = tv::Predictor::adaptive;
+  s.predictor = telementor::predictor::Method::adaptive;
   s.kp_n_mm = 0.2;
   s.kd_n_s_mm = 0.002;
   s.link.td_max_ms = 80.0;

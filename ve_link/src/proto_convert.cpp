@@ -2,17 +2,6 @@
 
 namespace telementor::ve_link {
 
-std::string_view to_string(Predictor p) noexcept {
-  switch (p) {
-    case Predictor::none: return "none";
-    case Predictor::first_order: return "first-order";
-    case Predictor::kf4: return "kf4";
-    case Predictor::adaptive: return "adaptive";
-    case Predictor::auto_select: return "auto";
-  }
-  return "unknown";
-}
-
 std::string_view to_string(CommandResult r) noexcept {
   switch (r) {
     case CommandResult::ok: return "ok";
@@ -44,13 +33,14 @@ proto::VeLinkStatus to_proto(core::LinkState s) noexcept {
   return proto::VE_LINK_UNSPECIFIED;
 }
 
-proto::VePredictor to_proto(Predictor p) noexcept {
-  switch (p) {
-    case Predictor::none: return proto::VE_PREDICTOR_NONE;
-    case Predictor::first_order: return proto::VE_PREDICTOR_FIRST_ORDER;
-    case Predictor::kf4: return proto::VE_PREDICTOR_KF4;
-    case Predictor::adaptive: return proto::VE_PREDICTOR_ADAPTIVE;
-    case Predictor::auto_select: return proto::VE_PREDICTOR_AUTO;
+proto::VePredictor to_proto(predictor::Method m) noexcept {
+  using predictor::Method;
+  switch (m) {
+    case Method::none: return proto::VE_PREDICTOR_NONE;
+    case Method::first_order: return proto::VE_PREDICTOR_FIRST_ORDER;
+    case Method::kf4: return proto::VE_PREDICTOR_KF4;
+    case Method::adaptive: return proto::VE_PREDICTOR_ADAPTIVE;
+    case Method::auto_select: return proto::VE_PREDICTOR_AUTO;
   }
   return proto::VE_PREDICTOR_UNSPECIFIED;
 }
@@ -84,13 +74,14 @@ core::LinkState from_proto(proto::VeLinkStatus s) noexcept {
   }
 }
 
-std::optional<Predictor> from_proto(proto::VePredictor p) noexcept {
+std::optional<predictor::Method> from_proto(proto::VePredictor p) noexcept {
+  using predictor::Method;
   switch (p) {
-    case proto::VE_PREDICTOR_NONE: return Predictor::none;
-    case proto::VE_PREDICTOR_FIRST_ORDER: return Predictor::first_order;
-    case proto::VE_PREDICTOR_KF4: return Predictor::kf4;
-    case proto::VE_PREDICTOR_ADAPTIVE: return Predictor::adaptive;
-    case proto::VE_PREDICTOR_AUTO: return Predictor::auto_select;
+    case proto::VE_PREDICTOR_NONE: return Method::none;
+    case proto::VE_PREDICTOR_FIRST_ORDER: return Method::first_order;
+    case proto::VE_PREDICTOR_KF4: return Method::kf4;
+    case proto::VE_PREDICTOR_ADAPTIVE: return Method::adaptive;
+    case proto::VE_PREDICTOR_AUTO: return Method::auto_select;
     default: return std::nullopt;
   }
 }
@@ -136,12 +127,6 @@ void to_proto(const StatusSnapshot& s, proto::VeStatus& out) {
   out.set_mentoring(s.mentoring);
   out.set_kp_n_mm(s.kp_n_mm);
   out.set_kd_n_s_mm(s.kd_n_s_mm);
-}
-
-std::optional<Predictor> parse_predictor(std::string_view text) noexcept {
-  for (auto p : {Predictor::none, Predictor::first_order, Predictor::kf4, Predictor::adaptive, Predictor::auto_select})
-    if (to_string(p) == text) return p;
-  return std::nullopt;
 }
 
 }  // namespace telementor::ve_link

@@ -1,4 +1,5 @@
 #include <telementor/ve_link/proto_convert.hpp>
+#include <telementor/predictor/method.hpp>
 #include <telementor/ve_station/scene_view.hpp>
 
 #include <algorithm>
@@ -154,7 +155,7 @@ namespace {
 std::string role_name(proto::VeRole r) { return std::string(core::to_string(ve_link::from_proto(r))); }
 std::string predictor_name(proto::VePredictor p) {
   const auto v = ve_link::from_proto(p);
-  return v ? std::string(ve_link::to_string(*v)) : "?";
+  return v ? std::string(predictor::to_string(*v)) : "?";
 }
 std::string link_name(proto::VeLinkStatus s) { return std::string(core::to_string(ve_link::from_proto(s))); }
 std::string ms3(double v) {

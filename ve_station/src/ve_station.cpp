@@ -1,5 +1,6 @@
 #include "telementor/error.hpp"
 #include <telementor/ve_station/pose_recorder.hpp>
+#include <telementor/predictor/method.hpp>
 #include <telementor/ve_link/proto_convert.hpp>
 #include <telementor/ve_link/ve_link_client.hpp>
 #include <telementor/ve_station/ve_station.hpp>
@@ -178,8 +179,8 @@ std::string VeStation::submit(const std::string& line, std::function<void(const 
   } else if (verb == "predictor") {
     std::string name;
     in >> name;
-    const auto p = ve_link::parse_predictor(name);
-    if (!p) return "predictor: expected none, first-order, kf4, adaptive or auto, got '" + name + "'";
+    const auto p = predictor::parse_method(name);
+    if (!p) return "predictor: expected one of " + predictor::method_names() + ", got '" + name + "'";
     cmd.mutable_set_predictor()->set_predictor(ve_link::to_proto(*p));
   } else if (verb == "gains") {
     double kp = 0, kd = 0;

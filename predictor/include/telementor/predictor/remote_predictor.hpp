@@ -14,26 +14,14 @@
 #include <string_view>
 
 #include "telementor/predictor/least_squares.hpp"
+#include "telementor/predictor/method.hpp"
 #include "telementor/predictor/method_selector.hpp"
 #include "telementor/predictor/motion_state.hpp"
 
 namespace telementor::predictor {
 
-// Vec3, StateIndex and MotionState live in motion_state.hpp (shared with the estimators).
-
-/// Receive-side prediction methods (configurable, switchable at run time).
-enum class Method : std::uint8_t {
-  none,         ///< hold the last received position (the plain delayed signal)
-  first_order,  ///< p + v·τ with the received velocity
-  kf4,          ///< x(n+N) = A(N·T)·x(n), the 4-state jerk model (Eq. 3.48)
-  adaptive,     ///< kf4, switched to p + α·τ·v_LS near fast turns (Eq. 3.49–3.50)
-  auto_select,  ///< per axis the method (or blend) with the lowest recent error (method_selector.hpp)
-};
-
-/// "none", "first-order", "kf4", "adaptive", "auto".
-[[nodiscard]] std::string_view to_string(Method m) noexcept;
-/// Inverse of to_string; nullopt for anything else.
-[[nodiscard]] std::optional<Method> parse_method(std::string_view text) noexcept;
+// Vec3, StateIndex and MotionState live in motion_state.hpp (shared with the estimators);
+// Method and its spelling in method.hpp.
 
 /// Parameters of the adaptive switch of Eq. 3.49–3.50, thesis values as defaults.
 ///

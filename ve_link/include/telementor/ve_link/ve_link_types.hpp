@@ -10,16 +10,11 @@
 
 #include "telementor/core/role.hpp"
 #include "telementor/core/link_state.hpp"
+#include "telementor/predictor/method.hpp"
 
 namespace telementor::ve_link {
 
 using Vec3d = std::array<double, 3>;
-
-/// Receive-side predictor; mirrors telementor::predictor::Method one to one.
-enum class Predictor : std::uint8_t { none, first_order, kf4, adaptive, auto_select };
-
-/// "none", "first-order", "kf4", "adaptive", "auto" (the predictor library's spelling).
-[[nodiscard]] std::string_view to_string(Predictor p) noexcept;
 
 /// A tool's state in the device frame.
 struct ToolState {
@@ -58,7 +53,7 @@ struct StatusSnapshot {
   LinkCounters link{};
   core::LinkState link_status = core::LinkState::down;
   ServoTiming servo{};
-  Predictor predictor = Predictor::adaptive;
+  predictor::Method predictor = predictor::Method::adaptive;
   bool mentoring = false;
   double kp_n_mm = 0.0;
   double kd_n_s_mm = 0.0;
@@ -72,7 +67,7 @@ enum class CommandKind : std::uint8_t { start_mentoring, stop_mentoring, set_pre
 struct Command {
   std::uint32_t id = 0;  ///< echo it in VeLinkServer::reply()
   CommandKind kind = CommandKind::start_mentoring;
-  Predictor predictor = Predictor::adaptive;  ///< set_predictor only
+  predictor::Method predictor = predictor::Method::adaptive;  ///< set_predictor only
   double kp_n_mm = 0.0;                       ///< set_gains only
   double kd_n_s_mm = 0.0;                     ///< set_gains only
 };
