@@ -22,23 +22,27 @@ struct ToolState {
   Vec3d velocity_mm_s{};
 };
 
-/// Haptic link health as the HRTC measures it.
-struct LinkCounters {
-  std::uint64_t packets_sent = 0;
-  std::uint64_t packets_received = 0;
-  std::uint64_t packets_lost = 0;
-  std::uint64_t packets_late = 0;
+/// The haptic link as the VE station is shown it, in one status snapshot. Not
+/// link::LinkCounters (the link's own per-direction sample counters, which ve_link does not
+/// depend on): the HRTC copies four of those here (as packets_*) and adds the delay figures.
+struct LinkReport {
+  std::uint64_t packets_sent = 0;      ///< link::LinkCounters::sent
+  std::uint64_t packets_received = 0;  ///< link::LinkCounters::received (played out)
+  std::uint64_t packets_lost = 0;      ///< link::LinkCounters::lost
+  std::uint64_t packets_late = 0;      ///< link::LinkCounters::late
   double delay_ms = 0.0;     ///< one-way delay estimate
   double jitter_ms = 0.0;    ///< delay variation estimate
   double td_max_ms = 0.0;    ///< T_d^max, the jitter buffer's delay bound (Appendix C)
 };
 
-/// Servo loop timing over the HRTC's last report window.
-struct ServoTiming {
+/// The servo's timing over the HRTC's last status window, as the VE station is shown it. Not
+/// hrtc::ServoTiming (the servo thread's own recorder: full histograms since start, overruns
+/// by deadline): the HRTC's VE bridge measures these from its tick observer.
+struct ServoReport {
   double period_us = 1000.0;  ///< nominal period
-  double tick_mean_us = 0.0;
-  double tick_max_us = 0.0;
-  std::uint64_t overruns = 0;  ///< ticks past their deadline since start
+  double tick_mean_us = 0.0;  ///< mean tick compute time over the window
+  double tick_max_us = 0.0;   ///< longest tick compute time over the window
+  std::uint64_t overruns = 0;  ///< ticks whose compute time exceeded the period, since start
   std::uint64_t ticks = 0;
 };
 
@@ -50,9 +54,9 @@ struct StatusSnapshot {
   ToolState local{};              ///< this site's tool
   ToolState predicted_remote{};   ///< the other site's tool as predicted now
   Vec3d guiding_force_n{};        ///< force commanded to the local device
-  LinkCounters link{};
+  LinkReport link{};
   core::LinkState link_status = core::LinkState::down;
-  ServoTiming servo{};
+  ServoReport servo{};
   predictor::Method predictor = predictor::Method::adaptive;
   bool mentoring = false;
   double kp_n_mm = 0.0;
