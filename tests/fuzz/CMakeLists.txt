@@ -63,7 +63,7 @@ endfunction()
 telementor_add_fuzzer(authenticator_open LIBS telementor::security)
 telementor_add_fuzzer(replay_window LIBS telementor::security)
 telementor_add_fuzzer(key_text LIBS telementor::security)
-telementor_add_fuzzer(ipv4_network LIBS telementor::core)
+telementor_add_fuzzer(ip_network LIBS telementor::core)
 
 # Decoders of the other components.
 telementor_add_fuzzer(link_decoder LIBS telementor::link)

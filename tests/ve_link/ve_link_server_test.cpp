@@ -37,10 +37,11 @@ bool wait_until(const std::function<bool()>& pred, std::chrono::milliseconds lim
 // A VE station reduced to a socket and the codec, so the tests see the wire.
 class FakeVe {
  public:
-  explicit FakeVe(std::uint16_t port, int rcvbuf = 0) : socket_(io_) {
-    socket_.open(tcp::v4());
+  explicit FakeVe(std::uint16_t port, int rcvbuf = 0, asio::ip::address host = asio::ip::address_v4::loopback())
+      : socket_(io_) {
+    socket_.open(host.is_v4() ? tcp::v4() : tcp::v6());
     if (rcvbuf > 0) socket_.set_option(asio::socket_base::receive_buffer_size(rcvbuf));
-    socket_.connect(tcp::endpoint(asio::ip::address_v4::loopback(), port));
+    socket_.connect(tcp::endpoint(host, port));
   }
 
   void send_raw(const std::vector<std::uint8_t>& bytes) { asio::write(socket_, asio::buffer(bytes)); }
@@ -463,29 +464,14 @@ TEST(VeLinkServer, ClientCommandRoundTrip) {
 }
 
 TEST(VeLinkServer, AllowListTakesAddressesAndNetworks) {
-  auto bytes4 = [](std::uint8_t a, std::uint8_t b, std::uint8_t c, std::uint8_t d) {
-    return std::array<std::uint8_t, 16>{a, b, c, d};
-  };
-  const auto net = tv::parse_peer_network("10.1.0.0/16");
-  ASSERT_TRUE(net);
-  EXPECT_TRUE(net->contains(bytes4(10, 1, 200, 3), true));
-  EXPECT_FALSE(net->contains(bytes4(10, 2, 0, 1), true));
-  const auto host = tv::parse_peer_network("192.168.5.7");
-  ASSERT_TRUE(host);
-  EXPECT_TRUE(host->contains(bytes4(192, 168, 5, 7), true));
-  EXPECT_FALSE(host->contains(bytes4(192, 168, 5, 8), true));
-  const auto v6 = tv::parse_peer_network("fd00::/8");
-  ASSERT_TRUE(v6);
-  EXPECT_FALSE(v6->contains(bytes4(253, 0, 0, 0), true));  // an IPv4 address is never in a v6 network
-  for (const char* bad : {"10.0.0.1/8", "10.0.0.0/33", "10.0.0.0/", "localhost", "10.0.0.0/8x", ""})
-    EXPECT_FALSE(tv::parse_peer_network(bad)) << bad;
+  // The parsing itself is core::AddressAllowList's (tests/core/allow_list_test.cpp).
   auto cfg = base_config();
   cfg.allowed_peers = {"127.0.0.0/8", "10.0.0.1/8"};
   try {
     cfg.validate();
     FAIL();
   } catch (const telementor::InvalidArgument& e) {
-    EXPECT_NE(std::string(e.what()).find("allowed_peers[1] '10.0.0.1/8'"), std::string::npos) << e.what();
+    EXPECT_STREQ(e.what(), "VeLinkServerConfig: allowed_peers[1] '10.0.0.1/8': host bits set; did you mean 10.0.0.0/8?");
   }
   // A listed loopback network lets the local VE station in.
   cfg.allowed_peers = {"127.0.0.0/8"};
@@ -496,4 +482,25 @@ TEST(VeLinkServer, AllowListTakesAddressesAndNetworks) {
   auto ack = ve.read_as<tp::VeHelloAck>(tv::FrameType::hello_ack);
   ASSERT_TRUE(ack);
   EXPECT_TRUE(ack->accepted());
+}
+
+TEST(VeLinkServer, Ipv6LoopbackIsAllowedByDefaultAndRefusedByAnIpv4OnlyList) {
+  auto cfg = base_config();
+  cfg.bind_address = "::1";
+  {
+    tv::VeLinkServer server(cfg);
+    server.start();
+    FakeVe ve(server.port(), 0, asio::ip::address_v6::loopback());
+    ve.hello();
+    auto ack = ve.read_as<tp::VeHelloAck>(tv::FrameType::hello_ack);
+    ASSERT_TRUE(ack);
+    EXPECT_TRUE(ack->accepted());
+  }
+  cfg.allowed_peers = {"127.0.0.0/8"};
+  tv::VeLinkServer server(cfg);
+  server.start();
+  FakeVe ve(server.port(), 0, asio::ip::address_v6::loopback());
+  EXPECT_TRUE(ve.wait_closed());
+  EXPECT_TRUE(wait_until([&] { return server.stats().connections_refused == 1; }));
+  EXPECT_NE(server.last_error().find("refused VE connection from ::1"), std::string::npos) << server.last_error();
 }

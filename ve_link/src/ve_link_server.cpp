@@ -1,6 +1,7 @@
 #include "telementor/error.hpp"
 #include <telementor/ve_link/proto_convert.hpp>
 #include <telementor/ve_link/ve_link_server.hpp>
+#include "telementor/core/allow_list.hpp"
 
 #include <utility>  // before Asio: GCC 12 + Boost 1.74 need std::exchange declared first
 #include <boost/asio.hpp>
@@ -22,57 +23,15 @@ namespace asio = boost::asio;
 using asio::ip::tcp;
 using Clock = std::chrono::steady_clock;
 
-std::optional<PeerNetwork> parse_peer_network(std::string_view text) {
-  const auto slash = text.find('/');
-  boost::system::error_code ec;
-  const auto addr = asio::ip::make_address(std::string(text.substr(0, slash)), ec);
-  if (ec) return std::nullopt;
-  const int max_bits = addr.is_v4() ? 32 : 128;
-  int bits = max_bits;
-  if (slash != std::string_view::npos) {
-    const auto digits = text.substr(slash + 1);
-    if (digits.empty() || digits.size() > 3) return std::nullopt;
-    bits = 0;
-    for (char c : digits) {
-      if (c < '0' || c > '9') return std::nullopt;
-      bits = bits * 10 + (c - '0');
-    }
-    if (bits > max_bits) return std::nullopt;
-  }
-  PeerNetwork n;
-  n.prefix_bits = bits;
-  n.v4 = addr.is_v4();
-  if (n.v4) {
-    const auto b = addr.to_v4().to_bytes();
-    std::copy(b.begin(), b.end(), n.bytes.begin());
-  } else {
-    n.bytes = addr.to_v6().to_bytes();
-  }
-  // Host bits set ("10.0.0.1/8") is most likely a typo: refuse rather than guess.
-  for (int i = bits; i < max_bits; ++i)
-    if (n.bytes[static_cast<std::size_t>(i / 8)] & (0x80 >> (i % 8))) return std::nullopt;
-  return n;
-}
-
-bool PeerNetwork::contains(const std::array<std::uint8_t, 16>& addr_bytes, bool addr_v4) const noexcept {
-  if (addr_v4 != v4) return false;
-  for (int i = 0; i < prefix_bits; ++i) {
-    const auto byte = static_cast<std::size_t>(i / 8);
-    const int bit = 0x80 >> (i % 8);
-    if ((addr_bytes[byte] & bit) != (bytes[byte] & bit)) return false;
-  }
-  return true;
-}
-
 void VeLinkServerConfig::validate() const {
   auto fail = [](const std::string& what) { throw InvalidArgument("VeLinkServerConfig: " + what); };
   boost::system::error_code ec;
   asio::ip::make_address(bind_address, ec);
   if (ec) fail("bind_address '" + bind_address + "' is not an IP address literal");
-  for (std::size_t i = 0; i < allowed_peers.size(); ++i) {
-    if (!parse_peer_network(allowed_peers[i]))
-      fail("allowed_peers[" + std::to_string(i) + "] '" + allowed_peers[i] +
-           "' is not an IP address or network (e.g. 10.1.2.3, 10.1.0.0/16, ::1)");
+  try {
+    (void)core::AddressAllowList::from_strings(allowed_peers, "allowed_peers");
+  } catch (const InvalidArgument& e) {
+    fail(e.what());
   }
   if (!(status_rate_hz > 0.0 && status_rate_hz <= 10000.0))
     fail("status_rate_hz must be in (0, 10000], got " + std::to_string(status_rate_hz));
@@ -148,7 +107,7 @@ struct VeLinkServer::Impl {
         command_q(config.command_queue_capacity),
         reply_q(config.command_queue_capacity * 2),
         tick_timer(io) {
-    for (const auto& a : config.allowed_peers) allowed.push_back(*parse_peer_network(a));
+    allowed = core::AddressAllowList::from_strings(config.allowed_peers, "allowed_peers");
     const tcp::endpoint ep(asio::ip::make_address(config.bind_address), config.port);
     try {
       acceptor.open(ep.protocol());
@@ -171,7 +130,7 @@ struct VeLinkServer::Impl {
   VeLinkServerConfig config;
   asio::io_context io;
   tcp::acceptor acceptor;
-  std::vector<PeerNetwork> allowed;
+  core::AddressAllowList allowed;  // loopback unless config.allowed_peers says otherwise
   std::uint16_t bound_port = 0;
   boost::lockfree::spsc_queue<StatusSnapshot> status_q;
   boost::lockfree::spsc_queue<Command> command_q;
@@ -198,20 +157,9 @@ struct VeLinkServer::Impl {
     last_error = std::move(e);
   }
 
-  bool peer_allowed(asio::ip::address a) const {
-    // An IPv4 peer on a dual-stack socket shows up as ::ffff:a.b.c.d.
-    if (a.is_v6() && a.to_v6().is_v4_mapped()) a = asio::ip::make_address_v4(asio::ip::v4_mapped, a.to_v6());
-    if (allowed.empty()) return a.is_loopback();
-    std::array<std::uint8_t, 16> bytes{};
-    if (a.is_v4()) {
-      const auto b = a.to_v4().to_bytes();
-      std::copy(b.begin(), b.end(), bytes.begin());
-    } else {
-      bytes = a.to_v6().to_bytes();
-    }
-    for (const auto& n : allowed)
-      if (n.contains(bytes, a.is_v4())) return true;
-    return false;
+  bool peer_allowed(const asio::ip::address& a) const noexcept {
+    // allows() judges an IPv4 peer on a dual-stack socket (::ffff:a.b.c.d) as IPv4.
+    return allowed.allows(a.is_v4() ? core::IpAddress::v4(a.to_v4().to_uint()) : core::IpAddress::v6(a.to_v6().to_bytes()));
   }
 
   void do_accept() {

@@ -28,7 +28,7 @@
 // known dead). A slow VE station never blocks the producer: frames wait in a bounded
 // per-connection queue, and when it is full the oldest status frame is dropped and
 // counted (command replies are never dropped). Only loopback peers are accepted unless
-// allowed_peers names addresses or networks. Bad frames close the connection; the
+// allowed_peers names addresses or networks (core/allow_list.hpp). Bad frames close the connection; the
 // reason is in last_error() and the counters in stats().
 
 #include <telementor/ve_link/frame_codec.hpp>
@@ -54,22 +54,12 @@ struct GainLimits {
   double kd_max_n_s_mm = 0.02; ///< damping, N·s/mm
 };
 
-/// One allowed_peers entry, parsed: an IPv4 or IPv6 network.
-struct PeerNetwork {
-  bool v4 = true;
-  std::array<std::uint8_t, 16> bytes{};  ///< network address (IPv4 in the first 4 bytes)
-  int prefix_bits = 32;
-  /// Is the address (same layout) inside this network? noexcept, no allocation.
-  [[nodiscard]] bool contains(const std::array<std::uint8_t, 16>& addr_bytes, bool addr_v4) const noexcept;
-};
-/// Parses "a.b.c.d", "a.b.c.d/n", "x::y", "x::/n"; nullopt if malformed or host bits are set.
-[[nodiscard]] std::optional<PeerNetwork> parse_peer_network(std::string_view text);
-
 struct VeLinkServerConfig {
   std::string bind_address = "127.0.0.1";     ///< IPv4/IPv6 literal
   std::uint16_t port = 0;                     ///< 0 = any free port (see VeLinkServer::port())
   /// Peers allowed to connect: addresses or networks ("10.1.2.3", "10.1.0.0/16",
-  /// "fd00::/8"). Empty = loopback only. Set bind_address too (e.g. "0.0.0.0").
+  /// "fd00::/8"; core::AddressAllowList). Empty = loopback only (127.0.0.0/8, ::1). Set
+  /// bind_address too (e.g. "0.0.0.0").
   std::vector<std::string> allowed_peers;
   core::Role role = core::Role::unspecified;              ///< this HRTC's role; a VE station claiming another is refused
   double status_rate_hz = 100.0;              ///< max status frames per second to the VE station
