@@ -31,6 +31,8 @@ servo:
   priority: 80            # SCHED_FIFO priority 1..99
   cpu: -1                 # pin the servo thread to this CPU; -1 = no affinity
   lock_memory: true       # try mlockall(MCL_CURRENT | MCL_FUTURE | MCL_ONFAULT)
+  realtime_policy: best_effort  # best_effort: a refused SCHED_FIFO/cpu/mlockall is reported (stats "realtime")
+                          #   and the servo runs on; enforce: the hrtc refuses to start (exit 1), for real sessions
   estimator: kf4          # sender-side p/v/a/j estimator: kf4 (adaptive 4-state KF) | finite-difference
 
 device:

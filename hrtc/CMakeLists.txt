@@ -22,5 +22,5 @@ add_executable(hrtc
   app/site_link.cpp
   app/ve_bridge.cpp)
 target_link_libraries(hrtc PRIVATE
-  telementor::hrtc telementor::security telementor::netem telementor::ve_link CLI11::CLI11)
+  telementor::hrtc telementor::security telementor::netem telementor::ve_link CLI11::CLI11 nlohmann_json::nlohmann_json)
 telementor_add_warnings(hrtc)

@@ -18,6 +18,7 @@
 // start, as if its time line had been stepped (see stepped_clock.hpp).
 
 #include <CLI/CLI.hpp>
+#include <nlohmann/json.hpp>
 #include <pthread.h>
 #include <signal.h>
 
@@ -41,6 +42,38 @@
 
 using namespace telementor;
 using namespace telementor::hrtc;
+
+namespace {
+
+// What the servo thread asked of the OS and got, for the stats JSON ("realtime").
+nlohmann::json realtime_json(const ServoThread& servo) {
+  const core::RealtimeResult& r = servo.realtime_result();
+  auto setting = [](const core::RealtimeSetting& s) {
+    return nlohmann::json{{"requested", s.requested}, {"granted", s.granted}, {"error", s.error ? s.error.message() : ""}};
+  };
+  nlohmann::json j{{"policy", core::to_string(servo.config().realtime_policy)},
+                   {"granted", r.granted()},
+                   {"refused", r.refused_text()},
+                   {"sched_fifo", setting(r.sched_fifo)},
+                   {"affinity", setting(r.affinity)},
+                   {"lock_memory", setting(r.lock_memory)}};
+  j["sched_fifo"]["priority"] = r.request.priority;
+  j["affinity"]["cpu"] = r.request.cpu;
+  return j;
+}
+
+// The same in one line for the end-of-run text.
+std::string realtime_text(const ServoThread& servo) {
+  const core::RealtimeResult& r = servo.realtime_result();
+  std::string line = "realtime_policy ";
+  line.append(core::to_string(servo.config().realtime_policy)).append(": ");
+  if (r.granted()) return line.append(r.granted_text().empty() ? "nothing requested" : "granted " + r.granted_text());
+  line.append("refused ").append(r.refused_text());
+  if (!r.granted_text().empty()) line.append("; granted ").append(r.granted_text());
+  return line;
+}
+
+}  // namespace
 
 int main(int argc, char** argv) {
   CLI::App app{"hrtc: one haptic telementoring site (servo thread, haptic channel, clock sync)", "hrtc"};
@@ -244,11 +277,13 @@ int main(int argc, char** argv) {
       r.log_dropped = log->dropped();
     }
     const std::string security = link->security_text();
-    std::cout << to_text(r) << (security.empty() ? std::string() : config.name + ": " + security + "\n")
+    std::cout << to_text(r) << config.name << ": " << realtime_text(servo) << "\n"
+              << (security.empty() ? std::string() : config.name + ": " + security + "\n")
               << (ve ? ve->stats_text() + "\n" : std::string()) << std::flush;
     if (!config.log.stats_json.empty()) {
       std::ofstream out(config.log.stats_json);
       std::string json = to_json(r);
+      if (json.size() > 1 && json.back() == '}') json.insert(json.size() - 1, ",\"realtime\":" + realtime_json(servo).dump());
       if (ve && json.size() > 1 && json.back() == '}') json.insert(json.size() - 1, ",\"ve\":" + ve->stats_json());
       if (step_by != core::Nanos{0} && json.size() > 1 && json.back() == '}') {
         std::ostringstream f;

@@ -257,6 +257,8 @@ HrtcConfig read(const YAML::Node& root, const std::string& file, const std::file
   servo.integer("priority", c.servo.thread.priority, 1, 99);
   servo.integer("cpu", c.servo.thread.cpu, -1, 1023);
   servo.boolean("lock_memory", c.servo.thread.lock_memory);
+  servo.named("realtime_policy", c.servo.thread.realtime_policy,
+              [](const std::string& t) { return core::parse_realtime_policy(t); }, "best_effort, enforce");
   servo.choice("estimator", c.servo.estimator, {{"kf4", std::string("kf4")}, {"finite-difference", std::string("finite-difference")}});
   servo.done();
   if (c.network.send_rate_hz > c.servo.rate_hz + 1e-9)

@@ -1,15 +1,11 @@
 #include "telementor/error.hpp"
 #include "telementor/hrtc/servo.hpp"
 
-#include <pthread.h>
-#include <sched.h>
-#include <sys/mman.h>
 #include <time.h>
 
 #include <algorithm>
 #include <cerrno>
 #include <cmath>
-#include <cstring>
 #include <stdexcept>
 
 namespace telementor::hrtc {
@@ -179,42 +175,21 @@ void ServoThread::start(ServoLoop& loop, const core::Clock& servo_clock) {
     while (!go_.load(std::memory_order_acquire)) std::this_thread::yield();
     run(loop, servo_clock);
   });
-  // Real-time settings are applied here (setup), each failure reported, none fatal:
-  // a shared CI box or a container without CAP_SYS_NICE still runs the servo.
-  std::string ok;
-  std::string refused;
-  auto note = [](std::string& list, const std::string& what) { list += (list.empty() ? "" : ", ") + what; };
-  if (config_.realtime) {
-    sched_param sp{};
-    sp.sched_priority = config_.priority;
-    const int rc = pthread_setschedparam(thread_.native_handle(), SCHED_FIFO, &sp);
-    if (rc == 0) note(ok, "SCHED_FIFO " + std::to_string(config_.priority));
-    else note(refused, "SCHED_FIFO " + std::to_string(config_.priority) + " (" + std::strerror(rc) + ")");
-  }
-  if (config_.cpu >= 0) {
-    cpu_set_t set;
-    CPU_ZERO(&set);
-    CPU_SET(config_.cpu, &set);
-    const int rc = pthread_setaffinity_np(thread_.native_handle(), sizeof(set), &set);
-    if (rc == 0) note(ok, "cpu " + std::to_string(config_.cpu));
-    else note(refused, "cpu " + std::to_string(config_.cpu) + " (" + std::strerror(rc) + ")");
-  }
-  if (config_.lock_memory) {
-    // MCL_ONFAULT: lock pages as they are touched instead of populating every future
-    // mapping at once. Without it each new thread stack and malloc arena was faulted in
-    // whole, and with the haptic link's threads running the servo thread stalled for
-    // seconds (seen as 16 ticks in 13 s under SCHED_FIFO).
-#ifdef MCL_ONFAULT
-    const int flags = MCL_CURRENT | MCL_FUTURE | MCL_ONFAULT;
-#else
-    const int flags = MCL_CURRENT | MCL_FUTURE;
-#endif
-    if (mlockall(flags) == 0) note(ok, "mlockall");
-    else note(refused, std::string("mlockall (") + std::strerror(errno) + ")");
-  }
+  // Real-time settings are applied here (setup), each refusal reported. Under best_effort
+  // none is fatal: a shared CI box or a container without CAP_SYS_NICE still runs the servo.
+  const core::RealtimeRequest request{
+      .priority = config_.realtime ? config_.priority : 0, .cpu = config_.cpu, .lock_memory = config_.lock_memory};
+  rt_result_ = core::apply_realtime(thread_, request);
+  const std::string granted = rt_result_.granted_text(), refused = rt_result_.refused_text();
   rt_report_ = "servo " + std::to_string(1e9 / static_cast<double>(config_.period.count())).substr(0, 6) +
-               " Hz: " + (ok.empty() ? std::string("no real-time settings") : ok) +
+               " Hz: " + (granted.empty() ? std::string("no real-time settings") : granted) +
                (refused.empty() ? std::string() : "; refused: " + refused);
+  try {
+    core::enforce_policy(rt_result_, config_.realtime_policy, "servo thread");
+  } catch (...) {
+    stop();  // releases the waiting thread before its first tick and joins it
+    throw;
+  }
   running_.store(true, std::memory_order_release);
   go_.store(true, std::memory_order_release);
 }

@@ -111,6 +111,17 @@ TEST(ConfigErrors, OutOfRangeAndBadChoices) {
   EXPECT_EQ(error_of("emulator:\n  profile: lan\n  netem: delay 1ms\n").key(), "emulator.profile");
 }
 
+TEST(Config, RealtimePolicyIsBestEffortUnlessEnforced) {
+  EXPECT_EQ(parse_config("", "empty.yaml").servo.thread.realtime_policy, core::RealtimePolicy::best_effort);
+  EXPECT_EQ(load_config(kConfigs / "mentor.yaml").servo.thread.realtime_policy, core::RealtimePolicy::best_effort);
+  EXPECT_EQ(parse_config("servo:\n  realtime_policy: enforce\n", "e.yaml").servo.thread.realtime_policy,
+            core::RealtimePolicy::enforce);
+  const telementor::ConfigError e = error_of("servo:\n  realtime_policy: sometimes\n");
+  EXPECT_EQ(e.key(), "servo.realtime_policy");
+  EXPECT_NE(std::string(e.what()).find("expected one of best_effort, enforce, got 'sometimes'"), std::string::npos)
+      << e.what();
+}
+
 TEST(Config, AutoSettingsAreReadAndValidated) {
   const HrtcConfig c = parse_config(
       "predictor:\n  method: auto\n  auto:\n    combination: softmin\n    forgetting_s: 3\n    settle_s: 0\n"

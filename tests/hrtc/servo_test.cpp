@@ -174,4 +174,35 @@ TEST(ServoLoop, ABrokenReadingNeverReachesThePeerOrTheMotors) {
   EXPECT_EQ(wire.remote(clock.now()).counters.sent, sent);
 }
 
+// The real-time policy, on a refusal that does not depend on privilege (a CPU this host
+// does not have): best_effort runs and reports it, enforce refuses to start.
+TEST(ServoThread, ARefusedSettingIsReportedUnderBestEffortAndFatalUnderEnforce) {
+  NanDevice dev;
+  FiniteDifferenceEstimator est;
+  fakes::FakeLinkEnd wire, peer;
+  fakes::connect(wire, peer);
+  Controller ctl(ControllerConfig{GainSchedule{}, 0.0, 0.2, 0.25});
+  ServoLoop loop(dev, est, wire, ctl);
+  core::SteadyClock clock;
+  ServoThreadConfig cfg;
+  cfg.realtime = false;
+  cfg.lock_memory = false;
+  cfg.cpu = CPU_SETSIZE - 1;
+  {
+    ServoThread servo(cfg);
+    servo.start(loop, clock);
+    EXPECT_TRUE(servo.running());
+    servo.stop();
+    EXPECT_TRUE(servo.realtime_result().affinity.refused());
+    EXPECT_NE(servo.realtime_report().find("refused: cpu " + std::to_string(cfg.cpu) + ": Invalid argument"),
+              std::string::npos)
+        << servo.realtime_report();
+  }
+  cfg.realtime_policy = core::RealtimePolicy::enforce;
+  ServoThread servo(cfg);
+  EXPECT_THROW(servo.start(loop, clock), telementor::RealtimeError);
+  EXPECT_FALSE(servo.running());
+  EXPECT_EQ(loop.ticks(), 0u) << "ticked although the policy refused to run";
+}
+
 }  // namespace

@@ -8,6 +8,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <sstream>
 #include <string>
 #include <vector>
 
@@ -20,8 +21,9 @@ struct Result {
   std::string output;  // stdout and stderr
 };
 
-Result run(const std::string& args) {
-  const std::string cmd = std::string(TELEMENTOR_BINARY_DIR) + "/tools/telementor " + args + " 2>&1";
+// Any command line, stdout and stderr together.
+Result run_command(const std::string& command) {
+  const std::string cmd = command + " 2>&1";
   Result r;
   FILE* pipe = popen(cmd.c_str(), "r");
   if (pipe == nullptr) return r;
@@ -31,6 +33,8 @@ Result run(const std::string& args) {
   r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
   return r;
 }
+
+Result run(const std::string& args) { return run_command(std::string(TELEMENTOR_BINARY_DIR) + "/tools/telementor " + args); }
 
 fs::path write_file(const std::string& name, const std::string& text) {
   const fs::path p = fs::temp_directory_path() / ("telementor_cli_errors_" + name);
@@ -119,13 +123,34 @@ TEST(CliErrors, DurationsWithoutAUnitAreRefusedEverywhere) {
 TEST(CliErrors, HrtcRefusesNegativeNonFiniteAndBareDurations) {
   const std::string hrtc = std::string(TELEMENTOR_BINARY_DIR) + "/hrtc/hrtc --solo --duration ";
   for (const char* bad : {"-3s", "nan", "3", "inf"}) {
-    FILE* pipe = popen((hrtc + bad + " 2>&1").c_str(), "r");
-    ASSERT_NE(pipe, nullptr);
-    std::string out;
-    std::array<char, 4096> buf{};
-    while (std::fgets(buf.data(), buf.size(), pipe) != nullptr) out += buf.data();
-    const int status = pclose(pipe);
-    EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 2) << bad << "\n" << out;
-    EXPECT_NE(out.find("hrtc: --duration: "), std::string::npos) << bad << "\n" << out;
+    const Result r = run_command(hrtc + bad);
+    EXPECT_EQ(r.exit_code, 2) << bad << "\n" << r.output;
+    EXPECT_NE(r.output.find("hrtc: --duration: "), std::string::npos) << bad << "\n" << r.output;
   }
+}
+
+// servo.realtime_policy, on a refusal every host makes (a CPU it does not have): enforce stops
+// the hrtc at start with one line and exit 1; best_effort runs and reports the refusal.
+TEST(CliErrors, HrtcEnforcesItsRealtimePolicy) {
+  const std::string hrtc = std::string(TELEMENTOR_BINARY_DIR) +
+                           "/hrtc/hrtc --solo --duration 0.3s --set network.ve_listen='\"\"' --set servo.cpu=1023 "
+                           "--set servo.lock_memory=false ";
+  Result r = run_command(hrtc + "--set servo.realtime_policy=enforce");
+  EXPECT_EQ(r.exit_code, 1) << r.output;
+  EXPECT_NE(r.output.find("hrtc: mentor: servo thread: real-time set-up refused (realtime_policy enforce): cpu 1023: "
+                          "Invalid argument\n"),
+            std::string::npos)
+      << r.output;
+  const fs::path stats = fs::temp_directory_path() / "telementor_cli_errors_realtime.json";
+  fs::remove(stats);
+  r = run_command(hrtc + "--stats-json " + stats.string());
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_NE(r.output.find("mentor: realtime_policy best_effort: refused cpu 1023: Invalid argument"), std::string::npos)
+      << r.output;
+  std::ifstream in(stats);
+  std::stringstream text;
+  text << in.rdbuf();
+  for (const char* part : {"\"realtime\":{", "\"policy\":\"best_effort\"", "\"granted\":false",
+                           "\"refused\":\"cpu 1023: Invalid argument\""})
+    EXPECT_NE(text.str().find(part), std::string::npos) << part << " not in " << text.str();
 }

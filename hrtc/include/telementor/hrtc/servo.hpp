@@ -17,6 +17,7 @@
 #include <string>
 #include <thread>
 
+#include "telementor/core/thread_priority.hpp"
 #include "telementor/hrtc/controller.hpp"
 #include "telementor/hrtc/device.hpp"
 #include "telementor/hrtc/estimator.hpp"
@@ -157,11 +158,14 @@ struct ServoThreadConfig {
   int priority = 80;        ///< SCHED_FIFO priority 1…99
   int cpu = -1;             ///< pin to this CPU (−1: no affinity)
   bool lock_memory = true;  ///< try mlockall(MCL_CURRENT | MCL_FUTURE | MCL_ONFAULT)
+  /// What a refused setting means: best_effort runs on and reports it, enforce makes start()
+  /// throw telementor::RealtimeError.
+  core::RealtimePolicy realtime_policy = core::RealtimePolicy::best_effort;
 };
 
 /// Runs a ServoLoop on its own thread at absolute deadlines (clock_nanosleep on
-/// CLOCK_MONOTONIC, TIMER_ABSTIME), with SCHED_FIFO, affinity and mlockall when
-/// permitted. The loop is ticked with `servo_clock.now()`.
+/// CLOCK_MONOTONIC, TIMER_ABSTIME), with SCHED_FIFO, affinity and mlockall as
+/// core::apply_realtime() grants them. The loop is ticked with `servo_clock.now()`.
 class ServoThread {
  public:
   explicit ServoThread(ServoThreadConfig config = {});
@@ -169,15 +173,19 @@ class ServoThread {
   ServoThread(const ServoThread&) = delete;
   ServoThread& operator=(const ServoThread&) = delete;
 
-  /// Starts ticking; returns once the thread has applied its real-time settings.
+  /// Starts ticking; returns once the thread has applied its real-time settings. Under
+  /// realtime_policy enforce a refused setting stops the thread again and throws
+  /// telementor::RealtimeError naming it (before the first tick).
   void start(ServoLoop& loop, const core::Clock& servo_clock);
   /// Stops after the current tick and joins. Idempotent.
   void stop() noexcept;
   [[nodiscard]] bool running() const noexcept { return running_.load(std::memory_order_acquire); }
 
   /// One line on what real-time settings were applied and which were refused, e.g.
-  /// "servo: SCHED_FIFO 80 refused (Operation not permitted), cpu 1 ok, mlockall refused (...)".
+  /// "servo 1000 Hz: cpu 1; refused: SCHED_FIFO 80: Operation not permitted".
   [[nodiscard]] const std::string& realtime_report() const noexcept { return rt_report_; }
+  /// The same, structured: asked for, granted, and the OS's errors (after start()).
+  [[nodiscard]] const core::RealtimeResult& realtime_result() const noexcept { return rt_result_; }
   /// Timing; read it after stop() (the servo thread writes it while running).
   [[nodiscard]] const ServoTiming& timing() const noexcept { return *timing_; }
   [[nodiscard]] const ServoThreadConfig& config() const noexcept { return config_; }
@@ -191,6 +199,7 @@ class ServoThread {
   std::atomic<bool> go_{false};  // released once the real-time settings are applied
   std::atomic<bool> running_{false};
   std::string rt_report_;
+  core::RealtimeResult rt_result_{};
   std::thread thread_;
 };
 
