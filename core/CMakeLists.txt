@@ -1,13 +1,14 @@
 # core/: what every layer shares and nothing of ours is below: the exception hierarchy
 # (telementor::Error, in telementor/error.hpp), the clock and datagram-transport seams, the
-# in-memory transport, the triple buffer and doorbell, SCHED_FIFO set-up and the address
-# allow-list (telementor::core).
+# in-memory transport, the triple buffer and doorbell, the real-time set-up, the address
+# allow-list and child processes with free ports (telementor::core).
 add_library(telementor_core
   src/allow_list.cpp
   src/doorbell.cpp
   src/duration.cpp
   src/error.cpp
   src/memory_transport.cpp
+  src/process.cpp
   src/thread_priority.cpp
   src/transport.cpp
   src/vocabulary.cpp)

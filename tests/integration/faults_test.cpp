@@ -233,30 +233,11 @@ TEST(Faults, GilbertElliottBurstsOfThirtyPercent) {
 
 // --- d: the VE station SIGKILLed and restarted --------------------------------------------
 
-/// A DDS domain in 1..100 whose first participant ports are free (as `telementor pair`).
-int free_dds_domain() {
-  for (int k = 0; k < 100; ++k) {
-    const int d = 1 + static_cast<int>((static_cast<unsigned>(::getpid()) + static_cast<unsigned>(k)) % 100);
-    const int fd = ::socket(AF_INET, SOCK_DGRAM, 0);
-    sockaddr_in a{};
-    a.sin_family = AF_INET;
-    a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-    a.sin_port = htons(static_cast<std::uint16_t>(7400 + 250 * d + 10));
-    const bool free = ::bind(fd, reinterpret_cast<sockaddr*>(&a), sizeof a) == 0;
-    ::close(fd);
-    if (free) return d;
-  }
-  return 0;
-}
-
 std::uint16_t wait_port_file(const fs::path& file, Process& owner) {
-  for (int i = 0; i < 500; ++i) {
-    std::ifstream in(file);
-    int port = 0;
-    if (in >> port && port > 0) return static_cast<std::uint16_t>(port);
-    if (owner.wait(milliseconds(0))) break;
-    std::this_thread::sleep_for(milliseconds(20));
-  }
+  std::optional<std::uint16_t> port;
+  if (wait_until([&] { return (port = telementor::core::read_port_file(file)).has_value(); }, std::chrono::seconds(10), &owner,
+                 milliseconds(20)) == WaitResult::ready)
+    return *port;
   ADD_FAILURE() << "no VE port in " << file << ":\n" << owner.output();
   return 0;
 }
@@ -271,7 +252,7 @@ TEST(Faults, VeStationKilledAndRestarted) {
   double kill_s = 0.0, station_stop_s = 0.0;
   ASSERT_TRUE(r.run([&](Process& trainee, Process&) {
     const std::uint16_t port = wait_port_file(r.t.ve_port_file, trainee);
-    const int domain = free_dds_domain();
+    const int domain = telementor::core::free_dds_domain().value_or(0);
     ASSERT_NE(port, 0);
     ASSERT_NE(domain, 0) << "no free DDS domain";
     auto station_args = [&](const std::string& name) {

@@ -4,8 +4,7 @@
 
 #include <cmath>
 
-#include "process.hpp"
-#include "telementor/predictor/csv.hpp"
+#include "site.hpp"
 
 using namespace telementor::integration;
 
@@ -33,46 +32,49 @@ TEST(LinkDown, KilledMentorZeroesTheTraineeForceAndARestartedMentorIsFollowed) {
   Process trainee(hrtc, site_args("configs/trainee.yaml", at, am, dir / "trainee.csv"), dir / "trainee.out");
   auto mentor = std::make_unique<Process>(hrtc, site_args("configs/mentor.yaml", am, at, dir / "mentor1.csv"),
                                           dir / "mentor1.out");
-  std::this_thread::sleep_for(std::chrono::seconds(4));
+  // Every step waits for what the trainee's own log shows, never for a fixed time.
+  TickLogTail watch(dir / "trainee.csv");
+  constexpr int kUp = 2, kDown = 0;
+  const auto limit = std::chrono::seconds(20);
+  ASSERT_EQ(wait_until([&] { return watch.seen(0.0, kUp, /*with_force=*/true); }, limit, &trainee), WaitResult::ready)
+      << "the trainee never tracked the first mentor:\n" << trainee.output() << mentor->output();
   const double kill_s = monotonic_s();
   mentor->signal(SIGKILL);
   ASSERT_TRUE(mentor->wait(std::chrono::seconds(2)));
-  std::this_thread::sleep_for(std::chrono::milliseconds(1500));
+  ASSERT_EQ(wait_until([&] { return watch.seen(kill_s, kDown); }, limit, &trainee), WaitResult::ready)
+      << "the trainee's link never went down:\n" << trainee.output();
   const double restart_s = monotonic_s();
   mentor = std::make_unique<Process>(hrtc, site_args("configs/mentor.yaml", am, at, dir / "mentor2.csv"),
                                      dir / "mentor2.out");
-  std::this_thread::sleep_for(std::chrono::seconds(5));
+  ASSERT_EQ(wait_until([&] { return watch.seen(restart_s, kUp, /*with_force=*/true); }, limit, &trainee),
+            WaitResult::ready)
+      << "the restarted mentor was never followed:\n" << trainee.output() << mentor->output();
   trainee.signal(SIGTERM);
   mentor->signal(SIGTERM);
   ASSERT_TRUE(trainee.wait(std::chrono::seconds(5))) << trainee.output();
   ASSERT_TRUE(mentor->wait(std::chrono::seconds(5))) << mentor->output();
   EXPECT_TRUE(trainee.exited_ok()) << trainee.output();
 
-  const std::vector<std::string_view> cols = {"t", "fx", "fy", "fz", "status"};
-  const auto log = telementor::predictor::read_csv_columns(dir / "trainee.csv", cols);
-  const auto& t = log.columns[0];
-  const auto& st = log.columns[4];
-  auto force = [&](std::size_t i) {
-    return std::sqrt(log.columns[1][i] * log.columns[1][i] + log.columns[2][i] * log.columns[2][i] +
-                     log.columns[3][i] * log.columns[3][i]);
-  };
+  const TickLog log = read_ticks(dir / "trainee.csv");
   bool was_up = false;
   double zero_at = -1.0, down_at = -1.0, up_again_at = -1.0, force_again_at = -1.0;
-  for (std::size_t i = 0; i < log.rows(); ++i) {
-    if (t[i] < kill_s) {
-      if (st[i] == 2.0 && force(i) > 0.0) was_up = true;
+  for (std::size_t i = 0; i < log.size(); ++i) {
+    const double t = log.t[i], force = log.force_n[i];
+    const int st = log.status[i];
+    if (t < kill_s) {
+      if (st == kUp && force > 0.0) was_up = true;
       continue;
     }
-    if (t[i] < restart_s) {
-      if (zero_at < 0 && force(i) == 0.0) zero_at = t[i];
-      if (down_at < 0 && st[i] == 0.0) down_at = t[i];
+    if (t < restart_s) {
+      if (zero_at < 0 && force == 0.0) zero_at = t;
+      if (down_at < 0 && st == kDown) down_at = t;
       if (down_at >= 0) {
-        EXPECT_EQ(force(i), 0.0) << "force while down at t = " << t[i];
+        EXPECT_EQ(force, 0.0) << "force while down at t = " << t;
       }
       continue;
     }
-    if (up_again_at < 0 && st[i] == 2.0) up_again_at = t[i];
-    if (up_again_at >= 0 && force_again_at < 0 && force(i) > 0.0) force_again_at = t[i];
+    if (up_again_at < 0 && st == kUp) up_again_at = t;
+    if (up_again_at >= 0 && force_again_at < 0 && force > 0.0) force_again_at = t;
   }
   ASSERT_TRUE(was_up) << "the trainee never tracked the first mentor";
   ASSERT_GE(down_at, 0.0) << "the trainee's link never went down";

@@ -1,12 +1,8 @@
 #pragma once
-// Small helpers for integration tests that run real processes (POSIX).
+// Small helpers for integration tests that run real processes (POSIX); the processes and
+// ports themselves are core's (core/process.hpp, shared with `telementor pair`).
 
-#include <arpa/inet.h>
-#include <fcntl.h>
-#include <netinet/in.h>
 #include <signal.h>
-#include <spawn.h>
-#include <sys/socket.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -20,7 +16,7 @@
 #include <thread>
 #include <vector>
 
-extern char** environ;
+#include "telementor/core/process.hpp"
 
 namespace telementor::integration {
 
@@ -33,66 +29,15 @@ inline std::filesystem::path temp_dir(const std::string& name) {
   return tmpl;
 }
 
-inline std::uint16_t free_udp_port() {
-  const int fd = ::socket(AF_INET, SOCK_DGRAM, 0);
-  sockaddr_in a{};
-  a.sin_family = AF_INET;
-  a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-  socklen_t len = sizeof a;
-  ::bind(fd, reinterpret_cast<sockaddr*>(&a), sizeof a);
-  ::getsockname(fd, reinterpret_cast<sockaddr*>(&a), &len);
-  ::close(fd);
-  return ntohs(a.sin_port);
-}
+using core::free_udp_port;
+using core::wait_until;
+using core::WaitResult;
 
-/// A child process with stdout+stderr to a file.
-struct Process {
-  pid_t pid = -1;
-  int status = 0;
-  bool done = false;
-  std::filesystem::path out;
-
+/// A child process with stdout+stderr to a file (core::ChildProcess: killed and reaped if
+/// the test ends while it runs).
+struct Process : core::ChildProcess {
   Process(const std::filesystem::path& exe, const std::vector<std::string>& args, std::filesystem::path output)
-      : out(std::move(output)) {
-    std::vector<std::string> s{exe.string()};
-    s.insert(s.end(), args.begin(), args.end());
-    std::vector<char*> argv;
-    for (std::string& a : s) argv.push_back(a.data());
-    argv.push_back(nullptr);
-    posix_spawn_file_actions_t fa;
-    posix_spawn_file_actions_init(&fa);
-    posix_spawn_file_actions_addopen(&fa, STDOUT_FILENO, out.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-    posix_spawn_file_actions_adddup2(&fa, STDOUT_FILENO, STDERR_FILENO);
-    const int rc = posix_spawn(&pid, argv[0], &fa, nullptr, argv.data(), environ);
-    posix_spawn_file_actions_destroy(&fa);
-    if (rc != 0) throw std::runtime_error("cannot start " + exe.string());
-  }
-  ~Process() {
-    if (!done) {
-      ::kill(pid, SIGKILL);
-      ::waitpid(pid, &status, 0);
-    }
-  }
-  bool wait(std::chrono::milliseconds timeout) {
-    const auto until = std::chrono::steady_clock::now() + timeout;
-    while (!done) {
-      if (::waitpid(pid, &status, WNOHANG) == pid) {
-        done = true;
-        break;
-      }
-      if (std::chrono::steady_clock::now() > until) return false;
-      std::this_thread::sleep_for(std::chrono::milliseconds(10));
-    }
-    return true;
-  }
-  void signal(int sig) { ::kill(pid, sig); }
-  [[nodiscard]] bool exited_ok() const { return done && WIFEXITED(status) && WEXITSTATUS(status) == 0; }
-  [[nodiscard]] std::string output() const {
-    std::ifstream in(out);
-    std::stringstream ss;
-    ss << in.rdbuf();
-    return ss.str();
-  }
+      : core::ChildProcess(exe, args, {.output = std::move(output)}) {}
 };
 
 /// Runs a command to completion and returns its stdout (stderr to the test log).

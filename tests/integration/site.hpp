@@ -109,14 +109,9 @@ inline nlohmann::json read_json(const std::filesystem::path& file) {
 
 /// Waits until an hrtc says it runs (its socket is bound by then): "<name>: <role> on ...".
 inline void wait_running(Process& p, const std::string& role) {
-  const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(10);
-  while (p.output().find(": " + role + " on ") == std::string::npos) {
-    if (std::chrono::steady_clock::now() > until || p.wait(std::chrono::milliseconds(0))) {
-      ADD_FAILURE() << role << " did not start:\n" << p.output();
-      return;
-    }
-    std::this_thread::sleep_for(std::chrono::milliseconds(5));
-  }
+  const auto says_running = [&] { return p.output().find(": " + role + " on ") != std::string::npos; };
+  if (wait_until(says_running, std::chrono::seconds(10), &p, std::chrono::milliseconds(5)) != WaitResult::ready)
+    ADD_FAILURE() << role << " did not start (" << p.status_text() << "):\n" << p.output();
 }
 
 /// Asks a process to stop (SIGTERM) after checking it is still running; it must exit 0.
@@ -125,7 +120,7 @@ inline void stop_cleanly(Process& p, const std::string& name) {
                                                       << p.output();
   p.signal(SIGTERM);
   ASSERT_TRUE(p.wait(std::chrono::seconds(10))) << name << " did not stop on SIGTERM:\n" << p.output();
-  EXPECT_TRUE(p.exited_ok()) << name << " exit status " << p.status << ":\n" << p.output();
+  EXPECT_TRUE(p.exited_ok()) << name << ": " << p.status_text() << ":\n" << p.output();
 }
 
 /// The per-tick log: time (host monotonic s), force norm (N), link status (0 down, 1
@@ -149,18 +144,63 @@ struct TickLog {
   }
 };
 
-inline TickLog read_ticks(const std::filesystem::path& csv) {
-  const std::vector<std::string_view> cols = {"t", "fx", "fy", "fz", "status"};
-  const auto c = telementor::predictor::read_csv_columns(csv, cols);
-  TickLog log;
+/// Appends the rows of a per-tick log's columns t, fx, fy, fz, status (in that order).
+inline void append_ticks(TickLog& log, const telementor::predictor::CsvColumns& c) {
   for (std::size_t i = 0; i < c.rows(); ++i) {
     log.t.push_back(c.columns[0][i]);
     log.force_n.push_back(std::sqrt(c.columns[1][i] * c.columns[1][i] + c.columns[2][i] * c.columns[2][i] +
                                     c.columns[3][i] * c.columns[3][i]));
     log.status.push_back(static_cast<int>(c.columns[4][i]));
   }
+}
+
+inline const std::vector<std::string_view> kTickColumns = {"t", "fx", "fy", "fz", "status"};
+
+inline TickLog read_ticks(const std::filesystem::path& csv) {
+  TickLog log;
+  append_ticks(log, telementor::predictor::read_csv_columns(csv, kTickColumns));
   return log;
 }
+
+/// Follows a per-tick log while its hrtc still writes it, for waits on what the site did
+/// ("the link went down after the kill"): poll() adds the lines completed since the last call.
+class TickLogTail {
+ public:
+  explicit TickLogTail(std::filesystem::path csv) : path_(std::move(csv)) {}
+
+  const TickLog& poll() {
+    std::ifstream in(path_, std::ios::binary);
+    if (!in) return log_;
+    in.seekg(offset_);
+    std::string chunk((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    const std::size_t end = chunk.rfind('\n');
+    if (end == std::string::npos) return log_;
+    offset_ += static_cast<std::streamoff>(end + 1);
+    chunk.resize(end + 1);
+    if (header_.empty()) {
+      const std::size_t h = chunk.find('\n');
+      header_ = chunk.substr(0, h + 1);
+      chunk.erase(0, h + 1);
+    }
+    if (!chunk.empty())
+      append_ticks(log_, telementor::predictor::parse_csv_columns(header_ + chunk, path_.string(), kTickColumns));
+    return log_;
+  }
+  /// poll(), then whether some tick at or after `from_s` has the link in `status` (2 up, 0
+  /// down) and, when `with_force`, a non-zero force.
+  bool seen(double from_s, int status, bool with_force = false) {
+    const TickLog& l = poll();
+    for (std::size_t i = 0; i < l.size(); ++i)
+      if (l.t[i] >= from_s && l.status[i] == status && (!with_force || l.force_n[i] > 0.0)) return true;
+    return false;
+  }
+
+ private:
+  std::filesystem::path path_;
+  std::streamoff offset_ = 0;
+  std::string header_;
+  TickLog log_;
+};
 
 /// A stretch of ticks with the link not up, after it had first come up.
 struct Outage {

@@ -172,7 +172,7 @@ TEST(VeChannel, ListenAddressIsValidatedWithFileLineAndKey) {
   std::ofstream(dir / "bad.yaml") << "role: mentor\nnetwork:\n  ve_listen: localhost:x\n";
   Process hrtc(binary("hrtc/hrtc"), {"--config", (dir / "bad.yaml").string(), "--solo"}, dir / "hrtc.out");
   ASSERT_TRUE(hrtc.wait(std::chrono::seconds(10)));
-  EXPECT_TRUE(WIFEXITED(hrtc.status) && WEXITSTATUS(hrtc.status) == 2) << hrtc.output();
+  EXPECT_TRUE(WIFEXITED(hrtc.status()) && WEXITSTATUS(hrtc.status()) == 2) << hrtc.output();
   EXPECT_NE(hrtc.output().find("bad.yaml:3:14: network.ve_listen:"), std::string::npos) << hrtc.output();
 }
 
