@@ -17,39 +17,30 @@
 // (--key-file, network.session_id), unless --key-file names a key to use or --no-auth.
 // Each site's drops by reason (bad MAC, replayed, ...) are in the report.
 
-#include <arpa/inet.h>
-#include <fcntl.h>
-#include <netinet/in.h>
-#include <signal.h>
-#include <spawn.h>
-#include <sys/socket.h>
-#include <sys/wait.h>
-#include <unistd.h>
-
 #include <nlohmann/json.hpp>
 
+#include <cerrno>
 #include <chrono>
-#include <cmath>
 #include <cstdio>
 #include <cstdlib>
-#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <random>
 #include <iostream>
+#include <optional>
 #include <sstream>
 #include <string>
 #include <thread>
+#include <tuple>
 #include <vector>
 
 #include "command.hpp"
 #include "telementor/core/duration.hpp"
+#include "telementor/core/process.hpp"
 #include "telementor/error.hpp"
 #include "telementor/security/key_file.hpp"
 #include "telementor/hrtc/report.hpp"
 #include "telementor/predictor/csv.hpp"
-
-extern char** environ;
 
 namespace telementor::cli {
 namespace {
@@ -85,24 +76,6 @@ std::string ms_text(double s) {
   return o.str();
 }
 
-// A UDP port on 127.0.0.1 that was free a moment ago (the kernel picks it).
-std::uint16_t free_udp_port() {
-  const int fd = ::socket(AF_INET, SOCK_DGRAM, 0);
-  if (fd < 0) throw telementor::IoError("pair: socket() failed", std::error_code(errno, std::system_category()));
-  sockaddr_in a{};
-  a.sin_family = AF_INET;
-  a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-  a.sin_port = 0;
-  socklen_t len = sizeof a;
-  if (::bind(fd, reinterpret_cast<sockaddr*>(&a), sizeof a) != 0 ||
-      ::getsockname(fd, reinterpret_cast<sockaddr*>(&a), &len) != 0) {
-    ::close(fd);
-    throw telementor::IoError("pair: cannot get a free UDP port");
-  }
-  ::close(fd);
-  return ntohs(a.sin_port);
-}
-
 fs::path self_dir() {
   std::error_code ec;
   const fs::path exe = fs::read_symlink("/proc/self/exe", ec);
@@ -129,34 +102,6 @@ fs::path find_ve_station(const std::string& given) {
   return {};
 }
 
-bool udp_port_free(std::uint16_t port) {
-  const int fd = ::socket(AF_INET, SOCK_DGRAM, 0);
-  if (fd < 0) return false;
-  sockaddr_in a{};
-  a.sin_family = AF_INET;
-  a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-  a.sin_port = htons(port);
-  const bool ok = ::bind(fd, reinterpret_cast<sockaddr*>(&a), sizeof a) == 0;
-  ::close(fd);
-  return ok;
-}
-
-// A DDS domain no other session on this host is using: RTPS puts participant p of domain d
-// on unicast port 7400 + 250·d + 10 + 2·p, so a domain whose first participants' ports
-// are free has nobody in it. Domains 1..100 keep those ports below the kernel's ephemeral
-// range, where the hrtcs' and DDS's own sockets land.
-int choose_dds_domain() {
-  std::random_device rd;
-  const int start = static_cast<int>(rd() % 100);
-  for (int i = 0; i < 100; ++i) {
-    const int d = 1 + (start + i) % 100;
-    bool free = true;
-    for (int p = 0; p < 4 && free; ++p) free = udp_port_free(static_cast<std::uint16_t>(7400 + 250 * d + 10 + 2 * p));
-    if (free) return d;
-  }
-  throw telementor::RunError("pair: every DDS domain 1..100 seems busy; give --domain N");
-}
-
 fs::path find_configs(const std::string& given) {
   if (!given.empty()) return given;
   if (const char* env = std::getenv("TELEMENTOR_CONFIGS")) return env;
@@ -166,71 +111,14 @@ fs::path find_configs(const std::string& given) {
   throw telementor::UsageError("cannot find configs/mentor.yaml: give --configs DIR or set TELEMENTOR_CONFIGS");
 }
 
-struct Child {
-  std::string name;
-  pid_t pid = -1;
-  int status = 0;
-  bool exited = false;
-};
-
-Child spawn(const std::string& name, const fs::path& exe, const std::vector<std::string>& args, const fs::path& out) {
-  std::vector<std::string> argv_s{exe.string()};
-  argv_s.insert(argv_s.end(), args.begin(), args.end());
-  std::vector<char*> argv;
-  for (std::string& s : argv_s) argv.push_back(s.data());
-  argv.push_back(nullptr);
-  posix_spawn_file_actions_t fa;
-  posix_spawn_file_actions_init(&fa);
-  // Nothing reads our terminal: a VE station would take its lines as HRTC commands.
-  posix_spawn_file_actions_addopen(&fa, STDIN_FILENO, "/dev/null", O_RDONLY, 0);
-  posix_spawn_file_actions_addopen(&fa, STDOUT_FILENO, out.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-  posix_spawn_file_actions_adddup2(&fa, STDOUT_FILENO, STDERR_FILENO);
-  // The child must see SIGINT/SIGTERM even if our caller blocked them.
-  posix_spawnattr_t attr;
-  posix_spawnattr_init(&attr);
-  sigset_t none;
-  sigemptyset(&none);
-  posix_spawnattr_setsigmask(&attr, &none);
-  posix_spawnattr_setflags(&attr, POSIX_SPAWN_SETSIGMASK);
-  Child c;
-  c.name = name;
-  const int rc = posix_spawnp(&c.pid, argv[0], &fa, &attr, argv.data(), environ);
-  posix_spawn_file_actions_destroy(&fa);
-  posix_spawnattr_destroy(&attr);
-  if (rc != 0) throw telementor::IoError("pair: cannot start " + exe.string() + ": " + std::strerror(rc));
-  return c;
-}
-
-// Waits up to `timeout` for the child; true if it exited.
-bool wait_for(Child& c, std::chrono::milliseconds timeout) {
-  const auto until = std::chrono::steady_clock::now() + timeout;
-  while (!c.exited) {
-    const pid_t r = ::waitpid(c.pid, &c.status, WNOHANG);
-    if (r == c.pid) {
-      c.exited = true;
-      break;
-    }
-    if (std::chrono::steady_clock::now() >= until) return false;
-    std::this_thread::sleep_for(std::chrono::milliseconds(10));
-  }
-  return true;
-}
-
-std::string tail_of(const fs::path& p) {
+// An hrtc's --stats-json; its output's tail in the error when it wrote none.
+nlohmann::json read_json(const fs::path& p, const std::string& name, const core::ChildProcess& c) {
   std::ifstream in(p);
-  std::stringstream s;
-  s << in.rdbuf();
-  const std::string t = s.str();
-  return t.size() > 2000 ? t.substr(t.size() - 2000) : t;
-}
-
-nlohmann::json read_json(const fs::path& p, const Child& c, const fs::path& out) {
-  std::ifstream in(p);
-  if (!in) throw telementor::RunError("pair: " + c.name + " wrote no stats (" + p.string() + "); its output:\n" + tail_of(out));
+  if (!in) throw telementor::RunError("pair: " + name + " wrote no stats (" + p.string() + "); its output:\n" + c.output(2000));
   try {
     return nlohmann::json::parse(in);
   } catch (const std::exception& e) {
-    throw telementor::RunError("pair: " + c.name + " stats " + p.string() + " are not JSON: " + e.what());
+    throw telementor::RunError("pair: " + name + " stats " + p.string() + " are not JSON: " + e.what());
   }
 }
 
@@ -241,36 +129,35 @@ std::string fmt(double v, int prec = 3) {
 }
 
 // Waits for `file` to hold a port number written by `c`; fails if it exits first.
-std::uint16_t wait_port_file(const fs::path& file, Child& c, const fs::path& out, std::chrono::milliseconds timeout) {
-  const auto until = std::chrono::steady_clock::now() + timeout;
-  while (std::chrono::steady_clock::now() < until) {
-    std::ifstream in(file);
-    long port = 0;
-    if (in >> port && port > 0 && port < 65536) return static_cast<std::uint16_t>(port);
-    if (wait_for(c, std::chrono::milliseconds(0)))
-      throw telementor::RunError("pair: " + c.name + " exited before its VE channel was up; its output:\n" + tail_of(out));
-    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+std::uint16_t wait_port_file(const fs::path& file, const std::string& name, core::ChildProcess& c,
+                             std::chrono::milliseconds timeout) {
+  std::optional<std::uint16_t> port;
+  const auto have_port = [&] { return (port = core::read_port_file(file)).has_value(); };
+  switch (core::wait_until(have_port, timeout, &c, std::chrono::milliseconds(20))) {
+    case core::WaitResult::ready: return *port;
+    case core::WaitResult::exited:
+      throw telementor::RunError("pair: " + name + " exited before its VE channel was up; its output:\n" + c.output(2000));
+    case core::WaitResult::timed_out: break;
   }
-  throw telementor::RunError("pair: " + c.name + " did not report its VE port in " + file.string());
+  throw telementor::RunError("pair: " + name + " did not report its VE port in " + file.string());
 }
 
 // A VE station or observer that pair keeps running for the whole session.
 struct Station {
-  Child child;
   std::string name;  // file stem in the out dir
   std::vector<std::string> args;
   int restarts = 0;
-  fs::path out;
+  std::optional<core::ChildProcess> child;
 };
 
 void write_pid(const fs::path& dir, const Station& s) {
-  std::ofstream(dir / (s.name + ".pid.tmp")) << s.child.pid << "\n";
+  std::ofstream(dir / (s.name + ".pid.tmp")) << s.child->pid() << "\n";
   fs::rename(dir / (s.name + ".pid.tmp"), dir / (s.name + ".pid"));
 }
 
 void start_station(Station& s, const fs::path& exe, const fs::path& dir) {
-  s.out = dir / (s.name + (s.restarts == 0 ? std::string() : ".r" + std::to_string(s.restarts)) + ".out");
-  s.child = spawn(s.name, exe, s.args, s.out);
+  const fs::path out = dir / (s.name + (s.restarts == 0 ? std::string() : ".r" + std::to_string(s.restarts)) + ".out");
+  s.child.emplace(exe, s.args, core::SpawnOptions{.output = out, .search_path = true});
   write_pid(dir, s);
 }
 
@@ -280,7 +167,7 @@ nlohmann::json station_report(const Station& s, const fs::path& dir) {
   j["name"] = s.name;
   j["restarts"] = s.restarts;
   std::ifstream in(dir / (s.name + ".json"));
-  if (!in) throw telementor::RunError("pair: " + s.name + " wrote no stats; its output:\n" + tail_of(s.out));
+  if (!in) throw telementor::RunError("pair: " + s.name + " wrote no stats; its output:\n" + s.child->output(2000));
   const nlohmann::json st = nlohmann::json::parse(in);
   for (const char* k : {"role", "station_id", "poses_received", "dds_latency_ms", "by_role", "first_session_ms",
                         "first_pose_ms", "poses_published", "hrtc"})
@@ -321,240 +208,303 @@ struct Options {
   std::string observers_after = "0s", ve_station;
 };
 
-int run(const Options& o) {
-  const double delay_s = parse_duration_s(o.delay, "--delay");
-  const double jitter_s = parse_duration_s(o.jitter, "--jitter");
-  const double loss_pct = parse_percent(o.loss, "--loss");
-  const double duration_s = parse_duration_s(o.duration, "--duration");
-  const double skip_s = parse_duration_s(o.skip, "--skip");
-  if (duration_s <= skip_s) throw telementor::UsageError("--duration must be longer than --skip (" + o.skip + ")");
-  const double observers_after_s = parse_duration_s(o.observers_after, "--observers-after");
+// The session as the flags ask for it, checked, with the programs, ports, run directory and
+// session key it needs.
+struct Plan {
+  double duration_s = 0.0, skip_s = 0.0, observers_after_s = 0.0;
+  std::string netem;  // both directions' emulator, "" = none
+  fs::path hrtc, mentor_config, trainee_config;
+  fs::path ve_station;  // empty: no VE stations
+  fs::path dir;         // logs, stats, key
+  std::string mentor_address, trainee_address;
+  std::vector<std::string> auth_args;  // for both hrtcs
+  [[nodiscard]] bool with_ve() const { return !ve_station.empty(); }
+};
+
+// The durations and counts of the flags, each checked against the others.
+void check_flags(const Options& o, Plan& p) {
+  p.duration_s = parse_duration_s(o.duration, "--duration");
+  p.skip_s = parse_duration_s(o.skip, "--skip");
+  if (p.duration_s <= p.skip_s) throw telementor::UsageError("--duration must be longer than --skip (" + o.skip + ")");
+  p.observers_after_s = parse_duration_s(o.observers_after, "--observers-after");
   if (o.observers < 0 || o.observers > 14) throw telementor::UsageError("--observers: expected 0..14 (16 participants per domain)");
   if (o.no_ve && o.observers > 0) throw telementor::UsageError("--observers needs the VE stations (drop --no-ve)");
   if (o.domain != -1 && (o.domain < 0 || o.domain > 232)) throw telementor::UsageError("--domain: expected 0..232");
-  if (observers_after_s >= duration_s && o.observers > 0) throw telementor::UsageError("--observers-after must be shorter than --duration");
-  std::string netem = o.netem;
-  if (netem.empty()) {
-    if (delay_s > 0.0 || jitter_s > 0.0) netem = "delay " + ms_text(delay_s) + (jitter_s > 0.0 ? " " + ms_text(jitter_s) : "");
-    if (loss_pct > 0.0) netem += (netem.empty() ? "" : " ") + std::string("loss random ") + fmt(loss_pct, 4) + "%";
-  }
-  const fs::path hrtc = find_hrtc(o.hrtc);
-  const fs::path configs = find_configs(o.configs);
-  const fs::path mentor_cfg = o.mentor_config.empty() ? configs / "mentor.yaml" : fs::path(o.mentor_config);
-  const fs::path trainee_cfg = o.trainee_config.empty() ? configs / "trainee.yaml" : fs::path(o.trainee_config);
-  fs::path ve_exe;
-  if (!o.no_ve) {
-    ve_exe = find_ve_station(o.ve_station);
-    if (ve_exe.empty() && (o.observers > 0 || !o.ve_station.empty()))
-      throw telementor::UsageError("cannot find ve_station: give --ve-station FILE or set TELEMENTOR_VE_STATION");
-    if (ve_exe.empty()) std::cerr << "pair: no ve_station found; running without VE stations (as --no-ve)\n";
-  }
-  const bool with_ve = !ve_exe.empty();
-
-  fs::path dir = o.out_dir;
-  if (dir.empty()) {
-    std::string tmpl = (fs::temp_directory_path() / "telementor-pair-XXXXXX").string();
-    if (::mkdtemp(tmpl.data()) == nullptr) throw telementor::IoError("pair: cannot make a temporary directory", std::error_code(errno, std::system_category()));
-    dir = tmpl;
-  } else {
-    fs::create_directories(dir);
-  }
-  const std::uint16_t pm = free_udp_port();
-  std::uint16_t pt = free_udp_port();
-  while (pt == pm) pt = free_udp_port();
-  const std::string am = "127.0.0.1:" + std::to_string(pm), at = "127.0.0.1:" + std::to_string(pt);
-
-  // One key and session id for both sites, new each run: datagrams recorded in an earlier
-  // run can never be replayed into this one (docs/security.md, "Sequence numbers across restarts").
-  std::vector<std::string> auth_args;
+  if (p.observers_after_s >= p.duration_s && o.observers > 0)
+    throw telementor::UsageError("--observers-after must be shorter than --duration");
   if (o.no_auth && !o.key_file.empty()) throw telementor::UsageError("--key-file and --no-auth contradict each other");
-  if (o.no_auth) {
-    auth_args = {"--set", "network.authenticate=false"};
-  } else {
-    fs::path key = o.key_file;
-    if (key.empty()) {
-      key = dir / "session.key";
-      security::write_key_file(key, security::SessionKey::generate(), /*overwrite=*/true);
-    }
-    std::random_device rd;
-    const std::uint32_t session_id = static_cast<std::uint32_t>(rd());
-    auth_args = {"--key-file", fs::absolute(key).string(), "--set", "network.authenticate=true",
-                 "--set", "network.session_id=" + std::to_string(session_id)};
+}
+
+// --netem, or one built from --delay, --jitter and --loss (checked either way).
+std::string netem_of(const Options& o) {
+  const double delay_s = parse_duration_s(o.delay, "--delay");
+  const double jitter_s = parse_duration_s(o.jitter, "--jitter");
+  const double loss_pct = parse_percent(o.loss, "--loss");
+  if (!o.netem.empty()) return o.netem;
+  std::string netem;
+  if (delay_s > 0.0 || jitter_s > 0.0) netem = "delay " + ms_text(delay_s) + (jitter_s > 0.0 ? " " + ms_text(jitter_s) : "");
+  if (loss_pct > 0.0) netem += (netem.empty() ? "" : " ") + std::string("loss random ") + fmt(loss_pct, 4) + "%";
+  return netem;
+}
+
+// The hrtc, its configs and the ve_station (unless --no-ve, or none is found and none was asked for).
+void find_programs(const Options& o, Plan& p) {
+  p.hrtc = find_hrtc(o.hrtc);
+  const fs::path configs = find_configs(o.configs);
+  p.mentor_config = o.mentor_config.empty() ? configs / "mentor.yaml" : fs::path(o.mentor_config);
+  p.trainee_config = o.trainee_config.empty() ? configs / "trainee.yaml" : fs::path(o.trainee_config);
+  if (o.no_ve) return;
+  p.ve_station = find_ve_station(o.ve_station);
+  if (p.ve_station.empty() && (o.observers > 0 || !o.ve_station.empty()))
+    throw telementor::UsageError("cannot find ve_station: give --ve-station FILE or set TELEMENTOR_VE_STATION");
+  if (p.ve_station.empty()) std::cerr << "pair: no ve_station found; running without VE stations (as --no-ve)\n";
+}
+
+fs::path make_run_dir(const std::string& given) {
+  if (!given.empty()) {
+    fs::create_directories(given);
+    return given;
   }
+  std::string tmpl = (fs::temp_directory_path() / "telementor-pair-XXXXXX").string();
+  if (::mkdtemp(tmpl.data()) == nullptr)
+    throw telementor::IoError("pair: cannot make a temporary directory", std::error_code(errno, std::system_category()));
+  return tmpl;
+}
 
-  auto args = [&](const fs::path& cfg, const std::string& local, const std::string& peer, const std::string& who,
-                  const std::vector<std::string>& sets) {
-    std::vector<std::string> a{"--config", cfg.string(), "--local", local, "--peer", peer, "--predictor", o.predictor,
-                               "--position-log", (dir / (who + ".csv")).string(), "--stats-json",
-                               (dir / (who + ".json")).string(), "--duration", "0s"};
-    if (!netem.empty()) a.insert(a.end(), {"--netem", netem});
-    if (o.solo) a.emplace_back("--solo");
-    a.insert(a.end(), auth_args.begin(), auth_args.end());
-    if (with_ve) a.insert(a.end(), {"--ve-listen", "127.0.0.1:0", "--ve-port-file", (dir / (who + ".ve_port")).string()});
-    else a.insert(a.end(), {"--set", "network.ve_listen=\"\""});
-    for (const std::string& s : sets) a.insert(a.end(), {"--set", s});
-    return a;
-  };
-  std::vector<std::string> mentor_args = args(mentor_cfg, am, at, "mentor", o.mentor_sets);
-  mentor_args.insert(mentor_args.end(), {"--script", o.script});
-  if (!o.text.empty()) mentor_args.insert(mentor_args.end(), {"--text", o.text});
+// One key and session id for both sites, new each run: datagrams recorded in an earlier
+// run can never be replayed into this one (docs/security.md, "Sequence numbers across restarts").
+std::vector<std::string> auth_args(const Options& o, const fs::path& dir) {
+  if (o.no_auth) return {"--set", "network.authenticate=false"};
+  fs::path key = o.key_file;
+  if (key.empty()) {
+    key = dir / "session.key";
+    security::write_key_file(key, security::SessionKey::generate(), /*overwrite=*/true);
+  }
+  std::random_device rd;
+  const std::uint32_t session_id = static_cast<std::uint32_t>(rd());
+  return {"--key-file", fs::absolute(key).string(), "--set", "network.authenticate=true",
+          "--set", "network.session_id=" + std::to_string(session_id)};
+}
 
-  Child mentor = spawn("mentor", hrtc, mentor_args, dir / "mentor.out");
-  Child trainee = spawn("trainee", hrtc, args(trainee_cfg, at, am, "trainee", o.trainee_sets), dir / "trainee.out");
+Plan plan_session(const Options& o) {
+  Plan p;
+  p.netem = netem_of(o);
+  check_flags(o, p);
+  find_programs(o, p);
+  p.dir = make_run_dir(o.out_dir);
+  const std::vector<std::uint16_t> ports = core::free_udp_ports(2);
+  p.mentor_address = "127.0.0.1:" + std::to_string(ports[0]);
+  p.trainee_address = "127.0.0.1:" + std::to_string(ports[1]);
+  p.auth_args = auth_args(o, p.dir);
+  return p;
+}
 
-  // VE stations, one per hrtc, on this session's own DDS domain; observers join later.
+// One site's hrtc command line.
+std::vector<std::string> hrtc_args(const Options& o, const Plan& p, const std::string& who) {
+  const bool mentor = who == "mentor";
+  const fs::path& cfg = mentor ? p.mentor_config : p.trainee_config;
+  std::vector<std::string> a{"--config", cfg.string(), "--local", mentor ? p.mentor_address : p.trainee_address,
+                             "--peer", mentor ? p.trainee_address : p.mentor_address, "--predictor", o.predictor,
+                             "--position-log", (p.dir / (who + ".csv")).string(), "--stats-json",
+                             (p.dir / (who + ".json")).string(), "--duration", "0s"};
+  if (!p.netem.empty()) a.insert(a.end(), {"--netem", p.netem});
+  if (o.solo) a.emplace_back("--solo");
+  a.insert(a.end(), p.auth_args.begin(), p.auth_args.end());
+  if (p.with_ve()) a.insert(a.end(), {"--ve-listen", "127.0.0.1:0", "--ve-port-file", (p.dir / (who + ".ve_port")).string()});
+  else a.insert(a.end(), {"--set", "network.ve_listen=\"\""});
+  for (const std::string& s : mentor ? o.mentor_sets : o.trainee_sets) a.insert(a.end(), {"--set", s});
+  if (mentor) {
+    a.insert(a.end(), {"--script", o.script});
+    if (!o.text.empty()) a.insert(a.end(), {"--text", o.text});
+  }
+  return a;
+}
+
+// Everything pair runs: the two hrtcs, their VE stations, the observers.
+struct Session {
+  core::ChildProcess mentor, trainee;
   std::vector<Station> stations, observers;
-  const int domain = with_ve ? (o.domain >= 0 ? o.domain : choose_dds_domain()) : -1;
-  auto stop_all = [&] {
-    for (std::vector<Station>* list : {&observers, &stations})
-      for (Station& s : *list)
-        if (!s.child.exited) ::kill(s.child.pid, SIGTERM);
-    for (Child* c : {&mentor, &trainee})
-      if (!c->exited) ::kill(c->pid, SIGTERM);
+  int domain = -1;  // DDS domain of the VE stations
+
+  // Stations first, so they leave the scene cleanly while their hrtcs are still up. Returns
+  // whether each hrtc (mentor, trainee) stopped within its grace.
+  std::pair<bool, bool> stop(std::chrono::milliseconds grace) {
+    std::vector<core::ChildProcess*> list;
+    for (std::vector<Station>* group : {&observers, &stations})
+      for (Station& s : *group) list.push_back(s.child ? &*s.child : nullptr);
+    (void)core::stop_all(list, grace);
+    const std::vector<bool> hrtcs = core::stop_all({&mentor, &trainee}, grace);
+    return {hrtcs[0], hrtcs[1]};
+  }
+};
+
+// Each hrtc's VE station, on this session's own DDS domain, once the hrtc says its port.
+void start_stations(const Options& o, const Plan& p, Session& s) {
+  if (o.domain >= 0) {
+    s.domain = o.domain;
+  } else {
+    const std::optional<int> d = core::free_dds_domain();
+    if (!d) throw telementor::RunError("pair: every DDS domain 1..100 seems busy; give --domain N");
+    s.domain = *d;
+  }
+  for (auto [c, name] : {std::pair{&s.mentor, "mentor"}, std::pair{&s.trainee, "trainee"}}) {
+    const std::string who = name;
+    const std::uint16_t port = wait_port_file(p.dir / (who + ".ve_port"), who, *c, std::chrono::seconds(10));
+    Station st;
+    st.name = who + "_ve";
+    st.args = {"--hrtc", "127.0.0.1:" + std::to_string(port), "--domain", std::to_string(s.domain), "--role", who,
+               "--name", who + "-ve", "--view", "plain", "--stats-json", (p.dir / (st.name + ".json")).string()};
+    start_station(st, p.ve_station, p.dir);
+    s.stations.push_back(std::move(st));
+  }
+}
+
+Session start_session(const Options& o, const Plan& p) {
+  auto hrtc = [&](const std::string& who) {
+    return core::ChildProcess(p.hrtc, hrtc_args(o, p, who), {.output = p.dir / (who + ".out"), .search_path = true});
   };
+  Session s{hrtc("mentor"), hrtc("trainee"), {}, {}, -1};
+  if (!p.with_ve()) return s;
   try {
-    if (with_ve) {
-      for (Child* c : {&mentor, &trainee}) {
-        const std::uint16_t port = wait_port_file(dir / (c->name + ".ve_port"), *c, dir / (c->name + ".out"),
-                                                  std::chrono::seconds(10));
-        Station s;
-        s.name = c->name + "_ve";
-        s.args = {"--hrtc", "127.0.0.1:" + std::to_string(port), "--domain", std::to_string(domain), "--role", c->name,
-                  "--name", c->name + "-ve", "--view", "plain", "--stats-json", (dir / (s.name + ".json")).string()};
-        start_station(s, ve_exe, dir);
-        stations.push_back(std::move(s));
-      }
-    }
+    start_stations(o, p, s);
   } catch (...) {
-    stop_all();
+    (void)s.stop(std::chrono::seconds(5));
     throw;
   }
-  if (!o.json)
-    std::cout << "pair: mentor " << am << " <-> trainee " << at << (netem.empty() ? "" : ", netem \"" + netem + "\"")
-              << ", predictor " << o.predictor << ", " << fmt(duration_s, 1) << " s"
-              << (with_ve ? ", VE stations on DDS domain " + std::to_string(domain) +
-                                (o.observers > 0 ? " + " + std::to_string(o.observers) + " observer(s)" : "")
-                          : std::string())
-              << " (logs in " << dir.string() << ")" << std::endl;
+  return s;
+}
 
-  // Run the session; a child that dies early ends it.
+void announce(const Options& o, const Plan& p, const Session& s) {
+  std::cout << "pair: mentor " << p.mentor_address << " <-> trainee " << p.trainee_address
+            << (p.netem.empty() ? "" : ", netem \"" + p.netem + "\"") << ", predictor " << o.predictor << ", "
+            << fmt(p.duration_s, 1) << " s"
+            << (p.with_ve() ? ", VE stations on DDS domain " + std::to_string(s.domain) +
+                                  (o.observers > 0 ? " + " + std::to_string(o.observers) + " observer(s)" : "")
+                            : std::string())
+            << " (logs in " << p.dir.string() << ")" << std::endl;
+}
+
+// Runs the session for its duration: observers join when due, a station that died is
+// started again (its hrtc takes the reconnect); a dead hrtc ends the session early.
+void supervise(const Options& o, const Plan& p, Session& s) {
   const auto begin = std::chrono::steady_clock::now();
-  auto after = [&](double s) {
-    return begin + std::chrono::duration_cast<std::chrono::steady_clock::duration>(std::chrono::duration<double>(s));
+  auto after = [&](double sec) {
+    return begin + std::chrono::duration_cast<std::chrono::steady_clock::duration>(std::chrono::duration<double>(sec));
   };
-  const auto until = after(duration_s);
+  const auto until = after(p.duration_s);
   constexpr int kMaxRestarts = 10;
   while (std::chrono::steady_clock::now() < until) {
-    if (wait_for(mentor, std::chrono::milliseconds(0)) || wait_for(trainee, std::chrono::milliseconds(0))) break;
-    if (with_ve && observers.size() < static_cast<std::size_t>(o.observers) &&
-        std::chrono::steady_clock::now() >= after(observers_after_s)) {
+    if (!s.mentor.running() || !s.trainee.running()) break;
+    if (p.with_ve() && s.observers.size() < static_cast<std::size_t>(o.observers) &&
+        std::chrono::steady_clock::now() >= after(p.observers_after_s)) {
       for (int k = 0; k < o.observers; ++k) {
-        Station s;
-        s.name = "observer" + std::to_string(k);
-        s.args = {"--observe", "--domain", std::to_string(domain), "--name", "observer-" + std::to_string(k),
-                  "--record", (dir / (s.name + ".csv")).string(), "--view", "plain", "--stats-json",
-                  (dir / (s.name + ".json")).string()};
-        start_station(s, ve_exe, dir);
-        observers.push_back(std::move(s));
+        Station st;
+        st.name = "observer" + std::to_string(k);
+        st.args = {"--observe", "--domain", std::to_string(s.domain), "--name", "observer-" + std::to_string(k),
+                   "--record", (p.dir / (st.name + ".csv")).string(), "--view", "plain", "--stats-json",
+                   (p.dir / (st.name + ".json")).string()};
+        start_station(st, p.ve_station, p.dir);
+        s.observers.push_back(std::move(st));
       }
     }
-    // A station that died is started again: the session goes on, its hrtc takes the reconnect.
-    for (std::vector<Station>* list : {&stations, &observers})
-      for (Station& s : *list)
-        if (wait_for(s.child, std::chrono::milliseconds(0)) && s.restarts < kMaxRestarts) {
-          ++s.restarts;
-          if (!o.json) std::cerr << "pair: " << s.name << " exited (status " << s.child.status << "); restarting\n";
-          start_station(s, ve_exe, dir);
+    for (std::vector<Station>* group : {&s.stations, &s.observers})
+      for (Station& st : *group)
+        if (!st.child->running() && st.restarts < kMaxRestarts) {
+          ++st.restarts;
+          if (!o.json) std::cerr << "pair: " << st.name << " exited (" << st.child->status_text() << "); restarting\n";
+          start_station(st, p.ve_station, p.dir);
         }
     std::this_thread::sleep_for(std::chrono::milliseconds(50));
   }
-  bool killed = false;
-  // Stations first, so they leave the session cleanly while their hrtcs are still up.
-  for (std::vector<Station>* list : {&observers, &stations})
-    for (Station& s : *list)
-      if (!s.child.exited) ::kill(s.child.pid, SIGTERM);
-  for (std::vector<Station>* list : {&observers, &stations})
-    for (Station& s : *list)
-      if (!wait_for(s.child, std::chrono::seconds(5))) {
-        ::kill(s.child.pid, SIGKILL);
-        (void)wait_for(s.child, std::chrono::seconds(5));
-      }
-  for (Child* c : {&mentor, &trainee}) {
-    if (!c->exited) ::kill(c->pid, SIGTERM);
-  }
-  for (Child* c : {&mentor, &trainee}) {
-    if (!wait_for(*c, std::chrono::seconds(5))) {
-      ::kill(c->pid, SIGKILL);
-      (void)wait_for(*c, std::chrono::seconds(5));
-      killed = true;
-    }
-  }
-  for (Child* c : {&mentor, &trainee}) {
-    const bool ok = c->exited && WIFEXITED(c->status) && WEXITSTATUS(c->status) == 0;
-    if (!ok)
-      throw telementor::RunError("pair: " + c->name + " did not stop cleanly (" +
-                               (killed ? std::string("killed after SIGTERM timeout") : "status " + std::to_string(c->status)) +
-                               "); its output:\n" + tail_of(dir / (c->name + ".out")));
-  }
+}
 
-  for (std::vector<Station>* list : {&stations, &observers})
-    for (const Station& s : *list) {
-      const bool ok = s.child.exited && WIFEXITED(s.child.status) && WEXITSTATUS(s.child.status) == 0;
-      if (!ok)
-        throw telementor::RunError("pair: " + s.name + " did not stop cleanly (status " + std::to_string(s.child.status) +
-                                 "); its output:\n" + tail_of(s.out));
-    }
-  nlohmann::json jstations = nlohmann::json::array(), jobservers = nlohmann::json::array();
-  for (const Station& s : stations) jstations.push_back(station_report(s, dir));
-  for (const Station& s : observers) jobservers.push_back(station_report(s, dir));
+// Stops everything; every process must have stopped cleanly, else the run cannot be trusted.
+void stop_session(Session& s) {
+  const auto [mentor_in_time, trainee_in_time] = s.stop(std::chrono::seconds(5));
+  for (auto [c, name, in_time] : {std::tuple{&s.mentor, "mentor", mentor_in_time}, std::tuple{&s.trainee, "trainee", trainee_in_time}})
+    if (!c->exited_ok())
+      throw telementor::RunError("pair: " + std::string(name) + " did not stop cleanly (" +
+                                 (in_time ? c->status_text() : std::string("killed after SIGTERM timeout")) +
+                                 "); its output:\n" + c->output(2000));
+  for (std::vector<Station>* group : {&s.stations, &s.observers})
+    for (const Station& st : *group)
+      if (!st.child->exited_ok())
+        throw telementor::RunError("pair: " + st.name + " did not stop cleanly (" + st.child->status_text() +
+                                   "); its output:\n" + st.child->output(2000));
+}
 
-  const nlohmann::json jm = read_json(dir / "mentor.json", mentor, dir / "mentor.out");
-  const nlohmann::json jt = read_json(dir / "trainee.json", trainee, dir / "trainee.out");
-  const predictor::PositionTrack track_m = predictor::read_position_csv(dir / "mentor.csv");
-  const predictor::PositionTrack track_t = predictor::read_position_csv(dir / "trainee.csv");
-  const hrtc::TrackingResult r = hrtc::tracking_rmse(track_m, track_t, skip_s);
+// What the run measured: both sites' stats, the stations', and the trainee's tracking error.
+struct Results {
+  nlohmann::json mentor, trainee, stations = nlohmann::json::array(), observers = nlohmann::json::array();
+  hrtc::TrackingResult tracking;
+};
 
-  if (o.json) {
-    nlohmann::json out;
-    out["tracking_rmse_mm"] = {{"x", r.rmse_mm.x()}, {"y", r.rmse_mm.y()}, {"z", r.rmse_mm.z()}};
-    out["samples"] = r.samples;
-    out["window_s"] = r.to_s - r.from_s;
-    out["predictor"] = o.predictor;
-    out["netem"] = netem;
-    out["duration_s"] = duration_s;
-    out["logs"] = dir.string();
-    out["mentor"] = jm;
-    out["trainee"] = jt;
-    if (with_ve) {
-      out["dds_domain"] = domain;
-      out["stations"] = jstations;
-      out["observers"] = jobservers;
-    }
-    std::cout << out.dump() << std::endl;
-    return 0;
+Results collect(const Plan& p, const Session& s) {
+  Results r;
+  for (const Station& st : s.stations) r.stations.push_back(station_report(st, p.dir));
+  for (const Station& st : s.observers) r.observers.push_back(station_report(st, p.dir));
+  r.mentor = read_json(p.dir / "mentor.json", "mentor", s.mentor);
+  r.trainee = read_json(p.dir / "trainee.json", "trainee", s.trainee);
+  r.tracking = hrtc::tracking_rmse(predictor::read_position_csv(p.dir / "mentor.csv"),
+                                   predictor::read_position_csv(p.dir / "trainee.csv"), p.skip_s);
+  return r;
+}
+
+void print_json(const Options& o, const Plan& p, const Session& s, const Results& r) {
+  nlohmann::json out;
+  const hrtc::TrackingResult& t = r.tracking;
+  out["tracking_rmse_mm"] = {{"x", t.rmse_mm.x()}, {"y", t.rmse_mm.y()}, {"z", t.rmse_mm.z()}};
+  out["samples"] = t.samples;
+  out["window_s"] = t.to_s - t.from_s;
+  out["predictor"] = o.predictor;
+  out["netem"] = p.netem;
+  out["duration_s"] = p.duration_s;
+  out["logs"] = p.dir.string();
+  out["mentor"] = r.mentor;
+  out["trainee"] = r.trainee;
+  if (p.with_ve()) {
+    out["dds_domain"] = s.domain;
+    out["stations"] = r.stations;
+    out["observers"] = r.observers;
   }
-  std::cout << "tracking RMSE trainee vs mentor (mm, " << r.samples << " samples over " << fmt(r.to_s - r.from_s, 1)
-            << " s): x " << fmt(r.rmse_mm.x()) << "  y " << fmt(r.rmse_mm.y()) << "  z " << fmt(r.rmse_mm.z()) << "\n";
-  for (const auto* j : {&jm, &jt}) {
-    const nlohmann::json& s = (*j)["servo"];
+  std::cout << out.dump() << std::endl;
+}
+
+void print_text(const Results& r) {
+  const hrtc::TrackingResult& t = r.tracking;
+  std::cout << "tracking RMSE trainee vs mentor (mm, " << t.samples << " samples over " << fmt(t.to_s - t.from_s, 1)
+            << " s): x " << fmt(t.rmse_mm.x()) << "  y " << fmt(t.rmse_mm.y()) << "  z " << fmt(t.rmse_mm.z()) << "\n";
+  for (const auto* j : {&r.mentor, &r.trainee}) {
+    const nlohmann::json& sv = (*j)["servo"];
     const nlohmann::json& l = (*j)["link"];
-    std::cout << (*j)["name"].get<std::string>() << ": servo period p50 " << s["period_us"]["p50"] << " us, p99 "
-              << s["period_us"]["p99"] << ", p99.9 " << s["period_us"]["p999"] << ", max " << s["period_us"]["max"]
-              << "; compute p99 " << s["compute_us"]["p99"] << " us; overruns " << s["overruns"] << "\n"
+    std::cout << (*j)["name"].get<std::string>() << ": servo period p50 " << sv["period_us"]["p50"] << " us, p99 "
+              << sv["period_us"]["p99"] << ", p99.9 " << sv["period_us"]["p999"] << ", max " << sv["period_us"]["max"]
+              << "; compute p99 " << sv["compute_us"]["p99"] << " us; overruns " << sv["overruns"] << "\n"
               << "  link (received from the peer): received " << l["received"] << ", lost " << l["lost"] << ", late "
               << l["late"] << ", duplicates " << l["duplicates"] << ", held " << l["held"] << "; sent " << l["sent"]
               << "; delay " << l["delay_ms"] << " ms\n"
               << "  " << security_line(*j) << "\n";
   }
-  for (const nlohmann::json* list : {&jstations, &jobservers})
-    for (const nlohmann::json& s : *list) {
-      const nlohmann::json& lat = s["dds_latency_ms"];
-      std::cout << s["name"].get<std::string>() << ": poses received mentor " << s["poses_received"]["mentor"]
-                << ", trainee " << s["poses_received"]["trainee"] << "; DDS latency p50 " << fmt(lat["p50"].get<double>())
+  for (const nlohmann::json* list : {&r.stations, &r.observers})
+    for (const nlohmann::json& st : *list) {
+      const nlohmann::json& lat = st["dds_latency_ms"];
+      std::cout << st["name"].get<std::string>() << ": poses received mentor " << st["poses_received"]["mentor"]
+                << ", trainee " << st["poses_received"]["trainee"] << "; DDS latency p50 " << fmt(lat["p50"].get<double>())
                 << " ms, p99 " << fmt(lat["p99"].get<double>()) << " ms, max " << fmt(lat["max"].get<double>()) << " ms"
-                << (s["restarts"].get<int>() > 0 ? "; restarted " + std::to_string(s["restarts"].get<int>()) + "x" : "")
+                << (st["restarts"].get<int>() > 0 ? "; restarted " + std::to_string(st["restarts"].get<int>()) + "x" : "")
                 << "\n";
     }
+}
+
+int run(const Options& o) {
+  const Plan plan = plan_session(o);
+  Session session = start_session(o, plan);
+  if (!o.json) announce(o, plan, session);
+  supervise(o, plan, session);
+  stop_session(session);
+  const Results results = collect(plan, session);
+  if (o.json) print_json(o, plan, session, results);
+  else print_text(results);
   return 0;
 }
 
