@@ -9,12 +9,14 @@ add_library(telementor_hrtc
   src/report.cpp
   src/servo.cpp
   src/simulated_pair.cpp
-  src/site.cpp)
+  src/site.cpp
+  src/yaml_map.cpp)
 add_library(telementor::hrtc ALIAS telementor_hrtc)
 target_include_directories(telementor_hrtc PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)
 target_link_libraries(telementor_hrtc
   PUBLIC telementor::core telementor::predictor telementor::link Eigen3::Eigen
-  PRIVATE telementor::netem yaml-cpp Boost::headers)
+         yaml-cpp  # yaml_map.hpp, the reusable config reader, is public
+  PRIVATE telementor::netem Boost::headers)
 telementor_add_warnings(telementor_hrtc)
 
 add_executable(hrtc

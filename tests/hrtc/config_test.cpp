@@ -88,6 +88,44 @@ TEST(ConfigErrors, WrongTypes) {
   EXPECT_EQ(error_of("servo:\n  rate_hz: .nan\n").key(), "servo.rate_hz");
 }
 
+TEST(ConfigErrors, AKeyGivenTwiceIsRefusedNamingBothLines) {
+  // yaml-cpp alone would keep one of the two silently.
+  telementor::ConfigError e = error_of("servo:\n  rate_hz: 1000\n  priority: 80\n  rate_hz: 500\n");
+  EXPECT_EQ(e.key(), "servo.rate_hz");
+  EXPECT_EQ(e.line(), 4);
+  EXPECT_EQ(e.column(), 3);
+  EXPECT_STREQ(e.what(), "test.yaml:4:3: servo.rate_hz: given twice, at lines 2 and 4");
+  e = error_of("role: mentor\nname: a\nrole: trainee\n");
+  EXPECT_EQ(e.key(), "role");
+  EXPECT_NE(std::string(e.what()).find("at lines 1 and 3"), std::string::npos) << e.what();
+  // A whole section twice, and a key twice inside a list's row.
+  EXPECT_EQ(error_of("servo:\n  rate_hz: 1000\nhand:\n  mode: none\nservo:\n  priority: 3\n").key(), "servo");
+  EXPECT_EQ(error_of("controller:\n  gain_schedule:\n    - {delay_ms: 0, kp_n_mm: 0.1, delay_ms: 5}\n").key(),
+            "controller.gain_schedule[0].delay_ms");
+  // In a --set value too, named by the --set.
+  try {
+    (void)parse_config("", "test.yaml", kConfigs, {{"hand", "{mode: none, mode: passive}"}});
+    ADD_FAILURE() << "no error";
+  } catch (const telementor::ConfigError& c) {
+    EXPECT_NE(std::string(c.what()).find("--set hand={mode: none, mode: passive}"), std::string::npos) << c.what();
+    EXPECT_NE(std::string(c.what()).find("mode: given twice"), std::string::npos) << c.what();
+  }
+  // The same key in two sections is two keys.
+  EXPECT_NO_THROW((void)parse_config("servo:\n  rate_hz: 1000\nnetwork:\n  send_rate_hz: 1000\n", "ok.yaml"));
+}
+
+TEST(ConfigErrors, AListOfTheWrongLengthSaysWhatLengthWasExpected) {
+  telementor::ConfigError e = error_of("device:\n  mass_kg: [0.2, 0.2]\n");
+  EXPECT_EQ(e.key(), "device.mass_kg");
+  EXPECT_EQ(e.line(), 2);
+  EXPECT_NE(std::string(e.what()).find("expected a list of 3 numbers [x, y, z] kg, got a list of 2"), std::string::npos)
+      << e.what();
+  e = error_of("hand:\n  script: via_points\n  via_points_mm: [[0, 0, 0], [1, 2, 3, 4]]\n");
+  EXPECT_EQ(e.key(), "hand.via_points_mm");
+  EXPECT_NE(std::string(e.what()).find("expected a list of 3 numbers [x, y, z] mm, got a list of 4"), std::string::npos)
+      << e.what();
+}
+
 TEST(ConfigErrors, OutOfRangeAndBadChoices) {
   EXPECT_EQ(error_of("servo:\n  rate_hz: 0\n").key(), "servo.rate_hz");
   EXPECT_EQ(error_of("servo:\n  rate_hz: -5\n").key(), "servo.rate_hz");
