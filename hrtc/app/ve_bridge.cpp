@@ -147,19 +147,25 @@ void VeBridge::service() {
   (void)server_->publish_status(out);  // a full feed queue is counted by the server
 }
 
-std::string VeBridge::stats_json() const {
+nlohmann::ordered_json VeBridge::stats_json() const {
   const ve_link::VeLinkServerStats s = server_->stats();
-  std::ostringstream o;
-  o << "{\"port\":" << port() << ",\"connections_accepted\":" << s.connections_accepted
-    << ",\"connections_refused\":" << s.connections_refused << ",\"connections_replaced\":" << s.connections_replaced
-    << ",\"handshakes_failed\":" << s.handshakes_failed << ",\"protocol_errors\":" << s.protocol_errors
-    << ",\"status_published\":" << s.status_published << ",\"status_feed_overflow\":" << s.status_feed_overflow
-    << ",\"status_sent\":" << s.status_sent << ",\"status_dropped\":" << s.status_dropped
-    << ",\"commands_received\":" << s.commands_received << ",\"commands_rejected_by_server\":" << s.commands_rejected
-    << ",\"commands_applied\":" << commands_applied_ << ",\"commands_rejected\":" << commands_rejected_
-    << ",\"commands_timed_out\":" << s.commands_timed_out << ",\"replies_sent\":" << s.replies_sent
-    << ",\"client_connected\":" << (s.client_connected ? "true" : "false") << "}";
-  return o.str();
+  return {{"port", port()},
+          {"connections_accepted", s.connections_accepted},
+          {"connections_refused", s.connections_refused},
+          {"connections_replaced", s.connections_replaced},
+          {"handshakes_failed", s.handshakes_failed},
+          {"protocol_errors", s.protocol_errors},
+          {"status_published", s.status_published},
+          {"status_feed_overflow", s.status_feed_overflow},
+          {"status_sent", s.status_sent},
+          {"status_dropped", s.status_dropped},
+          {"commands_received", s.commands_received},
+          {"commands_rejected_by_server", s.commands_rejected},
+          {"commands_applied", commands_applied_},
+          {"commands_rejected", commands_rejected_},
+          {"commands_timed_out", s.commands_timed_out},
+          {"replies_sent", s.replies_sent},
+          {"client_connected", s.client_connected}};
 }
 
 std::string VeBridge::stats_text() const {

@@ -12,6 +12,8 @@
 // owns SiteLink::health(). With no VE station connected the server drops the frames; a
 // slow station never blocks either thread (the server's queues are bounded).
 
+#include <nlohmann/json.hpp>
+
 #include <atomic>
 #include <chrono>
 #include <cstdint>
@@ -72,8 +74,8 @@ class VeBridge final : public TickObserver {
   /// How long the monitoring thread may sleep between service() calls.
   [[nodiscard]] std::chrono::nanoseconds service_period() const noexcept { return service_period_; }
 
-  /// Server counters as a JSON object (for --stats-json); a short text line for stdout.
-  [[nodiscard]] std::string stats_json() const;
+  /// Server counters as a JSON object (the stats JSON's "ve"); a short text line for stdout.
+  [[nodiscard]] nlohmann::ordered_json stats_json() const;
   [[nodiscard]] std::string stats_text() const;
 
  private:
