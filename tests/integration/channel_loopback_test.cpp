@@ -44,39 +44,54 @@ TEST(ChannelLoopback, ImpairedLinkPlaysOutAtConstantDelayWithEveryPacketAccounte
   // 1 ms late was stalled by the platform and cannot judge the link's timing. The control
   // is not a complete one (its thread is not the link's: a stop CI saw p99 1.53 ms with the
   // servo loop 0.59 ms late at worst, where isolated runs give 0.23-0.39 ms), so a run that
-  // misses is run again, up to three runs: one of them must meet the target unless all
-  // three were stalled. Every run must play out in order, near its slots (p50 <= 0.5 ms
-  // against the link's +-10 ms) and with its counters equal to the emulator's log.
+  // misses is run again: up to three runs judged with the servo loop on time, one of which
+  // must meet the target. A stalled run is not judged; it is run again (six runs at most),
+  // and the reason is recorded (RecordProperty, and a line on stderr) so CI shows it. A host
+  // that stalls every run fails the test: a target that could not be judged is not met.
+  // Every run must play out in order, near its slots (p50 <= 0.5 ms against the link's
+  // +-10 ms) and with its counters equal to the emulator's log.
+  constexpr int kJudgedRuns = 3, kMaxRuns = 6;
   CliRun r;
   nlohmann::json j;
   double best_p99_ms = 1e9;
-  int stalled = 0, missed_on_time = 0;
-  for (int attempt = 1; attempt <= 3; ++attempt) {
+  int runs = 0, stalled = 0, judged = 0;
+  bool met = false;
+  while (!met && judged < kJudgedRuns && runs < kMaxRuns) {
+    ++runs;
     r = run(args);
     ASSERT_EQ(r.exit_code, 0) << r.out;
     j = nlohmann::json::parse(r.out);
-    EXPECT_TRUE(j["accounted"].get<bool>()) << "run " << attempt;
-    EXPECT_EQ(j["playout_order_violations"], 0) << "run " << attempt;
+    EXPECT_TRUE(j["accounted"].get<bool>()) << "run " << runs;
+    EXPECT_EQ(j["playout_order_violations"], 0) << "run " << runs;
     const double p50 = j["playout_error_ms"]["p50"].get<double>(), p99 = j["playout_error_ms"]["p99"].get<double>();
     const double servo_late_ms = j["servo_loop"]["max_lateness_ms"].get<double>();
-    EXPECT_LE(p50, 0.5) << "run " << attempt;
-    std::printf("run %d: playout error p50 %.3f ms, p99 %.3f ms, max %.3f ms; servo loop max lateness %.2f ms\n",
-                attempt, p50, p99, j["playout_error_ms"]["max"].get<double>(), servo_late_ms);
+    EXPECT_LE(p50, 0.5) << "run " << runs;
+    std::printf("run %d: playout error p50 %.3f ms, p99 %.3f ms, max %.3f ms; servo loop max lateness %.2f ms\n", runs,
+                p50, p99, j["playout_error_ms"]["max"].get<double>(), servo_late_ms);
     best_p99_ms = std::min(best_p99_ms, p99);
-    if (p99 <= 1.0) break;
+    met = p99 <= 1.0;
+    if (met) break;
+    char why[160];
     if (servo_late_ms > 1.0) {
       ++stalled;
+      std::snprintf(why, sizeof why, "stalled by the platform (servo loop %.2f ms late): p99 %.3f ms not judged", servo_late_ms, p99);
     } else {
-      ++missed_on_time;
+      ++judged;
+      std::snprintf(why, sizeof why, "p99 %.3f ms over 1 ms with the servo loop on time (%.2f ms late at worst)", p99, servo_late_ms);
     }
+    RecordProperty("run_" + std::to_string(runs), why);
+    std::fprintf(stderr, "ChannelLoopback run %d: %s; %s\n", runs, why,
+                 judged < kJudgedRuns && runs < kMaxRuns ? "running again" : "no runs left");
   }
-  if (stalled == 3) std::printf("all three runs stalled by the platform: the p99 target was not judged\n");
-  if (best_p99_ms > 1.0 && stalled < 3) {
-    ADD_FAILURE() << "playout error p99 over 1 ms in all three runs (best " << best_p99_ms << " ms), " << missed_on_time
-                  << " of them with the servo loop on time";
-  }
+  RecordProperty("runs", std::to_string(runs));
   RecordProperty("stalled_runs", std::to_string(stalled));
   RecordProperty("playout_error_p99_ms", std::to_string(best_p99_ms));
+  if (!met && judged == 0)
+    ADD_FAILURE() << "all " << runs << " runs were stalled by the platform (servo loop over 1 ms late): the playout "
+                  << "p99 target could not be judged on this host (best p99 " << best_p99_ms << " ms)";
+  else if (!met)
+    ADD_FAILURE() << "playout error p99 over 1 ms in all " << judged << " runs judged with the servo loop on time (best "
+                  << best_p99_ms << " ms; " << stalled << " more runs stalled)";
   EXPECT_TRUE(j["accounted"].get<bool>());
 
   // Counters equal the emulator's log.

@@ -13,6 +13,7 @@
 #include <functional>
 #include <memory>
 #include <optional>
+#include <stdexcept>
 
 #include "process.hpp"
 #include "telementor/predictor/csv.hpp"
@@ -29,7 +30,7 @@ struct SiteOptions {
   std::filesystem::path stats;  ///< stats JSON at exit (log.stats_json)
   std::string ve_listen;        ///< "" = no VE channel
   std::filesystem::path ve_port_file;
-  std::filesystem::path key_file;  ///< session key (network.key_file), when the link authenticates
+  std::filesystem::path key_file;  ///< session key (network.key_file); the link authenticates
   std::vector<std::string> sets;   ///< more --set key=value
 };
 
@@ -55,28 +56,15 @@ inline std::vector<std::string> hrtc_args(const SiteOptions& o) {
   if (!o.csv.empty()) a.insert(a.end(), {"--position-log", o.csv.string()});
   if (!o.stats.empty()) a.insert(a.end(), {"--stats-json", o.stats.string()});
   if (!o.ve_port_file.empty()) a.insert(a.end(), {"--ve-port-file", o.ve_port_file.string()});
-  if (!o.key_file.empty()) a.insert(a.end(), {"--set", "network.key_file=" + o.key_file.string()});
+  // The link is authenticated: a site without a key would not start, so say why here.
+  if (o.key_file.empty()) throw std::invalid_argument("SiteOptions for " + o.role + " has no key_file (see make_key)");
+  a.insert(a.end(), {"--set", "network.key_file=" + o.key_file.string()});
   for (const std::string& s : o.sets) a.insert(a.end(), {"--set", s});
   return a;
 }
 
-/// The session key both sites of a test share, made in `dir` by `telementor keygen`, once the
-/// site configs have a network.key_file (until the authenticated link is wired into the
-/// hrtc, the config refuses that key, and this returns "": no key).
-inline std::filesystem::path session_key(const std::filesystem::path& dir) {
-  std::ifstream cfg(source("configs/mentor.yaml"));
-  std::stringstream text;
-  text << cfg.rdbuf();
-  if (text.str().find("\n  key_file:") == std::string::npos) return {};
-  const std::filesystem::path key = dir / "session.key";
-  if (std::filesystem::exists(key)) return key;
-  int rc = -1;
-  const std::string out = run_capture(binary("tools/telementor").string() + " keygen -o " + key.string() + " 2>&1", rc);
-  if (rc != 0) ADD_FAILURE() << "telementor keygen failed: " << out;
-  return key;
-}
-
-/// A mentor and a trainee on 127.0.0.1 with fresh ports, logs and stats under `dir`.
+/// A mentor and a trainee on 127.0.0.1 with fresh ports, logs and stats under `dir`, and one
+/// session key for both (the haptic link is authenticated; make_key throws if keygen fails).
 inline std::pair<SiteOptions, SiteOptions> loopback_pair(const std::filesystem::path& dir) {
   SiteOptions m, t;
   m.role = "mentor";
@@ -85,7 +73,7 @@ inline std::pair<SiteOptions, SiteOptions> loopback_pair(const std::filesystem::
   t.local = m.peer = "127.0.0.1:" + std::to_string(free_udp_port());
   m.seed = 11;
   t.seed = 22;
-  m.key_file = t.key_file = session_key(dir);
+  m.key_file = t.key_file = make_key(dir);
   return {m, t};
 }
 
