@@ -1,10 +1,10 @@
-// VeLinkServer against a fake VE station (raw socket + the frame codec) and against
-// the real VeLinkClient. Waits are bounded polls on counters, never timing assertions.
+// VeLinkServer against a fake VE station (raw socket + the frame codec); the real
+// VeLinkClient against it is ve_link_client_test.cpp. Waits are bounded polls on counters,
+// never timing assertions.
 #include "telementor/error.hpp"
 #include <telementor/proto/ve.pb.h>
 #include <telementor/ve_link/frame_codec.hpp>
 #include <telementor/ve_link/proto_convert.hpp>
-#include <telementor/ve_link/ve_link_client.hpp>
 #include <telementor/ve_link/ve_link_server.hpp>
 
 #include <utility>
@@ -382,55 +382,6 @@ TEST(VeLinkServer, ConfigValidationNamesTheField) {
   EXPECT_THROW(cfg.validate(), telementor::InvalidArgument);
 }
 
-TEST(VeLinkServer, ClientReconnectsAfterItRestartsAndAfterTheServerRestarts) {
-  auto cfg = base_config();
-  tv::VeLinkServer server(cfg);
-  server.start();
-  const auto port = server.port();
-  std::atomic<std::uint64_t> seen{0};
-  tv::VeLinkClientConfig ccfg;
-  ccfg.port = port;
-  ccfg.role = telementor::core::Role::mentor;
-  ccfg.retry_interval = 50ms;
-  ccfg.silence_timeout = 500ms;
-  std::atomic<std::int64_t> t_ns{0};
-  std::atomic<bool> feeding{true};
-  std::atomic<tv::VeLinkServer*> target{&server};
-  std::thread feeder([&] {
-    std::uint64_t i = 0;
-    while (feeding) {
-      if (auto* s = target.load()) s->publish_status(snapshot(++i, t_ns += 10'000'000));
-      std::this_thread::sleep_for(5ms);
-    }
-  });
-  {
-    tv::VeLinkClient client(ccfg, [&](const tp::VeStatus&) { ++seen; });
-    client.start();
-    ASSERT_TRUE(wait_until([&] { return seen > 5; }));
-  }  // the VE station goes away...
-  ASSERT_TRUE(wait_until([&] { return !server.stats().client_connected; }));
-  seen = 0;
-  tv::VeLinkClient client(ccfg, [&](const tp::VeStatus&) { ++seen; });
-  client.start();  // ...and comes back
-  ASSERT_TRUE(wait_until([&] { return seen > 5; }));
-  EXPECT_EQ(server.stats().connections_accepted, 2u);
-
-  // Now the HRTC restarts on the same port; the client finds it again.
-  target = nullptr;
-  server.stop();
-  ASSERT_TRUE(wait_until([&] { return !client.connected(); }));
-  auto cfg2 = cfg;
-  cfg2.port = port;
-  tv::VeLinkServer server2(cfg2);
-  server2.start();
-  target = &server2;
-  seen = 0;
-  ASSERT_TRUE(wait_until([&] { return seen > 5; }));
-  EXPECT_GE(client.stats().connections, 2u);
-  feeding = false;
-  feeder.join();
-}
-
 TEST(VeLinkServer, NewConnectionReplacesTheOldOne) {
   tv::VeLinkServer server(base_config());
   server.start();
@@ -444,23 +395,6 @@ TEST(VeLinkServer, NewConnectionReplacesTheOldOne) {
   EXPECT_EQ(server.stats().connections_replaced, 1u);
   ASSERT_TRUE(server.publish_status(snapshot(1, 1)));
   EXPECT_TRUE(second.read_as<tp::VeStatus>(tv::FrameType::status));
-}
-
-TEST(VeLinkServer, ClientCommandRoundTrip) {
-  tv::VeLinkServer server(base_config());
-  server.start();
-  FakeHrtc hrtc(server);
-  tv::VeLinkClientConfig ccfg;
-  ccfg.port = server.port();
-  tv::VeLinkClient client(ccfg, {});
-  client.start();
-  ASSERT_TRUE(wait_until([&] { return client.connected(); }));
-  std::atomic<int> result{-1};
-  tp::VeCommand c;
-  c.mutable_start_mentoring();
-  client.send(c, [&](const tp::VeCommandReply& r) { result = r.result(); });
-  ASSERT_TRUE(wait_until([&] { return result.load() >= 0; }));
-  EXPECT_EQ(result.load(), tp::VE_RESULT_OK);
 }
 
 TEST(VeLinkServer, AllowListTakesAddressesAndNetworks) {
