@@ -19,11 +19,11 @@ std::optional<Method> parse_method(std::string_view text) noexcept {
   return std::nullopt;
 }
 
-std::string method_names(std::string_view separator) {
+std::string method_names(std::string_view separator, std::string_view last_separator) {
   std::string out;
-  for (const Method m : kMethods) {
-    if (!out.empty()) out.append(separator);
-    out.append(to_string(m));
+  for (std::size_t i = 0; i < kMethods.size(); ++i) {
+    if (i > 0) out.append(i + 1 == kMethods.size() && !last_separator.empty() ? last_separator : separator);
+    out.append(to_string(kMethods[i]));
   }
   return out;
 }

@@ -44,7 +44,7 @@ void validate(const RemotePredictorConfig& c) {
           a.blend_out_s);
   require(a.ls_window >= 2 && a.ls_window <= static_cast<int>(RemotePredictor::kMaxLsWindow), "adaptive.ls_window",
           "in [2, " + std::to_string(RemotePredictor::kMaxLsWindow) + "] samples", a.ls_window);
-  require(parse_method(to_string(c.method)).has_value(), "method", "one of " + method_names(),
+  require(parse_method(to_string(c.method)).has_value(), "method", method_names(", ", " or "),
           static_cast<double>(c.method));
   require(parse_method(to_string(c.auto_initial)).has_value() && c.auto_initial != Method::auto_select, "auto_initial",
           "none, first-order, kf4 or adaptive", static_cast<double>(c.auto_initial));

@@ -54,6 +54,7 @@ TEST(RemotePredictor, MethodNamesRoundTrip) {
   EXPECT_FALSE(tp::parse_method("kalman").has_value());
   EXPECT_EQ(tp::to_string(Method::first_order), "first-order");
   EXPECT_EQ(tp::method_names(" | "), "none | first-order | kf4 | adaptive | auto");
+  EXPECT_EQ(tp::method_names(", ", " or "), "none, first-order, kf4, adaptive or auto");
 }
 
 TEST(RemotePredictor, NextMethodCyclesThroughEveryMethodOnce) {

@@ -180,7 +180,7 @@ std::string VeStation::submit(const std::string& line, std::function<void(const 
     std::string name;
     in >> name;
     const auto p = predictor::parse_method(name);
-    if (!p) return "predictor: expected one of " + predictor::method_names() + ", got '" + name + "'";
+    if (!p) return "predictor: expected " + predictor::method_names(", ", " or ") + ", got '" + name + "'";
     cmd.mutable_set_predictor()->set_predictor(ve_link::to_proto(*p));
   } else if (verb == "gains") {
     double kp = 0, kd = 0;

@@ -29,9 +29,10 @@ inline constexpr std::array<Method, 5> kMethods{Method::none, Method::first_orde
 [[nodiscard]] std::string_view to_string(Method m) noexcept;
 /// Inverse of to_string (exact, case-sensitive); nullopt for anything else.
 [[nodiscard]] std::optional<Method> parse_method(std::string_view text) noexcept;
-/// Every method's name joined by `separator`: "none, first-order, kf4, adaptive, auto" (for
-/// help texts and error messages). Not real-time code (allocates).
-[[nodiscard]] std::string method_names(std::string_view separator = ", ");
+/// Every method's name joined by `separator`, the last two by `last_separator` when given:
+/// "none, first-order, kf4, adaptive, auto", or with (", ", " or ") "none, first-order, kf4,
+/// adaptive or auto" (for help texts and error messages). Not real-time code (allocates).
+[[nodiscard]] std::string method_names(std::string_view separator = ", ", std::string_view last_separator = {});
 /// The method after `m` in kMethods, wrapping around (auto → none).
 [[nodiscard]] Method next_method(Method m) noexcept;
 
