@@ -13,6 +13,7 @@
 #include <functional>
 #include <memory>
 #include <optional>
+#include <stdexcept>
 
 #include "process.hpp"
 #include "telementor/predictor/csv.hpp"
@@ -29,7 +30,7 @@ struct SiteOptions {
   std::filesystem::path stats;  ///< stats JSON at exit (log.stats_json)
   std::string ve_listen;        ///< "" = no VE channel
   std::filesystem::path ve_port_file;
-  std::filesystem::path key_file;  ///< session key (network.key_file), when the link authenticates
+  std::filesystem::path key_file;  ///< session key (network.key_file); the link authenticates
   std::vector<std::string> sets;   ///< more --set key=value
 };
 
@@ -55,28 +56,15 @@ inline std::vector<std::string> hrtc_args(const SiteOptions& o) {
   if (!o.csv.empty()) a.insert(a.end(), {"--position-log", o.csv.string()});
   if (!o.stats.empty()) a.insert(a.end(), {"--stats-json", o.stats.string()});
   if (!o.ve_port_file.empty()) a.insert(a.end(), {"--ve-port-file", o.ve_port_file.string()});
-  if (!o.key_file.empty()) a.insert(a.end(), {"--set", "network.key_file=" + o.key_file.string()});
+  // The link is authenticated: a site without a key would not start, so say why here.
+  if (o.key_file.empty()) throw std::invalid_argument("SiteOptions for " + o.role + " has no key_file (see make_key)");
+  a.insert(a.end(), {"--set", "network.key_file=" + o.key_file.string()});
   for (const std::string& s : o.sets) a.insert(a.end(), {"--set", s});
   return a;
 }
 
-/// The session key both sites of a test share, made in `dir` by `telementor keygen`, once the
-/// site configs have a network.key_file (until the authenticated link is wired into the
-/// hrtc, the config refuses that key, and this returns "": no key).
-inline std::filesystem::path session_key(const std::filesystem::path& dir) {
-  std::ifstream cfg(source("configs/mentor.yaml"));
-  std::stringstream text;
-  text << cfg.rdbuf();
-  if (text.str().find("\n  key_file:") == std::string::npos) return {};
-  const std::filesystem::path key = dir / "session.key";
-  if (std::filesystem::exists(key)) return key;
-  int rc = -1;
-  const std::string out = run_capture(binary("tools/telementor").string() + " keygen -o " + key.string() + " 2>&1", rc);
-  if (rc != 0) ADD_FAILURE() << "telementor keygen failed: " << out;
-  return key;
-}
-
-/// A mentor and a trainee on 127.0.0.1 with fresh ports, logs and stats under `dir`.
+/// A mentor and a trainee on 127.0.0.1 with fresh ports, logs and stats under `dir`, and one
+/// session key for both (the haptic link is authenticated; make_key throws if keygen fails).
 inline std::pair<SiteOptions, SiteOptions> loopback_pair(const std::filesystem::path& dir) {
   SiteOptions m, t;
   m.role = "mentor";
@@ -85,7 +73,7 @@ inline std::pair<SiteOptions, SiteOptions> loopback_pair(const std::filesystem::
   t.local = m.peer = "127.0.0.1:" + std::to_string(free_udp_port());
   m.seed = 11;
   t.seed = 22;
-  m.key_file = t.key_file = session_key(dir);
+  m.key_file = t.key_file = make_key(dir);
   return {m, t};
 }
 
@@ -109,14 +97,9 @@ inline nlohmann::json read_json(const std::filesystem::path& file) {
 
 /// Waits until an hrtc says it runs (its socket is bound by then): "<name>: <role> on ...".
 inline void wait_running(Process& p, const std::string& role) {
-  const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(10);
-  while (p.output().find(": " + role + " on ") == std::string::npos) {
-    if (std::chrono::steady_clock::now() > until || p.wait(std::chrono::milliseconds(0))) {
-      ADD_FAILURE() << role << " did not start:\n" << p.output();
-      return;
-    }
-    std::this_thread::sleep_for(std::chrono::milliseconds(5));
-  }
+  const auto says_running = [&] { return p.output().find(": " + role + " on ") != std::string::npos; };
+  if (wait_until(says_running, std::chrono::seconds(10), &p, std::chrono::milliseconds(5)) != WaitResult::ready)
+    ADD_FAILURE() << role << " did not start (" << p.status_text() << "):\n" << p.output();
 }
 
 /// Asks a process to stop (SIGTERM) after checking it is still running; it must exit 0.
@@ -125,7 +108,7 @@ inline void stop_cleanly(Process& p, const std::string& name) {
                                                       << p.output();
   p.signal(SIGTERM);
   ASSERT_TRUE(p.wait(std::chrono::seconds(10))) << name << " did not stop on SIGTERM:\n" << p.output();
-  EXPECT_TRUE(p.exited_ok()) << name << " exit status " << p.status << ":\n" << p.output();
+  EXPECT_TRUE(p.exited_ok()) << name << ": " << p.status_text() << ":\n" << p.output();
 }
 
 /// The per-tick log: time (host monotonic s), force norm (N), link status (0 down, 1
@@ -149,18 +132,63 @@ struct TickLog {
   }
 };
 
-inline TickLog read_ticks(const std::filesystem::path& csv) {
-  const std::vector<std::string_view> cols = {"t", "fx", "fy", "fz", "status"};
-  const auto c = telementor::predictor::read_csv_columns(csv, cols);
-  TickLog log;
+/// Appends the rows of a per-tick log's columns t, fx, fy, fz, status (in that order).
+inline void append_ticks(TickLog& log, const telementor::predictor::CsvColumns& c) {
   for (std::size_t i = 0; i < c.rows(); ++i) {
     log.t.push_back(c.columns[0][i]);
     log.force_n.push_back(std::sqrt(c.columns[1][i] * c.columns[1][i] + c.columns[2][i] * c.columns[2][i] +
                                     c.columns[3][i] * c.columns[3][i]));
     log.status.push_back(static_cast<int>(c.columns[4][i]));
   }
+}
+
+inline const std::vector<std::string_view> kTickColumns = {"t", "fx", "fy", "fz", "status"};
+
+inline TickLog read_ticks(const std::filesystem::path& csv) {
+  TickLog log;
+  append_ticks(log, telementor::predictor::read_csv_columns(csv, kTickColumns));
   return log;
 }
+
+/// Follows a per-tick log while its hrtc still writes it, for waits on what the site did
+/// ("the link went down after the kill"): poll() adds the lines completed since the last call.
+class TickLogTail {
+ public:
+  explicit TickLogTail(std::filesystem::path csv) : path_(std::move(csv)) {}
+
+  const TickLog& poll() {
+    std::ifstream in(path_, std::ios::binary);
+    if (!in) return log_;
+    in.seekg(offset_);
+    std::string chunk((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    const std::size_t end = chunk.rfind('\n');
+    if (end == std::string::npos) return log_;
+    offset_ += static_cast<std::streamoff>(end + 1);
+    chunk.resize(end + 1);
+    if (header_.empty()) {
+      const std::size_t h = chunk.find('\n');
+      header_ = chunk.substr(0, h + 1);
+      chunk.erase(0, h + 1);
+    }
+    if (!chunk.empty())
+      append_ticks(log_, telementor::predictor::parse_csv_columns(header_ + chunk, path_.string(), kTickColumns));
+    return log_;
+  }
+  /// poll(), then whether some tick at or after `from_s` has the link in `status` (2 up, 0
+  /// down) and, when `with_force`, a non-zero force.
+  bool seen(double from_s, int status, bool with_force = false) {
+    const TickLog& l = poll();
+    for (std::size_t i = 0; i < l.size(); ++i)
+      if (l.t[i] >= from_s && l.status[i] == status && (!with_force || l.force_n[i] > 0.0)) return true;
+    return false;
+  }
+
+ private:
+  std::filesystem::path path_;
+  std::streamoff offset_ = 0;
+  std::string header_;
+  TickLog log_;
+};
 
 /// A stretch of ticks with the link not up, after it had first come up.
 struct Outage {
