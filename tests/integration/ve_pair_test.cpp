@@ -7,6 +7,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include <algorithm>
 #include <map>
 
 #include "process.hpp"
@@ -45,6 +46,22 @@ std::map<std::string, Rows> read_record(const std::filesystem::path& csv) {
   return out;
 }
 
+// Whether a record being written holds at least 60 complete rows of each site (the checks
+// below want 50 of each station incarnation); a partial last line, or no header yet, counts
+// as not yet.
+bool observer_sees_both_sites(const std::filesystem::path& csv) {
+  std::ifstream in(csv);
+  std::string line;
+  if (!std::getline(in, line) || line.rfind("receive_time_s,station_id,role,", 0) != 0) return false;
+  int mentor = 0, trainee = 0;
+  while (std::getline(in, line)) {
+    if (std::count(line.begin(), line.end(), ',') < 12) continue;
+    mentor += line.find(",mentor,") != std::string::npos;
+    trainee += line.find(",trainee,") != std::string::npos;
+  }
+  return mentor >= 60 && trainee >= 60;
+}
+
 TEST(VePair, ObserverRecordsBothSitesAndAKilledStationComesBackWhileTheHrtcsServo) {
   const auto dir = temp_dir("telementor-vepair");
   Process pair(binary("tools/telementor"),
@@ -53,12 +70,15 @@ TEST(VePair, ObserverRecordsBothSitesAndAKilledStationComesBackWhileTheHrtcsServ
                 "--hrtc", binary("hrtc/hrtc").string(), "--ve-station", binary("ve_station/ve_station").string()},
                dir / "pair.out");
 
-  // Kill the trainee's VE station 2.5 s into the session (the observer is in by then).
+  // Kill the trainee's VE station once the late observer is in: its record (flushed about
+  // once a second) holds poses of both sites. Waiting for that, not for a fixed time.
   const auto pid_file = dir / "trainee_ve.pid";
-  for (int i = 0; i < 500 && !std::filesystem::exists(pid_file); ++i)
-    std::this_thread::sleep_for(std::chrono::milliseconds(20));
-  ASSERT_TRUE(std::filesystem::exists(pid_file)) << pair.output();
-  std::this_thread::sleep_for(std::chrono::milliseconds(2500));
+  ASSERT_EQ(wait_until([&] { return std::filesystem::exists(pid_file); }, std::chrono::seconds(20)),
+            telementor::core::WaitResult::ready)
+      << pair.output();
+  ASSERT_EQ(wait_until([&] { return observer_sees_both_sites(dir / "observer0.csv"); }, std::chrono::seconds(20)),
+            telementor::core::WaitResult::ready)
+      << "the observer never recorded both sites; pair output:\n" << pair.output();
   pid_t victim = 0;
   std::ifstream(pid_file) >> victim;
   ASSERT_GT(victim, 0);
