@@ -44,7 +44,8 @@ std::error_code MemoryTransport::send(std::span<const std::byte> payload) noexce
     return TransportErrc::would_block;
   }
   Ring::Slot& s = r.slots[tail];
-  std::memcpy(s.data.data(), payload.data(), payload.size());
+  // An empty span may carry a null pointer, which memcpy must never see.
+  if (!payload.empty()) std::memcpy(s.data.data(), payload.data(), payload.size());
   s.size = payload.size();
   s.from = local_;
   s.time = clock_.now();
@@ -58,7 +59,7 @@ std::error_code MemoryTransport::receive(std::span<std::byte> buffer, DatagramIn
   if (head == r.tail.load(std::memory_order_acquire)) return TransportErrc::would_block;
   const Ring::Slot& s = r.slots[head];
   const std::size_t n = std::min(buffer.size(), s.size);
-  std::memcpy(buffer.data(), s.data.data(), n);
+  if (n > 0) std::memcpy(buffer.data(), s.data.data(), n);
   info.size = n;
   info.truncated = n < s.size;
   info.from = s.from;

@@ -205,7 +205,7 @@ std::error_code AsioUdpTransport::receive(std::span<std::byte> buffer, core::Dat
   if (h == im.tail.load(std::memory_order_acquire)) return core::TransportErrc::would_block;
   const Impl::Slot& s = im.slots[h];
   const std::size_t n = std::min({buffer.size(), s.size, core::kMaxDatagramBytes});
-  std::memcpy(buffer.data(), s.data.data(), n);
+  if (n > 0) std::memcpy(buffer.data(), s.data.data(), n);
   info.size = n;
   info.truncated = n < s.size;
   info.from = s.from;
