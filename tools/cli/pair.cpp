@@ -128,6 +128,17 @@ std::string fmt(double v, int prec = 3) {
   return b;
 }
 
+// A figure from a site's stats JSON as a person reads it: six significant digits (a period
+// of 1175.5520000000001 us prints as 1175.55), integers as they are, null as "-".
+std::string num(const nlohmann::json& v) {
+  if (v.is_number_float()) {
+    char b[32];
+    std::snprintf(b, sizeof b, "%.6g", v.get<double>());
+    return b;
+  }
+  return v.is_null() ? "-" : v.dump();
+}
+
 // Waits for `file` to hold a port number written by `c`; fails if it exits first.
 std::uint16_t wait_port_file(const fs::path& file, const std::string& name, core::ChildProcess& c,
                              std::chrono::milliseconds timeout) {
@@ -477,12 +488,13 @@ void print_text(const Results& r) {
   for (const auto* j : {&r.mentor, &r.trainee}) {
     const nlohmann::json& sv = (*j)["servo"];
     const nlohmann::json& l = (*j)["link"];
-    std::cout << (*j)["name"].get<std::string>() << ": servo period p50 " << sv["period_us"]["p50"] << " us, p99 "
-              << sv["period_us"]["p99"] << ", p99.9 " << sv["period_us"]["p999"] << ", max " << sv["period_us"]["max"]
-              << "; compute p99 " << sv["compute_us"]["p99"] << " us; overruns " << sv["overruns"] << "\n"
-              << "  link (received from the peer): received " << l["received"] << ", lost " << l["lost"] << ", late "
-              << l["late"] << ", duplicates " << l["duplicates"] << ", held " << l["held"] << "; sent " << l["sent"]
-              << "; delay " << l["delay_ms"] << " ms\n"
+    std::cout << (*j)["name"].get<std::string>() << ": servo period p50 " << num(sv["period_us"]["p50"]) << " us, p99 "
+              << num(sv["period_us"]["p99"]) << ", p99.9 " << num(sv["period_us"]["p999"]) << ", max "
+              << num(sv["period_us"]["max"]) << "; compute p99 " << num(sv["compute_us"]["p99"]) << " us; overruns "
+              << num(sv["overruns"]) << "\n"
+              << "  link (received from the peer): received " << num(l["received"]) << ", lost " << num(l["lost"])
+              << ", late " << num(l["late"]) << ", duplicates " << num(l["duplicates"]) << ", held " << num(l["held"])
+              << "; sent " << num(l["sent"]) << "; delay " << num(l["delay_ms"]) << " ms\n"
               << "  " << security_line(*j) << "\n";
   }
   for (const nlohmann::json* list : {&r.stations, &r.observers})
