@@ -17,7 +17,17 @@ endif()
 
 # Tests mirror the components: tests/<component>/, plus tests/integration/ (real processes)
 # and tests/fuzz/ (libFuzzer harnesses).
-foreach(dir core predictor netem security link ve_link hrtc ve_station tools integration fuzz)
+set(TELEMENTOR_ALL_TEST_DIRS core predictor netem security link ve_link hrtc ve_station tools integration fuzz)
+# The TSan tree builds only the tests of code that runs threads (CMakePresets.json, tsan):
+# the pure computations (estimation, the emulator's model, the MAC, the decoders' seeds)
+# have no thread of their own to race, and run under ASan+UBSan and the plain tree. The
+# threaded binaries they are part of (hrtc, ve_station) still run under TSan in
+# tests/integration.
+set(TELEMENTOR_TEST_DIRS "${TELEMENTOR_ALL_TEST_DIRS}" CACHE STRING "Test folders to build (a subset of tests/)")
+foreach(dir ${TELEMENTOR_TEST_DIRS})
+  if(NOT dir IN_LIST TELEMENTOR_ALL_TEST_DIRS)
+    message(FATAL_ERROR "TELEMENTOR_TEST_DIRS: no test folder tests/${dir} (known: ${TELEMENTOR_ALL_TEST_DIRS})")
+  endif()
   add_subdirectory(${dir})
 endforeach()
 
@@ -46,6 +56,9 @@ set(TELEMENTOR_TIMING_TESTS
 set(timing_dirs)
 while(TELEMENTOR_TIMING_TESTS)
   list(POP_FRONT TELEMENTOR_TIMING_TESTS dir label test)
+  if(NOT dir IN_LIST TELEMENTOR_TEST_DIRS)
+    continue()
+  endif()
   list(APPEND timing_dirs ${dir})
   # (CTest's script mode: set_tests_properties only; an unknown name is ignored.)
   # A timing test runs alone: next to a session of real 1 kHz servos on 2 cores it
