@@ -26,6 +26,7 @@ include(TelementorDependencies)
 #   link        the haptic link: codec, channel, jitter buffer, UDP,     core predictor proto netem
 #               the link stack (socket, emulator, authentication)        security
 #   ve_link     the HRTC <-> VE station TCP channel (no DDS)            core proto
+#   rendering   6-DOF rendering, compensations, identification (Ch. 4)  core predictor
 #   hrtc        servo thread, devices, controller, config; the hrtc     link ve_link security netem
 #   ve_station  the VE station, Fast DDS scene sharing                   ve_link
 #   tools       the telementor CLI, the sweep, benchmarks               everything but ve_station
@@ -36,6 +37,7 @@ add_subdirectory(netem)
 add_subdirectory(security)
 add_subdirectory(link)
 add_subdirectory(ve_link)
+add_subdirectory(rendering)
 add_subdirectory(hrtc)
 add_subdirectory(ve_station)
 add_subdirectory(tools)

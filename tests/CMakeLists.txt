@@ -17,7 +17,7 @@ endif()
 
 # Tests mirror the components: tests/<component>/, plus tests/integration/ (real processes)
 # and tests/fuzz/ (libFuzzer harnesses).
-foreach(dir core predictor netem security link ve_link hrtc ve_station tools integration fuzz)
+foreach(dir core predictor netem security link ve_link rendering hrtc ve_station tools integration fuzz)
   add_subdirectory(${dir})
 endforeach()
 

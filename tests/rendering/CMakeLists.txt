@@ -1,0 +1,2 @@
+telementor_add_tests(LABELS rendering LIBS telementor::rendering TESTS
+  model_test renderer_alloc_test renderer_test)

@@ -1,0 +1,53 @@
+// The per-tick path (scene, collision, wrench, compensation, Jacobian, device write) does
+// not allocate: counted through a replaced operator new.
+#include <gtest/gtest.h>
+
+#include <chrono>
+
+#include "support/allocation_counter.hpp"
+#include "telementor/rendering/renderer.hpp"
+
+namespace telementor::rendering {
+namespace {
+
+// A damped hand pressing the stylus down onto the ball, so the contact path runs every tick.
+class PressDown final : public StylusLoad {
+ public:
+  Wrench wrench_at_control_point(double, const Pose&, const Twist& v) noexcept override {
+    return {Vec3(0.0, -0.3, 0.0) - 2.0 * v.linear_m_s, Vec3(0.0, 0.0, -0.3 * 0.05) - 0.005 * v.angular_rad_s};
+  }
+};
+
+TEST(RenderingAlloc, TenThousandTicksOfEveryMethodAllocateNothing) {
+  RendererConfig c;
+  c.scene.ball_centre_m = Vec3(0.05, -0.0345, 0.0);
+  Renderer r(c);
+  ASSERT_TRUE(r.set_stiffness(400.0));
+  SimulatedFreedom6S dev{Freedom6SParams{}};
+  PressDown hand;
+  dev.set_load(&hand);
+  // Warm up (first filter steps) outside the window.
+  dev.begin_frame(core::Nanos{0});
+  {
+    const test::LimitMalloc window;
+    int contact = 0;
+    for (int i = 1; i <= 10000; ++i) {
+      r.set_method(kMethods[(i / 100) % 4]);
+      dev.begin_frame(std::chrono::microseconds(1000 * i));
+      TickInput in;
+      in.pose = dev.read_pose();
+      in.joints = dev.read_joints();
+      in.twist = dev.read_twist();
+      in.holding_along_m = 0.03;  // Case I: fixed-origin leaves the torque as is
+      const TickOutput out = r.tick(in);
+      contact += out.contact.touching ? 1 : 0;
+      dev.write_wrench(out.wrench_tool, out.extra_joint_torque_nm);
+      dev.end_frame();
+    }
+    EXPECT_EQ(window.allocations(), 0u);
+    EXPECT_GT(contact, 9000);  // the stylus rests on the ball: the contact path ran
+  }
+}
+
+}  // namespace
+}  // namespace telementor::rendering
