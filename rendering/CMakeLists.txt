@@ -3,6 +3,7 @@
 # device identification and the hardness study. Pure computation on Eigen.
 add_library(telementor_rendering
   src/freedom6s.cpp
+  src/identification.cpp
   src/renderer.cpp
   src/scene.cpp)
 add_library(telementor::rendering ALIAS telementor_rendering)
