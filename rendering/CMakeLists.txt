@@ -5,7 +5,8 @@ add_library(telementor_rendering
   src/freedom6s.cpp
   src/identification.cpp
   src/renderer.cpp
-  src/scene.cpp)
+  src/scene.cpp
+  src/study.cpp)
 add_library(telementor::rendering ALIAS telementor_rendering)
 target_include_directories(telementor_rendering PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)
 target_link_libraries(telementor_rendering PUBLIC telementor::core telementor::predictor Eigen3::Eigen)

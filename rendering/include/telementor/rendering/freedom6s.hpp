@@ -162,8 +162,8 @@ struct Freedom6SParams {
   double gravity_g0_nm = 0.3855;
   /// Rotational inertia of stylus + wrist about the control point, tool axes (roll, yaw,
   /// pitch), kg·m². Not in the thesis: a 20 g, 0.13 m stylus pivoted at one end has
-  /// m L²/3 ≈ 1.1e-4 about yaw and pitch; roll from a 4 mm radius.
-  Vec3 rot_inertia_kg_m2{2.0e-7, 1.1e-4, 1.1e-4};
+  /// m L²/3 ≈ 1.1e-4 about yaw and pitch; roll: the roll stage itself, 5e-6.
+  Vec3 rot_inertia_kg_m2{5.0e-6, 1.1e-4, 1.1e-4};
   /// Rotational damping of the wrist, N·m·s/rad (our choice: small, tendon-driven).
   Vec3 rot_damping_nm_s{1.0e-5, 2.0e-4, 2.0e-4};
   /// Encoder quantum of the reported position per axis, m (0.002 mm, our choice near the
