@@ -7,15 +7,19 @@ add_executable(telementor
   cli/channel.cpp
   cli/estimate.cpp
   cli/estimate_bench.cpp
+  cli/hardness.cpp
+  cli/identify.cpp
   cli/keycheck.cpp
   cli/keygen.cpp
   cli/main.cpp
   cli/pair.cpp
+  cli/stick_on_ball_config.cpp
   cli/sweep.cpp
   cli/trajectory.cpp)
 target_link_libraries(telementor PRIVATE
   telementor::core telementor::predictor telementor::netem telementor::security telementor::link
-  telementor::hrtc telementor::sweep CLI11::CLI11 nlohmann_json::nlohmann_json)
+  telementor::hrtc telementor::rendering telementor::sweep CLI11::CLI11 nlohmann_json::nlohmann_json)
+target_compile_definitions(telementor PRIVATE TELEMENTOR_HARDNESS_PLOT_SCRIPT="${CMAKE_CURRENT_SOURCE_DIR}/plot_hardness.py")
 telementor_add_warnings(telementor)
 # One file per subcommand, nearly all of them parse CLI11 and nlohmann::json: about 5 s of
 # a sanitizer build's CPU per file, once with a precompiled header.
@@ -33,5 +37,6 @@ if(TELEMENTOR_BUILD_BENCH)
   telementor_add_bench(netem_bench LIBS telementor::netem)
   telementor_add_bench(predictor_bench LIBS telementor::predictor)
   telementor_add_bench(remote_predictor_bench LIBS telementor::predictor)
+  telementor_add_bench(rendering_bench LIBS telementor::rendering)
   telementor_add_bench(security_bench LIBS telementor::security)
 endif()

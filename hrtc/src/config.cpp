@@ -273,40 +273,11 @@ HrtcConfig parse_config(std::string_view yaml, const std::string& source, const 
   YAML::Node root = parse_yaml(yaml, source);
   if (!root || root.IsNull()) root = YAML::Node(YAML::NodeType::Map);
   if (!root.IsMap()) throw ConfigError(source, 1, 1, "", "expected a mapping (key: value lines) at the top");
-  for (const ConfigOverride& o : overrides) {
-    const std::string where = "--set " + o.key + "=" + o.value;
-    if (o.key.empty()) throw ConfigError(where, 0, 0, "", "empty key");
-    YAML::Node value = parse_yaml(o.value, where);
-    // Walk/create the maps down to the last component.
-    std::vector<std::string> parts;
-    std::size_t start = 0;
-    while (true) {
-      const std::size_t dot = o.key.find('.', start);
-      parts.push_back(o.key.substr(start, dot - start));
-      if (dot == std::string::npos) break;
-      start = dot + 1;
-    }
-    // yaml-cpp nodes are handles: re-seat a chain of handles from the root down.
-    std::vector<YAML::Node> chain{root};
-    for (std::size_t i = 0; i + 1 < parts.size(); ++i) {
-      YAML::Node child = chain.back()[parts[i]];
-      if (!child.IsDefined() || child.IsNull()) {
-        chain.back()[parts[i]] = YAML::Node(YAML::NodeType::Map);
-        child = chain.back()[parts[i]];
-      }
-      if (!child.IsMap()) throw ConfigError(where, 0, 0, o.key, "'" + parts[i] + "' is not a section");
-      chain.push_back(child);
-    }
-    chain.back()[parts.back()] = value;
-  }
+  apply_config_overrides(root, overrides);
   try {
     return read(root, source, base_dir);
   } catch (const ConfigError& e) {
-    for (const ConfigOverride& o : overrides)
-      if (e.key() == o.key || e.key().rfind(o.key + ".", 0) == 0 || e.key().rfind(o.key + "[", 0) == 0)
-        throw ConfigError("--set " + o.key + "=" + o.value, 0, 0, e.key(),
-                          std::string(e.what()).substr(std::string(e.what()).find(e.key() + ": ") + e.key().size() + 2));
-    throw;
+    rethrow_for_overrides(e, overrides);
   }
 }
 

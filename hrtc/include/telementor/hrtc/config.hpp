@@ -15,6 +15,7 @@
 #include "telementor/core/role.hpp"
 #include "telementor/error.hpp"
 #include "telementor/hrtc/controller.hpp"
+#include "telementor/hrtc/yaml_map.hpp"
 #include "telementor/hrtc/device.hpp"
 #include "telementor/hrtc/hand.hpp"
 #include "telementor/hrtc/servo.hpp"
@@ -144,14 +145,6 @@ struct HrtcConfig {
   ServoSection servo{};
   LogSection log{};
   std::string source = "";  ///< the file it came from
-};
-
-/// A command-line override of one key: `key` dotted ("network.peer"), `value` YAML
-/// ("127.0.0.1:5000", "50", "true", "[1, 2, 3]"). Validated like the file; an error in it
-/// names "--set key=value" instead of a file line.
-struct ConfigOverride {
-  std::string key;
-  std::string value;
 };
 
 /// Parses YAML text; `source` names it in errors, `base_dir` resolves relative paths

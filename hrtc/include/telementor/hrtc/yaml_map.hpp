@@ -19,7 +19,24 @@
 #include <utility>
 #include <vector>
 
+#include "telementor/error.hpp"
+
 namespace telementor::hrtc {
+
+/// A command-line override of one key: `key` dotted ("network.peer"), `value` YAML
+/// ("127.0.0.1:5000", "50", "true", "[1, 2, 3]"). Validated like the file; an error in it
+/// names "--set key=value" instead of a file line.
+struct ConfigOverride {
+  std::string key;
+  std::string value;
+};
+
+/// Applies `--set key=value` overrides to a parsed config tree (creating sections as needed);
+/// used by every config reader with --set (the site config, configs/stick_on_ball.yaml).
+/// Throws ConfigError naming the --set.
+void apply_config_overrides(YAML::Node root, const std::vector<ConfigOverride>& overrides);
+/// Rethrows `e`, as a "--set key=value" error when its key is one an override set.
+[[noreturn]] void rethrow_for_overrides(const ConfigError& e, const std::vector<ConfigOverride>& overrides);
 
 /// Parses YAML text; `source` names it in errors. Throws ConfigError for invalid YAML and for a
 /// key given twice in one mapping ("<source>:<line>:<column>: servo.rate_hz: given twice, at

@@ -6,11 +6,16 @@
 
 #include <filesystem>
 #include <string>
+#include <vector>
 
 namespace telementor::sweep {
 
 /// Makes `png` from `csv`. Never throws: returns what happened, for the user ("wrote
 /// rmse.png", or why not and the command to run by hand).
+/// Runs a matplotlib `script` with `args` under the interpreter chosen as above. Never throws:
+/// returns "wrote <wrote>" or why not and the command to run by hand.
+[[nodiscard]] std::string run_plot_script(const std::filesystem::path& script, const std::vector<std::string>& args,
+                                          const std::string& wrote);
 [[nodiscard]] std::string plot_rmse(const std::filesystem::path& csv, const std::filesystem::path& png);
 
 }  // namespace telementor::sweep
