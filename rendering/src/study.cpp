@@ -150,7 +150,8 @@ TapResult simulate_tap(const StudyConfig& c, Method m, double stiffness, const T
   Vec3 n = Vec3::UnitY(), u = Vec3::UnitZ();
   double lever = 0.0;
   std::vector<double> wt, wf, wtau;
-  std::vector<double> pre_t, pre_f, pre_tau, pre_c;
+  std::vector<double> pre_t, pre_c;
+  std::vector<Vec3> pre_f, pre_tau;  // raw, projected once the contact's normal is known
   for (long k = 0; k <= ticks; ++k) {
     const double t = static_cast<double>(k) * dt;
     dev.begin_frame(std::chrono::duration_cast<core::Nanos>(std::chrono::duration<double>(t)));
@@ -184,8 +185,8 @@ TapResult simulate_tap(const StudyConfig& c, Method m, double stiffness, const T
     }
     if (trace != nullptr) {
       pre_t.push_back(t);
-      pre_f.push_back(felt_f);
-      pre_tau.push_back(felt_tau);
+      pre_f.push_back(-hand.grasp().force_n);
+      pre_tau.push_back(-hand.grasp().torque_nm);
       pre_c.push_back(o.contact.touching ? o.k_commanded_n_m * o.contact.depth_m : 0.0);
     }
     dev.write_wrench(o.wrench_tool, o.extra_joint_torque_nm);
@@ -209,8 +210,8 @@ TapResult simulate_tap(const StudyConfig& c, Method m, double stiffness, const T
     for (std::size_t i = 0; i < pre_t.size(); ++i) {
       if (pre_t[i] < t_c - 0.03) continue;
       trace->t_s.push_back(pre_t[i] - t_c);
-      trace->force_n.push_back(pre_f[i]);
-      trace->torque_nm.push_back(pre_tau[i]);
+      trace->force_n.push_back(pre_f[i].dot(n));
+      trace->torque_nm.push_back(pre_tau[i].dot(u));
       trace->contact_force_n.push_back(pre_c[i]);
     }
   }
