@@ -2,7 +2,9 @@
 # Installs what is missing, builds the Release tree and runs the main job on the built-in defaults:
 #   1. a paired mentor/trainee session on 127.0.0.1 (two hrtc processes, their VE stations),
 #   2. the default delay sweep (offline, simulated time), written to out/sweep/
-#      (sweep.csv, summary.json and rmse.png).
+#      (sweep.csv, summary.json and rmse.png),
+#   3. the uniform-hardness study of Chapter 4 (simulated users, Table 4.4, Fig. 4.10), written
+#      to out/hardness/ (trials.csv, taps.csv, summary.json, hardness.png, taps.png).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 tools/install-deps.sh
@@ -16,3 +18,7 @@ echo "== telementor pair: a scripted mentor/trainee session on 127.0.0.1 =="
 echo
 echo "== telementor sweep: prediction RMSE against delay (Fig. 3.14d), written to out/sweep/ =="
 "$bin" sweep --out out/sweep
+
+echo
+echo "== telementor hardness: Case I against Case II per method (Table 4.4, Fig. 4.10), written to out/hardness/ =="
+"$bin" hardness --config configs/stick_on_ball.yaml --out out/hardness
