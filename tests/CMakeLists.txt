@@ -17,7 +17,7 @@ endif()
 
 # Tests mirror the components: tests/<component>/, plus tests/integration/ (real processes)
 # and tests/fuzz/ (libFuzzer harnesses).
-set(TELEMENTOR_ALL_TEST_DIRS core predictor netem security link ve_link hrtc ve_station tools integration fuzz)
+set(TELEMENTOR_ALL_TEST_DIRS core predictor netem security link ve_link rendering hrtc ve_station tools integration fuzz)
 # The TSan tree builds only the tests of code that runs threads (CMakePresets.json, tsan):
 # the pure computations (estimation, the emulator's model, the MAC, the decoders' seeds)
 # have no thread of their own to race, and run under ASan+UBSan and the plain tree. The
