@@ -16,3 +16,13 @@ set_tests_properties(ve_station_session_demo PROPERTIES LABELS "ve_station;integ
 telementor_add_test(ve_station_opaque_cdr_test
   SOURCES opaque_cdr_test.cpp ${PROJECT_SOURCE_DIR}/ve_station/src/dds/opaque_cdr.cpp LIBS fastcdr LABELS ve_station)
 target_include_directories(ve_station_opaque_cdr_test PRIVATE ${PROJECT_SOURCE_DIR}/ve_station/src/dds)
+
+# The page in Debian's headless chromium against `telementor pair --web` (~15 s; node and
+# puppeteer-core from ve_station/web/node_modules). Real time (frames >= 30 Hz, a restart),
+# so `timing`: the sanitizer trees leave it out. Exit 77 = skipped, with the reason printed.
+find_program(NODE_EXECUTABLE node REQUIRED)
+add_test(NAME ve_station_web_page
+  COMMAND ${NODE_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/web_page_test.mjs ${PROJECT_BINARY_DIR} ${PROJECT_SOURCE_DIR}
+          ${CMAKE_CURRENT_BINARY_DIR}/web_page)
+set_tests_properties(ve_station_web_page PROPERTIES LABELS "ve_station;integration;timing" TIMEOUT 90
+                     RUN_SERIAL TRUE SKIP_RETURN_CODE 77)

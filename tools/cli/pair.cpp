@@ -6,6 +6,7 @@
 //   telementor pair --delay 50ms --jitter 10ms --loss 1% --predictor adaptive --duration 20s
 //   telementor pair --netem "delay 30ms 5ms loss gemodel 1% 30%" --json
 //   telementor pair --observers 2 --observers-after 1s --duration 10s   # + VE stations, observers
+//   telementor pair --web --duration 60s   # each station's page and one observer's, URLs printed
 //
 // Unless --no-ve, each hrtc also gets its VE station (ve_station --hrtc, on one DDS domain
 // chosen per session), and --observers K adds K observers that record the session; a VE
@@ -19,6 +20,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include <algorithm>
 #include <cerrno>
 #include <chrono>
 #include <cstdio>
@@ -213,6 +215,7 @@ struct Options {
   bool solo = false;
   bool no_ve = false;
   bool no_auth = false;
+  bool web = false;
   std::string key_file;
   int observers = 0;
   int domain = -1;
@@ -240,6 +243,7 @@ void check_flags(const Options& o, Plan& p) {
   p.observers_after_s = parse_duration_s(o.observers_after, "--observers-after");
   if (o.observers < 0 || o.observers > 14) throw telementor::UsageError("--observers: expected 0..14 (16 participants per domain)");
   if (o.no_ve && o.observers > 0) throw telementor::UsageError("--observers needs the VE stations (drop --no-ve)");
+  if (o.no_ve && o.web) throw telementor::UsageError("--web needs the VE stations (drop --no-ve)");
   if (o.domain != -1 && (o.domain < 0 || o.domain > 232)) throw telementor::UsageError("--domain: expected 0..232");
   if (p.observers_after_s >= p.duration_s && o.observers > 0)
     throw telementor::UsageError("--observers-after must be shorter than --duration");
@@ -266,7 +270,7 @@ void find_programs(const Options& o, Plan& p) {
   p.trainee_config = o.trainee_config.empty() ? configs / "trainee.yaml" : fs::path(o.trainee_config);
   if (o.no_ve) return;
   p.ve_station = find_ve_station(o.ve_station);
-  if (p.ve_station.empty() && (o.observers > 0 || !o.ve_station.empty()))
+  if (p.ve_station.empty() && (o.observers > 0 || o.web || !o.ve_station.empty()))
     throw telementor::UsageError("cannot find ve_station: give --ve-station FILE or set TELEMENTOR_VE_STATION");
   if (p.ve_station.empty()) std::cerr << "pair: no ve_station found; running without VE stations (as --no-ve)\n";
 }
@@ -349,6 +353,14 @@ struct Session {
   }
 };
 
+// --web: the station serves its page on a free loopback port and writes its URL to a file.
+void add_web_args(const Options& o, const Plan& p, Station& st) {
+  if (!o.web) return;
+  for (const std::string& a : {std::string("--web"), std::string("127.0.0.1:0"), std::string("--web-url-file"),
+                               (p.dir / (st.name + ".url")).string()})
+    st.args.push_back(a);
+}
+
 // Each hrtc's VE station, on this session's own DDS domain, once the hrtc says its port.
 void start_stations(const Options& o, const Plan& p, Session& s) {
   if (o.domain >= 0) {
@@ -365,6 +377,7 @@ void start_stations(const Options& o, const Plan& p, Session& s) {
     st.name = who + "_ve";
     st.args = {"--hrtc", "127.0.0.1:" + std::to_string(port), "--domain", std::to_string(s.domain), "--role", who,
                "--name", who + "-ve", "--view", "plain", "--stats-json", (p.dir / (st.name + ".json")).string()};
+    add_web_args(o, p, st);
     start_station(st, p.ve_station, p.dir);
     s.stations.push_back(std::move(st));
   }
@@ -406,7 +419,7 @@ void supervise(const Options& o, const Plan& p, Session& s) {
   constexpr int kMaxRestarts = 10;
   while (std::chrono::steady_clock::now() < until) {
     if (!s.mentor.running() || !s.trainee.running()) break;
-    if (p.with_ve() && s.observers.size() < static_cast<std::size_t>(o.observers) &&
+    if (p.with_ve() && s.observers.size() < static_cast<std::size_t>(o.observers + (o.web ? 1 : 0)) &&
         std::chrono::steady_clock::now() >= after(p.observers_after_s)) {
       for (int k = 0; k < o.observers; ++k) {
         Station st;
@@ -508,10 +521,42 @@ void print_text(const Results& r) {
     }
 }
 
+// --web: one observer with a page too; then every page's URL, printed. Each station keeps
+// its port and token when restarted, so an open page reconnects to it with the same rights.
+void start_web(const Options& o, const Plan& p, Session& s) {
+  Station obs;
+  obs.name = "observer_web";
+  obs.args = {"--observe", "--domain", std::to_string(s.domain), "--name", "observer-web", "--view", "plain",
+              "--stats-json", (p.dir / (obs.name + ".json")).string()};
+  add_web_args(o, p, obs);
+  start_station(obs, p.ve_station, p.dir);
+  s.observers.push_back(std::move(obs));
+  std::ostream& out = o.json ? std::cerr : std::cout;
+  for (std::vector<Station>* group : {&s.stations, &s.observers})
+    for (Station& st : *group) {
+      const fs::path file = p.dir / (st.name + ".url");
+      std::string url;
+      const auto ready = core::wait_until(
+          [&] { return (std::ifstream(file) >> url) && url.rfind("http://", 0) == 0; }, std::chrono::seconds(10),
+          &*st.child, std::chrono::milliseconds(20));
+      if (ready != core::WaitResult::ready)
+        throw telementor::RunError("pair: " + st.name + " wrote no web URL to " + file.string() + "; its output:\n" +
+                                   st.child->output(2000));
+      // http://127.0.0.1:PORT/[?token=T]
+      const std::string host_port = url.substr(7, url.find('/', 7) - 7);
+      std::replace(st.args.begin(), st.args.end(), std::string("127.0.0.1:0"), host_port);
+      if (const auto t = url.find("?token="); t != std::string::npos)
+        for (const std::string& a : {std::string("--web-token"), url.substr(t + 7)}) st.args.push_back(a);
+      out << "pair: web " << (st.name == "observer_web" ? "observer" : st.name.substr(0, st.name.find('_'))) << " "
+          << url << std::endl;
+    }
+}
+
 int run(const Options& o) {
   const Plan plan = plan_session(o);
   Session session = start_session(o, plan);
   if (!o.json) announce(o, plan, session);
+  if (o.web) start_web(o, plan, session);
   supervise(o, plan, session);
   stop_session(session);
   const Results results = collect(plan, session);
@@ -547,6 +592,7 @@ const bool registered = register_command({"pair", "run a mentor and a trainee hr
   sub.add_option("--observers", o->observers, "observer stations that join the session and record it (0..14)");
   sub.add_option("--observers-after", o->observers_after, "observers join this long after the start (e.g. 1s)");
   sub.add_option("--domain", o->domain, "DDS domain id for the VE stations (default: a free one in 1..100)");
+  sub.add_flag("--web", o->web, "each VE station and one observer serve the page on loopback; URLs printed");
   sub.add_option("--ve-station", o->ve_station, "the ve_station executable (default: next to this one, then PATH)");
   return [o] { return run(*o); };
 }});

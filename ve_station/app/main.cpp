@@ -1,6 +1,7 @@
 // ve_station: a VE station (Appendix C.2) or a session observer.
 //   ve_station --hrtc 127.0.0.1:PORT --domain N --role mentor|trainee [--record FILE.csv]
 //   ve_station --observe --domain N [--record FILE.csv] [--stats] [--stats-json FILE]
+//   either with --web ADDR:PORT: the page in a browser (docs/ve_station.md, docs/security.md)
 // Commands for the HRTC are read from stdin, one per line: start | stop |
 // predictor NAME | gains KP KD.
 #include "telementor/error.hpp"
@@ -9,6 +10,7 @@
 #include <telementor/ve_link/proto_convert.hpp>
 #include <telementor/ve_link/ve_link_client.hpp>
 #include <telementor/ve_station/ve_station.hpp>
+#include <telementor/ve_station/web_station.hpp>
 
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
@@ -177,6 +179,13 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   app.add_flag("--stats", stats, "print DDS latency (p50/p99) and receive rates per station at exit");
   app.add_option("--stats-json", stats_json, "write the exit report (receive counts, DDS latency) as JSON here");
+  tv::WebOptions web;
+  app.add_option("--web", web.listen, "serve the page here, ADDR:PORT (loopback unless --web-allow; port 0 = free)");
+  app.add_option("--web-allow", web.allow, "peers besides loopback that may open the page (IP or NET/n), repeatable");
+  app.add_option("--web-root", web.root, "the page's files (default: the build tree's copy)");
+  app.add_option("--web-hz", web.frame_rate_hz, "frames pushed to each page per second")->check(CLI::Range(30.0, 500.0));
+  app.add_option("--web-token", web.token, "the page's command token (default: a fresh one each run)");
+  app.add_option("--web-url-file", web.url_file, "write the page's URL (with the token) here once it listens");
   CLI11_PARSE(app, argc, argv);
   std::string why;
   const std::optional<telementor::core::Nanos> run_for = telementor::core::parse_duration(duration, {}, &why);
@@ -220,6 +229,16 @@ int main(int argc, char** argv) {
     return 1;
   }
   station->start();
+  std::unique_ptr<tv::WebServer> web_server;
+  if (!web.listen.empty()) {
+    try {
+      web_server = tv::start_station_web(*station, web);
+    } catch (const std::exception& e) {
+      std::fprintf(stderr, "%s\n", e.what());
+      return telementor::exit_code(e);
+    }
+    say("web: " + web_server->url(true) + (cfg.observe ? " (read-only)" : " (with the command token)"));
+  }
   std::thread commands;
   if (!cfg.observe) commands = std::thread([&] { stdin_commands(*station); });
 
@@ -250,6 +269,7 @@ int main(int argc, char** argv) {
   }
   g_stop = true;
   if (commands.joinable()) commands.join();
+  if (web_server) web_server->stop();
   station->stop();
   if (stats) print_stats(*station);
   if (!stats_json.empty() && !write_stats_json(*station, stats_json)) {
