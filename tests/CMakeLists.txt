@@ -41,6 +41,7 @@ set(TELEMENTOR_TIMING_TESTS
   integration timing Faults.PeerKilledAndRestarted              # down within M*T_s + T_d^max + 1 ms
   integration timing Faults.FiveSecondBlackout                  # outage lengths in ms
   integration timing Faults.GilbertElliottBurstsOfThirtyPercent # link up >= 97 % of ticks
+  ve_station timing WebServer.APageThatStopsReadingHasFramesDroppedThenIsClosedAndOthersGoOn  # > 200 frames in 3 s
   hrtc tsan_alloc ServoAlloc.TenThousandTicksAllocateNothing
 )
 set(timing_dirs)

@@ -1,5 +1,5 @@
-telementor_add_tests(LABELS ve_station LIBS telementor::ve_station TESTS
-  scene_bus_test scene_view_test ve_station_test)
+telementor_add_tests(LABELS ve_station LIBS telementor::ve_station Boost::headers TESTS
+  scene_bus_test scene_view_test ve_station_test web_server_test)
 
 # ve_feed: a stand-in HRTC (VeLinkServer + synthetic 1 kHz loop) for the station's own tests.
 add_executable(ve_feed ve_feed.cpp)
