@@ -49,3 +49,10 @@ add_custom_command(OUTPUT ${CMAKE_CURRENT_BINARY_DIR}/web/three.module.js
   DEPENDS ${three_module} ${web_src}/package-lock.json VERBATIM)
 add_custom_target(ve_station_web DEPENDS ${web_outputs})
 add_dependencies(ve_station ve_station_web)
+
+# ve_web_load: N WebSocket clients on a station's page, figures printed (a benchmark, not a
+# test); docs/ve_station.md has a run.
+add_executable(ve_web_load bench/web_load.cpp)
+target_link_libraries(ve_web_load PRIVATE telementor::core Boost::headers CLI11::CLI11 nlohmann_json::nlohmann_json
+                      Threads::Threads)
+telementor_add_warnings(ve_web_load)

@@ -1,0 +1,201 @@
+// ve_web_load: N WebSocket clients on one VE station's page socket, for a fixed time, in two
+// phases of equal length: first one monitoring client alone, then N clients. Prints each
+// client's frame rate, the DDS-to-socket latency (a pose's publish at its source station,
+// CLOCK_MONOTONIC of this host, to the frame carrying it being read by a client) p50/p99/max,
+// the station's CPU in each phase (--pid), and the servo timing both hrtcs reported in the
+// frames of each phase (tick compute mean/max, overruns added). Same host only (one clock).
+//   ve_web_load --port P --clients 20 --phase 10s [--pid STATION_PID]
+#include <utility>  // before Asio: GCC 12 + Boost 1.74 need std::exchange declared first
+
+#include <telementor/core/clock.hpp>
+#include <telementor/core/duration.hpp>
+#include <telementor/core/histogram.hpp>
+
+#include <boost/asio.hpp>
+#include <boost/beast/core.hpp>
+#include <boost/beast/websocket.hpp>
+#include <CLI/CLI.hpp>
+#include <nlohmann/json.hpp>
+
+#include <time.h>
+#include <unistd.h>
+
+#include <cstdio>
+#include <fstream>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <sstream>
+#include <thread>
+#include <vector>
+
+namespace asio = boost::asio;
+namespace beast = boost::beast;
+namespace websocket = beast::websocket;
+using tcp = asio::ip::tcp;
+namespace tc = telementor::core;
+
+namespace {
+
+std::int64_t mono_ns() {
+  timespec ts{};
+  clock_gettime(CLOCK_MONOTONIC, &ts);
+  return std::int64_t{ts.tv_sec} * 1'000'000'000 + ts.tv_nsec;
+}
+
+// utime + stime of a process, s.
+double cpu_s(int pid) {
+  std::ifstream in("/proc/" + std::to_string(pid) + "/stat");
+  std::string stat((std::istreambuf_iterator<char>(in)), {});
+  const auto close = stat.rfind(')');
+  if (close == std::string::npos) return 0.0;
+  std::istringstream rest(stat.substr(close + 2));
+  std::string f;
+  double ticks = 0;
+  for (int i = 3; i <= 15 && rest >> f; ++i)
+    if (i == 14 || i == 15) ticks += std::stod(f);
+  return ticks / static_cast<double>(::sysconf(_SC_CLK_TCK));
+}
+
+struct Servo {
+  double tick_mean_sum_us = 0, tick_max_us = 0;
+  std::uint64_t n = 0, overruns_first = 0, overruns_last = 0;
+};
+
+struct Shared {
+  std::mutex m;
+  tc::DurationHistogram latency;
+  std::map<std::string, Servo> servo;  // by role, for the current phase
+  bool record_servo = false;
+};
+
+class Client : public std::enable_shared_from_this<Client> {
+ public:
+  Client(asio::io_context& ioc, Shared& shared, bool monitor) : ws_(ioc), shared_(shared), monitor_(monitor) {}
+  void start(std::uint16_t port) {
+    ws_.next_layer().connect({asio::ip::make_address("127.0.0.1"), port});
+    ws_.handshake("127.0.0.1:" + std::to_string(port), "/ws");
+    read();
+  }
+  void stop() {
+    beast::error_code ec;
+    ws_.next_layer().close(ec);
+  }
+  std::uint64_t frames = 0;
+  std::int64_t first_ns = 0, last_ns = 0;
+
+ private:
+  void read() {
+    ws_.async_read(buf_, [self = shared_from_this()](beast::error_code ec, std::size_t) {
+      if (ec) return;
+      self->on_message(mono_ns());
+      self->read();
+    });
+  }
+  void on_message(std::int64_t now) {
+    const auto j = nlohmann::json::parse(beast::buffers_to_string(buf_.data()), nullptr, false);
+    buf_.consume(buf_.size());
+    if (!j.is_object() || j.value("type", "") != "frame") return;
+    if (frames++ == 0) first_ns = now;
+    last_ns = now;
+    std::lock_guard lock(shared_.m);
+    for (const auto& p : j["participants"]) {
+      const auto id = p["id"].get<std::uint64_t>();
+      const auto src = p["source_ns"].get<std::int64_t>();
+      if (!p["local"].get<bool>() && src != seen_[id]) {
+        seen_[id] = src;
+        shared_.latency.add(tc::Nanos(now - src));
+      }
+      if (monitor_ && shared_.record_servo && p["has_tool"].get<bool>()) {
+        Servo& s = shared_.servo[p["role"].get<std::string>()];
+        const auto& sv = p["servo"];
+        s.tick_mean_sum_us += sv["tick_mean_us"].get<double>();
+        s.tick_max_us = std::max(s.tick_max_us, sv["tick_max_us"].get<double>());
+        if (s.n++ == 0) s.overruns_first = sv["overruns"].get<std::uint64_t>();
+        s.overruns_last = sv["overruns"].get<std::uint64_t>();
+      }
+    }
+  }
+  websocket::stream<tcp::socket> ws_;
+  beast::flat_buffer buf_;
+  Shared& shared_;
+  bool monitor_;
+  std::map<std::uint64_t, std::int64_t> seen_;
+};
+
+void print_servo(const char* phase, Shared& sh) {
+  std::lock_guard lock(sh.m);
+  for (const auto& [role, s] : sh.servo)
+    std::printf("  %s: %-8s servo tick mean %.1f us, max %.1f us, overruns +%llu (from %llu status frames)\n", phase,
+                role.c_str(), s.n ? s.tick_mean_sum_us / static_cast<double>(s.n) : 0.0, s.tick_max_us,
+                static_cast<unsigned long long>(s.overruns_last - s.overruns_first),
+                static_cast<unsigned long long>(s.n));
+  sh.servo.clear();
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"N WebSocket clients on a VE station's page: frame rates, DDS-to-socket latency, CPU"};
+  std::uint16_t port = 0;
+  int clients = 20, pid = 0;
+  std::string phase = "10s";
+  app.add_option("--port", port, "the station's --web port (127.0.0.1)")->required();
+  app.add_option("--clients", clients, "clients in the second phase")->check(CLI::Range(1, 1000));
+  app.add_option("--phase", phase, "length of each phase, e.g. 10s");
+  app.add_option("--pid", pid, "the station's pid, for its CPU");
+  CLI11_PARSE(app, argc, argv);
+  std::string why;
+  const auto len = tc::parse_duration(phase, {}, &why);
+  if (!len) {
+    std::fprintf(stderr, "ve_web_load: --phase: %s\n", why.c_str());
+    return 2;
+  }
+  Shared sh;
+  asio::io_context ioc;
+  auto guard = asio::make_work_guard(ioc);
+  std::thread io([&] { ioc.run(); });
+  try {
+    auto monitor = std::make_shared<Client>(ioc, sh, true);
+    monitor->start(port);
+    auto run_phase = [&](const char* name) {
+      { std::lock_guard lock(sh.m); sh.record_servo = true; }
+      const double c0 = pid ? cpu_s(pid) : 0.0;
+      std::this_thread::sleep_for(*len);
+      const double c1 = pid ? cpu_s(pid) : 0.0;
+      if (pid) std::printf("%s: station CPU %.1f %% of one core\n", name, 100.0 * (c1 - c0) / tc::to_seconds(*len));
+      print_servo(name, sh);
+    };
+    run_phase("phase 1 (monitor only)");
+    { std::lock_guard lock(sh.m); sh.latency = tc::DurationHistogram{}; }
+    std::vector<std::shared_ptr<Client>> list;
+    for (int i = 0; i < clients; ++i) {
+      list.push_back(std::make_shared<Client>(ioc, sh, false));
+      list.back()->start(port);
+    }
+    run_phase(("phase 2 (" + std::to_string(clients) + " clients + monitor)").c_str());
+    double min_hz = 1e9, max_hz = 0, sum_hz = 0;
+    for (const auto& c : list) {
+      const double hz = c->frames > 1 ? static_cast<double>(c->frames - 1) / (static_cast<double>(c->last_ns - c->first_ns) * 1e-9) : 0.0;
+      min_hz = std::min(min_hz, hz);
+      max_hz = std::max(max_hz, hz);
+      sum_hz += hz;
+      c->stop();
+    }
+    std::printf("frame rate per client: min %.1f Hz, mean %.1f Hz, max %.1f Hz\n", min_hz, sum_hz / clients, max_hz);
+    const auto s = [&] { std::lock_guard lock(sh.m); return sh.latency.summary(); }();
+    std::printf("DDS-to-socket latency over all %d clients: n=%llu p50 %.2f ms, p99 %.2f ms, max %.2f ms\n", clients,
+                static_cast<unsigned long long>(s.count), tc::to_ms(s.p50), tc::to_ms(s.p99), tc::to_ms(s.max));
+    monitor->stop();
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "ve_web_load: %s\n", e.what());
+    guard.reset();
+    ioc.stop();
+    io.join();
+    return 1;
+  }
+  guard.reset();
+  ioc.stop();
+  io.join();
+  return 0;
+}
