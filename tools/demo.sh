@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Installs what is missing, builds the Release tree and runs the main job on the built-in defaults:
-#   1. a paired mentor/trainee session on 127.0.0.1 (two hrtc processes, their VE stations),
+#   1. a paired mentor/trainee session on 127.0.0.1 (two hrtc processes, their VE stations,
+#      each with its web page, and an observer's page: the URLs are printed at the start),
 #   2. the default delay sweep (offline, simulated time), written to out/sweep/
 #      (sweep.csv, summary.json and rmse.png).
 set -euo pipefail
@@ -11,7 +12,7 @@ cmake --build --preset release -j "$(nproc)"
 bin=build/release/tools/telementor
 
 echo "== telementor pair: a scripted mentor/trainee session on 127.0.0.1 =="
-"$bin" pair
+"$bin" pair --web  # prints each VE station's page URL and an observer's, open one in a browser
 
 echo
 echo "== telementor sweep: prediction RMSE against delay (Fig. 3.14d), written to out/sweep/ =="

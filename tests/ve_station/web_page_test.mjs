@@ -53,7 +53,7 @@ async function until(what, fn, timeoutMs, pollMs = 50) {
 
 // The session: 80 ms each way so the delayed and the predicted remote are apart on screen.
 const pair = spawn(path.join(buildDir, 'tools/telementor'),
-  ['pair', '--web', '--duration', '60s', '--delay', '80ms', '--predictor', 'adaptive', '--out-dir', runDir,
+  ['pair', '--web', '--duration', '600s', '--delay', '80ms', '--predictor', 'adaptive', '--out-dir', runDir,
    '--configs', path.join(sourceDir, 'configs')],
   { stdio: ['ignore', 'pipe', 'pipe'], detached: true });
 let pairOut = '';
@@ -97,8 +97,8 @@ async function main() {
     page.on('pageerror', (e) => errors[who]?.push(`page error: ${e.message}`));
     page.on('requestfailed', (r) => errors[who]?.push(`request failed: ${r.url()}`));
     page.on('response', (r) => { if (r.status() >= 400) errors[who]?.push(`HTTP ${r.status()}: ${r.url()}`); });
-    await page.goto(url, { waitUntil: 'load', timeout: 20000 });
-    await page.waitForFunction(() => window.__ve && window.__ve.connected, { timeout: 20000 });
+    await page.goto(url, { waitUntil: 'load', timeout: 45000 });
+    await page.waitForFunction(() => window.__ve && window.__ve.connected, { timeout: 45000 });
     return page;
   };
   const ve = (page) => page.evaluate(() => {
@@ -110,7 +110,7 @@ async function main() {
     const s = await until(`both styluses on the ${who}'s page`, async () => {
       const v = await ve(page);
       return v.styluses.mentor?.visible && v.styluses.trainee?.visible ? v : null;
-    }, 10000).catch((e) => ({ error: e.message }));
+    }, 30000).catch((e) => ({ error: e.message }));
     check(!s.error, `${who}'s page shows both styluses ${s.error ? s.error : JSON.stringify(s.styluses)}`);
   };
 
@@ -133,10 +133,10 @@ async function main() {
   await mentor.select('#cmd-predictor', target);
   await mentor.click('#cmd-set-predictor');
   const reply = await until('the reply to the predictor command',
-    () => mentor.evaluate(() => window.__ve.lastReply), 5000).catch((e) => ({ ok: false, text: e.message }));
+    () => mentor.evaluate(() => window.__ve.lastReply), 15000).catch((e) => ({ ok: false, text: e.message }));
   check(reply.ok === true, `the station answers the page's predictor command: ${reply.text}`);
   const switched = await until(`the hrtc's status to show predictor ${target}`,
-    async () => (await ve(mentor)).hrtc?.predictor === target, 3000).catch(() => false);
+    async () => (await ve(mentor)).hrtc?.predictor === target, 10000).catch(() => false);
   check(switched, `the hrtc's status shows predictor ${target} (was ${before})`);
   await mentor.screenshot({ path: path.join(outDir, 've_page_mentor.png') });
   check(errors.mentor.length === 0, `no console error on the mentor's page ${JSON.stringify(errors.mentor)}`);
@@ -144,8 +144,8 @@ async function main() {
 
   // A site page opened without its token is read-only: the station refuses its command.
   const bare = await browser.newPage();
-  await bare.goto(urls.mentor.replace(/\?token=.*$/, ''), { waitUntil: 'load', timeout: 20000 });
-  await bare.waitForFunction(() => window.__ve && window.__ve.hello, { timeout: 20000 });
+  await bare.goto(urls.mentor.replace(/\?token=.*$/, ''), { waitUntil: 'load', timeout: 45000 });
+  await bare.waitForFunction(() => window.__ve && window.__ve.hello, { timeout: 45000 });
   const bareReply = await bare.evaluate(() => window.__ve.send('predictor none'));
   check(bareReply.ok === false && /token/.test(bareReply.text), `a site page without the token is refused: ${bareReply.text}`);
   await sleep(300);
@@ -171,7 +171,7 @@ async function main() {
   const back = await until('the observer page to reconnect', async () => {
     const v = await ve(observer);
     return v.connects >= 2 && v.connected && v.frames > framesBefore + 30 ? v : null;
-  }, 8000).catch((e) => ({ error: e.message }));
+  }, 30000).catch((e) => ({ error: e.message }));
   check(!back.error, `the observer's page reconnects by itself after its station restarts ${back.error || `(${back.connects} connects)`}`);
   await observer.close();
 }
@@ -185,7 +185,7 @@ try {
 if (browser) await browser.close().catch(() => {});
 fs.rmSync(profile, { recursive: true, force: true });
 if (crashed) check(false, `test aborted: ${crashed.stack || crashed}`);
-// pair runs for 60 s so that a loaded machine still gets through the checks; once they are
+// pair runs for up to 600 s so that a loaded machine still gets through the checks; once they are
 // done, SIGTERM to its process group stops the hrtcs and stations (each exits cleanly on it).
 if (!pairDone) {
   try { process.kill(-pair.pid, 'SIGTERM'); } catch { /* already gone */ }

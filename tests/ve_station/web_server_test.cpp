@@ -31,7 +31,7 @@ namespace {
 
 // A page directory with the four files the server serves.
 std::string page_dir() {
-  const auto dir = std::filesystem::temp_directory_path() / ("web_server_test_" + std::to_string(::getpid()));
+  const auto dir = std::filesystem::path(TELEMENTOR_BINARY_DIR) / "tests/ve_station/web_server_test_page";
   std::filesystem::create_directories(dir);
   for (const char* f : {"index.html", "app.js", "style.css", "three.module.js"})
     std::ofstream(dir / f) << "// " << f << "\n";

@@ -50,7 +50,7 @@ scene.add(grid);
 scene.add(new THREE.AxesHelper(20));
 
 // A simple orbit: drag to turn, wheel to zoom (no extra module to serve).
-const orbit = { azimuth: 0.6, elevation: 0.45, distance: 240 };
+const orbit = { azimuth: 0.6, elevation: 0.45, distance: 210 };
 function placeCamera() {
   const c = Math.cos(orbit.elevation);
   camera.position.set(centre[0] + orbit.distance * c * Math.sin(orbit.azimuth),
@@ -58,6 +58,16 @@ function placeCamera() {
                       centre[2] + orbit.distance * c * Math.cos(orbit.azimuth));
   camera.lookAt(centre[0], centre[1], centre[2]);
 }
+// The figures take the left of the window: the scene is drawn shifted right of them.
+function frameView() {
+  const w = window.innerWidth;
+  const h = window.innerHeight;
+  camera.aspect = w / h;
+  camera.setViewOffset(w, h, -Math.min(230, w * 0.22), 0, w, h);
+  camera.updateProjectionMatrix();
+  renderer.setSize(w, h);
+}
+frameView();
 placeCamera();
 let drag = null;
 renderer.domElement.addEventListener('pointerdown', (e) => { drag = { x: e.clientX, y: e.clientY }; });
@@ -74,11 +84,7 @@ renderer.domElement.addEventListener('wheel', (e) => {
   orbit.distance = Math.max(60, Math.min(2000, orbit.distance * Math.exp(e.deltaY * 0.001)));
   placeCamera();
 }, { passive: false });
-window.addEventListener('resize', () => {
-  camera.aspect = window.innerWidth / window.innerHeight;
-  camera.updateProjectionMatrix();
-  renderer.setSize(window.innerWidth, window.innerHeight);
-});
+window.addEventListener('resize', frameView);
 
 function makeTrail(colour) {
   const positions = new Float32Array(TRAIL_POINTS * 3);
@@ -95,9 +101,9 @@ function makeTrail(colour) {
 // from the other site, where it arrives (delayed) and where that site predicts it.
 function makeSite(role) {
   const colour = COLOURS[role];
-  const stylus = new THREE.Mesh(new THREE.SphereGeometry(4, 24, 16),
+  const stylus = new THREE.Mesh(new THREE.SphereGeometry(5, 24, 16),
                                 new THREE.MeshStandardMaterial({ color: colour, roughness: 0.4 }));
-  const ghost = new THREE.Mesh(new THREE.SphereGeometry(4.5, 16, 12),
+  const ghost = new THREE.Mesh(new THREE.SphereGeometry(5.5, 16, 12),
                                new THREE.MeshBasicMaterial({ color: 0xb0b0b0, wireframe: true }));
   const predicted = new THREE.Mesh(new THREE.OctahedronGeometry(5),
                                    new THREE.MeshBasicMaterial({ color: 0x7dff9a, wireframe: true }));
