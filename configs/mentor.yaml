@@ -33,7 +33,7 @@ servo:
   lock_memory: true       # try mlockall(MCL_CURRENT | MCL_FUTURE | MCL_ONFAULT)
   realtime_policy: best_effort  # best_effort: a refused SCHED_FIFO/cpu/mlockall is reported (stats "realtime")
                           #   and the servo runs on; enforce: the hrtc refuses to start (exit 1), for real sessions
-  estimator: kf4          # sender-side p/v/a/j estimator: kf4 (adaptive 4-state KF) | finite-difference
+  estimator: imm          # sender-side p/v/a/j estimator: imm (IMM jerk bank) | kf4 (thesis' adaptive 4-state KF) | finite-difference
 
 device:
   type: simulated         # simulated | replay

@@ -2,6 +2,7 @@
 add_library(telementor_predictor
   src/csv.cpp
   src/estimation.cpp
+  src/imm.cpp
   src/least_squares.cpp
   src/method.cpp
   src/method_selector.cpp

@@ -7,6 +7,7 @@ add_executable(telementor
   cli/channel.cpp
   cli/estimate.cpp
   cli/estimate_bench.cpp
+  cli/estimate_family.cpp
   cli/keycheck.cpp
   cli/keygen.cpp
   cli/main.cpp

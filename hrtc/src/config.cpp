@@ -75,7 +75,7 @@ void read_servo(YamlMap& top, ServoSection& s) {
   servo.boolean("lock_memory", s.thread.lock_memory);
   servo.named("realtime_policy", s.thread.realtime_policy,
               [](const std::string& t) { return core::parse_realtime_policy(t); }, "best_effort, enforce");
-  servo.choice("estimator", s.estimator, {{"kf4", std::string("kf4")}, {"finite-difference", std::string("finite-difference")}});
+  servo.choice("estimator", s.estimator, {{"imm", std::string("imm")}, {"kf4", std::string("kf4")}, {"finite-difference", std::string("finite-difference")}});
   servo.done();
 }
 

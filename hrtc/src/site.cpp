@@ -9,6 +9,7 @@
 
 #include "telementor/predictor/csv.hpp"
 
+#include "telementor/predictor/imm.hpp"
 #include "telementor/predictor/kalman.hpp"
 
 namespace telementor::hrtc {
@@ -46,6 +47,25 @@ class Kf4Estimator final : public MotionEstimator {
   predictor::JerkKalmanFilter3 filter_;
 };
 
+// The IMM bank of jerk models (predictor/imm.hpp): adapts σ_j to the motion and the rate.
+class ImmEstimator final : public MotionEstimator {
+ public:
+  explicit ImmEstimator(double resolution_mm) : filter_(make_config(resolution_mm)) {}
+  predictor::MotionState update(const Vec3& position_mm, double dt_s) noexcept override {
+    (void)filter_.update(position_mm, dt_s);
+    return filter_.state();
+  }
+  void reset() noexcept override { filter_.reset(); }
+
+ private:
+  static predictor::ImmConfig make_config(double resolution_mm) {
+    predictor::ImmConfig c;
+    c.resolution_mm = resolution_mm;
+    return c;
+  }
+  predictor::ImmJerkFilter3 filter_;
+};
+
 }  // namespace
 
 std::unique_ptr<PositionSensor> make_sensor(const DeviceSection& device) {
@@ -55,6 +75,9 @@ std::unique_ptr<PositionSensor> make_sensor(const DeviceSection& device) {
 }
 
 std::unique_ptr<MotionEstimator> make_estimator(const HrtcConfig& config, const PositionSensor& sensor) {
+  if (config.servo.estimator == "imm") {
+    return std::make_unique<ImmEstimator>(sensor_resolution_mm(sensor, config.device));
+  }
   if (config.servo.estimator == "kf4") {
     return std::make_unique<Kf4Estimator>(sensor_resolution_mm(sensor, config.device));
   }

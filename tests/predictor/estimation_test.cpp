@@ -5,7 +5,11 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <vector>
+
+#include "telementor/predictor/least_squares.hpp"
 
 namespace tp = telementor::predictor;
 
@@ -124,8 +128,15 @@ TEST(Estimation, RejectsOptionsThatDoNotApply) {
   o.method = tp::EstimatorMethod::ls;
   EXPECT_THROW((void)tp::estimate_track(track, o), telementor::InvalidArgument);
   o = {};
+  o.method = tp::EstimatorMethod::kf4_adaptive;
   o.sigma_min = 5.0;
   o.sigma_max = 1.0;
+  EXPECT_THROW((void)tp::estimate_track(track, o), telementor::InvalidArgument);
+  o = {};  // the default (imm) takes no σ bounds: its bank is fixed
+  o.sigma_min = 1e3;
+  EXPECT_THROW((void)tp::estimate_track(track, o), telementor::InvalidArgument);
+  o = {};
+  o.fit = tp::WindowFit::best_fit;  // end-fit / best-fit is ls-adaptive's
   EXPECT_THROW((void)tp::estimate_track(track, o), telementor::InvalidArgument);
   o = {};
   track.t_s[5] = track.t_s[4];
@@ -154,4 +165,96 @@ TEST(Estimation, EveryMethodRecoversAConstantVelocity) {
     EXPECT_NEAR(est.states.back().acceleration_mm_s2.x(), 0.0, 5.0);
     EXPECT_NEAR(est.states.back().position_mm.z(), 3.0, 1e-6);
   }
+}
+
+// FOAW's own test signal (radarsat1/FOAW). The published figures (end-fit, n = 16, exact
+// integration; issue 13) are theirs, not tuned here: 1.04, 0.77, 0.90 m/s at 0.5, 1, 2 kHz.
+// Our first difference reproduces their finite-difference figures (1.04, 0.76, 0.62), which
+// shows the signal, noise and score are theirs.
+TEST(FoawSignal, LsAdaptiveBehavesLikeFoawAndTheDefaultBeatsIt) {
+  struct Case {
+    double rate_hz, foaw, fd;
+  };
+  for (const Case c : {Case{500.0, 1.04, 1.04}, Case{1000.0, 0.77, 0.76}, Case{2000.0, 0.90, 0.62}}) {
+    SCOPED_TRACE(c.rate_hz);
+    auto score = [&](tp::EstimatorOptions o) {
+      double sum = 0.0;
+      for (std::uint64_t seed = 1; seed <= 3; ++seed) {
+        const tp::FoawSignal signal = tp::foaw_signal(c.rate_hz, true, seed);
+        o.noise_mm = signal.noise_mm;
+        sum += tp::foaw_score(signal, tp::estimate_track(signal.samples, o));
+      }
+      return sum / 3.0;
+    };
+    tp::EstimatorOptions foaw;
+    foaw.method = tp::EstimatorMethod::ls_adaptive;
+    foaw.window = 16;
+    tp::EstimatorOptions best = foaw;
+    best.fit = tp::WindowFit::best_fit;
+    tp::EstimatorOptions diff;
+    diff.method = tp::EstimatorMethod::diff;
+    EXPECT_NEAR(score(diff), c.fd, 0.05 * c.fd);
+    EXPECT_NEAR(score(foaw), c.foaw, 0.10 * c.foaw);
+    EXPECT_NEAR(score(best), c.foaw, 0.10 * c.foaw);
+    EXPECT_LE(score(tp::EstimatorOptions{}), c.foaw);  // the default estimator
+  }
+}
+
+TEST(FoawSignal, EndFitAndBestFitDifferOnAWindowThatBends) {
+  // Noiseless parabola: end-fit's slope is the chord's, best-fit's the least-squares one; both
+  // windows stop where the curvature exceeds the bound.
+  tp::AdaptiveWindowConfig cfg;
+  cfg.T_s = 0.001;
+  cfg.noise_bound_mm = 0.3;  // a chord of the parabola sags 0.3 mm over about 5 ms
+  cfg.max_window = 16;
+  tp::AdaptiveWindowVelocity<32> end(cfg);
+  cfg.fit = tp::WindowFit::best_fit;
+  tp::AdaptiveWindowVelocity<32> best(cfg);
+  for (int k = 0; k < 40; ++k) {
+    const double t = k * 1e-3;
+    end.push(tp::Vec3(5e4 * t * t, 0, 0));
+    best.push(tp::Vec3(5e4 * t * t, 0, 0));
+  }
+  EXPECT_LT(end.window()[0], 16u);
+  EXPECT_GT(end.window()[0], 2u);
+  EXPECT_NE(end.velocity_mm_s().x(), best.velocity_mm_s().x());
+  // Both are slopes of the newest samples, so near the true 1e5·t = 3900 mm/s, below it (lag).
+  EXPECT_NEAR(end.velocity_mm_s().x(), 3900.0, 500.0);
+  EXPECT_NEAR(best.velocity_mm_s().x(), 3900.0, 500.0);
+  EXPECT_LT(end.velocity_mm_s().x(), 3900.0);
+}
+
+// The generated family (`telementor estimate-family`), a seeded sample of it that is not the
+// CLI's. On the smooth members the default meets issue 13's per-member bounds (velocity ≤ 1.1×,
+// acceleration ≤ 1.25× the hindsight-best fixed σ_j); on the vibrating ones it meets the
+// velocity bound in the median only, and not the acceleration one (see the CLI's figures).
+TEST(EstimateFamily, DefaultMeetsTheBoundsOnSmoothMembers) {
+  tp::EstimateFamilyConfig cfg;
+  cfg.members = 12;
+  cfg.seed = 77;
+  const tp::EstimateFamilyResult r = tp::run_estimate_family(cfg);
+  ASSERT_EQ(r.methods.size(), 2u);
+  ASSERT_EQ(r.methods[0], "imm");
+  std::vector<double> vibrating_velocity;
+  std::vector<double> imm_velocity;
+  std::vector<double> thesis_velocity;
+  for (const auto& m : r.members) {
+    SCOPED_TRACE(m.name);
+    EXPECT_GT(m.oracle_velocity_rmse, 0.0);
+    EXPECT_GE(m.velocity_ratio[0], 0.5);  // the oracle is the best fixed σ_j: nothing far below it
+    imm_velocity.push_back(m.velocity_ratio[0]);
+    thesis_velocity.push_back(m.velocity_ratio[1]);
+    if (m.vibration_hz > 0.0) {
+      vibrating_velocity.push_back(m.velocity_ratio[0]);
+      continue;
+    }
+    EXPECT_LE(m.velocity_ratio[0], 1.10);
+    EXPECT_LE(m.acceleration_ratio[0], 1.25);
+  }
+  auto median = [](std::vector<double> v) {
+    std::sort(v.begin(), v.end());
+    return v.size() % 2 == 1 ? v[v.size() / 2] : 0.5 * (v[v.size() / 2 - 1] + v[v.size() / 2]);
+  };
+  EXPECT_LE(median(vibrating_velocity), 1.10);
+  EXPECT_LT(median(imm_velocity), median(thesis_velocity));
 }

@@ -10,6 +10,7 @@
 #include <random>
 
 #include "telementor/predictor/covariance_kf.hpp"
+#include "telementor/predictor/imm.hpp"
 #include "telementor/predictor/kalman.hpp"
 
 namespace tp = telementor::predictor;
@@ -110,9 +111,16 @@ void BM_Covariance(benchmark::State& state) {
   run_steps(state, f, make_input(state.range(0) != 0));
 }
 
+// The default sender estimator: the IMM bank (imm.hpp), 3 axes, update + predict.
+void BM_Imm(benchmark::State& state) {
+  tp::ImmJerkFilter3 f;
+  run_steps(state, f, make_input(state.range(0) != 0));
+}
+
 }  // namespace
 
 // Arg 0: fixed 1 ms steps; arg 1: irregular 0.5–2 ms steps.
+BENCHMARK(BM_Imm)->ArgName("irregular")->Arg(0)->Arg(1);
 BENCHMARK_TEMPLATE(BM_Ud, 4)->ArgName("irregular")->Arg(0)->Arg(1);
 BENCHMARK_TEMPLATE(BM_UdAdaptive, 4)->ArgName("irregular")->Arg(0)->Arg(1);
 BENCHMARK_TEMPLATE(BM_Covariance, 4)->ArgName("irregular")->Arg(0)->Arg(1);

@@ -30,10 +30,12 @@ struct Parameter {
 };
 
 struct Options {
-  std::string method = "kf4-adaptive";
+  std::string method = "imm";
   std::size_t window = 30;
   CLI::Option* window_option = nullptr;
   double noise_mm = 0.03;
+  std::string fit = "end";
+  CLI::Option* fit_option = nullptr;
   Parameter alpha, sigma, sigma_min, sigma_max, sigma_step, threshold_mm;
   std::string input;
   std::string output;
@@ -54,6 +56,9 @@ int run(const Options& o) {
   options.window = o.window;
   if (o.window_option->count() > 0 && *method != tp::EstimatorMethod::ls && *method != tp::EstimatorMethod::ls_adaptive)
     throw telementor::UsageError("--window applies to ls and ls-adaptive, not " + o.method);
+  if (o.fit_option->count() > 0 && *method != tp::EstimatorMethod::ls_adaptive)
+    throw telementor::UsageError("--fit applies to ls-adaptive, not " + o.method);
+  options.fit = o.fit == "best" ? tp::WindowFit::best_fit : tp::WindowFit::end_fit;
   options.alpha_per_s = o.alpha.get();
   options.sigma = o.sigma.get();
   options.sigma_min = o.sigma_min.get();
@@ -99,16 +104,19 @@ void add_parameter(CLI::App& sub, Parameter& p, const std::string& flag, const s
 }
 
 const bool registered = register_command(
-    {"estimate", "Velocity and acceleration of a t,x,y,z track (kf4|kf4-adaptive|kf3|kf3-adaptive|ls|ls-adaptive|diff)",
+    {"estimate", "Velocity and acceleration of a t,x,y,z track (imm|kf4|kf4-adaptive|kf3|kf3-adaptive|ls|ls-adaptive|diff)",
      [](CLI::App& sub) -> Runner {
        auto o = std::make_shared<Options>();
        sub.add_option("--method", o->method, "estimator: " + method_list())->capture_default_str();
        o->window_option =
-           sub.add_option("--window", o->window, "M, samples in the least-squares fit (ls; cap for ls-adaptive)")
+           sub.add_option("--window", o->window, "M, samples in the least-squares fit (ls; FOAW's n, the cap, for ls-adaptive)")
                ->capture_default_str();
+       o->fit_option = sub.add_option("--fit", o->fit, "ls-adaptive (FOAW): end (end-fit) or best (best-fit)")
+                           ->check(CLI::IsMember({"end", "best"}))
+                           ->capture_default_str();
        sub.add_option("--noise-mm", o->noise_mm, "sensor resolution: uniform +-noise per axis, mm (sets R = noise^2/3)")
            ->capture_default_str();
-       add_parameter(sub, o->alpha, "--alpha", "KF maneuver rate alpha, 1/s (default 1)");
+       add_parameter(sub, o->alpha, "--alpha", "imm/KF maneuver rate alpha, 1/s (default 1)");
        add_parameter(sub, o->sigma, "--sigma", "kf4/kf3 fixed sigma: jerk mm/s^3 or acceleration mm/s^2");
        add_parameter(sub, o->sigma_min, "--sigma-min", "adaptive KF: lower sigma bound and start value");
        add_parameter(sub, o->sigma_max, "--sigma-max", "adaptive KF: upper sigma bound");

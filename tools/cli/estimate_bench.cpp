@@ -5,6 +5,8 @@
 #include <memory>
 #include <nlohmann/json.hpp>
 #include <numeric>
+#include <string>
+#include <vector>
 
 #include "command.hpp"
 #include "telementor/predictor/estimation.hpp"
@@ -24,6 +26,52 @@ nlohmann::json stats_json(const tp::ErrorStats& s) {
   return {{"mean", s.mean}, {"std", s.std}, {"rmse", s.rmse}, {"samples", s.samples}};
 }
 
+// FOAW's own test signal (radarsat1/FOAW): each method's score, mean over the seeds, beside
+// the published FOAW (end-fit, n = 16) figures quoted in issue 13.
+struct FoawRow {
+  std::string name;
+  std::vector<double> score;  // per case
+};
+struct FoawCase {
+  double rate_hz;
+  bool exact;
+  double foaw_reference;
+};
+constexpr FoawCase kFoawCases[] = {{500.0, true, 1.04}, {1000.0, true, 0.77}, {2000.0, true, 0.90}, {1000.0, false, 0.097}};
+
+std::vector<FoawRow> run_foaw(std::size_t seeds) {
+  std::vector<tp::EstimatorOptions> methods;
+  for (auto m : {tp::EstimatorMethod::imm, tp::EstimatorMethod::kf4_adaptive, tp::EstimatorMethod::diff}) {
+    tp::EstimatorOptions o;
+    o.method = m;
+    methods.push_back(o);
+  }
+  for (auto fit : {tp::WindowFit::end_fit, tp::WindowFit::best_fit}) {
+    tp::EstimatorOptions o;
+    o.method = tp::EstimatorMethod::ls_adaptive;
+    o.window = 16;
+    o.fit = fit;
+    methods.push_back(o);
+  }
+  std::vector<FoawRow> rows;
+  for (auto o : methods) {
+    FoawRow row;
+    row.name = std::string(tp::to_string(o.method));
+    if (o.method == tp::EstimatorMethod::ls_adaptive) row.name += o.fit == tp::WindowFit::end_fit ? " end n=16" : " best n=16";
+    for (const auto& c : kFoawCases) {
+      double sum = 0.0;
+      for (std::size_t seed = 1; seed <= seeds; ++seed) {
+        const tp::FoawSignal signal = tp::foaw_signal(c.rate_hz, c.exact, seed);
+        o.noise_mm = signal.noise_mm;
+        sum += tp::foaw_score(signal, tp::estimate_track(signal.samples, o));
+      }
+      row.score.push_back(sum / static_cast<double>(seeds));
+    }
+    rows.push_back(row);
+  }
+  return rows;
+}
+
 int run(const Options& o) {
   if (o.seeds == 0 || o.seeds > 1000) throw telementor::UsageError("--seeds must be between 1 and 1000");
   tp::EstimateBenchConfig cfg;
@@ -40,7 +88,18 @@ int run(const Options& o) {
                        {"acceleration", {{"mean", m.thesis->acceleration_mean}, {"std", m.thesis->acceleration_std}}}};
       methods.push_back(j);
     }
+    nlohmann::json foaw = nlohmann::json::array();
+    for (const auto& row : run_foaw(o.seeds)) {
+      nlohmann::json cases = nlohmann::json::array();
+      for (std::size_t i = 0; i < row.score.size(); ++i)
+        cases.push_back({{"rate_hz", kFoawCases[i].rate_hz},
+                         {"exact", kFoawCases[i].exact},
+                         {"score_m_s", row.score[i]},
+                         {"foaw_reference_m_s", kFoawCases[i].foaw_reference}});
+      foaw.push_back({{"name", row.name}, {"cases", cases}});
+    }
     nlohmann::json out = {{"methods", methods},
+                          {"foaw_signal", foaw},
                           {"rate_hz", cfg.rate_hz},
                           {"noise_mm", cfg.noise_mm},
                           {"seeds", cfg.seeds.size()},
@@ -69,6 +128,20 @@ int run(const Options& o) {
                 m.velocity.std, m.velocity.rmse, thesis_v, m.acceleration.mean, m.acceleration.std, m.acceleration.rmse,
                 thesis_a);
   }
+  std::printf("\nFOAW's test signal (radarsat1/FOAW): v = (0.5 + sin 50t 2^-t) + (0.2 + 0.2 sin 500t 2^-t) m/s, 1 s,\n");
+  std::printf("x1000 into mm, uniform noise [0, 0.01) mm; score sqrt(sum err^2) over the last 80%%, m/s, mean of %zu seeds.\n",
+              cfg.seeds.size());
+  std::printf("%-20s |", "method");
+  for (const auto& c : kFoawCases) std::printf(" %4.0f Hz %-5s |", c.rate_hz, c.exact ? "exact" : "rect");
+  std::printf("\n");
+  for (const auto& row : run_foaw(cfg.seeds.size())) {
+    std::printf("%-20s |", row.name.c_str());
+    for (double v : row.score) std::printf(" %13.3f |", v);
+    std::printf("\n");
+  }
+  std::printf("%-20s |", "FOAW (theirs)");
+  for (const auto& c : kFoawCases) std::printf(" %13.3f |", c.foaw_reference);
+  std::printf("\n");
   return 0;
 }
 

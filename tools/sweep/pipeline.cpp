@@ -68,12 +68,12 @@ core::Nanos handshake_time(const SweepConfig& c, double delay_ms) {
 }
 
 // The sender's measurement and estimation: sensor noise on the true position, then the
-// HRTC's own estimator (hrtc::make_estimator "kf4", resolution Δ = the noise half-width).
+// HRTC's own default estimator (hrtc::make_estimator "imm", resolution Δ = the noise half-width).
 class SenderEstimator {
  public:
   SenderEstimator(const SweepConfig& c, std::uint64_t seed) : noise_(c.noise_mm, seed * 0x9e3779b97f4a7c15ULL + 17) {
     hrtc::HrtcConfig hc;
-    hc.servo.estimator = "kf4";
+    hc.servo.estimator = "imm";
     hc.device.sensor = "grid";  // only its step is read: Δ = step / 2
     hc.device.grid_step_mm = 2.0 * std::max(c.noise_mm, 1e-3);
     const hrtc::GridSensor sensor(Vec3::Constant(hc.device.grid_step_mm));

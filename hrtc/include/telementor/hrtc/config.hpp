@@ -120,7 +120,7 @@ struct EmulatorSection {
 struct ServoSection {
   double rate_hz = 1000.0;
   ServoThreadConfig thread{};
-  std::string estimator = "kf4";  ///< sender-side estimator: "kf4" (adaptive 4-state KF) or "finite-difference"
+  std::string estimator = "imm";  ///< sender-side estimator: "imm" (IMM jerk bank), "kf4" (thesis' adaptive 4-state KF) or "finite-difference"
 };
 
 /// log: what the site records for offline comparison.

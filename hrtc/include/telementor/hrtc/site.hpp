@@ -17,8 +17,9 @@ namespace telementor::hrtc {
 
 /// The simulated encoders named by device.sensor ("omni", "ideal", "grid").
 [[nodiscard]] std::unique_ptr<PositionSensor> make_sensor(const DeviceSection& device);
-/// The sender-side estimator named by servo.estimator ("kf4": the adaptive jerk-constrained
-/// 4-state Kalman filter, its resolution_mm set to the sensor's Δ; "finite-difference").
+/// The sender-side estimator named by servo.estimator ("imm": the IMM bank of jerk models,
+/// the default; "kf4": the thesis' adaptive jerk-constrained 4-state Kalman filter; both with
+/// resolution_mm set to the sensor's Δ; "finite-difference").
 [[nodiscard]] std::unique_ptr<MotionEstimator> make_estimator(const HrtcConfig& config, const PositionSensor& sensor);
 /// The reference path of the hand (script, or a rest point for a passive hand); nullptr
 /// when the hand mode is none.

@@ -14,6 +14,7 @@
 #include <array>
 #include <cmath>
 #include <cstddef>
+#include <cstdint>
 #include <span>
 
 #include "telementor/predictor/motion_state.hpp"
@@ -167,22 +168,31 @@ class LsVelocity {
   RingBuffer<TimedPosition, Capacity> history_;
 };
 
-/// Parameters of the adaptive window (Eq. 3.27–3.28).
+/// Which line a FOAW window is tested against and reports (Janabi-Sharifi, Hayward & Chen 2000).
+enum class WindowFit : std::uint8_t {
+  end_fit,   ///< the line through the window's two end samples (Eq. 3.27); its slope is the estimate
+  best_fit,  ///< the least-squares slope of the window (Eq. 3.28), anchored at the newest sample
+};
+
+/// Parameters of the first-order adaptive window (FOAW, Eq. 3.27–3.28).
 struct AdaptiveWindowConfig {
-  double T_s = 0.001;            ///< sampling interval, s (> 0)
-  /// d of Eq. 3.27, mm. The line through a window's two end samples carries their noise too, so
-  /// with a peak noise e a sample can sit 2e off it: d = 2e gives long windows on steady motion,
-  /// d = e (the bound itself) often stops at min_window.
+  double T_s = 0.001;  ///< sampling interval, s (> 0)
+  /// d of Eq. 3.27, mm: the peak-to-peak bound of the position error (FOAW's ‖e‖∞ for noise in
+  /// [0, d)), so a sensor with uniform ±Δ error has d = 2Δ. A window is kept while every sample
+  /// in it lies within d of the tested line.
   double noise_bound_mm = 0.06;
-  /// The thesis notes the plain method picks M = 2 a quarter of the time on a still signal,
-  /// which is a first-order difference; a minimum window keeps the noise down.
-  std::size_t min_window = 5;
-  std::size_t max_window = 30;  ///< caps the delay of the estimate (≤ the class capacity)
+  /// Windows shorter than this are taken without the test. FOAW has none (2: a first-order
+  /// difference is always acceptable); a larger minimum trades the method's response for
+  /// smoothness (the thesis' variant used 5).
+  std::size_t min_window = 2;
+  std::size_t max_window = 30;  ///< FOAW's n: caps the delay of the estimate (≤ the class capacity)
+  WindowFit fit = WindowFit::end_fit;
 };
 
 /// Janabi-Sharifi's first-order adaptive window velocity estimator, per axis, at a fixed interval.
-/// Each push, per axis, grows M from min_window while every sample in the window lies within d of
-/// the line through its two ends (Eq. 3.27), then fits the window by least squares (Eq. 3.28).
+/// Each push, per axis, grows the window one sample at a time from a first difference; the
+/// first window with a sample farther than d from its line stops the growth, and the estimate is
+/// the slope of the last window that passed (end-fit or best-fit), as the published FOAW does.
 template <std::size_t Capacity>
 class AdaptiveWindowVelocity {
   static_assert(Capacity >= 2);
@@ -205,12 +215,26 @@ class AdaptiveWindowVelocity {
   /// Adds the newest position and updates the estimate. O(max_window²) per axis worst case.
   void push(const Vec3& position_mm) noexcept {
     history_.push(position_mm);
-    const std::size_t n = history_.size();
+    const std::size_t n = history_.size() < config_.max_window ? history_.size() : config_.max_window;
     for (int axis = 0; axis < 3; ++axis) {
-      std::size_t m = config_.min_window < n ? config_.min_window : n;
-      while (m < config_.max_window && m < n && fits(axis, m + 1)) ++m;
-      window_[static_cast<std::size_t>(axis)] = m;
-      velocity_(axis) = fit(axis, m);
+      const auto a = static_cast<std::size_t>(axis);
+      window_[a] = n < 2 ? n : 2;
+      velocity_(axis) = n < 2 ? 0.0 : (history_[0](axis) - history_[1](axis)) / config_.T_s;
+      // Σ y_j and Σ j·y_j over the window, newest first, grown with it (best-fit's slope).
+      double sum = n < 2 ? 0.0 : history_[0](axis) + history_[1](axis);
+      double weighted = n < 2 ? 0.0 : history_[1](axis);
+      for (std::size_t m = 3; m <= n; ++m) {
+        const double y_old = history_[m - 1](axis);
+        sum += y_old;
+        weighted += static_cast<double>(m - 1) * y_old;
+        const double i = static_cast<double>(m - 1);
+        const double b = config_.fit == WindowFit::end_fit
+                             ? (history_[0](axis) - y_old) / (i * config_.T_s)
+                             : (i * sum - 2.0 * weighted) / (config_.T_s * i * (i + 1.0) * (i + 2.0) / 6.0);
+        if (m > config_.min_window && !fits(axis, m, b)) break;
+        window_[a] = m;
+        velocity_(axis) = b;
+      }
     }
   }
 
@@ -220,20 +244,14 @@ class AdaptiveWindowVelocity {
   [[nodiscard]] const AdaptiveWindowConfig& config() const noexcept { return config_; }
 
  private:
-  // Eq. 3.27: all of the newest m samples lie within d of the end-to-end line.
-  [[nodiscard]] bool fits(int axis, std::size_t m) const noexcept {
+  // Eq. 3.27: every inner sample of the newest m lies within d of y_k − b·j·T.
+  [[nodiscard]] bool fits(int axis, std::size_t m, double b_mm_s) const noexcept {
     const double y_k = history_[0](axis);
-    const double slope_per_sample = (y_k - history_[m - 1](axis)) / static_cast<double>(m - 1);
-    for (std::size_t i = 1; i + 1 < m; ++i) {
-      const double predicted = y_k - static_cast<double>(i) * slope_per_sample;
-      if (std::abs(history_[i](axis) - predicted) > config_.noise_bound_mm) return false;
+    for (std::size_t j = 1; j + 1 < m; ++j) {
+      const double predicted = y_k - b_mm_s * static_cast<double>(j) * config_.T_s;
+      if (std::abs(history_[j](axis) - predicted) > config_.noise_bound_mm) return false;
     }
     return true;
-  }
-
-  // Eq. 3.28 over the newest m samples.
-  [[nodiscard]] double fit(int axis, std::size_t m) const noexcept {
-    return detail::eq_a9_slope<double>(m, config_.T_s, [this, axis](std::size_t i) { return history_[i](axis); });
   }
 
   AdaptiveWindowConfig config_;

@@ -5,7 +5,7 @@
 // One run = one trajectory through the HRTC's own haptic path, for one delay and one
 // receive-side method:
 //   truth p(t) ─ sensor (uniform ±noise_mm, seeded) ─ sender estimator (hrtc::make_estimator
-//   "kf4": the adaptive jerk-constrained 4-state KF) ─ link codec ─ the hrtc's link stack
+//   "imm": the IMM bank of jerk models) ─ link codec ─ the hrtc's link stack
 //   (authentication, NetemTransport "delay D [jitter J] [loss L] [extra]" seeded, the
 //   wire, link/stack.hpp) ─ decoder ─ JitterBuffer
 //   (preset T_d^max = D + J + margin) ─ predictor (the HRTC's link::RemoteStatePredictor,

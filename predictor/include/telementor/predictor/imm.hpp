@@ -1,0 +1,137 @@
+#pragma once
+// Interacting-multiple-model estimator (IMM, Blom & Bar-Shalom 1988) over a bank of 4-state
+// jerk models [p, v, a, j] (the Eq. 3.36 model of kalman.hpp) that differ only in σ_j, spaced
+// evenly in log σ_j over about three decades. Each sample the models' estimates are mixed
+// by the Markov switching probabilities, each model predicts over dt and folds in the
+// position, and the model probabilities are updated from the innovations' likelihoods; the
+// output is the probability-weighted mean. Slow, smooth motion then rides the low-σ_j models
+// and transients (fast reaches, decaying contact vibration) the high ones, whatever the
+// sampling rate: every parameter is physical (mm/s³, 1/s, mm), none is per sample.
+//
+// Why IMM and not covariance matching (Mehra 1972): measured on the generated family of
+// `telementor estimate-family` (see README "Estimation"), a single KF whose q follows the
+// innovation's measured variance reacts a window too late to a transient and, at high rate
+// and low noise, sees innovations dominated by R, so q wanders; the IMM's likelihoods weigh
+// all σ_j at once and its mixture is never worse than the best member by much.
+//
+// Covariance form per model (4×4, double): the models stay well conditioned for the rates
+// and noises a haptic sensor gives (R ≥ 1e-8 mm², dt ≤ 0.1 s), and the mixing step needs P.
+//
+// Units: mm, s; σ_j in mm/s³. Real-time safety: construction validates and may throw
+// InvalidArgument; update/predict/state/reset are noexcept, fixed-size, allocation-free.
+
+#include <Eigen/Core>
+#include <array>
+#include <cstdint>
+#include <string>
+
+#include "telementor/predictor/kalman.hpp"
+#include "telementor/predictor/motion_state.hpp"
+
+namespace telementor::predictor {
+
+/// Upper bound on the number of models in an IMM bank (fixed storage).
+inline constexpr int kImmMaxModels = 8;
+
+/// Configuration of the IMM jerk-model bank. Defaults were chosen on the generated family
+/// (100 Hz–1 kHz, ±0.01–0.1 mm, peak 50–2500 mm/s, with and without 20–80 Hz decaying
+/// vibration); only resolution_mm should need setting, to the sensor's Δ.
+struct ImmConfig {
+  /// Δ of the sensor's uniform ±Δ position error, mm; R = Δ²/3 (Eq. 3.4).
+  double resolution_mm = 0.03;
+  /// Decay rate α of the jerk Markov process, 1/s (as the thesis' kf4).
+  double alpha_per_s = 1.0;
+  /// σ_j of the calmest and the most agile model, mm/s³; the others are log-spaced between.
+  double sigma_low_mm_s3 = 3.0e2;
+  double sigma_high_mm_s3 = 1.0e8;
+  /// Number of models in the bank, 2…kImmMaxModels.
+  int models = 8;
+  /// Rate of leaving the current model, 1/s: the probability of a switch within dt is
+  /// 1 − e^{−λ·dt}, shared evenly among the other models (the same at any sampling rate).
+  double switch_rate_per_s = 0.01;
+  /// Prior standard deviations at the first sample, mm/s and mm/s² (the hand may already move).
+  double initial_speed_mm_s = 1.0e3;
+  double initial_acceleration_mm_s2 = 3.0e4;
+
+  /// Empty if valid, else the field and what is expected.
+  [[nodiscard]] std::string validate() const;
+  /// σ_j of model m (0 = calmest), mm/s³.
+  [[nodiscard]] double sigma_mm_s3(int m) const noexcept;
+  [[nodiscard]] double measurement_variance_mm2() const noexcept { return resolution_mm * resolution_mm / 3.0; }
+};
+
+/// Φ and the unit-q process noise for one step length, shared by the models and the axes.
+struct ImmStepModel {
+  double dt_s = -1.0;  ///< < 0: not computed yet
+  Eigen::Matrix4d phi = Eigen::Matrix4d::Identity();
+  Eigen::Matrix4d unit_noise = Eigen::Matrix4d::Zero();  ///< Q / q
+  /// Recomputes for dt unless it is already for (dt, α). noexcept, no allocation.
+  void prepare(double dt, double alpha_per_s) noexcept;
+
+ private:
+  double alpha_ = -1.0;
+};
+
+/// The IMM bank for one Cartesian axis.
+class ImmJerkFilter {
+ public:
+  /// Throws InvalidArgument if config.validate() fails (setup time only).
+  explicit ImmJerkFilter(const ImmConfig& config = {});
+
+  /// Forgets all samples; model probabilities restart uniform.
+  void reset() noexcept;
+  /// Folds in a position z_mm taken dt_s after the previous sample (ignored for the first).
+  /// dt_s = 0 after the first sample corrects without predicting.
+  UpdateStatus update(double z_mm, double dt_s) noexcept;
+  /// As update(z, dt) with a shared step model already prepared for dt_s.
+  UpdateStatus update(double z_mm, double dt_s, const ImmStepModel& step) noexcept;
+
+  [[nodiscard]] bool initialized() const noexcept { return initialized_; }
+  /// The combined estimate [p, v, a, j], mm, mm/s, mm/s², mm/s³.
+  [[nodiscard]] const Eigen::Vector4d& state() const noexcept { return combined_; }
+  /// The combined estimate extrapolated horizon_s ahead (≥ 0), state unchanged.
+  [[nodiscard]] Eigen::Vector4d predict(double horizon_s) const noexcept;
+  /// Probability of model m (0 = calmest).
+  [[nodiscard]] double probability(int m) const noexcept { return mu_[static_cast<std::size_t>(m)]; }
+  /// exp(Σ μ_m ln σ_m): the σ_j the bank currently behaves like, mm/s³.
+  [[nodiscard]] double effective_sigma_mm_s3() const noexcept;
+  [[nodiscard]] const ImmConfig& config() const noexcept { return config_; }
+
+ private:
+  void start(double z_mm) noexcept;
+  void mix(double dt_s) noexcept;
+
+  ImmConfig config_;
+  int models_;
+  double r_;
+  std::array<double, kImmMaxModels> q_{};  ///< spectral density 2ασ² per model
+  std::array<Eigen::Vector4d, kImmMaxModels> x_{};
+  std::array<Eigen::Matrix4d, kImmMaxModels> p_{};
+  std::array<double, kImmMaxModels> mu_{};
+  Eigen::Vector4d combined_ = Eigen::Vector4d::Zero();
+  ImmStepModel model_;
+  bool initialized_ = false;
+};
+
+/// Three independent IMM banks (x, y, z) sharing one step model per dt; the same interface
+/// as KinematicKalmanFilter3 so the sender and the tools can take either.
+class ImmJerkFilter3 {
+ public:
+  /// Throws InvalidArgument on a bad config.
+  explicit ImmJerkFilter3(const ImmConfig& config = {});
+  void reset() noexcept;
+  /// One 3-D sample dt_s after the previous; the x axis' status (or rejected if any axis was).
+  UpdateStatus update(const Eigen::Vector3d& z_mm, double dt_s) noexcept;
+  /// The combined estimate now (device frame).
+  [[nodiscard]] MotionState state() const noexcept;
+  /// The estimate extrapolated horizon_s ahead, state unchanged.
+  [[nodiscard]] MotionState predict(double horizon_s) const noexcept;
+  [[nodiscard]] bool initialized() const noexcept { return axes_[0].initialized(); }
+  [[nodiscard]] const ImmJerkFilter& axis(int i) const noexcept { return axes_[static_cast<std::size_t>(i)]; }
+
+ private:
+  std::array<ImmJerkFilter, 3> axes_;
+  ImmStepModel model_;
+};
+
+}  // namespace telementor::predictor
