@@ -30,9 +30,12 @@ TEST(EstimateBench, MeetsTheThesisTargets) {
   const auto& kf4 = find(r, "kf4-adaptive");
   const auto& kf3 = find(r, "kf3-adaptive");
   const auto& ls = find(r, "ls M=30");
-  // Adaptive 4-state at or below the thesis' Table 3.4.
+  // Adaptive 4-state at or below the thesis' Table 3.4, and so is the default (imm).
   EXPECT_LE(kf4.velocity.std, 1.153);
   EXPECT_LE(kf4.acceleration.std, 131.5);
+  const auto& imm = find(r, "imm");
+  EXPECT_LE(imm.velocity.std, 1.153);
+  EXPECT_LE(imm.acceleration.std, 131.5);
   // 4-state beats 3-state on acceleration; both beat LS (M = 30).
   EXPECT_LT(kf4.acceleration.rmse, kf3.acceleration.rmse);
   EXPECT_LT(kf4.velocity.rmse, ls.velocity.rmse);

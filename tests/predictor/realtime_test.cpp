@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "support/allocation_counter.hpp"
+#include "telementor/predictor/imm.hpp"
 #include "telementor/predictor/least_squares.hpp"
 #include "telementor/predictor/remote_predictor.hpp"
 #include "telementor/predictor/sensor.hpp"
@@ -27,6 +28,7 @@ TEST(RealTime, PerSampleMethodsDoNotAllocate) {
   tp::AdaptiveWindowVelocity<64> adaptive(tp::AdaptiveWindowConfig{});
   tp::LsVelocity<32> ls(16);
   tp::UniformLsVelocity<32> uniform(0.001, 16);
+  tp::ImmJerkFilter3 imm;  // the default sender estimator
   tp::UniformNoise noise(0.03, 1);
   const tp::OmniKinematics omni;
   double sink = 0.0;
@@ -41,6 +43,8 @@ TEST(RealTime, PerSampleMethodsDoNotAllocate) {
     adaptive.push(measured);
     ls.push(t, measured);
     uniform.push(measured);
+    (void)imm.update(measured, k == 0 ? 0.0 : (k % 2 == 0 ? 0.0009 : 0.0011));
+    sink += imm.predict(0.02).velocity_mm_s.x();
     sink += adaptive.velocity_mm_s().x() + ls.velocity_mm_s().y() + uniform.velocity_mm_s().z();
     if (const auto q = omni.inverse(s.position_mm * 0.2)) sink += omni.measured_position(*q).x();
   }

@@ -131,15 +131,15 @@ int run(const Options& o) {
   std::printf("\nFOAW's test signal (radarsat1/FOAW): v = (0.5 + sin 50t 2^-t) + (0.2 + 0.2 sin 500t 2^-t) m/s, 1 s,\n");
   std::printf("x1000 into mm, uniform noise [0, 0.01) mm; score sqrt(sum err^2) over the last 80%%, m/s, mean of %zu seeds.\n",
               cfg.seeds.size());
-  std::printf("%-20s |", "method");
+  std::printf("%-21s |", "method");
   for (const auto& c : kFoawCases) std::printf(" %4.0f Hz %-5s |", c.rate_hz, c.exact ? "exact" : "rect");
   std::printf("\n");
   for (const auto& row : run_foaw(cfg.seeds.size())) {
-    std::printf("%-20s |", row.name.c_str());
+    std::printf("%-21s |", row.name.c_str());
     for (double v : row.score) std::printf(" %13.3f |", v);
     std::printf("\n");
   }
-  std::printf("%-20s |", "FOAW (theirs)");
+  std::printf("%-21s |", "FOAW (theirs)");
   for (const auto& c : kFoawCases) std::printf(" %13.3f |", c.foaw_reference);
   std::printf("\n");
   return 0;

@@ -1,18 +1,19 @@
 #pragma once
 // Interacting-multiple-model estimator (IMM, Blom & Bar-Shalom 1988) over a bank of 4-state
 // jerk models [p, v, a, j] (the Eq. 3.36 model of kalman.hpp) that differ only in σ_j, spaced
-// evenly in log σ_j over about three decades. Each sample the models' estimates are mixed
+// evenly in log σ_j (by default 3e2…1e8 mm/s³, 8 models). Each sample the models' estimates are mixed
 // by the Markov switching probabilities, each model predicts over dt and folds in the
 // position, and the model probabilities are updated from the innovations' likelihoods; the
 // output is the probability-weighted mean. Slow, smooth motion then rides the low-σ_j models
 // and transients (fast reaches, decaying contact vibration) the high ones, whatever the
 // sampling rate: every parameter is physical (mm/s³, 1/s, mm), none is per sample.
 //
-// Why IMM and not covariance matching (Mehra 1972): measured on the generated family of
-// `telementor estimate-family` (see README "Estimation"), a single KF whose q follows the
-// innovation's measured variance reacts a window too late to a transient and, at high rate
-// and low noise, sees innovations dominated by R, so q wanders; the IMM's likelihoods weigh
-// all σ_j at once and its mixture is never worse than the best member by much.
+// Why IMM and not covariance matching (Mehra 1972), measured on the generated family of
+// `telementor estimate-family` (ratios to the hindsight-best fixed σ_j, first 24 members): a
+// single KF whose q follows the innovation's measured variance (0.05 s memory) had median
+// velocity/acceleration ratios 1.76/1.91, worst 4.2/9.8: it reacts a memory too late to a
+// transient, and at high rate and low noise the innovations are mostly R, so q wanders. The
+// IMM's likelihoods weigh every σ_j at once: median 1.0/1.1 on the same members.
 //
 // Covariance form per model (4×4, double): the models stay well conditioned for the rates
 // and noises a haptic sensor gives (R ≥ 1e-8 mm², dt ≤ 0.1 s), and the mixing step needs P.
@@ -35,7 +36,10 @@ inline constexpr int kImmMaxModels = 8;
 
 /// Configuration of the IMM jerk-model bank. Defaults were chosen on the generated family
 /// (100 Hz–1 kHz, ±0.01–0.1 mm, peak 50–2500 mm/s, with and without 20–80 Hz decaying
-/// vibration); only resolution_mm should need setting, to the sensor's Δ.
+/// vibration): the bank reaches down to slow 100 Hz drifts (σ_j ≈ 3e2) and up to the 80 Hz
+/// tremor of FOAW's test signal (σ_j ≈ 5e7); a slow switch rate keeps the agile models'
+/// noise out of calm motion while their likelihood still wins within a few samples of a
+/// transient. Only resolution_mm should need setting, to the sensor's Δ.
 struct ImmConfig {
   /// Δ of the sensor's uniform ±Δ position error, mm; R = Δ²/3 (Eq. 3.4).
   double resolution_mm = 0.03;
