@@ -7,6 +7,7 @@ add_executable(telementor
   cli/channel.cpp
   cli/estimate.cpp
   cli/estimate_bench.cpp
+  cli/estimate_family.cpp
   cli/hardness.cpp
   cli/identify.cpp
   cli/keycheck.cpp
