@@ -15,6 +15,9 @@ network:
   ve_status_rate_hz: 100  # status frames per second to the VE station (<= 1000)
   ve_kp_max_n_mm: 1.0     # largest K_p (N/mm) a VE station may set
   ve_kd_max_n_s_mm: 0.02  # largest K_d (N*s/mm) a VE station may set
+  ve_token_file: ""       # key file (mode 0600) the VE station proves it holds before any command; "" = key_file.
+                          #   One of the two is required for the VE channel (docs/security.md, "The VE channel")
+  ve_handshake_timeout_s: 1.0  # a VE connection that has not proved the key by then is closed
   send_rate_hz: 1000      # haptic samples sent per second (<= servo.rate_hz)
   handshake_timeout_s: 0.5   # hello retry interval while the peer is silent
   clock_sync_interval_s: 1.0 # clock-sync exchange period
@@ -111,7 +114,7 @@ jitter_buffer:            # playout of remote samples (Appendix C.4)
   min_max_delay_ms: 1     # clamp of T_d^max
   max_max_delay_ms: 1000
   max_missing_steps: 50   # M: ticks without data tolerated before the link is down (Case II)
-  capacity: 4096          # playout slots
+  capacity: 4096          # playout slots, at least: raised to max_max_delay_ms x servo.rate_hz / 1000 + max_missing_steps + 3 if more
 
 emulator:                 # in-process network emulation on this site's egress
   netem: ""               # tc-netem syntax, e.g. "delay 50ms 10ms loss 2%"; "" = none

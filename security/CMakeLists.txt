@@ -2,6 +2,7 @@
 # session key files (telementor::security). libsodium stays private.
 add_library(telementor_security
   src/authenticator.cpp
+  src/challenge.cpp
   src/key_file.cpp)
 add_library(telementor::security ALIAS telementor_security)
 target_include_directories(telementor_security PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)

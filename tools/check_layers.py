@@ -19,10 +19,10 @@ ALLOWED = {
     "netem": {"core"},
     "security": {"core"},
     "link": {"core", "predictor", "proto", "netem", "security"},
-    "ve_link": {"core", "predictor", "proto"},
+    "ve_link": {"core", "predictor", "proto", "security"},
     "hrtc": {"core", "predictor", "proto", "netem", "security", "link", "ve_link"},
     "rendering": {"core", "predictor"},
-    "ve_station": {"core", "predictor", "proto", "ve_link"},
+    "ve_station": {"core", "predictor", "proto", "security", "ve_link"},
     "tools": {"core", "predictor", "proto", "netem", "security", "link", "ve_link", "hrtc", "rendering", "sweep"},
 }
 # Folders inside a component that are components of their own (tools/sweep is telementor::sweep).

@@ -10,6 +10,6 @@ add_library(telementor_ve_link
 add_library(telementor::ve_link ALIAS telementor_ve_link)
 target_include_directories(telementor_ve_link PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)
 target_link_libraries(telementor_ve_link
-  PUBLIC telementor::core telementor::predictor telementor::proto
+  PUBLIC telementor::core telementor::predictor telementor::proto telementor::security
   PRIVATE Boost::headers)
 telementor_add_warnings(telementor_ve_link)

@@ -5,6 +5,8 @@
 #include <stdexcept>
 
 #include "telementor/core/transport.hpp"
+#include "telementor/error.hpp"
+#include "telementor/security/key_file.hpp"
 #include "telementor/ve_link/ve_link_server.hpp"
 
 namespace telementor::hrtc {
@@ -12,6 +14,24 @@ namespace telementor::hrtc {
 namespace {
 
 ve_link::Vec3d to_array(const Vec3& v) { return {v.x(), v.y(), v.z()}; }
+
+// What the VE station must prove it holds: the VE token, else the session key. Without
+// either any local process could steer the session (docs/security.md, "The VE channel").
+security::SessionKey ve_secret(const VeBridgeSettings& s) {
+  const bool token = !s.ve_token_file.empty();
+  if (!token && s.key_file.empty())
+    throw telementor::ConfigError(
+        s.source, 0, 0, "network.ve_token_file",
+        "the VE channel (network.ve_listen) needs a secret its VE station proves it holds: set network.key_file "
+        "(the session key) or network.ve_token_file (make one with `telementor keygen -o ve.token`), and give the "
+        "same file to ve_station --key-file; or network.ve_listen: \"\" for no VE channel");
+  try {
+    return security::load_key_file(token ? s.ve_token_file : s.key_file);
+  } catch (const telementor::KeyFileError& e) {
+    throw telementor::KeyFileError(std::string(token ? "network.ve_token_file: " : "network.key_file: ") + e.what(),
+                                   e.file(), e.line());
+  }
+}
 
 }  // namespace
 
@@ -26,6 +46,11 @@ VeBridgeSettings VeBridgeSettings::from(const HrtcConfig& config) {
   s.kd_max_n_s_mm = config.network.ve_kd_max_n_s_mm;
   s.role = config.role;
   s.servo_period = config.servo.thread.period;
+  s.source = config.source;
+  s.ve_token_file = config.network.ve_token_file;
+  s.key_file = config.network.key_file;
+  s.handshake_timeout = std::chrono::milliseconds(
+      std::max<std::int64_t>(1, static_cast<std::int64_t>(config.network.ve_handshake_timeout_s * 1000.0)));
   return s;
 }
 
@@ -38,6 +63,8 @@ VeBridge::VeBridge(const VeBridgeSettings& settings, SiteLink& link, const core:
   c.status_rate_hz = settings.status_rate_hz;
   c.limits.kp_max_n_mm = settings.kp_max_n_mm;
   c.limits.kd_max_n_s_mm = settings.kd_max_n_s_mm;
+  c.handshake_timeout = settings.handshake_timeout;
+  c.secret = ve_secret(settings);
   server_ = std::make_unique<ve_link::VeLinkServer>(c);  // validates and binds; throws at setup
   // Snapshots go out at twice the status rate and the server decimates them on their own
   // timestamps, so a late wake-up of the monitoring thread costs no frame; it wakes at
@@ -154,6 +181,9 @@ nlohmann::ordered_json VeBridge::stats_json() const {
           {"connections_refused", s.connections_refused},
           {"connections_replaced", s.connections_replaced},
           {"handshakes_failed", s.handshakes_failed},
+          {"auth_failed", s.auth_failed},
+          {"pending_evicted", s.pending_evicted},
+          {"slow_clients_closed", s.slow_clients_closed},
           {"protocol_errors", s.protocol_errors},
           {"status_published", s.status_published},
           {"status_feed_overflow", s.status_feed_overflow},
@@ -172,7 +202,8 @@ std::string VeBridge::stats_text() const {
   const ve_link::VeLinkServerStats s = server_->stats();
   std::ostringstream o;
   o << "VE channel " << settings_.bind_address << ":" << port() << ": connections " << s.connections_accepted << " (refused "
-    << s.connections_refused << "), status sent " << s.status_sent << " (dropped " << s.status_dropped
+    << s.connections_refused << ", failed handshakes " << s.handshakes_failed << ", bad proofs " << s.auth_failed
+    << ", closed for not reading " << s.slow_clients_closed << "), status sent " << s.status_sent << " (dropped " << s.status_dropped
     << ", feed overflow " << s.status_feed_overflow << "), commands " << s.commands_received << " (applied "
     << commands_applied_ << ", rejected " << commands_rejected_ + s.commands_rejected << ", timed out "
     << s.commands_timed_out << ")";

@@ -42,6 +42,10 @@ struct VeBridgeSettings {
   double kd_max_n_s_mm = 0.02;
   core::Role role = core::Role::mentor;
   core::Nanos servo_period = std::chrono::milliseconds(1);
+  std::string source;         ///< the config file, for errors
+  std::string ve_token_file;  ///< network.ve_token_file ("" = key_file)
+  std::string key_file;       ///< network.key_file
+  std::chrono::milliseconds handshake_timeout{1000};
   [[nodiscard]] static VeBridgeSettings from(const HrtcConfig& config);
 };
 

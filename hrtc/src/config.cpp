@@ -1,6 +1,7 @@
 #include "telementor/error.hpp"
 #include "telementor/hrtc/config.hpp"
 
+#include <cmath>
 #include <utility>
 
 #include "telementor/core/transport.hpp"
@@ -44,10 +45,14 @@ void read_network(YamlMap& top, const std::filesystem::path& base_dir, NetworkCo
   net.string("local", n.local);
   net.string("peer", n.peer);
   net.string("ve_listen", n.ve_listen);
-  net.positive("ve_status_rate_hz", n.ve_status_rate_hz, 1000.0, "Hz");
+  // Floors, not just > 0: 1e-300 Hz would be a period no clock can hold (issue 19).
+  net.number("ve_status_rate_hz", n.ve_status_rate_hz, 0.1, 1000.0, "Hz");
   net.number("ve_kp_max_n_mm", n.ve_kp_max_n_mm, 0.0, 10.0, "N/mm");
   net.number("ve_kd_max_n_s_mm", n.ve_kd_max_n_s_mm, 0.0, 1.0, "N·s/mm");
-  net.positive("send_rate_hz", n.send_rate_hz, 20000.0, "Hz");
+  net.string("ve_token_file", n.ve_token_file);
+  if (!n.ve_token_file.empty()) n.ve_token_file = (base_dir / n.ve_token_file).lexically_normal().string();
+  net.positive("ve_handshake_timeout_s", n.ve_handshake_timeout_s, 60.0, "s");
+  net.number("send_rate_hz", n.send_rate_hz, 1.0, 20000.0, "Hz");
   net.positive("handshake_timeout_s", n.handshake_timeout_s, 60.0, "s");
   net.positive("clock_sync_interval_s", n.clock_sync_interval_s, 3600.0, "s");
   check_endpoint(net, "local", n.local, false);
@@ -67,7 +72,7 @@ void read_network(YamlMap& top, const std::filesystem::path& base_dir, NetworkCo
 
 void read_servo(YamlMap& top, ServoSection& s) {
   YamlMap servo = top.map("servo");
-  servo.positive("rate_hz", s.rate_hz, 20000.0, "Hz");
+  servo.number("rate_hz", s.rate_hz, 1.0, 20000.0, "Hz");
   s.thread.period = core::from_seconds(1.0 / s.rate_hz);
   servo.boolean("realtime", s.thread.realtime);
   servo.integer("priority", s.thread.priority, 1, 99);
@@ -259,6 +264,14 @@ HrtcConfig read(const YAML::Node& root, const std::string& file, const std::file
   read_controller(top, c.controller);
   read_predictor(top, c.predictor);
   read_jitter_buffer(top, c.jitter_buffer);
+  {
+    // The playout ring must hold max_max_delay plus M + 2 servo periods of samples: raise
+    // `capacity` (a minimum) to that, so every servo.rate_hz in the documented range runs.
+    JitterBufferSection& j = c.jitter_buffer;
+    const double period_s = 1.0 / c.servo.rate_hz;
+    const double needed = std::ceil((j.max_max_delay_ms * 1e-3 + period_s * (j.max_missing_steps + 2)) / period_s) + 1;  // + 1: the period rounds to ns
+    if (needed > static_cast<double>(j.capacity)) j.capacity = static_cast<int>(needed);
+  }
   read_emulator(top, base_dir, c.emulator);
   read_log(top, c.log);
   top.done();

@@ -1,4 +1,5 @@
 #include "telementor/hrtc/config.hpp"
+#include "telementor/hrtc/simulated_pair.hpp"
 
 #include <gtest/gtest.h>
 
@@ -253,3 +254,25 @@ TEST(ConfigErrors, SyntaxAndMissingFile) {
 }
 
 }  // namespace
+
+// Issue 19: rates too small for any clock are refused with file:line:key, and the playout
+// ring follows the servo rate, so the whole documented range of servo.rate_hz starts.
+TEST(ConfigErrors, TinyRatesAreRefusedWithFileLineAndKey) {
+  const telementor::ConfigError e = error_of("network:\n  send_rate_hz: 1e-300\n");
+  EXPECT_EQ(e.key(), "network.send_rate_hz");
+  EXPECT_EQ(e.line(), 2u);
+  EXPECT_NE(std::string(e.what()).find("test.yaml:2:"), std::string::npos) << e.what();
+  EXPECT_EQ(error_of("servo:\n  rate_hz: 1e-300\n").key(), "servo.rate_hz");
+  EXPECT_EQ(error_of("network:\n  ve_status_rate_hz: 1e-300\n").key(), "network.ve_status_rate_hz");
+}
+
+TEST(Config, JitterBufferCapacityFollowsTheServoRate) {
+  for (const double rate : {1000.0, 5000.0, 10000.0, 20000.0}) {
+    const std::string yaml = "servo:\n  rate_hz: " + std::to_string(rate) + "\nnetwork:\n  send_rate_hz: 1000\n";
+    const auto c = telementor::hrtc::parse_config(yaml, "rate.yaml");
+    auto lc = telementor::hrtc::haptic_link_config(c);
+    lc.channel.jitter.sample_period = lc.channel.sample_period;
+    EXPECT_NO_THROW(lc.channel.jitter.validate()) << rate << " Hz, capacity " << c.jitter_buffer.capacity;
+    EXPECT_GE(c.jitter_buffer.capacity, 4096) << rate;  // never below what the file says
+  }
+}

@@ -257,7 +257,7 @@ TEST(Faults, VeStationKilledAndRestarted) {
     ASSERT_NE(domain, 0) << "no free DDS domain";
     auto station_args = [&](const std::string& name) {
       return std::vector<std::string>{"--hrtc", "127.0.0.1:" + std::to_string(port), "--domain", std::to_string(domain),
-                                      "--role", "trainee", "--name", name, "--view", "none", "--dds-profile",
+                                      "--role", "trainee", "--key-file", r.t.key_file.string(), "--name", name, "--view", "none", "--dds-profile",
                                       source("configs/dds_profile.xml").string(), "--stats-json",
                                       (r.dir / (name + ".json")).string()};
     };

@@ -6,6 +6,7 @@
 
 #include <nlohmann/json.hpp>
 #include <telementor/ve_link/ve_link_client.hpp>
+#include "telementor/security/key_file.hpp"
 
 #include <condition_variable>
 #include <mutex>
@@ -67,8 +68,10 @@ bool status_soon(Received& r, const std::function<bool(const tp::VeStatus&)>& pr
 
 TEST(VeChannel, RealHrtcServesStatusAndAnswersEveryCommand) {
   const auto dir = temp_dir("telementor-vechannel");
+  const auto token = make_key(dir);  // the VE token the station proves it holds
   Process hrtc(binary("hrtc/hrtc"),
                {"--config", source("configs/mentor.yaml").string(), "--solo", "--ve-listen", "127.0.0.1:0",
+                "--set", "network.ve_token_file=" + token.string(),
                 "--ve-port-file", (dir / "ve.port").string(), "--stats-json", (dir / "mentor.json").string()},
                dir / "hrtc.out");
   const std::uint16_t port = wait_port(dir / "ve.port", hrtc);
@@ -79,6 +82,7 @@ TEST(VeChannel, RealHrtcServesStatusAndAnswersEveryCommand) {
   cfg.port = port;
   cfg.role = telementor::core::Role::mentor;
   cfg.station_name = "test-station";
+  cfg.secret = telementor::security::load_key_file(token);
   auto client = std::make_unique<tv::VeLinkClient>(
       cfg,
       [&](const tp::VeStatus& s) {
@@ -165,6 +169,19 @@ TEST(VeChannel, RealHrtcServesStatusAndAnswersEveryCommand) {
   EXPECT_EQ(j["ve"]["commands_applied"].get<int>(), 5);  // kf4, auto, gains, stop, start
   EXPECT_EQ(j["ve"]["commands_received"].get<int>(), 6);  // and the refused gains
   EXPECT_GT(j["servo"]["ticks"].get<std::uint64_t>(), 1000u);
+}
+
+TEST(VeChannel, NoKeyForTheVeStationMeansNoVeChannel) {
+  // authenticate false and no key: nothing a VE station could prove, so the hrtc refuses to
+  // listen rather than let any local process steer it (issue 19).
+  const auto dir = temp_dir("telementor-venokey");
+  Process hrtc(binary("hrtc/hrtc"),
+               {"--config", source("configs/mentor.yaml").string(), "--solo", "--ve-listen", "127.0.0.1:0", "--set",
+                "network.authenticate=false"},
+               dir / "hrtc.out");
+  ASSERT_TRUE(hrtc.wait(std::chrono::seconds(10)));
+  EXPECT_TRUE(WIFEXITED(hrtc.status()) && WEXITSTATUS(hrtc.status()) == 2) << hrtc.output();
+  EXPECT_NE(hrtc.output().find("network.ve_token_file"), std::string::npos) << hrtc.output();
 }
 
 TEST(VeChannel, ListenAddressIsValidatedWithFileLineAndKey) {

@@ -3,6 +3,7 @@
 // answered by the HRTC and refused by the server, a command with no HRTC, a refused
 // handshake, and reconnecting after the VE station or the HRTC restarts. Waits are bounded
 // polls on what the client reports, never timing assertions.
+#include "telementor/error.hpp"
 #include <telementor/proto/ve.pb.h>
 #include <telementor/ve_link/ve_link_client.hpp>
 #include <telementor/ve_link/ve_link_server.hpp>
@@ -26,6 +27,12 @@ using namespace std::chrono_literals;
 
 namespace {
 
+telementor::security::SessionKey site_key(std::uint8_t fill = 7) {
+  std::array<std::uint8_t, telementor::security::kKeyBytes> b{};
+  b.fill(fill);
+  return telementor::security::SessionKey(b);
+}
+
 bool soon(const std::function<bool()>& pred) { return core::wait_until(pred, 5000ms, nullptr, 2ms) == core::WaitResult::ready; }
 
 tv::VeLinkServerConfig server_config(std::uint16_t port = 0) {
@@ -35,6 +42,7 @@ tv::VeLinkServerConfig server_config(std::uint16_t port = 0) {
   c.status_rate_hz = 200.0;
   c.limits.kp_max_n_mm = 2.0;
   c.limits.kd_max_n_s_mm = 0.01;
+  c.secret = site_key();
   return c;
 }
 
@@ -127,6 +135,7 @@ tv::VeLinkClientConfig client_config(std::uint16_t port) {
   c.retry_interval = 50ms;
   c.silence_timeout = 500ms;
   c.command_timeout = 1000ms;
+  c.secret = site_key();
   return c;
 }
 
@@ -243,6 +252,24 @@ TEST(VeLinkClient, ARefusedHandshakeIsReportedAndNeverCountsAsConnected) {
   EXPECT_EQ(seen.ups, 0);
   EXPECT_EQ(seen.statuses, 0u);
   EXPECT_GE(hrtc.server().stats().handshakes_failed, 1u);
+}
+
+TEST(VeLinkClient, AStationWithAnotherKeyIsRefusedAndNeverConnects) {
+  FakeHrtc hrtc;
+  Seen seen;
+  tv::VeLinkClientConfig cfg = client_config(hrtc.port());
+  cfg.secret = site_key(8);
+  tv::VeLinkClient client(cfg, seen.on_status(), seen.on_connection());
+  client.start();
+  ASSERT_TRUE(soon([&] { return client.stats().auth_failed >= 1; })) << client.last_error();
+  EXPECT_NE(client.last_error().find("does not verify"), std::string::npos) << client.last_error();
+  EXPECT_FALSE(client.connected());
+  EXPECT_EQ(seen.ups, 0);
+  EXPECT_GE(hrtc.server().stats().auth_failed, 1u);
+  EXPECT_FALSE(hrtc.server().stats().client_connected);
+  tv::VeLinkClientConfig none = client_config(hrtc.port());
+  none.secret.reset();
+  EXPECT_THROW(tv::VeLinkClient(none, seen.on_status()), telementor::InvalidArgument);
 }
 
 TEST(VeLinkClient, ReconnectsAfterItRestartsAndAfterTheHrtcRestarts) {

@@ -6,6 +6,7 @@
 #include <telementor/ve_link/frame_codec.hpp>
 #include <telementor/ve_link/proto_convert.hpp>
 #include <telementor/ve_link/ve_link_server.hpp>
+#include "telementor/security/challenge.hpp"
 
 #include <utility>
 #include <boost/asio.hpp>
@@ -13,7 +14,9 @@
 
 #include <atomic>
 #include <chrono>
+#include <fstream>
 #include <functional>
+#include <iostream>
 #include <optional>
 #include <thread>
 
@@ -24,6 +27,23 @@ using asio::ip::tcp;
 using namespace std::chrono_literals;
 
 namespace {
+
+namespace sec = telementor::security;
+
+sec::SessionKey site_key(std::uint8_t fill = 7) {
+  std::array<std::uint8_t, sec::kKeyBytes> b{};
+  b.fill(fill);
+  return sec::SessionKey(b);
+}
+
+// Resident set of this process (the server runs in it), kB, from /proc/self/status.
+long rss_kb() {
+  std::ifstream in("/proc/self/status");
+  std::string line;
+  while (std::getline(in, line))
+    if (line.rfind("VmRSS:", 0) == 0) return std::stol(line.substr(6));
+  return -1;
+}
 
 bool wait_until(const std::function<bool()>& pred, std::chrono::milliseconds limit = 5000ms) {
   const auto end = std::chrono::steady_clock::now() + limit;
@@ -44,24 +64,53 @@ class FakeVe {
     socket_.connect(tcp::endpoint(host, port));
   }
 
-  void send_raw(const std::vector<std::uint8_t>& bytes) { asio::write(socket_, asio::buffer(bytes)); }
+  // False once the server has closed the connection (a refused client may still write).
+  bool send_raw(const std::vector<std::uint8_t>& bytes) {
+    boost::system::error_code ec;
+    asio::write(socket_, asio::buffer(bytes), ec);
+    return !ec;
+  }
 
   void send(tv::FrameType type, const google::protobuf::MessageLite& m) {
     std::vector<std::uint8_t> bytes;
     ASSERT_TRUE(tv::append_frame(type, m, bytes));
-    send_raw(bytes);
+    (void)send_raw(bytes);
   }
 
-  void hello(std::uint32_t version = tv::kProtocolVersion, tp::VeRole role = tp::VE_ROLE_MENTOR) {
+  // The whole handshake as the real station does it: hello, then the proof of `key` over
+  // the server's challenge (unless prove is false). A refusal instead of the challenge is
+  // left for read().
+  void hello(std::uint32_t version = tv::kProtocolVersion, tp::VeRole role = tp::VE_ROLE_MENTOR,
+             const sec::SessionKey& key = site_key(), bool prove = true) {
     tp::VeHello h;
     h.set_protocol_version(version);
     h.set_station_name("fake");
     h.set_role(role);
+    const sec::Nonce mine = sec::random_nonce();
+    h.set_client_nonce(mine.data(), mine.size());
     send(tv::FrameType::hello, h);
+    auto f = read();
+    if (!f) return;
+    if (f->first != tv::FrameType::challenge) {
+      stash_ = std::move(f);
+      return;
+    }
+    tp::VeChallenge ch;
+    ASSERT_TRUE(ch.ParseFromArray(f->second.data(), static_cast<int>(f->second.size())));
+    ASSERT_EQ(ch.server_nonce().size(), sec::kNonceBytes);
+    if (!prove) return;
+    sec::Nonce theirs{};
+    std::copy(ch.server_nonce().begin(), ch.server_nonce().end(), theirs.begin());
+    const sec::Proof p =
+        sec::challenge_proof(key, sec::ProofSide::client, static_cast<std::uint8_t>(ch.hrtc_role()), mine, theirs);
+    tp::VeAuth a;
+    a.set_client_proof(p.data(), p.size());
+    send(tv::FrameType::auth, a);
   }
 
   // Next frame, or nullopt on timeout / EOF (closed() tells which).
   std::optional<std::pair<tv::FrameType, std::vector<std::uint8_t>>> read(std::chrono::milliseconds limit = 3000ms) {
+    if (stash_) return std::exchange(stash_, std::nullopt);
     const auto end = std::chrono::steady_clock::now() + limit;
     for (;;) {
       tv::Frame f;
@@ -72,7 +121,7 @@ class FakeVe {
       bool done = false;
       socket_.async_read_some(asio::buffer(buf_), [&](boost::system::error_code ec, std::size_t n) {
         done = true;
-        if (ec) closed_ = true;
+        if (ec) closed_ = closed_ || ec != asio::error::operation_aborted;  // a cancelled read is our own timeout
         else decoder_.feed(std::span<const std::uint8_t>(buf_.data(), n));
       });
       io_.restart();
@@ -113,6 +162,7 @@ class FakeVe {
   tv::FrameDecoder decoder_;
   std::array<std::uint8_t, 4096> buf_{};
   bool closed_ = false;
+  std::optional<std::pair<tv::FrameType, std::vector<std::uint8_t>>> stash_;
 };
 
 tv::VeLinkServerConfig base_config() {
@@ -121,6 +171,7 @@ tv::VeLinkServerConfig base_config() {
   c.limits.kp_max_n_mm = 2.0;
   c.limits.kd_max_n_s_mm = 0.01;
   c.command_timeout = 300ms;
+  c.secret = site_key();
   return c;
 }
 
@@ -147,6 +198,8 @@ class FakeHrtc {
               if (c.kind == tv::CommandKind::stop_mentoring && !mentoring_) r = tv::CommandResult::rejected;
               if (c.kind == tv::CommandKind::start_mentoring) mentoring_ = true;
               if (c.kind == tv::CommandKind::set_gains) last_kp = c.kp_n_mm;
+              if (c.kind == tv::CommandKind::stop_mentoring) ++stops;
+              ++seen;
               server.reply(c.id, r);
             }
             std::this_thread::sleep_for(1ms);
@@ -157,6 +210,7 @@ class FakeHrtc {
     thread_.join();
   }
   std::atomic<double> last_kp{0.0};
+  std::atomic<int> stops{0}, seen{0};
 
  private:
   std::atomic<bool> stop_{false};
@@ -279,7 +333,7 @@ TEST(VeLinkServer, RefusesWrongVersionAndWrongRole) {
     auto ack = ve.read_as<tp::VeHelloAck>(tv::FrameType::hello_ack);
     ASSERT_TRUE(ack);
     EXPECT_FALSE(ack->accepted());
-    EXPECT_NE(ack->reason().find("protocol version 2 not supported"), std::string::npos) << ack->reason();
+    EXPECT_NE(ack->reason().find("protocol version 3 not supported"), std::string::npos) << ack->reason();
     EXPECT_TRUE(ve.wait_closed());
   }
   {
@@ -437,4 +491,164 @@ TEST(VeLinkServer, Ipv6LoopbackIsAllowedByDefaultAndRefusedByAnIpv4OnlyList) {
   EXPECT_TRUE(ve.wait_closed());
   EXPECT_TRUE(wait_until([&] { return server.stats().connections_refused == 1; }));
   EXPECT_NE(server.last_error().find("refused VE connection from ::1"), std::string::npos) << server.last_error();
+}
+
+// ---- The VE channel against other local processes (issue 19) ------------------------
+
+namespace {
+
+tp::VeCommand gains_command(std::uint32_t id, double kp) {
+  tp::VeCommand c;
+  c.set_command_id(id);
+  c.mutable_set_gains()->set_kp_n_mm(kp);
+  c.mutable_set_gains()->set_kd_n_s_mm(0.005);
+  return c;
+}
+
+tp::VeCommand stop_command(std::uint32_t id) {
+  tp::VeCommand c;
+  c.set_command_id(id);
+  c.mutable_stop_mentoring();
+  return c;
+}
+
+}  // namespace
+
+TEST(VeLinkServerAuth, ARawClientWithoutTheKeyCannotChangeGainsOrStopTheSession) {
+  tv::VeLinkServer server(base_config());
+  server.start();
+  FakeHrtc hrtc(server);
+  {  // No handshake at all: the command is the first frame.
+    FakeVe raw(server.port());
+    raw.send(tv::FrameType::command, gains_command(1, 1.0));
+    raw.send(tv::FrameType::command, stop_command(2));
+    EXPECT_TRUE(raw.wait_closed());
+  }
+  {  // A hello, then commands instead of the proof.
+    FakeVe raw(server.port());
+    raw.hello(tv::kProtocolVersion, tp::VE_ROLE_MENTOR, site_key(), /*prove=*/false);
+    raw.send(tv::FrameType::command, gains_command(3, 1.0));
+    raw.send(tv::FrameType::command, stop_command(4));
+    EXPECT_TRUE(raw.wait_closed());
+  }
+  {  // A proof made with another key.
+    FakeVe raw(server.port());
+    raw.hello(tv::kProtocolVersion, tp::VE_ROLE_MENTOR, site_key(9));
+    auto ack = raw.read_as<tp::VeHelloAck>(tv::FrameType::hello_ack);
+    ASSERT_TRUE(ack);
+    EXPECT_FALSE(ack->accepted());
+    EXPECT_NE(ack->reason().find("does not verify"), std::string::npos) << ack->reason();
+    EXPECT_TRUE(ack->server_proof().empty());
+    raw.send(tv::FrameType::command, gains_command(5, 1.0));
+    raw.send(tv::FrameType::command, stop_command(6));
+    EXPECT_TRUE(raw.wait_closed());
+  }
+  {  // An old station speaking version 1 (no proof) is refused, not served.
+    FakeVe raw(server.port());
+    raw.hello(1);
+    auto ack = raw.read_as<tp::VeHelloAck>(tv::FrameType::hello_ack);
+    ASSERT_TRUE(ack);
+    EXPECT_FALSE(ack->accepted());
+    raw.send(tv::FrameType::command, stop_command(7));
+    EXPECT_TRUE(raw.wait_closed());
+  }
+  // The real station, with the key, is served: the HRTC then sees exactly its commands.
+  FakeVe ve(server.port());
+  ve.hello();
+  auto ack = ve.read_as<tp::VeHelloAck>(tv::FrameType::hello_ack);
+  ASSERT_TRUE(ack);
+  ASSERT_TRUE(ack->accepted()) << ack->reason();
+  EXPECT_EQ(command(ve, gains_command(10, 0.5)).result(), tp::VE_RESULT_OK);
+  const auto s = server.stats();
+  EXPECT_EQ(s.commands_received, 1u);
+  EXPECT_EQ(s.auth_failed, 1u);
+  EXPECT_EQ(s.handshakes_failed, 4u);
+  EXPECT_EQ(hrtc.seen.load(), 1);
+  EXPECT_EQ(hrtc.stops.load(), 0);
+  EXPECT_DOUBLE_EQ(hrtc.last_kp.load(), 0.5);
+}
+
+TEST(VeLinkServerAuth, UnauthenticatedConnectionsNeverDisconnectTheRealStationAndTimeOut) {
+  auto cfg = base_config();
+  cfg.handshake_timeout = 200ms;
+  cfg.max_pending_connections = 3;
+  tv::VeLinkServer server(cfg);
+  server.start();
+  FakeVe ve(server.port());
+  ve.hello();
+  ASSERT_TRUE(ve.read_as<tp::VeHelloAck>(tv::FrameType::hello_ack));
+  ASSERT_TRUE(wait_until([&] { return server.stats().client_connected; }));
+  // Five bare connects (the campaign's five disconnects), then two that say hello and stall,
+  // one with a wrong key: more than max_pending_connections at once.
+  std::vector<std::unique_ptr<FakeVe>> raws;
+  for (int i = 0; i < 5; ++i) raws.push_back(std::make_unique<FakeVe>(server.port()));
+  raws.push_back(std::make_unique<FakeVe>(server.port()));
+  raws.back()->hello(tv::kProtocolVersion, tp::VE_ROLE_MENTOR, site_key(), /*prove=*/false);
+  raws.push_back(std::make_unique<FakeVe>(server.port()));
+  raws.back()->hello(tv::kProtocolVersion, tp::VE_ROLE_MENTOR, site_key(3));
+  for (auto& r : raws) EXPECT_TRUE(r->wait_closed(2000ms));  // timeout, eviction or refusal
+  const auto s = server.stats();
+  std::cout << "accepted " << s.connections_accepted << ", handshakes failed " << s.handshakes_failed << ", evicted "
+            << s.pending_evicted << ", bad proofs " << s.auth_failed << "; last: " << server.last_error() << "\n";
+  EXPECT_EQ(s.connections_replaced, 0u);
+  EXPECT_TRUE(s.client_connected);
+  EXPECT_EQ(s.connections_accepted, 8u);
+  EXPECT_EQ(s.handshakes_failed, 7u);
+  EXPECT_GE(s.pending_evicted, 1u);
+  // The station still gets every status frame.
+  for (std::uint64_t i = 1; i <= 3; ++i) {
+    ASSERT_TRUE(server.publish_status(snapshot(i, static_cast<std::int64_t>(i) * 10'000'000)));
+    auto st = ve.read_as<tp::VeStatus>(tv::FrameType::status);
+    ASSERT_TRUE(st);
+    EXPECT_EQ(st->seq(), i);
+  }
+}
+
+TEST(VeLinkServerAuth, AStationThatDoesNotReadIsClosedWithItsQueueBounded) {
+  auto cfg = base_config();
+  cfg.socket_send_buffer_bytes = 4096;
+  cfg.status_rate_hz = 1000.0;
+  tv::VeLinkServer server(cfg);
+  server.start();
+  FakeHrtc hrtc(server);
+  FakeVe ve(server.port(), /*rcvbuf=*/4096);
+  ve.hello();
+  ASSERT_TRUE(ve.read_as<tp::VeHelloAck>(tv::FrameType::hello_ack));
+  ASSERT_TRUE(wait_until([&] { return server.stats().client_connected; }));
+  // It sends commands (each earns a reply) and statuses flow, and it never reads again.
+  std::vector<std::uint8_t> burst;
+  for (std::uint32_t id = 100; id < 100 + 20000; ++id) {
+    ASSERT_TRUE(tv::append_frame(tv::FrameType::command, stop_command(id), burst));
+  }
+  const long rss_before = rss_kb();
+  std::atomic<long> rss_during{0};
+  std::atomic<bool> sampling{true};
+  std::thread sampler([&] {
+    while (sampling) {
+      rss_during = std::max(rss_during.load(), rss_kb());
+      std::this_thread::sleep_for(1ms);
+    }
+  });
+  std::thread writer([&] { (void)ve.send_raw(burst); });  // false once the server closed it
+  for (std::uint64_t i = 1; i <= 20000 && server.stats().slow_clients_closed == 0; ++i) {
+    (void)server.publish_status(snapshot(i, static_cast<std::int64_t>(i) * 1'000'000));
+    if (i % 4 == 0) std::this_thread::sleep_for(1ms);
+  }
+  ASSERT_TRUE(wait_until([&] { return server.stats().slow_clients_closed == 1; }));
+  writer.join();
+  sampling = false;
+  sampler.join();
+  EXPECT_FALSE(server.stats().client_connected);
+  EXPECT_NE(server.last_error().find("not reading"), std::string::npos) << server.last_error();
+  std::this_thread::sleep_for(50ms);
+  const long rss_after = rss_kb();
+  const auto s = server.stats();
+  std::cout << "non-reading VE station: RSS before " << rss_before << " kB, during (max) " << rss_during.load() << " kB, after "
+            << rss_after << " kB; commands received " << s.commands_received << ", replies queued " << s.replies_sent
+            << ", status dropped " << s.status_dropped << "\n";
+  // Bounded: the queue holds at most outbound_queue_frames frames of < 1 kB each; the
+  // campaign saw 12 MB grow. 2 MB leaves room for the allocator and the test's own burst.
+  EXPECT_LT(rss_during.load() - rss_before, 2048);
+  EXPECT_LT(rss_after - rss_before, 2048);
+  EXPECT_LE(s.replies_sent, s.commands_received);
 }

@@ -139,6 +139,35 @@ TEST(SceneBus, LateJoinerGetsEverySessionEntry) {
   }
 }
 
+TEST(SceneBus, AStationWhoseWriterGoesAwayLeavesTheView) {
+  // Issue 19: a SIGKILLed station never says "leaving"; when its participant's lease lapses
+  // (here: it is deleted, which unmatches it at once) the others drop it themselves.
+  const int domain = test_domain(2);
+  Inbox in;
+  auto observer = tv::make_dds_scene_bus(config(domain, "observer"), {}, in.session_handler());
+  auto trainee = tv::make_dds_scene_bus(config(domain, "trainee"), {}, {});
+  tp::VeSessionState t;
+  t.set_station_id(33);
+  t.set_role(tp::VE_ROLE_TRAINEE);
+  t.set_revision(4);
+  t.set_source_time_ns(1000);
+  ASSERT_TRUE(trainee->publish_session(t));
+  ASSERT_TRUE(wait_until([&] {
+    std::lock_guard l(in.m);
+    return !in.sessions.empty();
+  }));
+  trainee.reset();  // no leaving entry was published
+  ASSERT_TRUE(wait_until([&] {
+    std::lock_guard l(in.m);
+    return in.sessions.back().leaving();
+  }));
+  std::lock_guard l(in.m);
+  EXPECT_EQ(in.sessions.back().station_id(), 33u);
+  EXPECT_EQ(in.sessions.back().role(), tp::VE_ROLE_TRAINEE);
+  EXPECT_GT(in.sessions.back().revision(), 4u);  // newer than its last word, so the view takes it
+  EXPECT_EQ(observer->stats().stations_lapsed, 1u);
+}
+
 TEST(SceneBus, BadProfileFailsWithAReason) {
   auto c = config(test_domain(2), "x");
   c.profile_file = "/nonexistent/dds.xml";

@@ -6,6 +6,7 @@
 //   ve_feed --role mentor|trainee [--port P | --port-file FILE] [--rate-hz 100]
 //           [--duration S] [--seed N]
 // Prints "ve_feed: listening on 127.0.0.1:PORT" and, at exit, its server counters.
+#include "telementor/security/key_file.hpp"
 #include <telementor/ve_link/proto_convert.hpp>
 #include <telementor/ve_link/ve_link_server.hpp>
 
@@ -29,7 +30,7 @@ extern "C" void on_signal(int) { g_stop = true; }
 
 [[noreturn]] void usage(const char* why) {
   std::fprintf(stderr, "ve_feed: %s\nusage: ve_feed --role mentor|trainee [--port P | --port-file FILE] "
-                       "[--rate-hz HZ] [--duration S] [--seed N]\n", why);
+                       "--key-file FILE [--rate-hz HZ] [--duration S] [--seed N]\n", why);
   std::exit(2);
 }
 
@@ -62,6 +63,8 @@ int main(int argc, char** argv) {
         cfg.role = *r;
       } else if (a == "--port") {
         cfg.port = static_cast<std::uint16_t>(std::stoi(value()));
+      } else if (a == "--key-file") {
+        cfg.secret = telementor::security::load_key_file(value());
       } else if (a == "--port-file") {
         port_file = value();
       } else if (a == "--rate-hz") {
@@ -78,6 +81,7 @@ int main(int argc, char** argv) {
     }
   }
   if (cfg.role == telementor::core::Role::unspecified) usage("--role is required");
+  if (!cfg.secret) usage("--key-file is required (the key its VE station proves it holds)");
   if (seed == 0) seed = cfg.role == telementor::core::Role::mentor ? 1 : 2;
   std::signal(SIGINT, on_signal);
   std::signal(SIGTERM, on_signal);

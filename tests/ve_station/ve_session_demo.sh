@@ -25,18 +25,21 @@ cleanup() {
 }
 trap cleanup EXIT
 
+# The key each station proves it holds to its HRTC (docs/security.md, "The VE channel").
+rm -f ve.key; (umask 077; od -An -tx1 -N32 /dev/urandom | tr -d ' \n'; echo) > ve.key
+
 wait_file() { for _ in $(seq 100); do [ -s "$1" ] && return 0; sleep 0.05; done; fail "$1 never appeared"; }
 
-"$FEED" --role mentor --port-file m.port > feed_m.log 2>&1 & FEED_M=$!; PIDS+=($FEED_M)
-"$FEED" --role trainee --port-file t.port > feed_t.log 2>&1 & FEED_T=$!; PIDS+=($FEED_T)
+"$FEED" --role mentor --port-file m.port --key-file ve.key > feed_m.log 2>&1 & FEED_M=$!; PIDS+=($FEED_M)
+"$FEED" --role trainee --port-file t.port --key-file ve.key > feed_t.log 2>&1 & FEED_T=$!; PIDS+=($FEED_T)
 wait_file m.port; wait_file t.port
 MP=$(cat m.port); TP=$(cat t.port)
 
 mkfifo mentor.cmd
-"$STATION" --hrtc 127.0.0.1:$MP --domain $DOMAIN --role mentor --name mentor-ve --view plain \
+"$STATION" --hrtc 127.0.0.1:$MP --key-file ve.key --domain $DOMAIN --role mentor --name mentor-ve --view plain \
   < mentor.cmd > st_m.log 2> st_m.err & ST_M=$!; PIDS+=($ST_M)
 exec 3> mentor.cmd
-"$STATION" --hrtc 127.0.0.1:$TP --domain $DOMAIN --role trainee --name trainee-ve --view plain \
+"$STATION" --hrtc 127.0.0.1:$TP --key-file ve.key --domain $DOMAIN --role trainee --name trainee-ve --view plain \
   < /dev/null > st_t1.log 2> st_t1.err & ST_T=$!; PIDS+=($ST_T)
 
 sleep 1.5
@@ -49,13 +52,13 @@ sleep 1.0   # the observer joins a running session
 sleep 5.0
 kill -KILL $ST_T; wait $ST_T 2>/dev/null || true
 sleep 0.5
-"$STATION" --hrtc 127.0.0.1:$TP --domain $DOMAIN --role trainee --name trainee-ve2 --view plain \
+"$STATION" --hrtc 127.0.0.1:$TP --key-file ve.key --domain $DOMAIN --role trainee --name trainee-ve2 --view plain \
   < /dev/null > st_t2.log 2> st_t2.err & ST_T2=$!; PIDS+=($ST_T2)
 
 # The mentor's HRTC goes away and comes back on the same port: its station reconnects.
 kill -TERM $FEED_M; wait $FEED_M || fail "ve_feed (mentor) did not exit cleanly"
 sleep 0.3
-"$FEED" --role mentor --port $MP > feed_m2.log 2>&1 & FEED_M2=$!; PIDS+=($FEED_M2)
+"$FEED" --role mentor --port $MP --key-file ve.key > feed_m2.log 2>&1 & FEED_M2=$!; PIDS+=($FEED_M2)
 
 wait $OBS || fail "observer exited with $?"
 sleep 0.5

@@ -3,6 +3,7 @@
 #include "telementor/error.hpp"
 #include <telementor/ve_link/ve_link_server.hpp>
 #include <telementor/ve_station/ve_station.hpp>
+#include "telementor/security/authenticator.hpp"
 
 #include <gtest/gtest.h>
 
@@ -17,6 +18,14 @@ namespace tv = telementor::ve_station;
 namespace tl = telementor::ve_link;
 namespace tp = telementor::proto;
 using namespace std::chrono_literals;
+
+namespace {
+telementor::security::SessionKey site_key() {
+  std::array<std::uint8_t, telementor::security::kKeyBytes> b{};
+  b.fill(5);
+  return telementor::security::SessionKey(b);
+}
+}  // namespace
 
 namespace {
 bool wait_until(const std::function<bool()>& pred, std::chrono::milliseconds limit = 8000ms) {
@@ -71,6 +80,7 @@ class Hrtc {
   static tl::VeLinkServerConfig config() {
     tl::VeLinkServerConfig c;
     c.role = telementor::core::Role::mentor;
+    c.secret = site_key();
     return c;
   }
   tl::VeLinkServer server_;
@@ -84,6 +94,7 @@ TEST(VeStation, MentorPublishesObserverSeesItAndCommandsAreAcked) {
   tv::VeStationConfig mc;
   mc.hrtc_port = hrtc.port();
   mc.role = telementor::core::Role::mentor;
+  mc.secret = site_key();
   mc.name = "m";
   mc.bus = bus(0);
   tv::VeStation mentor(mc);
@@ -136,8 +147,12 @@ TEST(VeStation, MentorPublishesObserverSeesItAndCommandsAreAcked) {
 TEST(VeStation, ConfigIsValidated) {
   tv::VeStationConfig c;
   c.hrtc_port = 0;
+  c.secret = site_key();
   EXPECT_THROW(c.validate(), telementor::InvalidArgument);
   c.hrtc_port = 1234;
+  c.secret.reset();  // no key: the HRTC would refuse it
+  EXPECT_THROW(c.validate(), telementor::InvalidArgument);
+  c.secret = site_key();
   c.role = telementor::core::Role::observer;
   EXPECT_THROW(c.validate(), telementor::InvalidArgument);
   c.observe = true;

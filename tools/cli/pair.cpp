@@ -19,6 +19,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include <algorithm>
 #include <cerrno>
 #include <chrono>
 #include <cstdio>
@@ -218,6 +219,7 @@ struct Plan {
   fs::path dir;         // logs, stats, key
   std::string mentor_address, trainee_address;
   std::vector<std::string> auth_args;  // for both hrtcs
+  fs::path ve_key;                     // what the VE stations prove they hold (the session key or a VE token)
   [[nodiscard]] bool with_ve() const { return !ve_station.empty(); }
 };
 
@@ -296,6 +298,18 @@ Plan plan_session(const Options& o) {
   p.mentor_address = "127.0.0.1:" + std::to_string(ports[0]);
   p.trainee_address = "127.0.0.1:" + std::to_string(ports[1]);
   p.auth_args = auth_args(o, p.dir);
+  if (p.with_ve()) {
+    // The VE channel always asks its station for proof of a key (docs/security.md): the
+    // session key, or without one (--no-auth) a VE token made for the run.
+    const auto k = std::find(p.auth_args.begin(), p.auth_args.end(), "--key-file");
+    if (k != p.auth_args.end()) {
+      p.ve_key = *(k + 1);
+    } else {
+      p.ve_key = fs::absolute(p.dir / "ve.token");
+      security::write_key_file(p.ve_key, security::SessionKey::generate(), /*overwrite=*/true);
+      p.auth_args.insert(p.auth_args.end(), {"--set", "network.ve_token_file=" + p.ve_key.string()});
+    }
+  }
   return p;
 }
 
@@ -353,7 +367,7 @@ void start_stations(const Options& o, const Plan& p, Session& s) {
     Station st;
     st.name = who + "_ve";
     st.args = {"--hrtc", "127.0.0.1:" + std::to_string(port), "--domain", std::to_string(s.domain), "--role", who,
-               "--name", who + "-ve", "--view", "plain", "--stats-json", (p.dir / (st.name + ".json")).string()};
+               "--key-file", p.ve_key.string(), "--name", who + "-ve", "--view", "plain", "--stats-json", (p.dir / (st.name + ".json")).string()};
     start_station(st, p.ve_station, p.dir);
     s.stations.push_back(std::move(st));
   }

@@ -17,12 +17,14 @@ std::string_view to_string(FrameType t) noexcept {
     case FrameType::status: return "status";
     case FrameType::command: return "command";
     case FrameType::command_reply: return "command_reply";
+    case FrameType::challenge: return "challenge";
+    case FrameType::auth: return "auth";
   }
   return "unknown";
 }
 
 bool is_known_frame_type(std::uint8_t t) noexcept {
-  return t >= static_cast<std::uint8_t>(FrameType::hello) && t <= static_cast<std::uint8_t>(FrameType::command_reply);
+  return t >= static_cast<std::uint8_t>(FrameType::hello) && t <= static_cast<std::uint8_t>(FrameType::auth);
 }
 
 bool append_frame(FrameType type, const google::protobuf::MessageLite& message, std::vector<std::uint8_t>& out,

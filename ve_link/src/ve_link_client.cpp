@@ -1,6 +1,7 @@
 #include "telementor/error.hpp"
 #include <telementor/ve_link/proto_convert.hpp>
 #include <telementor/ve_link/ve_link_client.hpp>
+#include "telementor/security/challenge.hpp"
 
 #include <utility>  // before Asio: GCC 12 + Boost 1.74 need std::exchange declared first
 #include <boost/asio.hpp>
@@ -24,6 +25,7 @@ void VeLinkClientConfig::validate() const {
   auto fail = [](const std::string& what) { throw InvalidArgument("VeLinkClientConfig: " + what); };
   if (host.empty()) fail("host must not be empty");
   if (port == 0) fail("port must be 1..65535");
+  if (!secret) fail("secret is not set: the HRTC asks for proof of the site's key or VE token (docs/security.md)");
   if (retry_interval.count() <= 0) fail("retry_interval must be > 0 ms");
   if (handshake_timeout.count() <= 0) fail("handshake_timeout must be > 0 ms");
   if (silence_timeout.count() <= 0) fail("silence_timeout must be > 0 ms");
@@ -65,12 +67,15 @@ struct VeLinkClient::Impl {
   std::chrono::milliseconds effective_silence{2000};
   SteadyTime::time_point handshake_deadline{};
   std::map<std::uint32_t, Pending> pending;
+  security::Nonce client_nonce{}, server_nonce{};
+  bool challenged = false;
+  std::uint8_t hrtc_role = 0;  // from the challenge: the role both proofs cover
   std::thread thread;
   std::atomic<bool> running{false};
   std::atomic<bool> up{false};
   std::atomic<std::uint32_t> next_id{1};
   std::atomic<std::uint64_t> connect_attempts{0}, connections{0}, disconnects{0}, status_received{0},
-      protocol_errors{0}, commands_sent{0}, replies_received{0};
+      protocol_errors{0}, auth_failed{0}, commands_sent{0}, replies_received{0};
   mutable std::mutex error_mutex;
   std::string last_error;
 
@@ -114,7 +119,10 @@ struct VeLinkClient::Impl {
     writing = false;
     last_rx = SteadyTime::now();
     handshake_deadline = last_rx + config.handshake_timeout;
+    client_nonce = security::random_nonce();
+    challenged = false;
     proto::VeHello hello;
+    hello.set_client_nonce(client_nonce.data(), client_nonce.size());
     hello.set_protocol_version(kProtocolVersion);
     hello.set_station_name(config.station_name);
     hello.set_role(to_proto(config.role));
@@ -184,6 +192,23 @@ struct VeLinkClient::Impl {
 
   bool on_frame(const Frame& f) {
     std::string reason;
+    if (!up && !challenged && f.type == FrameType::challenge) {
+      proto::VeChallenge ch;
+      if (!parse_frame(f, ch, reason) || ch.server_nonce().size() != server_nonce.size()) {
+        protocol_errors.fetch_add(1, std::memory_order_relaxed);
+        drop(reason.empty() ? "challenge: server_nonce is not " + std::to_string(server_nonce.size()) + " bytes" : reason);
+        return false;
+      }
+      std::copy(ch.server_nonce().begin(), ch.server_nonce().end(), server_nonce.begin());
+      challenged = true;
+      hrtc_role = static_cast<std::uint8_t>(ch.hrtc_role());
+      const security::Proof p = security::challenge_proof(*config.secret, security::ProofSide::client, role_byte(),
+                                                          client_nonce, server_nonce);
+      proto::VeAuth auth;
+      auth.set_client_proof(p.data(), p.size());
+      enqueue(FrameType::auth, auth);
+      return true;
+    }
     if (!up) {
       if (f.type != FrameType::hello_ack) {
         protocol_errors.fetch_add(1, std::memory_order_relaxed);
@@ -197,7 +222,18 @@ struct VeLinkClient::Impl {
         return false;
       }
       if (!ack.accepted()) {
+        if (challenged) auth_failed.fetch_add(1, std::memory_order_relaxed);
         drop("the HRTC refused the handshake: " + ack.reason());
+        return false;
+      }
+      const auto& sp = ack.server_proof();
+      if (!challenged ||
+          !security::verify_challenge_proof(*config.secret, security::ProofSide::server, role_byte(), client_nonce,
+                                            server_nonce,
+                                            std::span(reinterpret_cast<const std::uint8_t*>(sp.data()), sp.size()))) {
+        auth_failed.fetch_add(1, std::memory_order_relaxed);
+        drop("the peer at " + config.host + ":" + std::to_string(config.port) +
+             " did not prove it holds the site key: not our HRTC (or another key)");
         return false;
       }
       // A slow status rate must not look like a dead HRTC: allow three status periods.
@@ -242,6 +278,9 @@ struct VeLinkClient::Impl {
     drop("unexpected " + std::string(to_string(f.type)) + " frame from the HRTC");
     return false;
   }
+
+  // The proofs cover the HRTC's role as its challenge names it.
+  std::uint8_t role_byte() const noexcept { return hrtc_role; }
 
   void enqueue(FrameType type, const google::protobuf::MessageLite& m) {
     std::vector<std::uint8_t> bytes;
@@ -348,7 +387,7 @@ VeLinkClientStats VeLinkClient::stats() const noexcept {
   const auto& m = *impl_;
   auto g = [](const std::atomic<std::uint64_t>& a) { return a.load(std::memory_order_relaxed); };
   return {g(m.connect_attempts), g(m.connections),    g(m.disconnects),      g(m.status_received),
-          g(m.protocol_errors),  g(m.commands_sent),  g(m.replies_received)};
+          g(m.protocol_errors),  g(m.auth_failed),     g(m.commands_sent),  g(m.replies_received)};
 }
 
 std::string VeLinkClient::last_error() const {

@@ -2,6 +2,7 @@
 #include <telementor/ve_link/proto_convert.hpp>
 #include <telementor/ve_link/ve_link_server.hpp>
 #include "telementor/core/allow_list.hpp"
+#include "telementor/security/challenge.hpp"
 
 #include <utility>  // before Asio: GCC 12 + Boost 1.74 need std::exchange declared first
 #include <boost/asio.hpp>
@@ -39,7 +40,11 @@ void VeLinkServerConfig::validate() const {
   if (status_queue_capacity < 2) fail("status_queue_capacity must be >= 2");
   if (command_queue_capacity < 1) fail("command_queue_capacity must be >= 1");
   if (max_payload_bytes < 1024) fail("max_payload_bytes must be >= 1024");
+  if (!secret)
+    fail("secret is not set: a VE station must prove it holds the site's key or VE token (docs/security.md)");
   if (handshake_timeout.count() <= 0) fail("handshake_timeout must be > 0 ms");
+  if (max_pending_connections < 1) fail("max_pending_connections must be >= 1");
+  if (outbound_stall_timeout.count() <= 0) fail("outbound_stall_timeout must be > 0 ms");
   if (command_timeout.count() <= 0) fail("command_timeout must be > 0 ms");
   if (socket_send_buffer_bytes < 0) fail("socket_send_buffer_bytes must be >= 0");
   const auto& l = limits;
@@ -60,7 +65,7 @@ struct Reply {
 
 struct Counters {
   std::atomic<std::uint64_t> connections_accepted{0}, connections_refused{0}, connections_replaced{0},
-      handshakes_failed{0}, protocol_errors{0}, status_published{0}, status_feed_overflow{0}, status_sent{0},
+      handshakes_failed{0}, auth_failed{0}, pending_evicted{0}, slow_clients_closed{0}, protocol_errors{0}, status_published{0}, status_feed_overflow{0}, status_sent{0},
       status_dropped{0}, commands_received{0}, commands_rejected{0}, commands_forwarded{0}, commands_timed_out{0},
       replies_sent{0};
   std::atomic<bool> client_connected{false};
@@ -93,8 +98,14 @@ struct VeLinkServer::Impl {
     asio::steady_timer handshake_timer;
     std::array<std::uint8_t, 8192> read_buf{};
     std::deque<Outgoing> outbound;
+    std::size_t drops_in_a_row = 0;  // frames dropped since the last one the socket took
+    Clock::time_point last_progress = Clock::now();  // the socket last took a frame (or the queue was empty)
     bool writing = false;
-    bool handshaken = false;
+    bool challenged = false;  // hello seen, challenge sent: the next frame is the proof
+    bool handshaken = false;  // authenticated
+    core::Role claimed = core::Role::unspecified;
+    security::Nonce client_nonce{};
+    security::Nonce server_nonce{};
     bool closing = false;   // close after the queue drains (refused handshake)
     bool closed = false;
     std::string peer;
@@ -145,7 +156,8 @@ struct VeLinkServer::Impl {
   std::string last_error;
 
   // I/O-thread state.
-  std::shared_ptr<Session> session;
+  std::shared_ptr<Session> session;                 // the authenticated VE station, if any
+  std::deque<std::shared_ptr<Session>> unproven;    // connections still in the handshake
   std::map<std::uint32_t, Clock::time_point> pending;  // forwarded command id → deadline
   bool have_next_due = false;
   std::int64_t next_due_ns = 0;
@@ -181,9 +193,12 @@ struct VeLinkServer::Impl {
         return;
       }
       bump(counters.connections_accepted);
-      if (session) {
-        bump(counters.connections_replaced);
-        close_session(session, "replaced by a new connection");
+      // A connection that has not proved the key never touches the authenticated one; the
+      // oldest pending one makes room when there are too many.
+      if (unproven.size() >= config.max_pending_connections) {
+        bump(counters.pending_evicted);
+        bump(counters.handshakes_failed);
+        close_session(unproven.front(), "closed unauthenticated for a newer connection");
       }
       boost::system::error_code opt_ec;
       socket.set_option(tcp::no_delay(true), opt_ec);
@@ -191,8 +206,7 @@ struct VeLinkServer::Impl {
         socket.set_option(asio::socket_base::send_buffer_size(config.socket_send_buffer_bytes), opt_ec);
       auto s = std::make_shared<Session>(*this, std::move(socket));
       s->peer = remote.address().to_string() + ":" + std::to_string(remote.port());
-      session = s;
-      pending.clear();
+      unproven.push_back(s);
       start_handshake_timer(s);
       do_read(s);
       do_accept();
@@ -204,11 +218,12 @@ struct VeLinkServer::Impl {
     s->handshake_timer.async_wait([this, s](boost::system::error_code ec) {
       if (ec || s->closed || s->handshaken) return;
       bump(counters.handshakes_failed);
-      close_session(s, "no VeHello within " + std::to_string(config.handshake_timeout.count()) + " ms");
+      close_session(s, "no proof of the key within " + std::to_string(config.handshake_timeout.count()) + " ms");
     });
   }
 
-  void close_session(const std::shared_ptr<Session>& s, const std::string& why) {
+  // By value: callers pass elements of unproven, which this erases.
+  void close_session(std::shared_ptr<Session> s, const std::string& why) {
     if (s->closed) return;
     s->closed = true;
     if (!why.empty()) set_error("VE station " + s->peer + ": " + why);
@@ -216,6 +231,7 @@ struct VeLinkServer::Impl {
     s->handshake_timer.cancel();
     s->socket.shutdown(tcp::socket::shutdown_both, ec);
     s->socket.close(ec);
+    std::erase(unproven, s);
     if (session == s) {
       session.reset();
       counters.client_connected.store(false, std::memory_order_relaxed);
@@ -258,48 +274,7 @@ struct VeLinkServer::Impl {
   // Returns false when the session was closed.
   bool on_frame(const std::shared_ptr<Session>& s, const Frame& f) {
     std::string reason;
-    if (!s->handshaken) {
-      if (f.type != FrameType::hello) {
-        bump(counters.handshakes_failed);
-        close_session(s, "expected a hello frame first, got " + std::string(to_string(f.type)));
-        return false;
-      }
-      proto::VeHello hello;
-      if (!parse_frame(f, hello, reason)) {
-        bump(counters.handshakes_failed);
-        close_session(s, reason);
-        return false;
-      }
-      proto::VeHelloAck ack;
-      ack.set_protocol_version(kProtocolVersion);
-      ack.set_hrtc_role(to_proto(config.role));
-      ack.set_status_rate_hz(config.status_rate_hz);
-      ack.set_kp_min_n_mm(config.limits.kp_min_n_mm);
-      ack.set_kp_max_n_mm(config.limits.kp_max_n_mm);
-      ack.set_kd_min_n_s_mm(config.limits.kd_min_n_s_mm);
-      ack.set_kd_max_n_s_mm(config.limits.kd_max_n_s_mm);
-      const core::Role claimed = from_proto(hello.role());
-      if (hello.protocol_version() != kProtocolVersion) {
-        ack.set_reason("protocol version " + std::to_string(hello.protocol_version()) + " not supported (this HRTC speaks " +
-                       std::to_string(kProtocolVersion) + ")");
-      } else if (claimed != core::Role::unspecified && config.role != core::Role::unspecified && claimed != config.role) {
-        ack.set_reason("VE station is configured as " + std::string(to_string(claimed)) + " but this HRTC is the " +
-                       std::string(to_string(config.role)));
-      } else {
-        ack.set_accepted(true);
-      }
-      enqueue(s, FrameType::hello_ack, ack);
-      if (!ack.accepted()) {
-        bump(counters.handshakes_failed);
-        set_error("VE station " + s->peer + ": handshake refused: " + ack.reason());
-        s->closing = true;  // closed once the refusal is written
-        return true;
-      }
-      s->handshaken = true;
-      s->handshake_timer.cancel();
-      counters.client_connected.store(true, std::memory_order_relaxed);
-      return true;
-    }
+    if (!s->handshaken) return s->challenged ? on_auth(s, f) : on_hello(s, f);
     if (f.type != FrameType::command) {
       bump(counters.protocol_errors);
       close_session(s, "unexpected " + std::string(to_string(f.type)) + " frame from the VE station");
@@ -314,6 +289,110 @@ struct VeLinkServer::Impl {
     bump(counters.commands_received);
     on_command(s, cmd);
     return true;
+  }
+
+  // The limits and role every VeHelloAck carries.
+  proto::VeHelloAck make_ack() const {
+    proto::VeHelloAck ack;
+    ack.set_protocol_version(kProtocolVersion);
+    ack.set_hrtc_role(to_proto(config.role));
+    ack.set_status_rate_hz(config.status_rate_hz);
+    ack.set_kp_min_n_mm(config.limits.kp_min_n_mm);
+    ack.set_kp_max_n_mm(config.limits.kp_max_n_mm);
+    ack.set_kd_min_n_s_mm(config.limits.kd_min_n_s_mm);
+    ack.set_kd_max_n_s_mm(config.limits.kd_max_n_s_mm);
+    return ack;
+  }
+
+  void refuse(const std::shared_ptr<Session>& s, proto::VeHelloAck ack, const std::string& why) {
+    ack.set_accepted(false);
+    ack.set_reason(why);
+    enqueue(s, FrameType::hello_ack, ack);
+    bump(counters.handshakes_failed);
+    set_error("VE station " + s->peer + ": handshake refused: " + why);
+    s->closing = true;  // closed once the refusal is written
+  }
+
+  bool fail_handshake(const std::shared_ptr<Session>& s, const std::string& why) {
+    bump(counters.handshakes_failed);
+    close_session(s, why);
+    return false;
+  }
+
+  // The role byte both proofs cover: the HRTC's own, so a proof for the trainee's HRTC is
+  // no proof for the mentor's even under one key.
+  std::uint8_t proof_role() const noexcept { return static_cast<std::uint8_t>(to_proto(config.role)); }
+
+  static bool copy_nonce(const std::string& bytes, security::Nonce& out) {
+    if (bytes.size() != out.size()) return false;
+    std::copy(bytes.begin(), bytes.end(), out.begin());
+    return true;
+  }
+
+  bool on_hello(const std::shared_ptr<Session>& s, const Frame& f) {
+    std::string reason;
+    if (f.type != FrameType::hello)
+      return fail_handshake(s, "expected a hello frame first, got " + std::string(to_string(f.type)));
+    proto::VeHello hello;
+    if (!parse_frame(f, hello, reason)) return fail_handshake(s, reason);
+    const core::Role claimed = from_proto(hello.role());
+    if (hello.protocol_version() != kProtocolVersion) {
+      refuse(s, make_ack(),
+             "protocol version " + std::to_string(hello.protocol_version()) + " not supported (this HRTC speaks " +
+                 std::to_string(kProtocolVersion) + ", which proves the site key; update the VE station)");
+      return true;
+    }
+    if (claimed != core::Role::unspecified && config.role != core::Role::unspecified && claimed != config.role) {
+      refuse(s, make_ack(),
+             "VE station is configured as " + std::string(to_string(claimed)) + " but this HRTC is the " +
+                 std::string(to_string(config.role)));
+      return true;
+    }
+    if (!copy_nonce(hello.client_nonce(), s->client_nonce))
+      return fail_handshake(s, "hello: client_nonce of " + std::to_string(hello.client_nonce().size()) +
+                                   " bytes (expected " + std::to_string(security::kNonceBytes) + ")");
+    s->claimed = claimed;
+    s->server_nonce = security::random_nonce();
+    proto::VeChallenge ch;
+    ch.set_protocol_version(kProtocolVersion);
+    ch.set_server_nonce(s->server_nonce.data(), s->server_nonce.size());
+    ch.set_hrtc_role(to_proto(config.role));
+    s->challenged = true;
+    enqueue(s, FrameType::challenge, ch);
+    return !s->closed;
+  }
+
+  bool on_auth(const std::shared_ptr<Session>& s, const Frame& f) {
+    std::string reason;
+    if (f.type != FrameType::auth)
+      return fail_handshake(s, "expected an auth frame after the challenge, got " + std::string(to_string(f.type)));
+    proto::VeAuth auth;
+    if (!parse_frame(f, auth, reason)) return fail_handshake(s, reason);
+    const auto& p = auth.client_proof();
+    if (!security::verify_challenge_proof(*config.secret, security::ProofSide::client, proof_role(), s->client_nonce,
+                                          s->server_nonce,
+                                          std::span(reinterpret_cast<const std::uint8_t*>(p.data()), p.size()))) {
+      bump(counters.auth_failed);
+      refuse(s, make_ack(), "the VE station's proof of the key does not verify (wrong key or VE token file)");
+      return true;
+    }
+    proto::VeHelloAck ack = make_ack();
+    ack.set_accepted(true);
+    const security::Proof mine = security::challenge_proof(*config.secret, security::ProofSide::server, proof_role(),
+                                                           s->client_nonce, s->server_nonce);
+    ack.set_server_proof(mine.data(), mine.size());
+    std::erase(unproven, s);
+    if (session) {
+      bump(counters.connections_replaced);
+      close_session(session, "replaced by a newly authenticated VE station");
+    }
+    session = s;
+    pending.clear();
+    s->handshaken = true;
+    s->handshake_timer.cancel();
+    counters.client_connected.store(true, std::memory_order_relaxed);
+    enqueue(s, FrameType::hello_ack, ack);
+    return !s->closed;
   }
 
   void answer(const std::shared_ptr<Session>& s, std::uint32_t id, CommandResult r, const std::string& message) {
@@ -372,25 +451,38 @@ struct VeLinkServer::Impl {
   }
 
   void enqueue(const std::shared_ptr<Session>& s, FrameType type, const google::protobuf::MessageLite& m) {
+    if (s->closed) return;
+    if (s->outbound.size() >= config.outbound_queue_frames) {
+      // Drop the oldest status frame that is not being written (the front is in flight).
+      bool dropped = false, drop_this = false;
+      for (auto it = s->outbound.begin() + (s->writing ? 1 : 0); it != s->outbound.end(); ++it) {
+        if (it->type == FrameType::status) {
+          s->outbound.erase(it);
+          dropped = true;
+          break;
+        }
+      }
+      if (!dropped && type == FrameType::status) dropped = drop_this = true;  // this one, then
+      if (dropped) {
+        bump(counters.status_dropped);
+        ++s->drops_in_a_row;
+      }
+      // A station that does not read: its queue is all replies, or it has let frames drop
+      // for a long stretch. Close it; its queue (and the memory) goes with it.
+      if (!dropped || Clock::now() - s->last_progress >= config.outbound_stall_timeout) {
+        bump(counters.slow_clients_closed);
+        close_session(s, "not reading: " + std::to_string(s->drops_in_a_row) + " frames dropped in a row, " +
+                             std::to_string(s->outbound.size()) + " waiting");
+        return;
+      }
+      if (drop_this) return;
+    }
     Outgoing o{type, {}};
     if (!append_frame(type, m, o.bytes, config.max_payload_bytes)) {
       set_error("could not encode a " + std::string(to_string(type)) + " frame");
       return;
     }
-    if (s->outbound.size() >= config.outbound_queue_frames) {
-      // Drop the oldest status frame that is not being written (the front is in flight).
-      for (auto it = s->outbound.begin() + (s->writing ? 1 : 0); it != s->outbound.end(); ++it) {
-        if (it->type == FrameType::status) {
-          s->outbound.erase(it);
-          bump(counters.status_dropped);
-          break;
-        }
-      }
-      if (s->outbound.size() >= config.outbound_queue_frames && type == FrameType::status) {
-        bump(counters.status_dropped);
-        return;
-      }
-    }
+    if (s->outbound.empty()) s->last_progress = Clock::now();  // idle until now: nothing was owed
     s->outbound.push_back(std::move(o));
     if (!s->writing) do_write(s);
   }
@@ -411,6 +503,8 @@ struct VeLinkServer::Impl {
                         }
                         if (s->outbound.front().type == FrameType::status) bump(counters.status_sent);
                         s->outbound.pop_front();
+                        s->drops_in_a_row = 0;
+                        s->last_progress = Clock::now();
                         do_write(s);
                       });
   }
@@ -486,6 +580,7 @@ void VeLinkServer::stop() noexcept {
     impl_->acceptor.close(ec);
     impl_->tick_timer.cancel();
     if (impl_->session) impl_->close_session(impl_->session, "");
+    while (!impl_->unproven.empty()) impl_->close_session(impl_->unproven.front(), "");
     impl_->io.stop();
   });
   if (impl_->thread.joinable()) impl_->thread.join();
@@ -514,6 +609,9 @@ VeLinkServerStats VeLinkServer::stats() const noexcept {
   s.connections_refused = g(c.connections_refused);
   s.connections_replaced = g(c.connections_replaced);
   s.handshakes_failed = g(c.handshakes_failed);
+  s.auth_failed = g(c.auth_failed);
+  s.pending_evicted = g(c.pending_evicted);
+  s.slow_clients_closed = g(c.slow_clients_closed);
   s.protocol_errors = g(c.protocol_errors);
   s.status_published = g(c.status_published);
   s.status_feed_overflow = g(c.status_feed_overflow);

@@ -9,6 +9,7 @@
 #include <telementor/ve_link/proto_convert.hpp>
 #include <telementor/ve_link/ve_link_client.hpp>
 #include <telementor/ve_station/ve_station.hpp>
+#include "telementor/security/key_file.hpp"
 
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
@@ -165,6 +166,9 @@ int main(int argc, char** argv) {
   app.add_option("--hrtc", hrtc, "HRTC address HOST:PORT (IPv4 literal or name)");
   app.add_option("--domain", cfg.bus.domain_id, "DDS domain id, one per session (0..232)")->required();
   app.add_option("--role", role, "mentor | trainee")->check(CLI::IsMember({"mentor", "trainee"}));
+  std::string key_file;
+  app.add_option("--key-file", key_file,
+                 "the hrtc's network.ve_token_file, or its session key (network.key_file): mode 0600; required with --hrtc");
   app.add_flag("--observe", cfg.observe, "observer: no HRTC, watch the session");
   app.add_option("--record", cfg.record_path, "write every received pose to this CSV");
   app.add_option("--name", cfg.name, "station name shown to the others");
@@ -174,6 +178,10 @@ int main(int argc, char** argv) {
       ->check(CLI::IsMember({"auto", "ansi", "plain", "none"}));
   app.add_option("--refresh-hz", refresh_hz, "view refresh rate")->check(CLI::Range(0.1, 30.0));
   app.add_option("--duration", duration, "exit after this long, e.g. 10s (0s = until SIGINT/SIGTERM)")
+      ->capture_default_str();
+  std::string alone_for = "10s";
+  app.add_option("--alone-timeout", alone_for,
+                 "observer: exit 1 (and say so) after this long with no other participant on the domain (0s = wait forever)")
       ->capture_default_str();
   app.add_flag("--stats", stats, "print DDS latency (p50/p99) and receive rates per station at exit");
   app.add_option("--stats-json", stats_json, "write the exit report (receive counts, DDS latency) as JSON here");
@@ -185,6 +193,11 @@ int main(int argc, char** argv) {
     return 2;
   }
   const double duration_s = telementor::core::to_seconds(*run_for);
+  const std::optional<telementor::core::Nanos> alone_limit = telementor::core::parse_duration(alone_for, {}, &why);
+  if (!alone_limit) {
+    std::fprintf(stderr, "ve_station: --alone-timeout: %s\n", why.c_str());
+    return 2;
+  }
 
   if (cfg.observe && !hrtc.empty()) {
     std::fprintf(stderr, "ve_station: --observe takes no --hrtc\n");
@@ -206,6 +219,16 @@ int main(int argc, char** argv) {
       return 2;
     }
     cfg.role = *telementor::core::parse_role(role);
+    if (key_file.empty()) {
+      std::fprintf(stderr, "ve_station: --key-file FILE is required with --hrtc: the hrtc asks proof of its key (docs/security.md)\n");
+      return 2;
+    }
+    try {
+      cfg.secret = telementor::security::load_key_file(key_file);
+    } catch (const telementor::KeyFileError& e) {
+      std::fprintf(stderr, "ve_station: --key-file: %s\n", e.what());
+      return 2;
+    }
   }
 
   install_signal_handlers();
@@ -232,9 +255,21 @@ int main(int argc, char** argv) {
   const auto start = std::chrono::steady_clock::now();
   auto next_view = start;
   auto next_beat = start + std::chrono::seconds(1);
+  auto last_company = start;  // an observer last saw another participant (pose or session entry)
+  bool alone_too_long = false;
   while (!g_stop) {
     const auto now = std::chrono::steady_clock::now();
     if (duration_s > 0 && now - start >= std::chrono::duration<double>(duration_s)) break;
+    if (cfg.observe && alone_limit->count() > 0) {
+      const auto snap = station->snapshot();
+      if (!snap.participants.empty()) last_company = now;
+      if (now - last_company >= *alone_limit) {
+        std::fprintf(stderr, "ve_station: no participant on DDS domain %d for %s: is a session running on this domain?\n",
+                     cfg.bus.domain_id, alone_for.c_str());
+        alone_too_long = true;
+        break;
+      }
+    }
     if (show && now >= next_view) {
       const auto text = tv::render(station->snapshot(), station->title(), ansi);
       std::lock_guard lock(g_out_mutex);
@@ -257,5 +292,5 @@ int main(int argc, char** argv) {
     return 1;
   }
   station.reset();
-  return 0;
+  return alone_too_long ? 1 : 0;
 }

@@ -17,6 +17,7 @@ void VeStationConfig::validate() const {
   if (!observe) {
     if (hrtc_port == 0) fail("--hrtc HOST:PORT is required (port 1..65535) unless --observe");
     if (role != core::Role::mentor && role != core::Role::trainee) fail("--role must be mentor or trainee");
+    if (!secret) fail("--key-file is required unless --observe: the HRTC asks proof of its key");
   }
   bus.validate();
 }
@@ -64,6 +65,7 @@ VeStation::VeStation(VeStationConfig config)
     c.port = config_.hrtc_port;
     c.station_name = config_.name;
     c.role = config_.role;
+    c.secret = config_.secret;
     client_ = std::make_unique<ve_link::VeLinkClient>(
         c, [this](const proto::VeStatus& s) { on_status(s); },
         [this](bool, const proto::VeHelloAck&, const std::string&) { heartbeat(); });

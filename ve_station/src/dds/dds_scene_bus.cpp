@@ -19,6 +19,7 @@
 #include <fastdds/dds/topic/Topic.hpp>
 #include <fastdds/dds/topic/TypeSupport.hpp>
 
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <cstdlib>
@@ -26,6 +27,8 @@
 #include <mutex>
 #include <stdexcept>
 #include <time.h>
+#include <utility>
+#include <vector>
 
 #ifndef TELEMENTOR_DEFAULT_DDS_PROFILE
 #define TELEMENTOR_DEFAULT_DDS_PROFILE ""
@@ -85,9 +88,7 @@ class ReaderListener final : public fdds::DataReaderListener {
  public:
   ReaderListener(DdsSceneBus& bus, bool pose) : bus_(bus), pose_(pose) {}
   void on_data_available(fdds::DataReader* reader) override;
-  void on_subscription_matched(fdds::DataReader*, const fdds::SubscriptionMatchedStatus& s) override {
-    matched.store(s.current_count, std::memory_order_relaxed);
-  }
+  void on_subscription_matched(fdds::DataReader*, const fdds::SubscriptionMatchedStatus& s) override;
   std::atomic<int> matched{0};
 
  private:
@@ -151,9 +152,41 @@ class DdsSceneBus final : public SceneBus {
     s.sessions_published = sessions_published_.load(std::memory_order_relaxed);
     s.sessions_received = sessions_received_.load(std::memory_order_relaxed);
     s.bad_samples = bad_samples_.load(std::memory_order_relaxed);
+    s.stations_lapsed = stations_lapsed_.load(std::memory_order_relaxed);
     s.pose_writers_matched = pose_listener_.matched.load(std::memory_order_relaxed);
     s.pose_readers_matched = pose_writer_listener_.matched.load(std::memory_order_relaxed);
     return s;
+  }
+
+  // A session writer went away (its participant's DDS lease lapsed: SIGKILL, a cut cable;
+  // or it was deleted): its station leaves the view as if it had said so, instead of
+  // staying listed beside its restarted self.
+  void writer_gone(const fdds::InstanceHandle_t& handle) {
+    proto::VeSessionState last;
+    {
+      std::lock_guard lock(writers_mutex_);
+      auto it = std::find_if(session_writers_.begin(), session_writers_.end(),
+                             [&](const auto& w) { return w.first == handle; });
+      if (it == session_writers_.end()) return;
+      last = std::move(it->second);
+      session_writers_.erase(it);
+    }
+    if (last.leaving()) return;
+    last.set_leaving(true);
+    last.set_revision(last.revision() + 1);
+    last.set_source_time_ns(last.source_time_ns() + 1);
+    stations_lapsed_.fetch_add(1, std::memory_order_relaxed);
+    if (on_session_) on_session_(last, monotonic_now_ns());
+  }
+
+  void remember_writer(const fdds::InstanceHandle_t& handle, const proto::VeSessionState& msg) {
+    std::lock_guard lock(writers_mutex_);
+    for (auto& w : session_writers_)
+      if (w.first == handle) {
+        w.second = msg;
+        return;
+      }
+    session_writers_.emplace_back(handle, msg);
   }
 
   void deliver(fdds::DataReader* reader, bool pose) {
@@ -178,6 +211,7 @@ class DdsSceneBus final : public SceneBus {
           continue;
         }
         sessions_received_.fetch_add(1, std::memory_order_relaxed);
+        remember_writer(info.publication_handle, msg);
         if (on_session_) on_session_(msg, now);
       }
     }
@@ -269,10 +303,17 @@ class DdsSceneBus final : public SceneBus {
   std::mutex write_mutex_;
   dds::OpaqueBytes scratch_;
   std::atomic<std::uint64_t> poses_published_{0}, poses_received_{0}, sessions_published_{0}, sessions_received_{0},
-      bad_samples_{0};
+      bad_samples_{0}, stations_lapsed_{0};
+  std::mutex writers_mutex_;  // the DDS threads of on_data_available and on_subscription_matched
+  std::vector<std::pair<fdds::InstanceHandle_t, proto::VeSessionState>> session_writers_;  // writer → its last entry
 };
 
 void ReaderListener::on_data_available(fdds::DataReader* reader) { bus_.deliver(reader, pose_); }
+
+void ReaderListener::on_subscription_matched(fdds::DataReader*, const fdds::SubscriptionMatchedStatus& s) {
+  matched.store(s.current_count, std::memory_order_relaxed);
+  if (!pose_ && s.current_count_change < 0) bus_.writer_gone(s.last_publication_handle);
+}
 
 }  // namespace
 

@@ -33,6 +33,11 @@ struct NetworkConfig {
   double ve_status_rate_hz = 100.0;       ///< status frames per second to the VE station
   double ve_kp_max_n_mm = 1.0;            ///< largest K_p a VE station may set, N/mm
   double ve_kd_max_n_s_mm = 0.02;         ///< largest K_d a VE station may set, N·s/mm
+  /// The secret the VE station proves it holds (a key file, mode 0600, made with
+  /// `telementor keygen`), resolved against the config file's folder. "" = key_file, the
+  /// session key; with neither, the hrtc refuses to open the VE channel.
+  std::string ve_token_file = "";
+  double ve_handshake_timeout_s = 1.0;    ///< connect to proof of the key, else closed
   double send_rate_hz = 1000.0;           ///< haptic samples per second (≤ servo rate)
   double handshake_timeout_s = 0.5;       ///< hello retry interval
   double clock_sync_interval_s = 1.0;     ///< how often to re-run clock sync

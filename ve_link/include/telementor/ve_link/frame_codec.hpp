@@ -26,7 +26,8 @@ class MessageLite;
 namespace telementor::ve_link {
 
 /// Version carried in VeHello / VeHelloAck; a mismatch is refused at the handshake.
-inline constexpr std::uint32_t kProtocolVersion = 1;
+/// 2: the challenge-response handshake (VeChallenge, VeAuth; docs/security.md).
+inline constexpr std::uint32_t kProtocolVersion = 2;
 inline constexpr std::size_t kFrameHeaderBytes = 8;
 /// Default payload limit: a status frame is ~400 bytes, so 64 KiB is generous.
 inline constexpr std::size_t kDefaultMaxPayloadBytes = 64 * 1024;
@@ -38,6 +39,8 @@ enum class FrameType : std::uint8_t {
   status = 3,         ///< VeStatus, HRTC → VE
   command = 4,        ///< VeCommand, VE → HRTC
   command_reply = 5,  ///< VeCommandReply, HRTC → VE
+  challenge = 6,      ///< VeChallenge, HRTC → VE, answer to hello
+  auth = 7,           ///< VeAuth, VE → HRTC, answer to challenge
 };
 [[nodiscard]] std::string_view to_string(FrameType t) noexcept;
 [[nodiscard]] bool is_known_frame_type(std::uint8_t t) noexcept;

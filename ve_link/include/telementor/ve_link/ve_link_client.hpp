@@ -1,16 +1,21 @@
 #pragma once
 // The VE station side of the HRTC <-> VE station TCP channel. Connects to the HRTC,
 // retrying until it is up and reconnecting whenever it goes away; delivers status
-// reports and command replies on its own I/O thread. Not real-time code.
+// reports and command replies on its own I/O thread. It proves it holds the site's
+// secret (challenge-response, docs/security.md "The VE channel") and checks the HRTC's
+// proof in return, so a local process squatting the port cannot pose as the HRTC either.
+// Not real-time code.
 
 #include <telementor/proto/ve.pb.h>
 #include <telementor/ve_link/frame_codec.hpp>
 #include <telementor/ve_link/ve_link_types.hpp>
+#include "telementor/security/authenticator.hpp"
 
 #include <chrono>
 #include <cstdint>
 #include <functional>
 #include <memory>
+#include <optional>
 #include <string>
 
 namespace telementor::ve_link {
@@ -20,6 +25,8 @@ struct VeLinkClientConfig {
   std::uint16_t port = 0;
   std::string station_name = "ve_station";
   core::Role role = core::Role::unspecified;   ///< claimed in VeHello; the HRTC refuses a mismatch
+  /// The site's session key or VE token (security::load_key_file); required.
+  std::optional<security::SessionKey> secret;
   std::chrono::milliseconds retry_interval{200};
   std::chrono::milliseconds handshake_timeout{2000};
   /// No frame from the HRTC for this long while connected = dead link, reconnect
@@ -38,6 +45,7 @@ struct VeLinkClientStats {
   std::uint64_t disconnects = 0;
   std::uint64_t status_received = 0;
   std::uint64_t protocol_errors = 0;
+  std::uint64_t auth_failed = 0;       ///< refused proofs, either way (wrong key, or not the HRTC)
   std::uint64_t commands_sent = 0;
   std::uint64_t replies_received = 0;
 };

@@ -23,16 +23,23 @@
 //   ve.stop();                                   // or let the destructor do it
 //
 // Behaviour: the server keeps running with no VE station connected (snapshots are
-// simply discarded), accepts one VE station at a time and a new connection replaces
-// the old one (a restarted VE station reconnects even if the old socket is not yet
-// known dead). A slow VE station never blocks the producer: frames wait in a bounded
-// per-connection queue, and when it is full the oldest status frame is dropped and
-// counted (command replies are never dropped). Only loopback peers are accepted unless
-// allowed_peers names addresses or networks (core/allow_list.hpp). Bad frames close the connection; the
-// reason is in last_error() and the counters in stats().
+// simply discarded). A VE station must prove it holds the site's secret (the session key
+// or a VE token, VeLinkServerConfig::secret) in a challenge-response handshake before any
+// command is read (docs/security.md, "The VE channel"). Until it has, a connection is
+// only pending: at most max_pending_connections of them, each closed after
+// handshake_timeout, and a pending connection never disturbs the authenticated one. A
+// station that authenticates replaces the previous authenticated connection (a restarted
+// VE station reconnects even if the old socket is not yet known dead). A slow VE station
+// never blocks the producer: frames wait in a bounded per-connection queue; when it is
+// full the oldest status frame is dropped and counted, and a station that lets
+// its queue overflow with no frame written for outbound_stall_timeout, or whose replies no longer fit, is closed.
+// Only loopback peers are accepted unless allowed_peers names addresses or networks
+// (core/allow_list.hpp). Bad frames close the connection; the reason is in last_error()
+// and the counters in stats().
 
 #include <telementor/ve_link/frame_codec.hpp>
 #include <telementor/ve_link/ve_link_types.hpp>
+#include "telementor/security/authenticator.hpp"
 
 #include <array>
 #include <chrono>
@@ -67,7 +74,14 @@ struct VeLinkServerConfig {
   std::size_t status_queue_capacity = 256;    ///< producer → I/O thread snapshots (power of two not needed)
   std::size_t command_queue_capacity = 32;    ///< commands waiting for poll_command / replies in flight
   std::size_t max_payload_bytes = kDefaultMaxPayloadBytes;
-  std::chrono::milliseconds handshake_timeout{2000};
+  /// The secret a VE station proves it holds (the site's session key, or a VE token file
+  /// loaded with security::load_key_file). Required: without it anyone local could steer.
+  std::optional<security::SessionKey> secret;
+  std::chrono::milliseconds handshake_timeout{1000};  ///< hello to proof, else closed
+  std::size_t max_pending_connections = 4;    ///< not yet authenticated; a new one closes the oldest
+  /// A station whose socket has taken no frame for this long while its queue overflows
+  /// (it does not read) is closed.
+  std::chrono::milliseconds outbound_stall_timeout{2000};
   std::chrono::milliseconds command_timeout{500};  ///< the HRTC must reply() within this
   int socket_send_buffer_bytes = 0;           ///< SO_SNDBUF; 0 = OS default (tests make it small)
   GainLimits limits{};
@@ -81,7 +95,10 @@ struct VeLinkServerStats {
   std::uint64_t connections_accepted = 0;
   std::uint64_t connections_refused = 0;   ///< peer address not allowed
   std::uint64_t connections_replaced = 0;  ///< an older connection closed for a new one
-  std::uint64_t handshakes_failed = 0;     ///< version/role mismatch, timeout, or bad first frame
+  std::uint64_t handshakes_failed = 0;     ///< version/role mismatch, timeout, bad proof or bad first frame
+  std::uint64_t auth_failed = 0;           ///< of which: a proof that did not verify
+  std::uint64_t pending_evicted = 0;       ///< pending connections closed for a newer one
+  std::uint64_t slow_clients_closed = 0;   ///< closed for not reading (drop limit, or replies overflowing)
   std::uint64_t protocol_errors = 0;       ///< bad frames after the handshake (connection closed)
   std::uint64_t status_published = 0;      ///< publish_status() calls that were queued
   std::uint64_t status_feed_overflow = 0;  ///< publish_status() calls refused: I/O thread behind

@@ -50,6 +50,9 @@ struct SceneBusStats {
   std::uint64_t sessions_published = 0;
   std::uint64_t sessions_received = 0;
   std::uint64_t bad_samples = 0;   ///< samples whose payload did not parse (dropped)
+  /// Stations whose session writer went away without a leaving entry (DDS lease lapsed):
+  /// each left the view as if it had left cleanly.
+  std::uint64_t stations_lapsed = 0;
   int pose_writers_matched = 0;    ///< remote pose writers this station's reader sees
   int pose_readers_matched = 0;
 };

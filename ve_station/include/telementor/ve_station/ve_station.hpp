@@ -6,12 +6,14 @@
 #include <telementor/ve_station/scene_bus.hpp>
 #include <telementor/ve_station/scene_view.hpp>
 #include <telementor/ve_link/ve_link_types.hpp>
+#include "telementor/security/authenticator.hpp"
 
 #include <atomic>
 #include <cstdint>
 #include <functional>
 #include <memory>
 #include <mutex>
+#include <optional>
 #include <string>
 
 namespace telementor::ve_link {
@@ -28,6 +30,9 @@ struct VeStationConfig {
   std::string hrtc_host = "127.0.0.1";
   std::uint16_t hrtc_port = 0;
   core::Role role = core::Role::mentor;           ///< mentor or trainee (ignored when observing)
+  /// The site's session key or VE token the HRTC asks proof of (security::load_key_file);
+  /// required unless observing.
+  std::optional<security::SessionKey> secret;
   std::string name;                   ///< shown to others; default "<role>-<pid>"
   std::string record_path;            ///< empty = no recording
   SceneBusConfig bus;                 ///< domain id, DDS profile
