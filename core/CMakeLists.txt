@@ -10,6 +10,7 @@ add_library(telementor_core
   src/histogram.cpp
   src/memory_transport.cpp
   src/process.cpp
+  src/regular_file.cpp
   src/thread_priority.cpp
   src/transport.cpp
   src/vocabulary.cpp)

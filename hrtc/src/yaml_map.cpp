@@ -1,3 +1,4 @@
+#include "telementor/core/regular_file.hpp"
 #include "telementor/hrtc/yaml_map.hpp"
 
 #include <algorithm>
@@ -70,11 +71,11 @@ YAML::Node parse_yaml(std::string_view text, const std::string& source) {
 }
 
 std::string read_text_file(const std::filesystem::path& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw ConfigError(path.string(), 0, 0, "", "cannot open the file");
-  std::ostringstream s;
-  s << in.rdbuf();
-  return s.str();
+  // A config is a few kB: 1 MiB is generous, and /dev/zero or a FIFO fails at once.
+  std::string why;
+  std::optional<std::string> text = core::read_regular_file(path, {.max_bytes = std::size_t{1} << 20}, why);
+  if (!text) throw ConfigError(path.string(), 0, 0, "", why);
+  return std::move(*text);
 }
 
 YamlMap::YamlMap(YAML::Node node, std::string path, std::string file)

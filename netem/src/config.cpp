@@ -1,3 +1,5 @@
+#include "telementor/core/regular_file.hpp"
+#include <sstream>
 #include "telementor/core/duration.hpp"
 #include "telementor/error.hpp"
 #include "telementor/netem/config.hpp"
@@ -540,25 +542,17 @@ std::string NetemConfig::to_string() const {
 namespace {
 // Opens a profile's data file: only regular files of bounded size (a profile naming /dev/zero
 // or a huge file must fail, not hang or exhaust memory at setup).
-std::ifstream open_data_file(const std::filesystem::path& file, const char* what, std::uintmax_t max_bytes) {
-  std::error_code ec;
-  if (!std::filesystem::is_regular_file(file, ec)) {
-    throw InvalidArgument(std::string(what) + " '" + file.string() + "': cannot be opened (not a regular file)");
-  }
-  const std::uintmax_t size = std::filesystem::file_size(file, ec);
-  if (ec || size > max_bytes) {
-    throw InvalidArgument(std::string(what) + " '" + file.string() + "': larger than " +
-                                std::to_string(max_bytes) + " bytes");
-  }
-  std::ifstream in(file);
-  if (!in) throw InvalidArgument(std::string(what) + " '" + file.string() + "': cannot be opened");
-  return in;
+std::istringstream open_data_file(const std::filesystem::path& file, const char* what, std::size_t max_bytes) {
+  std::string why;
+  std::optional<std::string> text = core::read_regular_file(file, {.max_bytes = max_bytes}, why);
+  if (!text) throw InvalidArgument(std::string(what) + " '" + file.string() + "': " + why);
+  return std::istringstream(std::move(*text));
 }
 }  // namespace
 
 std::vector<std::int16_t> load_distribution_file(const std::filesystem::path& file) {
   // iproute2 get_distribution(): '#' lines skipped, integers (strtol base 0) separated by blanks.
-  std::ifstream in = open_data_file(file, "distribution file", 1U << 20);
+  std::istringstream in = open_data_file(file, "distribution file", std::size_t{1} << 20);
   std::vector<std::int16_t> table;
   std::string line;
   std::size_t line_no = 0;
@@ -599,7 +593,7 @@ std::vector<std::int16_t> load_distribution_file(const std::filesystem::path& fi
 }
 
 std::vector<TraceEntry> load_trace_csv(const std::filesystem::path& file) {
-  std::ifstream in = open_data_file(file, "trace file", std::uintmax_t{1} << 30);
+  std::istringstream in = open_data_file(file, "trace file", std::size_t{1} << 30);
   std::vector<TraceEntry> entries;
   std::string line;
   std::size_t line_no = 0;

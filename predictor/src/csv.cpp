@@ -1,3 +1,4 @@
+#include "telementor/core/regular_file.hpp"
 #include "telementor/error.hpp"
 #include "telementor/predictor/csv.hpp"
 
@@ -48,16 +49,11 @@ std::string shortest(double v) {
 }
 
 std::string slurp(const std::filesystem::path& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) {
-    const int err = errno;
-    throw CsvError(path.string(), 0, "",
-                   std::string("cannot open for reading: ") + (err != 0 ? std::strerror(err) : "unknown error"));
-  }
-  std::ostringstream buffer;
-  buffer << in.rdbuf();
-  if (in.bad()) throw CsvError(path.string(), 0, "", "read error");
-  return std::move(buffer).str();
+  // Recordings run to tens of MB (an hour at 1 kHz is ~100 MB of text): 1 GiB caps a wrong file.
+  std::string why;
+  std::optional<std::string> text = core::read_regular_file(path, {.max_bytes = std::size_t{1} << 30}, why);
+  if (!text) throw CsvError(path.string(), 0, "", why);
+  return std::move(*text);
 }
 
 }  // namespace

@@ -1,5 +1,6 @@
 #include "telementor/error.hpp"
 #include "telementor/security/key_file.hpp"
+#include "telementor/core/regular_file.hpp"
 
 #include <fcntl.h>
 #include <sodium.h>
@@ -63,6 +64,14 @@ SessionKey decode_key_line(std::string_view key, std::string_view name, std::siz
     SessionKey k(bytes);
     sodium_memzero(bytes.data(), bytes.size());
     return k;
+  }
+  if (key.size() == kHexChars) {
+    // 64 characters can only be hex: name the first one that is not (a 'g' is valid base64,
+    // so the general check below would only say the length is wrong).
+    for (std::size_t i = 0; i < key.size(); ++i)
+      if (!is_hex(key[i]))
+        throw KeyFileError(at + "column " + std::to_string(column0 + i + 1) + ": " + show(key[i]) +
+                           " is not a hex digit (a " + std::to_string(kHexChars) + "-character key is hex: 0-9, a-f)");
   }
   for (std::size_t i = 0; i < key.size(); ++i) {
     const char c = key[i];
@@ -133,44 +142,22 @@ SessionKey parse_key_text(std::string_view text, std::string_view name) {
 
 SessionKey load_key_file(const std::filesystem::path& path) {
   const std::string name = "key file '" + path.string() + "'";
-  Fd f{::open(path.c_str(), O_RDONLY | O_CLOEXEC | O_NOCTTY)};
-  if (f.fd < 0) {
-    const int e = errno;
-    throw KeyFileError(name + ": cannot open: " + errno_text(e) +
-                       (e == ENOENT ? " (make one with 'telementor keygen -o " + path.string() + "')" : ""));
-  }
-  // fstat on the opened descriptor: no window between the check and the read.
-  struct stat st{};
-  if (::fstat(f.fd, &st) != 0) throw KeyFileError(name + ": cannot stat: " + errno_text(errno));
-  if (!S_ISREG(st.st_mode)) throw KeyFileError(name + ": not a regular file");
-  if ((st.st_mode & 077) != 0) {
-    char mode[8];
-    std::snprintf(mode, sizeof mode, "%04o", static_cast<unsigned>(st.st_mode & 07777));
-    throw KeyFileError(name + ": mode " + mode +
-                       " lets group or others access the key; refusing it (run: chmod 600 " + path.string() + ")");
-  }
-  if (static_cast<std::uintmax_t>(st.st_size) > kMaxKeyFileBytes) {
-    throw KeyFileError(name + ": " + std::to_string(st.st_size) + " bytes; a key file is at most " +
-                       std::to_string(kMaxKeyFileBytes));
-  }
-  std::array<char, kMaxKeyFileBytes + 1> buf{};
-  std::size_t n = 0;
-  for (;;) {
-    const ssize_t r = ::read(f.fd, buf.data() + n, buf.size() - n);
-    if (r < 0) {
-      if (errno == EINTR) continue;
-      throw KeyFileError(name + ": read failed: " + errno_text(errno));
-    }
-    if (r == 0) break;
-    n += static_cast<std::size_t>(r);
-    if (n > kMaxKeyFileBytes) throw KeyFileError(name + ": grew past " + std::to_string(kMaxKeyFileBytes) + " bytes");
+  // Opened non-blocking and without following a last symlink, checked on the descriptor
+  // (core::read_regular_file): a FIFO, a device or a link fails at once with one line.
+  std::string why;
+  std::optional<std::string> text = core::read_regular_file(
+      path, {.max_bytes = kMaxKeyFileBytes, .follow_symlinks = false, .owner_only = true}, why);
+  if (!text) {
+    if (why.rfind("mode ", 0) == 0) why += "; refusing it (run: chmod 600 " + path.string() + ")";
+    if (why.find("No such file") != std::string::npos) why += " (make one with 'telementor keygen -o " + path.string() + "')";
+    throw KeyFileError(name + ": " + why);
   }
   try {
-    SessionKey k = parse_key_text(std::string_view(buf.data(), n), path.string());
-    sodium_memzero(buf.data(), buf.size());
+    SessionKey k = parse_key_text(*text, path.string());
+    sodium_memzero(text->data(), text->size());
     return k;
   } catch (...) {
-    sodium_memzero(buf.data(), buf.size());
+    sodium_memzero(text->data(), text->size());
     throw;
   }
 }

@@ -8,6 +8,9 @@ set(integration_tests
 telementor_add_tests(LABELS integration
   LIBS telementor::hrtc telementor::ve_link nlohmann_json::nlohmann_json
   TESTS ${integration_tests} SERIAL ${integration_tests})
+# Start-up refusals only (no servo runs, a few seconds): not serialised with the sessions.
+telementor_add_tests(LABELS integration LIBS telementor::hrtc TESTS not_a_file_test)
+add_dependencies(integration_not_a_file_test hrtc telementor ve_station)
 # Each may spawn any of the programs.
 foreach(name ${integration_tests})
   add_dependencies(integration_${name} hrtc telementor ve_station)
