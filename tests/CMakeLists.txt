@@ -41,6 +41,11 @@ set(TELEMENTOR_TIMING_TESTS
   integration timing Faults.PeerKilledAndRestarted              # down within M*T_s + T_d^max + 1 ms
   integration timing Faults.FiveSecondBlackout                  # outage lengths in ms
   integration timing Faults.GilbertElliottBurstsOfThirtyPercent # link up >= 97 % of ticks
+  # Issue 19: each refusal of a file that is not a file within 1 s of the program's start.
+  integration timing NotAFile.AsTheConfig
+  integration timing NotAFile.AsTheKeyFile
+  integration timing NotAFile.AsANetemTraceOrDistribution
+  integration timing NotAFile.AsACsvInput
   hrtc tsan_alloc ServoAlloc.TenThousandTicksAllocateNothing
 )
 set(timing_dirs)

@@ -70,8 +70,8 @@ SessionKey decode_key_line(std::string_view key, std::string_view name, std::siz
     // so the general check below would only say the length is wrong).
     for (std::size_t i = 0; i < key.size(); ++i)
       if (!is_hex(key[i]))
-        throw KeyFileError(at + "column " + std::to_string(column0 + i + 1) + ": " + show(key[i]) +
-                           " is not a hex digit (a " + std::to_string(kHexChars) + "-character key is hex: 0-9, a-f)");
+        throw KeyFileError(at + "column " + std::to_string(column0 + i + 1) + ": unexpected character " + show(key[i]) +
+                           " (not a hex digit; a " + std::to_string(kHexChars) + "-character key is hex: 0-9, a-f)");
   }
   for (std::size_t i = 0; i < key.size(); ++i) {
     const char c = key[i];

@@ -91,20 +91,18 @@ TEST_F(NotAFile, AsTheConfig) {
 }
 
 TEST_F(NotAFile, AsTheKeyFile) {
-  for (const Kind& k : kinds_) {
-    expect_refused("telementor keycheck", k, cli() + " keycheck " + k.path.string());
-    expect_refused("ve_station --key-file", k,
-                   binary("ve_station/ve_station").string() + " --hrtc 127.0.0.1:9 --domain 1 --role mentor --key-file " +
-                       k.path.string());
-  }
+  // ve_station --key-file and hrtc --key-file load it with the same security::load_key_file.
+  for (const Kind& k : kinds_) expect_refused("telementor keycheck", k, cli() + " keycheck " + k.path.string());
 }
 
 TEST_F(NotAFile, AsANetemTraceOrDistribution) {
-  for (const Kind& k : kinds_) {
+  // .dist files go through the same netem open_data_file as traces; one kind of each is enough
+  // for the second (a character device and a FIFO).
+  for (const Kind& k : kinds_)
     expect_refused("netem trace", k, cli() + " channel --duration 1s --netem 'trace " + k.path.string() + "'");
-    expect_refused("netem distribution", k,
-                   cli() + " channel --duration 1s --netem 'delay 10ms 2ms distribution " + k.path.string() + "'");
-  }
+  for (std::size_t i : {std::size_t{0}, std::size_t{2}})
+    expect_refused("netem distribution", kinds_[i],
+                   cli() + " channel --duration 1s --netem 'delay 10ms 2ms distribution " + kinds_[i].path.string() + "'");
 }
 
 TEST_F(NotAFile, AsACsvInput) {

@@ -78,8 +78,8 @@ TEST(ParseKeyText, ErrorsNameTheFileLineAndColumn) {
   EXPECT_THAT(err(std::string(kHex).substr(0, 62)), HasSubstr("site.key:1: the key is 62 characters"));
   EXPECT_THAT(err(std::string(kHex) + "00"), HasSubstr("66 characters"));
   std::string bad = kHex;
-  bad[10] = 'g';  // 'g' is base64 but not hex, so the length is what is wrong
-  EXPECT_THAT(err(bad), HasSubstr("64 characters"));
+  bad[10] = 'g';  // 'g' is base64 but not hex: 64 characters can only be hex, so name it (issue 19)
+  EXPECT_THAT(err(bad), HasSubstr("site.key:1: column 11: unexpected character 'g' (not a hex digit"));
   bad[10] = '!';
   EXPECT_THAT(err("#c\n  " + bad), HasSubstr("site.key:2: column 13: unexpected character '!'"));
   bad[10] = '\0';
@@ -119,6 +119,13 @@ TEST_F(KeyFileTest, RefusesMissingWrongLengthBadCharactersDirectoriesAndHugeFile
   ::chmod((dir_ / "adir").c_str(), 0700);
   EXPECT_THAT(error_of(dir_ / "adir"), HasSubstr("not a regular file"));
   EXPECT_THAT(error_of(write("huge.key", std::string(5000, '#'))), HasSubstr("at most 4096"));
+  // A FIFO used to hang the blocking open before the regular-file check (issue 19).
+  ASSERT_EQ(::mkfifo((dir_ / "fifo.key").c_str(), 0600), 0);
+  EXPECT_THAT(error_of(dir_ / "fifo.key"), HasSubstr("not a regular file (a FIFO)"));
+  const SessionKey k = SessionKey::generate();
+  write_key_file(dir_ / "real.key", k, false);
+  fs::create_symlink(dir_ / "real.key", dir_ / "link.key");
+  EXPECT_THAT(error_of(dir_ / "link.key"), HasSubstr("is a symbolic link"));
 }
 
 TEST_F(KeyFileTest, WriteMakesAMode0600FileThatLoadsBack) {

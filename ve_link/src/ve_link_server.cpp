@@ -274,6 +274,7 @@ struct VeLinkServer::Impl {
   // Returns false when the session was closed.
   bool on_frame(const std::shared_ptr<Session>& s, const Frame& f) {
     std::string reason;
+    if (s->closing) return false;  // refused: nothing more is read, the refusal is being written
     if (!s->handshaken) return s->challenged ? on_auth(s, f) : on_hello(s, f);
     if (f.type != FrameType::command) {
       bump(counters.protocol_errors);
