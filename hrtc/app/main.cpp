@@ -54,7 +54,7 @@ struct Flags {
 };
 
 void declare_flags(CLI::App& app, Flags& f) {
-  app.add_option("-c,--config", f.config_path, "site configuration (YAML), e.g. configs/mentor.yaml")->check(CLI::ExistingFile);
+  app.add_option("-c,--config", f.config_path, "site configuration (YAML), e.g. configs/mentor.yaml");  // checked by the reader, in one line
   app.add_option("--set", f.sets, "override a key: --set network.peer=127.0.0.1:47002 (repeatable)");
   app.add_option("--role", f.role, "mentor | trainee (role)");
   app.add_option("--local", f.local, "UDP bind address a.b.c.d:port (network.local)");

@@ -227,7 +227,7 @@ TEST(ConfigErrors, BadOverridesNameTheOverride) {
     EXPECT_EQ(e.file(), "--set servo.rate_hz=-1");
     EXPECT_EQ(e.key(), "servo.rate_hz");
     EXPECT_EQ(e.line(), 0);
-    EXPECT_NE(std::string(e.what()).find("must be > 0"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("must be in [1, 20000] Hz"), std::string::npos) << e.what();
   }
   try {
     (void)load_config(kConfigs / "mentor.yaml", {{"servo.colour", "blue"}});

@@ -14,6 +14,7 @@
 #include "process.hpp"
 
 namespace fs = std::filesystem;
+using namespace telementor::integration;
 
 namespace {
 
@@ -81,8 +82,8 @@ class NotAFile : public ::testing::Test {
   std::vector<Kind> kinds_;
 };
 
-const std::string hrtc() { return binary("hrtc/hrtc").string(); }
-const std::string cli() { return binary("tools/telementor").string(); }
+std::string hrtc() { return binary("hrtc/hrtc").string(); }
+std::string cli() { return binary("tools/telementor").string(); }
 
 }  // namespace
 

@@ -61,6 +61,14 @@ sleep 0.3
 "$FEED" --role mentor --port $MP --key-file ve.key > feed_m2.log 2>&1 & FEED_M2=$!; PIDS+=($FEED_M2)
 
 wait $OBS || fail "observer exited with $?"
+
+# An observer alone on an empty domain says so and exits 1 (issue 19), instead of 0 poses and exit 0.
+set +e
+"$STATION" --observe --domain $(( DOMAIN + 100 )) --view none --alone-timeout 1s > alone.log 2>&1
+ALONE_RC=$?
+set -e
+[ "$ALONE_RC" -eq 1 ] || fail "an observer alone on its domain exited $ALONE_RC, expected 1"
+grep -q "no participant on DDS domain" alone.log || fail "the lone observer did not say why: $(cat alone.log)"
 sleep 0.5
 for p in $ST_M $ST_T2 $FEED_M2 $FEED_T; do kill -TERM $p; done
 exec 3>&-
