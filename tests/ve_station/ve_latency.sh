@@ -9,7 +9,7 @@ RATE=${2:-100}; DUR=${3:-30}; DOMAIN=${4:-77}
 WORK=$(mktemp -d /tmp/ve_latency.XXXXXX)
 PIDS=()
 # The key each station proves it holds to its HRTC (docs/security.md, "The VE channel").
-(umask 077; od -An -tx1 -N32 /dev/urandom | tr -d ' \n'; echo) > "$WORK/ve.key"
+(umask 077; { od -An -tx1 -N32 /dev/urandom | tr -d ' \n'; echo; } > "$WORK/ve.key")
 trap 'for p in "${PIDS[@]}"; do kill -TERM "$p" 2>/dev/null || true; done; wait 2>/dev/null || true; rm -rf "$WORK"' EXIT
 for role in mentor trainee; do
   "$BUILD/tests/ve_station/ve_feed" --role $role --rate-hz "$RATE" --port-file "$WORK/$role.port" --key-file "$WORK/ve.key" > /dev/null & PIDS+=($!)

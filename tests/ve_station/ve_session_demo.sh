@@ -26,7 +26,7 @@ cleanup() {
 trap cleanup EXIT
 
 # The key each station proves it holds to its HRTC (docs/security.md, "The VE channel").
-rm -f ve.key; (umask 077; od -An -tx1 -N32 /dev/urandom | tr -d ' \n'; echo) > ve.key
+rm -f ve.key; (umask 077; { od -An -tx1 -N32 /dev/urandom | tr -d ' \n'; echo; } > ve.key)
 
 wait_file() { for _ in $(seq 100); do [ -s "$1" ] && return 0; sleep 0.05; done; fail "$1 never appeared"; }
 
