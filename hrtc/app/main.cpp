@@ -54,7 +54,7 @@ struct Flags {
 };
 
 void declare_flags(CLI::App& app, Flags& f) {
-  app.add_option("-c,--config", f.config_path, "site configuration (YAML), e.g. configs/mentor.yaml")->check(CLI::ExistingFile);
+  app.add_option("-c,--config", f.config_path, "site configuration (YAML), e.g. configs/mentor.yaml");  // checked by the reader, in one line
   app.add_option("--set", f.sets, "override a key: --set network.peer=127.0.0.1:47002 (repeatable)");
   app.add_option("--role", f.role, "mentor | trainee (role)");
   app.add_option("--local", f.local, "UDP bind address a.b.c.d:port (network.local)");
@@ -376,6 +376,9 @@ int main(int argc, char** argv) {
   const sigset_t signals = block_signals();
   try {
     return run_site(config, flags, step, signals);
+  } catch (const Error& e) {  // a key or VE token file refused at set-up is bad input: exit 2
+    std::cerr << "hrtc: " << config.name << ": " << e.what() << "\n";
+    return exit_code(e);
   } catch (const std::exception& e) {
     std::cerr << "hrtc: " << config.name << ": " << e.what() << "\n";
     return 1;
