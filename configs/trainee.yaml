@@ -81,6 +81,12 @@ controller:               # guiding force F = Kp (x_remote - x_local) + Kd (v_re
   ramp_up_s: 0.5          # force envelope 0 -> 1 at start and when the link returns
   ramp_down_s: 0.2        # envelope 1 -> 0 at stop and while remote data is stale (link down: 0 at once)
   delay_filter_s: 0.25    # low-pass time constant of the delay fed to the schedule
+  passivity: tdpa         # time-domain passivity on top of the schedule: tdpa (observer + damping of the energy the
+                          #   channel would create, docs/telementoring.md) | off (books and observer reported only)
+  damping_cap_n_s_mm: 0.02  # largest damping the passivity controller adds per axis (> 0), N*s/mm
+  observer_window_s: 0.1  # the observer forgets its energy reserve with this time constant (> 0), s
+  oscillation_threshold_n: 0.3  # force RMS above oscillation_min_hz over 2 s in a row = a sustained oscillation, N
+  oscillation_min_hz: 2.5 # the oscillation detector's high-pass corner (the hand's strokes lie below), Hz
 
 predictor:                # receive-side prediction of the remote stylus (§3.6.2); switchable at run time
   method: adaptive        # none | first-order | kf4 | adaptive | auto (mixes them per axis, fitted to their measured errors)

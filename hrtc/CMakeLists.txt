@@ -6,6 +6,7 @@ add_library(telementor_hrtc
   src/controller.cpp
   src/device.cpp
   src/hand.cpp
+  src/passivity.cpp
   src/report.cpp
   src/servo.cpp
   src/simulated_pair.cpp

@@ -11,6 +11,7 @@ add_executable(telementor
   cli/keygen.cpp
   cli/main.cpp
   cli/pair.cpp
+  cli/passivity_grid.cpp
   cli/sweep.cpp
   cli/trajectory.cpp)
 target_link_libraries(telementor PRIVATE

@@ -299,6 +299,7 @@ class SiteRun {
     r.delay_ms = site_.controller().filtered_delay_ms();
     r.link = site_.loop().last().remote.counters;
     r.link_json = link_->stats_json();
+    add_passivity(r, site_.passivity(), site_.oscillation());
     if (log_) {
       r.log_written = log_->written();
       r.log_dropped = log_->dropped();

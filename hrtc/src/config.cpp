@@ -151,12 +151,26 @@ void read_hand(YamlMap& top, const std::filesystem::path& base_dir, HandSection&
   hand.done();
 }
 
-void read_controller(YamlMap& top, ControllerConfig& c) {
+void read_controller(YamlMap& top, HrtcConfig& hc) {
+  ControllerConfig& c = hc.controller;
   YamlMap ctl = top.map("controller");
   read_schedule(ctl, c);
   ctl.number("ramp_up_s", c.ramp_up_s, 0.0, 60.0, "s");
   ctl.number("ramp_down_s", c.ramp_down_s, 0.0, 60.0, "s");
   ctl.number("delay_filter_s", c.delay_filter_s, 0.0, 60.0, "s");
+  // Time-domain passivity (hrtc/passivity.hpp).
+  PassivityConfig& p = hc.passivity;
+  ctl.choice("passivity", p.mode, {{"off", PassivityMode::off}, {"tdpa", PassivityMode::tdpa}});
+  ctl.positive("damping_cap_n_s_mm", p.damping_cap_n_s_mm, 1.0, "N·s/mm");
+  double window_s = core::to_seconds(p.window);
+  ctl.positive("observer_window_s", window_s, 60.0, "s");
+  p.window = core::from_seconds(window_s);
+  p.period = hc.servo.thread.period;
+  if (p.window < p.period)
+    ctl.fail(ctl.find("observer_window_s"), "must be at least one servo period", "observer_window_s");
+  OscillationConfig& o = hc.oscillation;
+  ctl.positive("oscillation_threshold_n", o.threshold_n, 100.0, "N");
+  ctl.positive("oscillation_min_hz", o.min_hz, 500.0, "Hz");
   ctl.done();
 }
 
@@ -256,7 +270,7 @@ HrtcConfig read(const YAML::Node& root, const std::string& file, const std::file
   }
   read_device(top, base_dir, c.device);
   read_hand(top, base_dir, c.hand);
-  read_controller(top, c.controller);
+  read_controller(top, c);
   read_predictor(top, c.predictor);
   read_jitter_buffer(top, c.jitter_buffer);
   read_emulator(top, base_dir, c.emulator);

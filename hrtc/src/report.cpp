@@ -32,6 +32,13 @@ Json latency_us(const core::DurationSummary& s) {
 
 }  // namespace
 
+void add_passivity(SiteReport& r, const PassivityController& passivity, const OscillationDetector& oscillation) {
+  r.passivity = to_string(passivity.mode());
+  r.energy = passivity.books();
+  r.oscillation = oscillation.summary();
+  r.oscillation_threshold_n = oscillation.config().threshold_n;
+}
+
 std::string to_json(const SiteReport& r) {
   Json servo = {{"rate_hz", number(r.rate_hz)},
                 {"duration_s", number(r.duration_s)},
@@ -54,12 +61,35 @@ std::string to_json(const SiteReport& r) {
                {"received", r.link.received}, {"lost", r.link.lost},            {"late", r.link.late},
                {"duplicates", r.link.duplicates}, {"held", r.link.held}};
   if (!r.link_json.is_null()) link["detail"] = r.link_json;
+  const EnergyBooks& e = r.energy;
+  Json passivity = {{"mode", r.passivity},
+                    {"in_mj", number(e.in_mj.sum())},
+                    {"out_mj", number(e.out_mj.sum())},
+                    {"dissipated_mj", number(e.dissipated_mj.sum())},
+                    {"remote_in_mj", number(e.remote_in_mj.sum())},
+                    {"observer_mj", number(e.observer_mj.minCoeff())},
+                    {"observer_min_mj", number(e.observer_min_mj)},
+                    {"damped_ticks", e.active_ticks},
+                    {"capped_ticks", e.capped_ticks},
+                    {"remote_samples", e.remote_samples},
+                    {"unguarded_ticks", e.unguarded_ticks}};
+  const OscillationSummary& os = r.oscillation;
+  Json oscillation = {{"force_rms_n", number(os.force_rms_n)},
+                      {"band_rms_n", number(os.band_rms_n)},
+                      {"dominant_hz", number(os.dominant_hz)},
+                      {"threshold_n", number(r.oscillation_threshold_n)},
+                      {"blocks", os.blocks},
+                      {"blocks_over", os.blocks_over},
+                      {"longest_run", os.longest_run},
+                      {"detected", os.detected}};
   Json j = {{"role", r.role},
             {"name", r.name},
             {"predictor", r.predictor},
             {"servo", std::move(servo)},
             {"device", std::move(device)},
             {"link", std::move(link)},
+            {"passivity", std::move(passivity)},
+            {"oscillation", std::move(oscillation)},
             {"log", {{"written", r.log_written}, {"dropped", r.log_dropped}}}};
   // Invalid UTF-8 in a name or a device string is replaced, not thrown at the end of a run.
   return j.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace);
@@ -82,7 +112,37 @@ std::string to_text(const SiteReport& r) {
   o << "  link " << r.link_status << ", delay " << num(r.delay_ms) << " ms, predictor " << r.predictor << ": sent "
     << r.link.sent << ", received " << r.link.received << ", lost " << r.link.lost << ", late " << r.link.late
     << ", duplicates " << r.link.duplicates << ", held " << r.link.held << "\n";
+  o << "  " << stability_line(nlohmann::json::parse(to_json(r))) << "\n";
   return o.str();
+}
+
+std::string stability_line(const nlohmann::json& j) {
+  const auto at = [&j](const char* section, const char* key) -> const nlohmann::json& {
+    static const nlohmann::json none;
+    if (!j.is_object() || !j.contains(section) || !j[section].is_object() || !j[section].contains(key)) return none;
+    return j[section][key];
+  };
+  const auto fig = [](const nlohmann::json& v) { return v.is_number() ? num(v.get<double>()) : std::string("-"); };
+  const auto count = [](const nlohmann::json& v) { return v.is_number() ? v.dump() : std::string("-"); };
+  std::string line = j.is_object() && j.contains("name") && j["name"].is_string() ? j["name"].get<std::string>() : "?";
+  line.append(": ").append(count(at("device", "clamped"))).append(" clamped ticks; ");
+  const nlohmann::json& detected = at("oscillation", "detected");
+  line.append(detected.is_boolean() ? (detected.get<bool>() ? "OSCILLATION" : "no oscillation") : "oscillation -");
+  line.append(" (force RMS ").append(fig(at("oscillation", "force_rms_n")));
+  line.append(" N; above ").append(fig(at("oscillation", "threshold_n")));
+  line.append(" N in ").append(count(at("oscillation", "blocks_over")));
+  line.append(" s, peak ").append(fig(at("oscillation", "band_rms_n")));
+  line.append(" N at ").append(fig(at("oscillation", "dominant_hz")));
+  line.append(" Hz); passivity ");
+  const nlohmann::json& mode = at("passivity", "mode");
+  line.append(mode.is_string() ? mode.get<std::string>() : "-");
+  line.append(": in ").append(fig(at("passivity", "in_mj")));
+  line.append(" mJ, out ").append(fig(at("passivity", "out_mj")));
+  line.append(", dissipated ").append(fig(at("passivity", "dissipated_mj")));
+  line.append(", remote in ").append(fig(at("passivity", "remote_in_mj")));
+  line.append(", observer min ").append(fig(at("passivity", "observer_min_mj")));
+  line.append(" mJ, ").append(count(at("passivity", "damped_ticks"))).append(" damped ticks");
+  return line;
 }
 
 TrackingResult tracking_rmse(const predictor::PositionTrack& reference, const predictor::PositionTrack& follower,

@@ -34,8 +34,14 @@ void sleep_until_monotonic(core::Nanos t) noexcept {
 }  // namespace
 
 ServoLoop::ServoLoop(HapticDevice& device, MotionEstimator& estimator, link::RemoteLink& link, Controller& controller,
-                     TickObserver* observer) noexcept
-    : device_(device), estimator_(estimator), link_(link), controller_(controller), observer_(observer) {}
+                     TickObserver* observer, PassivityController* passivity, OscillationDetector* oscillation) noexcept
+    : device_(device),
+      estimator_(estimator),
+      link_(link),
+      controller_(controller),
+      observer_(observer),
+      passivity_(passivity),
+      oscillation_(oscillation) {}
 
 void ServoLoop::tick(core::Nanos now) noexcept {
   TickState s;
@@ -62,12 +68,22 @@ void ServoLoop::tick(core::Nanos now) noexcept {
       ok = false;
     }
   }
-  if (ok) link_.push_local(now, s.local);
+  if (ok) {
+    // The books as of the last tick travel with this sample (the peer's observer needs them).
+    if (passivity_ != nullptr) link_.set_local_energy(passivity_->local_energy());
+    link_.push_local(now, s.local);
+  }
   s.remote = link_.remote(now);
   // The controller runs every tick so its ramps and delay filter keep time.
   s.commanded_n = controller_.compute(now, s.local, s.remote);
   if (!ok) s.commanded_n.setZero();
+  if (passivity_ != nullptr) {
+    s.commanded_n = passivity_->apply(s.dt_s, s.local.velocity_mm_s, s.commanded_n, s.remote);
+    s.damping_n = passivity_->damping_n();
+  }
   s.sent_n = device_.write_force(s.commanded_n);
+  if (passivity_ != nullptr) passivity_->book(s.dt_s, s.local.velocity_mm_s, s.sent_n);
+  if (oscillation_ != nullptr) oscillation_->add(s.dt_s, s.sent_n);
   device_.end_frame();
   s.envelope = controller_.envelope();
 

@@ -61,6 +61,19 @@ SimulatedSiteResult result_of(Site& site, const SiteScore& score, const link::In
   r.link = score.last_counters;
   r.max_delay_ms = core::to_seconds(link.max_delay()) * 1e3;
   r.up_fraction = score.ticks > 0 ? static_cast<double>(score.up) / static_cast<double>(score.ticks) : 0.0;
+  r.report.role = std::string(to_string(site.config().role));
+  r.report.name = site.config().name;
+  r.report.rate_hz = site.config().servo.rate_hz;
+  r.report.ticks = site.loop().ticks();
+  r.report.device = std::string(site.device().name());
+  r.report.force_limit_n = r.force_limit_n;
+  r.report.device_counters = site.device().counters();
+  r.report.faults = site.loop().faults();
+  r.report.predictor = std::string(predictor::to_string(site.loop().link().method()));
+  r.report.link_status = std::string(core::to_string(site.loop().last().remote.status));
+  r.report.delay_ms = site.controller().filtered_delay_ms();
+  r.report.link = score.last_counters;
+  add_passivity(r.report, site.passivity(), site.oscillation());
   if (score.remote_n > 0) {
     r.remote_position_error_mm = (score.pos2 / static_cast<double>(score.remote_n)).cwiseSqrt();
     r.remote_velocity_error_mm_s = (score.vel2 / static_cast<double>(score.remote_n)).cwiseSqrt();

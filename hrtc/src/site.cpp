@@ -163,7 +163,10 @@ Site::Site(const HrtcConfig& config, link::RemoteLink& link, TickObserver* obser
   estimator_ = make_estimator(config_, *sensor_);
   controller_ = std::make_unique<Controller>(config_.controller);
   link.set_method(config_.predictor.config.method);
-  loop_ = std::make_unique<ServoLoop>(*device_, *estimator_, link, *controller_, observer);
+  passivity_ = std::make_unique<PassivityController>(config_.passivity);
+  oscillation_ = std::make_unique<OscillationDetector>(config_.oscillation);
+  loop_ = std::make_unique<ServoLoop>(*device_, *estimator_, link, *controller_, observer, passivity_.get(),
+                                      oscillation_.get());
 }
 
 }  // namespace telementor::hrtc

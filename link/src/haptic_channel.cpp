@@ -50,13 +50,14 @@ bool HapticChannel::send_message(MessageKind kind) noexcept {
 }
 
 std::error_code HapticChannel::send_sample(core::Nanos now, const MotionState& state, const Vec3& force_n,
-                                           std::uint32_t flags) noexcept {
+                                           std::uint32_t flags, const PortEnergy& energy) noexcept {
   SampleMessage& s = message_.sample;
   s.sequence = next_sequence_++;
   s.send_time = now;
   s.state = state;
   s.force_n = force_n;
   s.flags = flags;
+  s.energy = energy;
   message_.kind = MessageKind::sample;
   const std::size_t n = encoder_.encode(message_, tx_buffer_);
   if (n == 0) {
@@ -105,6 +106,7 @@ void HapticChannel::handle(const Message& m, const core::DatagramInfo& info, cor
   switch (m.kind) {
     case MessageKind::sample:
       (void)jitter_.on_sample(m.sample, info.rx_time);
+      remote_energy_.on_sample(m.sample.energy);  // late or duplicate, its books still count
       if (user_sink_ != nullptr) user_sink_->on_sample_received(m.sample, info.rx_time);
       break;
     case MessageKind::sync_request:

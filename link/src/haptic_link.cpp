@@ -62,6 +62,8 @@ struct HapticLink::Impl final : PlayoutSink {
     s.max_delay = channel.jitter_buffer().max_delay();
     s.mean_delay = channel.jitter_buffer().delay().mean();
     s.counters = channel.counters();
+    s.remote_energy_in_mj = channel.remote_energy().received_mj();
+    s.remote_energy_samples = channel.remote_energy().samples();
     s.sequence = ++published;
     snapshots.publish();
     dirty = false;
@@ -132,7 +134,7 @@ void HapticLink::run() noexcept {
     LocalSample s;
     bool pushed = false;
     while (im.queue.pop(s)) {
-      (void)im.channel.send_sample(s.time, s.state, s.force_n, s.flags);
+      (void)im.channel.send_sample(s.time, s.state, s.force_n, s.flags, s.energy);
       pushed = true;
     }
 
@@ -187,6 +189,7 @@ void HapticLink::push_local(core::Nanos now, const MotionState& local) noexcept 
   LocalSample s;
   s.time = now;
   s.state = local;
+  s.energy = local_energy_;
   (void)push(s);
 }
 
@@ -233,7 +236,11 @@ RemoteView view_of(core::Nanos now, core::LinkState state, bool have_frame, cons
 
 RemoteView HapticLink::remote(core::Nanos now) noexcept {
   const RemoteSnapshot& s = latest();
-  return view_of(now, s.state, s.have_frame, s.frame, s.mean_delay, s.counters, impl_->config.channel.sample_period * 2);
+  RemoteView v =
+      view_of(now, s.state, s.have_frame, s.frame, s.mean_delay, s.counters, impl_->config.channel.sample_period * 2);
+  v.remote_energy_in_mj = s.remote_energy_in_mj;
+  v.remote_energy_samples = s.remote_energy_samples;
+  return v;
 }
 
 void HapticLink::set_method(predictor::Method method) noexcept {

@@ -10,13 +10,16 @@ InlineLink::InlineLink(core::DatagramTransport& transport, const HapticLinkConfi
       channel_(transport, band_, config.channel, this) {}
 
 void InlineLink::push_local(core::Nanos now, const MotionState& local) noexcept {
-  (void)channel_.send_sample(now, local);
+  (void)channel_.send_sample(now, local, Vec3::Zero(), 0, local_energy_);
 }
 
 RemoteView InlineLink::remote(core::Nanos now) noexcept {
   channel_.poll(now);
-  return view_of(now, channel_.state(), have_frame_, frame_, channel_.jitter_buffer().delay().mean(),
-                 channel_.counters(), config_.channel.sample_period * 2);
+  RemoteView v = view_of(now, channel_.state(), have_frame_, frame_, channel_.jitter_buffer().delay().mean(),
+                         channel_.counters(), config_.channel.sample_period * 2);
+  v.remote_energy_in_mj = channel_.remote_energy().received_mj();
+  v.remote_energy_samples = channel_.remote_energy().samples();
+  return v;
 }
 
 }  // namespace telementor::link

@@ -47,6 +47,7 @@ std::string_view to_string(RejectReason r) noexcept {
     case RejectReason::acceleration_out_of_range: return "acceleration_out_of_range";
     case RejectReason::jerk_out_of_range: return "jerk_out_of_range";
     case RejectReason::force_out_of_range: return "force_out_of_range";
+    case RejectReason::energy_out_of_range: return "energy_out_of_range";
     case RejectReason::kCount: break;
   }
   return "?";
@@ -141,7 +142,7 @@ RejectReason validate(const Message& m, const PeerExpectation& peer, const Valid
   const SampleMessage& s = m.sample;
   if (s.sequence == 0) return RejectReason::bad_sequence;
   if (!finite(s.state.position_mm) || !finite(s.state.velocity_mm_s) || !finite(s.state.acceleration_mm_s2) ||
-      !finite(s.state.jerk_mm_s3) || !finite(s.force_n)) {
+      !finite(s.state.jerk_mm_s3) || !finite(s.force_n) || !finite(s.energy.in_mj)) {
     return RejectReason::non_finite;
   }
   if (s.state.position_mm.cwiseAbs().maxCoeff() > limits.max_abs_position_mm) {
@@ -153,6 +154,7 @@ RejectReason validate(const Message& m, const PeerExpectation& peer, const Valid
   }
   if (s.state.jerk_mm_s3.norm() > limits.max_jerk_mm_s3) return RejectReason::jerk_out_of_range;
   if (s.force_n.norm() > limits.max_force_n) return RejectReason::force_out_of_range;
+  if ((s.energy.in_mj.array() < 0.0).any()) return RejectReason::energy_out_of_range;
   return RejectReason::accepted;
 }
 
@@ -166,6 +168,7 @@ struct Encoder::Impl {
     sample.mutable_sample()->mutable_acceleration_mm_s2();
     sample.mutable_sample()->mutable_jerk_mm_s3();
     sample.mutable_sample()->mutable_force_n();
+    sample.mutable_sample()->mutable_energy_in_mj();
     sync_request.mutable_sync_request();
     sync_reply.mutable_sync_reply();
     hello.mutable_hello();
@@ -192,6 +195,9 @@ std::size_t Encoder::encode(const Message& m, std::span<std::byte> out) noexcept
       to_pb(m.sample.state.jerk_mm_s3, s->mutable_jerk_mm_s3());
       to_pb(m.sample.force_n, s->mutable_force_n());
       s->set_flags(m.sample.flags);
+      // Kept allocated (no clear_*, which would free it): zeros with epoch 0 mean "no books".
+      to_pb(m.sample.energy.present() ? m.sample.energy.in_mj : Vec3::Zero(), s->mutable_energy_in_mj());
+      s->set_energy_epoch(m.sample.energy.epoch);
       break;
     }
     case MessageKind::sync_request: {
@@ -317,6 +323,9 @@ RejectReason Decoder::decode(std::span<const std::byte> datagram, Message& out, 
       out.sample.state.jerk_mm_s3 = from_pb(s.jerk_mm_s3());
       out.sample.force_n = from_pb(s.force_n());
       out.sample.flags = s.flags();
+      // Optional: a peer without passivity books sends neither field.
+      out.sample.energy.epoch = s.energy_epoch();
+      out.sample.energy.in_mj = s.has_energy_in_mj() ? from_pb(s.energy_in_mj()) : Vec3::Zero();
       break;
     }
     case pb::Envelope::kSyncRequest:

@@ -149,6 +149,27 @@ TEST(ConfigErrors, OutOfRangeAndBadChoices) {
   EXPECT_EQ(error_of("emulator:\n  profile: lan\n  netem: delay 1ms\n").key(), "emulator.profile");
 }
 
+TEST(ConfigErrors, Passivity) {
+  const HrtcConfig c = parse_config(
+      "controller:\n  passivity: off\n  damping_cap_n_s_mm: 0.05\n  observer_window_s: 0.5\n", "p.yaml");
+  EXPECT_EQ(c.passivity.mode, PassivityMode::off);
+  EXPECT_EQ(c.passivity.damping_cap_n_s_mm, 0.05);
+  EXPECT_EQ(c.passivity.window, std::chrono::milliseconds(500));
+  EXPECT_EQ(parse_config("", "e.yaml").passivity.mode, PassivityMode::tdpa);
+  for (const char* bad : {"  damping_cap_n_s_mm: -0.01\n", "  damping_cap_n_s_mm: .nan\n",
+                          "  damping_cap_n_s_mm: .inf\n", "  damping_cap_n_s_mm: 0\n"}) {
+    const telementor::ConfigError e = error_of(std::string("controller:\n") + bad);
+    EXPECT_EQ(e.key(), "controller.damping_cap_n_s_mm") << bad;
+    EXPECT_EQ(e.line(), 2u) << bad;
+  }
+  EXPECT_EQ(error_of("controller:\n  observer_window_s: 0\n").key(), "controller.observer_window_s");
+  EXPECT_EQ(error_of("controller:\n  observer_window_s: 0.0001\n").key(), "controller.observer_window_s");
+  EXPECT_EQ(error_of("controller:\n  passivity: maybe\n").key(), "controller.passivity");
+  EXPECT_EQ(error_of("controller:\n  oscillation_threshold_n: -1\n").key(), "controller.oscillation_threshold_n");
+  // Through --set as well.
+  EXPECT_EQ(parse_config("", "e.yaml", {}, {{"controller.passivity", "off"}}).passivity.mode, PassivityMode::off);
+}
+
 TEST(Config, RealtimePolicyIsBestEffortUnlessEnforced) {
   EXPECT_EQ(parse_config("", "empty.yaml").servo.thread.realtime_policy, core::RealtimePolicy::best_effort);
   EXPECT_EQ(load_config(kConfigs / "mentor.yaml").servo.thread.realtime_policy, core::RealtimePolicy::best_effort);

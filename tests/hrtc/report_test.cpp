@@ -66,4 +66,30 @@ TEST(Report, JsonHasTheFieldsPairReads) {
   EXPECT_FALSE(nlohmann::json::parse(to_json(r))["link"].contains("detail"));
 }
 
+TEST(Report, StabilityLineNamesClampedTicksAndAnOscillation) {
+  SiteReport r;
+  r.name = "trainee";
+  r.device_counters.clamped = 204;
+  r.passivity = "tdpa";
+  r.energy.in_mj = Vec3(1.0, 2.0, 3.0);
+  r.energy.observer_min_mj = -0.25;
+  r.oscillation.detected = true;
+  r.oscillation.band_rms_n = 0.9;
+  r.oscillation.dominant_hz = 8.5;
+  r.oscillation.blocks_over = 12;
+  r.oscillation_threshold_n = 0.3;
+  const nlohmann::json j = nlohmann::json::parse(to_json(r));
+  EXPECT_EQ(j["passivity"]["in_mj"], 6.0);
+  EXPECT_EQ(j["oscillation"]["detected"], true);
+  const std::string line = stability_line(j);
+  EXPECT_EQ(line.rfind("trainee: 204 clamped ticks; OSCILLATION", 0), 0u) << line;
+  EXPECT_NE(line.find("peak 0.9 N at 8.5 Hz"), std::string::npos) << line;
+  EXPECT_NE(line.find("observer min -0.25 mJ"), std::string::npos) << line;
+  EXPECT_NE(to_text(r).find(line), std::string::npos);
+  // An older hrtc's stats (no passivity, no oscillation) still give a line, with "-".
+  EXPECT_EQ(stability_line(nlohmann::json{{"name", "m"}, {"device", {{"clamped", 0}}}})
+                .rfind("m: 0 clamped ticks; oscillation - (force RMS - N", 0),
+            0u);
+}
+
 }  // namespace

@@ -92,16 +92,54 @@ TEST(SimulatedPair, AdaptivePredictionBeatsNoneAtShortAndLongDelays) {
 
 // Without the band limit, the cubic extrapolation over T_d^max has a gain of tens at
 // 10 Hz and the same loop saturates the forces: the guard is what makes prediction usable.
+// The band limit's reason, shown on the loop without the passivity layer (which would hide it).
 TEST(SimulatedPair, UnlimitedCubicExtrapolationDestabilisesTheLoop) {
   const std::string netem = "delay 50ms 10ms distribution normal loss random 2%";
-  const HrtcConfig mc = load_config(kConfigs / "mentor.yaml", {{"emulator.netem", netem}, {"predictor.method", "kf4"}, {"predictor.bandwidth_hz", "0"}});
-  const HrtcConfig tc = load_config(kConfigs / "trainee.yaml", {{"emulator.netem", netem}, {"predictor.method", "kf4"}, {"predictor.bandwidth_hz", "0"}});
+  const std::vector<ConfigOverride> ov{{"emulator.netem", netem}, {"predictor.method", "kf4"},
+                                       {"predictor.bandwidth_hz", "0"}, {"controller.passivity", "off"}};
+  const HrtcConfig mc = load_config(kConfigs / "mentor.yaml", ov);
+  const HrtcConfig tc = load_config(kConfigs / "trainee.yaml", ov);
   SimulatedPairOptions o;
   o.duration_s = 5.0;
   const SimulatedPairResult r = run_simulated_pair(mc, tc, o);
   report("kf4 unlimited", r);
   EXPECT_GT(r.trainee.clamped, 1000u);
   EXPECT_LE(r.trainee.max_force_n, r.trainee.force_limit_n);  // clamped, never beyond
+  // The books show the loop creating energy: the network put out more than came in.
+  const EnergyBooks& m = r.mentor.report.energy;
+  const EnergyBooks& t = r.trainee.report.energy;
+  EXPECT_LT(m.observer_min_mj, -10.0);
+  EXPECT_GT(m.out_mj.sum() + t.out_mj.sum(), m.in_mj.sum() + t.in_mj.sum());
+}
+
+// The case: 150 ms one way, adaptive prediction, no jitter or loss. Without the
+// passivity layer the trainee's force sits on the clamp; with it, it never does, and the books
+// balance (each site counts no more of the other's input than the other booked).
+TEST(SimulatedPair, PassivityTakesTheLoopAt150msOffTheClamp) {
+  const std::vector<ConfigOverride> base{{"emulator.netem", "delay 150ms"}, {"predictor.method", "adaptive"}};
+  SimulatedPairOptions o;
+  o.duration_s = 20.0;  // the loop without it takes ~10 s to build up to the clamp
+  auto run = [&](const char* mode) {
+    std::vector<ConfigOverride> ov = base;
+    ov.push_back({"controller.passivity", mode});
+    return run_simulated_pair(load_config(kConfigs / "mentor.yaml", ov), load_config(kConfigs / "trainee.yaml", ov), o);
+  };
+  const SimulatedPairResult off = run("off");
+  const SimulatedPairResult on = run("tdpa");
+  report("150ms off", off);
+  report("150ms tdpa", on);
+  EXPECT_GT(off.trainee.clamped + off.mentor.clamped, 0u);
+  EXPECT_LT(off.mentor.report.energy.observer_min_mj, -10.0);  // the channel created energy
+  EXPECT_EQ(on.trainee.clamped + on.mentor.clamped, 0u);
+  for (const SimulatedSiteResult* s : {&on.mentor, &on.trainee}) {
+    EXPECT_GE(s->report.energy.observer_min_mj, -1.0) << s->report.name;
+    EXPECT_GT(s->report.energy.dissipated_mj.sum(), 0.0) << s->report.name;
+    EXPECT_GT(s->report.energy.remote_samples, 0u) << s->report.name;
+    EXPECT_EQ(s->report.energy.unguarded_ticks, 0u) << s->report.name;
+  }
+  EXPECT_LE(on.trainee.report.energy.remote_in_mj.sum(), on.mentor.report.energy.in_mj.sum());
+  EXPECT_LE(on.mentor.report.energy.remote_in_mj.sum(), on.trainee.report.energy.in_mj.sum());
+  EXPECT_GT(on.trainee.report.energy.remote_in_mj.sum(), 0.5 * on.mentor.report.energy.in_mj.sum());
 }
 
 TEST(SimulatedPair, IsDeterministic) {

@@ -47,6 +47,26 @@ void expect_time_down_matches(const SiteResult& r, const std::string& site) {
   EXPECT_NEAR(stats_s, logged_down_s(r.log), 0.1) << site;
 }
 
+/// The passivity books (TDPA on, the shipped default) under the fault: every figure finite
+/// and >= 0, the observer never below its bound, and `receiver` never counted more of
+/// `sender`'s input energy than `sender` booked (energy lost in transit or during an outage is
+/// missing from the count, never invented; `sender` ran longer than it was heard, so its own
+/// book is at least what arrived). `sender` = nullptr when its books died with it (SIGKILL).
+void expect_energy_books(const SiteResult& receiver, const SiteResult* sender, const std::string& site) {
+  const auto& p = receiver.stats["passivity"];
+  ASSERT_TRUE(p.is_object()) << site << ": no passivity books in the stats";
+  EXPECT_EQ(p["mode"], "tdpa") << site;
+  for (const char* k : {"in_mj", "out_mj", "dissipated_mj", "remote_in_mj"}) {
+    ASSERT_TRUE(p[k].is_number()) << site << ": " << k << " " << p;
+    EXPECT_GE(p[k].get<double>(), 0.0) << site << ": " << k;
+  }
+  EXPECT_GE(p["observer_min_mj"].get<double>(), -1.0) << site << ": " << p;
+  EXPECT_GT(p["remote_samples"].get<std::uint64_t>(), 0u) << site << ": the peer's books never arrived";
+  if (sender != nullptr)
+    EXPECT_LE(p["remote_in_mj"].get<double>(), sender->stats["passivity"]["in_mj"].get<double>() * (1 + 1e-9) + 1e-9)
+        << site << ": counted more input than the peer booked";
+}
+
 // --- a: the peer SIGKILLed and restarted --------------------------------------------------
 
 TEST(Faults, PeerKilledAndRestarted) {
@@ -140,6 +160,9 @@ TEST(Faults, PeerKilledAndRestarted) {
   EXPECT_EQ(td["malformed"].get<int>() + td["rejected"].get<int>(), 0) << td;
   RecordProperty("trainee_to_mentor2", t_out.identity());
   RecordProperty("mentor2_to_trainee", m_out.identity());
+  // The trainee heard two mentors (two epochs): its count is checked for sign and bound only.
+  expect_energy_books(tr, nullptr, "trainee");
+  expect_energy_books(mr, &tr, "restarted mentor");
 }
 
 // --- b: a 5 s blackout --------------------------------------------------------------------
@@ -182,6 +205,8 @@ TEST(Faults, FiveSecondBlackout) {
   // is on the emulator's clock at send time: a link thread that stalled just before it sends
   // its backlog into the window, so a few % more on a loaded host; a servo that misses ticks
   // (a sanitized build: 4798 under ASan) sends a few % fewer.
+  expect_energy_books(tr, &mr, "trainee");
+  expect_energy_books(mr, &tr, "mentor");
   const auto [mt, tm] = r.expect_books(100);
   for (const Accounting* a : {&mt, &tm}) {
     EXPECT_GE(a->lost, 4500u) << a->identity();
@@ -202,6 +227,8 @@ TEST(Faults, GilbertElliottBurstsOfThirtyPercent) {
   const SiteResult& tr = r.tr;
   const SiteResult& mr = r.mr;
   const double mentor_start_s = r.mentor_start_s, mentor_stop_s = r.mentor_stop_s;
+  expect_energy_books(tr, &mr, "trainee");
+  expect_energy_books(mr, &tr, "mentor");
   const auto [mt, tm] = r.expect_books(100);
   for (const Accounting* a : {&mt, &tm}) {
     const double loss = static_cast<double>(a->lost) / static_cast<double>(a->sent);

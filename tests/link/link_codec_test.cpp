@@ -69,6 +69,33 @@ TEST(LinkCodec, SampleRoundTrip) {
   EXPECT_EQ(out.sample.flags, in.sample.flags);
 }
 
+TEST(LinkCodec, PassivityEnergyRoundTripsAndIsOptional) {
+  Message in = sample_message(7);
+  in.sample.energy = PortEnergy{{12.5, 0.0, 3.25}, 0x8000000000000001ULL};
+  Decoder dec = make_decoder();
+  Message out;
+  ASSERT_EQ(dec.decode(encode(in), out), RejectReason::accepted);
+  EXPECT_EQ(out.sample.energy.in_mj, in.sample.energy.in_mj);
+  EXPECT_EQ(out.sample.energy.epoch, in.sample.energy.epoch);
+  // A sender without books (or an older build) sends neither field: no books, not zero books.
+  proto::Envelope env;
+  const auto plain = encode(sample_message(8));
+  ASSERT_TRUE(env.ParseFromArray(plain.data(), static_cast<int>(plain.size() - kCrcBytes)));
+  env.mutable_sample()->clear_energy_in_mj();
+  env.mutable_sample()->clear_energy_epoch();
+  std::vector<std::byte> old(env.ByteSizeLong() + kCrcBytes);
+  env.SerializeToArray(old.data(), static_cast<int>(old.size() - kCrcBytes));
+  const std::uint32_t crc = wire_crc32(std::span(old).first(old.size() - kCrcBytes));
+  for (int i = 0; i < 4; ++i) old[old.size() - kCrcBytes + i] = static_cast<std::byte>((crc >> (8 * i)) & 0xffU);
+  ASSERT_EQ(dec.decode(old, out), RejectReason::accepted);
+  EXPECT_FALSE(out.sample.energy.present());
+  // Books that cannot be true are refused, the sample with them.
+  in.sample.energy.in_mj.y() = -1.0;
+  EXPECT_EQ(dec.decode(encode(in), out), RejectReason::energy_out_of_range);
+  in.sample.energy.in_mj.y() = std::numeric_limits<double>::quiet_NaN();
+  EXPECT_EQ(dec.decode(encode(in), out), RejectReason::non_finite);
+}
+
 TEST(LinkCodec, ControlMessagesRoundTrip) {
   Decoder dec = make_decoder();
   Message m;

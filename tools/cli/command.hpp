@@ -8,6 +8,7 @@
 
 #include "telementor/error.hpp"
 
+#include <filesystem>
 #include <functional>
 #include <stdexcept>
 #include <string>
@@ -28,5 +29,9 @@ bool register_command(Command command);
 
 /// All registered subcommands, in name order.
 const std::vector<Command>& commands();
+
+/// The configs directory (mentor.yaml, trainee.yaml, netem/): `given`, else
+/// $TELEMENTOR_CONFIGS, else ./configs or the build/install tree's. Throws UsageError.
+[[nodiscard]] std::filesystem::path find_configs(const std::string& given);
 
 }  // namespace telementor::cli

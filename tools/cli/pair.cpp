@@ -102,14 +102,6 @@ fs::path find_ve_station(const std::string& given) {
   return {};
 }
 
-fs::path find_configs(const std::string& given) {
-  if (!given.empty()) return given;
-  if (const char* env = std::getenv("TELEMENTOR_CONFIGS")) return env;
-  for (const fs::path& p : {fs::current_path() / "configs", self_dir() / ".." / ".." / "configs",
-                            self_dir() / ".." / "share" / "telementor" / "configs"})
-    if (fs::exists(p / "mentor.yaml")) return fs::weakly_canonical(p);
-  throw telementor::UsageError("cannot find configs/mentor.yaml: give --configs DIR or set TELEMENTOR_CONFIGS");
-}
 
 // An hrtc's --stats-json; its output's tail in the error when it wrote none.
 nlohmann::json read_json(const fs::path& p, const std::string& name, const core::ChildProcess& c) {
@@ -497,6 +489,8 @@ void print_text(const Results& r) {
               << "; sent " << num(l["sent"]) << "; delay " << num(l["delay_ms"]) << " ms\n"
               << "  " << security_line(*j) << "\n";
   }
+  // Clamped ticks and a detected oscillation, one line per site (not only in --json).
+  for (const auto* j : {&r.mentor, &r.trainee}) std::cout << hrtc::stability_line(*j) << "\n";
   for (const nlohmann::json* list : {&r.stations, &r.observers})
     for (const nlohmann::json& st : *list) {
       const nlohmann::json& lat = st["dds_latency_ms"];
@@ -552,4 +546,13 @@ const bool registered = register_command({"pair", "run a mentor and a trainee hr
 }});
 
 }  // namespace
+
+fs::path find_configs(const std::string& given) {
+  if (!given.empty()) return given;
+  if (const char* env = std::getenv("TELEMENTOR_CONFIGS")) return env;
+  for (const fs::path& p : {fs::current_path() / "configs", self_dir() / ".." / ".." / "configs",
+                            self_dir() / ".." / "share" / "telementor" / "configs"})
+    if (fs::exists(p / "mentor.yaml")) return fs::weakly_canonical(p);
+  throw telementor::UsageError("cannot find configs/mentor.yaml: give --configs DIR or set TELEMENTOR_CONFIGS");
+}
 }  // namespace telementor::cli

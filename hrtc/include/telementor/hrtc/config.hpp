@@ -17,6 +17,7 @@
 #include "telementor/hrtc/controller.hpp"
 #include "telementor/hrtc/device.hpp"
 #include "telementor/hrtc/hand.hpp"
+#include "telementor/hrtc/passivity.hpp"
 #include "telementor/hrtc/servo.hpp"
 #include "telementor/predictor/remote_predictor.hpp"
 
@@ -138,6 +139,11 @@ struct HrtcConfig {
   DeviceSection device{};
   HandSection hand{};
   ControllerConfig controller{};
+  /// controller.passivity, controller.damping_cap_n_s_mm, controller.observer_window_s
+  /// (the period is set from servo.rate_hz).
+  PassivityConfig passivity{};
+  /// controller.oscillation_threshold_n, controller.oscillation_min_hz.
+  OscillationConfig oscillation{};
   PredictorSection predictor{};
   JitterBufferSection jitter_buffer{};
   EmulatorSection emulator{};

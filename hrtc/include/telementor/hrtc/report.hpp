@@ -35,13 +35,25 @@ struct SiteReport {
   nlohmann::ordered_json link_json;  ///< extra link figures as a JSON object (null = none)
   std::uint64_t log_written = 0;
   std::uint64_t log_dropped = 0;
+  std::string passivity = "off";       ///< controller.passivity at the end
+  EnergyBooks energy{};                ///< the passivity layer's books (mJ)
+  OscillationSummary oscillation{};    ///< of the force sent to the device
+  double oscillation_threshold_n = 0.0;
 };
 
 /// {"role":..,"servo":{"period_us":{"p50":..,"p99":..,"p999":..,"max":..,"mean":..,"count":..},..},
 ///  "device":{..},"link":{..,"detail":link_json},"log":{..}}, keys in that order; durations in µs.
 [[nodiscard]] std::string to_json(const SiteReport& r);
+/// Copies the passivity layer's mode, books and the oscillation summary into `r`.
+void add_passivity(SiteReport& r, const PassivityController& passivity, const OscillationDetector& oscillation);
+
 /// A few human-readable lines.
 [[nodiscard]] std::string to_text(const SiteReport& r);
+/// One line on the loop's stability from a site's stats JSON (to_json's "device",
+/// "passivity" and "oscillation"): "mentor: 0 clamped ticks; no oscillation (...); passivity
+/// tdpa: ...". Shared by the hrtc's own report and `telementor pair`. Figures missing from
+/// the JSON (an older hrtc) read as "-".
+[[nodiscard]] std::string stability_line(const nlohmann::json& stats);
 
 /// Per-axis RMSE of `follower` against `reference` (Eq. 3.51) on their common timeline:
 /// every reference sample from max(starts) + skip_s to min(ends), the follower linearly

@@ -21,6 +21,7 @@
 #include "telementor/hrtc/controller.hpp"
 #include "telementor/hrtc/device.hpp"
 #include "telementor/hrtc/estimator.hpp"
+#include "telementor/hrtc/passivity.hpp"
 #include "telementor/link/remote_link.hpp"
 
 namespace telementor::hrtc {
@@ -32,7 +33,8 @@ struct TickState {
   Vec3 measured_mm = Vec3::Zero();  ///< device reading, device frame
   MotionState local{};         ///< sender-side estimate that went to the link
   link::RemoteView remote{};         ///< what the link returned
-  Vec3 commanded_n = Vec3::Zero();  ///< controller output before the clamp
+  Vec3 commanded_n = Vec3::Zero();  ///< controller output before the clamp (passivity damping included)
+  Vec3 damping_n = Vec3::Zero();    ///< of which the passivity controller's damping
   Vec3 sent_n = Vec3::Zero();       ///< what the device actually got
   double envelope = 0.0;       ///< controller envelope 0…1
   std::uint64_t index = 0;     ///< tick number since start
@@ -56,8 +58,12 @@ struct ServoFaults {
 /// simulated driver); other threads read only atomics (ticks()).
 class ServoLoop {
  public:
+  /// `passivity` (optional) books the port energy, sends it with the samples and damps what
+  /// the channel would create; `oscillation` (optional) watches the force sent. Both outlive
+  /// the loop.
   ServoLoop(HapticDevice& device, MotionEstimator& estimator, link::RemoteLink& link, Controller& controller,
-            TickObserver* observer = nullptr) noexcept;
+            TickObserver* observer = nullptr, PassivityController* passivity = nullptr,
+            OscillationDetector* oscillation = nullptr) noexcept;
 
   /// One servo tick at servo-clock time `now` (monotone). noexcept, allocation-, lock-
   /// and I/O-free.
@@ -69,6 +75,8 @@ class ServoLoop {
   [[nodiscard]] HapticDevice& device() noexcept { return device_; }
   [[nodiscard]] Controller& controller() noexcept { return controller_; }
   [[nodiscard]] link::RemoteLink& link() noexcept { return link_; }
+  [[nodiscard]] PassivityController* passivity() noexcept { return passivity_; }
+  [[nodiscard]] OscillationDetector* oscillation() noexcept { return oscillation_; }
 
  private:
   HapticDevice& device_;
@@ -76,6 +84,8 @@ class ServoLoop {
   link::RemoteLink& link_;
   Controller& controller_;
   TickObserver* observer_;
+  PassivityController* passivity_;
+  OscillationDetector* oscillation_;
   TickState last_{};
   bool have_last_ = false;
   ServoFaults faults_{};

@@ -14,6 +14,7 @@
 #include <optional>
 
 #include "telementor/hrtc/config.hpp"
+#include "telementor/hrtc/report.hpp"
 #include "telementor/link/haptic_link.hpp"
 #include "telementor/link/remote_link.hpp"
 #include "telementor/link/stack.hpp"
@@ -48,6 +49,9 @@ struct SimulatedSiteResult {
   /// over the scored ticks with the link up: the predictor's error inside the closed loop.
   Vec3 remote_position_error_mm = Vec3::Zero();
   Vec3 remote_velocity_error_mm_s = Vec3::Zero();
+  /// The site's report as the hrtc writes it (timing fields empty: simulated time); its
+  /// passivity books and oscillation summary are those of the whole run.
+  SiteReport report{};
 };
 
 struct SimulatedPairResult {

@@ -62,6 +62,8 @@ class Site {
 
   [[nodiscard]] ServoLoop& loop() noexcept { return *loop_; }
   [[nodiscard]] Controller& controller() noexcept { return *controller_; }
+  [[nodiscard]] PassivityController& passivity() noexcept { return *passivity_; }
+  [[nodiscard]] const OscillationDetector& oscillation() const noexcept { return *oscillation_; }
   [[nodiscard]] HapticDevice& device() noexcept { return *device_; }
   /// The simulated device, or nullptr for other devices.
   [[nodiscard]] SimulatedDevice* simulated() noexcept { return simulated_; }
@@ -75,6 +77,8 @@ class Site {
   SimulatedDevice* simulated_ = nullptr;
   std::unique_ptr<MotionEstimator> estimator_;
   std::unique_ptr<Controller> controller_;
+  std::unique_ptr<PassivityController> passivity_;
+  std::unique_ptr<OscillationDetector> oscillation_;
   std::unique_ptr<ServoLoop> loop_;
 };
 

@@ -91,7 +91,9 @@ class HapticChannel {
   /// Sends one local device state sampled at local time `now` (stamped as its send time).
   /// Assigns the next sequence number. Returns the transport's status.
   std::error_code send_sample(core::Nanos now, const MotionState& state, const Vec3& force_n = Vec3::Zero(),
-                              std::uint32_t flags = 0) noexcept;
+                              std::uint32_t flags = 0, const PortEnergy& energy = {}) noexcept;
+  /// The peer's input-energy books as they arrived in accepted samples (any order, any loss).
+  [[nodiscard]] const RemoteEnergyBooks& remote_energy() const noexcept { return remote_energy_; }
 
   /// Does everything due at `now` (see the file comment).
   void poll(core::Nanos now) noexcept;
@@ -136,6 +138,7 @@ class HapticChannel {
 
   Message message_;  // reused for every outgoing datagram
   Message incoming_;
+  RemoteEnergyBooks remote_energy_;
   std::array<std::byte, core::kMaxDatagramBytes> tx_buffer_{};
   std::array<std::byte, core::kMaxDatagramBytes> rx_buffer_{};
 

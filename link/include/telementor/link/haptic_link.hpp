@@ -49,6 +49,7 @@ struct LocalSample {
   MotionState state;           ///< mm, mm/s, mm/s², mm/s³, device frame
   Vec3 force_n = Vec3::Zero(); ///< guiding force applied locally, N
   std::uint32_t flags = 0;     ///< sample_flags bits
+  PortEnergy energy{};         ///< passivity books (epoch 0: none)
 };
 
 /// What the channel thread publishes for the servo after every change.
@@ -59,6 +60,8 @@ struct RemoteSnapshot {
   core::Nanos max_delay{0};          ///< T_d^max in use
   core::Nanos mean_delay{0};         ///< mean one-way delay so far (0 until measured)
   ChannelCounters counters;    ///< newest counters
+  Vec3 remote_energy_in_mj = Vec3::Zero();  ///< HapticChannel::remote_energy() received_mj
+  std::uint64_t remote_energy_samples = 0;
   std::uint64_t sequence = 0;  ///< publication number (increments per publish)
 };
 
@@ -103,6 +106,8 @@ class HapticLink final : public RemoteLink {
   // --- servo thread -------------------------------------------------------------------
   /// RemoteLink: this tick's local state (no force, no flags).
   void push_local(core::Nanos now, const MotionState& local) noexcept override;
+  /// RemoteLink: the books push_local sends from now on.
+  void set_local_energy(const PortEnergy& energy) noexcept override { local_energy_ = energy; }
   /// This tick's local state with force and flags. False when the queue is full (counted).
   bool push(const LocalSample& sample) noexcept;
   /// RemoteLink: the remote state to track at `now` (see the file comment).
@@ -130,7 +135,8 @@ class HapticLink final : public RemoteLink {
   std::atomic<std::uint8_t> method_;
   std::atomic<std::uint64_t> dropped_{0};
   std::atomic<std::uint64_t> loops_{0};
-  std::atomic<std::int64_t> wake_ahead_ns_{0};  // config.wake_ahead once SCHED_FIFO is granted, else 0
+  std::atomic<std::int64_t> wake_ahead_ns_{0};
+  PortEnergy local_energy_{};  // servo thread only  // config.wake_ahead once SCHED_FIFO is granted, else 0
   std::thread thread_;
 };
 

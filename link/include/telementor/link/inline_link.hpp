@@ -25,6 +25,7 @@ class InlineLink final : public RemoteLink, private PlayoutSink {
 
   /// Sends this tick's local state at once.
   void push_local(core::Nanos now, const MotionState& local) noexcept override;
+  void set_local_energy(const PortEnergy& energy) noexcept override { local_energy_ = energy; }
   /// Polls the channel at `now`, then returns the newest playout frame's view.
   [[nodiscard]] RemoteView remote(core::Nanos now) noexcept override;
   void set_method(predictor::Method method) noexcept override { predictor_.inner().set_method(method); }
@@ -47,6 +48,7 @@ class InlineLink final : public RemoteLink, private PlayoutSink {
   HapticChannel channel_;
   PlayoutFrame frame_;
   bool have_frame_ = false;
+  PortEnergy local_energy_{};
 };
 
 }  // namespace telementor::link

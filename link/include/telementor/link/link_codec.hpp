@@ -19,6 +19,7 @@
 
 #include "telementor/core/role.hpp"
 #include "telementor/core/clock.hpp"
+#include "telementor/link/port_energy.hpp"
 #include "telementor/predictor/remote_predictor.hpp"
 
 namespace telementor::link {
@@ -52,6 +53,7 @@ struct SampleMessage {
   MotionState state;           ///< p (mm), v (mm/s), a (mm/s²), j (mm/s³), device frame
   Vec3 force_n = Vec3::Zero(); ///< guiding force applied by the sender, N
   std::uint32_t flags = 0;     ///< sample_flags bits
+  PortEnergy energy{};         ///< the sender's input-energy books (epoch 0: none sent)
 };
 struct SyncRequestMessage {
   std::uint32_t exchange_id = 0;
@@ -118,6 +120,7 @@ enum class RejectReason : std::uint8_t {
   acceleration_out_of_range,
   jerk_out_of_range,
   force_out_of_range,
+  energy_out_of_range,   ///< a passivity energy book negative
   kCount
 };
 inline constexpr std::size_t kRejectReasonCount = static_cast<std::size_t>(RejectReason::kCount);

@@ -11,6 +11,7 @@
 
 #include "telementor/core/link_state.hpp"
 #include "telementor/core/clock.hpp"
+#include "telementor/link/port_energy.hpp"
 #include "telementor/predictor/remote_predictor.hpp"
 
 namespace telementor::link {
@@ -43,6 +44,11 @@ struct RemoteView {
   /// follows it.
   core::Nanos playout_delay{0};
   LinkCounters counters{};
+  /// The remote input energy that has arrived so far, per axis, mJ, monotone over the
+  /// session (RemoteEnergyBooks::received_mj; it keeps counting across down and up).
+  Vec3 remote_energy_in_mj = Vec3::Zero();
+  /// Samples that carried energy books (0: the peer sends none).
+  std::uint64_t remote_energy_samples = 0;
 };
 
 /// The servo-facing side of the haptic link. One servo thread calls push_local/remote.
@@ -51,6 +57,9 @@ class RemoteLink {
   virtual ~RemoteLink() = default;
   /// Hands this tick's local estimate to the link (copied into a lock-free queue).
   virtual void push_local(core::Nanos now, const MotionState& local) noexcept = 0;
+  /// The input-energy books to send with the following samples (time-domain passivity).
+  /// Same thread as push_local; a link that cannot carry them ignores them.
+  virtual void set_local_energy(const PortEnergy& energy) noexcept { (void)energy; }
   /// The remote state to track at `now` (servo clock).
   [[nodiscard]] virtual RemoteView remote(core::Nanos now) noexcept = 0;
   /// Switches the receive-side predictor at run time (any thread).
