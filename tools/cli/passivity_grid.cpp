@@ -7,8 +7,9 @@
 //   telementor passivity-grid --passivity both --delays 150ms --predictors adaptive
 //   telementor passivity-grid --set controller.damping_cap_n_s_mm=0.05 --json
 //
-// A run passes when no tick was clamped at either site, no sustained oscillation was
-// detected and neither observer went below --observer-bound. Exit 0 when every TDPA row
+// A run passes when the link was up on >= 90 % of the scored ticks (a loop that never closed
+// proves nothing), no tick was clamped at either site, no sustained oscillation was detected
+// and neither observer went below --observer-bound. Exit 0 when every TDPA row
 // passes, 1 otherwise (rows with passivity off are for comparison and never fail the grid).
 
 #include <nlohmann/json.hpp>
@@ -71,7 +72,7 @@ struct Row {
   hrtc::SimulatedPairResult r;
   [[nodiscard]] bool ok(double bound) const {
     for (const hrtc::SimulatedSiteResult* s : {&r.mentor, &r.trainee})
-      if (s->clamped > 0 || s->report.oscillation.detected || s->report.energy.observer_min_mj < bound) return false;
+      if (s->up_fraction < 0.9 || s->clamped > 0 || s->report.oscillation.detected || s->report.energy.observer_min_mj < bound) return false;
     return true;
   }
 };
