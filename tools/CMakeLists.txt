@@ -14,6 +14,7 @@ add_executable(telementor
   cli/keygen.cpp
   cli/main.cpp
   cli/pair.cpp
+  cli/passivity_grid.cpp
   cli/stick_on_ball_config.cpp
   cli/sweep.cpp
   cli/trajectory.cpp)
