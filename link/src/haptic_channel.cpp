@@ -11,6 +11,7 @@ void HapticChannelConfig::validate() const {
   if (sample_period <= core::Nanos{0}) throw InvalidArgument("channel.sample_period must be > 0");
   if (hello_interval <= core::Nanos{0}) throw InvalidArgument("channel.hello_interval must be > 0");
   if (status_interval <= core::Nanos{0}) throw InvalidArgument("channel.status_interval must be > 0");
+  if (local_stall_threshold < core::Nanos{0}) throw InvalidArgument("channel.local_stall_threshold must be >= 0");
   JitterBufferConfig j = jitter;
   j.sample_period = sample_period;
   j.validate();
@@ -108,6 +109,10 @@ void HapticChannel::handle(const Message& m, const core::DatagramInfo& info, cor
       if (user_sink_ != nullptr) user_sink_->on_sample_received(m.sample, info.rx_time);
       break;
     case MessageKind::sync_request:
+      if (info.rx_time < stall_guard_until_) {
+        ++counters_.sync_unanswered_after_stall;
+        break;
+      }
       // t2: when the request reached our socket; t3: now, but never before t2 (the datagram
       // may have landed after this poll() took its `now`).
       message_.sync_reply = ClockSync::make_reply(m.sync_request, info.rx_time, std::max(now, info.rx_time));
@@ -136,11 +141,7 @@ void HapticChannel::handle(const Message& m, const core::DatagramInfo& info, cor
       jitter_.note_last_sent(m.bye.last_sequence);
       if (state_ != core::LinkState::down) {
         jitter_.stop();
-        sync_.reset();
-        sync_samples_ = 0;
-        peer_hello_seen_ = false;
-        set_state(core::LinkState::down, now);
-        if (user_sink_ != nullptr) user_sink_->on_link_down(now);
+        go_down(now);
       }
       break;
     case MessageKind::status:
@@ -187,7 +188,29 @@ void HapticChannel::run_timers(core::Nanos now) noexcept {
   }
 }
 
+core::Nanos HapticChannel::stall_threshold() const noexcept {
+  if (config_.local_stall_threshold > core::Nanos{0}) return config_.local_stall_threshold;
+  return config_.sample_period * std::max(config_.jitter.max_missing_steps, 1);
+}
+
+void HapticChannel::go_down(core::Nanos now) noexcept {
+  sync_.reset();
+  sync_samples_ = 0;
+  peer_hello_seen_ = false;
+  next_hello_ = now;
+  set_state(core::LinkState::down, now);
+  if (user_sink_ != nullptr) user_sink_->on_link_down(now);
+}
+
 void HapticChannel::poll(core::Nanos now) noexcept {
+  // Our own gap first, before the backlog it left in the socket is read and stamped now.
+  if (poll_due_ != core::Nanos::max() && now - poll_due_ > stall_threshold()) {
+    ++counters_.local_stalls;
+    counters_.longest_stall = std::max(counters_.longest_stall, now - poll_due_);
+    jitter_.on_local_stall(now);
+    stall_guard_until_ = now + JitterBuffer::kStallDelayGuard;
+    if (state_ != core::LinkState::down) go_down(now);
+  }
   // Bounded so a flood cannot starve playout; the rest waits for the next poll.
   for (int i = 0; i < 4096; ++i) {
     core::DatagramInfo info;
@@ -201,6 +224,7 @@ void HapticChannel::poll(core::Nanos now) noexcept {
   }
   run_timers(now);
   jitter_.advance(now, adapter_);
+  poll_due_ = std::max(next_event_time(), now);
 }
 
 core::Nanos HapticChannel::next_event_time() const noexcept {
@@ -247,12 +271,7 @@ void HapticChannel::SinkAdapter::on_max_delay_changed(core::Nanos old_value, cor
 
 void HapticChannel::SinkAdapter::on_link_down(core::Nanos now) noexcept {
   // The jitter buffer has already cleared itself; a fresh handshake is needed to come back.
-  self->sync_.reset();
-  self->sync_samples_ = 0;
-  self->peer_hello_seen_ = false;
-  self->next_hello_ = now;
-  self->set_state(core::LinkState::down, now);
-  if (self->user_sink_ != nullptr) self->user_sink_->on_link_down(now);
+  self->go_down(now);
 }
 
 }  // namespace telementor::link

@@ -92,6 +92,12 @@ void JitterBuffer::stop() noexcept {
   check_sequence_space_ = true;
 }
 
+void JitterBuffer::on_local_stall(core::Nanos now) noexcept {
+  ++counters_.local_stalls;
+  stop();
+  delay_guard_until_ = std::max(delay_guard_until_, now + kStallDelayGuard);
+}
+
 bool JitterBuffer::seen(std::uint64_t seq) const noexcept {
   if (counters_.highest_sequence == 0 || seq > counters_.highest_sequence) return false;
   const std::uint64_t bit = seq % kSeenBits;
@@ -205,6 +211,7 @@ JitterBuffer::Arrival JitterBuffer::on_sample(const SampleMessage& sample, core:
   }
   if (seq < next_sequence_ || rx_time > due) {
     ++c.late;
+    grow_check_ = true;
     return Arrival::late;
   }
   if (seq - next_sequence_ >= slots_.size()) {
@@ -262,8 +269,15 @@ void JitterBuffer::update_max_delay(core::Nanos now, PlayoutSink& sink) noexcept
         std::clamp(round_up_to_period(config_.preset_max_delay), config_.min_max_delay, config_.max_max_delay);
     if (max_delay_ != start_value) change(start_value);
   }
-  if (now >= next_budget_update_) {
-    next_budget_update_ = now + config_.update_interval;
+  // Late samples ask for a look before the next update: a delay that steps up past
+  // T_d^max makes every sample late, and waiting update_interval (250 ms) for the next look
+  // would take the link down first (Case II after M·T_s). At most one look per T_s (each is
+  // O(window)), and such a look only grows.
+  const bool scheduled_update = now >= next_budget_update_;
+  if (scheduled_update || (grow_check_ && now >= next_grow_check_)) {
+    grow_check_ = false;
+    next_grow_check_ = now + config_.sample_period;
+    if (scheduled_update) next_budget_update_ = now + config_.update_interval;
     if (delay_window_.size() >= config_.min_samples) {
       const core::Nanos target =
           std::clamp(round_up_to_period(delay_window_.quantile(config_.percentile) + config_.margin),
@@ -272,7 +286,7 @@ void JitterBuffer::update_max_delay(core::Nanos now, PlayoutSink& sink) noexcept
       if (target > max_delay_) {
         shrink_target_ = core::Nanos::max();
         change(target);
-      } else if (target < max_delay_ - config_.hysteresis) {
+      } else if (scheduled_update && target < max_delay_ - config_.hysteresis) {
         shrink_target_ = target;
       }
     }

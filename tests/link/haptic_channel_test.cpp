@@ -294,5 +294,114 @@ TEST(HapticChannel, GarbageAndForeignSessionsAreCountedNeverPlayed) {
   EXPECT_EQ(c.samples.received, received_before);
 }
 
+// Both sites send samples; b's process is stopped (no poll, no send) for `stall`, as under
+// SIGSTOP: what reached its socket meanwhile is read at the resume, stamped then.
+struct StallRun {
+  core::Nanos pre_a{0}, pre_b{0};           // T_d^max just before the stall
+  core::Nanos resume{0};
+  std::vector<core::Nanos> max_b_after, max_a_after;  // every 10 ms after the resume, for 2 s
+  core::Nanos b_up_again{core::Nanos::max()};
+};
+
+StallRun run_with_stall(SimPair& p, core::Nanos stall) {
+  StallRun r;
+  core::Nanos next_b{0};
+  const auto drive = [&](core::Nanos end, bool b_runs) {
+    for (; p.clock.now() <= end; p.clock.advance(microseconds(100))) {
+      const core::Nanos now = p.clock.now();
+      MotionState s;
+      s.position_mm = {10 * std::sin(core::to_seconds(now)), 0, 0};
+      if (now >= p.next_sample) {
+        (void)p.a.send_sample(now, s);
+        p.next_sample += milliseconds(1);
+      }
+      p.a.poll(now);
+      if (!b_runs) {
+        next_b = now;  // a stopped servo does not catch up its missed ticks
+        continue;
+      }
+      if (now >= next_b) {
+        (void)p.b.send_sample(p.remote_clock.now(), s);
+        next_b += milliseconds(1);
+      }
+      p.b.poll(p.remote_clock.now());
+      if (r.resume > core::Nanos{0} && r.b_up_again == core::Nanos::max() && p.b.state() == core::LinkState::up) {
+        r.b_up_again = now;
+      }
+    }
+  };
+  drive(seconds(4), true);
+  r.pre_a = p.a.jitter_buffer().max_delay();
+  r.pre_b = p.b.jitter_buffer().max_delay();
+  drive(seconds(4) + stall, false);
+  r.resume = p.clock.now();
+  for (int i = 1; i <= 200; ++i) {
+    drive(r.resume + milliseconds(10 * i), true);
+    r.max_a_after.push_back(p.a.jitter_buffer().max_delay());
+    r.max_b_after.push_back(p.b.jitter_buffer().max_delay());
+  }
+  return r;
+}
+
+TEST(HapticChannel, ALocalStallTakesTheLinkDownAndTheBudgetStaysWhereTheNetworkPutIt) {
+  for (const core::Nanos stall : {core::Nanos{milliseconds(200)}, core::Nanos{seconds(2)}, core::Nanos{seconds(5)}}) {
+    for (std::uint64_t seed : {11, 12}) {
+      SCOPED_TRACE("stall " + std::to_string(core::to_seconds(stall)) + " s, seed " + std::to_string(seed));
+      SimPair p("delay 5ms 1ms", "delay 5ms 1ms", milliseconds(700), seed);
+      const StallRun r = run_with_stall(p, stall);
+      ASSERT_EQ(p.b.counters().local_stalls, 1U);
+      EXPECT_GE(p.b.counters().longest_stall, stall - milliseconds(5));
+      // b declares its own link down at the resume, before it plays anything stale...
+      ASSERT_FALSE(p.rec_b.downs.empty());
+      const core::Nanos b_down = p.rec_b.downs.back() - (p.remote_clock.now() - p.clock.now());
+      EXPECT_LE(b_down - r.resume, milliseconds(1));
+      EXPECT_GE(p.b.counters().samples.local_stalls, 1U);
+      // ...and plays nothing from the resume until a fresh handshake brought it back up.
+      ASSERT_LT(r.b_up_again, r.resume + seconds(1));
+      for (const PlayoutFrame& f : p.rec_b.frames) {
+        const core::Nanos at = f.release_time - (p.remote_clock.now() - p.clock.now());
+        EXPECT_FALSE(at >= r.resume && at < r.b_up_again) << "frame " << f.sequence;
+      }
+      // a saw b silent (Case II) during the stall.
+      ASSERT_FALSE(p.rec_a.downs.empty());
+      EXPECT_GT(p.rec_a.downs.front(), seconds(4));
+      EXPECT_LT(p.rec_a.downs.front(), seconds(4) + milliseconds(100));
+      // T_d^max: within 10 % of its pre-stall value at every instant of the 2 s after the
+      // resume, on both sites (the stall's backlog was not taken for network delay).
+      for (std::size_t i = 0; i < r.max_b_after.size(); ++i) {
+        EXPECT_LE(std::abs(static_cast<double>((r.max_b_after[i] - r.pre_b).count())), 0.1 * static_cast<double>(r.pre_b.count()))
+            << "b at +" << 10 * (i + 1) << " ms: " << r.max_b_after[i].count() << " ns, before " << r.pre_b.count();
+        EXPECT_LE(std::abs(static_cast<double>((r.max_a_after[i] - r.pre_a).count())), 0.1 * static_cast<double>(r.pre_a.count()))
+            << "a at +" << 10 * (i + 1) << " ms";
+      }
+      EXPECT_EQ(p.b.state(), core::LinkState::up);
+      EXPECT_EQ(p.a.state(), core::LinkState::up);
+      EXPECT_EQ(p.a.counters().local_stalls, 0U);
+    }
+  }
+}
+
+TEST(HapticChannel, PollingOnTimeIsNeverAStall) {
+  SimPair p("delay 20ms 5ms loss 2%", "delay 20ms 5ms", seconds(1), 21);
+  p.run_until(seconds(3));
+  EXPECT_EQ(p.a.counters().local_stalls, 0U);
+  EXPECT_EQ(p.b.counters().local_stalls, 0U);
+  // Polled only when due (next_event_time), as a sleeping thread is: still no stall.
+  const core::Nanos ahead = p.remote_clock.now() - p.clock.now();
+  while (p.clock.now() < seconds(6)) {
+    const core::Nanos now = p.clock.now();
+    if (now >= p.next_sample) {
+      (void)p.a.send_sample(now, MotionState{});
+      p.next_sample += milliseconds(1);
+    }
+    p.a.poll(now);
+    p.b.poll(p.remote_clock.now());
+    const core::Nanos next = std::min({p.a.next_event_time(), p.b.next_event_time() - ahead, p.next_sample});
+    p.clock.set(std::clamp(next, now + microseconds(10), now + milliseconds(1)));
+  }
+  EXPECT_EQ(p.a.counters().local_stalls, 0U);
+  EXPECT_EQ(p.b.counters().local_stalls, 0U);
+}
+
 }  // namespace
 }  // namespace telementor::link

@@ -441,6 +441,55 @@ TEST(JitterBuffer, WithoutAStepThresholdAClockStepIsSlewedSlowly) {
   for (const PlayoutFrame& f : h.sink.frames) EXPECT_LE(f.sequence, 2100u);
 }
 
+// After a local stall the socket's backlog is read at the resume and stamped then; its
+// "delays" are the stall. Kept out of the window, T_d^max stays what the network asked for,
+// and a real, sustained increase of the network delay afterwards is still followed, at
+// once: no Case II while the budget waits for its next update.
+TEST(JitterBuffer, ALocalStallsBacklogIsNotNetworkDelayButASustainedIncreaseStillIs) {
+  JitterBufferConfig c;
+  c.mode = DelayBudgetMode::measured;
+  c.preset_max_delay = milliseconds(40);
+  c.window = 1000;
+  c.min_samples = 200;
+  c.update_interval = milliseconds(250);
+  for (const bool report_stall : {true, false}) {
+    SCOPED_TRACE(report_stall ? "stall reported" : "stall not reported");
+    Harness h(c);
+    h.buffer.set_clock_offset_valid(true);
+    h.buffer.start(core::Nanos{0});
+    std::mt19937_64 rng(7);
+    std::uniform_int_distribution<int> before_us(4'000, 6'000), after_us(30'000, 40'000);
+    const auto at = [](std::uint64_t k) { return milliseconds(static_cast<std::int64_t>(k)); };
+    for (std::uint64_t k = 1; k <= 3000; ++k) h.arrive(k, at(k) + microseconds(before_us(rng)));
+    for (std::uint64_t k = 3001; k <= 5000; ++k) h.arrive(k, at(5000));  // waited out the stall
+    for (std::uint64_t k = 5001; k <= 6500; ++k) h.arrive(k, at(k) + microseconds(before_us(rng)));
+    for (std::uint64_t k = 6501; k <= 8000; ++k) h.arrive(k, at(k) + microseconds(after_us(rng)));
+    h.run_until(at(3000));
+    const core::Nanos before = h.buffer.max_delay();
+    EXPECT_EQ(before, milliseconds(9));  // p99 of U(4, 6) ms + 3 ms margin, whole ms
+    h.now = at(5000);  // stopped: nothing ran for 2 s
+    if (report_stall) h.buffer.on_local_stall(h.now);
+    h.run_until(at(5100));
+    h.buffer.start(h.now);  // the fresh handshake
+    h.run_until(at(6500));
+    if (!report_stall) {
+      EXPECT_GE(h.buffer.max_delay(), milliseconds(500));  // the stall taken for network delay
+      continue;
+    }
+    EXPECT_EQ(h.buffer.counters().local_stalls, 1U);
+    EXPECT_EQ(h.buffer.max_delay(), before);
+    const std::size_t changes_before = h.sink.changes.size();
+    h.run_until(at(8000));
+    EXPECT_TRUE(h.sink.downs.empty());
+    EXPECT_EQ(h.buffer.max_delay(), milliseconds(43));  // p99 of U(30, 40) + 3 ms
+    // It grew within a few samples of the step, not at the next 250 ms update.
+    ASSERT_GT(h.sink.changes.size(), changes_before);
+    std::uint64_t late_after_step = 0;
+    for (std::size_t i = 6501 - 1; i < h.verdicts.size(); ++i) late_after_step += h.verdicts[i] == JitterBuffer::Arrival::late;
+    EXPECT_LE(late_after_step, 40U);
+  }
+}
+
 }  // namespace
 // Every unique sample ends in exactly one of played, late, idle, overrun, cleared or still
 // buffered, at every instant, through reordering, duplicates, losses, bursts too far ahead,

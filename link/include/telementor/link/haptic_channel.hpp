@@ -42,6 +42,13 @@ struct HapticChannelConfig {
   /// Clock-sync exchanges needed before the link comes up: playout is scheduled with the
   /// offset, and one exchange alone can be off by half the jitter.
   std::uint64_t min_sync_samples = 8;
+  /// A poll() this much later than the channel's own next_event_time() means this process
+  /// (or at least the polling thread) did not run: a SIGSTOP, a swapped-out or starved host.
+  /// The link is then declared down at once (its playout is as stale as the gap, and the
+  /// peer has seen us silent that long) and comes back through a fresh handshake, with the
+  /// backlog that waited in the socket kept out of the delay measurement
+  /// (JitterBuffer::on_local_stall). 0 = the Case II timeout, M·T_s.
+  core::Nanos local_stall_threshold{0};
   JitterBufferConfig jitter;                         ///< jitter.sample_period is set to sample_period
   ClockSyncConfig clock_sync;
   ValidationLimits limits;
@@ -65,6 +72,14 @@ struct ChannelCounters {
   std::uint64_t hellos_sent = 0, hellos_received = 0, byes_received = 0, status_received = 0;
   std::uint64_t state_changes = 0;
   core::Nanos time_down{0};                    ///< total time in the down state
+  /// Polls later than local_stall_threshold past their due time (our own stalls) and the
+  /// longest such lateness.
+  std::uint64_t local_stalls = 0;
+  core::Nanos longest_stall{0};
+  /// Sync requests left unanswered because they were read within the delay guard after one
+  /// of our stalls: their arrival stamp t2 would be the resume, not the arrival, and the
+  /// peer would take the stall for a clock step (T_d^max back to its start value).
+  std::uint64_t sync_unanswered_after_stall = 0;
 };
 
 /// A consistent view of the channel for reports and the servo (copyable, fixed size).
@@ -124,6 +139,8 @@ class HapticChannel {
   void set_state(core::LinkState s, core::Nanos now) noexcept;
   void maybe_come_up(core::Nanos now) noexcept;
   void run_timers(core::Nanos now) noexcept;
+  void go_down(core::Nanos now) noexcept;  // after the jitter buffer has stopped: handshake anew
+  [[nodiscard]] core::Nanos stall_threshold() const noexcept;
 
   HapticChannelConfig config_;
   core::DatagramTransport& transport_;
@@ -145,6 +162,8 @@ class HapticChannel {
   std::uint64_t sync_samples_ = 0;  // since the last reset
   bool bye_sent_ = false;
   std::uint64_t next_sequence_ = 1;
+  core::Nanos poll_due_{core::Nanos::max()};  // when the next poll() was due (max: no poll yet)
+  core::Nanos stall_guard_until_{core::Nanos::min()};  // sync requests read before this are not answered
   core::Nanos next_hello_{core::Nanos::min()};
   core::Nanos next_status_{core::Nanos::min()};
   StatusMessage peer_report_;

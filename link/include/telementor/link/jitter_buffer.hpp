@@ -15,7 +15,8 @@
 //           discarded and counted as late.
 // T_d^max is preset (= N·T_s) or measured online: the configured percentile of the one-way
 // delay over a sliding window plus a margin, rounded up to whole sample periods, changed
-// only when it must grow (at once: the output pauses, nothing is late) or can shrink by more
+// only when it must grow (at once, and looked at as soon as samples turn late: the output
+// pauses, the rest is in time) or can shrink by more
 // than the hysteresis (slewed one shrink_step ≤ T_s per shrink_step_interval, so a shrink never
 // releases a frame more than one step after its due time); each change is reported to the
 // sink and counted.
@@ -131,6 +132,7 @@ struct JitterCounters {
   std::uint64_t max_delay_changes = 0;
   std::uint64_t down_events = 0;
   std::uint64_t clock_steps = 0;  ///< clock-sync estimate jumps beyond offset_step_threshold
+  std::uint64_t local_stalls = 0; ///< our own process stalled (on_local_stall)
   /// Times the peer's numbering started again below what we had seen (a restarted sender):
   /// each opens a new sequence space; what was lost in the old ones is kept in lost_before.
   std::uint64_t sequence_restarts = 0;
@@ -160,6 +162,17 @@ class JitterBuffer {
   void start(core::Nanos now) noexcept;
   /// Stops playout and clears the buffer and predictor (as on a Case II timeout, unreported).
   void stop() noexcept;
+  /// This process did not run for a while (the channel saw its own gap, see
+  /// HapticChannelConfig::local_stall_threshold): stops playout as stop() does, and measures
+  /// no delay for kStallDelayGuard. What waited in the socket during the stall is read now,
+  /// stamped now: its "delay" is the stall, not the network, and would drag the window's
+  /// quantile (and T_d^max) up to the stall's length for a window's worth of samples. The
+  /// window itself is kept, so T_d^max stays what the network asked for. Counted in
+  /// JitterCounters::local_stalls.
+  void on_local_stall(core::Nanos now) noexcept;
+  /// How long after a local stall no delay is measured: the backlog is drained in a few
+  /// polls (milliseconds); the re-handshake that follows takes longer than this anyway.
+  static constexpr core::Nanos kStallDelayGuard{std::chrono::milliseconds(250)};
   [[nodiscard]] bool playing() const noexcept { return playout_ != Playout::stopped; }
 
   /// The clock-sync estimate (remote - local). Delays are measured with it at once; the
@@ -248,6 +261,8 @@ class JitterBuffer {
   core::Nanos delay_guard_until_{core::Nanos::min()};  // no delays measured before (straddling a step)
   core::Nanos max_delay_{0};
   core::Nanos next_budget_update_{core::Nanos::min()};
+  bool grow_check_ = false;  // a sample was late since the last look at the budget
+  core::Nanos next_grow_check_{core::Nanos::min()};
   core::Nanos shrink_target_{core::Nanos::max()};
   core::Nanos next_shrink_step_{core::Nanos::min()};
   SampleMessage last_observed_;
