@@ -81,6 +81,7 @@ controller:               # guiding force F = Kp (x_remote - x_local) + Kd (v_re
   ramp_up_s: 0.5          # force envelope 0 -> 1 at start and when the link returns
   ramp_down_s: 0.2        # envelope 1 -> 0 at stop and while remote data is stale (link down: 0 at once)
   delay_filter_s: 0.25    # low-pass time constant of the delay fed to the schedule
+  stall_gap_s: 0.05       # a longer gap between servo ticks is a stall: zero force, ramp up again
 
 predictor:                # receive-side prediction of the remote stylus (§3.6.2); switchable at run time
   method: adaptive        # none | first-order | kf4 | adaptive | auto (mixes them per axis, fitted to their measured errors)

@@ -157,6 +157,7 @@ void read_controller(YamlMap& top, ControllerConfig& c) {
   ctl.number("ramp_up_s", c.ramp_up_s, 0.0, 60.0, "s");
   ctl.number("ramp_down_s", c.ramp_down_s, 0.0, 60.0, "s");
   ctl.number("delay_filter_s", c.delay_filter_s, 0.0, 60.0, "s");
+  ctl.number("stall_gap_s", c.stall_gap_s, 0.0, 60.0, "s");
   ctl.done();
 }
 

@@ -53,8 +53,9 @@ Vec3 guiding_force(const Gains& g, const MotionState& local, const MotionState& 
 }
 
 Controller::Controller(ControllerConfig config) : config_(std::move(config)) {
-  if (!(config_.ramp_up_s >= 0.0) || !(config_.ramp_down_s >= 0.0) || !(config_.delay_filter_s >= 0.0))
-    throw InvalidArgument("controller: ramp and filter times must be >= 0 s");
+  if (!(config_.ramp_up_s >= 0.0) || !(config_.ramp_down_s >= 0.0) || !(config_.delay_filter_s >= 0.0) ||
+      !(config_.stall_gap_s >= 0.0) || !std::isfinite(config_.stall_gap_s))
+    throw InvalidArgument("controller: ramp, filter and stall-gap times must be finite and >= 0 s");
 }
 
 void Controller::reset() noexcept {
@@ -92,7 +93,13 @@ Vec3 Controller::compute(core::Nanos now, const MotionState& local, const link::
   const bool stopping = stop_requested_.load(std::memory_order_acquire);
   const bool paused = !guiding_.load(std::memory_order_acquire);
   auto step = [dt_s](double ramp_s) { return ramp_s > 0.0 ? dt_s / ramp_s : 1.0; };
-  if (remote.status != core::LinkState::up) {
+  if (config_.stall_gap_s > 0.0 && dt_s > config_.stall_gap_s) {
+    // We did not run for dt_s: whatever we were pulling towards is that stale, and a ramp
+    // computed over the gap would jump. Zero now; the ramp starts again from zero.
+    stalls_.fetch_add(1, std::memory_order_relaxed);
+    ramp_ = 0.0;
+    state_ = stopping ? EnvelopeState::stopped : EnvelopeState::off;
+  } else if (remote.status != core::LinkState::up) {
     // Link down (or not yet up): nothing to track; zero now, not after a ramp.
     ramp_ = 0.0;
     state_ = stopping ? EnvelopeState::stopped : EnvelopeState::off;

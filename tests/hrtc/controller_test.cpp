@@ -144,4 +144,32 @@ TEST(Controller, GainsFollowTheFilteredDelay) {
   EXPECT_LT(c.filtered_delay_ms(), 90.0);
 }
 
+TEST(Controller, AStallOfTheServoZeroesTheForceOnTheNextTickAndRampsUpFromZero) {
+  ControllerConfig cfg;
+  cfg.ramp_up_s = 0.2;
+  Controller c(cfg);
+  const MotionState local = at(Vec3::Zero());
+  const link::RemoteView r = up(at(Vec3(5, 5, 0)));
+  core::Nanos t{0};
+  for (int i = 0; i < 500; ++i, t += kTick) (void)c.compute(t, local, r);
+  ASSERT_GT(c.compute(t, local, r).norm(), 0.5);
+  // Gaps at the threshold are ticks, not stalls (a late tick under load).
+  t += std::chrono::milliseconds(50);
+  EXPECT_GT(c.compute(t, local, r).norm(), 0.5);
+  EXPECT_EQ(c.stalls(), 0U);
+  for (const auto gap : {std::chrono::milliseconds(200), std::chrono::milliseconds(2000)}) {
+    for (int i = 0; i < 300; ++i) (void)c.compute(t += kTick, local, r);
+    ASSERT_NEAR(c.envelope(), 1.0, 1e-12);
+    t += gap;
+    EXPECT_EQ(c.compute(t, local, r), Vec3::Zero());  // even though the view still says up and fresh
+    EXPECT_EQ(c.envelope_state(), EnvelopeState::off);
+    const double first = c.compute(t += kTick, local, r).norm();
+    EXPECT_GT(first, 0.0);
+    EXPECT_LT(first, 0.01);  // from zero, not back to full force
+  }
+  EXPECT_EQ(c.stalls(), 2U);
+  cfg.stall_gap_s = -1;
+  EXPECT_THROW(Controller{cfg}, InvalidArgument);
+}
+
 }  // namespace

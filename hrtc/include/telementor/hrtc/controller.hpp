@@ -61,6 +61,11 @@ struct ControllerConfig {
   double ramp_up_s = 0.5;        ///< envelope 0 → 1 on start and when the link returns
   double ramp_down_s = 0.2;      ///< envelope 1 → 0 on stop and while the data is stale
   double delay_filter_s = 0.25;  ///< time constant of the delay low-pass feeding the schedule
+  /// A gap between two compute() calls longer than this, s, is a stall of the servo itself
+  /// (SIGSTOP, a starved host): the state it last acted on is that old on both sides, so
+  /// the force goes to zero on the tick after the gap and ramps up again from zero (counted
+  /// in Controller::stalls()). 0 = never.
+  double stall_gap_s = 0.05;
 };
 
 /// Why the envelope is where it is (for status reports).
@@ -100,11 +105,14 @@ class Controller {
   [[nodiscard]] const Gains& gains() const noexcept { return gains_; }
   [[nodiscard]] double filtered_delay_ms() const noexcept { return delay_ms_; }
   [[nodiscard]] const ControllerConfig& config() const noexcept { return config_; }
+  /// Gaps longer than stall_gap_s seen between ticks (any thread).
+  [[nodiscard]] std::uint64_t stalls() const noexcept { return stalls_.load(std::memory_order_relaxed); }
 
  private:
   ControllerConfig config_;
   std::atomic<bool> stop_requested_{false};
   std::atomic<bool> stopped_{false};
+  std::atomic<std::uint64_t> stalls_{0};
   double ramp_ = 0.0;  // linear 0…1
   double envelope_ = 0.0;
   EnvelopeState state_ = EnvelopeState::off;
