@@ -90,6 +90,7 @@ controller:               # guiding force F = Kp (x_remote - x_local) + Kd (v_re
   observer_window_s: 0.1  # the observer forgets its energy reserve with this time constant (> 0), s
   oscillation_threshold_n: 0.3  # force RMS above oscillation_min_hz over 2 s in a row = a sustained oscillation, N
   oscillation_min_hz: 2.5 # the oscillation detector's high-pass corner (the hand's strokes lie below), Hz
+  stall_gap_s: 0.05       # a longer gap between servo ticks is a stall: zero force, ramp up again
 
 predictor:                # receive-side prediction of the remote stylus (§3.6.2); switchable at run time
   method: adaptive        # none | first-order | kf4 | adaptive | auto (mixes them per axis, fitted to their measured errors)

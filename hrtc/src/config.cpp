@@ -176,6 +176,7 @@ void read_controller(YamlMap& top, HrtcConfig& hc) {
   OscillationConfig& o = hc.oscillation;
   ctl.positive("oscillation_threshold_n", o.threshold_n, 100.0, "N");
   ctl.positive("oscillation_min_hz", o.min_hz, 500.0, "Hz");
+  ctl.number("stall_gap_s", c.stall_gap_s, 0.0, 60.0, "s");
   ctl.done();
 }
 
