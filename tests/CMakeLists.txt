@@ -42,6 +42,7 @@ set(TELEMENTOR_TIMING_TESTS
   integration timing Faults.FiveSecondBlackout                  # outage lengths in ms
   integration timing Faults.GilbertElliottBurstsOfThirtyPercent # link up >= 97 % of ticks
   hrtc tsan_alloc ServoAlloc.TenThousandTicksAllocateNothing
+  rendering tsan_alloc RenderingAlloc.TenThousandTicksOfEveryMethodAllocateNothing
 )
 set(timing_dirs)
 while(TELEMENTOR_TIMING_TESTS)

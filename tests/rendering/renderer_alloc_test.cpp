@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <chrono>
+#include <memory>
 
 #include "support/allocation_counter.hpp"
 #include "telementor/rendering/renderer.hpp"
@@ -19,6 +20,11 @@ class PressDown final : public StylusLoad {
 };
 
 TEST(RenderingAlloc, TenThousandTicksOfEveryMethodAllocateNothing) {
+  {  // The counter counts (else a zero below would prove nothing).
+    const test::LimitMalloc check;
+    auto p = std::make_unique<int>(1);
+    EXPECT_GE(check.allocations(), 1u);
+  }
   RendererConfig c;
   c.scene.ball_centre_m = Vec3(0.05, -0.0345, 0.0);
   Renderer r(c);
