@@ -58,6 +58,7 @@ set(TELEMENTOR_TIMING_TESTS
   integration timing NotAFile.AsANetemTraceOrDistribution
   integration timing NotAFile.AsACsvInput
   hrtc tsan_alloc ServoAlloc.TenThousandTicksAllocateNothing
+  rendering tsan_alloc RenderingAlloc.TenThousandTicksOfEveryMethodAllocateNothing
 )
 set(timing_dirs)
 while(TELEMENTOR_TIMING_TESTS)
