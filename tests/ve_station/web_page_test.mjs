@@ -97,8 +97,8 @@ async function main() {
     page.on('pageerror', (e) => errors[who]?.push(`page error: ${e.message}`));
     page.on('requestfailed', (r) => errors[who]?.push(`request failed: ${r.url()}`));
     page.on('response', (r) => { if (r.status() >= 400) errors[who]?.push(`HTTP ${r.status()}: ${r.url()}`); });
-    await page.goto(url, { waitUntil: 'load', timeout: 45000 });
-    await page.waitForFunction(() => window.__ve && window.__ve.connected, { timeout: 45000 });
+    await page.goto(url, { waitUntil: 'load', timeout: 120000 });
+    await page.waitForFunction(() => window.__ve && window.__ve.connected, { timeout: 120000 });
     return page;
   };
   const ve = (page) => page.evaluate(() => {
@@ -144,8 +144,8 @@ async function main() {
 
   // A site page opened without its token is read-only: the station refuses its command.
   const bare = await browser.newPage();
-  await bare.goto(urls.mentor.replace(/\?token=.*$/, ''), { waitUntil: 'load', timeout: 45000 });
-  await bare.waitForFunction(() => window.__ve && window.__ve.hello, { timeout: 45000 });
+  await bare.goto(urls.mentor.replace(/\?token=.*$/, ''), { waitUntil: 'load', timeout: 120000 });
+  await bare.waitForFunction(() => window.__ve && window.__ve.hello, { timeout: 120000 });
   const bareReply = await bare.evaluate(() => window.__ve.send('predictor none'));
   check(bareReply.ok === false && /token/.test(bareReply.text), `a site page without the token is refused: ${bareReply.text}`);
   await sleep(300);
@@ -185,7 +185,8 @@ try {
 if (browser) await browser.close().catch(() => {});
 fs.rmSync(profile, { recursive: true, force: true });
 if (crashed) check(false, `test aborted: ${crashed.stack || crashed}`);
-// pair runs for up to 600 s so that a loaded machine still gets through the checks; once they are
+// pair runs for up to 600 s, and pages get 2 min to open, so that a machine loaded with other
+// builds still gets through the checks (an idle one opens a page in ~2 s); once they are
 // done, SIGTERM to its process group stops the hrtcs and stations (each exits cleanly on it).
 if (!pairDone) {
   try { process.kill(-pair.pid, 'SIGTERM'); } catch { /* already gone */ }
