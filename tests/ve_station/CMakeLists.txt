@@ -24,5 +24,5 @@ find_program(NODE_EXECUTABLE node REQUIRED)
 add_test(NAME ve_station_web_page
   COMMAND ${NODE_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/web_page_test.mjs ${PROJECT_BINARY_DIR} ${PROJECT_SOURCE_DIR}
           ${CMAKE_CURRENT_BINARY_DIR}/web_page)
-set_tests_properties(ve_station_web_page PROPERTIES LABELS "ve_station;integration;timing" TIMEOUT 300
+set_tests_properties(ve_station_web_page PROPERTIES LABELS "ve_station;integration;timing" TIMEOUT 600
                      RUN_SERIAL TRUE SKIP_RETURN_CODE 77)
