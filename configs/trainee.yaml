@@ -119,6 +119,6 @@ emulator:                 # in-process network emulation on this site's egress
   seed: 1                 # emulator random seed
 
 log:
-  position_csv: ""        # t,x,y,z,fx,fy,fz,status,envelope per tick, host monotonic s ("" = none)
+  position_csv: ""        # per-tick CSV, host monotonic s; columns: README "Log files" ("" = none)
   every_n_ticks: 1        # log one tick in n
   stats_json: ""          # write stats here at exit ("" = none; --stats-json overrides)

@@ -3,6 +3,7 @@
 # executable (app/), which adds the UDP site link and the VE station channel.
 add_library(telementor_hrtc
   src/config.cpp
+  src/configs_dir.cpp
   src/controller.cpp
   src/device.cpp
   src/hand.cpp
@@ -18,6 +19,8 @@ target_link_libraries(telementor_hrtc
          yaml-cpp  # yaml_map.hpp, the reusable config reader, is public
   PRIVATE telementor::netem Boost::headers)
 telementor_add_warnings(telementor_hrtc)
+# The build tree's configs, found when the binary runs from it (configs_dir.hpp).
+target_compile_definitions(telementor_hrtc PRIVATE TELEMENTOR_SOURCE_CONFIGS_DIR="${PROJECT_SOURCE_DIR}/configs")
 
 add_executable(hrtc
   app/main.cpp

@@ -38,6 +38,7 @@ set(TELEMENTOR_TIMING_TESTS
   integration timing ChannelLoopback.ImpairedLinkPlaysOutAtConstantDelayWithEveryPacketAccounted  # playout p99 <= 1 ms
   integration timing "By1s/ClockStep.TheMentorsClockSteppedMidSessionAndTheLinkRecovers/Forward  # GetParam() = 1"
   integration timing "By1s/ClockStep.TheMentorsClockSteppedMidSessionAndTheLinkRecovers/Back  # GetParam() = -1"
+  integration timing SessionReport.PairWritesPicturesAndReportReproducesItsRmse  # link up >= 90 %
   integration timing Faults.PeerKilledAndRestarted              # down within M*T_s + T_d^max + 1 ms
   integration timing Faults.FiveSecondBlackout                  # outage lengths in ms
   integration timing Faults.GilbertElliottBurstsOfThirtyPercent # link up >= 97 % of ticks

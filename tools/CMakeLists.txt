@@ -11,6 +11,8 @@ add_executable(telementor
   cli/keygen.cpp
   cli/main.cpp
   cli/pair.cpp
+  cli/report.cpp
+  cli/session.cpp
   cli/sweep.cpp
   cli/trajectory.cpp)
 target_link_libraries(telementor PRIVATE

@@ -35,6 +35,7 @@
 #include "telementor/core/duration.hpp"
 #include "telementor/error.hpp"
 #include "telementor/hrtc/config.hpp"
+#include "telementor/hrtc/configs_dir.hpp"
 #include "telementor/hrtc/report.hpp"
 #include "telementor/hrtc/site.hpp"
 
@@ -140,9 +141,12 @@ std::vector<ConfigOverride> overrides_of(const Flags& f) {
   return overrides;
 }
 
+// Without --config, the built-in defaults; relative paths in them (netem profiles) resolve
+// in the shipped configs/ wherever hrtc runs from (configs_dir.hpp).
 HrtcConfig site_config(const Flags& f, const std::vector<ConfigOverride>& overrides) {
-  return f.config_path.empty() ? parse_config("", "<defaults>", std::filesystem::current_path() / "configs", overrides)
-                               : load_config(f.config_path, overrides);
+  if (!f.config_path.empty()) return load_config(f.config_path, overrides);
+  const std::optional<std::filesystem::path> configs = find_configs_dir();
+  return parse_config("", "<defaults>", configs ? *configs : std::filesystem::current_path() / "configs", overrides);
 }
 
 // Signals are taken synchronously by the main thread only: blocked before any thread exists.
@@ -221,8 +225,10 @@ class SiteRun {
     if (ve_) {
       ve_->attach(site_.controller());
       ve_->start();
-      std::cout << config_.name << ": VE station channel on " << VeBridgeSettings::from(config_).bind_address << ":"
-                << ve_->port() << std::endl;
+      // Pasteable: the VE station's own command line for this site.
+      const std::string address = VeBridgeSettings::from(config_).bind_address + ":" + std::to_string(ve_->port());
+      std::cout << config_.name << ": VE station channel on " << address << "; connect its VE station with:\n  ve_station --hrtc "
+                << address << " --role " << to_string(config_.role) << " --domain N" << std::endl;
       if (!flags_.ve_port_file.empty()) write_port_file(flags_.ve_port_file, ve_->port());
     }
     t0_ = std::chrono::steady_clock::now();
@@ -360,9 +366,23 @@ int run_site(const HrtcConfig& config, const Flags& flags, const ClockStep& step
 
 int main(int argc, char** argv) {
   CLI::App app{"hrtc: one haptic telementoring site (servo thread, haptic channel, clock sync)", "hrtc"};
+  app.option_defaults()->always_capture_default();
   Flags flags;
   declare_flags(app, flags);
-  CLI11_PARSE(app, argc, argv);
+  app.footer("Without --config the built-in defaults are used; configs/ (netem profiles) is found as $TELEMENTOR_CONFIGS,\n"
+             "share/telementor/configs beside the binary, or the source tree it was built from. Flags override the config;\n"
+             "an empty default means the config's value.\n"
+             "Example:\n  hrtc --config configs/mentor.yaml --key-file site.key --ve-listen 127.0.0.1:7600 --duration 60s\n"
+             "The position log's columns are listed in the README (\"Log files\").\n"
+             "Exit codes: 0 ok, 1 run-time failure, 2 bad usage or input.");
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::CallForHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::ParseError& e) {  // CLI11's own codes are all bad usage: 2
+    std::cerr << "hrtc: " << e.what() << "\n(see 'hrtc --help')\n";
+    return 2;
+  }
 
   HrtcConfig config;
   ClockStep step;

@@ -98,6 +98,7 @@ struct PositionLog::Ring {
     double envelope;
     double rx, ry, rz;  // the remote state the controller tracked
     double playout_ms;  // T_d^max behind it
+    double delay_ms;    // measured one-way delay, 0 when unknown
   };
   boost::lockfree::spsc_queue<Sample, boost::lockfree::capacity<1 << 16>> queue;
 };
@@ -107,8 +108,8 @@ PositionLog::PositionLog(const std::string& path, int every_n, const core::Clock
   file_ = std::fopen(path.c_str(), "w");
   if (file_ == nullptr) throw IoError("position log: cannot open " + path, std::error_code(errno, std::system_category()));
   // t,x,y,z is what pair and predictor::read_position_csv read; the rest is for the
-  // link-down checks (force sent, link status 0 down/1 handshaking/2 up, envelope).
-  std::fputs("t,x,y,z,fx,fy,fz,status,envelope,remote_x,remote_y,remote_z,playout_ms\n", file_);
+  // link-down checks and `telementor report` (every column: README, "Log files").
+  std::fputs("t,x,y,z,fx,fy,fz,status,envelope,remote_x,remote_y,remote_z,playout_ms,delay_ms\n", file_);
   writer_ = std::thread([this] {
     while (!stop_.load(std::memory_order_acquire)) {
       drain();
@@ -125,15 +126,16 @@ void PositionLog::on_tick(const TickState& tick) noexcept {
   const Ring::Sample s{core::to_seconds(clock_.now()), tick.measured_mm.x(), tick.measured_mm.y(), tick.measured_mm.z(),
                        tick.sent_n.x(), tick.sent_n.y(), tick.sent_n.z(), static_cast<int>(tick.remote.status),
                        tick.envelope, tick.remote.state.position_mm.x(), tick.remote.state.position_mm.y(),
-                       tick.remote.state.position_mm.z(), core::to_seconds(tick.remote.playout_delay) * 1e3};
+                       tick.remote.state.position_mm.z(), core::to_seconds(tick.remote.playout_delay) * 1e3,
+                       core::to_seconds(tick.remote.one_way_delay) * 1e3};
   if (!ring_->queue.push(s)) dropped_.fetch_add(1, std::memory_order_relaxed);
 }
 
 void PositionLog::drain() {
   Ring::Sample s{};
   while (ring_->queue.pop(s)) {
-    std::fprintf(file_, "%.9f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%d,%.4f,%.4f,%.4f,%.4f,%.2f\n", s.t_s, s.x, s.y, s.z, s.fx, s.fy,
-                 s.fz, s.status, s.envelope, s.rx, s.ry, s.rz, s.playout_ms);
+    std::fprintf(file_, "%.9f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%d,%.4f,%.4f,%.4f,%.4f,%.2f,%.2f\n", s.t_s, s.x, s.y, s.z, s.fx,
+                 s.fy, s.fz, s.status, s.envelope, s.rx, s.ry, s.rz, s.playout_ms, s.delay_ms);
     written_.fetch_add(1, std::memory_order_relaxed);
   }
 }

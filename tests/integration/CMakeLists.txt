@@ -4,7 +4,7 @@
 # to another pair test saw 12 mm instead of 4 mm of tracking error). One at a time.
 set(integration_tests
   channel_loopback_test clock_step_test faults_test flood_test link_down_test netns_test pair_test
-  ve_channel_test ve_pair_test)
+  session_report_test ve_channel_test ve_pair_test)
 telementor_add_tests(LABELS integration
   LIBS telementor::hrtc telementor::ve_link nlohmann_json::nlohmann_json
   TESTS ${integration_tests} SERIAL ${integration_tests})

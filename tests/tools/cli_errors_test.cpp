@@ -4,6 +4,7 @@
 
 #include <sys/wait.h>
 
+#include <algorithm>
 #include <array>
 #include <cstdio>
 #include <filesystem>
@@ -153,4 +154,92 @@ TEST(CliErrors, HrtcEnforcesItsRealtimePolicy) {
   for (const char* part : {"\"realtime\":{", "\"policy\":\"best_effort\"", "\"granted\":false",
                            "\"refused\":\"cpu 1023: Invalid argument\""})
     EXPECT_NE(text.str().find(part), std::string::npos) << part << " not in " << text.str();
+}
+
+// One exit-code table (0 ok, 1 run-time failure, 2 usage or input), CLI11's own codes
+// included, and every message naming the program once.
+TEST(CliErrors, ParseErrorsExitTwoNamingTheProgramOnce) {
+  for (const char* args : {"estimate-bench --no-such-flag", "pair --bogus", "sweep --runs", "estimate --method",
+                           "", "no-such-subcommand", "report"}) {
+    const Result r = run(args);
+    EXPECT_EQ(r.exit_code, 2) << args << "\n" << r.output;
+    EXPECT_EQ(r.output.rfind("telementor", 0), 0u) << args << "\n" << r.output;
+    EXPECT_EQ(r.output.find("telementor", 1), r.output.find("(see 'telementor") + 6) << "named twice: " << r.output;
+    EXPECT_EQ(r.output.find("error: "), std::string::npos) << r.output;
+  }
+  const Result hrtc = run_command(std::string(TELEMENTOR_BINARY_DIR) + "/hrtc/hrtc --no-such-flag");
+  EXPECT_EQ(hrtc.exit_code, 2) << hrtc.output;
+  EXPECT_EQ(hrtc.output.rfind("hrtc: ", 0), 0u) << hrtc.output;
+}
+
+TEST(CliErrors, RunTimeFailuresExitOneAndNameTheSubcommandOnce) {
+  // The sweep runs (a fraction of a second), then cannot write its results.
+  const Result r = run("sweep --out /proc/no/such/dir --delays 10ms --duration 1s --methods none --runs 1 --no-plot");
+  EXPECT_EQ(r.exit_code, 1) << r.output;
+  const std::size_t at = r.output.find("telementor sweep: ");
+  ASSERT_NE(at, std::string::npos) << r.output;
+  EXPECT_EQ(r.output.find("sweep: ", at + 18), std::string::npos) << "prefix doubled: " << r.output;
+}
+
+TEST(CliErrors, EveryHelpShowsDefaultsAndAnExample) {
+  for (const char* sub : {"pair", "report", "sweep", "channel", "estimate", "trajectory"}) {
+    const Result r = run(std::string(sub) + " --help");
+    EXPECT_EQ(r.exit_code, 0) << sub;
+    EXPECT_NE(r.output.find("Example"), std::string::npos) << sub << ": " << r.output;
+  }
+  EXPECT_NE(run("pair --help").output.find("--duration TEXT=20s"), std::string::npos);
+  EXPECT_NE(run("pair --help").output.find("auto"), std::string::npos);
+  const Result hrtc = run_command(std::string(TELEMENTOR_BINARY_DIR) + "/hrtc/hrtc --help");
+  EXPECT_EQ(hrtc.exit_code, 0);
+  EXPECT_NE(hrtc.output.find("auto"), std::string::npos) << hrtc.output;
+  EXPECT_NE(hrtc.output.find("Example"), std::string::npos) << hrtc.output;
+}
+
+// An output naming an input (by another path, too) is refused before anything is written.
+TEST(CliErrors, AnOutputNamingAnInputIsRefused) {
+  const std::string text = "t,x,y,z\n0,1,2,3\n0.01,1,2,3\n0.02,1,2,3\n";
+  const fs::path in = write_file("in_is_out.csv", text);
+  const std::string other_path = in.parent_path().string() + "/./" + in.filename().string();
+  Result r = run("estimate --method kf4 -i " + in.string() + " -o " + other_path);
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  EXPECT_NE(r.output.find("-o: "), std::string::npos) << r.output;
+  std::ifstream back(in);
+  std::stringstream now;
+  now << back.rdbuf();
+  EXPECT_EQ(now.str(), text) << "the input was touched";
+  r = run("trajectory --via \"0,0,0@0;1,2,3@0.5\" -o " + in.string() + " --truth " + other_path);
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  EXPECT_NE(r.output.find("--truth: "), std::string::npos) << r.output;
+  const fs::path dir = fs::temp_directory_path() / "telementor_cli_errors_sweep_in";
+  fs::create_directories(dir);
+  std::ofstream(dir / "sweep.csv") << text;
+  r = run("sweep --trajectory " + (dir / "sweep.csv").string() + " --out " + dir.string() + " --delays 10ms --no-plot");
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  EXPECT_NE(r.output.find("--out: "), std::string::npos) << r.output;
+}
+
+// pair checks everything it can before it starts a process: no hrtc output, no run directory.
+TEST(CliErrors, PairChecksItsArgumentsBeforeStartingAnything) {
+  const fs::path tmp = fs::temp_directory_path() / "telementor_cli_errors_pair_tmp";
+  fs::remove_all(tmp);
+  fs::create_directories(tmp);
+  for (const char* args : {"--predictor bogus", "--mentor-set servo.rate_hz=-5", "--trainee-set nosuchkey=1",
+                           "--script nosuch", "--configs /nonexistent"}) {
+    const Result r = run_command("TMPDIR=" + tmp.string() + " " + std::string(TELEMENTOR_BINARY_DIR) +
+                                 "/tools/telementor pair --no-ve --duration 3s " + args);
+    EXPECT_EQ(r.exit_code, 2) << args << "\n" << r.output;
+    EXPECT_EQ(r.output.find("pair: mentor"), std::string::npos) << "a session started: " << r.output;
+    EXPECT_EQ(std::count(r.output.begin(), r.output.end(), '\n'), 1) << "one line: " << r.output;
+  }
+  EXPECT_TRUE(fs::is_empty(tmp)) << "a run directory was left in " << tmp;
+  fs::remove_all(tmp);
+}
+
+TEST(CliErrors, ReportRefusesWhatIsNotASession) {
+  Result r = run("report /nonexistent/dir");
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  const fs::path bad = write_file("report_bad.csv", "t,x,y\n0,1,2\n");
+  r = run("report " + bad.string() + " " + bad.string());
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  EXPECT_NE(r.output.find(bad.string()), std::string::npos) << r.output;
 }

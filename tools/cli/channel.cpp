@@ -527,6 +527,7 @@ const bool registered = register_command({
                      "only under SCHED_FIFO)");
       sub.add_flag("--no-auth", o->no_auth,
                    "leave the datagram authentication out of the stack (the hrtc authenticates by default)");
+      sub.footer("Example:\n  telementor channel --netem \"delay 30ms 5ms loss 1%\" --duration 10s --method adaptive --json");
       return [o] { return run(*o); };
     },
 });

@@ -9,6 +9,7 @@
 #include <string>
 
 #include "command.hpp"
+#include "files.hpp"
 #include "telementor/error.hpp"
 #include "telementor/predictor/csv.hpp"
 #include "telementor/predictor/estimation.hpp"
@@ -61,6 +62,7 @@ int run(const Options& o) {
   options.sigma_step = o.sigma_step.get();
   options.threshold_mm = o.threshold_mm.get();
 
+  refuse_overwriting_inputs({o.input}, {o.output}, "-o");
   tp::PositionTrack track;
   try {
     track = tp::read_position_csv(o.input);
@@ -116,6 +118,7 @@ const bool registered = register_command(
        add_parameter(sub, o->threshold_mm, "--threshold-mm", "adaptive KF: residual threshold, mm (default: --noise-mm)");
        sub.add_option("-i,--input", o->input, "t,x,y,z CSV (s, mm; other columns ignored; t increasing)")->required();
        sub.add_option("-o,--output", o->output, "t,x,y,z,vx,vy,vz,ax,ay,az CSV to write")->required();
+       sub.footer("Example:\n  telementor estimate --method kf4-adaptive -i tests/data/fmkit-leap/fmkit_leap_luduo_luduo_01.csv -o /tmp/kf4.csv");
        return [o] { return run(*o); };
      }});
 

@@ -77,6 +77,7 @@ const bool registered = register_command(
        auto o = std::make_shared<Options>();
        sub.add_flag("--json", o->json, "print {\"methods\":[{\"name\",\"velocity\",\"acceleration\"},...]} as JSON");
        sub.add_option("--seeds", o->seeds, "noise seeds (runs) to pool")->capture_default_str();
+       sub.footer("Example:\n  telementor estimate-bench --seeds 20");
        return [o] { return run(*o); };
      }});
 

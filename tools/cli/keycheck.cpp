@@ -14,6 +14,7 @@ const bool registered = telementor::cli::register_command(
      [](CLI::App& sub) -> telementor::cli::Runner {
        auto path = std::make_shared<std::string>();
        sub.add_option("file", *path, "Key file to check")->required();
+       sub.footer("Example:\n  telementor keycheck site.key   # compare the fingerprint with the other site");
        return [=]() {
          try {
            const SessionKey key = load_key_file(*path);

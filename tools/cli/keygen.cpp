@@ -18,6 +18,7 @@ const bool registered = telementor::cli::register_command(
        sub.add_option("-o,--output", *path, "Key file to create (refused if it exists, unless --force)")->required();
        sub.add_flag("--force", *force, "Replace an existing key file");
        sub.add_flag("--base64", *base64, "Write the key as base64 instead of hex");
+       sub.footer("Example:\n  telementor keygen -o site.key   # then copy site.key to the other site (scp, mode 0600)");
        return [=]() {
          if (path->empty()) throw telementor::UsageError("--output must name a file");
          const SessionKey key = SessionKey::generate();

@@ -3,6 +3,7 @@
 #include <exception>
 #include <iostream>
 #include <map>
+#include <string>
 
 #include "command.hpp"
 
@@ -26,12 +27,31 @@ const std::vector<Command>& commands() { return registry(); }
 
 }  // namespace telementor::cli
 
+namespace {
+
+// "telementor <sub>: " once: a message that already starts with the subcommand's own name
+// (a library's "sweep: ...") loses it.
+std::string without_prefix(std::string text, const std::string& name) {
+  for (const std::string& prefix : {name + ": ", std::string("error: ")})
+    if (text.rfind(prefix, 0) == 0) text.erase(0, prefix.size());
+  return text;
+}
+
+}  // namespace
+
+// Exit codes, one table for every subcommand (README, "Exit codes"): 0 ok; 1 the run failed
+// (a process died, a link never came up, a file could not be written); 2 bad usage or input
+// (an unknown flag, a bad value, a malformed file). CLI11's own codes (105, 106, 109, ...)
+// are all usage errors and come out as 2.
 int main(int argc, char** argv) {
   using namespace telementor::cli;
   CLI::App app{"telementor: haptic-enabled telementoring over real networks (predictors, link, experiments)",
                "telementor"};
   app.require_subcommand(1);
   app.fallthrough(false);
+  app.option_defaults()->always_capture_default();  // every --help shows each default
+  app.footer("Run 'telementor SUBCOMMAND --help' for its options, defaults and an example.\n"
+             "Exit codes: 0 ok, 1 run-time failure, 2 bad usage or input.");
   std::map<std::string, Runner> runners;
   for (const Command& c : commands()) {
     CLI::App* sub = app.add_subcommand(c.name, c.description);
@@ -39,16 +59,22 @@ int main(int argc, char** argv) {
   }
   try {
     app.parse(argc, argv);
-  } catch (const CLI::ParseError& e) {
+  } catch (const CLI::CallForHelp& e) {
     return app.exit(e);
+  } catch (const CLI::CallForAllHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::ParseError& e) {
+    std::string who = "telementor";
+    for (const CLI::App* sub : app.get_subcommands()) who.append(" ").append(sub->get_name());
+    std::cerr << who << ": " << e.what() << "\n(see '" << who << " --help')\n";
+    return 2;
   }
   const std::string name = app.get_subcommands().front()->get_name();
   try {
     return runners.at(name)();
   } catch (const std::exception& e) {
     // Usage and input errors say what to change; anything else failed while running.
-    const int code = telementor::exit_code(e);
-    std::cerr << "telementor " << name << ": " << (code == 2 ? "" : "error: ") << e.what() << "\n";
-    return code;
+    std::cerr << "telementor " << name << ": " << without_prefix(e.what(), name) << "\n";
+    return telementor::exit_code(e);
   }
 }

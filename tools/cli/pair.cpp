@@ -35,11 +35,16 @@
 #include <vector>
 
 #include "command.hpp"
+#include "files.hpp"
+#include "session.hpp"
 #include "telementor/core/duration.hpp"
 #include "telementor/core/process.hpp"
 #include "telementor/error.hpp"
 #include "telementor/security/key_file.hpp"
+#include "telementor/hrtc/config.hpp"
+#include "telementor/hrtc/configs_dir.hpp"
 #include "telementor/hrtc/report.hpp"
+#include "telementor/predictor/method.hpp"
 #include "telementor/predictor/csv.hpp"
 
 namespace telementor::cli {
@@ -102,23 +107,24 @@ fs::path find_ve_station(const std::string& given) {
   return {};
 }
 
+// --configs, else hrtc's own lookup ($TELEMENTOR_CONFIGS, the install or build tree, ./configs).
 fs::path find_configs(const std::string& given) {
-  if (!given.empty()) return given;
-  if (const char* env = std::getenv("TELEMENTOR_CONFIGS")) return env;
-  for (const fs::path& p : {fs::current_path() / "configs", self_dir() / ".." / ".." / "configs",
-                            self_dir() / ".." / "share" / "telementor" / "configs"})
-    if (fs::exists(p / "mentor.yaml")) return fs::weakly_canonical(p);
+  if (!given.empty()) {
+    if (!fs::exists(fs::path(given) / "mentor.yaml")) throw telementor::UsageError("--configs: no mentor.yaml in " + given);
+    return given;
+  }
+  if (const std::optional<fs::path> dir = hrtc::find_configs_dir()) return *dir;
   throw telementor::UsageError("cannot find configs/mentor.yaml: give --configs DIR or set TELEMENTOR_CONFIGS");
 }
 
 // An hrtc's --stats-json; its output's tail in the error when it wrote none.
 nlohmann::json read_json(const fs::path& p, const std::string& name, const core::ChildProcess& c) {
   std::ifstream in(p);
-  if (!in) throw telementor::RunError("pair: " + name + " wrote no stats (" + p.string() + "); its output:\n" + c.output(2000));
+  if (!in) throw telementor::RunError("" + name + " wrote no stats (" + p.string() + "); its output:\n" + c.output(2000));
   try {
     return nlohmann::json::parse(in);
   } catch (const std::exception& e) {
-    throw telementor::RunError("pair: " + name + " stats " + p.string() + " are not JSON: " + e.what());
+    throw telementor::RunError("" + name + " stats " + p.string() + " are not JSON: " + e.what());
   }
 }
 
@@ -136,10 +142,10 @@ std::uint16_t wait_port_file(const fs::path& file, const std::string& name, core
   switch (core::wait_until(have_port, timeout, &c, std::chrono::milliseconds(20))) {
     case core::WaitResult::ready: return *port;
     case core::WaitResult::exited:
-      throw telementor::RunError("pair: " + name + " exited before its VE channel was up; its output:\n" + c.output(2000));
+      throw telementor::RunError("" + name + " exited before its VE channel was up; its output:\n" + c.output(2000));
     case core::WaitResult::timed_out: break;
   }
-  throw telementor::RunError("pair: " + name + " did not report its VE port in " + file.string());
+  throw telementor::RunError("" + name + " did not report its VE port in " + file.string());
 }
 
 // A VE station or observer that pair keeps running for the whole session.
@@ -167,7 +173,7 @@ nlohmann::json station_report(const Station& s, const fs::path& dir) {
   j["name"] = s.name;
   j["restarts"] = s.restarts;
   std::ifstream in(dir / (s.name + ".json"));
-  if (!in) throw telementor::RunError("pair: " + s.name + " wrote no stats; its output:\n" + s.child->output(2000));
+  if (!in) throw telementor::RunError("" + s.name + " wrote no stats; its output:\n" + s.child->output(2000));
   const nlohmann::json st = nlohmann::json::parse(in);
   for (const char* k : {"role", "station_id", "poses_received", "dds_latency_ms", "by_role", "first_session_ms",
                         "first_pose_ms", "poses_published", "hrtc"})
@@ -233,6 +239,31 @@ void check_flags(const Options& o, Plan& p) {
   if (p.observers_after_s >= p.duration_s && o.observers > 0)
     throw telementor::UsageError("--observers-after must be shorter than --duration");
   if (o.no_auth && !o.key_file.empty()) throw telementor::UsageError("--key-file and --no-auth contradict each other");
+  if (!predictor::parse_method(o.predictor))
+    throw telementor::UsageError("--predictor: unknown method '" + o.predictor + "' (expected " +
+                                 predictor::method_names(", ", " or ") + ")");
+}
+
+// The --mentor-set / --trainee-set overrides as hrtc takes them.
+std::vector<hrtc::ConfigOverride> overrides_of(const std::vector<std::string>& sets, const char* flag) {
+  std::vector<hrtc::ConfigOverride> out;
+  for (const std::string& s : sets) {
+    const auto eq = s.find('=');
+    if (eq == std::string::npos) throw telementor::UsageError(std::string(flag) + " " + s + ": expected key=value");
+    out.push_back({s.substr(0, eq), s.substr(eq + 1)});
+  }
+  return out;
+}
+
+// Each site's config with its overrides, loaded as its hrtc will load it: a bad file, key or
+// value is refused here, before any process starts (ConfigError, exit 2).
+void check_configs(const Options& o, const Plan& p) {
+  std::vector<hrtc::ConfigOverride> mentor = overrides_of(o.mentor_sets, "--mentor-set");
+  std::vector<hrtc::ConfigOverride> trainee = overrides_of(o.trainee_sets, "--trainee-set");
+  mentor.push_back({"hand.script", o.script});
+  if (!o.text.empty()) mentor.push_back({"hand.text", o.text});
+  (void)hrtc::load_config(p.mentor_config, mentor);
+  (void)hrtc::load_config(p.trainee_config, trainee);
 }
 
 // --netem, or one built from --delay, --jitter and --loss (checked either way).
@@ -257,7 +288,7 @@ void find_programs(const Options& o, Plan& p) {
   p.ve_station = find_ve_station(o.ve_station);
   if (p.ve_station.empty() && (o.observers > 0 || !o.ve_station.empty()))
     throw telementor::UsageError("cannot find ve_station: give --ve-station FILE or set TELEMENTOR_VE_STATION");
-  if (p.ve_station.empty()) std::cerr << "pair: no ve_station found; running without VE stations (as --no-ve)\n";
+  if (p.ve_station.empty()) std::cerr << "telementor pair: no ve_station found; running without VE stations (as --no-ve)\n";
 }
 
 fs::path make_run_dir(const std::string& given) {
@@ -267,7 +298,7 @@ fs::path make_run_dir(const std::string& given) {
   }
   std::string tmpl = (fs::temp_directory_path() / "telementor-pair-XXXXXX").string();
   if (::mkdtemp(tmpl.data()) == nullptr)
-    throw telementor::IoError("pair: cannot make a temporary directory", std::error_code(errno, std::system_category()));
+    throw telementor::IoError("cannot make a temporary directory", std::error_code(errno, std::system_category()));
   return tmpl;
 }
 
@@ -291,6 +322,7 @@ Plan plan_session(const Options& o) {
   p.netem = netem_of(o);
   check_flags(o, p);
   find_programs(o, p);
+  check_configs(o, p);
   p.dir = make_run_dir(o.out_dir);
   const std::vector<std::uint16_t> ports = core::free_udp_ports(2);
   p.mentor_address = "127.0.0.1:" + std::to_string(ports[0]);
@@ -344,7 +376,7 @@ void start_stations(const Options& o, const Plan& p, Session& s) {
     s.domain = o.domain;
   } else {
     const std::optional<int> d = core::free_dds_domain();
-    if (!d) throw telementor::RunError("pair: every DDS domain 1..100 seems busy; give --domain N");
+    if (!d) throw telementor::RunError("every DDS domain 1..100 seems busy; give --domain N");
     s.domain = *d;
   }
   for (auto [c, name] : {std::pair{&s.mentor, "mentor"}, std::pair{&s.trainee, "trainee"}}) {
@@ -411,7 +443,7 @@ void supervise(const Options& o, const Plan& p, Session& s) {
       for (Station& st : *group)
         if (!st.child->running() && st.restarts < kMaxRestarts) {
           ++st.restarts;
-          if (!o.json) std::cerr << "pair: " << st.name << " exited (" << st.child->status_text() << "); restarting\n";
+          if (!o.json) std::cerr << "telementor pair: " << st.name << " exited (" << st.child->status_text() << "); restarting\n";
           start_station(st, p.ve_station, p.dir);
         }
     std::this_thread::sleep_for(std::chrono::milliseconds(50));
@@ -423,43 +455,58 @@ void stop_session(Session& s) {
   const auto [mentor_in_time, trainee_in_time] = s.stop(std::chrono::seconds(5));
   for (auto [c, name, in_time] : {std::tuple{&s.mentor, "mentor", mentor_in_time}, std::tuple{&s.trainee, "trainee", trainee_in_time}})
     if (!c->exited_ok())
-      throw telementor::RunError("pair: " + std::string(name) + " did not stop cleanly (" +
+      throw telementor::RunError("" + std::string(name) + " did not stop cleanly (" +
                                  (in_time ? c->status_text() : std::string("killed after SIGTERM timeout")) +
                                  "); its output:\n" + c->output(2000));
   for (std::vector<Station>* group : {&s.stations, &s.observers})
     for (const Station& st : *group)
       if (!st.child->exited_ok())
-        throw telementor::RunError("pair: " + st.name + " did not stop cleanly (" + st.child->status_text() +
+        throw telementor::RunError("" + st.name + " did not stop cleanly (" + st.child->status_text() +
                                    "); its output:\n" + st.child->output(2000));
 }
 
 // What the run measured: both sites' stats, the stations', and the trainee's tracking error.
+// Under --solo there is no link and nothing to score.
 struct Results {
   nlohmann::json mentor, trainee, stations = nlohmann::json::array(), observers = nlohmann::json::array();
-  hrtc::TrackingResult tracking;
+  std::optional<SessionFigures> figures;
 };
 
-Results collect(const Plan& p, const Session& s) {
+SiteLogs site_logs(const Plan& p, const std::string& who, const nlohmann::json& stats) {
+  return {who, p.dir / (who + ".csv"), stats};
+}
+
+Results collect(const Options& o, const Plan& p, const Session& s) {
   Results r;
   for (const Station& st : s.stations) r.stations.push_back(station_report(st, p.dir));
   for (const Station& st : s.observers) r.observers.push_back(station_report(st, p.dir));
   r.mentor = read_json(p.dir / "mentor.json", "mentor", s.mentor);
   r.trainee = read_json(p.dir / "trainee.json", "trainee", s.trainee);
-  r.tracking = hrtc::tracking_rmse(predictor::read_position_csv(p.dir / "mentor.csv"),
-                                   predictor::read_position_csv(p.dir / "trainee.csv"), p.skip_s);
+  if (o.solo) return r;
+  try {
+    r.figures = score_session(site_logs(p, "mentor", r.mentor), site_logs(p, "trainee", r.trainee), p.skip_s);
+  } catch (const telementor::InputError& e) {  // pair wrote these logs: a fault of the run, not of the input
+    throw telementor::RunError(e.what());
+  }
   return r;
 }
 
+// The run's settings, for report.md.
+std::vector<std::string> settings_of(const Options& o, const Plan& p) {
+  return {"netem (both directions): " + (p.netem.empty() ? std::string("none") : "`" + p.netem + "`"),
+          "predictor: " + o.predictor, "script: " + o.script + (o.text.empty() ? "" : " (`" + o.text + "`)"),
+          "duration: " + o.duration + ", skip: " + o.skip, "mentor config: `" + p.mentor_config.string() + "`",
+          "trainee config: `" + p.trainee_config.string() + "`",
+          "authentication: " + std::string(o.no_auth ? "off" : "on")};
+}
+
 void print_json(const Options& o, const Plan& p, const Session& s, const Results& r) {
-  nlohmann::json out;
-  const hrtc::TrackingResult& t = r.tracking;
-  out["tracking_rmse_mm"] = {{"x", t.rmse_mm.x()}, {"y", t.rmse_mm.y()}, {"z", t.rmse_mm.z()}};
-  out["samples"] = t.samples;
-  out["window_s"] = t.to_s - t.from_s;
+  nlohmann::json out = r.figures ? figures_json(*r.figures) : nlohmann::json{{"tracking_rmse_mm", nullptr}};
   out["predictor"] = o.predictor;
   out["netem"] = p.netem;
   out["duration_s"] = p.duration_s;
   out["logs"] = p.dir.string();
+  if (!o.out_dir.empty() && r.figures) out["report"] = (p.dir / "report.md").string();
   out["mentor"] = r.mentor;
   out["trainee"] = r.trainee;
   if (p.with_ve()) {
@@ -471,9 +518,14 @@ void print_json(const Options& o, const Plan& p, const Session& s, const Results
 }
 
 void print_text(const Results& r) {
-  const hrtc::TrackingResult& t = r.tracking;
-  std::cout << "tracking RMSE trainee vs mentor (mm, " << t.samples << " samples over " << fmt(t.to_s - t.from_s, 1)
-            << " s): x " << fmt(t.rmse_mm.x()) << "  y " << fmt(t.rmse_mm.y()) << "  z " << fmt(t.rmse_mm.z()) << "\n";
+  if (r.figures) {
+    const hrtc::TrackingResult& t = r.figures->tracking;
+    std::cout << "tracking RMSE trainee vs mentor (mm, " << t.samples << " samples over " << fmt(t.to_s - t.from_s, 1)
+              << " s, link up " << fmt(100.0 * r.figures->min_up_share(), 1) << "%): x " << fmt(t.rmse_mm.x()) << "  y "
+              << fmt(t.rmse_mm.y()) << "  z " << fmt(t.rmse_mm.z()) << "\n";
+  } else {
+    std::cout << "tracking: not scored (--solo: no link)\n";
+  }
   for (const auto* j : {&r.mentor, &r.trainee}) {
     const nlohmann::json& sv = (*j)["servo"];
     const nlohmann::json& l = (*j)["link"];
@@ -502,9 +554,19 @@ int run(const Options& o) {
   if (!o.json) announce(o, plan, session);
   supervise(o, plan, session);
   stop_session(session);
-  const Results results = collect(plan, session);
+  const Results results = collect(o, plan, session);
+  std::string plotted;
+  if (!o.out_dir.empty() && results.figures)
+    plotted = write_report(plan.dir, site_logs(plan, "mentor", results.mentor), site_logs(plan, "trainee", results.trainee),
+                           *results.figures, settings_of(o, plan));
+  // A session whose link was not up is not a result: say why, print no numbers.
+  if (results.figures)
+    if (const std::string why = untrusted_because(*results.figures); !why.empty())
+      throw telementor::RunError(why + " (logs in " + plan.dir.string() + ")");
   if (o.json) print_json(o, plan, session, results);
   else print_text(results);
+  if (!o.json && !plotted.empty())
+    std::cout << "report: " << (plan.dir / "report.md").string() << "; " << plotted << "\n";
   return 0;
 }
 
@@ -515,18 +577,21 @@ const bool registered = register_command({"pair", "run a mentor and a trainee hr
   sub.add_option("--jitter", o->jitter, "delay jitter (e.g. 10ms)");
   sub.add_option("--loss", o->loss, "random loss on each direction (e.g. 1%)");
   sub.add_option("--netem", o->netem, "full tc-netem profile for both directions (overrides delay/jitter/loss)");
-  sub.add_option("--predictor", o->predictor, "receive-side predictor: none | first-order | kf4 | adaptive | auto");
+  sub.add_option("--predictor", o->predictor, "receive-side predictor: " + predictor::method_names(" | "));
   sub.add_option("--duration", o->duration, "session length (e.g. 20s)");
   sub.add_option("--skip", o->skip, "initial time left out of the RMSE (handshake, ramp-up)");
-  sub.add_option("--script", o->script, "mentor's script: letters | via_points | csv");
-  sub.add_option("--text", o->text, "letters the mentor writes");
+  sub.add_option("--script", o->script, "mentor's script: letters | via_points | csv (csv needs --mentor-set hand.csv=FILE)");
+  sub.add_option("--text", o->text, "letters the mentor writes (default: the config's hand.text)");
   sub.add_option("--mentor-set", o->mentor_sets, "extra --set key=value for the mentor");
   sub.add_option("--trainee-set", o->trainee_sets, "extra --set key=value for the trainee");
   sub.add_option("--mentor-config", o->mentor_config, "mentor YAML (default configs/mentor.yaml)");
   sub.add_option("--trainee-config", o->trainee_config, "trainee YAML (default configs/trainee.yaml)");
-  sub.add_option("--configs", o->configs, "directory with mentor.yaml, trainee.yaml and netem/");
+  sub.add_option("--configs", o->configs, "directory with mentor.yaml, trainee.yaml and netem/ (default: $TELEMENTOR_CONFIGS, "
+                                          "share/telementor/configs beside the binary, the build's source tree, ./configs)");
   sub.add_option("--hrtc", o->hrtc, "the hrtc executable (default: next to this one, then PATH)");
-  sub.add_option("--out-dir", o->out_dir, "keep logs and stats here (default: a new temporary directory)");
+  sub.add_option("--out,--out-dir", o->out_dir,
+                 "keep logs and stats here and write report.md with its pictures (default: logs in a new temporary "
+                 "directory, no report)");
   sub.add_flag("--solo", o->solo, "start both sites without a link (process and timing check only)");
   sub.add_flag("--json", o->json, "print one JSON object instead of text");
   sub.add_flag("--no-ve", o->no_ve, "no VE stations (the hrtcs open no VE channel)");
@@ -536,6 +601,9 @@ const bool registered = register_command({"pair", "run a mentor and a trainee hr
   sub.add_option("--observers-after", o->observers_after, "observers join this long after the start (e.g. 1s)");
   sub.add_option("--domain", o->domain, "DDS domain id for the VE stations (default: a free one in 1..100)");
   sub.add_option("--ve-station", o->ve_station, "the ve_station executable (default: next to this one, then PATH)");
+  sub.footer("Example:\n  telementor pair --delay 50ms --jitter 10ms --loss 1% --duration 20s --out /tmp/session\n"
+             "A session whose haptic link was up for less than 90% of the scored time at either site exits 1 "
+             "without figures.\nExit codes: 0 ok, 1 run-time failure, 2 bad usage or input.");
   return [o] { return run(*o); };
 }});
 

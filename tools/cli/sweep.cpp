@@ -19,6 +19,7 @@
 #include <vector>
 
 #include "command.hpp"
+#include "files.hpp"
 #include "telementor/core/duration.hpp"
 #include "telementor/error.hpp"
 #include "telementor/sweep/experiment.hpp"
@@ -172,6 +173,10 @@ int run(const Options& o) {
   }
   const double duration_s = duration_ms(o.duration, "--duration") / 1e3;
   const double duration = duration_s > 0.0 ? duration_s : (c.mode == sw::Mode::loopback ? 5.0 : 0.0);
+  if (!o.out.empty()) {
+    const std::filesystem::path dir(o.out);
+    refuse_overwriting_inputs({o.trajectory}, {dir / "sweep.csv", dir / "summary.json", dir / "rmse.png"}, "--out");
+  }
   sw::Trajectory traj;
   try {
     traj = sw::load_trajectory(o.trajectory, c.sample_rate_hz, duration);
@@ -262,6 +267,7 @@ const bool registered = register_command(
        sub.add_flag("--no-plot", o->no_plot, "do not run tools/plot_sweep.py");
        sub.add_flag("--no-auth", o->no_auth,
                     "leave the datagram authentication out of the link stack (the hrtc authenticates by default)");
+       sub.footer("Example:\n  telementor sweep --trajectory handwriting --delays 10ms:100ms:10ms --jitter 5ms --runs 5 --out /tmp/sweep --log-rmse");
        return [o] { return run(*o); };
      }});
 

@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "command.hpp"
+#include "files.hpp"
 #include "telementor/predictor/csv.hpp"
 #include "telementor/predictor/sensor.hpp"
 #include "telementor/predictor/trajectory.hpp"
@@ -105,6 +106,8 @@ int run(const Options& o) {
                      " s would write more than 1e8 samples");
   const auto samples = static_cast<std::size_t>(std::floor(span * o.rate_hz * (1.0 + 1e-12) + 1e-9)) + 1;
 
+  if (!o.truth.empty() && same_file(o.output, o.truth))
+    throw telementor::UsageError("--truth: " + o.truth + " is the -o file too; name another file");
   tp::UniformNoise noise(o.noise_mm, o.seed);
   tp::CsvWriter out(o.output, {"t", "x", "y", "z"});
   std::unique_ptr<tp::CsvWriter> truth;
@@ -154,6 +157,7 @@ const bool registered = register_command(
        sub.add_option("--seed", o->seed, "noise seed")->capture_default_str();
        sub.add_option("-o,--output", o->output, "noisy t,x,y,z CSV to write")->required();
        sub.add_option("--truth", o->truth, "also write the noiseless t,x,y,z,vx..jz CSV here");
+       sub.footer("Example:\n  telementor trajectory --via \"0,0,0@0;40,20,0@0.8;0,40,10@1.6\" --noise-mm 0.03 -o /tmp/via.csv --truth /tmp/via_truth.csv");
        return [o] { return run(*o); };
      }});
 

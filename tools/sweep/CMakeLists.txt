@@ -6,5 +6,5 @@ target_link_libraries(telementor_sweep
   PUBLIC telementor::predictor nlohmann_json::nlohmann_json
   PRIVATE telementor::hrtc telementor::link telementor::netem Boost::headers Threads::Threads)
 target_compile_definitions(telementor_sweep PRIVATE
-  TELEMENTOR_SWEEP_PLOT_SCRIPT="${CMAKE_CURRENT_SOURCE_DIR}/../plot_sweep.py")
+  TELEMENTOR_TOOLS_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}/..")
 telementor_add_warnings(telementor_sweep)

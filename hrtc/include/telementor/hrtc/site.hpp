@@ -24,9 +24,10 @@ namespace telementor::hrtc {
 /// when the hand mode is none.
 [[nodiscard]] std::shared_ptr<const ReferencePath> make_hand_path(const HrtcConfig& config);
 
-/// Writes t,x,y,z,fx,fy,fz,status,envelope,remote_x,remote_y,remote_z,playout_ms lines (s on
-/// `log_clock`, mm, N, LinkStatus as 0/1/2, 0…1, the remote state the controller tracked
-/// mm, the playout delay T_d^max behind it ms) of the stylus from the servo thread without blocking
+/// Writes t,x,y,z,fx,fy,fz,status,envelope,remote_x,remote_y,remote_z,playout_ms,delay_ms lines
+/// (s on `log_clock`, mm, N, LinkStatus as 0/1/2, 0…1, the remote state the controller tracked
+/// mm, the playout delay T_d^max behind it ms, the measured one-way delay ms; README "Log
+/// files" documents each) of the stylus from the servo thread without blocking
 /// it: on_tick pushes into a lock-free SPSC ring, a writer thread drains it to the file.
 /// Samples that find the ring full are counted, never waited for.
 class PositionLog final : public TickObserver {
