@@ -40,6 +40,14 @@ add_subdirectory(hrtc)
 add_subdirectory(ve_station)
 add_subdirectory(tools)
 
+# cmake --install: the three programs in bin/, the configs (with netem/ and the DDS profile)
+# and the plot scripts in share/telementor/, where hrtc, pair, ve_station and the plots look
+# for them beside the binary (hrtc/configs_dir.hpp, sweep/plot.hpp).
+include(GNUInstallDirs)
+install(TARGETS hrtc telementor ve_station RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+install(DIRECTORY configs/ DESTINATION ${CMAKE_INSTALL_DATADIR}/telementor/configs)
+install(PROGRAMS tools/plot_session.py tools/plot_sweep.py DESTINATION ${CMAKE_INSTALL_DATADIR}/telementor)
+
 if(TELEMENTOR_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)

@@ -55,7 +55,9 @@ struct Flags {
 };
 
 void declare_flags(CLI::App& app, Flags& f) {
-  app.add_option("-c,--config", f.config_path, "site configuration (YAML), e.g. configs/mentor.yaml")->check(CLI::ExistingFile);
+  app.add_option("-c,--config", f.config_path,
+                 "site configuration (YAML), e.g. configs/mentor.yaml (a relative path not found here is looked up in the "
+                 "shipped configs/)");
   app.add_option("--set", f.sets, "override a key: --set network.peer=127.0.0.1:47002 (repeatable)");
   app.add_option("--role", f.role, "mentor | trainee (role)");
   app.add_option("--local", f.local, "UDP bind address a.b.c.d:port (network.local)");
@@ -144,8 +146,18 @@ std::vector<ConfigOverride> overrides_of(const Flags& f) {
 // Without --config, the built-in defaults; relative paths in them (netem profiles) resolve
 // in the shipped configs/ wherever hrtc runs from (configs_dir.hpp).
 HrtcConfig site_config(const Flags& f, const std::vector<ConfigOverride>& overrides) {
-  if (!f.config_path.empty()) return load_config(f.config_path, overrides);
-  const std::optional<std::filesystem::path> configs = find_configs_dir();
+  namespace fs = std::filesystem;
+  const std::optional<fs::path> configs = find_configs_dir();
+  if (!f.config_path.empty()) {
+    // "configs/mentor.yaml" typed in another directory: the shipped one.
+    fs::path path = f.config_path;
+    std::error_code ec;
+    if (!fs::exists(path, ec) && path.is_relative() && configs) {
+      const fs::path inside = *path.begin() == "configs" ? path.lexically_relative("configs") : path;
+      if (fs::exists(*configs / inside, ec)) path = *configs / inside;
+    }
+    return load_config(path, overrides);
+  }
   return parse_config("", "<defaults>", configs ? *configs : std::filesystem::current_path() / "configs", overrides);
 }
 
@@ -347,6 +359,16 @@ class SiteRun {
   double ran_s_ = 0.0;
 };
 
+// A port another program (or another user's session) holds: which setting moves it.
+std::string port_hint(const std::string& what, const HrtcConfig& config) {
+  if (what.find("in use") == std::string::npos) return {};
+  if (what.find("VeLinkServer") != std::string::npos)
+    return "; the VE port " + config.network.ve_listen + " is taken: choose another with --ve-listen 127.0.0.1:PORT "
+           "(or --set network.ve_listen=127.0.0.1:PORT; port 0 picks a free one)";
+  return "; the UDP port " + config.network.local + " is taken: choose another with --local a.b.c.d:PORT "
+         "(or --set network.local=a.b.c.d:PORT) and give the peer site the same as its --peer";
+}
+
 // Runs the site to its end; the exit code.
 int run_site(const HrtcConfig& config, const Flags& flags, const ClockStep& step, const sigset_t& signals) {
   SiteRun site(config, flags, step);
@@ -397,7 +419,7 @@ int main(int argc, char** argv) {
   try {
     return run_site(config, flags, step, signals);
   } catch (const std::exception& e) {
-    std::cerr << "hrtc: " << config.name << ": " << e.what() << "\n";
+    std::cerr << "hrtc: " << config.name << ": " << e.what() << port_hint(e.what(), config) << "\n";
     return 1;
   }
 }

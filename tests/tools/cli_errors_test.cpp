@@ -243,3 +243,29 @@ TEST(CliErrors, ReportRefusesWhatIsNotASession) {
   EXPECT_EQ(r.exit_code, 2) << r.output;
   EXPECT_NE(r.output.find(bad.string()), std::string::npos) << r.output;
 }
+
+// The shipped configs are found from any directory, beside the binary or in the source tree.
+TEST(CliErrors, HrtcRunsFromAnyDirectory) {
+  const Result r = run_command("cd / && " + std::string(TELEMENTOR_BINARY_DIR) +
+                               "/hrtc/hrtc --config configs/mentor.yaml --solo --duration 0.2s --set network.ve_listen='\"\"'");
+  EXPECT_EQ(r.exit_code, 0) << r.output;
+}
+
+// A port someone else holds: exit 1, the port and the flag that moves it named.
+TEST(CliErrors, HrtcNamesAPortInUseAndTheFlagToChangeIt) {
+  const std::string hrtc = std::string(TELEMENTOR_BINARY_DIR) + "/hrtc/hrtc";
+  const Result r = run_command(
+      "/usr/bin/python3 -c \"import socket, subprocess, sys; s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM); "
+      "s.bind(('127.0.0.1', 0)); port = s.getsockname()[1]; "
+      "sys.exit(subprocess.call(['" + hrtc + "', '--peer', '127.0.0.1:9', '--set', 'network.authenticate=false', "
+      "'--duration', '0.2s', '--set', 'network.ve_listen=\\\"\\\"', "
+      "'--local', '127.0.0.1:%d' % port]))\"");
+  EXPECT_EQ(r.exit_code, 1) << r.output;
+  EXPECT_NE(r.output.find("is taken: choose another with --local"), std::string::npos) << r.output;
+}
+
+TEST(CliErrors, VeStationWithoutRoleIsRefused) {
+  const Result r = run_command(std::string(TELEMENTOR_BINARY_DIR) + "/ve_station/ve_station --hrtc 127.0.0.1:7600 --domain 5");
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  EXPECT_NE(r.output.find("ve_station: --role mentor|trainee is required"), std::string::npos) << r.output;
+}

@@ -40,7 +40,7 @@ exec 3> mentor.cmd
   < /dev/null > st_t1.log 2> st_t1.err & ST_T=$!; PIDS+=($ST_T)
 
 sleep 1.5
-printf 'start\npredictor kf4\ngains 5 0\n' >&3
+printf 'help\nstart\npredictor kf4\ngains 5 0\n' >&3
 
 sleep 1.0   # the observer joins a running session
 "$STATION" --observe --domain $DOMAIN --record obs.csv --stats --view plain --duration 8s \
@@ -66,9 +66,12 @@ PIDS=()
 
 echo "--- observer report"; cat obs.log | tail -5
 grep -q "mentoring=on predictor=kf4" obs.log || fail "late observer never saw the session state (mentoring on, kf4)"
-grep -q "command 'start': ok" st_m.err || fail "mentor's start command was not acknowledged: $(cat st_m.err)"
-grep -q "'predictor kf4': ok" st_m.err || fail "predictor switch not acknowledged"
-grep -q "'gains 5 0': VE_RESULT_OUT_OF_LIMITS" st_m.err || fail "out-of-limits gain was not refused"
+# Replies are in the view's status line (plain view: "status: ..." lines on stdout), in words.
+grep -q "status: commands: start | stop" st_m.log || fail "help did not list the commands: $(cat st_m.log)"
+grep -q "status: command 'start': ok" st_m.log || fail "mentor's start command was not acknowledged: $(cat st_m.log)"
+grep -q "'predictor kf4': ok" st_m.log || fail "predictor switch not acknowledged"
+grep -q "'gains 5 0': refused: outside the HRTC's configured limits" st_m.log || fail "out-of-limits gain was not refused"
+! grep -q "VE_RESULT" st_m.log st_m.err || fail "a raw enum name reached the user"
 grep -q "connections_accepted=2" feed_t.log || fail "restarted trainee station did not reconnect: $(cat feed_t.log)"
 grep -q "HRTC 127.0.0.1:$TP connected" st_t2.log || fail "restarted station never showed its HRTC connected"
 grep -q "connections_accepted=1 " feed_m2.log || fail "mentor station did not reconnect to its restarted HRTC: $(cat feed_m2.log)"

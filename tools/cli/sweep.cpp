@@ -48,6 +48,7 @@ struct Options {
   std::string margin = "1ms";
   int threads = 0;
   bool no_plot = false;
+  bool log_rmse = false;
   bool no_auth = false;
 };
 
@@ -221,7 +222,8 @@ int run(const Options& o) {
     if (o.no_plot) {
       plot_note = "plot skipped (--no-plot)";
     } else {
-      plot_note = sw::plot_rmse(dir / "sweep.csv", dir / "rmse.png");
+      plot_note = sw::plot_rmse(dir / "sweep.csv", dir / "rmse.png",
+                                o.log_rmse ? std::vector<std::string>{"--log-rmse"} : std::vector<std::string>{});
     }
     std::cerr << "sweep: wrote " << (dir / "sweep.csv").string() << ", " << (dir / "summary.json").string() << "; "
               << plot_note << "\n";
@@ -265,6 +267,7 @@ const bool registered = register_command(
        sub.add_option("--margin", o->margin, "T_d^max = delay + jitter + margin, e.g. 1ms")->capture_default_str();
        sub.add_option("--threads", o->threads, "offline worker threads (0 = all cores)")->capture_default_str();
        sub.add_flag("--no-plot", o->no_plot, "do not run tools/plot_sweep.py");
+       sub.add_flag("--log-rmse", o->log_rmse, "plot the RMSE on a log axis (when one method climbs far above the rest)");
        sub.add_flag("--no-auth", o->no_auth,
                     "leave the datagram authentication out of the link stack (the hrtc authenticates by default)");
        sub.footer("Example:\n  telementor sweep --trajectory handwriting --delays 10ms:100ms:10ms --jitter 5ms --runs 5 --out /tmp/sweep --log-rmse");

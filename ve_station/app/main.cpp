@@ -43,10 +43,20 @@ void install_signal_handlers() {
 }
 
 std::mutex g_out_mutex;
+std::string g_status = "type help for the commands";  // the view's status line (under g_out_mutex)
+bool g_ansi = false;
+
+// Replies go where the user looks: the status line under the ANSI view (redrawn with it), or
+// a line of their own on stdout with the plain view.
 void say(const std::string& text) {
   std::lock_guard lock(g_out_mutex);
-  std::fprintf(stderr, "%s\n", text.c_str());
+  g_status = text;
+  if (!g_ansi) std::fprintf(stdout, "status: %s\n", text.c_str());
 }
+
+constexpr const char* kCommandHelp =
+    "commands: start | stop (mentoring) | predictor NAME (none, first-order, kf4, adaptive, auto) | "
+    "gains KP KD (N/mm, N*s/mm) | help";
 
 // Reads HRTC commands from stdin without blocking shutdown (poll with a timeout).
 void stdin_commands(tv::VeStation& station) {
@@ -63,6 +73,10 @@ void stdin_commands(tv::VeStation& station) {
       std::string line = pending.substr(0, pos);
       pending.erase(0, pos + 1);
       if (line.empty()) continue;
+      if (line == "help" || line == "?") {
+        say(kCommandHelp);
+        continue;
+      }
       const auto err = station.submit(line, [](const std::string& result) { say("command " + result); });
       if (!err.empty()) say("command refused: " + err);
     }
@@ -155,7 +169,7 @@ bool write_stats_json(const tv::VeStation& station, const std::string& path) {
 int main(int argc, char** argv) {
   CLI::App app{"telementor VE station: talks TCP to its HRTC, shares the scene over Fast DDS"};
   std::string hrtc;
-  std::string role = "mentor";
+  std::string role;  // required with --hrtc: a station that silently ran as the mentor misled users
   std::string view_mode = "auto";
   double refresh_hz = 4.0;
   std::string duration = "0s";
@@ -164,7 +178,7 @@ int main(int argc, char** argv) {
   tv::VeStationConfig cfg;
   app.add_option("--hrtc", hrtc, "HRTC address HOST:PORT (IPv4 literal or name)");
   app.add_option("--domain", cfg.bus.domain_id, "DDS domain id, one per session (0..232)")->required();
-  app.add_option("--role", role, "mentor | trainee")->check(CLI::IsMember({"mentor", "trainee"}));
+  app.add_option("--role", role, "mentor | trainee: the site of the hrtc it connects to (required with --hrtc)")->check(CLI::IsMember({"mentor", "trainee"}));
   app.add_flag("--observe", cfg.observe, "observer: no HRTC, watch the session");
   app.add_option("--record", cfg.record_path, "write every received pose to this CSV");
   app.add_option("--name", cfg.name, "station name shown to the others");
@@ -177,7 +191,17 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   app.add_flag("--stats", stats, "print DDS latency (p50/p99) and receive rates per station at exit");
   app.add_option("--stats-json", stats_json, "write the exit report (receive counts, DDS latency) as JSON here");
-  CLI11_PARSE(app, argc, argv);
+  app.footer("Example:\n  ve_station --hrtc 127.0.0.1:7600 --role mentor --domain 17   # as the mentor's hrtc prints it\n"
+             "  ve_station --observe --domain 17 --record /tmp/session.csv\n"
+             "Exit codes: 0 ok, 1 run-time failure, 2 bad usage or input.");
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::CallForHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::ParseError& e) {  // CLI11's own codes are all bad usage: 2
+    std::fprintf(stderr, "ve_station: %s\n(see 've_station --help')\n", e.what());
+    return 2;
+  }
   std::string why;
   const std::optional<telementor::core::Nanos> run_for = telementor::core::parse_duration(duration, {}, &why);
   if (!run_for) {
@@ -205,6 +229,10 @@ int main(int argc, char** argv) {
       std::fprintf(stderr, "ve_station: --hrtc '%s': port must be 1..65535\n", hrtc.c_str());
       return 2;
     }
+    if (role.empty()) {
+      std::fprintf(stderr, "ve_station: --role mentor|trainee is required with --hrtc (the site of that hrtc)\n");
+      return 2;
+    }
     cfg.role = *telementor::core::parse_role(role);
   }
 
@@ -225,6 +253,10 @@ int main(int argc, char** argv) {
 
   const bool tty = ::isatty(STDOUT_FILENO) == 1;
   const bool ansi = view_mode == "ansi" || (view_mode == "auto" && tty);
+  {
+    std::lock_guard lock(g_out_mutex);
+    g_ansi = ansi && view_mode != "none";
+  }
   const bool show = view_mode != "none";
   // Plain lines are for logs: one a second is plenty.
   const auto view_period =
@@ -239,6 +271,7 @@ int main(int argc, char** argv) {
       const auto text = tv::render(station->snapshot(), station->title(), ansi);
       std::lock_guard lock(g_out_mutex);
       std::fputs(text.c_str(), stdout);
+      if (ansi && !cfg.observe) std::fprintf(stdout, "> %s\x1b[K\n", g_status.c_str());
       std::fflush(stdout);
       next_view = now + std::chrono::duration_cast<std::chrono::steady_clock::duration>(view_period);
     }

@@ -166,6 +166,23 @@ void VeStation::heartbeat() {
   }
 }
 
+namespace {
+
+// A reply as the user reads it, not the wire enum's name.
+std::string result_text(proto::VeCommandResult r) {
+  switch (r) {
+    case proto::VE_RESULT_OK: return "ok";
+    case proto::VE_RESULT_INVALID: return "refused: the HRTC does not know this command or its values";
+    case proto::VE_RESULT_OUT_OF_LIMITS: return "refused: outside the HRTC's configured limits";
+    case proto::VE_RESULT_REJECTED: return "refused: not possible in the HRTC's current state";
+    case proto::VE_RESULT_BUSY: return "not sent: too many commands waiting for an answer, try again";
+    case proto::VE_RESULT_TIMEOUT: return "no answer from the HRTC in time";
+    default: return "unexpected reply from the HRTC";
+  }
+}
+
+}  // namespace
+
 std::string VeStation::submit(const std::string& line, std::function<void(const std::string&)> on_result) {
   if (!client_) return "an observer has no HRTC to command";
   std::istringstream in(line);
@@ -188,11 +205,11 @@ std::string VeStation::submit(const std::string& line, std::function<void(const 
     cmd.mutable_set_gains()->set_kp_n_mm(kp);
     cmd.mutable_set_gains()->set_kd_n_s_mm(kd);
   } else {
-    return "unknown command '" + verb + "' (start, stop, predictor NAME, gains KP KD)";
+    return "unknown command '" + verb + "' (type help for the commands)";
   }
   client_->send(cmd, [line, on_result = std::move(on_result)](const proto::VeCommandReply& r) {
     std::string text = "'" + line + "': ";
-    text += r.result() == proto::VE_RESULT_OK ? "ok" : proto::VeCommandResult_Name(r.result());
+    text += result_text(r.result());
     if (!r.message().empty()) text += " (" + r.message() + ")";
     if (on_result) on_result(text);
   });

@@ -55,6 +55,10 @@ namespace {
 std::string resolve_profile_file(const SceneBusConfig& c) {
   if (!c.profile_file.empty()) return c.profile_file;
   if (const char* env = std::getenv("TELEMENTOR_DDS_PROFILE"); env != nullptr && *env != '\0') return env;
+  std::error_code ec;  // installed: <prefix>/bin/ve_station, <prefix>/share/telementor/configs/
+  const std::filesystem::path exe = std::filesystem::read_symlink("/proc/self/exe", ec);
+  const std::filesystem::path installed = exe.parent_path() / ".." / "share" / "telementor" / "configs" / "dds_profile.xml";
+  if (!ec && std::filesystem::exists(installed, ec)) return installed.lexically_normal().string();
   const std::string built_in = TELEMENTOR_DEFAULT_DDS_PROFILE;
   if (!built_in.empty() && std::filesystem::exists(built_in)) return built_in;
   return "configs/dds_profile.xml";
