@@ -132,7 +132,7 @@ std::string write_report(const fs::path& out, const SiteLogs& mentor, const Site
         "mean squared difference. It measures the closed loop: the trainee's hand, pulled by the guiding force that "
         "follows the predicted mentor, against the mentor's hand. The sweep's RMSE (`telementor sweep`) is different: "
         "it is the open-loop prediction error, the receiver's predicted position of the sender against the sender's "
-        "true one, with no hand and no force in the loop; it is usually smaller and grows faster with delay.\n\n";
+        "true one, with no hand and no force in the loop.\n\n";
   md += "## Pictures\n\n";
   for (const auto& [file, caption] : std::vector<std::pair<std::string, std::string>>{
            {"tracking.png", "mentor and trainee per axis over time"},
