@@ -16,12 +16,13 @@ add_executable(telementor
   cli/pair.cpp
   cli/passivity_grid.cpp
   cli/stick_on_ball_config.cpp
+  cli/report.cpp
+  cli/session.cpp
   cli/sweep.cpp
   cli/trajectory.cpp)
 target_link_libraries(telementor PRIVATE
   telementor::core telementor::predictor telementor::netem telementor::security telementor::link
   telementor::hrtc telementor::rendering telementor::sweep CLI11::CLI11 nlohmann_json::nlohmann_json)
-target_compile_definitions(telementor PRIVATE TELEMENTOR_HARDNESS_PLOT_SCRIPT="${CMAKE_CURRENT_SOURCE_DIR}/plot_hardness.py")
 telementor_add_warnings(telementor)
 # One file per subcommand, nearly all of them parse CLI11 and nlohmann::json: about 5 s of
 # a sanitizer build's CPU per file, once with a precompiled header.

@@ -2,6 +2,7 @@
 # Installs what is missing, builds the Release tree and runs the main job on the built-in defaults:
 #   1. a paired mentor/trainee session on 127.0.0.1 (two hrtc processes, their VE stations,
 #      each with its web page, and an observer's page: the URLs are printed at the start),
+#      its logs, report.md and pictures written to out/session/,
 #   2. the default delay sweep (offline, simulated time), written to out/sweep/
 #      (sweep.csv, summary.json and rmse.png),
 #   3. the uniform-hardness study of Chapter 4 (simulated users, Table 4.4, Fig. 4.10), written
@@ -13,8 +14,8 @@ cmake --preset release >/dev/null
 cmake --build --preset release -j "$(nproc)"
 bin=build/release/tools/telementor
 
-echo "== telementor pair: a scripted mentor/trainee session on 127.0.0.1 =="
-"$bin" pair --web  # prints each VE station's page URL and an observer's, open one in a browser
+echo "== telementor pair: a scripted mentor/trainee session on 127.0.0.1, written to out/session/ =="
+"$bin" pair --web --out out/session  # prints each VE station's page URL and an observer's, open one in a browser
 
 echo
 echo "== telementor sweep: prediction RMSE against delay (Fig. 3.14d), written to out/sweep/ =="
@@ -23,3 +24,11 @@ echo "== telementor sweep: prediction RMSE against delay (Fig. 3.14d), written t
 echo
 echo "== telementor hardness: Case I against Case II per method (Table 4.4, Fig. 4.10), written to out/hardness/ =="
 "$bin" hardness --config configs/stick_on_ball.yaml --out out/hardness
+
+echo
+echo "== where the results are =="
+echo "session report:   $PWD/out/session/report.md"
+echo "session pictures: $PWD/out/session/{tracking,path,forces,link,servo_period}.png"
+echo "sweep:            $PWD/out/sweep/sweep.csv, summary.json, rmse.png"
+echo "hardness study:   $PWD/out/hardness/ (trials.csv, summary.json, hardness.png, taps.png)"
+echo "(again from the logs: $bin report out/session)"

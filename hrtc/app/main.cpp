@@ -35,6 +35,7 @@
 #include "telementor/core/duration.hpp"
 #include "telementor/error.hpp"
 #include "telementor/hrtc/config.hpp"
+#include "telementor/hrtc/configs_dir.hpp"
 #include "telementor/hrtc/report.hpp"
 #include "telementor/hrtc/site.hpp"
 
@@ -54,7 +55,9 @@ struct Flags {
 };
 
 void declare_flags(CLI::App& app, Flags& f) {
-  app.add_option("-c,--config", f.config_path, "site configuration (YAML), e.g. configs/mentor.yaml");  // checked by the reader, in one line
+  app.add_option("-c,--config", f.config_path,
+                 "site configuration (YAML), e.g. configs/mentor.yaml (a relative path not found here is looked up in the "
+                 "shipped configs/)");
   app.add_option("--set", f.sets, "override a key: --set network.peer=127.0.0.1:47002 (repeatable)");
   app.add_option("--role", f.role, "mentor | trainee (role)");
   app.add_option("--local", f.local, "UDP bind address a.b.c.d:port (network.local)");
@@ -140,9 +143,22 @@ std::vector<ConfigOverride> overrides_of(const Flags& f) {
   return overrides;
 }
 
+// Without --config, the built-in defaults; relative paths in them (netem profiles) resolve
+// in the shipped configs/ wherever hrtc runs from (configs_dir.hpp).
 HrtcConfig site_config(const Flags& f, const std::vector<ConfigOverride>& overrides) {
-  return f.config_path.empty() ? parse_config("", "<defaults>", std::filesystem::current_path() / "configs", overrides)
-                               : load_config(f.config_path, overrides);
+  namespace fs = std::filesystem;
+  const std::optional<fs::path> configs = find_configs_dir();
+  if (!f.config_path.empty()) {
+    // "configs/mentor.yaml" typed in another directory: the shipped one.
+    fs::path path = f.config_path;
+    std::error_code ec;
+    if (!fs::exists(path, ec) && path.is_relative() && configs) {
+      const fs::path inside = *path.begin() == "configs" ? path.lexically_relative("configs") : path;
+      if (fs::exists(*configs / inside, ec)) path = *configs / inside;
+    }
+    return load_config(path, overrides);
+  }
+  return parse_config("", "<defaults>", configs ? *configs : std::filesystem::current_path() / "configs", overrides);
 }
 
 // Signals are taken synchronously by the main thread only: blocked before any thread exists.
@@ -221,8 +237,10 @@ class SiteRun {
     if (ve_) {
       ve_->attach(site_.controller());
       ve_->start();
-      std::cout << config_.name << ": VE station channel on " << VeBridgeSettings::from(config_).bind_address << ":"
-                << ve_->port() << std::endl;
+      // Pasteable: the VE station's own command line for this site.
+      const std::string address = VeBridgeSettings::from(config_).bind_address + ":" + std::to_string(ve_->port());
+      std::cout << config_.name << ": VE station channel on " << address << "; connect its VE station with:\n  ve_station --hrtc "
+                << address << " --role " << to_string(config_.role) << " --domain N" << std::endl;
       if (!flags_.ve_port_file.empty()) write_port_file(flags_.ve_port_file, ve_->port());
     }
     t0_ = std::chrono::steady_clock::now();
@@ -342,6 +360,16 @@ class SiteRun {
   double ran_s_ = 0.0;
 };
 
+// A port another program (or another user's session) holds: which setting moves it.
+std::string port_hint(const std::string& what, const HrtcConfig& config) {
+  if (what.find("in use") == std::string::npos) return {};
+  if (what.find("VeLinkServer") != std::string::npos)
+    return "; the VE port " + config.network.ve_listen + " is taken: choose another with --ve-listen 127.0.0.1:PORT "
+           "(or --set network.ve_listen=127.0.0.1:PORT; port 0 picks a free one)";
+  return "; the UDP port " + config.network.local + " is taken: choose another with --local a.b.c.d:PORT "
+         "(or --set network.local=a.b.c.d:PORT) and give the peer site the same as its --peer";
+}
+
 // Runs the site to its end; the exit code.
 int run_site(const HrtcConfig& config, const Flags& flags, const ClockStep& step, const sigset_t& signals) {
   SiteRun site(config, flags, step);
@@ -361,9 +389,23 @@ int run_site(const HrtcConfig& config, const Flags& flags, const ClockStep& step
 
 int main(int argc, char** argv) {
   CLI::App app{"hrtc: one haptic telementoring site (servo thread, haptic channel, clock sync)", "hrtc"};
+  app.option_defaults()->always_capture_default();
   Flags flags;
   declare_flags(app, flags);
-  CLI11_PARSE(app, argc, argv);
+  app.footer("Without --config the built-in defaults are used; configs/ (netem profiles) is found as $TELEMENTOR_CONFIGS,\n"
+             "share/telementor/configs beside the binary, or the source tree it was built from. Flags override the config;\n"
+             "an empty default means the config's value.\n"
+             "Example:\n  hrtc --config configs/mentor.yaml --key-file site.key --ve-listen 127.0.0.1:7600 --duration 60s\n"
+             "The position log's columns are listed in the README (\"Log files\").\n"
+             "Exit codes: 0 ok, 1 run-time failure, 2 bad usage or input.");
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::CallForHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::ParseError& e) {  // CLI11's own codes are all bad usage: 2
+    std::cerr << "hrtc: " << e.what() << "\n(see 'hrtc --help')\n";
+    return 2;
+  }
 
   HrtcConfig config;
   ClockStep step;
@@ -381,7 +423,7 @@ int main(int argc, char** argv) {
     std::cerr << "hrtc: " << config.name << ": " << e.what() << "\n";
     return exit_code(e);
   } catch (const std::exception& e) {
-    std::cerr << "hrtc: " << config.name << ": " << e.what() << "\n";
+    std::cerr << "hrtc: " << config.name << ": " << e.what() << port_hint(e.what(), config) << "\n";
     return 1;
   }
 }

@@ -195,9 +195,9 @@ int run(Options o, CLI::App& sub) {
   write_text(dir / "summary.json", j.dump(2) + "\n");
   std::string plot_note = "plots skipped (--no-plot)";
   if (!o.no_plot)
-    plot_note = sweep::run_plot_script(TELEMENTOR_HARDNESS_PLOT_SCRIPT,
-                                       {(dir / "summary.json").string(), (dir / "taps.csv").string(), dir.string()},
-                                       (dir / "hardness.png").string() + " and " + (dir / "taps.png").string());
+    plot_note = sweep::run_plot(sweep::find_plot_script("plot_hardness.py", "TELEMENTOR_PLOT_HARDNESS"),
+                                {(dir / "summary.json").string(), (dir / "taps.csv").string(), dir.string()},
+                                (dir / "hardness.png").string() + " and " + (dir / "taps.png").string());
   if (o.json) {
     std::cout << j.dump(2) << "\n";
     return 0;
