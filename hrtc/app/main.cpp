@@ -419,8 +419,8 @@ int main(int argc, char** argv) {
   const sigset_t signals = block_signals();
   try {
     return run_site(config, flags, step, signals);
-  } catch (const Error& e) {  // a key or VE token file refused at set-up is bad input: exit 2
-    std::cerr << "hrtc: " << config.name << ": " << e.what() << "\n";
+  } catch (const Error& e) {  // a key or VE token file refused at set-up is bad input: exit 2; a taken port 1
+    std::cerr << "hrtc: " << config.name << ": " << e.what() << port_hint(e.what(), config) << "\n";
     return exit_code(e);
   } catch (const std::exception& e) {
     std::cerr << "hrtc: " << config.name << ": " << e.what() << port_hint(e.what(), config) << "\n";

@@ -96,7 +96,8 @@ TEST(SimulatedPair, AdaptivePredictionBeatsNoneAtShortAndLongDelays) {
 TEST(SimulatedPair, UnlimitedCubicExtrapolationDestabilisesTheLoop) {
   const std::string netem = "delay 50ms 10ms distribution normal loss random 2%";
   const std::vector<ConfigOverride> ov{{"emulator.netem", netem}, {"predictor.method", "kf4"},
-                                       {"predictor.bandwidth_hz", "0"}, {"controller.passivity", "off"}};
+                                       {"predictor.bandwidth_hz", "0"}, {"controller.passivity", "off"},
+                                       {"servo.estimator", "kf4"}};
   const HrtcConfig mc = load_config(kConfigs / "mentor.yaml", ov);
   const HrtcConfig tc = load_config(kConfigs / "trainee.yaml", ov);
   SimulatedPairOptions o;
@@ -116,7 +117,10 @@ TEST(SimulatedPair, UnlimitedCubicExtrapolationDestabilisesTheLoop) {
 // passivity layer the trainee's force sits on the clamp; with it, it never does, and the books
 // balance (each site counts no more of the other's input than the other booked).
 TEST(SimulatedPair, PassivityTakesTheLoopAt150msOffTheClamp) {
-  const std::vector<ConfigOverride> base{{"emulator.netem", "delay 150ms"}, {"predictor.method", "adaptive"}};
+  // The sender's estimator pinned to the thesis' filter, the loop the issue measured: with the
+  // IMM (the default since) the loop without the layer stays off the clamp at 150 ms.
+  const std::vector<ConfigOverride> base{
+      {"emulator.netem", "delay 150ms"}, {"predictor.method", "adaptive"}, {"servo.estimator", "kf4"}};
   SimulatedPairOptions o;
   o.duration_s = 20.0;  // the loop without it takes ~10 s to build up to the clamp
   auto run = [&](const char* mode) {

@@ -169,7 +169,7 @@ TEST(NetemConfig, DistributionFileInIproute2Format) {
   const auto bad = write_file("netem_bad.dist", "1 2\n3 40000\n");
   EXPECT_THAT(error_of("delay 10ms 2ms distribution " + bad.string()),
               AllOf(HasSubstr("token 5"), HasSubstr("netem_bad.dist' line 2 field 2"), HasSubstr("-32768..32767")));
-  EXPECT_THAT(error_of("delay 10ms 2ms distribution ./missing.dist"), HasSubstr("cannot be opened"));
+  EXPECT_THAT(error_of("delay 10ms 2ms distribution ./missing.dist"), HasSubstr("cannot open: No such file or directory"));
   // Devices and directories are refused up front (no endless read of /dev/zero).
   EXPECT_THAT(error_of("delay 10ms 2ms distribution /dev/zero"), HasSubstr("not a regular file"));
   EXPECT_THAT(error_of("trace /dev/zero"), HasSubstr("not a regular file"));
@@ -271,7 +271,7 @@ TEST(NetemConfig, ErrorsNameTokenPositionAndExpectation) {
   EXPECT_THAT(error_of("loss 1% ecn"), HasSubstr("'ecn' is not emulated"));
   EXPECT_THAT(error_of("seed 5"), HasSubstr("constructor argument"));
   EXPECT_THAT(error_of("trace /nonexistent/netem.csv"),
-              AllOf(HasSubstr("token 2 ('/nonexistent/netem.csv')"), HasSubstr("cannot be opened")));
+              AllOf(HasSubstr("token 2 ('/nonexistent/netem.csv')"), HasSubstr("cannot open: No such file or directory")));
   const auto csv = write_file("netem_ok_trace.csv", "1\n");
   EXPECT_THAT(error_of("delay 10ms trace " + csv.string()), HasSubstr("'trace' replaces 'delay'"));
   EXPECT_THAT(error_of("trace"), HasSubstr("a CSV file name"));

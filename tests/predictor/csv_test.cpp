@@ -114,7 +114,7 @@ TEST(Csv, UnreadableFileNamesThePath) {
     FAIL() << "expected CsvError";
   } catch (const telementor::CsvError& e) {
     EXPECT_EQ(e.file(), missing.string());
-    EXPECT_THAT(e.what(), HasSubstr("cannot open for reading"));
+    EXPECT_THAT(e.what(), HasSubstr("cannot open: No such file or directory"));
   }
   // A directory opens but cannot be read as a file.
   EXPECT_THROW((void)tp::read_position_csv(std::filesystem::temp_directory_path()), telementor::CsvError);
