@@ -24,6 +24,8 @@ void parse_as_its_type(const Frame& f) {
     case FrameType::status: { pb::VeStatus m; ok = parse_frame(f, m, reason); break; }
     case FrameType::command: { pb::VeCommand m; ok = parse_frame(f, m, reason); break; }
     case FrameType::command_reply: { pb::VeCommandReply m; ok = parse_frame(f, m, reason); break; }
+    case FrameType::challenge: { pb::VeChallenge m; ok = parse_frame(f, m, reason); break; }
+    case FrameType::auth: { pb::VeAuth m; ok = parse_frame(f, m, reason); break; }
   }
   FUZZ_CHECK(ok || !reason.empty());
 }

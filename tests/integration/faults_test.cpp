@@ -62,9 +62,10 @@ void expect_energy_books(const SiteResult& receiver, const SiteResult* sender, c
   }
   EXPECT_GE(p["observer_min_mj"].get<double>(), -1.0) << site << ": " << p;
   EXPECT_GT(p["remote_samples"].get<std::uint64_t>(), 0u) << site << ": the peer's books never arrived";
-  if (sender != nullptr)
+  if (sender != nullptr) {
     EXPECT_LE(p["remote_in_mj"].get<double>(), sender->stats["passivity"]["in_mj"].get<double>() * (1 + 1e-9) + 1e-9)
         << site << ": counted more input than the peer booked";
+  }
 }
 
 // --- a: the peer SIGKILLed and restarted --------------------------------------------------
