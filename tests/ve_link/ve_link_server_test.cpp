@@ -648,7 +648,20 @@ TEST(VeLinkServerAuth, AStationThatDoesNotReadIsClosedWithItsQueueBounded) {
             << ", status dropped " << s.status_dropped << "\n";
   // Bounded: the queue holds at most outbound_queue_frames frames of < 1 kB each; the
   // campaign saw 12 MB grow. 2 MB leaves room for the allocator and the test's own burst.
-  EXPECT_LT(rss_during.load() - rss_before, 2048);
-  EXPECT_LT(rss_after - rss_before, 2048);
+  // Under ASan every block carries redzones and freed ones sit in its quarantine, so the same
+  // bounded queue takes about twice the resident memory (CI saw 2204 kB there).
+#if defined(__SANITIZE_ADDRESS__)
+  constexpr long kBoundKb = 4096;
+#elif defined(__has_feature)
+#if __has_feature(address_sanitizer)
+  constexpr long kBoundKb = 4096;
+#else
+  constexpr long kBoundKb = 2048;
+#endif
+#else
+  constexpr long kBoundKb = 2048;
+#endif
+  EXPECT_LT(rss_during.load() - rss_before, kBoundKb);
+  EXPECT_LT(rss_after - rss_before, kBoundKb);
   EXPECT_LE(s.replies_sent, s.commands_received);
 }
