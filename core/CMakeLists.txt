@@ -16,5 +16,6 @@ add_library(telementor_core
   src/vocabulary.cpp)
 add_library(telementor::core ALIAS telementor_core)
 target_include_directories(telementor_core PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)
-target_link_libraries(telementor_core PUBLIC Threads::Threads)
+# CLI11 (header-only) for command_line.hpp, the one parse-and-exit-code step of our programs.
+target_link_libraries(telementor_core PUBLIC Threads::Threads CLI11::CLI11)
 telementor_add_warnings(telementor_core)

@@ -32,6 +32,7 @@
 #include "site_link.hpp"
 #include "stepped_clock.hpp"
 #include "ve_bridge.hpp"
+#include "telementor/core/command_line.hpp"
 #include "telementor/core/duration.hpp"
 #include "telementor/error.hpp"
 #include "telementor/hrtc/config.hpp"
@@ -398,14 +399,7 @@ int main(int argc, char** argv) {
              "Example:\n  hrtc --config configs/mentor.yaml --key-file site.key --ve-listen 127.0.0.1:7600 --duration 60s\n"
              "The position log's columns are listed in the README (\"Log files\").\n"
              "Exit codes: 0 ok, 1 run-time failure, 2 bad usage or input.");
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::CallForHelp& e) {
-    return app.exit(e);
-  } catch (const CLI::ParseError& e) {  // CLI11's own codes are all bad usage: 2
-    std::cerr << "hrtc: " << e.what() << "\n(see 'hrtc --help')\n";
-    return 2;
-  }
+  if (const std::optional<int> done = core::parse_command_line(app, argc, argv, "hrtc")) return *done;
 
   HrtcConfig config;
   ClockStep step;

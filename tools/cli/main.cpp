@@ -3,9 +3,11 @@
 #include <exception>
 #include <iostream>
 #include <map>
+#include <optional>
 #include <string>
 
 #include "command.hpp"
+#include "telementor/core/command_line.hpp"
 
 namespace telementor::cli {
 
@@ -57,18 +59,7 @@ int main(int argc, char** argv) {
     CLI::App* sub = app.add_subcommand(c.name, c.description);
     runners[c.name] = c.setup(*sub);
   }
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::CallForHelp& e) {
-    return app.exit(e);
-  } catch (const CLI::CallForAllHelp& e) {
-    return app.exit(e);
-  } catch (const CLI::ParseError& e) {
-    std::string who = "telementor";
-    for (const CLI::App* sub : app.get_subcommands()) who.append(" ").append(sub->get_name());
-    std::cerr << who << ": " << e.what() << "\n(see '" << who << " --help')\n";
-    return 2;
-  }
+  if (const std::optional<int> done = telementor::core::parse_command_line(app, argc, argv, "telementor")) return *done;
   const std::string name = app.get_subcommands().front()->get_name();
   try {
     return runners.at(name)();

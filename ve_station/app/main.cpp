@@ -4,6 +4,7 @@
 //   either with --web ADDR:PORT: the page in a browser (docs/ve_station.md, docs/security.md)
 // Commands for the HRTC are read from stdin, one per line: start | stop |
 // predictor NAME | gains KP KD.
+#include "telementor/core/command_line.hpp"
 #include "telementor/error.hpp"
 #include <telementor/core/duration.hpp>
 #include <telementor/ve_station/pose_recorder.hpp>
@@ -211,14 +212,7 @@ int main(int argc, char** argv) {
   app.footer("Example:\n  ve_station --hrtc 127.0.0.1:7600 --role mentor --domain 17   # as the mentor's hrtc prints it\n"
              "  ve_station --observe --domain 17 --record /tmp/session.csv\n"
              "Exit codes: 0 ok, 1 run-time failure, 2 bad usage or input.");
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::CallForHelp& e) {
-    return app.exit(e);
-  } catch (const CLI::ParseError& e) {  // CLI11's own codes are all bad usage: 2
-    std::fprintf(stderr, "ve_station: %s\n(see 've_station --help')\n", e.what());
-    return 2;
-  }
+  if (const std::optional<int> done = telementor::core::parse_command_line(app, argc, argv, "ve_station")) return *done;
   std::string why;
   const std::optional<telementor::core::Nanos> run_for = telementor::core::parse_duration(duration, {}, &why);
   if (!run_for) {

@@ -8,6 +8,7 @@
 #include <utility>  // before Asio: GCC 12 + Boost 1.74 need std::exchange declared first
 
 #include <telementor/core/clock.hpp>
+#include <telementor/core/command_line.hpp>
 #include <telementor/core/duration.hpp>
 #include <telementor/core/histogram.hpp>
 
@@ -144,7 +145,7 @@ int main(int argc, char** argv) {
   app.add_option("--clients", clients, "clients in the second phase")->check(CLI::Range(1, 1000));
   app.add_option("--phase", phase, "length of each phase, e.g. 10s");
   app.add_option("--pid", pid, "the station's pid, for its CPU");
-  CLI11_PARSE(app, argc, argv);
+  if (const std::optional<int> done = telementor::core::parse_command_line(app, argc, argv, "ve_web_load")) return *done;
   std::string why;
   const auto len = tc::parse_duration(phase, {}, &why);
   if (!len) {
