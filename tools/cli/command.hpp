@@ -8,6 +8,7 @@
 
 #include "telementor/error.hpp"
 
+#include <cstdio>
 #include <filesystem>
 #include <functional>
 #include <stdexcept>
@@ -29,6 +30,13 @@ bool register_command(Command command);
 
 /// All registered subcommands, in name order.
 const std::vector<Command>& commands();
+
+/// `v` with `prec` decimals (printf's %.*f), as the subcommands print their figures.
+[[nodiscard]] inline std::string fixed(double v, int prec) {
+  char b[32];
+  std::snprintf(b, sizeof b, "%.*f", prec, v);
+  return b;
+}
 
 /// The configs directory (mentor.yaml, trainee.yaml, netem/): `given`, else
 /// $TELEMENTOR_CONFIGS, else ./configs or the build/install tree's. Throws UsageError.

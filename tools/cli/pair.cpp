@@ -121,12 +121,6 @@ nlohmann::json read_json(const fs::path& p, const std::string& name, const core:
   }
 }
 
-std::string fmt(double v, int prec = 3) {
-  char b[32];
-  std::snprintf(b, sizeof b, "%.*f", prec, v);
-  return b;
-}
-
 // A figure from a site's stats JSON as a person reads it: six significant digits (a period
 // of 1175.5520000000001 us prints as 1175.55), integers as they are, null as "-".
 std::string num(const nlohmann::json& v) {
@@ -281,7 +275,7 @@ std::string netem_of(const Options& o) {
   if (!o.netem.empty()) return o.netem;
   std::string netem;
   if (delay_s > 0.0 || jitter_s > 0.0) netem = "delay " + ms_text(delay_s) + (jitter_s > 0.0 ? " " + ms_text(jitter_s) : "");
-  if (loss_pct > 0.0) netem += (netem.empty() ? "" : " ") + std::string("loss random ") + fmt(loss_pct, 4) + "%";
+  if (loss_pct > 0.0) netem += (netem.empty() ? "" : " ") + std::string("loss random ") + fixed(loss_pct, 4) + "%";
   return netem;
 }
 
@@ -437,7 +431,7 @@ Session start_session(const Options& o, const Plan& p) {
 void announce(const Options& o, const Plan& p, const Session& s) {
   std::cout << "pair: mentor " << p.mentor_address << " <-> trainee " << p.trainee_address
             << (p.netem.empty() ? "" : ", netem \"" + p.netem + "\"") << ", predictor " << o.predictor << ", "
-            << fmt(p.duration_s, 1) << " s"
+            << fixed(p.duration_s, 1) << " s"
             << (p.with_ve() ? ", VE stations on DDS domain " + std::to_string(s.domain) +
                                   (o.observers > 0 ? " + " + std::to_string(o.observers) + " observer(s)" : "")
                             : std::string())
@@ -548,9 +542,9 @@ void print_json(const Options& o, const Plan& p, const Session& s, const Results
 void print_text(const Results& r) {
   if (r.figures) {
     const hrtc::TrackingResult& t = r.figures->tracking;
-    std::cout << "tracking RMSE trainee vs mentor (mm, " << t.samples << " samples over " << fmt(t.to_s - t.from_s, 1)
-              << " s, link up " << fmt(100.0 * r.figures->min_up_share(), 1) << "%): x " << fmt(t.rmse_mm.x()) << "  y "
-              << fmt(t.rmse_mm.y()) << "  z " << fmt(t.rmse_mm.z()) << "\n";
+    std::cout << "tracking RMSE trainee vs mentor (mm, " << t.samples << " samples over " << fixed(t.to_s - t.from_s, 1)
+              << " s, link up " << fixed(100.0 * r.figures->min_up_share(), 1) << "%): x " << fixed(t.rmse_mm.x(), 3) << "  y "
+              << fixed(t.rmse_mm.y(), 3) << "  z " << fixed(t.rmse_mm.z(), 3) << "\n";
   } else {
     std::cout << "tracking: not scored (--solo: no link)\n";
   }
@@ -572,8 +566,8 @@ void print_text(const Results& r) {
     for (const nlohmann::json& st : *list) {
       const nlohmann::json& lat = st["dds_latency_ms"];
       std::cout << st["name"].get<std::string>() << ": poses received mentor " << st["poses_received"]["mentor"]
-                << ", trainee " << st["poses_received"]["trainee"] << "; DDS latency p50 " << fmt(lat["p50"].get<double>())
-                << " ms, p99 " << fmt(lat["p99"].get<double>()) << " ms, max " << fmt(lat["max"].get<double>()) << " ms"
+                << ", trainee " << st["poses_received"]["trainee"] << "; DDS latency p50 " << fixed(lat["p50"].get<double>(), 3)
+                << " ms, p99 " << fixed(lat["p99"].get<double>(), 3) << " ms, max " << fixed(lat["max"].get<double>(), 3) << " ms"
                 << (st["restarts"].get<int>() > 0 ? "; restarted " + std::to_string(st["restarts"].get<int>()) + "x" : "")
                 << "\n";
     }

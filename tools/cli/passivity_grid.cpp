@@ -60,12 +60,6 @@ double percent_of(const std::string& text) {
   return v;
 }
 
-std::string fig(double v, int prec = 2) {
-  char b[32];
-  std::snprintf(b, sizeof b, "%.*f", prec, v);
-  return b;
-}
-
 struct Row {
   double delay_ms, jitter_ms, loss_pct;
   std::string predictor, mode;
@@ -80,16 +74,16 @@ struct Row {
 std::string netem_of(double delay_ms, double jitter_ms, double loss_pct) {
   std::string n;
   if (delay_ms > 0.0 || jitter_ms > 0.0) {
-    n = "delay " + fig(delay_ms, 3) + "ms";
-    if (jitter_ms > 0.0) n.append(" ").append(fig(jitter_ms, 3)).append("ms");
+    n = "delay " + fixed(delay_ms, 3) + "ms";
+    if (jitter_ms > 0.0) n.append(" ").append(fixed(jitter_ms, 3)).append("ms");
   }
-  if (loss_pct > 0.0) n.append(n.empty() ? "" : " ").append("loss random ").append(fig(loss_pct, 3)).append("%");
+  if (loss_pct > 0.0) n.append(n.empty() ? "" : " ").append("loss random ").append(fixed(loss_pct, 3)).append("%");
   return n;
 }
 
 std::string oscillation_cell(const hrtc::SimulatedSiteResult& s) {
   const hrtc::OscillationSummary& o = s.report.oscillation;
-  return (o.detected ? "YES " : "") + fig(o.band_rms_n) + "@" + fig(o.dominant_hz, 1);
+  return (o.detected ? "YES " : "") + fixed(o.band_rms_n, 2) + "@" + fixed(o.dominant_hz, 1);
 }
 
 int run(const Options& o) {
@@ -135,14 +129,14 @@ int run(const Options& o) {
             if (m == "tdpa") all_ok = all_ok && ok;
             if (!o.json) {
               const auto& e = row.r.tracking_rmse_mm;
-              std::cout << "| " << fig(row.delay_ms, 0) << " | " << fig(row.jitter_ms, 0) << " | " << fig(row.loss_pct, 0)
-                        << " | " << p << " | " << m << " | " << fig(e.x()) << " / " << fig(e.y()) << " / " << fig(e.z())
+              std::cout << "| " << fixed(row.delay_ms, 0) << " | " << fixed(row.jitter_ms, 0) << " | " << fixed(row.loss_pct, 0)
+                        << " | " << p << " | " << m << " | " << fixed(e.x(), 2) << " / " << fixed(e.y(), 2) << " / " << fixed(e.z(), 2)
                         << " | " << row.r.mentor.clamped << " / " << row.r.trainee.clamped << " | "
                         << oscillation_cell(row.r.mentor) << " / " << oscillation_cell(row.r.trainee) << " | "
-                        << fig(row.r.mentor.report.energy.observer_min_mj, 3) << " / "
-                        << fig(row.r.trainee.report.energy.observer_min_mj, 3) << " | "
-                        << fig(row.r.mentor.report.energy.dissipated_mj.sum(), 1) << " / "
-                        << fig(row.r.trainee.report.energy.dissipated_mj.sum(), 1) << " | " << (ok ? "yes" : "NO")
+                        << fixed(row.r.mentor.report.energy.observer_min_mj, 3) << " / "
+                        << fixed(row.r.trainee.report.energy.observer_min_mj, 3) << " | "
+                        << fixed(row.r.mentor.report.energy.dissipated_mj.sum(), 1) << " / "
+                        << fixed(row.r.trainee.report.energy.dissipated_mj.sum(), 1) << " | " << (ok ? "yes" : "NO")
                         << " |\n"
                         << std::flush;
             }
@@ -172,7 +166,7 @@ int run(const Options& o) {
   } else {
     std::cout << (all_ok ? "every TDPA run: no clamped tick, no sustained oscillation, observer >= "
                          : "FAILED: a TDPA run clamped, oscillated or took its observer below ")
-              << fig(o.observer_bound_mj, 3) << " mJ\n";
+              << fixed(o.observer_bound_mj, 3) << " mJ\n";
   }
   return all_ok ? 0 : 1;
 }

@@ -4,6 +4,7 @@
 #include <fstream>
 #include <string_view>
 
+#include "command.hpp"
 #include "telementor/core/link_state.hpp"
 #include "telementor/error.hpp"
 #include "telementor/predictor/csv.hpp"
@@ -14,12 +15,6 @@ namespace telementor::cli {
 namespace fs = std::filesystem;
 
 namespace {
-
-std::string fmt(double v, int prec) {
-  char b[32];
-  std::snprintf(b, sizeof b, "%.*f", prec, v);
-  return b;
-}
 
 // Share of a log's rows in [from_s, to_s] whose link status is up.
 double up_share(const fs::path& csv, double from_s, double to_s) {
@@ -35,7 +30,7 @@ double up_share(const fs::path& csv, double from_s, double to_s) {
   return in_window == 0 ? 0.0 : static_cast<double>(up) / static_cast<double>(in_window);
 }
 
-std::string percent(double share) { return fmt(100.0 * share, 1) + "%"; }
+std::string percent(double share) { return fixed(100.0 * share, 1) + "%"; }
 
 // A stats figure as text ("?" when the stats or the key are missing).
 std::string stat(const SiteLogs& s, std::initializer_list<const char*> path) {
@@ -45,7 +40,7 @@ std::string stat(const SiteLogs& s, std::initializer_list<const char*> path) {
     if (!j->is_object() || !j->contains(k)) return "?";
     j = &(*j)[k];
   }
-  if (j->is_number_float()) return fmt(j->get<double>(), 1);
+  if (j->is_number_float()) return fixed(j->get<double>(), 1);
   return j->is_string() ? j->get<std::string>() : j->dump();
 }
 
@@ -68,11 +63,11 @@ SessionFigures score_session(const SiteLogs& mentor, const SiteLogs& trainee, do
 std::string untrusted_because(const SessionFigures& f) {
   const std::string shares = "mentor " + percent(f.mentor_up_share) + ", trainee " + percent(f.trainee_up_share);
   if (f.mentor_up_share == 0.0 && f.trainee_up_share == 0.0)
-    return "the haptic link never came up in the scored " + fmt(f.tracking.to_s - f.tracking.from_s, 1) +
+    return "the haptic link never came up in the scored " + fixed(f.tracking.to_s - f.tracking.from_s, 1) +
            " s (both sites' status stayed down or handshaking): the tracking error would measure the missing link, "
            "not the session; check the peer addresses, the key and the delay (a delay without its unit is refused)";
   if (f.min_up_share() < kMinLinkUpShare)
-    return "the haptic link was up for only " + shares + " of the scored " + fmt(f.tracking.to_s - f.tracking.from_s, 1) +
+    return "the haptic link was up for only " + shares + " of the scored " + fixed(f.tracking.to_s - f.tracking.from_s, 1) +
            " s (at least " + percent(kMinLinkUpShare) + " needed at both sites): the tracking error would mix link outages into "
            "the figures; see link.png for when it was down";
   return {};
@@ -96,7 +91,7 @@ std::string write_report(const fs::path& out, const SiteLogs& mentor, const Site
                          const std::vector<std::string>& settings, bool plot) {
   fs::create_directories(out);
   std::vector<std::string> args{"--mentor", mentor.csv.string(), "--trainee", trainee.csv.string(), "--out", out.string(),
-                                "--skip-from", fmt(f.tracking.from_s, 6)};
+                                "--skip-from", fixed(f.tracking.from_s, 6)};
   for (const SiteLogs* s : {&mentor, &trainee})
     if (const std::string limit = stat(*s, {"device", "force_limit_n"}); limit != "?")
       args.insert(args.end(), {"--" + s->name + "-force-limit", limit});
@@ -111,10 +106,10 @@ std::string write_report(const fs::path& out, const SiteLogs& mentor, const Site
   md += "- mentor log: `" + mentor.csv.string() + "`\n- trainee log: `" + trainee.csv.string() + "`\n";
   for (const std::string& s : settings) md += "- " + s + "\n";
   md += "\n## Figures\n\n| figure | x | y | z |\n|---|---|---|---|\n";
-  md += "| tracking RMSE, trainee vs mentor (mm) | " + fmt(t.rmse_mm.x(), 3) + " | " + fmt(t.rmse_mm.y(), 3) + " | " +
-        fmt(t.rmse_mm.z(), 3) + " |\n\n";
-  md += std::to_string(t.samples) + " mentor samples over " + fmt(t.to_s - t.from_s, 2) + " s (the first " +
-        fmt(f.skip_s, 2) + " s of the common timeline left out); link up " + percent(f.mentor_up_share) + " (mentor), " +
+  md += "| tracking RMSE, trainee vs mentor (mm) | " + fixed(t.rmse_mm.x(), 3) + " | " + fixed(t.rmse_mm.y(), 3) + " | " +
+        fixed(t.rmse_mm.z(), 3) + " |\n\n";
+  md += std::to_string(t.samples) + " mentor samples over " + fixed(t.to_s - t.from_s, 2) + " s (the first " +
+        fixed(f.skip_s, 2) + " s of the common timeline left out); link up " + percent(f.mentor_up_share) + " (mentor), " +
         percent(f.trainee_up_share) + " (trainee) of that time.\n\n";
   md += "| site | servo period p50 / p99 / max (us) | overruns | received | lost | late | max force sent / limit (N) | clamped |\n"
         "|---|---|---|---|---|---|---|---|\n";
