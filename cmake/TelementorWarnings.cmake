@@ -18,6 +18,9 @@ function(telementor_add_sanitizers target)
   if(TELEMENTOR_SANITIZE STREQUAL "address")
     target_compile_options(${target} PRIVATE -fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
     target_link_options(${target} PRIVATE -fsanitize=address,undefined)
+    # Code that must know (a memory bound under ASan's redzones and quarantine) asks this,
+    # whichever compiler built the tree.
+    target_compile_definitions(${target} PRIVATE TELEMENTOR_SANITIZE_ADDRESS=1)
   elseif(TELEMENTOR_SANITIZE STREQUAL "thread")
     target_compile_options(${target} PRIVATE -fsanitize=thread -fno-omit-frame-pointer)
     target_link_options(${target} PRIVATE -fsanitize=thread)

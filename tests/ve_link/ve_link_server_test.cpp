@@ -650,14 +650,8 @@ TEST(VeLinkServerAuth, AStationThatDoesNotReadIsClosedWithItsQueueBounded) {
   // campaign saw 12 MB grow. 2 MB leaves room for the allocator and the test's own burst.
   // Under ASan every block carries redzones and freed ones sit in its quarantine, so the same
   // bounded queue takes about twice the resident memory (CI saw 2204 kB there).
-#if defined(__SANITIZE_ADDRESS__)
+#ifdef TELEMENTOR_SANITIZE_ADDRESS
   constexpr long kBoundKb = 4096;
-#elif defined(__has_feature)
-#if __has_feature(address_sanitizer)
-  constexpr long kBoundKb = 4096;
-#else
-  constexpr long kBoundKb = 2048;
-#endif
 #else
   constexpr long kBoundKb = 2048;
 #endif
