@@ -16,6 +16,16 @@ void ClockSyncConfig::validate() const {
                                 std::to_string(window));
   }
   if (max_rtt <= core::Nanos{0}) throw InvalidArgument("clock_sync.max_rtt must be > 0");
+  // A reply can only be matched while its request is still in the ring: at the fastest
+  // cadence, max_rtt must not span more requests than the ring holds.
+  const auto fastest = std::min(interval, fast_interval);
+  const auto in_flight = static_cast<std::size_t>(max_rtt / fastest) + 1;
+  if (in_flight > kMaxOutstanding) {
+    throw InvalidArgument("clock_sync.max_rtt / fast_interval: a " + std::to_string(core::to_ms(max_rtt)) +
+                          " ms rtt at one request per " + std::to_string(core::to_ms(fastest)) + " ms needs " +
+                          std::to_string(in_flight) + " exchanges in flight, at most " +
+                          std::to_string(kMaxOutstanding) + ": lower max_rtt or raise the interval");
+  }
   if (step_confirm > 16) throw InvalidArgument("clock_sync.step_confirm must be 0..16");
   if (step_confirm > 0 && step_threshold <= core::Nanos{0}) throw InvalidArgument("clock_sync.step_threshold must be > 0");
   if (!(outlier_fence > 0.0)) {

@@ -146,6 +146,30 @@ TEST(SimulatedPair, PassivityTakesTheLoopAt150msOffTheClamp) {
   EXPECT_GT(on.trainee.report.energy.remote_in_mj.sum(), 0.5 * on.mentor.report.energy.in_mj.sum());
 }
 
+// Delays past 100 ms: the link must come up and stay up at any one-way delay the clock sync
+// covers (its max_rtt, 2 s); at 400 ms and beyond it never did (the sync forgot its
+// requests before their replies came back). Stability at such delays is TDPA's job
+// (passivity-grid); here: up, synchronised, and the delay measured as configured.
+TEST(SimulatedPair, TheLinkComesUpAtLongDelays) {
+  for (int one_way_ms : {350, 500, 800}) {
+    const std::string netem = "delay " + std::to_string(one_way_ms) + "ms 5ms distribution normal";
+    const double duration_s = 10.0;
+    const SimulatedPairResult r = session("none", netem, duration_s);
+    report(netem.c_str(), r);
+    // Coming up takes a hello and clock-sync exchanges, each a round trip: at most two
+    // round trips and half a second down, and up for good after that.
+    const double rtt_s = 2e-3 * one_way_ms;
+    const double min_up = 1.0 - (2.0 * rtt_s + 0.5) / duration_s;
+    EXPECT_GT(r.mentor.up_fraction, min_up) << netem;
+    EXPECT_GT(r.trainee.up_fraction, min_up) << netem;
+    for (const auto* site : {&r.mentor, &r.trainee}) {
+      EXPECT_GT(site->max_delay_ms, one_way_ms) << netem;
+      EXPECT_LT(site->max_delay_ms, one_way_ms + 60) << netem;
+    }
+    EXPECT_EQ(r.mentor.clamped + r.trainee.clamped, 0u) << netem;
+  }
+}
+
 TEST(SimulatedPair, IsDeterministic) {
   const std::string netem = "delay 30ms 5ms loss random 5%";
   const SimulatedPairResult a = session("adaptive", netem, 3.0);

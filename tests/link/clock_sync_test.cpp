@@ -9,6 +9,7 @@
 #include <cmath>
 #include <map>
 #include <random>
+#include <string>
 
 namespace telementor::link {
 namespace {
@@ -109,10 +110,33 @@ TEST(ClockSync, RttAndOffsetOfOneExchange) {
   EXPECT_TRUE(sync.poll(milliseconds(133)));  // a reset asks again at once
 }
 
+// Long links: every reply must still find its request. A ring that forgets requests older
+// than 64 fast-cadence periods (640 ms) never synchronised a 400 ms one-way link.
+TEST(ClockSync, SynchronisesLongLinksUpTo900msOneWay) {
+  for (int one_way_ms : {150, 320, 400, 500, 700, 900}) {
+    for (std::uint64_t seed = 1; seed <= 5; ++seed) {
+      core::Nanos error{0};
+      const core::Nanos t = converge_time(ClockSyncConfig{}, {milliseconds(one_way_ms), milliseconds(5)},
+                                          {milliseconds(one_way_ms), milliseconds(5)}, seconds(-3), milliseconds(1),
+                                          seed, seconds(8), &error);
+      EXPECT_LE(t, seconds(4)) << one_way_ms << " ms one way, seed " << seed;
+      EXPECT_LT(std::abs(core::to_ms(error)), 1.0) << one_way_ms << " ms one way, seed " << seed;
+    }
+  }
+}
+
 TEST(ClockSync, BadConfigIsRefused) {
   ClockSyncConfig c;
   c.window = 0;
   EXPECT_THROW(ClockSync{c}, telementor::InvalidArgument);
+  ClockSyncConfig too_long;  // 10 s at one request per 10 ms: 1001 exchanges in flight
+  too_long.max_rtt = seconds(10);
+  try {
+    ClockSync{too_long};
+    ADD_FAILURE() << "a max_rtt the ring cannot cover was accepted";
+  } catch (const telementor::InvalidArgument& e) {
+    EXPECT_NE(std::string(e.what()).find("clock_sync.max_rtt"), std::string::npos) << e.what();
+  }
 }
 
 }  // namespace

@@ -40,7 +40,9 @@ struct ClockSyncConfig {
   OffsetFilter filter = OffsetFilter::min_one_way;
   /// min_one_way: one-way values below median - fence·(median - lower quartile) are outliers (> 0).
   double outlier_fence = 4.0;
-  /// Replies whose rtt exceeds this are discarded (stale or crossed exchanges).
+  /// Replies whose rtt exceeds this are discarded (stale or crossed exchanges). Every
+  /// exchange younger than this is remembered, so a 500 ms one-way link (1 s rtt) syncs;
+  /// max_rtt / min(interval, fast_interval) must stay under kMaxOutstanding.
   core::Nanos max_rtt{std::chrono::seconds(2)};
   /// Step detection: when step_confirm samples in a row each put the offset more than
   /// step_threshold away from the estimate, on the same side, a clock was stepped: the
@@ -55,6 +57,8 @@ struct ClockSyncConfig {
   /// Throws std::invalid_argument naming the field.
   void validate() const;
   static constexpr std::size_t kMaxWindow = 1024;
+  /// Exchanges in flight that a reply may still match (a fixed ring, no allocation).
+  static constexpr std::size_t kMaxOutstanding = 512;
 };
 
 /// One completed exchange, all four timestamps.
@@ -118,8 +122,9 @@ class ClockSync {
   SyncSample last_;
   core::Nanos next_request_{core::Nanos::min()};
   std::uint32_t next_id_ = 1;
-  // Outstanding requests: id -> t1, a small ring (replies to older ones are rejected).
-  static constexpr std::size_t kOutstanding = 64;
+  // Outstanding requests: id -> t1, a ring holding every request younger than max_rtt
+  // (validate() checks it fits); a reply to an older one is rejected.
+  static constexpr std::size_t kOutstanding = ClockSyncConfig::kMaxOutstanding;
   std::array<std::pair<std::uint32_t, core::Nanos>, kOutstanding> outstanding_{};
   std::uint64_t total_ = 0, rejected_ = 0, requests_ = 0, steps_ = 0;
   std::size_t suspect_ = 0;  // consecutive samples beyond step_threshold, on one side
