@@ -4,7 +4,9 @@
 
 #include <gtest/gtest.h>
 
+#include <cctype>
 #include <cstdio>
+#include <vector>
 #include <fstream>
 #include <sstream>
 #include <unistd.h>
@@ -120,6 +122,94 @@ TEST(SceneView, RenderPlainAndAnsi) {
   EXPECT_EQ(plain.find('\x1b'), std::string::npos);
   const auto ansi = tv::render(snap, "title", true);
   EXPECT_EQ(ansi.rfind("\x1b[H\x1b[2J", 0), 0u);
+}
+
+namespace {
+// The printed width of each line, escape sequences not counted.
+std::vector<std::size_t> visible_line_widths(const std::string& text) {
+  std::vector<std::size_t> widths;
+  std::size_t n = 0;
+  for (std::size_t i = 0; i < text.size(); ++i) {
+    if (text[i] == '\x1b') {
+      while (i < text.size() && !std::isalpha(static_cast<unsigned char>(text[i]))) ++i;
+      continue;
+    }
+    if (text[i] == '\n') {
+      widths.push_back(n);
+      n = 0;
+      continue;
+    }
+    ++n;
+  }
+  if (n > 0) widths.push_back(n);
+  return widths;
+}
+
+// A full session: both sites with different predictors, an HRTC report, long names.
+tv::SceneSnapshot busy_session() {
+  tv::SceneView view;
+  auto m = pose(1, tp::VE_ROLE_MENTOR, 1, -12345.67, 1'000'000);
+  m.set_station_name("mentor-station-with-a-long-name");
+  m.set_predictor(tp::VE_PREDICTOR_ADAPTIVE);
+  auto t = pose(2, tp::VE_ROLE_TRAINEE, 1, 99.5, 1'000'000);
+  t.set_predictor(tp::VE_PREDICTOR_KF4);
+  view.on_pose(m, 1'500'000);
+  view.on_pose(t, 1'600'000, true);
+  tp::VeSessionState ms;
+  ms.set_station_id(1);
+  ms.set_role(tp::VE_ROLE_MENTOR);
+  ms.set_station_name("lab-a");
+  ms.set_mentoring(true);
+  ms.set_predictor(tp::VE_PREDICTOR_ADAPTIVE);
+  ms.set_revision(1);
+  view.on_session(ms);
+  tp::VeSessionState ts = ms;
+  ts.set_station_id(2);
+  ts.set_role(tp::VE_ROLE_TRAINEE);
+  ts.set_station_name("lab-b");
+  ts.set_predictor(tp::VE_PREDICTOR_KF4);
+  view.on_session(ts);
+  tp::VeStatus h;
+  h.mutable_predicted_remote()->mutable_position_mm()->set_x(-12345.678);
+  h.mutable_guiding_force_n()->set_y(-3.25);
+  h.set_kp_n_mm(0.125);
+  h.set_kd_n_s_mm(0.0025);
+  h.mutable_link()->set_td_max_ms(151.5);
+  view.on_hrtc_status(h, 1'700'000);
+  return view.snapshot(2'000'000);
+}
+}  // namespace
+
+TEST(SceneView, SessionLineNamesEachSitesOwnPredictor) {
+  const auto snap = busy_session();
+  for (bool ansi : {false, true}) {
+    const auto text = tv::render(snap, "title", ansi);
+    EXPECT_NE(text.find("mentor lab-a (predictor adaptive)"), std::string::npos) << text;
+    EXPECT_NE(text.find("trainee lab-b (predictor kf4)"), std::string::npos) << text;
+    EXPECT_NE(text.find("mentoring on"), std::string::npos) << text;
+  }
+}
+
+TEST(SceneView, TheTerminalViewFitsTheWidthItIsGiven) {
+  const auto snap = busy_session();
+  for (int columns : {40, 80, 120, 154, 155, 200}) {
+    const auto text = tv::render(snap, "telementor VE station: mentor lab-a on DDS domain 0, a long title", true, columns);
+    const auto widths = visible_line_widths(text);
+    ASSERT_GT(widths.size(), 5u);
+    for (std::size_t i = 0; i < widths.size(); ++i)
+      EXPECT_LE(widths[i], static_cast<std::size_t>(columns)) << "line " << i << " at " << columns << " columns:\n" << text;
+    // Nothing is lost by narrowing: the HRTC's figures and each participant's link
+    // figures are still there, on more lines.
+    std::vector<std::string> needles = {"T_d^max 151.5 ms", "kp 0.125 N/mm", "status drops 0"};
+    if (columns < 155) needles.insert(needles.end(), {"overruns 0", "lost 0", "dds p50/p99"});  // else table columns
+    for (const auto& needle : needles)
+      EXPECT_NE(text.find(needle), std::string::npos) << needle << " at " << columns << " columns:\n" << text;
+  }
+  const auto wide = tv::render(snap, "title", true, 200);
+  EXPECT_NE(wide.find("dds_p99"), std::string::npos) << "one table row per participant when it fits";
+  const auto narrow = tv::render(snap, "title", true, 80);
+  EXPECT_EQ(narrow.find("dds_p99"), std::string::npos);
+  EXPECT_NE(narrow.find("dds p50/p99"), std::string::npos) << narrow;
 }
 
 TEST(PoseRecorder, WritesHeaderAndOneRowPerPoseWithUnits) {

@@ -18,12 +18,15 @@
 #include <nlohmann/json.hpp>
 
 #include <poll.h>
+#include <sys/ioctl.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <csignal>
 #include <cstdio>
+#include <cstdlib>
 #include <fstream>
 #include <iostream>
 #include <mutex>
@@ -47,7 +50,18 @@ void install_signal_handlers() {
 }
 
 std::mutex g_out_mutex;
-std::string g_status = "type help for the commands";  // the view's status line (under g_out_mutex)
+std::string g_status = "type help for the commands";
+// The terminal's width now (a resize is followed at the next redraw): the tty's, else
+// $COLUMNS, else 80.
+int terminal_columns() {
+  winsize ws{};
+  if (::ioctl(STDOUT_FILENO, TIOCGWINSZ, &ws) == 0 && ws.ws_col > 0) return ws.ws_col;
+  if (const char* c = std::getenv("COLUMNS")) {
+    const int n = std::atoi(c);
+    if (n > 0) return n;
+  }
+  return 80;
+}  // the view's status line (under g_out_mutex)
 bool g_ansi = false;
 
 // Replies go where the user looks: the status line under the ANSI view (redrawn with it), or
@@ -316,10 +330,12 @@ int main(int argc, char** argv) {
       }
     }
     if (show && now >= next_view) {
-      const auto text = tv::render(station->snapshot(), station->title(), ansi);
+      const int columns = terminal_columns();
+      const auto text = tv::render(station->snapshot(), station->title(), ansi, columns);
       std::lock_guard lock(g_out_mutex);
       std::fputs(text.c_str(), stdout);
-      if (ansi && !cfg.observe) std::fprintf(stdout, "> %s\x1b[K\n", g_status.c_str());
+      if (ansi && !cfg.observe)
+        std::fprintf(stdout, "> %s\x1b[K\n", g_status.substr(0, static_cast<std::size_t>(std::max(columns - 2, 1))).c_str());
       std::fflush(stdout);
       next_view = now + std::chrono::duration_cast<std::chrono::steady_clock::duration>(view_period);
     }

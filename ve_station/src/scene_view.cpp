@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <vector>
 
 namespace telementor::ve_station {
 
@@ -146,83 +147,179 @@ std::string ms3(double v) {
   std::snprintf(b, sizeof b, "%.3f", v);
   return b;
 }
-std::string hrtc_line(const proto::VeStatus& h) {
-  char b[400];
-  const auto& r = h.predicted_remote().position_mm();
-  const auto& f = h.guiding_force_n();
-  std::snprintf(b, sizeof b,
-                "HRTC: predicted remote (%.2f, %.2f, %.2f) mm | guiding force (%.2f, %.2f, %.2f) N | mentoring %s | "
-                "kp %.3g N/mm kd %.3g N*s/mm | T_d^max %.1f ms | late %llu | status drops %llu",
-                r.x(), r.y(), r.z(), f.x(), f.y(), f.z(), h.mentoring() ? "on" : "off", h.kp_n_mm(), h.kd_n_s_mm(),
-                h.link().td_max_ms(), static_cast<unsigned long long>(h.link().packets_late()),
-                static_cast<unsigned long long>(h.status_dropped()));
+template <typename... Args>
+std::string format(const char* fmt, Args... args) {
+  char b[512];
+  std::snprintf(b, sizeof b, fmt, args...);
   return b;
 }
+std::vector<std::string> hrtc_fields(const proto::VeStatus& h) {
+  const auto& r = h.predicted_remote().position_mm();
+  const auto& f = h.guiding_force_n();
+  return {format("HRTC: predicted remote (%.2f, %.2f, %.2f) mm", r.x(), r.y(), r.z()),
+          format("guiding force (%.2f, %.2f, %.2f) N", f.x(), f.y(), f.z()),
+          format("mentoring %s", h.mentoring() ? "on" : "off"),
+          format("kp %.3g N/mm kd %.3g N*s/mm", h.kp_n_mm(), h.kd_n_s_mm()),
+          format("T_d^max %.1f ms", h.link().td_max_ms()),
+          format("late %llu", static_cast<unsigned long long>(h.link().packets_late())),
+          format("status drops %llu", static_cast<unsigned long long>(h.status_dropped()))};
+}
+std::string join(const std::vector<std::string>& fields, const char* separator) {
+  std::string out;
+  for (const auto& f : fields) {
+    if (!out.empty()) out += separator;
+    out += f;
+  }
+  return out;
+}
+// Appends the fields joined by " | ", starting a new line (indented) wherever the next
+// field would pass `width` columns; a field longer than a whole line is cut.
+void append_wrapped(std::string& out, const std::vector<std::string>& fields, std::size_t width, std::size_t indent) {
+  std::string line;
+  bool first_line = true;
+  for (const auto& f : fields) {
+    if (!line.empty() && line.size() + 3 + f.size() > width) {
+      out += line + "\n";
+      line.clear();
+      first_line = false;
+    }
+    if (line.empty())
+      line = first_line ? f : std::string(indent, ' ') + f;
+    else
+      line += " | " + f;
+    if (line.size() > width) line.resize(width);
+  }
+  if (!line.empty()) out += line + "\n";
+}
+// Cuts every line to `width` printed columns; escape sequences (the colours) take no
+// column and are kept, and a cut line ends with a reset so no colour leaks.
+std::string cut_lines(const std::string& text, std::size_t width) {
+  std::string out;
+  std::size_t column = 0;
+  bool cut = false;
+  for (std::size_t i = 0; i < text.size(); ++i) {
+    const char c = text[i];
+    if (c == '\x1b') {
+      const std::size_t end = text.find_first_of("ABCDEFGHJKSTfmsu", i);
+      const std::size_t stop = end == std::string::npos ? text.size() : end + 1;
+      out.append(text, i, stop - i);
+      i = stop - 1;
+      continue;
+    }
+    if (c == '\n') {
+      if (cut) out += "\x1b[0m";
+      out += c;
+      column = 0;
+      cut = false;
+      continue;
+    }
+    if (column < width) {
+      out += c;
+      ++column;
+    } else {
+      cut = true;
+    }
+  }
+  return out;
+}
+
+// One entry per site: its station and its own predictor (each HRTC chooses its own).
+std::vector<std::string> session_fields(const SessionView& session) {
+  auto site = [](const char* role, const std::optional<proto::VeSessionState>& e) {
+    if (!e) return std::string(role) + " -";
+    return std::string(role) + " " + e->station_name() + " (predictor " + predictor_name(e->predictor()) + ")";
+  };
+  const auto& lead = session.mentor ? session.mentor : session.trainee;
+  return {"session: " + site("mentor", session.mentor), site("trainee", session.trainee),
+          std::string("mentoring ") + (lead ? (lead->mentoring() ? "on" : "off") : "?")};
+}
+
+// The one-line-per-participant table needs this many columns; narrower terminals get two
+// lines per participant.
+constexpr std::size_t kWideTableColumns = 155;
 
 }  // namespace
 
-std::string render(const SceneSnapshot& s, const std::string& title, bool ansi) {
+std::string render(const SceneSnapshot& s, const std::string& title, bool ansi, int width_columns) {
   std::string out;
-  char line[512];
-  auto session_line = [&] {
-    std::string text = "session:";
-    text += " mentor=" + (s.session.mentor ? s.session.mentor->station_name() : std::string("-"));
-    text += " trainee=" + (s.session.trainee ? s.session.trainee->station_name() : std::string("-"));
-    const auto& lead = s.session.mentor ? s.session.mentor : s.session.trainee;
-    text += std::string(" mentoring=") + (lead ? (lead->mentoring() ? "on" : "off") : "?");
-    text += " predictor=" + (lead ? predictor_name(lead->predictor()) : std::string("?"));
-    return text;
-  };
-  if (ansi) {
-    out += "\x1b[H\x1b[2J";  // home + clear
-    out += "\x1b[1m" + title + "\x1b[0m\n" + session_line() + "\n\n";
-    std::snprintf(line, sizeof line, "%-8s %-14s %9s %9s %9s %7s %8s %8s %-11s %8s %8s %7s %-11s %14s %9s\n", "role", "name",
-                  "x_mm", "y_mm", "z_mm", "Hz", "dds_p50", "dds_p99", "link", "delay_ms", "jitter", "lost", "predictor",
-                  "servo_us m/max", "overruns");
-    out += line;
+  if (!ansi) {
+    out += title + " | " + join(session_fields(s.session), " ");
+    if (s.tracking_error_mm) out += format(" | error %.2f mm", *s.tracking_error_mm);
+    out += "\n";
+    if (s.hrtc) out += "  " + join(hrtc_fields(*s.hrtc), " | ") + "\n";
     for (const auto& p : s.participants) {
       const auto& q = p.pose;
       const auto& pos = q.tool().position_mm();
-      const char* colour = q.link_status() == proto::VE_LINK_UP ? "\x1b[32m" : "\x1b[33m";
-      std::snprintf(line, sizeof line,
-                    "%-8s %-14.14s %9.2f %9.2f %9.2f %7.1f %8s %8s %s%-11s\x1b[0m %8.2f %8.2f %7llu %-11s %6.1f/%-7.1f %9llu\n",
-                    role_name(q.role()).c_str(), (q.station_name() + (p.local ? "*" : "")).c_str(), pos.x(), pos.y(),
-                    pos.z(), p.rate_hz, p.local ? "-" : ms3(core::to_ms(p.latency_recent.p50)).c_str(),
-                    p.local ? "-" : ms3(core::to_ms(p.latency_recent.p99)).c_str(), colour,
-                    link_name(q.link_status()).c_str(), q.link().delay_ms(), q.link().jitter_ms(),
+      out += format("  %s %s%s pos=(%.2f, %.2f, %.2f) mm rate=%.0f Hz dds_p99=%.3f ms link=%s delay=%.2f ms "
+                    "jitter=%.2f ms lost=%llu predictor=%s servo=%.1f/%.1f us overruns=%llu\n",
+                    role_name(q.role()).c_str(), q.station_name().c_str(), p.local ? "*" : "", pos.x(), pos.y(), pos.z(),
+                    p.rate_hz, core::to_ms(p.latency_recent.p99), link_name(q.link_status()).c_str(),
+                    q.link().delay_ms(), q.link().jitter_ms(),
                     static_cast<unsigned long long>(q.link().packets_lost()), predictor_name(q.predictor()).c_str(),
-                    q.servo().tick_mean_us(), q.servo().tick_max_us(), static_cast<unsigned long long>(q.servo().overruns()));
-      out += line;
+                    q.servo().tick_mean_us(), q.servo().tick_max_us(),
+                    static_cast<unsigned long long>(q.servo().overruns()));
     }
-    if (s.participants.empty()) out += "(no participant seen yet)\n";
-    out += "\n";
-    if (s.tracking_error_mm) {
-      std::snprintf(line, sizeof line, "tracking error |mentor - trainee|: %.2f mm\n", *s.tracking_error_mm);
-      out += line;
-    }
-    if (s.hrtc) out += hrtc_line(*s.hrtc) + "\n";
-    out += "(* = this station's tool, from its HRTC)\n";
     return out;
   }
-  out += title + " | " + session_line();
-  if (s.tracking_error_mm) {
-    std::snprintf(line, sizeof line, " | error %.2f mm", *s.tracking_error_mm);
-    out += line;
+  const std::size_t width = static_cast<std::size_t>(std::clamp(width_columns, 40, 1000));
+  const bool wide = width >= kWideTableColumns;
+  std::string body;
+  body += title.substr(0, width) + "\n";
+  append_wrapped(body, session_fields(s.session), width, 2);
+  body += "\n";
+  // The link column is coloured; the escape codes go in after the widths are laid out.
+  const auto coloured = [](const proto::VePose& q) {
+    return std::string(q.link_status() == proto::VE_LINK_UP ? "\x1b[32m" : "\x1b[33m");
+  };
+  if (wide) {
+    body += format("%-8s %-14s %9s %9s %9s %7s %8s %8s %-11s %8s %8s %7s %-12s %14s %9s\n", "role", "name", "x_mm",
+                   "y_mm", "z_mm", "Hz", "dds_p50", "dds_p99", "link", "delay_ms", "jitter", "lost", "predictor",
+                   "servo_us m/max", "overruns");
+  } else {
+    body += format("%-7s %-12s %8s %8s %8s %5s %-11s %-12s\n", "role", "name", "x_mm", "y_mm", "z_mm", "Hz", "link",
+                   "predictor");
   }
-  out += "\n";
-  if (s.hrtc) out += "  " + hrtc_line(*s.hrtc) + "\n";
   for (const auto& p : s.participants) {
     const auto& q = p.pose;
     const auto& pos = q.tool().position_mm();
-    std::snprintf(line, sizeof line,
-                  "  %s %s%s pos=(%.2f, %.2f, %.2f) mm rate=%.0f Hz dds_p99=%.3f ms link=%s delay=%.2f ms "
-                  "jitter=%.2f ms lost=%llu predictor=%s servo=%.1f/%.1f us overruns=%llu\n",
-                  role_name(q.role()).c_str(), q.station_name().c_str(), p.local ? "*" : "", pos.x(), pos.y(), pos.z(),
-                  p.rate_hz, core::to_ms(p.latency_recent.p99), link_name(q.link_status()).c_str(), q.link().delay_ms(),
-                  q.link().jitter_ms(), static_cast<unsigned long long>(q.link().packets_lost()),
-                  predictor_name(q.predictor()).c_str(), q.servo().tick_mean_us(), q.servo().tick_max_us(), static_cast<unsigned long long>(q.servo().overruns()));
-    out += line;
+    const std::string name = q.station_name() + (p.local ? "*" : "");
+    const std::string p50 = p.local ? "-" : ms3(core::to_ms(p.latency_recent.p50));
+    const std::string p99 = p.local ? "-" : ms3(core::to_ms(p.latency_recent.p99));
+    const std::string link = coloured(q) + format("%-11s", link_name(q.link_status()).c_str()) + "\x1b[0m";
+    if (wide) {
+      body += format("%-8s %-14.14s %9.2f %9.2f %9.2f %7.1f %8s %8s ", role_name(q.role()).c_str(), name.c_str(),
+                     pos.x(), pos.y(), pos.z(), p.rate_hz, p50.c_str(), p99.c_str()) +
+              link +
+              format(" %8.2f %8.2f %7llu %-12s %6.1f/%-7.1f %9llu\n", q.link().delay_ms(), q.link().jitter_ms(),
+                     static_cast<unsigned long long>(q.link().packets_lost()), predictor_name(q.predictor()).c_str(),
+                     q.servo().tick_mean_us(), q.servo().tick_max_us(),
+                     static_cast<unsigned long long>(q.servo().overruns()));
+      continue;
+    }
+    body += format("%-7.7s %-12.12s %8.2f %8.2f %8.2f %5.0f ", role_name(q.role()).c_str(), name.c_str(), pos.x(),
+                   pos.y(), pos.z(), p.rate_hz) +
+            link + format(" %-12.12s\n", predictor_name(q.predictor()).c_str());
+    append_wrapped(body,
+                   {format("  dds p50/p99 %s/%s ms", p50.c_str(), p99.c_str()),
+                    format("delay %.2f ms jitter %.2f ms lost %llu", q.link().delay_ms(), q.link().jitter_ms(),
+                           static_cast<unsigned long long>(q.link().packets_lost())),
+                    format("servo %.1f/%.1f us overruns %llu", q.servo().tick_mean_us(), q.servo().tick_max_us(),
+                           static_cast<unsigned long long>(q.servo().overruns()))},
+                   width, 2);
   }
+  if (s.participants.empty()) body += "(no participant seen yet)\n";
+  body += "\n";
+  if (s.tracking_error_mm) body += format("tracking error |mentor - trainee|: %.2f mm\n", *s.tracking_error_mm);
+  if (s.hrtc) append_wrapped(body, hrtc_fields(*s.hrtc), width, 2);
+  body += "(* = this station's tool, from its HRTC)\n";
+  // The two-line layout's table row is 78 columns: a narrower terminal sees it cut (the
+  // wrapped lines under it keep every figure).
+  body = cut_lines(body, width);
+  out += "\x1b[H\x1b[2J";  // home + clear
+  out += "\x1b[1m";
+  out += body.substr(0, body.find('\n'));
+  out += "\x1b[0m";
+  out += body.substr(body.find('\n'));
   return out;
 }
 

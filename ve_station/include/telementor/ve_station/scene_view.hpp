@@ -78,8 +78,12 @@ class SceneView {
   std::int64_t hrtc_receive_ns_ = 0;
 };
 
-/// Renders a snapshot for the terminal. ansi = clear screen and colours (a TTY);
-/// otherwise one compact line per participant, for logs.
-[[nodiscard]] std::string render(const SceneSnapshot& s, const std::string& title, bool ansi);
+/// Renders a snapshot for the terminal. ansi = clear screen and colours (a TTY), every
+/// line at most `width_columns` wide (clamped to 40..1000; escape codes not counted): one
+/// table row per participant from 155 columns on, two lines each below that (80 fits);
+/// otherwise (ansi false) one long line per participant, for logs. The session line names
+/// each site's station and its own predictor.
+[[nodiscard]] std::string render(const SceneSnapshot& s, const std::string& title, bool ansi,
+                                 int width_columns = 80);
 
 }  // namespace telementor::ve_station
