@@ -218,6 +218,30 @@ TEST(CliErrors, AnOutputNamingAnInputIsRefused) {
   EXPECT_NE(r.output.find("--out: "), std::string::npos) << r.output;
 }
 
+// Chapter 4's subcommands: a bad stick-on-ball config is named by file, line and key, and the
+// study never writes over the config it reads.
+TEST(CliErrors, HardnessAndIdentifyNameTheConfigsFileLineAndKey) {
+  const fs::path bad = write_file("stick_bad.yaml", "scene:\n  stylus_length_mm: 130\ndevice:\n  mass_kg: [0.2, -1, 0.2]\n");
+  for (const std::string& sub : {"hardness --no-plot --out " + (fs::temp_directory_path() / "telementor_cli_errors_h").string(),
+                                std::string("identify")}) {
+    const Result r = run(sub + " --config " + bad.string());
+    EXPECT_EQ(r.exit_code, 2) << sub << ": " << r.output;
+    EXPECT_NE(r.output.find(bad.string() + ":4"), std::string::npos) << sub << ": " << r.output;
+    EXPECT_NE(r.output.find("mass_kg"), std::string::npos) << sub << ": " << r.output;
+  }
+  const fs::path dir = fs::temp_directory_path() / "telementor_cli_errors_hardness_in";
+  fs::create_directories(dir);
+  const std::string yaml = "description: mine\n";
+  std::ofstream(dir / "summary.json") << yaml;
+  const Result r = run("hardness --no-plot --config " + (dir / "summary.json").string() + " --out " + dir.string());
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  EXPECT_NE(r.output.find("--out: "), std::string::npos) << r.output;
+  std::ifstream back(dir / "summary.json");
+  std::stringstream now;
+  now << back.rdbuf();
+  EXPECT_EQ(now.str(), yaml) << "the config was overwritten";
+}
+
 // pair checks everything it can before it starts a process: no hrtc output, no run directory.
 TEST(CliErrors, PairChecksItsArgumentsBeforeStartingAnything) {
   const fs::path tmp = fs::temp_directory_path() / "telementor_cli_errors_pair_tmp";

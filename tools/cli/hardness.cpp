@@ -14,6 +14,7 @@
 #include <vector>
 
 #include "command.hpp"
+#include "files.hpp"
 #include "stick_on_ball_config.hpp"
 #include "telementor/rendering/study.hpp"
 #include "telementor/sweep/plot.hpp"
@@ -134,6 +135,13 @@ void write_text(const std::filesystem::path& path, const std::string& text) {
 }
 
 int run(Options o, CLI::App& sub) {
+  if (!o.config.empty()) {
+    const std::filesystem::path dir = o.out;
+    refuse_overwriting_inputs({o.config},
+                              {dir / "trials.csv", dir / "taps.csv", dir / "summary.json", dir / "hardness.png",
+                               dir / "taps.png"},
+                              "--out");
+  }
   std::vector<hrtc::ConfigOverride> sets = parse_sets(o.sets);
   StickOnBallConfig cfg = load_stick_on_ball(o.config, sets);
   r::StudyConfig& c = cfg.study;
