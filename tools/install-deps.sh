@@ -5,7 +5,7 @@ set -euo pipefail
 
 PACKAGES=(
   # toolchain
-  g++ cmake ninja-build pkg-config
+  g++ cmake ninja-build pkg-config ccache
   # core libraries
   libeigen3-dev libboost-dev libprotobuf-dev protobuf-compiler libfastrtps-dev
   # well-kept helpers

@@ -36,6 +36,7 @@ while [ $# -gt 0 ]; do
 done
 
 tools/install-deps.sh
+. tools/ccache-env.sh
 
 # Runs "$@" and sets $wall_s and $cpu_s (user+sys of the command and everything it waited for;
 # less sensitive than wall time to other load on a shared machine).
