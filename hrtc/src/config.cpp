@@ -170,6 +170,9 @@ void read_controller(YamlMap& top, HrtcConfig& hc) {
   double window_s = core::to_seconds(p.window);
   ctl.positive("observer_window_s", window_s, 60.0, "s");
   p.window = core::from_seconds(window_s);
+  double release_s = core::to_seconds(p.release);
+  ctl.number("passivity_release_s", release_s, 0.0, 1.0, "s");
+  p.release = core::from_seconds(release_s);
   p.period = hc.servo.thread.period;
   if (p.window < p.period)
     ctl.fail(ctl.find("observer_window_s"), "must be at least one servo period", "observer_window_s");

@@ -26,6 +26,8 @@ void PassivityConfig::validate() const {
     throw InvalidArgument("passivity: window must be > 0 s and <= 60 s");
   if (period <= core::Nanos{0}) throw InvalidArgument("passivity: period must be > 0");
   if (window < period) throw InvalidArgument("passivity: window must be at least one servo period");
+  if (release < core::Nanos{0} || release > std::chrono::seconds(1))
+    throw InvalidArgument("passivity: release must be >= 0 s and <= 1 s");
 }
 
 namespace {
@@ -75,21 +77,22 @@ Vec3 PassivityController::apply(double dt_in_s, const Vec3& velocity_mm_s, const
   }
   Vec3 f = force_n;
   bool active = false, capped = false;
+  const double rise = config_.release > core::Nanos{0} ? dt_s / core::to_seconds(config_.release) : 1.0;
   for (int i = 0; i < 3; ++i) {
     const double v = velocity_mm_s[i];
     const double out = dt_s * std::max(0.0, f[i] * v);  // mJ this tick would put out
-    double need = out - w_[i];                          // what the reserve cannot cover
-    if (!(need > 0.0) || !(v * v > 0.0)) continue;
-    active = true;
-    // First withhold output: scale the force towards zero (always renderable: less force).
-    if (out > 0.0) {
-      const double cut = std::min(need, out);
-      f[i] *= 1.0 - cut / out;
-      need -= cut;
-    }
+    const double need = out - w_[i];                    // what the reserve cannot cover
+    // First withhold output: scale the force towards zero (always renderable: less force),
+    // at once as far as needed, back up only at the release rate.
+    const double required = need > 0.0 && out > 0.0 ? 1.0 - std::min(need, out) / out : 1.0;
+    scale_[i] = std::min(required, std::min(1.0, scale_[i] + rise));
+    f[i] *= scale_[i];
+    if (scale_[i] < 1.0) active = true;
     // A debt left (a reserve below zero): brake, −α v with α at most the cap.
-    if (need > 0.0) {
-      double alpha = need / (dt_s * v * v);
+    const double debt = dt_s * std::max(0.0, f[i] * v) - w_[i];
+    if (debt > 0.0 && v * v > 0.0) {
+      active = true;
+      double alpha = debt / (dt_s * v * v);
       if (alpha > config_.damping_cap_n_s_mm) {
         alpha = config_.damping_cap_n_s_mm;
         capped = true;

@@ -195,6 +195,35 @@ TEST(Passivity, InputIsNeverDampedWhileTheObserverHasEnergy) {
   EXPECT_EQ(c.apply(1e-3, v, Vec3(-1.0, -1.0, -1.0), r), Vec3(-1.0, -1.0, -1.0));  // input
 }
 
+// Scaling down is immediate, the return to full force takes at least `release` (from 0 to
+// 1): the chatter of a scale switching with each energy chunk, withheld a little longer.
+TEST(Passivity, AWithheldForceReturnsNoFasterThanTheRelease) {
+  for (const int release_ms : {0, 20, 50}) {
+    SCOPED_TRACE("release " + std::to_string(release_ms) + " ms");
+    PassivityConfig pc;
+    pc.release = std::chrono::milliseconds(release_ms);
+    PassivityController c(pc, 5);
+    link::RemoteView r;
+    r.status = core::LinkState::up;
+    r.remote_energy_samples = 1;  // books, but no energy arrived: all output is withheld
+    const Vec3 f(1.0, 0.0, 0.0), v(10.0, 0.0, 0.0);
+    const Vec3 first = c.apply(1e-3, v, f, r);
+    c.book(1e-3, v, first);
+    EXPECT_NEAR(first.x(), 0.0, 1e-12);
+    r.remote_energy_in_mj = Vec3(1e3, 0.0, 0.0);  // now plenty: the scale may come back
+    for (int k = 1; k <= 60; ++k) {
+      const Vec3 g = c.apply(1e-3, v, f, r);
+      c.book(1e-3, v, g);
+      const double expected = release_ms == 0 ? 1.0 : std::min(1.0, k * 1.0 / release_ms);
+      ASSERT_NEAR(g.x(), expected * f.x(), 1e-9) << "tick " << k;
+    }
+    // Withholding again is immediate, whatever the release.
+    r.remote_energy_in_mj = Vec3(1e3, 0.0, 0.0);  // nothing new arrives
+    for (int k = 0; k < 200000; ++k) c.book(1e-3, v, f);  // 2000 mJ out: the reserve spent
+    EXPECT_LE(c.apply(1e-3, v, f, r).x() * v.x(), 0.0) << "no output on the first tick in debt (then braking)";
+  }
+}
+
 TEST(Passivity, APeerWithoutBooksIsPassedThroughAndCounted) {
   PassivityController c(PassivityConfig{}, 5);
   link::RemoteView r;
@@ -246,6 +275,11 @@ TEST(Passivity, BadConfigurationIsRefused) {
   EXPECT_THROW(PassivityController{c}, InvalidArgument);
   c = {};
   c.window = core::Nanos{0};
+  EXPECT_THROW(PassivityController{c}, InvalidArgument);
+  c = {};
+  c.release = std::chrono::milliseconds(-1);
+  EXPECT_THROW(PassivityController{c}, InvalidArgument);
+  c.release = std::chrono::seconds(2);
   EXPECT_THROW(PassivityController{c}, InvalidArgument);
 }
 

@@ -118,7 +118,7 @@ TEST(VePair, ObserverRecordsBothSitesAndAKilledStationComesBackWhileTheHrtcsServ
     ss << in.rdbuf();
     return ss.str();
   }();
-  EXPECT_NE(obs_log.find("mentoring=on"), std::string::npos) << obs_log;
+  EXPECT_NE(obs_log.find(" mentoring on"), std::string::npos) << obs_log;
 
   // The record: every station at >= 50 Hz; the trainee's two incarnations are two ids.
   const auto rec = read_record(dir / "observer0.csv");

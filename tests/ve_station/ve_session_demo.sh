@@ -76,7 +76,7 @@ for p in $ST_M $ST_T2 $FEED_M2 $FEED_T; do wait $p || fail "process $p did not e
 PIDS=()
 
 echo "--- observer report"; cat obs.log | tail -5
-grep -q "mentoring=on predictor=kf4" obs.log || fail "late observer never saw the session state (mentoring on, kf4)"
+grep -Eq "session: mentor [^ ]+ \(predictor kf4\).* mentoring on" obs.log || fail "late observer never saw the session state (the mentor predicting with kf4, mentoring on)"
 # Replies are in the view's status line (plain view: "status: ..." lines on stdout), in words.
 grep -q "status: commands: start | stop" st_m.log || fail "help did not list the commands: $(cat st_m.log)"
 grep -q "status: command 'start': ok" st_m.log || fail "mentor's start command was not acknowledged: $(cat st_m.log)"

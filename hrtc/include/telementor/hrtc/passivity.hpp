@@ -62,6 +62,14 @@ struct PassivityConfig {
   double damping_cap_n_s_mm = 0.02;
   /// Observer window: time constant of the reserve's forgetting (> 0, ≤ 60 s).
   core::Nanos window{std::chrono::milliseconds(100)};  // 0.1 s: at 2 s a 5-8 Hz oscillation outlived the reserve at 150 ms (docs/telementoring.md)
+  /// Release of the withheld output: after the controller scaled an axis' force down, the
+  /// scale may return to 1 no faster than from 0 to 1 in this time (0: at once). Scaling
+  /// down is immediate (passivity needs it); only the return is slowed, which withholds a
+  /// little more and never less, so the bound holds. Without it the scale switches with each
+  /// arriving energy chunk and the force chatters at 13-30 Hz (about 0.2-0.3 N RMS at any
+  /// delay). 20 ms: the chatter's band moves down to the hand's (docs/telementoring.md)
+  /// while the tracking RMSE stays within about 10% of an instant release; 50 ms cost 20%.
+  core::Nanos release{std::chrono::milliseconds(20)};
   /// Servo period (Site sets it from servo.rate_hz); the window must be at least one.
   core::Nanos period{std::chrono::milliseconds(1)};
   /// Throws telementor::InvalidArgument naming the field.
@@ -117,6 +125,7 @@ class PassivityController {
   EnergyBooks books_{};
   Vec3 w_ = Vec3::Zero();          // the observer's reserve per axis, mJ
   Vec3 damping_n_ = Vec3::Zero();  // F' − F of the last apply(), N
+  Vec3 scale_ = Vec3::Ones();      // the output scale per axis after the last apply(), 0..1
   [[nodiscard]] double tick_s(double dt_s) const noexcept;
 };
 
