@@ -5,7 +5,8 @@
 //
 //   hrtc --config configs/mentor.yaml
 //   hrtc --config configs/trainee.yaml --predictor kf4 --position-log /tmp/t.csv
-//   hrtc --config configs/mentor.yaml --ve-listen 127.0.0.1:7600   # VE station: ve_station --hrtc 127.0.0.1:7600
+//   hrtc --config configs/mentor.yaml --key-file site.key --ve-listen 127.0.0.1:7600
+//     # VE station: ve_station --hrtc 127.0.0.1:7600 --role mentor --key-file site.key --domain N
 //
 // SIGUSR1 switches the receive-side predictor to the next method at run time
 // (none → first-order → kf4 → adaptive → auto → none).
@@ -240,8 +241,12 @@ class SiteRun {
       ve_->start();
       // Pasteable: the VE station's own command line for this site.
       const std::string address = VeBridgeSettings::from(config_).bind_address + ":" + std::to_string(ve_->port());
+      // The station proves it holds the VE token, or else the session key (ve_link's rule).
+      const std::string& key = !config_.network.ve_token_file.empty() ? config_.network.ve_token_file
+                                                                      : config_.network.key_file;
       std::cout << config_.name << ": VE station channel on " << address << "; connect its VE station with:\n  ve_station --hrtc "
-                << address << " --role " << to_string(config_.role) << " --domain N" << std::endl;
+                << address << " --role " << to_string(config_.role) << " --key-file " << key << " --domain N"
+                << std::endl;
       if (!flags_.ve_port_file.empty()) write_port_file(flags_.ve_port_file, ve_->port());
     }
     t0_ = std::chrono::steady_clock::now();

@@ -76,6 +76,10 @@ TEST(VeChannel, RealHrtcServesStatusAndAnswersEveryCommand) {
                dir / "hrtc.out");
   const std::uint16_t port = wait_port(dir / "ve.port", hrtc);
   ASSERT_NE(port, 0);
+  // The line it prints is the station's whole command line: address, role and the key.
+  const std::string pasteable = "ve_station --hrtc 127.0.0.1:" + std::to_string(port) + " --role mentor --key-file " +
+                                token.lexically_normal().string() + " --domain N";
+  EXPECT_NE(hrtc.output().find(pasteable), std::string::npos) << hrtc.output();
 
   Received rx;
   tv::VeLinkClientConfig cfg;
