@@ -62,7 +62,9 @@ bool scaled(std::string_view number, std::int64_t scale, std::int64_t& out) {
 std::string_view duration_forms() noexcept { return "a number with a unit, such as 50ms, 1.5s, 250us or 2min"; }
 
 std::optional<Nanos> parse_duration(std::string_view text, DurationRule rule, std::string* why) {
-  const std::string quoted = "'" + std::string(text) + "'";
+  // append, not a chain of operator+: GCC 12 at -O3 warns (-Wrestrict) on the chain.
+  std::string quoted = "'";
+  quoted.append(text).append("'");
   std::string_view t = text;
   bool negative = false;
   if (!t.empty() && (t.front() == '-' || t.front() == '+')) {
@@ -115,12 +117,16 @@ std::string format_duration(Nanos d) {
       // Largest unit with at most three decimals left over, written without trailing zeros.
       if (m % (scale / 1000) != 0) continue;
       std::string frac = std::to_string(m % scale / (scale / 1000));
-      while (frac.size() < 3) frac.insert(0, "0");
+      if (frac.size() < 3) frac = std::string(3 - frac.size(), '0').append(frac);
       while (!frac.empty() && frac.back() == '0') frac.pop_back();
-      return sign + std::to_string(m / scale) + (frac.empty() ? "" : "." + frac) + name;
+      std::string out = sign;
+      out.append(std::to_string(m / scale));
+      if (!frac.empty()) out.append(".").append(frac);
+      return out.append(name);
     }
   }
-  return sign + std::to_string(m) + (m == 0 ? "s" : "ns");
+  std::string out = sign;
+  return out.append(std::to_string(m)).append(m == 0 ? "s" : "ns");
 }
 
 }  // namespace telementor::core

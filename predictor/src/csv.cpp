@@ -98,7 +98,10 @@ CsvColumns parse_csv_columns(std::string_view text, std::string_view source,
           if (cells[i] == name) found = i;
         if (found == cells.size()) {
           std::string have;
-          for (const std::string_view c : cells) have += (have.empty() ? "" : ",") + std::string(c);
+          for (const std::string_view c : cells) {
+            if (!have.empty()) have.append(",");
+            have.append(c);
+          }
           throw CsvError(file, line_no, std::string(name), "missing from the header (header is '" + have + "')");
         }
         index.push_back(found);
