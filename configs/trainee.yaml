@@ -103,6 +103,7 @@ predictor:                # receive-side prediction of the remote stylus (§3.6.
   ls_window: 10           # samples in the least-squares velocity fit
   bandwidth_hz: 1.5       # band limit of the compensation inside the loop, Hz (0 = off): only motion below this
                           # is predicted; faster components pass delayed, so the loop gain stays bounded
+  bandwidth_cycles: 0.25  # past a horizon of bandwidth_cycles / bandwidth_hz the band falls as this / horizon (0 = off)
   auto:                   # method auto (predictor/method_selector.hpp; tools/sweep/README.md for the figures)
     combination: min_variance  # min_variance (least-error convex mixture) | softmin (weights by own errors)
     forgetting_s: 6       # memory of the error averages, s of sender time

@@ -215,6 +215,7 @@ void read_predictor(YamlMap& top, PredictorSection& p) {
   pred.number("blend_out_s", pc.adaptive.blend_out_s, 0.0, 10.0, "s");
   pred.integer("ls_window", pc.adaptive.ls_window, 2, 1000);
   pred.number("bandwidth_hz", p.bandwidth_hz, 0.0, 500.0, "Hz");
+  pred.number("bandwidth_cycles", p.bandwidth_cycles, 0.0, 100.0, "cycles");
   read_auto(pred, pc.auto_select);
   pred.done();
 }

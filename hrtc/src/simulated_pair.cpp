@@ -103,6 +103,7 @@ link::HapticLinkConfig haptic_link_config(const HrtcConfig& c) {
   jb.capacity = static_cast<std::size_t>(j.capacity);
   lc.predictor = c.predictor.config;
   lc.prediction_bandwidth_hz = c.predictor.bandwidth_hz;
+  lc.prediction_bandwidth_cycles = c.predictor.bandwidth_cycles;
   return lc;
 }
 

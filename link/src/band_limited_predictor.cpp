@@ -1,5 +1,6 @@
 #include "telementor/link/band_limited_predictor.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <numbers>
 
@@ -35,6 +36,11 @@ void BandLimitedPredictor::observe(double t_s, const predictor::MotionState& sta
   have_last_ = true;
 }
 
+double BandLimitedPredictor::cutoff_hz(double horizon_s) const noexcept {
+  if (!(max_cycles_ > 0.0) || !(horizon_s > 0.0)) return bandwidth_hz_;
+  return std::min(bandwidth_hz_, max_cycles_ / horizon_s);
+}
+
 predictor::MotionState BandLimitedPredictor::predict(double t_s) const noexcept {
   // Past kMaxHorizonS the extrapolation is guesswork (the thesis evaluates 10–100 ms): a
   // stalled link or a ballooned T_d^max gets partial compensation, not a wild one.
@@ -52,7 +58,7 @@ predictor::MotionState BandLimitedPredictor::predict(double t_s) const noexcept 
     const double dt = t_s - last_predict_t_s_;
     last_predict_t_s_ = t_s;
     // Each stage at 2·f_c·… so the cascade's −3 dB point is at bandwidth_hz (factor √(√2−1)).
-    const double wc = 2.0 * std::numbers::pi * bandwidth_hz_ / 0.6436;
+    const double wc = 2.0 * std::numbers::pi * cutoff_hz(t_s - last_t_s_) / 0.6436;
     const double w = 1.0 - std::exp(-wc * dt);
     blend(stage1_, increment, w);
     blend(stage2_, stage1_, w);

@@ -28,7 +28,8 @@ struct HapticLink::Impl final : PlayoutSink {
         config(config_),
         predictor(choose(given, own_predictor, config_.predictor)),
         band(config_.prediction_bandwidth_hz > 0.0
-                 ? std::make_unique<BandLimitedPredictor>(*predictor, config_.prediction_bandwidth_hz)
+                 ? std::make_unique<BandLimitedPredictor>(*predictor, config_.prediction_bandwidth_hz,
+                                                         config_.prediction_bandwidth_cycles)
                  : nullptr),
         observer(observer_),
         bell(wake != nullptr ? wake : &own_bell),

@@ -6,7 +6,7 @@ namespace telementor::link {
 InlineLink::InlineLink(core::DatagramTransport& transport, const HapticLinkConfig& config)
     : config_(config),
       predictor_(config.predictor),
-      band_(predictor_, config.prediction_bandwidth_hz),
+      band_(predictor_, config.prediction_bandwidth_hz, config.prediction_bandwidth_cycles),
       channel_(transport, band_, config.channel, this) {}
 
 void InlineLink::push_local(core::Nanos now, const MotionState& local) noexcept {

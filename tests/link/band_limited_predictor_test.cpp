@@ -30,16 +30,16 @@ struct Result {
   double error_rms_mm;         // against the true state τ later
 };
 
-Result run(StatePredictor& p, double f_hz, double seconds = 4.0) {
+Result run(StatePredictor& p, double f_hz, double seconds = 4.0, double tau = kTau) {
   double comp2 = 0.0, err2 = 0.0;
   int n = 0;
   for (int k = 0; k * kTs < seconds; ++k) {
     const double t = k * kTs;
     p.observe(t, sine(f_hz, t));
-    const predictor::MotionState out = p.predict(t + kTau);
+    const predictor::MotionState out = p.predict(t + tau);
     if (t < 1.0) continue;  // filter settling
     comp2 += (out.position_mm.x() - sine(f_hz, t).position_mm.x()) * (out.position_mm.x() - sine(f_hz, t).position_mm.x());
-    err2 += std::pow(out.position_mm.x() - sine(f_hz, t + kTau).position_mm.x(), 2);
+    err2 += std::pow(out.position_mm.x() - sine(f_hz, t + tau).position_mm.x(), 2);
     ++n;
   }
   return {std::sqrt(comp2 / n), std::sqrt(err2 / n)};
@@ -81,6 +81,23 @@ TEST(BandLimitedPredictor, ZeroBandwidthIsTheInnerPredictor) {
     off.observe(k * kTs, sine(2.0, k * kTs));
     EXPECT_EQ(a.predict(k * kTs + kTau).position_mm, off.predict(k * kTs + kTau).position_mm);
   }
+}
+
+// The band that is safe to predict shrinks with the horizon: at most `max_cycles` per
+// horizon. Short horizons keep the full band; long ones pass less of a 3 Hz motion.
+TEST(BandLimitedPredictor, LongHorizonsLowerTheCutoff) {
+  RemoteStatePredictor inner(kf4()), inner_fixed(kf4()), inner_short(kf4()), inner_short_fixed(kf4());
+  BandLimitedPredictor p(inner, 1.5, 0.25), fixed(inner_fixed, 1.5);
+  EXPECT_DOUBLE_EQ(p.cutoff_hz(0.08), 1.5);
+  EXPECT_DOUBLE_EQ(p.cutoff_hz(0.25), 1.0);
+  EXPECT_DOUBLE_EQ(p.cutoff_hz(0.5), 0.5);
+  EXPECT_DOUBLE_EQ(p.cutoff_hz(0.0), 1.5);
+  EXPECT_DOUBLE_EQ(fixed.cutoff_hz(0.25), 1.5);
+  const Result long_scaled = run(p, 3.0, 4.0, 0.25);
+  const Result long_fixed = run(fixed, 3.0, 4.0, 0.25);
+  EXPECT_LT(long_scaled.compensation_rms_mm, 0.8 * long_fixed.compensation_rms_mm);
+  BandLimitedPredictor short_scaled(inner_short, 1.5, 0.25), short_fixed(inner_short_fixed, 1.5);
+  EXPECT_DOUBLE_EQ(run(short_scaled, 3.0).compensation_rms_mm, run(short_fixed, 3.0).compensation_rms_mm);
 }
 
 TEST(BandLimitedPredictor, EasesInAfterReset) {

@@ -96,6 +96,10 @@ struct PredictorSection {
   /// Band limit of the delay compensation inside the telementoring loop, Hz (0 = off):
   /// see link::BandLimitedPredictor. 1.5 Hz keeps the default devices' loop gain below 0.8.
   double bandwidth_hz = 1.5;
+  /// On horizons past bandwidth_cycles / bandwidth_hz (167 ms) the cutoff falls as
+  /// bandwidth_cycles / horizon: 1.0 Hz at 250 ms, where 1.5 Hz let the loop ring at
+  /// 6-8 Hz (docs/telementoring.md). 0 = bandwidth_hz at every delay.
+  double bandwidth_cycles = 0.25;
 };
 
 /// jitter_buffer: playout of remote samples (Appendix C.4).

@@ -23,16 +23,23 @@ class BandLimitedPredictor final : public StatePredictor {
   /// Longest horizon compensated, s: beyond it the state is predicted this far only.
   static constexpr double kMaxHorizonS = 0.25;
   /// `inner` outlives this. bandwidth_hz <= 0 passes `inner` through unchanged.
-  BandLimitedPredictor(StatePredictor& inner, double bandwidth_hz) noexcept : inner_(inner), bandwidth_hz_(bandwidth_hz) {}
+  /// max_cycles > 0 also lowers the cutoff on long horizons to max_cycles / horizon: the
+  /// compensation's loop gain grows with f·τ, so the band that is safe to predict over 100 ms
+  /// is not over 250 ms (0 = bandwidth_hz at every horizon).
+  BandLimitedPredictor(StatePredictor& inner, double bandwidth_hz, double max_cycles = 0.0) noexcept
+      : inner_(inner), bandwidth_hz_(bandwidth_hz), max_cycles_(max_cycles) {}
   void reset() noexcept override;
   void observe(double t_s, const predictor::MotionState& state) noexcept override;
   [[nodiscard]] predictor::MotionState predict(double t_s) const noexcept override;
   void set_bandwidth_hz(double hz) noexcept { bandwidth_hz_ = hz; }
   [[nodiscard]] double bandwidth_hz() const noexcept { return bandwidth_hz_; }
+  /// The cutoff used for a prediction `horizon_s` past the newest state, Hz.
+  [[nodiscard]] double cutoff_hz(double horizon_s) const noexcept;
 
  private:
   StatePredictor& inner_;
   double bandwidth_hz_;
+  double max_cycles_;
   predictor::MotionState last_{};
   double last_t_s_ = 0.0;
   bool have_last_ = false;

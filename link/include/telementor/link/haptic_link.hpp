@@ -70,6 +70,8 @@ struct HapticLinkConfig {
   predictor::RemotePredictorConfig predictor;  ///< the receive-side predictor
   /// Band limit of the compensation (BandLimitedPredictor), Hz; 0 = the predictor as is.
   double prediction_bandwidth_hz = 0.0;
+  /// ... lowered on long horizons to this many cycles per horizon (0 = never lowered).
+  double prediction_bandwidth_cycles = 0.0;
   std::size_t queue_capacity = 1024;           ///< servo → channel samples waiting at most
   core::Nanos max_sleep{std::chrono::milliseconds(5)};    ///< longest channel-thread sleep
   core::Nanos status_interval{std::chrono::milliseconds(100)};  ///< status() refresh period
