@@ -37,6 +37,9 @@ servo:
   realtime_policy: best_effort  # best_effort: a refused SCHED_FIFO/cpu/mlockall is reported (stats "realtime")
                           #   and the servo runs on; enforce: the hrtc refuses to start (exit 1), for real sessions
   estimator: imm          # sender-side p/v/a/j estimator: imm (IMM jerk bank) | kf4 (thesis' adaptive 4-state KF) | finite-difference
+  host_baseline: true     # a bare 1 kHz thread at this priority and cpu beside the servo, the yardstick of its timing
+                          #   (stats servo.host_baseline_us, servo.period_us.excess_over_host; docs/realtime.md)
+  host_baseline_window_s: 0.5  # it runs in alternate windows this long, so the servo is measured with and without it
 
 device:
   type: simulated         # simulated | replay

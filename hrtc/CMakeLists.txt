@@ -7,6 +7,7 @@ add_library(telementor_hrtc
   src/controller.cpp
   src/device.cpp
   src/hand.cpp
+  src/host_baseline.cpp
   src/passivity.cpp
   src/report.cpp
   src/servo.cpp

@@ -17,6 +17,7 @@ add_executable(telementor
   cli/passivity_grid.cpp
   cli/stick_on_ball_config.cpp
   cli/report.cpp
+  cli/rt_check.cpp
   cli/session.cpp
   cli/sweep.cpp
   cli/trajectory.cpp)

@@ -37,6 +37,7 @@
 #include "telementor/error.hpp"
 #include "telementor/hrtc/config.hpp"
 #include "telementor/hrtc/configs_dir.hpp"
+#include "telementor/hrtc/host_baseline.hpp"
 #include "telementor/hrtc/report.hpp"
 #include "telementor/hrtc/site.hpp"
 
@@ -224,7 +225,14 @@ class SiteRun {
         ve_(config.network.ve_listen.empty() ? nullptr
                                              : std::make_unique<VeBridge>(VeBridgeSettings::from(config), *link_, clock_, log_.get())),
         site_(config, link_->remote_link(), ve_ ? static_cast<TickObserver*>(ve_.get()) : log_.get()),
-        servo_(config.servo.thread) {
+        servo_(config.servo.thread),
+        baseline_(config.servo.host_baseline ? std::make_unique<HostBaseline>(HostBaselineConfig{
+                                                   .period = config.servo.thread.period,
+                                                   .realtime = config.servo.thread.realtime,
+                                                   .priority = config.servo.thread.priority,
+                                                   .cpu = config.servo.thread.cpu,
+                                                   .window = config.servo.host_baseline_window})
+                                             : nullptr) {
     if (step_.any())
       std::cout << config_.name << ": fault injection: clock steps by " << core::to_seconds(step_.by) << " s at "
                 << core::to_seconds(step_.at) << " s" << std::endl;
@@ -245,7 +253,14 @@ class SiteRun {
       if (!flags_.ve_port_file.empty()) write_port_file(flags_.ve_port_file, ve_->port());
     }
     t0_ = std::chrono::steady_clock::now();
+    // The baseline's windows and the servo's split of its own periods share one epoch.
+    const core::Nanos epoch = monotonic_now();
+    if (baseline_) servo_.split_timing_by(epoch, baseline_->config().window);
     servo_.start(site_.loop(), clock_);  // under realtime_policy enforce a refusal throws here
+    if (baseline_) {
+      host_before_ = read_host_counters();
+      baseline_->start(epoch);
+    }
     link_->start();
     std::cout << config_.name << ": " << servo_.realtime_report() << "\n"
               << config_.name << ": " << to_string(config_.role) << " on " << config_.network.local << " -> "
@@ -290,6 +305,10 @@ class SiteRun {
       std::this_thread::sleep_for(std::chrono::milliseconds(2));
     servo_.stop();
     ran_s_ = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0_).count();
+    if (baseline_) {
+      baseline_->stop();
+      host_after_ = read_host_counters();
+    }
     if (ve_) ve_->stop();
     link_->stop();
     if (log_) log_->close();
@@ -319,11 +338,29 @@ class SiteRun {
     r.link = site_.loop().last().remote.counters;
     r.link_json = link_->stats_json();
     add_passivity(r, site_.passivity(), site_.oscillation());
+    if (baseline_) add_host(r, t);
     if (log_) {
       r.log_written = log_->written();
       r.log_dropped = log_->dropped();
     }
     return r;
+  }
+
+  // The baseline's figures, the servo's split by its windows and the verdict on the host.
+  void add_host(SiteReport& r, const ServoTiming& servo_timing) const {
+    HostReport& h = r.host;
+    const ServoTiming& b = baseline_->timing();
+    h.measured = true;
+    h.period = b.period().summary();
+    h.lateness = b.lateness().summary();
+    h.window_s = core::to_seconds(baseline_->config().window);
+    h.servo_with = servo_timing.period_baseline_on().summary();
+    h.servo_without = servo_timing.period_baseline_off().summary();
+    const core::RealtimeResult& rt = baseline_->realtime_result();
+    h.realtime = rt.granted() ? rt.granted_text() : "refused " + rt.refused_text();
+    const HostVerdict v = judge_host(h.period, baseline_->config().period, rt, host_before_, host_after_, ran_s_);
+    h.holds = v.holds;
+    h.verdict = v.line;
   }
 
   // The end-of-run lines on stdout.
@@ -357,6 +394,8 @@ class SiteRun {
   std::unique_ptr<VeBridge> ve_;
   Site site_;
   ServoThread servo_;
+  std::unique_ptr<HostBaseline> baseline_;  // null: servo.host_baseline false
+  HostCounters host_before_{}, host_after_{};
   std::chrono::steady_clock::time_point t0_{};
   double ran_s_ = 0.0;
 };

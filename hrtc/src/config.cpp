@@ -80,6 +80,10 @@ void read_servo(YamlMap& top, ServoSection& s) {
   servo.boolean("lock_memory", s.thread.lock_memory);
   servo.named("realtime_policy", s.thread.realtime_policy,
               [](const std::string& t) { return core::parse_realtime_policy(t); }, "best_effort, enforce");
+  servo.boolean("host_baseline", s.host_baseline);
+  double window_s = core::to_seconds(s.host_baseline_window);
+  servo.number("host_baseline_window_s", window_s, 0.05, 60.0, "s");
+  s.host_baseline_window = core::from_seconds(window_s);
   servo.choice("estimator", s.estimator, {{"imm", std::string("imm")}, {"kf4", std::string("kf4")}, {"finite-difference", std::string("finite-difference")}});
   servo.done();
 }

@@ -30,6 +30,11 @@ Json latency_us(const core::DurationSummary& s) {
           {"max", core::to_us(s.max)}, {"mean", core::to_us(s.mean)}, {"count", s.count}};
 }
 
+// servo.period_us.excess_over_host and friends: a minus b at each quantile, µs.
+Json difference_us(const core::DurationSummary& a, const core::DurationSummary& b) {
+  return {{"p50", core::to_us(a.p50 - b.p50)}, {"p99", core::to_us(a.p99 - b.p99)}, {"p999", core::to_us(a.p999 - b.p999)}};
+}
+
 }  // namespace
 
 void add_passivity(SiteReport& r, const PassivityController& passivity, const OscillationDetector& oscillation) {
@@ -50,6 +55,17 @@ std::string to_json(const SiteReport& r) {
                 {"overruns", r.overruns},
                 {"missed", r.missed},
                 {"faults", {{"bad_position", r.faults.bad_position}, {"bad_estimate", r.faults.bad_estimate}}}};
+  if (r.host.measured) {
+    const HostReport& h = r.host;
+    servo["period_us"]["excess_over_host"] = difference_us(r.period, h.period);
+    servo["host_baseline_us"] = latency_us(h.period);
+    servo["host"] = {{"holds_rate", h.holds}, {"verdict", h.verdict}, {"realtime", h.realtime},
+                     {"window_s", h.window_s}, {"lateness_us", latency_us(h.lateness)}};
+    Json perturbation = {{"period_with_baseline_us", latency_us(h.servo_with)},
+                         {"period_without_baseline_us", latency_us(h.servo_without)}};
+    perturbation["with_minus_without_us"] = difference_us(h.servo_with, h.servo_without);
+    servo["baseline_perturbation_us"] = std::move(perturbation);
+  }
   Json device = {{"name", r.device},
                  {"force_limit_n", number(r.force_limit_n)},
                  {"writes", r.device_counters.writes},
@@ -106,6 +122,14 @@ std::string to_text(const SiteReport& r) {
   lat("period ", r.period);
   lat("compute", r.compute);
   lat("late   ", r.lateness);
+  if (r.host.measured) {
+    const HostReport& h = r.host;
+    lat("host   ", h.period);
+    o << "  servo excess over host: p99 " << num(core::to_us(r.period.p99 - h.period.p99)) << " us, p99.9 "
+      << num(core::to_us(r.period.p999 - h.period.p999)) << "; servo period p99 with the baseline running "
+      << num(core::to_us(h.servo_with.p99)) << " us, without " << num(core::to_us(h.servo_without.p99)) << "\n";
+    o << "  " << h.verdict << "\n";
+  }
   o << "  device " << r.device << ": max force sent " << num(r.device_counters.max_sent_n) << " N (limit "
     << num(r.force_limit_n) << "), " << r.device_counters.clamped << " clamped, " << r.device_counters.non_finite
     << " non-finite\n";

@@ -1,5 +1,6 @@
 #include "telementor/error.hpp"
 #include "telementor/hrtc/servo.hpp"
+#include "telementor/hrtc/host_baseline.hpp"
 
 #include <time.h>
 
@@ -17,6 +18,8 @@ bool all_finite(const MotionState& s) noexcept {
          s.jerk_mm_s3.allFinite();
 }
 
+}  // namespace
+
 core::Nanos monotonic_now() noexcept {
   timespec ts{};
   clock_gettime(CLOCK_MONOTONIC, &ts);
@@ -31,7 +34,11 @@ void sleep_until_monotonic(core::Nanos t) noexcept {
   }
 }
 
-}  // namespace
+bool baseline_window_on(core::Nanos t, core::Nanos epoch, core::Nanos window) noexcept {
+  if (window <= core::Nanos{0}) return true;
+  if (t < epoch) return false;
+  return ((t - epoch) / window) % 2 == 0;
+}
 
 ServoLoop::ServoLoop(HapticDevice& device, MotionEstimator& estimator, link::RemoteLink& link, Controller& controller,
                      TickObserver* observer, PassivityController* passivity, OscillationDetector* oscillation) noexcept
@@ -94,7 +101,11 @@ void ServoLoop::tick(core::Nanos now) noexcept {
 }
 
 void ServoTiming::record(core::Nanos deadline, core::Nanos wake, core::Nanos done, core::Nanos period) noexcept {
-  if (have_wake_) period_.add(wake - last_wake_);
+  if (have_wake_) {
+    period_.add(wake - last_wake_);
+    if (split_window_ > core::Nanos{0})
+      (baseline_window_on(wake, split_epoch_, split_window_) ? period_on_ : period_off_).add(wake - last_wake_);
+  }
   last_wake_ = wake;
   have_wake_ = true;
   compute_.add(done - wake);

@@ -198,6 +198,33 @@ std::string security_line(const nlohmann::json& site) {
   return text + (reasons.empty() ? "" : " (" + reasons + ")");
 }
 
+// "host baseline p99 1146 us, p99.9 ...; servo excess over host p99 +39 us, ..." from a site's
+// servo stats (servo.host_baseline_us, period_us.excess_over_host, baseline_perturbation_us);
+// "" from an hrtc that ran none.
+std::string host_line(const nlohmann::json& servo) {
+  if (!servo.contains("host_baseline_us") || !servo["period_us"].contains("excess_over_host")) return {};
+  const nlohmann::json& b = servo["host_baseline_us"];
+  const nlohmann::json& x = servo["period_us"]["excess_over_host"];
+  std::string line = "host baseline period p99 " + num(b["p99"]) + " us, p99.9 " + num(b["p999"]) + ", max " + num(b["max"]) +
+                     "; servo excess over host p99 " + num(x["p99"]) + " us, p99.9 " + num(x["p999"]);
+  if (servo.contains("baseline_perturbation_us")) {
+    const nlohmann::json& p = servo["baseline_perturbation_us"];
+    line.append("; servo p99 with the baseline running ")
+        .append(num(p["period_with_baseline_us"]["p99"]))
+        .append(" us, without ")
+        .append(num(p["period_without_baseline_us"]["p99"]));
+  }
+  return line;
+}
+
+// The host verdict of a site whose host cannot hold the servo rate ("" when it can or was not judged).
+std::string host_cannot_line(const nlohmann::json& site) {
+  if (!site.contains("servo") || !site["servo"].contains("host")) return {};
+  const nlohmann::json& h = site["servo"]["host"];
+  if (h.value("holds_rate", true)) return {};
+  return site.value("name", std::string("?")) + ": " + h.value("verdict", std::string());
+}
+
 struct Options {
   std::string delay = "0ms", jitter = "0ms", loss = "0%", netem, predictor = "adaptive", duration = "20s",
               script = "letters", text, skip = "2s", hrtc, configs, out_dir, mentor_config, trainee_config;
@@ -559,6 +586,7 @@ void print_text(const Results& r) {
               << ", late " << num(l["late"]) << ", duplicates " << num(l["duplicates"]) << ", held " << num(l["held"])
               << "; sent " << num(l["sent"]) << "; delay " << num(l["delay_ms"]) << " ms\n"
               << "  " << security_line(*j) << "\n";
+    if (const std::string host = host_line(sv); !host.empty()) std::cout << "  " << host << "\n";
   }
   // Clamped ticks and a detected oscillation, one line per site (not only in --json).
   for (const auto* j : {&r.mentor, &r.trainee}) std::cout << hrtc::stability_line(*j) << "\n";
@@ -622,6 +650,9 @@ int run(const Options& o) {
       throw telementor::RunError(why + " (logs in " + plan.dir.string() + ")");
   if (o.json) print_json(o, plan, session, results);
   else print_text(results);
+  // Whether these timing figures can mean anything here: said when the host cannot hold the rate.
+  for (const nlohmann::json* site : {&results.mentor, &results.trainee})
+    if (const std::string line = host_cannot_line(*site); !line.empty()) (o.json ? std::cerr : std::cout) << line << "\n";
   if (!o.json && !plotted.empty())
     std::cout << "report: " << (plan.dir / "report.md").string() << "; " << plotted << "\n";
   return 0;

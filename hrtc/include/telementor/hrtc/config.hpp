@@ -128,6 +128,10 @@ struct ServoSection {
   double rate_hz = 1000.0;
   ServoThreadConfig thread{};
   std::string estimator = "imm";  ///< sender-side estimator: "imm" (IMM jerk bank), "kf4" (thesis' adaptive 4-state KF) or "finite-difference"
+  /// Run the host baseline (host_baseline.hpp) beside the servo, at its priority and CPU, in
+  /// alternate windows of host_baseline_window, and report the servo against it.
+  bool host_baseline = true;
+  core::Nanos host_baseline_window{std::chrono::milliseconds(500)};
 };
 
 /// log: what the site records for offline comparison.

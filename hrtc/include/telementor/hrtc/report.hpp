@@ -11,6 +11,20 @@
 
 namespace telementor::hrtc {
 
+/// The host baseline beside a servo (host_baseline.hpp): the bare thread's figures, the
+/// servo's period split by the baseline's windows, and the verdict on the host.
+struct HostReport {
+  bool measured = false;               ///< a baseline ran (servo.host_baseline)
+  core::DurationSummary period{};      ///< the bare thread's period
+  core::DurationSummary lateness{};    ///< its wake-up after the deadline
+  double window_s = 0.0;               ///< on/off windows (0: always on)
+  core::DurationSummary servo_with{};     ///< the servo's period in the baseline's on windows
+  core::DurationSummary servo_without{};  ///< and in its off windows
+  std::string realtime;                ///< what its real-time set-up got ("SCHED_FIFO 80" / refused ...)
+  bool holds = false;                  ///< HostVerdict::holds
+  std::string verdict;                 ///< HostVerdict::line
+};
+
 /// A site's end-of-run figures.
 struct SiteReport {
   std::string role;
@@ -39,9 +53,14 @@ struct SiteReport {
   EnergyBooks energy{};                ///< the passivity layer's books (mJ)
   OscillationSummary oscillation{};    ///< of the force sent to the device
   double oscillation_threshold_n = 0.0;
+  HostReport host{};
 };
 
 /// {"role":..,"servo":{"period_us":{"p50":..,"p99":..,"p999":..,"max":..,"mean":..,"count":..},..},
+/// with a host baseline also servo.host_baseline_us (p50, p99, p999, max, mean, count),
+/// servo.period_us.excess_over_host (p50, p99, p999: servo minus baseline), servo.host
+/// (verdict, the baseline's lateness and real-time set-up) and servo.baseline_perturbation_us
+/// (the servo's period with and without the baseline running, and their p99/p99.9 differences);
 ///  "device":{..},"link":{..,"detail":link_json},"log":{..}}, keys in that order; durations in µs.
 [[nodiscard]] std::string to_json(const SiteReport& r);
 /// Copies the passivity layer's mode, books and the oscillation summary into `r`.

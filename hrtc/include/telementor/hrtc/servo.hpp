@@ -101,10 +101,22 @@ class ServoTiming {
   void record(core::Nanos deadline, core::Nanos wake, core::Nanos done, core::Nanos period) noexcept;
   /// Counts deadlines skipped to catch up after an overrun.
   void add_missed(std::uint64_t n) noexcept { missed_ += n; }
+  /// Forgets the last wake-up: the next record() adds no period (a loop that paused on purpose).
+  void restart() noexcept { have_wake_ = false; }
+  /// Also sorts every period by the host baseline's windows (baseline_window_on(wake, epoch,
+  /// window) in host_baseline.hpp) into period_baseline_on()/off(); window 0 = no split. Setup.
+  void split_by_baseline(core::Nanos epoch, core::Nanos window) noexcept {
+    split_epoch_ = epoch;
+    split_window_ = window;
+  }
 
   [[nodiscard]] const core::DurationHistogram& period() const noexcept { return period_; }
   [[nodiscard]] const core::DurationHistogram& compute() const noexcept { return compute_; }
   [[nodiscard]] const core::DurationHistogram& lateness() const noexcept { return lateness_; }
+  /// Periods that ended while the host baseline ran / was paused (empty without a split).
+  [[nodiscard]] const core::DurationHistogram& period_baseline_on() const noexcept { return period_on_; }
+  [[nodiscard]] const core::DurationHistogram& period_baseline_off() const noexcept { return period_off_; }
+  [[nodiscard]] core::Nanos split_window() const noexcept { return split_window_; }
   [[nodiscard]] std::uint64_t ticks() const noexcept { return ticks_; }
   [[nodiscard]] std::uint64_t overruns() const noexcept { return overruns_; }
   [[nodiscard]] std::uint64_t missed() const noexcept { return missed_; }
@@ -113,6 +125,10 @@ class ServoTiming {
   core::DurationHistogram period_;
   core::DurationHistogram compute_;
   core::DurationHistogram lateness_;
+  core::DurationHistogram period_on_;
+  core::DurationHistogram period_off_;
+  core::Nanos split_epoch_{0};
+  core::Nanos split_window_{0};
   core::Nanos last_wake_{0};
   bool have_wake_ = false;
   std::uint64_t ticks_ = 0;
@@ -168,6 +184,8 @@ class ServoThread {
   /// Timing; read it after stop() (the servo thread writes it while running).
   [[nodiscard]] const ServoTiming& timing() const noexcept { return *timing_; }
   [[nodiscard]] const ServoThreadConfig& config() const noexcept { return config_; }
+  /// ServoTiming::split_by_baseline on this thread's timing; call before start().
+  void split_timing_by(core::Nanos epoch, core::Nanos window) noexcept { timing_->split_by_baseline(epoch, window); }
 
  private:
   void run(ServoLoop& loop, const core::Clock& servo_clock) noexcept;
