@@ -2,7 +2,9 @@
 #include "telementor/link/band_limited_predictor.hpp"
 #include "telementor/core/thread_priority.hpp"
 
+#include <pthread.h>
 #include <sys/prctl.h>
+#include <time.h>
 
 #include <algorithm>
 #include <boost/lockfree/spsc_queue.hpp>
@@ -200,6 +202,16 @@ bool HapticLink::push(const LocalSample& sample) noexcept {
   }
   impl_->bell->ring();
   return true;
+}
+
+core::Nanos HapticLink::cpu_time() const noexcept {
+  if (!running_.load(std::memory_order_acquire)) return core::Nanos{0};
+  clockid_t id{};
+  timespec ts{};
+  // const_cast: std::thread::native_handle() is non-const, the handle is only read.
+  if (pthread_getcpuclockid(const_cast<std::thread&>(thread_).native_handle(), &id) != 0 || clock_gettime(id, &ts) != 0)
+    return core::Nanos{0};
+  return core::Nanos{static_cast<std::int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec};
 }
 
 const RemoteSnapshot& HapticLink::latest() noexcept {

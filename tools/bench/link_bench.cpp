@@ -6,7 +6,7 @@
 //               sends it on a plain Asio UDP socket; a receiver thread blocked in
 //               receive_from takes now - stamp (bare one-way) and echoes it back, and the
 //               sender takes the round trip;
-//   at +500 µs  pushes one sample into the mentor's HapticLink (the servo call; its
+//   at +333 µs  pushes one sample into the mentor's HapticLink (the servo call; its
 //               timestamp is the sample's send time) — the stack path is the hrtc's own
 //               (link/stack.hpp):
 //                 push -> spsc queue -> mentor channel thread -> encode -> seal (HMAC) ->
@@ -22,7 +22,10 @@
 //   wire      that -> the trainee reads it off its socket (seal, emulator, kernel, wake-up)
 //   ingest    read -> in the playout buffer (verify, decode, validate, jitter buffer)
 // plus the playout lateness of the trainee's frames (release - due: the channel thread's timer).
-// Overhead = stack quantile - bare one-way quantile (median and p99). Target: p99 < 100 µs.
+// Overhead = stack quantile - bare one-way quantile (median, p99, p99.9), for the stack with
+// and without authentication, both in the same run (each tick: bare at +0, the plain stack at
+// +333 µs, the authenticated one at +666 µs). Target: p99 < 100 µs, authenticated.
+// Also each path's channel-thread CPU per second (what the wake-ahead polling costs).
 //
 // Reading the figures: with the emulator at zero delay and T_d^max a whole number of T_s,
 // the trainee's playout slot for sample k-5 falls due just as sample k arrives, so its
@@ -32,7 +35,7 @@
 //
 //   link_bench [samples=5000] [rt_priority=0] [wake_ahead_us=0]
 //              [--receive caller|io_thread] [--no-auth] [--json]
-// --no-auth leaves the authentication out of the stack (what the MAC costs: the difference).
+// --no-auth runs only the plain stack (the authenticated one runs beside it by default).
 // rt_priority > 0: SCHED_FIFO for the channel, socket and bare receiver threads at that
 // priority and for the servo thread one above (as in service: the servo outranks the link).
 // wake_ahead_us (HapticLinkConfig::wake_ahead) takes effect only with rt_priority > 0 granted.
@@ -44,6 +47,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <memory>
 #include <nlohmann/json.hpp>
 #include <string>
 #include <thread>
@@ -80,7 +84,8 @@ core::DurationSummary figures(const std::vector<core::Nanos>& v) {
 }
 
 nlohmann::json to_json(const core::DurationSummary& f) {
-  return {{"n", f.count}, {"median", core::to_us(f.p50)}, {"p99", core::to_us(f.p99)}, {"max", core::to_us(f.max)}};
+  return {{"n", f.count}, {"p50", core::to_us(f.p50)}, {"p99", core::to_us(f.p99)}, {"p999", core::to_us(f.p999)},
+          {"max", core::to_us(f.max)}};
 }
 
 core::Nanos steady_now() { return std::chrono::steady_clock::now().time_since_epoch(); }
@@ -222,105 +227,199 @@ Options parse(int argc, char** argv) {
   return o;
 }
 
+// One stack path (the hrtc's own, link/stack.hpp) from a mentor HapticLink to a trainee's,
+// with or without authentication, and its stamps.
+class StackPath {
+ public:
+  StackPath(const Options& o, const core::Clock& clock, bool authenticate, std::size_t n)
+      : st_(n), watch_(clock, st_, static_cast<std::size_t>(o.samples) + 64), authenticate_(authenticate) {
+    lk::LinkStackOptions to;
+    to.role = core::Role::trainee;
+    lk::AsioUdpConfig& tu = to.udp.emplace(lk::AsioUdpConfig{{0x7f000001, 0}, std::nullopt});
+    tu.realtime_priority = o.priority;
+    tu.receive = o.receive;
+    to.netem = netem::NetemConfig::parse("");
+    to.netem_seed = 2;
+    if (authenticate) to.authentication = lk::generated_authentication();
+    trainee_stack_ = std::make_unique<lk::LinkStack>(to, clock);
+    lk::LinkStackOptions mo = to;
+    mo.role = core::Role::mentor;
+    mo.udp->peer = trainee_stack_->udp()->local_endpoint();
+    mo.netem_seed = 1;
+    mentor_stack_ = std::make_unique<lk::LinkStack>(mo, clock);
+    stamp_ = std::make_unique<SendStamp>(mentor_stack_->top(), clock, st_);
+    lk::HapticLinkConfig cfg;
+    cfg.channel.jitter.mode = lk::DelayBudgetMode::preset;
+    cfg.channel.jitter.preset_max_delay = milliseconds(5);
+    cfg.predictor.method = predictor::Method::kf4;
+    cfg.realtime_priority = o.priority;
+    cfg.wake_ahead = o.wake_ahead;
+    lk::HapticLinkConfig tcfg = cfg;
+    cfg.channel.role = core::Role::mentor;
+    tcfg.channel.role = core::Role::trainee;
+    mentor_ = std::make_unique<lk::HapticLink>(*stamp_, clock, cfg, mentor_stack_->doorbell());
+    trainee_ = std::make_unique<lk::HapticLink>(trainee_stack_->top(), clock, tcfg, trainee_stack_->doorbell(), nullptr, &watch_);
+  }
+  // Notes of refused priorities ("" when granted).
+  std::vector<std::string> start() {
+    return {trainee_stack_->udp()->priority_note(), mentor_stack_->udp()->priority_note(), mentor_->start(), trainee_->start()};
+  }
+  [[nodiscard]] bool up(core::Nanos now) { return trainee_->remote(now).status == core::LinkState::up; }
+  void push(const lk::LocalSample& s) { (void)mentor_->push(s); }
+  void measure(bool on) {
+    watch_.measuring.store(on, std::memory_order_relaxed);
+    if (on) cpu0_ = {mentor_->cpu_time(), trainee_->cpu_time()};
+  }
+  // Stops both links and takes every figure of the samples pushed in [from, to].
+  void finish(core::Nanos from, core::Nanos to) {
+    cpu_ = {mentor_->cpu_time() - cpu0_.first, trainee_->cpu_time() - cpu0_.second};
+    loops_ = {mentor_->loops(), trainee_->loops()};
+    mentor_->stop();
+    trainee_->stop();
+    // After stop(): status() is then final (while running it is refreshed every 100 ms).
+    sent_ = mentor_->status().counters.samples_sent;
+    rx_ = trainee_->status().counters;
+    dropped_ = mentor_->dropped_pushes();
+    // Sequences are 1..sent; the measured ones were pushed in [from, to].
+    for (std::size_t seq = 1; seq < st_.push.size() && seq <= sent_; ++seq) {
+      const core::Nanos push = st_.push[seq];
+      if (push < from || push > to) continue;
+      if (st_.sent[seq] == core::Nanos{0}) ++unstamped_;
+      if (st_.ready[seq] == core::Nanos{0} || st_.sent[seq] == core::Nanos{0}) continue;
+      total_.add(st_.ready[seq] - push);
+      handoff_.add(st_.sent[seq] - push);
+      wire_.add(st_.read[seq] - st_.sent[seq]);
+      ingest_.add(st_.ready[seq] - st_.read[seq]);
+    }
+    for (const core::Nanos d : watch_.lateness) lateness_.add(d);
+    seconds_ = core::to_seconds(to - from);
+  }
+  [[nodiscard]] const char* name() const { return authenticate_ ? "auth" : "plain"; }
+  [[nodiscard]] core::DurationSummary total() const { return total_.summary(); }
+  // Channel-thread CPU time per second of measurement, ms/s (what polling and wake-ups cost).
+  [[nodiscard]] std::pair<double, double> cpu_ms_per_s() const {
+    return {core::to_ms(cpu_.first) / seconds_, core::to_ms(cpu_.second) / seconds_};
+  }
+  nlohmann::json stages_json() const {
+    return {{"push_to_playout_ready", to_json(total_.summary())}, {"handoff", to_json(handoff_.summary())},
+            {"wire", to_json(wire_.summary())}, {"ingest", to_json(ingest_.summary())},
+            {"playout_lateness", to_json(lateness_.summary())}};
+  }
+  nlohmann::json counters_json() const {
+    return {{"received", rx_.samples.received}, {"lost", rx_.samples.lost()}, {"late", rx_.samples.late},
+            {"down_events", rx_.samples.down_events}, {"unstamped_sends", unstamped_}, {"dropped_pushes", dropped_},
+            {"channel_loop_passes", {{"mentor", loops_.first}, {"trainee", loops_.second}}},
+            {"channel_cpu_ms_per_s", {{"mentor", cpu_ms_per_s().first}, {"trainee", cpu_ms_per_s().second}}}};
+  }
+  void print() const;
+
+ private:
+  Stamps st_;
+  Watch watch_;
+  bool authenticate_;
+  std::unique_ptr<lk::LinkStack> trainee_stack_, mentor_stack_;
+  std::unique_ptr<SendStamp> stamp_;
+  std::unique_ptr<lk::HapticLink> mentor_, trainee_;
+  std::pair<core::Nanos, core::Nanos> cpu0_{}, cpu_{};
+  std::pair<std::uint64_t, std::uint64_t> loops_{};
+  std::uint64_t sent_ = 0, dropped_ = 0, unstamped_ = 0;
+  lk::ChannelCounters rx_{};
+  core::DurationHistogram total_, handoff_, wire_, ingest_, lateness_;
+  double seconds_ = 1.0;
+};
+
+void print_figures(const char* name, const core::DurationSummary& f) {
+  std::printf("%-40s n=%5llu  median %8.1f us  p99 %8.1f us  p99.9 %8.1f us  max %9.1f us\n", name,
+              static_cast<unsigned long long>(f.count), core::to_us(f.p50), core::to_us(f.p99), core::to_us(f.p999),
+              core::to_us(f.max));
+}
+
+void StackPath::print() const {
+  std::printf("stack (%s):\n", authenticate_ ? "authenticated" : "NOT authenticated");
+  print_figures("  push -> playout-ready", total_.summary());
+  print_figures("    hand-off: push -> transport send", handoff_.summary());
+  print_figures("    wire: send -> read off the socket", wire_.summary());
+  print_figures("    ingest: read -> in the playout buffer", ingest_.summary());
+  print_figures("  playout lateness (release - due)", lateness_.summary());
+  std::printf("  trainee: received %llu, lost %llu, late %llu, down events %llu; unstamped sends %llu, dropped pushes %llu\n",
+              static_cast<unsigned long long>(rx_.samples.received), static_cast<unsigned long long>(rx_.samples.lost()),
+              static_cast<unsigned long long>(rx_.samples.late), static_cast<unsigned long long>(rx_.samples.down_events),
+              static_cast<unsigned long long>(unstamped_), static_cast<unsigned long long>(dropped_));
+  std::printf("  channel threads: loop passes mentor %llu, trainee %llu; CPU mentor %.1f ms/s, trainee %.1f ms/s\n",
+              static_cast<unsigned long long>(loops_.first), static_cast<unsigned long long>(loops_.second),
+              cpu_ms_per_s().first, cpu_ms_per_s().second);
+}
+
+// stack - bare at the median, p99 and p99.9, µs.
+nlohmann::json overhead_json(const core::DurationSummary& stack, const core::DurationSummary& bare) {
+  return {{"p50", core::to_us(stack.p50 - bare.p50)}, {"p99", core::to_us(stack.p99 - bare.p99)},
+          {"p999", core::to_us(stack.p999 - bare.p999)}};
+}
+
 int run(const Options& o) {
   std::vector<std::string> notes;
   core::SteadyClock clock;
   const auto n = static_cast<std::size_t>(o.samples) + 20000;  // + handshake and warm-up pushes
-  Stamps st(n);
 
   Bare bare(o.samples, o.priority);
   notes.push_back(bare.note());
-  // The hrtc's stack on each side: socket, emulator (zero delay), authenticator.
-  lk::LinkStackOptions to;
-  to.role = core::Role::trainee;
-  lk::AsioUdpConfig& tu = to.udp.emplace(lk::AsioUdpConfig{{0x7f000001, 0}, std::nullopt});
-  tu.realtime_priority = o.priority;
-  tu.receive = o.receive;
-  to.netem = netem::NetemConfig::parse("");
-  to.netem_seed = 2;
-  if (o.authenticate) to.authentication = lk::generated_authentication();
-  lk::LinkStack trainee_stack(to, clock);
-  lk::LinkStackOptions mo = to;
-  mo.role = core::Role::mentor;
-  mo.udp->peer = trainee_stack.udp()->local_endpoint();
-  mo.netem_seed = 1;
-  lk::LinkStack mentor_stack(mo, clock);
-  SendStamp stamp(mentor_stack.top(), clock, st);
-  lk::HapticLinkConfig cfg;
-  cfg.channel.jitter.mode = lk::DelayBudgetMode::preset;
-  cfg.channel.jitter.preset_max_delay = milliseconds(5);
-  cfg.predictor.method = predictor::Method::kf4;
-  cfg.realtime_priority = o.priority;
-  cfg.wake_ahead = o.wake_ahead;
-  lk::HapticLinkConfig tcfg = cfg;
-  cfg.channel.role = core::Role::mentor;
-  tcfg.channel.role = core::Role::trainee;
-  Watch watch(clock, st, static_cast<std::size_t>(o.samples) + 64);
-  lk::HapticLink mentor(stamp, clock, cfg, mentor_stack.doorbell());
-  lk::HapticLink trainee(trainee_stack.top(), clock, tcfg, trainee_stack.doorbell(), nullptr, &watch);
-  for (const std::string& note : {trainee_stack.udp()->priority_note(), mentor_stack.udp()->priority_note(), mentor.start(),
-                                  trainee.start(), telementor::core::set_this_thread_realtime_priority(o.priority > 0 ? o.priority + 1 : 0)}) {
-    notes.push_back(note);
-  }
+  // Both stacks side by side in the same run (--no-auth: only the plain one).
+  std::vector<std::unique_ptr<StackPath>> paths;
+  paths.push_back(std::make_unique<StackPath>(o, clock, false, n));
+  if (o.authenticate) paths.push_back(std::make_unique<StackPath>(o, clock, true, n));
+  for (auto& path : paths)
+    for (const std::string& note : path->start()) notes.push_back(note);
+  notes.push_back(telementor::core::set_this_thread_realtime_priority(o.priority > 0 ? o.priority + 1 : 0));
   notes.erase(std::remove(notes.begin(), notes.end(), std::string{}), notes.end());
+  std::sort(notes.begin(), notes.end());
+  notes.erase(std::unique(notes.begin(), notes.end()), notes.end());
 
   // Handshake (hello + clock sync), then a warm-up second at the servo rate, then measure.
   const core::Nanos give_up = clock.now() + std::chrono::seconds(5);
-  while (trainee.remote(clock.now()).status != core::LinkState::up && clock.now() < give_up) {
+  const auto all_up = [&] {
+    return std::all_of(paths.begin(), paths.end(), [&](auto& p) { return p->up(clock.now()); });
+  };
+  while (!all_up() && clock.now() < give_up) {
     lk::LocalSample s;
     s.time = clock.now();
-    (void)mentor.push(s);
+    for (auto& p : paths) p->push(s);
     std::this_thread::sleep_for(milliseconds(1));
   }
-  const bool up = trainee.remote(clock.now()).status == core::LinkState::up;
+  const bool up = all_up();
   const int warm = 1000;
+  // Each tick: bare at +0, then each stack at its own offset (+333 µs, +666 µs with two).
+  const core::Nanos slot = microseconds(1000) / static_cast<std::int64_t>(paths.size() + 1);
   core::Nanos measure_from{0}, measure_to{0};
   core::Nanos tick = clock.now();
   for (int i = 0; i < warm + o.samples; ++i) {
     const bool record = i >= warm;
     if (i == warm) {
       measure_from = clock.now();
-      watch.measuring.store(true, std::memory_order_relaxed);
+      for (auto& p : paths) p->measure(true);
     }
     tick += milliseconds(1);
     std::this_thread::sleep_until(std::chrono::steady_clock::time_point(tick));
     bare.ping(record);
-    std::this_thread::sleep_until(std::chrono::steady_clock::time_point(tick + microseconds(500)));
-    lk::LocalSample s;
-    s.time = clock.now();
-    s.state.position_mm = {static_cast<double>(i % 100), 0, 0};
-    s.state.velocity_mm_s = {1000.0, 0, 0};
-    (void)mentor.push(s);
+    for (std::size_t k = 0; k < paths.size(); ++k) {
+      std::this_thread::sleep_until(std::chrono::steady_clock::time_point(tick + slot * static_cast<std::int64_t>(k + 1)));
+      lk::LocalSample s;
+      s.time = clock.now();
+      s.state.position_mm = {static_cast<double>(i % 100), 0, 0};
+      s.state.velocity_mm_s = {1000.0, 0, 0};
+      paths[k]->push(s);
+    }
   }
   measure_to = clock.now();
   std::this_thread::sleep_for(milliseconds(50));
-  watch.measuring.store(false, std::memory_order_relaxed);
-  const std::uint64_t mentor_loops = mentor.loops(), trainee_loops = trainee.loops();
-  mentor.stop();
-  trainee.stop();
-  // After stop(): status() is then final (while running it is refreshed every 100 ms).
-  const std::uint64_t sent = mentor.status().counters.samples_sent;
-  const lk::ChannelCounters rx = trainee.status().counters;
-  const std::uint64_t dropped = mentor.dropped_pushes();
+  for (auto& p : paths) p->measure(false);
+  for (auto& p : paths) p->finish(measure_from, measure_to);
 
-  // Sequences are 1..sent; the measured ones were pushed in [measure_from, measure_to].
-  std::vector<core::Nanos> total, handoff, wire, ingest;
-  std::uint64_t not_stamped_sent = 0;
-  for (std::size_t seq = 1; seq < n && seq <= sent; ++seq) {
-    const core::Nanos push = st.push[seq];
-    if (push < measure_from || push > measure_to) continue;
-    if (st.sent[seq] == core::Nanos{0}) ++not_stamped_sent;
-    if (st.ready[seq] == core::Nanos{0} || st.sent[seq] == core::Nanos{0}) continue;
-    total.push_back(st.ready[seq] - push);
-    handoff.push_back(st.sent[seq] - push);
-    wire.push_back(st.read[seq] - st.sent[seq]);
-    ingest.push_back(st.ready[seq] - st.read[seq]);
-  }
-  const core::DurationSummary b1 = figures(bare.one_way()), br = figures(bare.rtt()), s = figures(total);
-  const core::DurationSummary fh = figures(handoff), fw = figures(wire), fi = figures(ingest),
-                              fl = figures(watch.lateness);
-  const double over_median = core::to_us(s.p50 - b1.p50), over_p99 = core::to_us(s.p99 - b1.p99);
-  const bool met = s.count > 0 && b1.count > 0 && over_p99 < 100.0;
+  const core::DurationSummary b1 = figures(bare.one_way()), br = figures(bare.rtt());
+  // The target is on the hrtc's own stack: authenticated (plain under --no-auth).
+  const StackPath& judged = *paths.back();
+  const core::DurationSummary js = judged.total();
+  const double judged_p99 = core::to_us(js.p99 - b1.p99);
+  const bool met = up && js.count > 0 && b1.count > 0 && judged_p99 < 100.0;
   const char* receive = o.receive == lk::AsioUdpConfig::Receive::caller ? "caller" : "io_thread";
   if (o.json) {
     nlohmann::json j;
@@ -328,48 +427,34 @@ int run(const Options& o) {
                    {"wake_ahead_us", static_cast<double>(o.wake_ahead.count()) * 1e-3}, {"receive", receive},
                    {"authenticated", o.authenticate}, {"priority_refused", notes}, {"link_up", up}};
     j["bare_us"] = {{"one_way", to_json(b1)}, {"round_trip", to_json(br)}};
-    j["stack_us"] = {{"push_to_playout_ready", to_json(s)}, {"handoff", to_json(fh)}, {"wire", to_json(fw)},
-                     {"ingest", to_json(fi)}, {"playout_lateness", to_json(fl)}};
-    j["overhead_us"] = {{"median", over_median}, {"p99", over_p99}};
+    for (const auto& p : paths) {
+      j["stack_us"][p->name()] = p->stages_json();
+      j["overhead_us"][p->name()] = overhead_json(p->total(), b1);
+      j["paths"][p->name()] = p->counters_json();
+    }
     j["target_p99_overhead_us"] = 100;
+    j["judged"] = judged.name();
     j["met"] = met;
-    j["channel_loop_passes"] = {{"mentor", mentor_loops}, {"trainee", trainee_loops}};
-    j["trainee"] = {{"received", rx.samples.received}, {"lost", rx.samples.lost()}, {"late", rx.samples.late},
-                    {"down_events", rx.samples.down_events}};
-    j["unstamped_sends"] = not_stamped_sent;
-    j["dropped_pushes"] = dropped;
     std::printf("%s\n", j.dump(2).c_str());
     return 0;
   }
-  std::printf("link_bench: %d ticks at 1 kHz on 127.0.0.1 (bare at +0 us, stack at +500 us of each tick)\n",
-              o.samples);
-  std::printf("  SCHED_FIFO %s, wake-ahead %lld us, socket read by the %s, %s\n",
-              o.priority > 0 ? std::to_string(o.priority).c_str() : "off",
-              static_cast<long long>(o.wake_ahead.count() / 1000),
-              o.receive == lk::AsioUdpConfig::Receive::caller ? "channel thread (caller)" : "Asio I/O thread",
-              o.authenticate ? "authenticated" : "NOT authenticated (--no-auth)");
+  std::printf("link_bench: %d ticks at 1 kHz on 127.0.0.1 (bare at +0 us, then %s at +%lld us steps of each tick)\n",
+              o.samples, o.authenticate ? "the plain and the authenticated stack" : "the plain stack",
+              static_cast<long long>(slot.count() / 1000));
+  std::printf("  SCHED_FIFO %s, wake-ahead %lld us, socket read by the %s\n",
+              o.priority > 0 ? std::to_string(o.priority).c_str() : "off", static_cast<long long>(o.wake_ahead.count() / 1000),
+              o.receive == lk::AsioUdpConfig::Receive::caller ? "channel thread (caller)" : "Asio I/O thread");
   for (const std::string& note : notes) std::printf("  real-time priority refused: %s\n", note.c_str());
   if (!up) std::printf("  LINK NEVER CAME UP\n");
-  const auto print = [](const char* name, const core::DurationSummary& f) {
-    std::printf("%-40s n=%5llu  median %8.1f us  p99 %8.1f us  max %9.1f us\n", name,
-                static_cast<unsigned long long>(f.count), core::to_us(f.p50), core::to_us(f.p99), core::to_us(f.max));
-  };
-  print("bare Asio UDP one-way", b1);
-  print("bare Asio UDP round trip", br);
-  print("stack push -> playout-ready", s);
-  print("  hand-off: push -> transport send", fh);
-  print("  wire: send -> read off the socket", fw);
-  print("  ingest: read -> in the playout buffer", fi);
-  print("playout lateness (release - due)", fl);
-  std::printf("%-40s          median %8.1f us  p99 %8.1f us   (target p99 < 100 us: %s)\n",
-              "overhead (stack - bare one-way)", over_median, over_p99, met ? "met" : "NOT met");
-  std::printf("trainee: received %llu, lost %llu, late %llu, down events %llu; unstamped sends %llu, "
-              "dropped pushes %llu\n",
-              static_cast<unsigned long long>(rx.samples.received), static_cast<unsigned long long>(rx.samples.lost()),
-              static_cast<unsigned long long>(rx.samples.late), static_cast<unsigned long long>(rx.samples.down_events),
-              static_cast<unsigned long long>(not_stamped_sent), static_cast<unsigned long long>(dropped));
-  std::printf("channel-thread loop passes: mentor %llu, trainee %llu\n",
-              static_cast<unsigned long long>(mentor_loops), static_cast<unsigned long long>(trainee_loops));
+  print_figures("bare Asio UDP one-way", b1);
+  print_figures("bare Asio UDP round trip", br);
+  for (const auto& p : paths) p->print();
+  for (const auto& p : paths) {
+    const core::DurationSummary t = p->total();
+    std::printf("overhead over bare one-way, %-6s       median %8.1f us  p99 %8.1f us  p99.9 %8.1f us\n", p->name(),
+                core::to_us(t.p50 - b1.p50), core::to_us(t.p99 - b1.p99), core::to_us(t.p999 - b1.p999));
+  }
+  std::printf("target: %s overhead p99 < 100 us: %s\n", judged.name(), met ? "met" : "NOT met");
   return 0;
 }
 

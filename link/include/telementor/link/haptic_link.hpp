@@ -123,6 +123,9 @@ class HapticLink final : public RemoteLink {
   [[nodiscard]] ChannelStatus status() noexcept;
   /// Samples refused by push() because the queue was full.
   [[nodiscard]] std::uint64_t dropped_pushes() const noexcept { return dropped_.load(std::memory_order_relaxed); }
+  /// CPU time the channel thread has used so far (pthread CPU clock; 0 before start()).
+  /// What its wake-ups and wake-ahead polling cost (tools/bench/link_bench). Any thread.
+  [[nodiscard]] core::Nanos cpu_time() const noexcept;
   /// Passes of the channel thread's loop (a liveness figure).
   [[nodiscard]] std::uint64_t loops() const noexcept { return loops_.load(std::memory_order_relaxed); }
 
