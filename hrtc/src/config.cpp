@@ -59,6 +59,7 @@ void read_network(YamlMap& top, const std::filesystem::path& base_dir, NetworkCo
   check_endpoint(net, "peer", n.peer, false);
   check_endpoint(net, "ve_listen", n.ve_listen, true);
   net.boolean("authenticate", n.authenticate);
+  net.choice("send_from", n.send_from, {{"channel", link::SendThread::channel}, {"servo", link::SendThread::servo}});
   net.string("key_file", n.key_file);
   if (!n.key_file.empty()) n.key_file = (base_dir / n.key_file).lexically_normal().string();
   for (const auto& [key, out] : {std::pair{"session_id", &n.session_id}, std::pair{"key_id", &n.key_id}}) {

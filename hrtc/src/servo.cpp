@@ -132,6 +132,7 @@ void run_simulated(ServoLoop& loop, core::SimulatedClock& clock, core::Nanos per
     if (clock.now() < deadline) clock.set(deadline);
     const core::Nanos wake = clock.now();
     loop.tick(wake);
+    loop.after_tick();
     if (after) after(wake);
     const core::Nanos done = clock.now();
     std::uint64_t missed = 0;
@@ -193,6 +194,7 @@ void ServoThread::run(ServoLoop& loop, const core::Clock& servo_clock) noexcept 
     sleep_until_monotonic(deadline);
     const core::Nanos wake = monotonic_now();
     loop.tick(servo_clock.now());
+    loop.after_tick();  // the link's own send, if it sends from here: servo-thread time, so in `done`
     const core::Nanos done = monotonic_now();
     timing_->record(deadline, wake, done, period);
     std::uint64_t missed = 0;

@@ -86,6 +86,7 @@ link::HapticLinkConfig haptic_link_config(const HrtcConfig& c) {
   link::HapticLinkConfig lc;
   lc.channel.role = c.role == core::Role::mentor ? core::Role::mentor : core::Role::trainee;
   lc.channel.sample_period = c.servo.thread.period;
+  lc.send_from = c.network.send_from;
   lc.channel.hello_interval = core::from_seconds(std::min(c.network.handshake_timeout_s, 0.2));
   const JitterBufferSection& j = c.jitter_buffer;
   link::JitterBufferConfig& jb = lc.channel.jitter;

@@ -21,6 +21,42 @@ StatePredictor* choose(StatePredictor* given, std::unique_ptr<RemoteStatePredict
   own = std::make_unique<RemoteStatePredictor>(config);
   return own.get();
 }
+// The channel thread's datagrams on their way to the one sending thread (the servo's, under
+// SendThread::servo): copied into a fixed ring; receive and timing pass through.
+class Outbox final : public core::DatagramTransport {
+ public:
+  Outbox(core::DatagramTransport& wire, std::size_t capacity) : wire_(wire), ring_(std::max<std::size_t>(capacity, 1)) {}
+  std::error_code send(std::span<const std::byte> payload) noexcept override {
+    if (payload.size() > core::kMaxDatagramBytes) return core::TransportErrc::too_large;
+    Datagram d;
+    d.size = static_cast<std::uint16_t>(payload.size());
+    std::copy(payload.begin(), payload.end(), d.bytes.begin());
+    if (!ring_.push(d)) return core::TransportErrc::would_block;  // the channel counts it
+    return {};
+  }
+  std::error_code receive(std::span<std::byte> buffer, core::DatagramInfo& info) noexcept override {
+    return wire_.receive(buffer, info);
+  }
+  [[nodiscard]] core::Nanos next_event_time() const noexcept override { return wire_.next_event_time(); }
+  void wait_readable(core::Nanos timeout) noexcept override { wire_.wait_readable(timeout); }
+  // On the sending thread: forwards what waits to the wire; counts what it sent and refused.
+  void drain(std::uint64_t& sent, std::uint64_t& failed) noexcept {
+    Datagram d;
+    while (ring_.pop(d)) {
+      if (wire_.send(std::span(d.bytes).first(d.size))) ++failed;
+      else ++sent;
+    }
+  }
+
+ private:
+  struct Datagram {
+    std::uint16_t size = 0;
+    std::array<std::byte, core::kMaxDatagramBytes> bytes;
+  };
+  core::DatagramTransport& wire_;
+  boost::lockfree::spsc_queue<Datagram> ring_;
+};
+
 }  // namespace
 
 struct HapticLink::Impl final : PlayoutSink {
@@ -34,8 +70,17 @@ struct HapticLink::Impl final : PlayoutSink {
                  : nullptr),
         observer(observer_),
         bell(wake != nullptr ? wake : &own_bell),
-        channel(transport, band ? *band : *predictor, config_.channel, this),
-        queue(std::max<std::size_t>(config_.queue_capacity, 1)) {}
+        wire(transport),
+        outbox(transport, config_.outbox_capacity),
+        channel(config_.send_from == SendThread::servo ? static_cast<core::DatagramTransport&>(outbox) : transport,
+                band ? *band : *predictor, config_.channel, this),
+        queue(std::max<std::size_t>(config_.queue_capacity, 1)) {
+    // The servo's own sample datagrams: the channel's session, sender and version.
+    sample_message.session_id = config.channel.session_id;
+    sample_message.sender = config.channel.role;
+    sample_message.version = kProtocolVersion;
+    sample_message.kind = MessageKind::sample;
+  }
 
   void on_frame(const PlayoutFrame& f) noexcept override {
     last_frame = f;
@@ -80,6 +125,8 @@ struct HapticLink::Impl final : PlayoutSink {
   PlayoutSink* observer;
   core::Doorbell own_bell;
   core::Doorbell* bell;
+  core::DatagramTransport& wire;  // the transport below the channel (and the outbox)
+  Outbox outbox;                  // used under SendThread::servo only
   HapticChannel channel;
   boost::lockfree::spsc_queue<LocalSample> queue;
   core::TripleBuffer<RemoteSnapshot> snapshots;
@@ -91,6 +138,14 @@ struct HapticLink::Impl final : PlayoutSink {
   core::Nanos next_publish{core::Nanos::min()};
   core::Nanos next_status{core::Nanos::min()};
   predictor::Method applied_method = predictor::Method::adaptive;
+  // SendThread::servo, servo thread only: the sample of this tick and how it is sent.
+  LocalSample pending;
+  bool have_pending = false;
+  std::uint64_t next_sequence = 1;
+  std::uint64_t sent = 0, datagrams = 0, failures = 0;
+  Encoder encoder;
+  Message sample_message;
+  std::array<std::byte, core::kMaxDatagramBytes> tx{};
 };
 
 HapticLink::HapticLink(core::DatagramTransport& transport, const core::Clock& clock, const HapticLinkConfig& config,
@@ -116,6 +171,8 @@ void HapticLink::stop() noexcept {
   if (!running_.exchange(false)) return;
   impl_->bell->ring();
   if (thread_.joinable()) thread_.join();
+  // The bye (and whatever else waits) leaves from here: the servo no longer pushes.
+  if (impl_->config.send_from == SendThread::servo) after_tick();
 }
 
 void HapticLink::run() noexcept {
@@ -182,6 +239,7 @@ void HapticLink::run() noexcept {
            running_.load(std::memory_order_relaxed)) {
     }
   }
+  if (im.config.send_from == SendThread::servo) im.channel.set_last_sequence_sent(last_sequence_.load(std::memory_order_acquire));
   im.channel.send_bye(im.clock.now());
   im.statuses.back() = im.channel.status(im.clock.now());
   im.statuses.publish();
@@ -196,6 +254,13 @@ void HapticLink::push_local(core::Nanos now, const MotionState& local) noexcept 
 }
 
 bool HapticLink::push(const LocalSample& sample) noexcept {
+  Impl& im = *impl_;
+  if (im.config.send_from == SendThread::servo) {
+    if (im.have_pending) dropped_.fetch_add(1, std::memory_order_relaxed);  // two pushes in one tick
+    im.pending = sample;
+    im.have_pending = true;
+    return true;
+  }
   if (!impl_->queue.push(sample)) {
     dropped_.fetch_add(1, std::memory_order_relaxed);
     return false;
@@ -212,6 +277,34 @@ core::Nanos HapticLink::cpu_time() const noexcept {
   if (pthread_getcpuclockid(const_cast<std::thread&>(thread_).native_handle(), &id) != 0 || clock_gettime(id, &ts) != 0)
     return core::Nanos{0};
   return core::Nanos{static_cast<std::int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec};
+}
+
+void HapticLink::after_tick() noexcept {
+  Impl& im = *impl_;
+  if (im.config.send_from != SendThread::servo) return;
+  if (im.have_pending) {
+    im.have_pending = false;
+    const LocalSample& p = im.pending;
+    SampleMessage& m = im.sample_message.sample;
+    m.sequence = im.next_sequence++;
+    m.send_time = p.time;
+    m.state = p.state;
+    m.force_n = p.force_n;
+    m.flags = p.flags;
+    m.energy = p.energy;
+    const std::size_t n = im.encoder.encode(im.sample_message, im.tx);
+    if (n == 0 || im.wire.send(std::span(im.tx).first(n))) {
+      ++im.failures;
+    } else {
+      ++im.sent;
+      ++im.datagrams;
+    }
+    last_sequence_.store(m.sequence, std::memory_order_release);
+  }
+  im.outbox.drain(im.datagrams, im.failures);
+  servo_samples_sent_.store(im.sent, std::memory_order_relaxed);
+  servo_datagrams_sent_.store(im.datagrams, std::memory_order_relaxed);
+  servo_send_failures_.store(im.failures, std::memory_order_relaxed);
 }
 
 const RemoteSnapshot& HapticLink::latest() noexcept {
@@ -252,6 +345,7 @@ RemoteView HapticLink::remote(core::Nanos now) noexcept {
       view_of(now, s.state, s.have_frame, s.frame, s.mean_delay, s.counters, impl_->config.channel.sample_period * 2);
   v.remote_energy_in_mj = s.remote_energy_in_mj;
   v.remote_energy_samples = s.remote_energy_samples;
+  v.counters.sent += impl_->sent;  // SendThread::servo: this thread's own (0 otherwise)
   return v;
 }
 
@@ -266,7 +360,13 @@ predictor::Method HapticLink::method() const noexcept {
 
 ChannelStatus HapticLink::status() noexcept {
   impl_->statuses.update();
-  return impl_->statuses.front();
+  ChannelStatus s = impl_->statuses.front();
+  // SendThread::servo: the samples went out from the servo thread and the channel's datagrams
+  // through it (the channel counted the outbox as sent; a full outbox as a failure).
+  s.counters.samples_sent += servo_samples_sent_.load(std::memory_order_relaxed);
+  s.counters.send_failures += servo_send_failures_.load(std::memory_order_relaxed);
+  if (impl_->config.send_from == SendThread::servo) s.counters.datagrams_sent = servo_datagrams_sent_.load(std::memory_order_relaxed);
+  return s;
 }
 
 }  // namespace telementor::link

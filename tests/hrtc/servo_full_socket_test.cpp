@@ -53,8 +53,9 @@ struct Site {
   ServoLoop loop;
 };
 
-link::HapticLinkConfig link_config() {
+link::HapticLinkConfig link_config(link::SendThread from = link::SendThread::channel) {
   link::HapticLinkConfig c;
+  c.send_from = from;
   c.channel.role = core::Role::mentor;
   c.queue_capacity = 64;  // small: the servo also overruns the channel thread's queue
   return c;
@@ -114,6 +115,37 @@ TEST_P(FullSocket, ServoPushingToTheChannelThreadNeverWaitsOnTheSocket) {
   // Every push was either taken by the channel (and its send refused: a send failure, as are
   // the hellos'), dropped and counted, or still queued when the channel stopped (a queue's worth).
   EXPECT_GE(s.counters.send_failures + link.dropped_pushes() + link_config().queue_capacity, 20100u);
+  EXPECT_EQ(site.device.counters().max_sent_n, 0.0);
+}
+
+// The servo thread sending itself after each tick (SendThread::servo), in real threads: every
+// refused sample and channel datagram is counted; nothing waits and nothing is allocated.
+TEST_P(FullSocket, ServoThreadSendingAfterItsTickCountsAndDrops) {
+  StuckSocket socket(GetParam());
+  core::SteadyClock clock;
+  link::HapticLink link(socket, clock, link_config(link::SendThread::servo));
+  Site site(link);
+  ASSERT_EQ(link.start(), "");
+  core::Nanos now = clock.now();
+  for (int i = 0; i < 100; ++i) {
+    site.loop.tick(now += std::chrono::milliseconds(1));
+    site.loop.after_tick();
+  }
+  const std::uint64_t before = t_allocations;
+  for (int i = 0; i < 20000; ++i) {
+    site.loop.tick(now += std::chrono::milliseconds(1));
+    site.loop.after_tick();
+  }
+  EXPECT_EQ(t_allocations - before, 0u) << "servo-thread allocations while the socket was stuck";
+  link.stop();
+  EXPECT_EQ(site.loop.ticks(), 20100u);
+  const link::ChannelStatus s = link.status();
+  EXPECT_EQ(s.counters.samples_sent, 0u);
+  EXPECT_EQ(s.counters.datagrams_sent, 0u);
+  // Each tick's sample was tried once on the servo thread (the outbox's datagrams too).
+  EXPECT_GE(socket.tried.load(), 20100u);
+  EXPECT_GE(s.counters.send_failures, 20100u);
+  EXPECT_EQ(link.dropped_pushes(), 0u);
   EXPECT_EQ(site.device.counters().max_sent_n, 0.0);
 }
 

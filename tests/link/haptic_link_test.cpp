@@ -30,6 +30,7 @@ struct Wiring {
   AsioUdpConfig::Receive receive = AsioUdpConfig::Receive::io_thread;
   core::Nanos wake_ahead{0};
   int realtime_priority = 0;
+  SendThread send_from = SendThread::channel;
 };
 
 // Two sites in real time; the servo-facing calls must never allocate, whatever the wiring.
@@ -44,6 +45,7 @@ void two_sites_track_each_other(const Wiring& w) {
   HapticLinkConfig mentor_cfg;
   mentor_cfg.wake_ahead = w.wake_ahead;
   mentor_cfg.realtime_priority = w.realtime_priority;
+  mentor_cfg.send_from = w.send_from;
   mentor_cfg.channel.role = core::Role::mentor;
   mentor_cfg.channel.jitter.mode = DelayBudgetMode::preset;
   mentor_cfg.channel.jitter.preset_max_delay = milliseconds(5);
@@ -69,6 +71,8 @@ void two_sites_track_each_other(const Wiring& w) {
     trainee.push_local(now, circle(t + 1.0));
     const link::RemoteView mv = mentor.remote(now);
     const link::RemoteView tv = trainee.remote(now);
+    mentor.after_tick();  // the servo thread's own send under SendThread::servo, else nothing
+    trainee.after_tick();
     servo_allocations += test::t_allocations - before;
     (void)mv;
     (void)tv;
@@ -119,6 +123,12 @@ TEST(HapticLink, SocketReadOnTheChannelThreadWithWakeAheadWorksTheSame) {
   // wakes ahead of pushes and slots and polls for them (only under SCHED_FIFO: asked for,
   // best effort; refused, the link runs the same without polling).
   two_sites_track_each_other({AsioUdpConfig::Receive::caller, std::chrono::microseconds(100), 10});
+}
+
+TEST(HapticLink, TheServoThreadSendingItselfWorksTheSame) {
+  // SendThread::servo: each site's samples leave from its servo thread after the tick, the
+  // channel's own datagrams through its outbox; the bye from stop(). Same figures, same books.
+  two_sites_track_each_other({.send_from = SendThread::servo});
 }
 
 TEST(HapticLink, SetMethodIsAppliedAndReported) {

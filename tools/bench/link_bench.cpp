@@ -34,7 +34,9 @@
 // On a loaded shared 2-core machine the p99s of both paths are mostly the scheduler's.
 //
 //   link_bench [samples=5000] [rt_priority=0] [wake_ahead_us=0]
-//              [--receive caller|io_thread] [--no-auth] [--json]
+//              [--receive caller|io_thread] [--send channel|servo] [--no-auth] [--json]
+// --send servo: the "servo" thread sends each sample itself right after pushing it
+// (HapticLinkConfig::send_from servo): no hand-off to the channel thread, no wake-up.
 // --no-auth runs only the plain stack (the authenticated one runs beside it by default).
 // rt_priority > 0: SCHED_FIFO for the channel, socket and bare receiver threads at that
 // priority and for the servo thread one above (as in service: the servo outranks the link).
@@ -75,6 +77,7 @@ struct Options {
   lk::AsioUdpConfig::Receive receive = lk::AsioUdpConfig::Receive::caller;
   bool authenticate = true;
   bool json = false;
+  lk::SendThread send_from = lk::SendThread::channel;
 };
 
 core::DurationSummary figures(const std::vector<core::Nanos>& v) {
@@ -208,6 +211,11 @@ Options parse(int argc, char** argv) {
       o.json = true;
     } else if (a == "--no-auth") {
       o.authenticate = false;
+    } else if (a == "--send" && i + 1 < argc) {
+      const std::string v = argv[++i];
+      if (v == "channel") o.send_from = lk::SendThread::channel;
+      else if (v == "servo") o.send_from = lk::SendThread::servo;
+      else throw InvalidArgument("--send: expected channel or servo, got '" + v + "'");
     } else if (a == "--receive" && i + 1 < argc) {
       const std::string v = argv[++i];
       if (v == "caller") o.receive = lk::AsioUdpConfig::Receive::caller;
@@ -221,7 +229,7 @@ Options parse(int argc, char** argv) {
       ++positional;
     } else {
       throw InvalidArgument("usage: link_bench [samples] [rt_priority] [wake_ahead_us] "
-                                  "[--receive caller|io_thread] [--no-auth] [--json]; got '" + a + "'");
+                                  "[--receive caller|io_thread] [--send channel|servo] [--no-auth] [--json]; got '" + a + "'");
     }
   }
   return o;
@@ -254,7 +262,9 @@ class StackPath {
     cfg.predictor.method = predictor::Method::kf4;
     cfg.realtime_priority = o.priority;
     cfg.wake_ahead = o.wake_ahead;
+    cfg.send_from = o.send_from;
     lk::HapticLinkConfig tcfg = cfg;
+    tcfg.send_from = lk::SendThread::channel;  // no servo ticks the trainee here to send for its channel
     cfg.channel.role = core::Role::mentor;
     tcfg.channel.role = core::Role::trainee;
     mentor_ = std::make_unique<lk::HapticLink>(*stamp_, clock, cfg, mentor_stack_->doorbell());
@@ -265,7 +275,11 @@ class StackPath {
     return {trainee_stack_->udp()->priority_note(), mentor_stack_->udp()->priority_note(), mentor_->start(), trainee_->start()};
   }
   [[nodiscard]] bool up(core::Nanos now) { return trainee_->remote(now).status == core::LinkState::up; }
-  void push(const lk::LocalSample& s) { (void)mentor_->push(s); }
+  // The servo call, then what the servo thread does after its tick (its own send under --send servo).
+  void push(const lk::LocalSample& s) {
+    (void)mentor_->push(s);
+    mentor_->after_tick();
+  }
   void measure(bool on) {
     watch_.measuring.store(on, std::memory_order_relaxed);
     if (on) cpu0_ = {mentor_->cpu_time(), trainee_->cpu_time()};
@@ -425,7 +439,8 @@ int run(const Options& o) {
     nlohmann::json j;
     j["config"] = {{"samples", o.samples}, {"rt_priority", o.priority},
                    {"wake_ahead_us", static_cast<double>(o.wake_ahead.count()) * 1e-3}, {"receive", receive},
-                   {"authenticated", o.authenticate}, {"priority_refused", notes}, {"link_up", up}};
+                   {"authenticated", o.authenticate}, {"priority_refused", notes}, {"link_up", up},
+                   {"send_from", o.send_from == lk::SendThread::servo ? "servo" : "channel"}};
     j["bare_us"] = {{"one_way", to_json(b1)}, {"round_trip", to_json(br)}};
     for (const auto& p : paths) {
       j["stack_us"][p->name()] = p->stages_json();
@@ -441,9 +456,10 @@ int run(const Options& o) {
   std::printf("link_bench: %d ticks at 1 kHz on 127.0.0.1 (bare at +0 us, then %s at +%lld us steps of each tick)\n",
               o.samples, o.authenticate ? "the plain and the authenticated stack" : "the plain stack",
               static_cast<long long>(slot.count() / 1000));
-  std::printf("  SCHED_FIFO %s, wake-ahead %lld us, socket read by the %s\n",
+  std::printf("  SCHED_FIFO %s, wake-ahead %lld us, socket read by the %s, samples sent by the %s thread\n",
               o.priority > 0 ? std::to_string(o.priority).c_str() : "off", static_cast<long long>(o.wake_ahead.count() / 1000),
-              o.receive == lk::AsioUdpConfig::Receive::caller ? "channel thread (caller)" : "Asio I/O thread");
+              o.receive == lk::AsioUdpConfig::Receive::caller ? "channel thread (caller)" : "Asio I/O thread",
+              o.send_from == lk::SendThread::servo ? "servo" : "channel");
   for (const std::string& note : notes) std::printf("  real-time priority refused: %s\n", note.c_str());
   if (!up) std::printf("  LINK NEVER CAME UP\n");
   print_figures("bare Asio UDP one-way", b1);

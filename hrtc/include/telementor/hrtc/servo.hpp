@@ -68,6 +68,9 @@ class ServoLoop {
   /// One servo tick at servo-clock time `now` (monotone). noexcept, allocation-, lock-
   /// and I/O-free.
   void tick(core::Nanos now) noexcept;
+  /// After the tick, on the same thread: the link's after_tick() (its non-blocking send, when
+  /// it sends from the servo thread). noexcept, allocation- and lock-free, never blocks.
+  void after_tick() noexcept { link_.after_tick(); }
 
   [[nodiscard]] const TickState& last() const noexcept { return last_; }
   [[nodiscard]] std::uint64_t ticks() const noexcept { return ticks_.load(std::memory_order_relaxed); }

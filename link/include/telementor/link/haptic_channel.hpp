@@ -127,6 +127,9 @@ class HapticChannel {
   [[nodiscard]] const ClockSync& clock_sync() const noexcept { return sync_; }
   [[nodiscard]] const HapticChannelConfig& config() const noexcept { return config_; }
   [[nodiscard]] std::uint64_t last_sequence_sent() const noexcept { return next_sequence_ - 1; }
+  /// Samples are sent by someone else (HapticLink with SendThread::servo): the last sequence
+  /// they used, so the bye carries it. Same thread as poll().
+  void set_last_sequence_sent(std::uint64_t sequence) noexcept { next_sequence_ = sequence + 1; }
 
  private:
   struct SinkAdapter final : PlayoutSink {

@@ -65,6 +65,21 @@ struct RemoteSnapshot {
   std::uint64_t sequence = 0;  ///< publication number (increments per publish)
 };
 
+/// Which thread hands the local samples to the transport.
+enum class SendThread : std::uint8_t {
+  /// The channel thread: push() queues the sample and rings the doorbell (one hand-off and,
+  /// while that thread sleeps, one wake-up per sample).
+  channel,
+  /// The servo thread itself, after its tick (after_tick()): encode, seal and a non-blocking
+  /// send, no hand-off and no wake-up; libfranka's 1 kHz loop talks UDP this way. The channel
+  /// thread's own datagrams (hello, clock sync, status, bye) then go through a small outbox the
+  /// servo thread empties after each tick, so one thread sends, as DatagramTransport asks.
+  /// A full or failing socket costs one refused send: counted (send_failures), dropped.
+  /// An egress emulator below is then polled at each servo send: its releases are late by up
+  /// to one servo period. stop() only once the servo stopped pushing (it sends the bye).
+  servo,
+};
+
 struct HapticLinkConfig {
   HapticChannelConfig channel;
   predictor::RemotePredictorConfig predictor;  ///< the receive-side predictor
@@ -83,6 +98,8 @@ struct HapticLinkConfig {
   /// realtime_priority was granted): at normal priority the polling competes with every
   /// other task for the CPU and costs more than it saves. See tools/bench/link_bench.
   core::Nanos wake_ahead{0};
+  SendThread send_from = SendThread::channel;  ///< see SendThread
+  std::size_t outbox_capacity = 64;  ///< channel datagrams waiting for the servo (send_from servo)
 };
 
 class HapticLink final : public RemoteLink {
@@ -109,7 +126,12 @@ class HapticLink final : public RemoteLink {
   /// RemoteLink: the books push_local sends from now on.
   void set_local_energy(const PortEnergy& energy) noexcept override { local_energy_ = energy; }
   /// This tick's local state with force and flags. False when the queue is full (counted).
+  /// With send_from servo: kept for after_tick() (a second push before it replaces the first,
+  /// counted as dropped).
   bool push(const LocalSample& sample) noexcept;
+  /// RemoteLink: with send_from servo, sends the pushed sample and the channel's outbox
+  /// (non-blocking; a refused send is counted and dropped); nothing otherwise.
+  void after_tick() noexcept override;
   /// RemoteLink: the remote state to track at `now` (see the file comment).
   [[nodiscard]] RemoteView remote(core::Nanos now) noexcept override;
   /// The newest published snapshot (frame, state, T_d^max, counters).
@@ -139,7 +161,10 @@ class HapticLink final : public RemoteLink {
   std::atomic<std::uint64_t> dropped_{0};
   std::atomic<std::uint64_t> loops_{0};
   std::atomic<std::int64_t> wake_ahead_ns_{0};
-  PortEnergy local_energy_{};  // servo thread only  // config.wake_ahead once SCHED_FIFO is granted, else 0
+  PortEnergy local_energy_{};  // servo thread only
+  // send_from servo: the servo thread's figures (written by it, read by the monitoring thread).
+  std::atomic<std::uint64_t> servo_samples_sent_{0}, servo_datagrams_sent_{0}, servo_send_failures_{0};
+  std::atomic<std::uint64_t> last_sequence_{0};  // the servo's last sample sequence (for the bye)
   std::thread thread_;
 };
 

@@ -62,6 +62,10 @@ class RemoteLink {
   virtual void set_local_energy(const PortEnergy& energy) noexcept { (void)energy; }
   /// The remote state to track at `now` (servo clock).
   [[nodiscard]] virtual RemoteView remote(core::Nanos now) noexcept = 0;
+  /// Called on the servo thread after each tick (outside it): a link that sends from the
+  /// servo thread (HapticLinkConfig::send_from servo) hands this tick's sample to the socket
+  /// here, non-blocking; a full or failing socket is counted and the datagram dropped.
+  virtual void after_tick() noexcept {}
   /// Switches the receive-side predictor at run time (any thread).
   virtual void set_method(predictor::Method method) noexcept = 0;
   [[nodiscard]] virtual predictor::Method method() const noexcept = 0;
