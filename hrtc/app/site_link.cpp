@@ -119,6 +119,7 @@ class UdpSiteLink final : public SiteLink {
         {"state_changes", k.state_changes},
         {"time_down_s", core::to_seconds(k.time_down)},
         {"dropped_pushes", link_->dropped_pushes()},
+        {"outbox_refused", link_->outbox_refused()},
         // The jitter buffer's own books (JitterCounters: received = unique + duplicate +
         // too_old; unique = played + late - too_old + idle + overrun + cleared + buffered), so
         // a test balances them exactly; sent - (unique + lost) is what this side never saw.

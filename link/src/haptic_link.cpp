@@ -31,7 +31,10 @@ class Outbox final : public core::DatagramTransport {
     Datagram d;
     d.size = static_cast<std::uint16_t>(payload.size());
     std::copy(payload.begin(), payload.end(), d.bytes.begin());
-    if (!ring_.push(d)) return core::TransportErrc::would_block;  // the channel counts it
+    if (!ring_.push(d)) {  // the channel counts it as a send failure
+      refused_.fetch_add(1, std::memory_order_relaxed);
+      return core::TransportErrc::would_block;
+    }
     return {};
   }
   std::error_code receive(std::span<std::byte> buffer, core::DatagramInfo& info) noexcept override {
@@ -47,6 +50,7 @@ class Outbox final : public core::DatagramTransport {
       else ++sent;
     }
   }
+  [[nodiscard]] std::uint64_t refused() const noexcept { return refused_.load(std::memory_order_relaxed); }
 
  private:
   struct Datagram {
@@ -55,6 +59,7 @@ class Outbox final : public core::DatagramTransport {
   };
   core::DatagramTransport& wire_;
   boost::lockfree::spsc_queue<Datagram> ring_;
+  std::atomic<std::uint64_t> refused_{0};
 };
 
 }  // namespace
@@ -357,6 +362,8 @@ void HapticLink::set_method(predictor::Method method) noexcept {
 predictor::Method HapticLink::method() const noexcept {
   return static_cast<predictor::Method>(method_.load(std::memory_order_relaxed));
 }
+
+std::uint64_t HapticLink::outbox_refused() const noexcept { return impl_->outbox.refused(); }
 
 ChannelStatus HapticLink::status() noexcept {
   impl_->statuses.update();

@@ -99,7 +99,7 @@ struct HapticLinkConfig {
   /// other task for the CPU and costs more than it saves. See tools/bench/link_bench.
   core::Nanos wake_ahead{0};
   SendThread send_from = SendThread::channel;  ///< see SendThread
-  std::size_t outbox_capacity = 64;  ///< channel datagrams waiting for the servo (send_from servo)
+  std::size_t outbox_capacity = 1024;  ///< channel datagrams waiting for the servo (send_from servo)
 };
 
 class HapticLink final : public RemoteLink {
@@ -145,6 +145,8 @@ class HapticLink final : public RemoteLink {
   [[nodiscard]] ChannelStatus status() noexcept;
   /// Samples refused by push() because the queue was full.
   [[nodiscard]] std::uint64_t dropped_pushes() const noexcept { return dropped_.load(std::memory_order_relaxed); }
+  /// SendThread::servo: channel datagrams its full outbox refused (part of send_failures).
+  [[nodiscard]] std::uint64_t outbox_refused() const noexcept;
   /// CPU time the channel thread has used so far (pthread CPU clock; 0 before start()).
   /// What its wake-ups and wake-ahead polling cost (tools/bench/link_bench). Any thread.
   [[nodiscard]] core::Nanos cpu_time() const noexcept;
