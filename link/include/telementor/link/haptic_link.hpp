@@ -76,7 +76,10 @@ enum class SendThread : std::uint8_t {
   /// servo thread empties after each tick, so one thread sends, as DatagramTransport asks.
   /// A full or failing socket costs one refused send: counted (send_failures), dropped.
   /// An egress emulator below is then polled at each servo send: its releases are late by up
-  /// to one servo period. stop() only once the servo stopped pushing (it sends the bye).
+  /// to one servo period. Clock-sync datagrams wait up to one servo period in the outbox
+  /// after they were stamped, which biases the clock offset by a few hundred µs (measured
+  /// ±0.4 ms against ±0.05 ms from the channel thread, docs/realtime.md): why it is opt-in.
+  /// stop() only once the servo stopped pushing (it sends the bye).
   servo,
 };
 
@@ -99,7 +102,10 @@ struct HapticLinkConfig {
   /// other task for the CPU and costs more than it saves. See tools/bench/link_bench.
   core::Nanos wake_ahead{0};
   SendThread send_from = SendThread::channel;  ///< see SendThread
-  std::size_t outbox_capacity = 1024;  ///< channel datagrams waiting for the servo (send_from servo)
+  /// Channel datagrams waiting for the servo (send_from servo), ~1.5 KB each, allocated at
+  /// setup. 64 overflowed in `telementor pair --jitter 10ms` (the channel's datagrams come in
+  /// bursts); 1024 did not. A full outbox is counted (outbox_refused, send_failures).
+  std::size_t outbox_capacity = 1024;
 };
 
 class HapticLink final : public RemoteLink {
