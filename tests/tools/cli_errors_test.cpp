@@ -93,7 +93,7 @@ TEST(CliErrors, UnknownFlagFails) {
 }
 
 TEST(CliErrors, EverySubcommandHasHelp) {
-  for (const char* sub : {"trajectory", "estimate", "estimate-bench", "channel", "pair", "sweep", "keygen", "keycheck"}) {
+  for (const char* sub : {"trajectory", "estimate", "estimate-bench", "channel", "pair", "sweep", "keygen", "keycheck", "rt-check"}) {
     const Result r = run(std::string(sub) + " --help");
     EXPECT_EQ(r.exit_code, 0) << sub;
     EXPECT_NE(r.output.find("Usage"), std::string::npos) << sub << ": " << r.output;
@@ -114,11 +114,26 @@ TEST(CliErrors, DurationsWithoutAUnitAreRefusedEverywhere) {
                                          {"sweep --delays 80", "--delays"},
                                          {"sweep --delays 10:100:10", "--delays start"},
                                          {"sweep --margin 1", "--margin"},
-                                         {"channel --duration 3", "--duration"}}) {
+                                         {"channel --duration 3", "--duration"},
+                                         {"rt-check --duration 3", "--duration"},
+                                         {"rt-check --period 1", "--period"}}) {
     const Result r = run(c.args);
     EXPECT_EQ(r.exit_code, 2) << c.args << "\n" << r.output;
     EXPECT_NE(r.output.find(c.flag + ":"), std::string::npos) << c.args << "\n" << r.output;
   }
+}
+
+// rt-check measures and says it in one line, whatever this host can do (the verdict itself is
+// tests/hrtc/host_baseline_test.cpp's); --require is the exit code of that verdict.
+TEST(CliErrors, RtCheckSaysInOneLineWhetherTheHostHoldsTheRate) {
+  const Result r = run("rt-check --duration 200ms --priority 10");
+  EXPECT_EQ(r.exit_code, 0) << r.output;
+  const bool holds = r.output.rfind("host holds 1000 Hz: bare-loop period p99 ", 0) == 0;
+  EXPECT_TRUE(holds || r.output.rfind("host cannot hold 1000 Hz: bare-loop period p99 ", 0) == 0) << r.output;
+  EXPECT_EQ(std::count(r.output.begin(), r.output.end(), '\n'), 1) << r.output;
+  const Result strict = run("rt-check --duration 200ms --priority 10 --require");
+  EXPECT_TRUE(strict.exit_code == 0 || strict.exit_code == 1) << strict.output;
+  EXPECT_EQ(strict.exit_code == 0, strict.output.rfind("host holds", 0) == 0) << strict.output;
 }
 
 TEST(CliErrors, HrtcRefusesNegativeNonFiniteAndBareDurations) {
