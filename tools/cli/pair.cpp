@@ -650,9 +650,11 @@ int run(const Options& o) {
       throw telementor::RunError(why + " (logs in " + plan.dir.string() + ")");
   if (o.json) print_json(o, plan, session, results);
   else print_text(results);
-  // Whether these timing figures can mean anything here: said when the host cannot hold the rate.
-  for (const nlohmann::json* site : {&results.mentor, &results.trainee})
-    if (const std::string line = host_cannot_line(*site); !line.empty()) (o.json ? std::cerr : std::cout) << line << "\n";
+  // Whether these timing figures can mean anything here: said when the host cannot hold the rate
+  // (under --json it is each site's servo.host.verdict; stdout stays one JSON object).
+  if (!o.json)
+    for (const nlohmann::json* site : {&results.mentor, &results.trainee})
+      if (const std::string line = host_cannot_line(*site); !line.empty()) std::cout << line << "\n";
   if (!o.json && !plotted.empty())
     std::cout << "report: " << (plan.dir / "report.md").string() << "; " << plotted << "\n";
   return 0;
