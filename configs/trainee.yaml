@@ -22,6 +22,8 @@ network:
   handshake_timeout_s: 0.5   # hello retry interval while the peer is silent
   clock_sync_interval_s: 1.0 # clock-sync exchange period
   authenticate: true      # MAC every datagram, drop forged/replayed ones (docs/security.md); false = trusted test nets only
+  send_from: channel      # channel: the channel thread sends the samples (a hand-off per sample); servo: the servo
+                          #   thread sends them itself after its tick, non-blocking (docs/realtime.md)
   key_file: ""            # session key shared by both sites, mode 0600 (relative to this file); required when
                           #   authenticate is true: make one with `telementor keygen -o site.key`, copy it to the
                           #   other site, or pass --key-file FILE (`telementor pair` makes a fresh one per run)
@@ -37,6 +39,9 @@ servo:
   realtime_policy: best_effort  # best_effort: a refused SCHED_FIFO/cpu/mlockall is reported (stats "realtime")
                           #   and the servo runs on; enforce: the hrtc refuses to start (exit 1), for real sessions
   estimator: imm          # sender-side p/v/a/j estimator: imm (IMM jerk bank) | kf4 (thesis' adaptive 4-state KF) | finite-difference
+  host_baseline: true     # a bare 1 kHz thread at this priority and cpu beside the servo, the yardstick of its timing
+                          #   (stats servo.host_baseline_us, servo.period_us.excess_over_host; docs/realtime.md)
+  host_baseline_window_s: 0.5  # it runs in alternate windows this long, so the servo is measured with and without it
 
 device:
   type: simulated         # simulated | replay

@@ -59,6 +59,7 @@ void read_network(YamlMap& top, const std::filesystem::path& base_dir, NetworkCo
   check_endpoint(net, "peer", n.peer, false);
   check_endpoint(net, "ve_listen", n.ve_listen, true);
   net.boolean("authenticate", n.authenticate);
+  net.choice("send_from", n.send_from, {{"channel", link::SendThread::channel}, {"servo", link::SendThread::servo}});
   net.string("key_file", n.key_file);
   if (!n.key_file.empty()) n.key_file = (base_dir / n.key_file).lexically_normal().string();
   for (const auto& [key, out] : {std::pair{"session_id", &n.session_id}, std::pair{"key_id", &n.key_id}}) {
@@ -80,6 +81,10 @@ void read_servo(YamlMap& top, ServoSection& s) {
   servo.boolean("lock_memory", s.thread.lock_memory);
   servo.named("realtime_policy", s.thread.realtime_policy,
               [](const std::string& t) { return core::parse_realtime_policy(t); }, "best_effort, enforce");
+  servo.boolean("host_baseline", s.host_baseline);
+  double window_s = core::to_seconds(s.host_baseline_window);
+  servo.number("host_baseline_window_s", window_s, 0.05, 60.0, "s");
+  s.host_baseline_window = core::from_seconds(window_s);
   servo.choice("estimator", s.estimator, {{"imm", std::string("imm")}, {"kf4", std::string("kf4")}, {"finite-difference", std::string("finite-difference")}});
   servo.done();
 }
