@@ -91,6 +91,9 @@ controller:               # guiding force F = Kp (x_remote - x_local) + Kd (v_re
   oscillation_threshold_n: 0.3  # force RMS above oscillation_min_hz over 2 s in a row = a sustained oscillation, N
   oscillation_min_hz: 2.5 # the oscillation detector's high-pass corner (the hand's strokes lie below), Hz
   stall_gap_s: 0.05       # a longer gap between servo ticks is a stall: zero force, ramp up again
+  peer_starving_ease_s: 0.1     # the peer says its playout of us starves (flood): force factor 1 -> gain in this time
+  peer_starving_recover_s: 0.5  # ... and back to 1 in this time once it stops saying so
+  peer_starving_gain: 0         # the factor's floor while the peer starves, 0..1 (docs/faults.md, floods)
 
 predictor:                # receive-side prediction of the remote stylus (§3.6.2); switchable at run time
   method: adaptive        # none | first-order | kf4 | adaptive | auto (mixes them per axis, fitted to their measured errors)

@@ -317,6 +317,7 @@ class SiteRun {
     r.link_status = std::string(core::to_string(site_.loop().last().remote.status));
     r.delay_ms = site_.controller().filtered_delay_ms();
     r.link = site_.loop().last().remote.counters;
+    r.peer_starving_ticks = site_.controller().peer_starving_ticks();
     r.link_json = link_->stats_json();
     add_passivity(r, site_.passivity(), site_.oscillation());
     if (log_) {

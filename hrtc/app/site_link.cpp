@@ -108,6 +108,8 @@ class UdpSiteLink final : public SiteLink {
         {"local_stalls", k.local_stalls},
         {"longest_stall_ms", core::to_ms(k.longest_stall)},
         {"sync_unanswered_after_stall", k.sync_unanswered_after_stall},
+        {"starving_samples_sent", k.starving_samples_sent},  // our samples saying our playout starves
+        {"peer_starving_samples", k.peer_starving_samples},  // the peer's saying so of its own
         {"samples_sent", k.samples_sent},
         {"datagrams_sent", k.datagrams_sent},
         {"send_failures", k.send_failures},

@@ -177,6 +177,9 @@ void read_controller(YamlMap& top, HrtcConfig& hc) {
   ctl.positive("oscillation_threshold_n", o.threshold_n, 100.0, "N");
   ctl.positive("oscillation_min_hz", o.min_hz, 500.0, "Hz");
   ctl.number("stall_gap_s", c.stall_gap_s, 0.0, 60.0, "s");
+  ctl.number("peer_starving_ease_s", c.peer_starving_ease_s, 0.0, 60.0, "s");
+  ctl.number("peer_starving_recover_s", c.peer_starving_recover_s, 0.0, 60.0, "s");
+  ctl.number("peer_starving_gain", c.peer_starving_gain, 0.0, 1.0);
   ctl.done();
 }
 

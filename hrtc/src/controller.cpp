@@ -47,6 +47,10 @@ Gains GainSchedule::at(double delay_ms) const noexcept {
           a.gains.kd_n_s_mm + w * (b.gains.kd_n_s_mm - a.gains.kd_n_s_mm)};
 }
 
+namespace {
+double smoothstep(double x) noexcept { return x * x * (3.0 - 2.0 * x); }
+}  // namespace
+
 Vec3 guiding_force(const Gains& g, const MotionState& local, const MotionState& remote) noexcept {
   return g.kp_n_mm * (remote.position_mm - local.position_mm) +
          g.kd_n_s_mm * (remote.velocity_mm_s - local.velocity_mm_s);
@@ -56,6 +60,11 @@ Controller::Controller(ControllerConfig config) : config_(std::move(config)) {
   if (!(config_.ramp_up_s >= 0.0) || !(config_.ramp_down_s >= 0.0) || !(config_.delay_filter_s >= 0.0) ||
       !(config_.stall_gap_s >= 0.0) || !std::isfinite(config_.stall_gap_s))
     throw InvalidArgument("controller: ramp, filter and stall-gap times must be finite and >= 0 s");
+  if (!(config_.peer_starving_ease_s >= 0.0) || !std::isfinite(config_.peer_starving_ease_s) ||
+      !(config_.peer_starving_recover_s >= 0.0) || !std::isfinite(config_.peer_starving_recover_s))
+    throw InvalidArgument("controller: peer_starving_ease_s and peer_starving_recover_s must be finite and >= 0 s");
+  if (!(config_.peer_starving_gain >= 0.0 && config_.peer_starving_gain <= 1.0))
+    throw InvalidArgument("controller: peer_starving_gain must be in [0, 1]");
 }
 
 void Controller::reset() noexcept {
@@ -64,6 +73,8 @@ void Controller::reset() noexcept {
   state_ = EnvelopeState::off;
   have_delay_ = false;
   have_time_ = false;
+  peer_ramp_ = 1.0;
+  peer_ease_ = 1.0;
   stop_requested_.store(false, std::memory_order_release);
   stopped_.store(false, std::memory_order_release);
 }
@@ -111,9 +122,19 @@ Vec3 Controller::compute(core::Nanos now, const MotionState& local, const link::
     state_ = ramp_ < 1.0 ? EnvelopeState::ramping_up : EnvelopeState::on;
   }
   if (stopping && ramp_ <= 0.0) stopped_.store(true, std::memory_order_release);
-  envelope_ = ramp_ * ramp_ * (3.0 - 2.0 * ramp_);  // smoothstep: no force-rate step at either end
-  if (envelope_ <= 0.0) return Vec3::Zero();
-  return envelope_ * guiding_force(gains_, local, remote.state);
+  envelope_ = smoothstep(ramp_);  // no force-rate step at either end
+
+  // The peer's word on its own playout (only while up: down already zeroes the force).
+  if (remote.status == core::LinkState::up && remote.peer_starving) {
+    peer_starving_ticks_.fetch_add(1, std::memory_order_relaxed);
+    peer_ramp_ = std::max(0.0, peer_ramp_ - step(config_.peer_starving_ease_s));
+  } else {
+    peer_ramp_ = std::min(1.0, peer_ramp_ + step(config_.peer_starving_recover_s));
+  }
+  peer_ease_ = config_.peer_starving_gain + (1.0 - config_.peer_starving_gain) * smoothstep(peer_ramp_);
+  const double scale = envelope_ * peer_ease_;
+  if (scale <= 0.0) return Vec3::Zero();
+  return scale * guiding_force(gains_, local, remote.state);
 }
 
 predictor::MotionState FiniteDifferenceEstimator::update(const Vec3& position_mm, double dt_s) noexcept {

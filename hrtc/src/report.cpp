@@ -59,7 +59,7 @@ std::string to_json(const SiteReport& r) {
                  {"max_sent_n", number(r.device_counters.max_sent_n)}};
   Json link = {{"status", r.link_status},   {"delay_ms", number(r.delay_ms)},   {"sent", r.link.sent},
                {"received", r.link.received}, {"lost", r.link.lost},            {"late", r.link.late},
-               {"duplicates", r.link.duplicates}, {"held", r.link.held}};
+               {"duplicates", r.link.duplicates}, {"held", r.link.held}, {"peer_starving_ticks", r.peer_starving_ticks}};
   if (!r.link_json.is_null()) link["detail"] = r.link_json;
   const EnergyBooks& e = r.energy;
   Json passivity = {{"mode", r.passivity},

@@ -73,6 +73,7 @@ SimulatedSiteResult result_of(Site& site, const SiteScore& score, const link::In
   r.report.link_status = std::string(core::to_string(site.loop().last().remote.status));
   r.report.delay_ms = site.controller().filtered_delay_ms();
   r.report.link = score.last_counters;
+  r.report.peer_starving_ticks = site.controller().peer_starving_ticks();
   add_passivity(r.report, site.passivity(), site.oscillation());
   if (score.remote_n > 0) {
     r.remote_position_error_mm = (score.pos2 / static_cast<double>(score.remote_n)).cwiseSqrt();

@@ -12,6 +12,8 @@ void HapticChannelConfig::validate() const {
   if (hello_interval <= core::Nanos{0}) throw InvalidArgument("channel.hello_interval must be > 0");
   if (status_interval <= core::Nanos{0}) throw InvalidArgument("channel.status_interval must be > 0");
   if (local_stall_threshold < core::Nanos{0}) throw InvalidArgument("channel.local_stall_threshold must be >= 0");
+  if (!(starving_share > 0.0 && starving_share <= 1.0)) throw InvalidArgument("channel.starving_share must be in (0, 1]");
+  if (starving_late_slack < core::Nanos{0}) throw InvalidArgument("channel.starving_late_slack must be >= 0");
   JitterBufferConfig j = jitter;
   j.sample_period = sample_period;
   j.validate();
@@ -59,6 +61,9 @@ std::error_code HapticChannel::send_sample(core::Nanos now, const MotionState& s
   s.force_n = force_n;
   s.flags = flags;
   s.energy = energy;
+  s.starved_permille = starved_permille();
+  const bool starving_now = starving();
+  if (starving_now) s.flags |= sample_flags::kPlayoutStarving;
   message_.kind = MessageKind::sample;
   const std::size_t n = encoder_.encode(message_, tx_buffer_);
   if (n == 0) {
@@ -72,6 +77,7 @@ std::error_code HapticChannel::send_sample(core::Nanos now, const MotionState& s
   }
   ++counters_.datagrams_sent;
   ++counters_.samples_sent;
+  if (starving_now) ++counters_.starving_samples_sent;
   return {};
 }
 
@@ -100,13 +106,44 @@ void HapticChannel::maybe_come_up(core::Nanos now) noexcept {
   jitter_.set_clock_offset(sync_.offset());
   jitter_.set_clock_offset_valid(true);
   jitter_.start(now);
+  starvation_.clear();
+  last_frame_ = now;
+  fed_since_up_ = false;
+  rejoined_ = was_up_;
+  peer_flags_sequence_ = 0;  // the peer's numbering may have started again
   set_state(core::LinkState::up, now);
+  was_up_ = true;
+}
+
+void HapticChannel::update_starving(core::Nanos now) noexcept {
+  // Up with no frame: the first comes T_d^max after the first sample, then one per T_s. Up
+  // again after a down, nothing is fed until the first frame: the down's starvation goes on.
+  const bool nothing = state_ != core::LinkState::up || (!fed_since_up_ && rejoined_) ||
+                       now - last_frame_ > jitter_.max_delay() + config_.sample_period * PlayoutStarvation::kFrames;
+  if (nothing) {
+    starving_ = was_up_;
+    starved_permille_ = was_up_ ? 1000U : 0U;
+    return;
+  }
+  starving_ = starvation_.share() >= config_.starving_share;
+  starved_permille_ = static_cast<std::uint32_t>(starvation_.starved() * 1000 / PlayoutStarvation::kFrames);
+}
+
+void HapticChannel::note_peer_sample(const SampleMessage& s) noexcept {
+  const bool flagged = (s.flags & sample_flags::kPlayoutStarving) != 0;
+  if (flagged) ++counters_.peer_starving_samples;
+  // The newest sample's word counts, not a straggler's from before it.
+  if (state_ != core::LinkState::up || s.sequence <= peer_flags_sequence_) return;
+  peer_flags_sequence_ = s.sequence;
+  peer_starving_ = flagged;
+  peer_starved_permille_ = s.starved_permille;
 }
 
 void HapticChannel::handle(const Message& m, const core::DatagramInfo& info, core::Nanos now) noexcept {
   switch (m.kind) {
     case MessageKind::sample:
       (void)jitter_.on_sample(m.sample, info.rx_time);
+      note_peer_sample(m.sample);
       remote_energy_.on_sample(m.sample.energy);  // late or duplicate, its books still count
       if (user_sink_ != nullptr) user_sink_->on_sample_received(m.sample, info.rx_time);
       break;
@@ -200,6 +237,8 @@ void HapticChannel::go_down(core::Nanos now) noexcept {
   sync_samples_ = 0;
   peer_hello_seen_ = false;
   next_hello_ = now;
+  peer_starving_ = false;  // nothing of the peer is tracked while down: the word is void
+  peer_starved_permille_ = 0;
   set_state(core::LinkState::down, now);
   if (user_sink_ != nullptr) user_sink_->on_link_down(now);
 }
@@ -226,6 +265,7 @@ void HapticChannel::poll(core::Nanos now) noexcept {
   }
   run_timers(now);
   jitter_.advance(now, adapter_);
+  update_starving(now);
   poll_due_ = std::max(next_event_time(), now);
 }
 
@@ -260,10 +300,19 @@ ChannelStatus HapticChannel::status(core::Nanos now) const noexcept {
   if (state_ == core::LinkState::down) s.counters.time_down += now - state_since_;
   s.peer_report = peer_report_;
   s.have_peer_report = have_peer_report_;
+  s.starving = starving();
+  s.starved_permille = starved_permille();
+  s.peer_starving = peer_starving_;
+  s.peer_starved_permille = peer_starved_permille_;
   return s;
 }
 
 void HapticChannel::SinkAdapter::on_frame(const PlayoutFrame& f) noexcept {
+  const core::Nanos slack = self->config_.starving_late_slack > core::Nanos{0} ? self->config_.starving_late_slack
+                                                                                : 2 * self->config_.sample_period;
+  self->starvation_.add(f.source == PlayoutFrame::Source::concealed || f.release_time - f.due_time > slack);
+  self->last_frame_ = f.release_time;
+  self->fed_since_up_ = true;
   if (self->user_sink_ != nullptr) self->user_sink_->on_frame(f);
 }
 

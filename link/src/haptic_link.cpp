@@ -64,6 +64,8 @@ struct HapticLink::Impl final : PlayoutSink {
     s.counters = channel.counters();
     s.remote_energy_in_mj = channel.remote_energy().received_mj();
     s.remote_energy_samples = channel.remote_energy().samples();
+    s.peer_starving = channel.peer_starving();
+    s.peer_starved_permille = channel.peer_starved_permille();
     s.sequence = ++published;
     snapshots.publish();
     dirty = false;
@@ -121,6 +123,8 @@ void HapticLink::run() noexcept {
   // Sleeps of a normal-priority thread end up to 50 µs late by default (timer slack): that
   // lateness would show in every playout slot. SCHED_FIFO threads have none anyway.
   (void)::prctl(PR_SET_TIMERSLACK, 1UL, 0UL, 0UL, 0UL);
+  // Named, so per-thread CPU (top -H, /proc/PID/task) says where a flood's time goes.
+  (void)::prctl(PR_SET_NAME, "tm-link", 0UL, 0UL, 0UL);
   const core::Nanos period = im.config.channel.sample_period;
   core::Nanos last_push{core::Nanos::min()};  // when this thread last found a push waiting
   while (running_.load(std::memory_order_acquire)) {
@@ -240,6 +244,8 @@ RemoteView HapticLink::remote(core::Nanos now) noexcept {
       view_of(now, s.state, s.have_frame, s.frame, s.mean_delay, s.counters, impl_->config.channel.sample_period * 2);
   v.remote_energy_in_mj = s.remote_energy_in_mj;
   v.remote_energy_samples = s.remote_energy_samples;
+  v.peer_starving = s.peer_starving && v.status == core::LinkState::up;
+  v.peer_starved_permille = s.peer_starved_permille;
   return v;
 }
 

@@ -19,6 +19,8 @@ RemoteView InlineLink::remote(core::Nanos now) noexcept {
                          channel_.counters(), config_.channel.sample_period * 2);
   v.remote_energy_in_mj = channel_.remote_energy().received_mj();
   v.remote_energy_samples = channel_.remote_energy().samples();
+  v.peer_starving = channel_.peer_starving();
+  v.peer_starved_permille = channel_.peer_starved_permille();
   return v;
 }
 

@@ -48,6 +48,7 @@ std::string_view to_string(RejectReason r) noexcept {
     case RejectReason::jerk_out_of_range: return "jerk_out_of_range";
     case RejectReason::force_out_of_range: return "force_out_of_range";
     case RejectReason::energy_out_of_range: return "energy_out_of_range";
+    case RejectReason::starved_out_of_range: return "starved_out_of_range";
     case RejectReason::kCount: break;
   }
   return "?";
@@ -155,6 +156,7 @@ RejectReason validate(const Message& m, const PeerExpectation& peer, const Valid
   if (s.state.jerk_mm_s3.norm() > limits.max_jerk_mm_s3) return RejectReason::jerk_out_of_range;
   if (s.force_n.norm() > limits.max_force_n) return RejectReason::force_out_of_range;
   if ((s.energy.in_mj.array() < 0.0).any()) return RejectReason::energy_out_of_range;
+  if (s.starved_permille > 1000) return RejectReason::starved_out_of_range;
   return RejectReason::accepted;
 }
 
@@ -198,6 +200,7 @@ std::size_t Encoder::encode(const Message& m, std::span<std::byte> out) noexcept
       // Kept allocated (no clear_*, which would free it): zeros with epoch 0 mean "no books".
       to_pb(m.sample.energy.present() ? m.sample.energy.in_mj : Vec3::Zero(), s->mutable_energy_in_mj());
       s->set_energy_epoch(m.sample.energy.epoch);
+      s->set_playout_starved_permille(m.sample.starved_permille);
       break;
     }
     case MessageKind::sync_request: {
@@ -326,6 +329,7 @@ RejectReason Decoder::decode(std::span<const std::byte> datagram, Message& out, 
       // Optional: a peer without passivity books sends neither field.
       out.sample.energy.epoch = s.energy_epoch();
       out.sample.energy.in_mj = s.has_energy_in_mj() ? from_pb(s.energy_in_mj()) : Vec3::Zero();
+      out.sample.starved_permille = s.playout_starved_permille();  // unset (older sender): 0
       break;
     }
     case pb::Envelope::kSyncRequest:

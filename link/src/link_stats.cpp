@@ -1,6 +1,7 @@
 #include "telementor/error.hpp"
 #include "telementor/link/link_stats.hpp"
 
+#include <bit>
 #include <cmath>
 #include <stdexcept>
 
@@ -37,6 +38,11 @@ void InterarrivalJitter::add(core::Nanos send_time, core::Nanos arrival_time) no
   }
   previous_transit_ = transit;
   have_previous_ = true;
+}
+
+int PlayoutStarvation::starved() const noexcept {
+  const std::uint64_t mask = frames_ >= kFrames ? ~std::uint64_t{0} : (std::uint64_t{1} << frames_) - 1;
+  return std::popcount(bits_ & mask);
 }
 
 }  // namespace telementor::link

@@ -173,3 +173,85 @@ TEST(Controller, AStallOfTheServoZeroesTheForceOnTheNextTickAndRampsUpFromZero) 
 }
 
 }  // namespace
+
+namespace {
+
+// The peer says its playout of us starves: the force eases off to the floor in
+// peer_starving_ease_s, stays there while it lasts, and comes back in peer_starving_recover_s.
+TEST(Controller, APeerThatStarvesEasesTheForceOffAndItComesBackAfter) {
+  ControllerConfig cfg;
+  cfg.ramp_up_s = 0.0;
+  cfg.peer_starving_ease_s = 0.1;
+  cfg.peer_starving_recover_s = 0.5;
+  cfg.schedule = GainSchedule(std::vector<GainPoint>{{0.0, {0.2, 0.0}}});
+  Controller c(cfg);
+  const MotionState local = at(Vec3::Zero());
+  link::RemoteView r = up(at(Vec3(10, 0, 0)));  // 2 N at full gain
+  core::Nanos t{0};
+  for (int i = 0; i < 10; ++i) (void)c.compute(t += kTick, local, r);
+  ASSERT_NEAR(c.compute(t += kTick, local, r).x(), 2.0, 1e-12);
+  EXPECT_DOUBLE_EQ(c.peer_ease(), 1.0);
+
+  r.peer_starving = true;
+  double prev = 2.0;
+  for (int i = 1; i <= 100; ++i) {
+    const double f = c.compute(t += kTick, local, r).x();
+    EXPECT_LE(f, prev + 1e-12);                   // monotone down
+    EXPECT_LE(prev - f, 2.0 * 0.01 * 1.5 + 1e-9);  // no step: smoothstep slope <= 1.5 x linear
+    if (i == 50) {
+      EXPECT_NEAR(f, 1.0, 1e-9);  // half way in time, half the force
+    }
+    prev = f;
+  }
+  EXPECT_NEAR(prev, 0.0, 1e-12);
+  for (int i = 0; i < 1000; ++i) EXPECT_EQ(c.compute(t += kTick, local, r), Vec3::Zero());
+  EXPECT_EQ(c.peer_starving_ticks(), 1100U);
+  // The envelope itself is untouched: only the peer's word holds the force down.
+  EXPECT_EQ(c.envelope_state(), EnvelopeState::on);
+
+  r.peer_starving = false;
+  for (int i = 1; i <= 500; ++i) {
+    const double f = c.compute(t += kTick, local, r).x();
+    EXPECT_GE(f, prev - 1e-12);
+    EXPECT_LE(f - prev, 2.0 * 0.002 * 1.5 + 1e-9);
+    if (i == 250) {
+      EXPECT_NEAR(f, 1.0, 1e-9);
+    }
+    prev = f;
+  }
+  EXPECT_NEAR(prev, 2.0, 1e-12);
+  EXPECT_EQ(c.peer_starving_ticks(), 1100U);
+}
+
+TEST(Controller, PeerStarvingFloorAndValidation) {
+  ControllerConfig cfg;
+  cfg.ramp_up_s = 0.0;
+  cfg.peer_starving_ease_s = 0.0;  // at once
+  cfg.peer_starving_gain = 0.25;
+  cfg.schedule = GainSchedule(std::vector<GainPoint>{{0.0, {0.2, 0.0}}});
+  Controller c(cfg);
+  const MotionState local = at(Vec3::Zero());
+  link::RemoteView r = up(at(Vec3(10, 0, 0)));
+  core::Nanos t{0};
+  (void)c.compute(t += kTick, local, r);
+  r.peer_starving = true;
+  EXPECT_NEAR(c.compute(t += kTick, local, r).x(), 0.5, 1e-12);  // the floor: a quarter of 2 N
+  // Not counted while the link is not up (its own rule zeroes the force then).
+  r.status = core::LinkState::down;
+  const std::uint64_t ticks = c.peer_starving_ticks();
+  EXPECT_EQ(c.compute(t += kTick, local, r), Vec3::Zero());
+  EXPECT_EQ(c.peer_starving_ticks(), ticks);
+  c.reset();
+  EXPECT_DOUBLE_EQ(c.peer_ease(), 1.0);
+
+  for (double g : {-0.1, 1.1, std::nan("")}) {
+    ControllerConfig bad;
+    bad.peer_starving_gain = g;
+    EXPECT_THROW(Controller{bad}, InvalidArgument);
+  }
+  ControllerConfig bad;
+  bad.peer_starving_recover_s = -1.0;
+  EXPECT_THROW(Controller{bad}, InvalidArgument);
+}
+
+}  // namespace

@@ -155,6 +155,34 @@ TEST(SimulatedPair, IsDeterministic) {
   EXPECT_GT(a.trainee.link.lost, 0u);
 }
 
+// A trainee whose playout of the mentor starves (here: 40 % of the mentor's datagrams lost on
+// the way, as a flood at the trainee's socket does) conceals most frames, so its own force
+// ramps down and it drifts. It says so in its samples, and the mentor, which loses nothing,
+// eases off instead of pulling its hand towards a trainee that is not following.
+TEST(SimulatedPair, AStarvingTraineeDoesNotDragTheMentor) {
+  const auto run = [](const char* gain) {
+    std::vector<ConfigOverride> m = overrides("delay 5ms loss random 40%", "adaptive");
+    m.push_back({"controller.peer_starving_gain", gain});
+    const HrtcConfig mc = load_config(kConfigs / "mentor.yaml", m);
+    const HrtcConfig tc = load_config(kConfigs / "trainee.yaml", overrides("delay 5ms", "adaptive"));
+    SimulatedPairOptions o;
+    o.duration_s = 6.0;
+    o.skip_s = 2.0;
+    return run_simulated_pair(mc, tc, o);
+  };
+  const SimulatedPairResult eased = run("0");
+  const SimulatedPairResult not_eased = run("1");  // the peer's word ignored: the old behaviour
+  report("eased", eased);
+  report("not eased", not_eased);
+  EXPECT_GT(eased.mentor.up_fraction, 0.99);
+  EXPECT_GT(eased.mentor.report.peer_starving_ticks, 0.8 * static_cast<double>(eased.scored_ticks));
+  EXPECT_EQ(eased.mentor.clamped, 0u);
+  EXPECT_LT(eased.mentor.rms_force_n, 0.25 * not_eased.mentor.rms_force_n);
+  // Without easing the same run holds the mentor at its force limit (the symptom):
+  // the scenario is the one the easing is for.
+  EXPECT_GT(not_eased.mentor.clamped, 100u);
+}
+
 TEST(SimulatedPair, RejectsMismatchedRoles) {
   const HrtcConfig mc = load_config(kConfigs / "mentor.yaml");
   EXPECT_THROW((void)run_simulated_pair(mc, mc), telementor::InvalidArgument);

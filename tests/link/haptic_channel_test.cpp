@@ -1,9 +1,11 @@
 // Two HapticChannels in simulated time over MemoryTransport + the emulator on both directions.
 #include "telementor/link/haptic_channel.hpp"
+#include "telementor/error.hpp"
 
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <functional>
 #include <algorithm>
 #include <map>
 #include <memory>
@@ -32,6 +34,7 @@ class SiteTransport final : public core::DatagramTransport {
     // The probe expects session 0: it reports wrong_session, but has parsed the body.
     sent_kinds.push_back(r == RejectReason::wrong_session || r == RejectReason::accepted ? m.kind : MessageKind::none);
     sent_sequences.push_back(m.kind == MessageKind::sample ? m.sample.sequence : 0);
+    if (m.kind == MessageKind::sample && drop_sample && drop_sample(m.sample.sequence)) return {};  // lost on the way
     return inner_.send(payload);
   }
   std::error_code receive(std::span<std::byte> buffer, core::DatagramInfo& info) noexcept override {
@@ -42,6 +45,8 @@ class SiteTransport final : public core::DatagramTransport {
   core::Nanos next_event_time() const noexcept override { return inner_.next_event_time(); }
   std::vector<MessageKind> sent_kinds;
   std::vector<std::uint64_t> sent_sequences;
+  /// When set: samples whose sequence it returns true for are lost after sending.
+  std::function<bool(std::uint64_t)> drop_sample;
 
  private:
   core::DatagramTransport& inner_;
@@ -401,6 +406,106 @@ TEST(HapticChannel, PollingOnTimeIsNeverAStall) {
   }
   EXPECT_EQ(p.a.counters().local_stalls, 0U);
   EXPECT_EQ(p.b.counters().local_stalls, 0U);
+}
+
+}  // namespace
+}  // namespace telementor::link
+
+namespace telementor::link {
+namespace {
+
+// Both sites send samples every ms; `until` in simulated time.
+void drive_both(SimPair& p, core::Nanos until) {
+  for (; p.clock.now() <= until; p.clock.advance(microseconds(100))) {
+    const core::Nanos now = p.clock.now();
+    if (now >= p.next_sample) {
+      MotionState s;
+      s.position_mm = {10 * std::sin(core::to_seconds(now)), 0, 0};
+      (void)p.a.send_sample(now, s);
+      (void)p.b.send_sample(p.remote_clock.now(), s);
+      p.next_sample += milliseconds(1);
+    }
+    p.a.poll(now);
+    p.b.poll(p.remote_clock.now());
+  }
+}
+
+TEST(HapticChannel, AStarvingPlayoutSaysSoInItsSamplesAndStopsSayingSoOnceFed) {
+  SimPair p("delay 5ms", "delay 5ms", core::Nanos{0}, 11);
+  drive_both(p, seconds(2));
+  ASSERT_EQ(p.a.state(), core::LinkState::up);
+  ASSERT_EQ(p.b.state(), core::LinkState::up);
+  EXPECT_FALSE(p.b.starving());
+  EXPECT_FALSE(p.a.peer_starving());
+  EXPECT_EQ(p.b.counters().starving_samples_sent, 0U);
+
+  // Half of a's samples lost on the way to b (b's link stays up: no 50-slot hole): b's
+  // playout conceals every other frame, b says so, a hears it.
+  p.site_a.drop_sample = [](std::uint64_t seq) { return seq % 2 == 0; };
+  drive_both(p, seconds(2) + milliseconds(100));
+  EXPECT_EQ(p.b.state(), core::LinkState::up);
+  EXPECT_TRUE(p.b.starving());
+  EXPECT_NEAR(p.b.starved_permille(), 500, 20);
+  EXPECT_TRUE(p.a.peer_starving());
+  EXPECT_NEAR(p.a.peer_starved_permille(), 500, 20);
+  EXPECT_EQ(p.a.status(p.clock.now()).peer_starving, true);
+  // From the first lost sample, 16 of 64 frames starved take 32 frames, then the flag
+  // travels one 5 ms delay: never more than ~45 ms.
+  const std::uint64_t flagged = p.a.counters().peer_starving_samples;
+  EXPECT_GE(flagged, 40U);
+  EXPECT_LE(flagged, 80U);
+
+  // Fed again: within a window's worth of good frames it stops saying so.
+  p.site_a.drop_sample = nullptr;
+  drive_both(p, seconds(2) + milliseconds(200));
+  EXPECT_FALSE(p.b.starving());
+  EXPECT_FALSE(p.a.peer_starving());
+  EXPECT_EQ(p.b.starved_permille(), 0U);
+
+  // Everything from a lost: b's link goes down (Case II) while a's stays up, and b's
+  // samples say it starves outright; its hellos and clock sync still get through, so it
+  // comes up again, but with nothing to play it still starves until samples flow.
+  p.site_a.drop_sample = [](std::uint64_t) { return true; };
+  bool b_went_down = false;
+  for (int i = 1; i <= 40; ++i) {
+    drive_both(p, seconds(2) + milliseconds(200 + 10 * i));
+    if (p.b.state() != core::LinkState::up) b_went_down = true;
+    if (!b_went_down) continue;
+    // From the down on, whether handshaking again or up with nothing to play: starving.
+    EXPECT_TRUE(p.b.starving()) << i;
+    EXPECT_EQ(p.b.starved_permille(), 1000U) << i;
+    if (i > 10) {
+      EXPECT_TRUE(p.a.peer_starving()) << i;  // the flag's way back: b's next samples
+    }
+  }
+  EXPECT_TRUE(b_went_down);
+  EXPECT_EQ(p.a.state(), core::LinkState::up);
+  p.site_a.drop_sample = nullptr;
+  drive_both(p, seconds(5));
+  EXPECT_EQ(p.b.state(), core::LinkState::up);
+  EXPECT_FALSE(p.b.starving());
+  EXPECT_FALSE(p.a.peer_starving());
+}
+
+TEST(HapticChannel, RandomLossOfAFewPercentIsNotStarvation) {
+  // 5 % random loss each way for 20 s: 64-frame windows with 16 losses do not happen.
+  SimPair p("delay 5ms loss 5%", "delay 5ms loss 5%", core::Nanos{0}, 12);
+  drive_both(p, seconds(20));
+  ASSERT_EQ(p.b.state(), core::LinkState::up);
+  EXPECT_GT(p.b.counters().samples.concealed, 500U);  // the loss is real
+  EXPECT_EQ(p.b.counters().starving_samples_sent, 0U);
+  EXPECT_EQ(p.a.counters().starving_samples_sent, 0U);
+  EXPECT_EQ(p.a.counters().peer_starving_samples, 0U);
+}
+
+TEST(HapticChannel, StarvingShareIsValidated) {
+  HapticChannelConfig c;
+  c.starving_share = 0.0;
+  EXPECT_THROW(c.validate(), InvalidArgument);
+  c.starving_share = 1.5;
+  EXPECT_THROW(c.validate(), InvalidArgument);
+  c.starving_share = 1.0;
+  EXPECT_NO_THROW(c.validate());
 }
 
 }  // namespace

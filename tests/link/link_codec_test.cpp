@@ -89,11 +89,29 @@ TEST(LinkCodec, PassivityEnergyRoundTripsAndIsOptional) {
   for (int i = 0; i < 4; ++i) old[old.size() - kCrcBytes + i] = static_cast<std::byte>((crc >> (8 * i)) & 0xffU);
   ASSERT_EQ(dec.decode(old, out), RejectReason::accepted);
   EXPECT_FALSE(out.sample.energy.present());
+  EXPECT_EQ(out.sample.starved_permille, 0U);  // nor the starvation share: 0
   // Books that cannot be true are refused, the sample with them.
   in.sample.energy.in_mj.y() = -1.0;
   EXPECT_EQ(dec.decode(encode(in), out), RejectReason::energy_out_of_range);
   in.sample.energy.in_mj.y() = std::numeric_limits<double>::quiet_NaN();
   EXPECT_EQ(dec.decode(encode(in), out), RejectReason::non_finite);
+}
+
+TEST(LinkCodec, PlayoutStarvationRoundTripsAndAnImpossibleShareIsRefused) {
+  Decoder dec = make_decoder();
+  Message in = sample_message(9);
+  in.sample.flags = sample_flags::kPlayoutStarving | sample_flags::kForceActive;
+  in.sample.starved_permille = 734;
+  Message out;
+  ASSERT_EQ(dec.decode(encode(in), out), RejectReason::accepted);
+  EXPECT_EQ(out.sample.flags, in.sample.flags);
+  EXPECT_EQ(out.sample.starved_permille, 734U);
+  in.sample.starved_permille = 1000;
+  ASSERT_EQ(dec.decode(encode(in), out), RejectReason::accepted);
+  in.sample.starved_permille = 1001;
+  EXPECT_EQ(dec.decode(encode(in), out), RejectReason::starved_out_of_range);
+  EXPECT_EQ(dec.counters()[RejectReason::starved_out_of_range], 1U);
+  EXPECT_EQ(to_string(RejectReason::starved_out_of_range), "starved_out_of_range");
 }
 
 TEST(LinkCodec, ControlMessagesRoundTrip) {

@@ -10,6 +10,27 @@ namespace {
 using std::chrono::microseconds;
 using std::chrono::milliseconds;
 
+TEST(PlayoutStarvation, CountsTheLastSixtyFourFramesOnly) {
+  PlayoutStarvation s;
+  EXPECT_EQ(s.starved(), 0);
+  EXPECT_DOUBLE_EQ(s.share(), 0.0);
+  for (int i = 0; i < 10; ++i) s.add(true);
+  EXPECT_EQ(s.starved(), 10);
+  EXPECT_DOUBLE_EQ(s.share(), 10.0 / 64);  // frames not yet seen count as fine
+  for (int i = 0; i < 54; ++i) s.add(false);
+  EXPECT_EQ(s.starved(), 10);
+  EXPECT_EQ(s.frames(), 64);
+  for (int i = 0; i < 9; ++i) s.add(false);
+  EXPECT_EQ(s.starved(), 1);  // the first nine have left the window
+  s.add(false);
+  EXPECT_EQ(s.starved(), 0);
+  for (int i = 0; i < 200; ++i) s.add(i % 2 == 0);
+  EXPECT_EQ(s.starved(), 32);
+  s.clear();
+  EXPECT_EQ(s.starved(), 0);
+  EXPECT_EQ(s.frames(), 0);
+}
+
 TEST(InterarrivalJitter, MatchesHandComputation) {
   // Sent every 10 ms; transit times 20, 22, 21, 25, 25 ms (a constant clock offset of 1 s
   // between the two timestamps must cancel).

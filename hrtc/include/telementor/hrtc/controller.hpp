@@ -66,6 +66,16 @@ struct ControllerConfig {
   /// the force goes to zero on the tick after the gap and ramps up again from zero (counted
   /// in Controller::stalls()). 0 = never.
   double stall_gap_s = 0.05;
+  /// Easing off while the peer starves (RemoteView::peer_starving, issue 19): a peer whose
+  /// playout of our samples is starving (flooded, its channel thread behind) is not being
+  /// guided towards us, so it drifts, and pulling our hand towards it would push us to the
+  /// force limit for a fault that is not ours. While the peer says so, a gain factor goes
+  /// linearly (smoothstep-shaped, no force-rate step) from 1 down to peer_starving_gain in
+  /// peer_starving_ease_s; once it stops saying so, back to 1 in peer_starving_recover_s.
+  /// The factor scales the whole PD force on top of the envelope (and of a gain override).
+  double peer_starving_ease_s = 0.1;
+  double peer_starving_recover_s = 0.5;
+  double peer_starving_gain = 0.0;  ///< the factor's floor, 0…1 (0: no force while it lasts)
 };
 
 /// Why the envelope is where it is (for status reports).
@@ -107,12 +117,21 @@ class Controller {
   [[nodiscard]] const ControllerConfig& config() const noexcept { return config_; }
   /// Gaps longer than stall_gap_s seen between ticks (any thread).
   [[nodiscard]] std::uint64_t stalls() const noexcept { return stalls_.load(std::memory_order_relaxed); }
+  /// The peer-starving gain factor applied to the last force, peer_starving_gain…1.
+  [[nodiscard]] double peer_ease() const noexcept { return peer_ease_; }
+  /// Ticks computed while the link was up and the peer said it was starving (any thread).
+  [[nodiscard]] std::uint64_t peer_starving_ticks() const noexcept {
+    return peer_starving_ticks_.load(std::memory_order_relaxed);
+  }
 
  private:
   ControllerConfig config_;
   std::atomic<bool> stop_requested_{false};
   std::atomic<bool> stopped_{false};
   std::atomic<std::uint64_t> stalls_{0};
+  std::atomic<std::uint64_t> peer_starving_ticks_{0};
+  double peer_ramp_ = 1.0;  // linear peer_starving ramp, 0…1 (1: the peer is fine)
+  double peer_ease_ = 1.0;  // the factor from it
   double ramp_ = 0.0;  // linear 0…1
   double envelope_ = 0.0;
   EnvelopeState state_ = EnvelopeState::off;

@@ -32,6 +32,9 @@ struct SiteReport {
   std::string link_status;     ///< at the end
   double delay_ms = 0.0;       ///< controller's filtered one-way delay at the end
   link::LinkCounters link{};
+  /// Ticks with the link up while the peer said its playout of us starved (the controller
+  /// eased off, ControllerConfig::peer_starving_ease_s).
+  std::uint64_t peer_starving_ticks = 0;
   nlohmann::ordered_json link_json;  ///< extra link figures as a JSON object (null = none)
   std::uint64_t log_written = 0;
   std::uint64_t log_dropped = 0;

@@ -28,6 +28,7 @@
 #include "telementor/link/clock_sync.hpp"
 #include "telementor/link/jitter_buffer.hpp"
 #include "telementor/link/link_codec.hpp"
+#include "telementor/link/link_stats.hpp"
 #include "telementor/core/transport.hpp"
 
 namespace telementor::link {
@@ -49,6 +50,16 @@ struct HapticChannelConfig {
   /// backlog that waited in the socket kept out of the delay measurement
   /// (JitterBuffer::on_local_stall). 0 = the Case II timeout, M·T_s.
   core::Nanos local_stall_threshold{0};
+  /// Playout starvation (issue 19): when at least this share of the last
+  /// PlayoutStarvation::kFrames playout frames were starved, or the link fell down after
+  /// being up, every sample we send carries sample_flags::kPlayoutStarving (and the share,
+  /// SampleMessage::starved_permille), so the peer, whose state we no longer track, eases
+  /// its guiding force off. In (0, 1]. Random loss of a few % stays far below the default
+  /// (mean 3 of 64 frames at 5 %); a flood that costs whole bursts does not.
+  double starving_share = 0.25;
+  /// A frame released more than this after its due time counts as starved (the channel
+  /// thread fell behind). 0 = 2·sample_period.
+  core::Nanos starving_late_slack{0};
   JitterBufferConfig jitter;                         ///< jitter.sample_period is set to sample_period
   ClockSyncConfig clock_sync;
   ValidationLimits limits;
@@ -80,6 +91,9 @@ struct ChannelCounters {
   /// of our stalls: their arrival stamp t2 would be the resume, not the arrival, and the
   /// peer would take the stall for a clock step (T_d^max back to its start value).
   std::uint64_t sync_unanswered_after_stall = 0;
+  /// Samples we sent flagged kPlayoutStarving; accepted samples the peer sent so flagged.
+  std::uint64_t starving_samples_sent = 0;
+  std::uint64_t peer_starving_samples = 0;
 };
 
 /// A consistent view of the channel for reports and the servo (copyable, fixed size).
@@ -95,6 +109,10 @@ struct ChannelStatus {
   ChannelCounters counters;
   StatusMessage peer_report;       ///< the peer's last StatusReport (its view of our samples)
   bool have_peer_report = false;
+  bool starving = false;                  ///< what our samples say now (HapticChannel::starving)
+  std::uint32_t starved_permille = 0;     ///< of our recent playout frames
+  bool peer_starving = false;             ///< what the peer's newest sample said
+  std::uint32_t peer_starved_permille = 0;
 };
 
 class HapticChannel {
@@ -127,6 +145,18 @@ class HapticChannel {
   [[nodiscard]] const ClockSync& clock_sync() const noexcept { return sync_; }
   [[nodiscard]] const HapticChannelConfig& config() const noexcept { return config_; }
   [[nodiscard]] std::uint64_t last_sequence_sent() const noexcept { return next_sequence_ - 1; }
+  /// Whether our playout of the peer is starving, as of the last poll(): at least
+  /// starving_share of the last PlayoutStarvation::kFrames frames starved; or, once the
+  /// link has been up, it is not up, or up again but no frame played yet; or no frame for
+  /// T_d^max + kFrames periods. What the samples we send now say.
+  [[nodiscard]] bool starving() const noexcept { return starving_; }
+  /// Of our last playout frames, the share starved, per mille (1000 while not up after
+  /// having been up, or without frames).
+  [[nodiscard]] std::uint32_t starved_permille() const noexcept { return starved_permille_; }
+  /// What the peer's newest accepted sample said of its playout of ours (false when the
+  /// link is not up, or the peer is an older build that never says).
+  [[nodiscard]] bool peer_starving() const noexcept { return peer_starving_; }
+  [[nodiscard]] std::uint32_t peer_starved_permille() const noexcept { return peer_starved_permille_; }
 
  private:
   struct SinkAdapter final : PlayoutSink {
@@ -143,6 +173,8 @@ class HapticChannel {
   void run_timers(core::Nanos now) noexcept;
   void go_down(core::Nanos now) noexcept;  // after the jitter buffer has stopped: handshake anew
   [[nodiscard]] core::Nanos stall_threshold() const noexcept;
+  void note_peer_sample(const SampleMessage& s) noexcept;
+  void update_starving(core::Nanos now) noexcept;
 
   HapticChannelConfig config_;
   core::DatagramTransport& transport_;
@@ -171,6 +203,16 @@ class HapticChannel {
   core::Nanos next_status_{core::Nanos::min()};
   StatusMessage peer_report_;
   bool have_peer_report_ = false;
+  PlayoutStarvation starvation_;  // of our playout frames since the link last came up
+  bool was_up_ = false;           // the link has been up (a later down is starvation, not a start)
+  core::Nanos last_frame_{0};     // release of our newest playout frame, or when the link came up
+  bool fed_since_up_ = false;     // a frame was played since the link last came up
+  bool rejoined_ = false;         // that come-up followed a down
+  bool starving_ = false;
+  std::uint32_t starved_permille_ = 0;
+  bool peer_starving_ = false;
+  std::uint32_t peer_starved_permille_ = 0;
+  std::uint64_t peer_flags_sequence_ = 0;  // the sample the peer's flags above came from
   mutable ChannelCounters counters_;
 };
 

@@ -62,6 +62,8 @@ struct RemoteSnapshot {
   ChannelCounters counters;    ///< newest counters
   Vec3 remote_energy_in_mj = Vec3::Zero();  ///< HapticChannel::remote_energy() received_mj
   std::uint64_t remote_energy_samples = 0;
+  bool peer_starving = false;              ///< HapticChannel::peer_starving()
+  std::uint32_t peer_starved_permille = 0;
   std::uint64_t sequence = 0;  ///< publication number (increments per publish)
 };
 

@@ -44,6 +44,8 @@ inline constexpr std::uint32_t kForceActive = 1;
 inline constexpr std::uint32_t kDeviceFault = 2;
 inline constexpr std::uint32_t kTimingOverrun = 4;
 inline constexpr std::uint32_t kAdaptiveActive = 8;
+/// The sender's playout of our samples is starving (HapticChannelConfig::starving_share).
+inline constexpr std::uint32_t kPlayoutStarving = 16;
 }  // namespace sample_flags
 
 /// One device state (HapticSample). Times on the sender's clock.
@@ -54,6 +56,9 @@ struct SampleMessage {
   Vec3 force_n = Vec3::Zero(); ///< guiding force applied by the sender, N
   std::uint32_t flags = 0;     ///< sample_flags bits
   PortEnergy energy{};         ///< the sender's input-energy books (epoch 0: none sent)
+  /// Of the sender's recent playout frames, the share starved, per mille (0..1000; an
+  /// older sender sends none: 0). Goes with sample_flags::kPlayoutStarving.
+  std::uint32_t starved_permille = 0;
 };
 struct SyncRequestMessage {
   std::uint32_t exchange_id = 0;
@@ -121,6 +126,7 @@ enum class RejectReason : std::uint8_t {
   jerk_out_of_range,
   force_out_of_range,
   energy_out_of_range,   ///< a passivity energy book negative
+  starved_out_of_range,  ///< playout_starved_permille above 1000
   kCount
 };
 inline constexpr std::size_t kRejectReasonCount = static_cast<std::size_t>(RejectReason::kCount);

@@ -51,4 +51,30 @@ class InterarrivalJitter {
   double jitter_ns_ = 0.0;
 };
 
+/// Whether the last kFrames playout frames were starved (concealed: no sample in time, or
+/// released late: the thread that plays them out fell behind), as a share. What a flood or
+/// a starved channel thread does to one site, measured where it shows: at its playout.
+/// Per frame O(1) (a 64-bit shift register and a popcount).
+class PlayoutStarvation {
+ public:
+  static constexpr int kFrames = 64;
+  /// One released frame; `starved`: concealed, or released later than the allowed slack.
+  void add(bool starved) noexcept {
+    bits_ = (bits_ << 1) | (starved ? 1U : 0U);
+    if (frames_ < kFrames) ++frames_;
+  }
+  /// Forgets the window (a new playout: what came before says nothing of it).
+  void clear() noexcept { bits_ = 0, frames_ = 0; }
+  /// Starved frames among the last min(frames, kFrames).
+  [[nodiscard]] int starved() const noexcept;
+  /// starved() over kFrames, 0..1 (a short window counts the frames not yet seen as fine:
+  /// a fresh playout is not called starving on its first concealed frame).
+  [[nodiscard]] double share() const noexcept { return static_cast<double>(starved()) / kFrames; }
+  [[nodiscard]] int frames() const noexcept { return frames_; }
+
+ private:
+  std::uint64_t bits_ = 0;
+  int frames_ = 0;
+};
+
 }  // namespace telementor::link

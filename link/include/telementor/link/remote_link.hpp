@@ -49,6 +49,11 @@ struct RemoteView {
   Vec3 remote_energy_in_mj = Vec3::Zero();
   /// Samples that carried energy books (0: the peer sends none).
   std::uint64_t remote_energy_samples = 0;
+  /// The peer says its playout of OUR samples is starving (a flood, a starved thread): it
+  /// is not tracking us, so the controller eases its force off (ControllerConfig::
+  /// peer_starving_ease_s). Taken from the peer's newest sample on arrival, not at playout.
+  bool peer_starving = false;
+  std::uint32_t peer_starved_permille = 0;  ///< the share it reports, per mille
 };
 
 /// The servo-facing side of the haptic link. One servo thread calls push_local/remote.
