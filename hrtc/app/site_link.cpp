@@ -134,7 +134,9 @@ class UdpSiteLink final : public SiteLink {
     o["udp"] = {{"received", u.received},         {"foreign", u.foreign},
                 {"ring_overflow", u.ring_overflow}, {"truncated", u.truncated},
                 {"receive_errors", u.receive_errors}, {"sent", u.sent},
-                {"send_would_block", u.send_would_block}, {"send_errors", u.send_errors}};
+                {"send_would_block", u.send_would_block}, {"send_errors", u.send_errors},
+                {"receive_batches", u.receive_batches}, {"kernel_stamped", u.kernel_stamped},
+                {"stamp_fallbacks", u.stamp_fallbacks}};
     o["security"] = security_json(u, layers.security);
     if (layers.netem) {  // read after stop(): the emulator belongs to the channel thread
       const netem::Tally& t = *layers.netem;

@@ -7,6 +7,7 @@
 #include <netinet/in.h>
 #include <sys/socket.h>
 #include <sys/uio.h>
+#include <time.h>
 
 #include <algorithm>
 #include <array>
@@ -69,6 +70,120 @@ struct AsioUdpTransport::Impl {
   std::atomic<int> last_receive_errno{0};
 
   static void bump(std::atomic<std::uint64_t>& c) { c.store(c.load(std::memory_order_relaxed) + 1, std::memory_order_relaxed); }
+  static void add(std::atomic<std::uint64_t>& c, std::uint64_t n) {
+    c.store(c.load(std::memory_order_relaxed) + n, std::memory_order_relaxed);
+  }
+
+  // Receive::caller: what one recvmmsg read, handed out by receive() in arrival order.
+  // Preallocated (about 100 KB), so receiving never allocates.
+  struct Batch {
+    static constexpr std::size_t kControl = CMSG_SPACE(sizeof(std::uint32_t)) + CMSG_SPACE(sizeof(timespec));
+    std::array<std::array<std::byte, core::kMaxDatagramBytes>, kReceiveBatch> data{};
+    std::array<mmsghdr, kReceiveBatch> msgs{};
+    std::array<iovec, kReceiveBatch> iov{};
+    std::array<sockaddr_in, kReceiveBatch> names{};
+    std::array<std::array<char, kControl>, kReceiveBatch> control{};
+    std::array<core::Endpoint, kReceiveBatch> from{};
+    std::array<core::Nanos, kReceiveBatch> time{};
+    std::array<std::size_t, kReceiveBatch> kept{};  // indices of the datagrams from the peer
+    std::size_t count = 0, next = 0;                // kept[next..count) not yet handed out
+  };
+  Batch batch;
+  bool kernel_timestamps = false;
+  std::atomic<std::uint64_t> receive_batches{0}, kernel_stamped{0}, stamp_fallbacks{0};
+
+  // Reads what the socket holds, up to kReceiveBatch, with one non-blocking recvmmsg. False
+  // when nothing from the peer was read (empty socket, an error, only foreign senders).
+  bool refill() noexcept {
+    Batch& b = batch;
+    b.count = b.next = 0;
+    for (;;) {
+      for (std::size_t i = 0; i < kReceiveBatch; ++i) {
+        b.iov[i] = {b.data[i].data(), b.data[i].size()};
+        msghdr& m = b.msgs[i].msg_hdr;
+        m.msg_name = &b.names[i];
+        m.msg_namelen = sizeof(sockaddr_in);
+        m.msg_iov = &b.iov[i];
+        m.msg_iovlen = 1;
+        m.msg_control = b.control[i].data();
+        m.msg_controllen = b.control[i].size();
+        m.msg_flags = 0;
+        b.msgs[i].msg_len = 0;
+      }
+      // MSG_TRUNC: msg_len is each datagram's full length even when it was cut.
+      const int r = ::recvmmsg(fd, b.msgs.data(), static_cast<unsigned>(kReceiveBatch), MSG_DONTWAIT | MSG_TRUNC, nullptr);
+      if (r <= 0) {
+        const int err = errno;
+        if (r < 0 && err != EAGAIN && err != EWOULDBLOCK && err != EINTR) {
+          // ICMP port unreachable (ECONNREFUSED) on a connected socket and the like: counted,
+          // and the caller just sees nothing to read now.
+          bump(receive_errors);
+          last_receive_errno.store(err, std::memory_order_relaxed);
+        }
+        return false;
+      }
+      bump(receive_batches);
+      // One read time and one wall-clock reading for the batch: a datagram's time on our
+      // clock is the read time minus its age, the age measured on the kernel's (wall) clock.
+      const core::Nanos now = clock.now();
+      timespec wall{};
+      (void)::clock_gettime(CLOCK_REALTIME, &wall);
+      const std::int64_t wall_ns = static_cast<std::int64_t>(wall.tv_sec) * 1'000'000'000 + wall.tv_nsec;
+      std::uint64_t stamped = 0, fallbacks = 0, from_peer = 0, truncated_n = 0, foreign_n = 0;
+      for (std::size_t i = 0; i < static_cast<std::size_t>(r); ++i) {
+        const msghdr& m = b.msgs[i].msg_hdr;
+        core::Nanos t = now;
+        for (const cmsghdr* c = CMSG_FIRSTHDR(&m); c != nullptr; c = CMSG_NXTHDR(const_cast<msghdr*>(&m), const_cast<cmsghdr*>(c))) {
+          if (c->cmsg_level != SOL_SOCKET) continue;
+          if (c->cmsg_type == SO_RXQ_OVFL) {
+            // The kernel's running count of datagrams it dropped on this socket's full buffer
+            // (the caller-mode "ring"), so overflow is counted here too.
+            std::uint32_t dropped = 0;
+            std::memcpy(&dropped, CMSG_DATA(c), sizeof dropped);
+            ring_overflow.store(dropped, std::memory_order_relaxed);
+          } else if (c->cmsg_type == SCM_TIMESTAMPNS) {
+            timespec ts{};
+            std::memcpy(&ts, CMSG_DATA(c), sizeof ts);
+            const std::int64_t age = wall_ns - (static_cast<std::int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec);
+            if (age >= 0 && age <= kMaxStampAge.count()) {
+              t = now - core::Nanos{age};
+              ++stamped;
+            } else {
+              ++fallbacks;
+            }
+          }
+        }
+        const sockaddr_in& a = b.names[i];
+        const core::Endpoint sender{ntohl(a.sin_addr.s_addr), ntohs(a.sin_port)};
+        std::uint64_t p = peer.load(std::memory_order_acquire);
+        if (p == 0) {
+          p = pack(sender);
+          peer.store(p, std::memory_order_release);  // "any": the first sender is the peer
+        }
+        if (!connected && unpack(p) != sender) {
+          ++foreign_n;
+          continue;
+        }
+        if (b.msgs[i].msg_len > core::kMaxDatagramBytes || (m.msg_flags & MSG_TRUNC) != 0) {
+          ++truncated_n;
+          b.msgs[i].msg_len = std::max<unsigned>(b.msgs[i].msg_len, core::kMaxDatagramBytes + 1);
+        }
+        b.from[i] = sender;
+        b.time[i] = t;
+        b.kept[b.count++] = i;
+        ++from_peer;
+      }
+      add(received, from_peer);
+      add(truncated, truncated_n);
+      add(foreign, foreign_n);
+      if (kernel_timestamps) {
+        add(kernel_stamped, stamped);
+        add(stamp_fallbacks, fallbacks);
+      }
+      if (b.count > 0) return true;
+      // Only foreign senders in this batch: try the next (bounded by what the socket holds).
+    }
+  }
 
   void start_receive() {
     const std::size_t t = tail.load(std::memory_order_relaxed);
@@ -143,6 +258,9 @@ AsioUdpTransport::AsioUdpTransport(const AsioUdpConfig& config, const core::Cloc
     (void)::setsockopt(im.fd, SOL_SOCKET, SO_RCVBUFFORCE, &config.socket_buffer_bytes, sizeof(int));
     const int on = 1;
     (void)::setsockopt(im.fd, SOL_SOCKET, SO_RXQ_OVFL, &on, sizeof on);
+    if (config.kernel_timestamps) {
+      im.kernel_timestamps = ::setsockopt(im.fd, SOL_SOCKET, SO_TIMESTAMPNS, &on, sizeof on) == 0;
+    }
     doorbell_.watch(im.fd);
     return;
   }
@@ -216,63 +334,24 @@ std::error_code AsioUdpTransport::receive(std::span<std::byte> buffer, core::Dat
 
 std::error_code AsioUdpTransport::receive_direct(std::span<std::byte> buffer, core::DatagramInfo& info) noexcept {
   Impl& im = *impl_;
-  const std::size_t room = std::min(buffer.size(), core::kMaxDatagramBytes);
-  for (;;) {
-    sockaddr_in from{};
-    iovec iov{buffer.data(), room};
-    msghdr msg{};
-    msg.msg_name = &from;
-    msg.msg_namelen = sizeof from;
-    msg.msg_iov = &iov;
-    msg.msg_iovlen = 1;
-    alignas(cmsghdr) std::array<char, CMSG_SPACE(sizeof(std::uint32_t))> control{};
-    msg.msg_control = control.data();
-    msg.msg_controllen = control.size();
-    // MSG_TRUNC: the return value is the datagram's full length even when it was cut.
-    const ssize_t r = ::recvmsg(im.fd, &msg, MSG_DONTWAIT | MSG_TRUNC);
-    if (r < 0) {
-      const int err = errno;
-      if (err == EAGAIN || err == EWOULDBLOCK || err == EINTR) return core::TransportErrc::would_block;
-      // ICMP port unreachable (ECONNREFUSED) on a connected socket and the like: counted,
-      // and the caller just sees nothing to read now.
-      Impl::bump(im.receive_errors);
-      im.last_receive_errno.store(err, std::memory_order_relaxed);
-      return core::TransportErrc::would_block;
-    }
-    const core::Nanos now = im.clock.now();
-    // SO_RXQ_OVFL: the kernel's running count of datagrams it dropped on this socket's full
-    // buffer (the caller-mode "ring"), so overflow is counted here too.
-    for (cmsghdr* c = CMSG_FIRSTHDR(&msg); c != nullptr; c = CMSG_NXTHDR(&msg, c)) {
-      if (c->cmsg_level == SOL_SOCKET && c->cmsg_type == SO_RXQ_OVFL) {
-        std::uint32_t dropped = 0;
-        std::memcpy(&dropped, CMSG_DATA(c), sizeof dropped);
-        im.ring_overflow.store(dropped, std::memory_order_relaxed);
-      }
-    }
-    const core::Endpoint sender{ntohl(from.sin_addr.s_addr), ntohs(from.sin_port)};
-    std::uint64_t p = im.peer.load(std::memory_order_acquire);
-    if (p == 0) {
-      p = pack(sender);
-      im.peer.store(p, std::memory_order_release);  // "any": the first sender is the peer
-    }
-    if (!im.connected && unpack(p) != sender) {
-      Impl::bump(im.foreign);
-      continue;
-    }
-    const auto n = static_cast<std::size_t>(r);
-    if (n > core::kMaxDatagramBytes) Impl::bump(im.truncated);
-    info.size = std::min(n, room);
-    info.truncated = n > room;
-    info.from = sender;
-    info.rx_time = now;
-    Impl::bump(im.received);
-    return {};
-  }
+  Impl::Batch& b = im.batch;
+  if (b.next == b.count && !im.refill()) return core::TransportErrc::would_block;
+  const std::size_t i = b.kept[b.next++];
+  const std::size_t full = b.msgs[i].msg_len;  // the datagram's length (MSG_TRUNC), even if cut
+  const std::size_t got = std::min(full, core::kMaxDatagramBytes);
+  const std::size_t n = std::min(got, buffer.size());
+  if (n > 0) std::memcpy(buffer.data(), b.data[i].data(), n);
+  info.size = n;
+  info.truncated = n < full;
+  info.from = b.from[i];
+  info.rx_time = b.time[i];
+  return {};
 }
 
 void AsioUdpTransport::wait_readable(core::Nanos timeout) noexcept {
   const std::uint32_t token = doorbell_.token();
   if (impl_->head.load(std::memory_order_relaxed) != impl_->tail.load(std::memory_order_acquire)) return;
+  if (impl_->batch.next != impl_->batch.count) return;  // read, not yet handed out (Receive::caller)
   doorbell_.wait(token, timeout);
 }
 
@@ -289,6 +368,9 @@ UdpCounters AsioUdpTransport::counters() const noexcept {
   c.foreign = im.foreign.load(std::memory_order_relaxed);
   c.receive_errors = im.receive_errors.load(std::memory_order_relaxed);
   c.last_receive_errno = im.last_receive_errno.load(std::memory_order_relaxed);
+  c.receive_batches = im.receive_batches.load(std::memory_order_relaxed);
+  c.kernel_stamped = im.kernel_stamped.load(std::memory_order_relaxed);
+  c.stamp_fallbacks = im.stamp_fallbacks.load(std::memory_order_relaxed);
   return c;
 }
 

@@ -120,6 +120,55 @@ TEST_P(AsioUdp, RefusesOversizedAndCountsBurstsInOrder) {
     EXPECT_EQ(static_cast<int>(buf[0]) | (static_cast<int>(buf[1]) << 8), i);
   }
   EXPECT_EQ(b.counters().ring_overflow, 0U);
+  if (GetParam() == Receive::caller) {
+    // The burst waited in the socket: drained kReceiveBatch at a time, not one syscall each.
+    EXPECT_LE(b.counters().receive_batches, 500 / kReceiveBatch + 10);
+    EXPECT_EQ(b.counters().kernel_stamped, 500U);
+    EXPECT_EQ(b.counters().received, 500U);
+  }
+}
+
+// A datagram read 50 ms after it arrived keeps its arrival time (SO_TIMESTAMPNS), as a
+// backlog read after a stall must: its delay is the network's, not the reader's.
+TEST(AsioUdpCaller, ABacklogKeepsItsKernelArrivalTimes) {
+  core::SteadyClock clock;
+  AsioUdpConfig cb{{kLoopback, 0}, std::nullopt};
+  cb.receive = Receive::caller;
+  AsioUdpTransport b(cb, clock);
+  AsioUdpTransport a(AsioUdpConfig{{kLoopback, 0}, b.local_endpoint()}, clock);
+  const core::Nanos before = clock.now();
+  for (int i = 0; i < 3; ++i) {
+    const std::array<std::byte, 1> d{static_cast<std::byte>(i)};
+    ASSERT_FALSE(a.send(d));
+  }
+  const core::Nanos sent = clock.now();
+  std::this_thread::sleep_for(milliseconds(50));
+  std::array<std::byte, core::kMaxDatagramBytes> buf{};
+  core::DatagramInfo info;
+  for (int i = 0; i < 3; ++i) {
+    ASSERT_TRUE(receive_one(b, buf, info)) << i;
+    EXPECT_EQ(static_cast<int>(buf[0]), i);
+    const core::Nanos read = clock.now();
+    EXPECT_GE(info.rx_time, before) << i;  // not before it was sent
+    // Stamped on arrival (loopback: within the send calls), not at the read 50 ms later. The
+    // bound allows the sender being descheduled 25 ms between its sends and the clock read.
+    EXPECT_LE(info.rx_time, sent + milliseconds(25)) << i;
+    EXPECT_GE(read - info.rx_time, milliseconds(25)) << i;
+  }
+  EXPECT_EQ(b.counters().kernel_stamped, 3U);
+  EXPECT_EQ(b.counters().stamp_fallbacks, 0U);
+
+  // Without kernel stamps: the read time.
+  AsioUdpConfig cc = cb;
+  cc.kernel_timestamps = false;
+  AsioUdpTransport c(cc, clock);
+  AsioUdpTransport d(AsioUdpConfig{{kLoopback, 0}, c.local_endpoint()}, clock);
+  ASSERT_FALSE(d.send(std::array<std::byte, 1>{std::byte{7}}));
+  std::this_thread::sleep_for(milliseconds(50));
+  const core::Nanos before_read = clock.now();
+  ASSERT_TRUE(receive_one(c, buf, info));
+  EXPECT_GE(info.rx_time, before_read);
+  EXPECT_EQ(c.counters().kernel_stamped, 0U);
 }
 
 TEST_P(AsioUdp, WaitReadableReturnsOnArrivalOrTimeout) {

@@ -14,11 +14,17 @@
 //             (preallocated at construction, single producer / single consumer, lock-free),
 //             stamps it with the transport's Clock, publishes it and rings doorbell().
 //             receive() copies the oldest slot out. A full ring drops the datagram (counted).
-//  caller     no I/O thread: receive() itself reads the socket (non-blocking recvmsg on the
-//             native descriptor, stamped when read) and doorbell() watches the descriptor, so
-//             a consumer sleeping in doorbell().wait() is woken by the kernel the moment a
-//             datagram lands: one thread hand-off fewer on the way in (see tools/bench/link_bench).
-//             The kernel's socket buffer is the ring; the consumer must poll or wait on doorbell().
+//  caller     no I/O thread: receive() itself reads the socket and doorbell() watches the
+//             descriptor, so a consumer sleeping in doorbell().wait() is woken by the kernel
+//             the moment a datagram lands: one thread hand-off fewer on the way in (see
+//             tools/bench/link_bench). The kernel's socket buffer is the ring; the consumer
+//             must poll or wait on doorbell(). The socket is drained in batches: one
+//             non-blocking recvmmsg takes up to kReceiveBatch datagrams into a preallocated
+//             batch, and receive() hands them out one by one (a flood costs one syscall per
+//             batch, not per datagram). With kernel_timestamps each datagram carries the
+//             kernel's arrival stamp (SO_TIMESTAMPNS), mapped onto the transport's Clock by
+//             its age, so a backlog read late (a stall, a burst behind a flood) keeps its
+//             true arrival times.
 //
 // Peer: a fixed endpoint, or "any": the first datagram's source becomes the peer and
 // datagrams from anyone else are then dropped (counted). send() before a peer is known
@@ -45,7 +51,16 @@ struct AsioUdpConfig {
   /// Who reads the socket (see the file comment). rx_slots and realtime_priority apply to io_thread only.
   enum class Receive : std::uint8_t { io_thread, caller };
   Receive receive = Receive::io_thread;
+  /// Receive::caller: stamp datagrams with the kernel's arrival time (SO_TIMESTAMPNS) instead
+  /// of the time they were read. A stamp the wall clock makes implausible (older than
+  /// kMaxStampAge, or in the future: the wall clock was stepped) falls back to the read time.
+  bool kernel_timestamps = true;
 };
+
+/// Datagrams one recvmmsg takes at most (Receive::caller).
+inline constexpr std::size_t kReceiveBatch = 64;
+/// A kernel stamp older than this is not believed (a wall-clock step between stamp and read).
+inline constexpr core::Nanos kMaxStampAge{std::chrono::seconds(30)};
 
 /// Counters of the socket's life, monotonically increasing; readable from any thread.
 struct UdpCounters {
@@ -59,6 +74,9 @@ struct UdpCounters {
   std::uint64_t foreign = 0;         ///< dropped: not from the peer
   std::uint64_t receive_errors = 0;  ///< OS errors on receive
   int last_receive_errno = 0;
+  std::uint64_t receive_batches = 0; ///< Receive::caller: recvmmsg calls that returned datagrams
+  std::uint64_t kernel_stamped = 0;  ///< datagrams stamped with the kernel's arrival time
+  std::uint64_t stamp_fallbacks = 0; ///< kernel stamps not believed (read time used instead)
 };
 
 class AsioUdpTransport final : public core::DatagramTransport {
@@ -73,7 +91,8 @@ class AsioUdpTransport final : public core::DatagramTransport {
   /// Non-blocking sendto from the calling thread (one sending thread). noexcept, no allocation.
   std::error_code send(std::span<const std::byte> payload) noexcept override;
   /// Takes the oldest received datagram (one receiving thread). noexcept, no allocation;
-  /// in Receive::caller mode one recvmsg syscall per call (more when dropping foreign senders).
+  /// in Receive::caller mode one recvmmsg syscall per kReceiveBatch datagrams (and one that
+  /// finds the socket empty).
   std::error_code receive(std::span<std::byte> buffer, core::DatagramInfo& info) noexcept override;
   /// Sleeps until a datagram is waiting, doorbell() rings, or timeout passes.
   void wait_readable(core::Nanos timeout) noexcept override;
