@@ -42,4 +42,6 @@ if(TELEMENTOR_BUILD_BENCH)
   telementor_add_bench(remote_predictor_bench LIBS telementor::predictor)
   telementor_add_bench(rendering_bench LIBS telementor::rendering)
   telementor_add_bench(security_bench LIBS telementor::security PkgConfig::SODIUM)
+  # The flood campaign's sender (tools/flood_campaign.py): a figures CLI, not a benchmark.
+  telementor_add_bench(flood LIBS telementor::security CLI11::CLI11 nlohmann_json::nlohmann_json)
 endif()

@@ -88,19 +88,39 @@ def recovery(rows, pre_ms: float, resume: float, end: float):
     return last_bad - resume, at2
 
 
-def one_run(build: Path, stall_s: float, seed: int, work: Path, pre_s: float, post_s: float) -> dict:
+def start_pair(build: Path, work: Path, duration: float, seed: int, configs: Path = ROOT / "configs"):
+    """Starts a mentor and a trainee hrtc on loopback (shipped configs, a fresh key, per-tick
+    logs and stats JSON in `work`). Returns ({role: Popen}, {role: haptic port})."""
     hrtc = build / "hrtc" / "hrtc"
     key = work / "key"
     subprocess.run([str(build / "tools" / "telementor"), "keygen", "-o", str(key)], check=True, capture_output=True)
     pm, pt = free_udp_port(), free_udp_port()
-    duration = pre_s + stall_s + post_s
     procs = {}
     for role, local, peer in (("mentor", pm, pt), ("trainee", pt, pm)):
-        args = [str(hrtc), "--config", str(ROOT / "configs" / f"{role}.yaml"), "--local", f"127.0.0.1:{local}",
+        args = [str(hrtc), "--config", str(configs / f"{role}.yaml"), "--local", f"127.0.0.1:{local}",
                 "--peer", f"127.0.0.1:{peer}", "--ve-listen", "", "--duration", f"{duration}s",
                 "--position-log", str(work / f"{role}.csv"), "--stats-json", str(work / f"{role}.json"),
                 "--set", f"network.key_file={key}", "--set", f"emulator.seed={seed}"]
         procs[role] = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    return procs, {"mentor": pm, "trainee": pt}
+
+
+def finish_pair(procs: dict, outs: dict) -> None:
+    """Kills what still runs (continued first, were it stopped); raises if a site failed."""
+    for p in procs.values():
+        if p.poll() is None:
+            p.send_signal(signal.SIGCONT)
+            p.kill()
+            p.wait()
+    for r, p in procs.items():
+        if p.returncode != 0:
+            raise RuntimeError(f"{r} exited {p.returncode}:\n{outs.get(r, '')}")
+
+
+def one_run(build: Path, stall_s: float, seed: int, work: Path, pre_s: float, post_s: float) -> dict:
+    duration = pre_s + stall_s + post_s
+    procs, _ = start_pair(build, work, duration, seed)
+    outs = {}
     t0 = time.monotonic()
     try:
         wait_up(work / "trainee.csv", t0 + pre_s)
@@ -113,14 +133,7 @@ def one_run(build: Path, stall_s: float, seed: int, work: Path, pre_s: float, po
         procs["trainee"].send_signal(signal.SIGCONT)
         outs = {r: p.communicate(timeout=duration + 20)[0] for r, p in procs.items()}
     finally:
-        for p in procs.values():
-            if p.poll() is None:
-                p.send_signal(signal.SIGCONT)
-                p.kill()
-                p.wait()
-    for r, p in procs.items():
-        if p.returncode != 0:
-            raise RuntimeError(f"{r} exited {p.returncode}:\n{outs[r]}")
+        finish_pair(procs, outs)
     logs = {r: read_log(work / f"{r}.csv") for r in procs}
     stats = {r: json.loads((work / f"{r}.json").read_text()) for r in procs}
     end = min(rows[-1][0] for rows in logs.values())
