@@ -155,13 +155,13 @@ TEST(SimulatedPair, IsDeterministic) {
   EXPECT_GT(a.trainee.link.lost, 0u);
 }
 
-// A trainee whose playout of the mentor starves (here: 40 % of the mentor's datagrams lost on
+// A trainee whose playout of the mentor starves (here: 70 % of the mentor's datagrams lost on
 // the way, as a flood at the trainee's socket does) conceals most frames, so its own force
 // ramps down and it drifts. It says so in its samples, and the mentor, which loses nothing,
 // eases off instead of pulling its hand towards a trainee that is not following.
 TEST(SimulatedPair, AStarvingTraineeDoesNotDragTheMentor) {
   const auto run = [](const char* gain) {
-    std::vector<ConfigOverride> m = overrides("delay 5ms loss random 40%", "adaptive");
+    std::vector<ConfigOverride> m = overrides("delay 5ms loss random 70%", "adaptive");
     m.push_back({"controller.peer_starving_gain", gain});
     const HrtcConfig mc = load_config(kConfigs / "mentor.yaml", m);
     const HrtcConfig tc = load_config(kConfigs / "trainee.yaml", overrides("delay 5ms", "adaptive"));

@@ -439,23 +439,23 @@ TEST(HapticChannel, AStarvingPlayoutSaysSoInItsSamplesAndStopsSayingSoOnceFed) {
   EXPECT_FALSE(p.a.peer_starving());
   EXPECT_EQ(p.b.counters().starving_samples_sent, 0U);
 
-  // Half of a's samples lost on the way to b (b's link stays up: no 50-slot hole): b's
-  // playout conceals every other frame, b says so, a hears it.
-  p.site_a.drop_sample = [](std::uint64_t seq) { return seq % 2 == 0; };
+  // Three in four of a's samples lost on the way to b (b's link stays up: no 50-slot hole):
+  // b's playout conceals three frames in four, b says so, a hears it.
+  p.site_a.drop_sample = [](std::uint64_t seq) { return seq % 4 != 0; };
   drive_both(p, seconds(2) + milliseconds(100));
   EXPECT_EQ(p.b.state(), core::LinkState::up);
   EXPECT_TRUE(p.b.starving());
-  EXPECT_NEAR(p.b.starved_permille(), 500, 20);
+  EXPECT_NEAR(p.b.starved_permille(), 750, 20);
   EXPECT_TRUE(p.a.peer_starving());
-  EXPECT_NEAR(p.a.peer_starved_permille(), 500, 20);
+  EXPECT_NEAR(p.a.peer_starved_permille(), 750, 20);
   EXPECT_EQ(p.a.status(p.clock.now()).peer_starving, true);
-  // From the first lost sample, 16 of 64 frames starved take 32 frames, then the flag
-  // travels one 5 ms delay: never more than ~45 ms.
+  // From the first lost sample's slot (~9 ms, T_d^max), 32 of 64 frames starved take ~43
+  // frames, then the flag travels one 5 ms delay: flagged from ~57 ms of the 100.
   const std::uint64_t flagged = p.a.counters().peer_starving_samples;
-  EXPECT_GE(flagged, 40U);
-  EXPECT_LE(flagged, 80U);
+  EXPECT_GE(flagged, 30U);
+  EXPECT_LE(flagged, 55U);
 
-  // Fed again: within a window's worth of good frames it stops saying so.
+  // Fed again: within a window's worth of good frames (here ~22) it stops saying so.
   p.site_a.drop_sample = nullptr;
   drive_both(p, seconds(2) + milliseconds(200));
   EXPECT_FALSE(p.b.starving());

@@ -54,9 +54,11 @@ struct HapticChannelConfig {
   /// PlayoutStarvation::kFrames playout frames were starved, or the link fell down after
   /// being up, every sample we send carries sample_flags::kPlayoutStarving (and the share,
   /// SampleMessage::starved_permille), so the peer, whose state we no longer track, eases
-  /// its guiding force off. In (0, 1]. Random loss of a few % stays far below the default
-  /// (mean 3 of 64 frames at 5 %); a flood that costs whole bursts does not.
-  double starving_share = 0.25;
+  /// its guiding force off. In (0, 1]. Loss the link is meant to ride stays below the default:
+  /// random loss of a few % (mean 3 of 64 frames at 5 %), and Gilbert-Elliott bursts of 30 %
+  /// (tests/integration/faults_test.cpp; at 25 % both sites there eased off often enough that
+  /// the trainee was no longer guided on most ticks); losing most of the peer's samples does not.
+  double starving_share = 0.5;
   /// A frame released more than this after its due time counts as starved (the channel
   /// thread fell behind). 0 = 2·sample_period.
   core::Nanos starving_late_slack{0};
