@@ -108,6 +108,8 @@ class UdpSiteLink final : public SiteLink {
         {"local_stalls", k.local_stalls},
         {"longest_stall_ms", core::to_ms(k.longest_stall)},
         {"sync_unanswered_after_stall", k.sync_unanswered_after_stall},
+        {"starving_samples_sent", k.starving_samples_sent},  // our samples saying our playout starves
+        {"peer_starving_samples", k.peer_starving_samples},  // the peer's saying so of its own
         {"samples_sent", k.samples_sent},
         {"datagrams_sent", k.datagrams_sent},
         {"send_failures", k.send_failures},
@@ -133,7 +135,9 @@ class UdpSiteLink final : public SiteLink {
     o["udp"] = {{"received", u.received},         {"foreign", u.foreign},
                 {"ring_overflow", u.ring_overflow}, {"truncated", u.truncated},
                 {"receive_errors", u.receive_errors}, {"sent", u.sent},
-                {"send_would_block", u.send_would_block}, {"send_errors", u.send_errors}};
+                {"send_would_block", u.send_would_block}, {"send_errors", u.send_errors},
+                {"receive_batches", u.receive_batches}, {"kernel_stamped", u.kernel_stamped},
+                {"stamp_fallbacks", u.stamp_fallbacks}};
     o["security"] = security_json(u, layers.security);
     if (layers.netem) {  // read after stop(): the emulator belongs to the channel thread
       const netem::Tally& t = *layers.netem;

@@ -117,6 +117,10 @@ struct HapticLink::Impl final : PlayoutSink {
     s.counters = channel.counters();
     s.remote_energy_in_mj = channel.remote_energy().received_mj();
     s.remote_energy_samples = channel.remote_energy().samples();
+    s.peer_starving = channel.peer_starving();
+    s.peer_starved_permille = channel.peer_starved_permille();
+    s.starving = channel.starving();
+    s.starved_permille = channel.starved_permille();
     s.sequence = ++published;
     snapshots.publish();
     dirty = false;
@@ -148,7 +152,7 @@ struct HapticLink::Impl final : PlayoutSink {
   LocalSample pending;
   bool have_pending = false;
   std::uint64_t next_sequence = 1;
-  std::uint64_t sent = 0, datagrams = 0, failures = 0;
+  std::uint64_t sent = 0, datagrams = 0, failures = 0, starving_sent = 0;
   Encoder encoder;
   Message sample_message;
   std::array<std::byte, core::kMaxDatagramBytes> tx{};
@@ -186,6 +190,8 @@ void HapticLink::run() noexcept {
   // Sleeps of a normal-priority thread end up to 50 µs late by default (timer slack): that
   // lateness would show in every playout slot. SCHED_FIFO threads have none anyway.
   (void)::prctl(PR_SET_TIMERSLACK, 1UL, 0UL, 0UL, 0UL);
+  // Named, so per-thread CPU (top -H, /proc/PID/task) says where a flood's time goes.
+  (void)::prctl(PR_SET_NAME, "tm-link", 0UL, 0UL, 0UL);
   const core::Nanos period = im.config.channel.sample_period;
   core::Nanos last_push{core::Nanos::min()};  // when this thread last found a push waiting
   while (running_.load(std::memory_order_acquire)) {
@@ -298,12 +304,18 @@ void HapticLink::after_tick() noexcept {
     m.force_n = p.force_n;
     m.flags = p.flags;
     m.energy = p.energy;
+    // What our playout is doing, as the channel thread last published it (this tick's
+    // remote() took the newest snapshot).
+    const RemoteSnapshot& own = im.snapshots.front();
+    m.starved_permille = own.starved_permille;
+    if (own.starving) m.flags |= sample_flags::kPlayoutStarving;
     const std::size_t n = im.encoder.encode(im.sample_message, im.tx);
     if (n == 0 || im.wire.send(std::span(im.tx).first(n))) {
       ++im.failures;
     } else {
       ++im.sent;
       ++im.datagrams;
+      if (own.starving) ++im.starving_sent;
     }
     last_sequence_.store(m.sequence, std::memory_order_release);
   }
@@ -311,6 +323,7 @@ void HapticLink::after_tick() noexcept {
   servo_samples_sent_.store(im.sent, std::memory_order_relaxed);
   servo_datagrams_sent_.store(im.datagrams, std::memory_order_relaxed);
   servo_send_failures_.store(im.failures, std::memory_order_relaxed);
+  servo_starving_sent_.store(im.starving_sent, std::memory_order_relaxed);
 }
 
 const RemoteSnapshot& HapticLink::latest() noexcept {
@@ -352,6 +365,8 @@ RemoteView HapticLink::remote(core::Nanos now) noexcept {
   v.remote_energy_in_mj = s.remote_energy_in_mj;
   v.remote_energy_samples = s.remote_energy_samples;
   v.counters.sent += impl_->sent;  // SendThread::servo: this thread's own (0 otherwise)
+  v.peer_starving = s.peer_starving && v.status == core::LinkState::up;
+  v.peer_starved_permille = s.peer_starved_permille;
   return v;
 }
 
@@ -373,6 +388,7 @@ ChannelStatus HapticLink::status() noexcept {
   // through it (the channel counted the outbox as sent; a full outbox as a failure).
   s.counters.samples_sent += servo_samples_sent_.load(std::memory_order_relaxed);
   s.counters.send_failures += servo_send_failures_.load(std::memory_order_relaxed);
+  s.counters.starving_samples_sent += servo_starving_sent_.load(std::memory_order_relaxed);
   if (impl_->config.send_from == SendThread::servo) s.counters.datagrams_sent = servo_datagrams_sent_.load(std::memory_order_relaxed);
   return s;
 }

@@ -28,6 +28,7 @@
 #include "telementor/link/clock_sync.hpp"
 #include "telementor/link/jitter_buffer.hpp"
 #include "telementor/link/link_codec.hpp"
+#include "telementor/link/link_stats.hpp"
 #include "telementor/core/transport.hpp"
 
 namespace telementor::link {
@@ -49,6 +50,18 @@ struct HapticChannelConfig {
   /// backlog that waited in the socket kept out of the delay measurement
   /// (JitterBuffer::on_local_stall). 0 = the Case II timeout, M·T_s.
   core::Nanos local_stall_threshold{0};
+  /// Playout starvation (issue 19): when at least this share of the last
+  /// PlayoutStarvation::kFrames playout frames were starved, or the link fell down after
+  /// being up, every sample we send carries sample_flags::kPlayoutStarving (and the share,
+  /// SampleMessage::starved_permille), so the peer, whose state we no longer track, eases
+  /// its guiding force off. In (0, 1]. Loss the link is meant to ride stays below the default:
+  /// random loss of a few % (mean 3 of 64 frames at 5 %), and Gilbert-Elliott bursts of 30 %
+  /// (tests/integration/faults_test.cpp; at 25 % both sites there eased off often enough that
+  /// the trainee was no longer guided on most ticks); losing most of the peer's samples does not.
+  double starving_share = 0.5;
+  /// A frame released more than this after its due time counts as starved (the channel
+  /// thread fell behind). 0 = 2·sample_period.
+  core::Nanos starving_late_slack{0};
   JitterBufferConfig jitter;                         ///< jitter.sample_period is set to sample_period
   ClockSyncConfig clock_sync;
   ValidationLimits limits;
@@ -80,6 +93,9 @@ struct ChannelCounters {
   /// of our stalls: their arrival stamp t2 would be the resume, not the arrival, and the
   /// peer would take the stall for a clock step (T_d^max back to its start value).
   std::uint64_t sync_unanswered_after_stall = 0;
+  /// Samples we sent flagged kPlayoutStarving; accepted samples the peer sent so flagged.
+  std::uint64_t starving_samples_sent = 0;
+  std::uint64_t peer_starving_samples = 0;
 };
 
 /// A consistent view of the channel for reports and the servo (copyable, fixed size).
@@ -95,6 +111,10 @@ struct ChannelStatus {
   ChannelCounters counters;
   StatusMessage peer_report;       ///< the peer's last StatusReport (its view of our samples)
   bool have_peer_report = false;
+  bool starving = false;                  ///< what our samples say now (HapticChannel::starving)
+  std::uint32_t starved_permille = 0;     ///< of our recent playout frames
+  bool peer_starving = false;             ///< what the peer's newest sample said
+  std::uint32_t peer_starved_permille = 0;
 };
 
 class HapticChannel {
@@ -130,6 +150,18 @@ class HapticChannel {
   /// Samples are sent by someone else (HapticLink with SendThread::servo): the last sequence
   /// they used, so the bye carries it. Same thread as poll().
   void set_last_sequence_sent(std::uint64_t sequence) noexcept { next_sequence_ = sequence + 1; }
+  /// Whether our playout of the peer is starving, as of the last poll(): at least
+  /// starving_share of the last PlayoutStarvation::kFrames frames starved; or, once the
+  /// link has been up, it is not up, or up again but no frame played yet; or no frame for
+  /// T_d^max + kFrames periods. What the samples we send now say.
+  [[nodiscard]] bool starving() const noexcept { return starving_; }
+  /// Of our last playout frames, the share starved, per mille (1000 while not up after
+  /// having been up, or without frames).
+  [[nodiscard]] std::uint32_t starved_permille() const noexcept { return starved_permille_; }
+  /// What the peer's newest accepted sample said of its playout of ours (false when the
+  /// link is not up, or the peer is an older build that never says).
+  [[nodiscard]] bool peer_starving() const noexcept { return peer_starving_; }
+  [[nodiscard]] std::uint32_t peer_starved_permille() const noexcept { return peer_starved_permille_; }
 
  private:
   struct SinkAdapter final : PlayoutSink {
@@ -146,6 +178,8 @@ class HapticChannel {
   void run_timers(core::Nanos now) noexcept;
   void go_down(core::Nanos now) noexcept;  // after the jitter buffer has stopped: handshake anew
   [[nodiscard]] core::Nanos stall_threshold() const noexcept;
+  void note_peer_sample(const SampleMessage& s) noexcept;
+  void update_starving(core::Nanos now) noexcept;
 
   HapticChannelConfig config_;
   core::DatagramTransport& transport_;
@@ -174,6 +208,16 @@ class HapticChannel {
   core::Nanos next_status_{core::Nanos::min()};
   StatusMessage peer_report_;
   bool have_peer_report_ = false;
+  PlayoutStarvation starvation_;  // of our playout frames since the link last came up
+  bool was_up_ = false;           // the link has been up (a later down is starvation, not a start)
+  core::Nanos last_frame_{0};     // release of our newest playout frame, or when the link came up
+  bool fed_since_up_ = false;     // a frame was played since the link last came up
+  bool rejoined_ = false;         // that come-up followed a down
+  bool starving_ = false;
+  std::uint32_t starved_permille_ = 0;
+  bool peer_starving_ = false;
+  std::uint32_t peer_starved_permille_ = 0;
+  std::uint64_t peer_flags_sequence_ = 0;  // the sample the peer's flags above came from
   mutable ChannelCounters counters_;
 };
 

@@ -62,6 +62,12 @@ struct RemoteSnapshot {
   ChannelCounters counters;    ///< newest counters
   Vec3 remote_energy_in_mj = Vec3::Zero();  ///< HapticChannel::remote_energy() received_mj
   std::uint64_t remote_energy_samples = 0;
+  bool peer_starving = false;              ///< HapticChannel::peer_starving()
+  std::uint32_t peer_starved_permille = 0;
+  /// Our own playout's word (HapticChannel::starving(), starved_permille()): what the servo
+  /// thread's own sends (SendThread::servo) must say, as the channel's would.
+  bool starving = false;
+  std::uint32_t starved_permille = 0;
   std::uint64_t sequence = 0;  ///< publication number (increments per publish)
 };
 
@@ -173,7 +179,8 @@ class HapticLink final : public RemoteLink {
   std::atomic<std::int64_t> wake_ahead_ns_{0};
   PortEnergy local_energy_{};  // servo thread only
   // send_from servo: the servo thread's figures (written by it, read by the monitoring thread).
-  std::atomic<std::uint64_t> servo_samples_sent_{0}, servo_datagrams_sent_{0}, servo_send_failures_{0};
+  std::atomic<std::uint64_t> servo_samples_sent_{0}, servo_datagrams_sent_{0}, servo_send_failures_{0},
+      servo_starving_sent_{0};
   std::atomic<std::uint64_t> last_sequence_{0};  // the servo's last sample sequence (for the bye)
   std::thread thread_;
 };
