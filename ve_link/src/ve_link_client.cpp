@@ -169,8 +169,9 @@ struct VeLinkClient::Impl {
       if (gen != generation || !running) return;
       if (ec) {
         if (ec == asio::error::eof && !decoder.finish()) {
-          protocol_errors.fetch_add(1, std::memory_order_relaxed);
-          return drop(decoder.error());
+          drop(decoder.error());
+          protocol_errors.fetch_add(1, std::memory_order_release);
+          return;
         }
         return drop(ec == asio::error::eof ? "the HRTC closed the connection" : "read: " + ec.message());
       }
@@ -181,8 +182,9 @@ struct VeLinkClient::Impl {
         const auto r = decoder.next(f);
         if (r == FrameDecoder::Result::need_more) break;
         if (r == FrameDecoder::Result::error) {
-          protocol_errors.fetch_add(1, std::memory_order_relaxed);
-          return drop(decoder.error());
+          drop(decoder.error());
+          protocol_errors.fetch_add(1, std::memory_order_release);
+          return;
         }
         if (!on_frame(f) || gen != generation) return;
       }
@@ -195,8 +197,8 @@ struct VeLinkClient::Impl {
     if (!up && !challenged && f.type == FrameType::challenge) {
       proto::VeChallenge ch;
       if (!parse_frame(f, ch, reason) || ch.server_nonce().size() != server_nonce.size()) {
-        protocol_errors.fetch_add(1, std::memory_order_relaxed);
         drop(reason.empty() ? "challenge: server_nonce is not " + std::to_string(server_nonce.size()) + " bytes" : reason);
+        protocol_errors.fetch_add(1, std::memory_order_release);
         return false;
       }
       std::copy(ch.server_nonce().begin(), ch.server_nonce().end(), server_nonce.begin());
@@ -211,19 +213,20 @@ struct VeLinkClient::Impl {
     }
     if (!up) {
       if (f.type != FrameType::hello_ack) {
-        protocol_errors.fetch_add(1, std::memory_order_relaxed);
         drop("expected hello_ack first, got " + std::string(to_string(f.type)));
+        protocol_errors.fetch_add(1, std::memory_order_release);
         return false;
       }
       proto::VeHelloAck ack;
       if (!parse_frame(f, ack, reason)) {
-        protocol_errors.fetch_add(1, std::memory_order_relaxed);
         drop(reason);
+        protocol_errors.fetch_add(1, std::memory_order_release);
         return false;
       }
       if (!ack.accepted()) {
-        if (challenged) auth_failed.fetch_add(1, std::memory_order_relaxed);
+        // The reason first, then the count (release): whoever sees the count sees why.
         drop("the HRTC refused the handshake: " + ack.reason());
+        if (challenged) auth_failed.fetch_add(1, std::memory_order_release);
         return false;
       }
       const auto& sp = ack.server_proof();
@@ -231,9 +234,9 @@ struct VeLinkClient::Impl {
           !security::verify_challenge_proof(*config.secret, security::ProofSide::server, role_byte(), client_nonce,
                                             server_nonce,
                                             std::span(reinterpret_cast<const std::uint8_t*>(sp.data()), sp.size()))) {
-        auth_failed.fetch_add(1, std::memory_order_relaxed);
         drop("the peer at " + config.host + ":" + std::to_string(config.port) +
              " did not prove it holds the site key: not our HRTC (or another key)");
+        auth_failed.fetch_add(1, std::memory_order_release);
         return false;
       }
       // A slow status rate must not look like a dead HRTC: allow three status periods.
@@ -250,8 +253,8 @@ struct VeLinkClient::Impl {
     if (f.type == FrameType::status) {
       proto::VeStatus st;
       if (!parse_frame(f, st, reason)) {
-        protocol_errors.fetch_add(1, std::memory_order_relaxed);
         drop(reason);
+        protocol_errors.fetch_add(1, std::memory_order_release);
         return false;
       }
       status_received.fetch_add(1, std::memory_order_relaxed);
@@ -261,8 +264,8 @@ struct VeLinkClient::Impl {
     if (f.type == FrameType::command_reply) {
       proto::VeCommandReply r;
       if (!parse_frame(f, r, reason)) {
-        protocol_errors.fetch_add(1, std::memory_order_relaxed);
         drop(reason);
+        protocol_errors.fetch_add(1, std::memory_order_release);
         return false;
       }
       replies_received.fetch_add(1, std::memory_order_relaxed);
@@ -274,8 +277,8 @@ struct VeLinkClient::Impl {
       }
       return true;
     }
-    protocol_errors.fetch_add(1, std::memory_order_relaxed);
     drop("unexpected " + std::string(to_string(f.type)) + " frame from the HRTC");
+    protocol_errors.fetch_add(1, std::memory_order_release);
     return false;
   }
 
@@ -385,7 +388,8 @@ bool VeLinkClient::connected() const noexcept { return impl_->up.load(); }
 
 VeLinkClientStats VeLinkClient::stats() const noexcept {
   const auto& m = *impl_;
-  auto g = [](const std::atomic<std::uint64_t>& a) { return a.load(std::memory_order_relaxed); };
+  // acquire: a counter is raised after the error that explains it (last_error()).
+  auto g = [](const std::atomic<std::uint64_t>& a) { return a.load(std::memory_order_acquire); };
   return {g(m.connect_attempts), g(m.connections),    g(m.disconnects),      g(m.status_received),
           g(m.protocol_errors),  g(m.auth_failed),     g(m.commands_sent),  g(m.replies_received)};
 }
