@@ -71,7 +71,8 @@ struct Counters {
   std::atomic<bool> client_connected{false};
 };
 
-void bump(std::atomic<std::uint64_t>& c) noexcept { c.fetch_add(1, std::memory_order_relaxed); }
+// release (and acquire in stats()): a count is visible no later than what it led to.
+void bump(std::atomic<std::uint64_t>& c) noexcept { c.fetch_add(1, std::memory_order_release); }
 
 std::string fmt(double v) {
   char buf[32];
@@ -234,7 +235,7 @@ struct VeLinkServer::Impl {
     std::erase(unproven, s);
     if (session == s) {
       session.reset();
-      counters.client_connected.store(false, std::memory_order_relaxed);
+      counters.client_connected.store(false, std::memory_order_release);
       pending.clear();
     }
   }
@@ -308,9 +309,10 @@ struct VeLinkServer::Impl {
   void refuse(const std::shared_ptr<Session>& s, proto::VeHelloAck ack, const std::string& why) {
     ack.set_accepted(false);
     ack.set_reason(why);
-    enqueue(s, FrameType::hello_ack, ack);
+    // Counted and said before the refusal goes out: a station that has read it may look.
     bump(counters.handshakes_failed);
     set_error("VE station " + s->peer + ": handshake refused: " + why);
+    enqueue(s, FrameType::hello_ack, ack);
     s->closing = true;  // closed once the refusal is written
   }
 
@@ -391,7 +393,7 @@ struct VeLinkServer::Impl {
     pending.clear();
     s->handshaken = true;
     s->handshake_timer.cancel();
-    counters.client_connected.store(true, std::memory_order_relaxed);
+    counters.client_connected.store(true, std::memory_order_release);
     enqueue(s, FrameType::hello_ack, ack);
     return !s->closed;
   }
@@ -471,9 +473,10 @@ struct VeLinkServer::Impl {
       // A station that does not read: its queue is all replies, or it has let frames drop
       // for a long stretch. Close it; its queue (and the memory) goes with it.
       if (!dropped || Clock::now() - s->last_progress >= config.outbound_stall_timeout) {
-        bump(counters.slow_clients_closed);
+        // Closed first, then counted: whoever sees the count sees the station gone.
         close_session(s, "not reading: " + std::to_string(s->drops_in_a_row) + " frames dropped in a row, " +
                              std::to_string(s->outbound.size()) + " waiting");
+        bump(counters.slow_clients_closed);
         return;
       }
       if (drop_this) return;
@@ -604,7 +607,7 @@ bool VeLinkServer::reply(std::uint32_t id, CommandResult result) noexcept { retu
 
 VeLinkServerStats VeLinkServer::stats() const noexcept {
   const auto& c = impl_->counters;
-  auto g = [](const std::atomic<std::uint64_t>& a) { return a.load(std::memory_order_relaxed); };
+  auto g = [](const std::atomic<std::uint64_t>& a) { return a.load(std::memory_order_acquire); };
   VeLinkServerStats s;
   s.connections_accepted = g(c.connections_accepted);
   s.connections_refused = g(c.connections_refused);
@@ -623,7 +626,7 @@ VeLinkServerStats VeLinkServer::stats() const noexcept {
   s.commands_forwarded = g(c.commands_forwarded);
   s.commands_timed_out = g(c.commands_timed_out);
   s.replies_sent = g(c.replies_sent);
-  s.client_connected = c.client_connected.load(std::memory_order_relaxed);
+  s.client_connected = c.client_connected.load(std::memory_order_acquire);
   return s;
 }
 
