@@ -142,11 +142,6 @@ std::string predictor_name(proto::VePredictor p) {
   return v ? std::string(predictor::to_string(*v)) : "?";
 }
 std::string link_name(proto::VeLinkStatus s) { return std::string(core::to_string(ve_link::from_proto(s))); }
-std::string ms3(double v) {
-  char b[32];
-  std::snprintf(b, sizeof b, "%.3f", v);
-  return b;
-}
 template <typename... Args>
 std::string format(const char* fmt, Args... args) {
   char b[512];
@@ -173,7 +168,7 @@ std::string join(const std::vector<std::string>& fields, const char* separator) 
   return out;
 }
 // Appends the fields joined by " | ", starting a new line (indented) wherever the next
-// field would pass `width` columns; a field longer than a whole line is cut.
+// field would pass `width` columns (a field longer than a whole line is cut by cut_lines).
 void append_wrapped(std::string& out, const std::vector<std::string>& fields, std::size_t width, std::size_t indent) {
   std::string line;
   bool first_line = true;
@@ -187,7 +182,6 @@ void append_wrapped(std::string& out, const std::vector<std::string>& fields, st
       line = first_line ? f : std::string(indent, ' ') + f;
     else
       line += " | " + f;
-    if (line.size() > width) line.resize(width);
   }
   if (!line.empty()) out += line + "\n";
 }
@@ -283,8 +277,8 @@ std::string render(const SceneSnapshot& s, const std::string& title, bool ansi, 
     const auto& q = p.pose;
     const auto& pos = q.tool().position_mm();
     const std::string name = q.station_name() + (p.local ? "*" : "");
-    const std::string p50 = p.local ? "-" : ms3(core::to_ms(p.latency_recent.p50));
-    const std::string p99 = p.local ? "-" : ms3(core::to_ms(p.latency_recent.p99));
+    const std::string p50 = p.local ? "-" : format("%.3f", core::to_ms(p.latency_recent.p50));
+    const std::string p99 = p.local ? "-" : format("%.3f", core::to_ms(p.latency_recent.p99));
     const std::string link = coloured(q) + format("%-11s", link_name(q.link_status()).c_str()) + "\x1b[0m";
     if (wide) {
       body += format("%-8s %-14.14s %9.2f %9.2f %9.2f %7.1f %8s %8s ", role_name(q.role()).c_str(), name.c_str(),
