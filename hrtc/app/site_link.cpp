@@ -122,6 +122,7 @@ class UdpSiteLink final : public SiteLink {
         {"time_down_s", core::to_seconds(k.time_down)},
         {"dropped_pushes", link_->dropped_pushes()},
         {"outbox_refused", link_->outbox_refused()},
+        {"outbox_restamped", link_->outbox_restamped()},
         // The jitter buffer's own books (JitterCounters: received = unique + duplicate +
         // too_old; unique = played + late - too_old + idle + overrun + cleared + buffered), so
         // a test balances them exactly; sent - (unique + lost) is what this side never saw.

@@ -28,6 +28,9 @@ void ClockSyncConfig::validate() const {
   }
   if (step_confirm > 16) throw InvalidArgument("clock_sync.step_confirm must be 0..16");
   if (step_confirm > 0 && step_threshold <= core::Nanos{0}) throw InvalidArgument("clock_sync.step_threshold must be > 0");
+  if (transmit_restamp_tolerance < core::Nanos{0} || transmit_restamp_tolerance >= max_rtt) {
+    throw InvalidArgument("clock_sync.transmit_restamp_tolerance must be 0 .. max_rtt");
+  }
   if (!(outlier_fence > 0.0)) {
     throw InvalidArgument("clock_sync.outlier_fence must be > 0, got " + std::to_string(outlier_fence));
   }
@@ -57,7 +60,10 @@ std::optional<SyncRequestMessage> ClockSync::poll(core::Nanos now) noexcept {
 
 bool ClockSync::on_reply(const SyncReplyMessage& reply, core::Nanos t4) noexcept {
   auto& slot = outstanding_[reply.exchange_id % kOutstanding];
-  if (reply.exchange_id == 0 || slot.first != reply.exchange_id || slot.second != reply.t1_origin) {
+  // The echoed t1 is the one the request left with: ours, or re-stamped at transmit.
+  // (slot + tolerance, not echoed - slot: a forged echo near Nanos::max() cannot overflow.)
+  const bool t1_ours = reply.t1_origin >= slot.second && reply.t1_origin <= slot.second + config_.transmit_restamp_tolerance;
+  if (reply.exchange_id == 0 || slot.first != reply.exchange_id || !t1_ours) {
     ++rejected_;
     return false;
   }

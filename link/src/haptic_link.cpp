@@ -22,10 +22,15 @@ StatePredictor* choose(StatePredictor* given, std::unique_ptr<RemoteStatePredict
   return own.get();
 }
 // The channel thread's datagrams on their way to the one sending thread (the servo's, under
-// SendThread::servo): copied into a fixed ring; receive and timing pass through.
+// SendThread::servo): copied into a fixed ring; receive and timing pass through. A datagram
+// that carries its own transmit time (a clock-sync request's t1, a reply's t3, a hello's
+// send time) is re-stamped as it really leaves: it waited up to a servo period here, and
+// that wait, read as network delay, biased the clock offset by up to ±0.46 ms.
 class Outbox final : public core::DatagramTransport {
  public:
-  Outbox(core::DatagramTransport& wire, std::size_t capacity) : wire_(wire), ring_(std::max<std::size_t>(capacity, 1)) {}
+  Outbox(core::DatagramTransport& wire, std::size_t capacity, const core::Clock& clock, std::uint64_t session_id,
+         core::Role role)
+      : wire_(wire), clock_(clock), ring_(std::max<std::size_t>(capacity, 1)), decoder_(PeerExpectation{session_id, role}) {}
   std::error_code send(std::span<const std::byte> payload) noexcept override {
     if (payload.size() > core::kMaxDatagramBytes) return core::TransportErrc::too_large;
     Datagram d;
@@ -46,21 +51,65 @@ class Outbox final : public core::DatagramTransport {
   void drain(std::uint64_t& sent, std::uint64_t& failed) noexcept {
     Datagram d;
     while (ring_.pop(d)) {
-      if (wire_.send(std::span(d.bytes).first(d.size))) ++failed;
+      std::span<const std::byte> out = std::span(d.bytes).first(d.size);
+      const std::size_t n = restamp(out);
+      if (n > 0) out = std::span(tx_).first(n);
+      if (wire_.send(out)) ++failed;
       else ++sent;
     }
   }
   [[nodiscard]] std::uint64_t refused() const noexcept { return refused_.load(std::memory_order_relaxed); }
+  /// Datagrams re-stamped at transmit (sync requests, replies, hellos).
+  [[nodiscard]] std::uint64_t restamped() const noexcept { return restamped_.load(std::memory_order_relaxed); }
 
  private:
   struct Datagram {
     std::uint16_t size = 0;
     std::array<std::byte, core::kMaxDatagramBytes> bytes;
   };
+  // The datagram with its transmit time set to now, encoded into tx_ (its size), or 0 to
+  // send it as it is (no time of its own, or not ours to read). Never earlier than stamped.
+  std::size_t restamp(std::span<const std::byte> datagram) noexcept {
+    if (decoder_.decode(datagram, message_) != RejectReason::accepted) return 0;
+    const core::Nanos now = clock_.now();
+    switch (message_.kind) {
+      case MessageKind::sync_request:
+        message_.sync_request.t1_origin = std::max(now, message_.sync_request.t1_origin);
+        break;
+      case MessageKind::sync_reply:
+        message_.sync_reply.t3_transmit = std::max(now, message_.sync_reply.t3_transmit);
+        break;
+      case MessageKind::hello:
+        message_.hello.send_time = std::max(now, message_.hello.send_time);
+        break;
+      default:
+        return 0;
+    }
+    const std::size_t n = encoder_.encode(message_, tx_);
+    if (n > 0) restamped_.fetch_add(1, std::memory_order_relaxed);
+    return n;
+  }
+
   core::DatagramTransport& wire_;
+  const core::Clock& clock_;
   boost::lockfree::spsc_queue<Datagram> ring_;
-  std::atomic<std::uint64_t> refused_{0};
+  std::atomic<std::uint64_t> refused_{0}, restamped_{0};
+  // Sending thread only: our own datagrams read back (as the peer would, but from us).
+  Decoder decoder_;
+  Encoder encoder_;
+  Message message_;
+  std::array<std::byte, core::kMaxDatagramBytes> tx_{};
 };
+
+// The channel's config as the link runs it: under SendThread::servo the outbox re-stamps a
+// sync request's t1 as it leaves, so its reply echoes a later t1 than the channel kept.
+HapticChannelConfig channel_config(const HapticLinkConfig& c) {
+  HapticChannelConfig ch = c.channel;
+  if (c.send_from == SendThread::servo) {
+    ch.clock_sync.transmit_restamp_tolerance = std::max(ch.clock_sync.transmit_restamp_tolerance, kOutboxRestampTolerance);
+  }
+  return ch;
+}
 
 }  // namespace
 
@@ -77,9 +126,9 @@ struct HapticLink::Impl final : PlayoutSink {
         observer(observer_),
         bell(wake != nullptr ? wake : &own_bell),
         wire(transport),
-        outbox(transport, config_.outbox_capacity),
+        outbox(transport, config_.outbox_capacity, clock_, config_.channel.session_id, config_.channel.role),
         channel(config_.send_from == SendThread::servo ? static_cast<core::DatagramTransport&>(outbox) : transport,
-                band ? *band : *predictor, config_.channel, this),
+                band ? *band : *predictor, channel_config(config_), this),
         queue(std::max<std::size_t>(config_.queue_capacity, 1)) {
     // The servo's own sample datagrams: the channel's session, sender and version.
     sample_message.session_id = config.channel.session_id;
@@ -380,6 +429,7 @@ predictor::Method HapticLink::method() const noexcept {
 }
 
 std::uint64_t HapticLink::outbox_refused() const noexcept { return impl_->outbox.refused(); }
+std::uint64_t HapticLink::outbox_restamped() const noexcept { return impl_->outbox.restamped(); }
 
 ChannelStatus HapticLink::status() noexcept {
   impl_->statuses.update();

@@ -125,6 +125,41 @@ TEST(ClockSync, SynchronisesLongLinksUpTo900msOneWay) {
   }
 }
 
+TEST(ClockSync, ARequestRestampedAtTransmitMatchesWithinTheTolerance) {
+  // A sending thread below (HapticLink's servo outbox) re-stamps t1 when the request really
+  // leaves: its reply echoes a later t1 than poll() kept.
+  ClockSyncConfig c;
+  c.transmit_restamp_tolerance = milliseconds(5);
+  ClockSync sync(c);
+  auto req = sync.poll(milliseconds(100));
+  ASSERT_TRUE(req);
+  SyncRequestMessage left = *req;
+  left.t1_origin = milliseconds(103);  // waited 3 ms before it left
+  // Same clocks, 10 ms each way, answered at once.
+  ASSERT_TRUE(sync.on_reply(ClockSync::make_reply(left, milliseconds(113), milliseconds(113)), milliseconds(123)));
+  EXPECT_EQ(sync.rtt(), milliseconds(20));        // the wait is not network
+  EXPECT_EQ(sync.offset(), core::Nanos{0});
+  // Beyond the tolerance, or earlier than the stamp kept: not ours.
+  for (core::Nanos echoed : {milliseconds(206), milliseconds(199)}) {
+    auto r = sync.poll(milliseconds(200));
+    ASSERT_TRUE(r);
+    r->t1_origin = echoed;
+    EXPECT_FALSE(sync.on_reply(ClockSync::make_reply(*r, echoed + milliseconds(10), echoed + milliseconds(10)),
+                               echoed + milliseconds(20)));
+    sync.reset();
+  }
+  EXPECT_EQ(sync.rejected(), 2U);
+  // Without a tolerance t1 must echo exactly (the default).
+  ClockSync exact;
+  auto r = exact.poll(milliseconds(100));
+  ASSERT_TRUE(r);
+  r->t1_origin += milliseconds(1);
+  EXPECT_FALSE(exact.on_reply(ClockSync::make_reply(*r, milliseconds(111), milliseconds(111)), milliseconds(121)));
+  ClockSyncConfig bad;
+  bad.transmit_restamp_tolerance = -milliseconds(1);
+  EXPECT_THROW(ClockSync{bad}, telementor::InvalidArgument);
+}
+
 TEST(ClockSync, BadConfigIsRefused) {
   ClockSyncConfig c;
   c.window = 0;

@@ -8,6 +8,7 @@
 #include <cstdlib>
 #include <new>
 #include <thread>
+#include <vector>
 
 #include "telementor/link/asio_udp_transport.hpp"
 
@@ -129,6 +130,72 @@ TEST(HapticLink, TheServoThreadSendingItselfWorksTheSame) {
   // SendThread::servo: each site's samples leave from its servo thread after the tick, the
   // channel's own datagrams through its outbox; the bye from stop(). Same figures, same books.
   two_sites_track_each_other({.send_from = SendThread::servo});
+}
+
+// The wire below a servo-sending link: what left, and when the servo thread handed it over.
+class RecordingWire final : public core::DatagramTransport {
+ public:
+  explicit RecordingWire(const core::Clock& clock) : clock_(clock) {}
+  std::error_code send(std::span<const std::byte> payload) noexcept override {
+    if (sent_.size() < sent_.capacity()) sent_.push_back({clock_.now(), std::vector<std::byte>(payload.begin(), payload.end())});
+    return {};
+  }
+  std::error_code receive(std::span<std::byte>, core::DatagramInfo&) noexcept override {
+    return core::TransportErrc::would_block;
+  }
+  struct Sent {
+    core::Nanos at{0};
+    std::vector<std::byte> bytes;
+  };
+  std::vector<Sent> sent_ = [] { std::vector<Sent> v; v.reserve(4096); return v; }();
+
+ private:
+  const core::Clock& clock_;
+};
+
+TEST(HapticLink, TheServoOutboxStampsSyncAndHelloAsTheyLeaveNotAsTheyWaited) {
+  // Under SendThread::servo the channel's sync requests wait for the servo thread's next
+  // after_tick(). Stamped when made, that wait was read as network delay and moved the
+  // clock offset by up to ±0.46 ms. Here the servo drains only every 20 ms: each request
+  // must still carry the time it really left, between the drain's start and the send.
+  core::SteadyClock clock;
+  RecordingWire wire(clock);
+  HapticLinkConfig cfg;
+  cfg.send_from = SendThread::servo;
+  HapticLink link(wire, clock, cfg);
+  (void)link.start();
+  std::vector<core::Nanos> drain_started;
+  const core::Nanos start = clock.now();
+  while (clock.now() - start < milliseconds(300)) {
+    std::this_thread::sleep_for(milliseconds(20));
+    drain_started.push_back(clock.now());
+    link.after_tick();
+  }
+  link.stop();
+  Decoder own({cfg.channel.session_id, cfg.channel.role});
+  std::size_t requests = 0, hellos = 0;
+  for (const RecordingWire::Sent& d : wire.sent_) {
+    Message m;
+    ASSERT_EQ(own.decode(d.bytes, m), RejectReason::accepted);
+    core::Nanos stamp{0};
+    if (m.kind == MessageKind::sync_request) {
+      stamp = m.sync_request.t1_origin;
+      ++requests;
+    } else if (m.kind == MessageKind::hello) {
+      stamp = m.hello.send_time;
+      ++hellos;
+    } else {
+      continue;
+    }
+    // The last drain that began before this datagram left.
+    core::Nanos drain{core::Nanos::min()};
+    for (core::Nanos t : drain_started) if (t <= d.at) drain = t;
+    EXPECT_GE(stamp, drain) << to_string(m.kind) << " stamped before the drain that sent it";
+    EXPECT_LE(stamp, d.at) << to_string(m.kind);
+  }
+  EXPECT_GT(requests, 10U);  // one per 10 ms until synchronised
+  EXPECT_GT(hellos, 0U);
+  EXPECT_EQ(link.outbox_restamped(), requests + hellos);
 }
 
 TEST(HapticLink, SetMethodIsAppliedAndReported) {

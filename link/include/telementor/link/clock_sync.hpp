@@ -54,6 +54,11 @@ struct ClockSyncConfig {
   /// step_confirm 0 = no step detection.
   core::Nanos step_threshold{std::chrono::milliseconds(100)};
   std::size_t step_confirm = 3;
+  /// A request may leave later than poll() stamped it: a sending thread below re-stamps t1
+  /// as it really transmits (HapticLink, SendThread::servo, whose outbox holds a request up
+  /// to a servo period). A reply then matches when its echoed t1 is at most this much after
+  /// the stamp kept for its exchange, and that echoed t1 is used. 0 = t1 must echo exactly.
+  core::Nanos transmit_restamp_tolerance{0};
   /// Throws std::invalid_argument naming the field.
   void validate() const;
   static constexpr std::size_t kMaxWindow = 1024;

@@ -71,6 +71,11 @@ struct RemoteSnapshot {
   std::uint64_t sequence = 0;  ///< publication number (increments per publish)
 };
 
+/// A sync request may wait this long in the servo-thread outbox and still match its reply
+/// (ClockSyncConfig::transmit_restamp_tolerance under SendThread::servo): 50 servo periods at
+/// 1 kHz. A servo stalled longer is a local stall (the link goes down) anyway.
+inline constexpr core::Nanos kOutboxRestampTolerance{std::chrono::milliseconds(50)};
+
 /// Which thread hands the local samples to the transport.
 enum class SendThread : std::uint8_t {
   /// The channel thread: push() queues the sample and rings the doorbell (one hand-off and,
@@ -161,6 +166,8 @@ class HapticLink final : public RemoteLink {
   [[nodiscard]] std::uint64_t dropped_pushes() const noexcept { return dropped_.load(std::memory_order_relaxed); }
   /// SendThread::servo: channel datagrams its full outbox refused (part of send_failures).
   [[nodiscard]] std::uint64_t outbox_refused() const noexcept;
+  /// SendThread::servo: clock-sync and hello datagrams re-stamped at transmit by the outbox.
+  [[nodiscard]] std::uint64_t outbox_restamped() const noexcept;
   /// CPU time the channel thread has used so far (pthread CPU clock; 0 before start()).
   /// What its wake-ups and wake-ahead polling cost (tools/bench/link_bench). Any thread.
   [[nodiscard]] core::Nanos cpu_time() const noexcept;
