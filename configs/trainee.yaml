@@ -22,8 +22,8 @@ network:
   handshake_timeout_s: 0.5   # hello retry interval while the peer is silent
   clock_sync_interval_s: 1.0 # clock-sync exchange period
   authenticate: true      # MAC every datagram, drop forged/replayed ones (docs/security.md); false = trusted test nets only
-  send_from: channel      # channel: the channel thread sends the samples (a hand-off per sample); servo: the servo
-                          #   thread sends them itself after its tick, non-blocking (docs/realtime.md)
+  send_from: servo        # servo: the servo thread sends its samples itself after its tick, non-blocking; channel:
+                          #   the channel thread sends them (a hand-off and a wake-up per sample; docs/realtime.md)
   key_file: ""            # session key shared by both sites, mode 0600 (relative to this file); required when
                           #   authenticate is true: make one with `telementor keygen -o site.key`, copy it to the
                           #   other site, or pass --key-file FILE (`telementor pair` makes a fresh one per run)

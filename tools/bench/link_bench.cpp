@@ -77,7 +77,7 @@ struct Options {
   lk::AsioUdpConfig::Receive receive = lk::AsioUdpConfig::Receive::caller;
   bool authenticate = true;
   bool json = false;
-  lk::SendThread send_from = lk::SendThread::channel;
+  lk::SendThread send_from = lk::SendThread::servo;  // as the hrtc's default (network.send_from)
 };
 
 core::DurationSummary figures(const std::vector<core::Nanos>& v) {

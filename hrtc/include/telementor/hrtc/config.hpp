@@ -47,9 +47,10 @@ struct NetworkConfig {
   /// Seal every haptic/clock-sync datagram with an HMAC and drop unauthentic ones
   /// (docs/security.md). false = plain datagrams, for trusted test networks only.
   bool authenticate = true;
-  /// Who hands the local samples to the socket: the channel thread (a hand-off and a wake-up
-  /// per sample) or the servo thread itself after its tick (link::SendThread, docs/realtime.md).
-  link::SendThread send_from = link::SendThread::channel;
+  /// Who hands the local samples to the socket: the servo thread itself after its tick (the
+  /// default: no hand-off, no wake-up) or the channel thread (a hand-off and a wake-up per
+  /// sample); link::SendThread, docs/realtime.md.
+  link::SendThread send_from = link::SendThread::servo;
   /// The pre-shared session key (`telementor keygen -o FILE`, mode 0600), resolved against the
   /// config file's folder at load time. Required when authenticate is true (checked at start).
   std::string key_file = "";
