@@ -57,7 +57,11 @@ std::string to_json(const SiteReport& r) {
                 {"faults", {{"bad_position", r.faults.bad_position}, {"bad_estimate", r.faults.bad_estimate}}}};
   if (r.host.measured) {
     const HostReport& h = r.host;
-    servo["period_us"]["excess_over_host"] = difference_us(r.period, h.period);
+    // The servo's periods in the baseline's own windows against the baseline's: the same
+    // stretches of time, so a hypervisor stall or a burst of load is on both sides of the
+    // difference. Against the whole run, the half the baseline never saw moved the p99.9
+    // by hundreds of µs between runs on a VM (docs/realtime.md).
+    servo["period_us"]["excess_over_host"] = difference_us(h.servo_with, h.period);
     servo["host_baseline_us"] = latency_us(h.period);
     servo["host"] = {{"holds_rate", h.holds}, {"verdict", h.verdict}, {"realtime", h.realtime},
                      {"window_s", h.window_s}, {"lateness_us", latency_us(h.lateness)}};
@@ -125,8 +129,8 @@ std::string to_text(const SiteReport& r) {
   if (r.host.measured) {
     const HostReport& h = r.host;
     lat("host   ", h.period);
-    o << "  servo excess over host: p99 " << num(core::to_us(r.period.p99 - h.period.p99)) << " us, p99.9 "
-      << num(core::to_us(r.period.p999 - h.period.p999)) << "; servo period p99 with the baseline running "
+    o << "  servo excess over host (same windows): p99 " << num(core::to_us(h.servo_with.p99 - h.period.p99))
+      << " us, p99.9 " << num(core::to_us(h.servo_with.p999 - h.period.p999)) << "; servo period p99 with the baseline running "
       << num(core::to_us(h.servo_with.p99)) << " us, without " << num(core::to_us(h.servo_without.p99)) << "\n";
     o << "  " << h.verdict << "\n";
   }

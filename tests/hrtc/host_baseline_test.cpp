@@ -191,12 +191,14 @@ TEST(HostReportJson, CarriesTheBaselineTheExcessAndThePerturbation) {
   EXPECT_DOUBLE_EQ(s["host_baseline_us"]["p99"].get<double>(), 1146.0);
   EXPECT_DOUBLE_EQ(s["host_baseline_us"]["p999"].get<double>(), 1380.0);
   EXPECT_DOUBLE_EQ(s["host_baseline_us"]["max"].get<double>(), 2500.0);
-  EXPECT_DOUBLE_EQ(s["period_us"]["excess_over_host"]["p99"].get<double>(), 39.0);
-  EXPECT_DOUBLE_EQ(s["period_us"]["excess_over_host"]["p999"].get<double>(), 20.0);
+  // The servo in the baseline's windows (1190 / 1410) minus the baseline: the whole run's
+  // period (1185 / 1400) includes the windows the baseline did not see.
+  EXPECT_DOUBLE_EQ(s["period_us"]["excess_over_host"]["p99"].get<double>(), 44.0);
+  EXPECT_DOUBLE_EQ(s["period_us"]["excess_over_host"]["p999"].get<double>(), 30.0);
   EXPECT_DOUBLE_EQ(s["baseline_perturbation_us"]["with_minus_without_us"]["p99"].get<double>(), 10.0);
   EXPECT_EQ(s["host"]["holds_rate"], true);
   const std::string text = to_text(r);
-  EXPECT_NE(text.find("servo excess over host: p99 39 us, p99.9 20"), std::string::npos) << text;
+  EXPECT_NE(text.find("servo excess over host (same windows): p99 44 us, p99.9 30"), std::string::npos) << text;
   EXPECT_NE(text.find("host holds 1000 Hz"), std::string::npos);
 }
 
