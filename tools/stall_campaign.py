@@ -15,7 +15,13 @@ trainee with SIGSTOP for that long, continues it, and reads both per-tick logs a
                  peer's Case II bound) to the stalled site's link being up again, N
   T_d before     the site's T_d^max (playout_ms) over the last second before the stop, ms
   back in        time from the resume until the site's link is up with T_d^max no more than
-                 10 % (or one T_s, its step) above that, for good (the issue's bound: 2 s)
+                 10 % (or one T_s, its step) above that, or no more than the measured delay
+                 quantile plus its margin, for good (the issue's bound: 2 s). That quantile is
+                 recomputed here from the per-tick log's own one-way delays (delay_ms) since
+                 the resume, over the jitter buffer's window, with the shipped config's
+                 percentile and margin, rounded up to T_s as the buffer rounds: a T_d^max that
+                 follows a delay the network really has after the stall is back, one that
+                 the stall itself (or the buffer's shrink hysteresis) holds up is not
   T_d +2 s       T_d^max 2 s after the resume, per site
 
 Prints a Markdown table (the one in docs/faults.md) and exits 1 if any run misses a bound.
@@ -25,8 +31,10 @@ process during the stall, so "down during the stall" is what the peer saw and wh
 stalled site did first on waking.
 """
 import argparse
+import collections
 import csv
 import json
+import math
 import os
 import signal
 import socket
@@ -41,6 +49,7 @@ ROOT = Path(__file__).resolve().parent.parent
 UP = 2  # core::LinkState::up in the position log's status column
 M_TS_S = 0.050  # Case II: M = 50 steps of 1 ms (configs/*.yaml)
 T_S_S = 0.001  # the sample period T_s
+STALL_GUARD_S = 0.25  # link::JitterBuffer::kStallDelayGuard: no delay measured after a stall
 
 
 def free_udp_port() -> int:
@@ -54,8 +63,29 @@ def read_log(path: Path):
     with open(path, newline="") as f:
         for r in csv.DictReader(f):
             fx, fy, fz = float(r["fx"]), float(r["fy"]), float(r["fz"])
-            rows.append((float(r["t"]), int(r["status"]), (fx * fx + fy * fy + fz * fz) ** 0.5, float(r["playout_ms"])))
+            rows.append((float(r["t"]), int(r["status"]), (fx * fx + fy * fy + fz * fz) ** 0.5, float(r["playout_ms"]),
+                         float(r["delay_ms"])))
     return rows
+
+
+def jitter_rule(configs: Path):
+    """(percentile, margin ms, window samples) of the measured T_d^max rule in the shipped config."""
+    rule = {}
+    section = False
+    for line in (configs / "trainee.yaml").read_text().splitlines():
+        if not line.startswith(" "):
+            section = line.startswith("jitter_buffer:")
+            continue
+        key, _, value = line.split("#")[0].strip().partition(":")
+        if section and key in ("percentile", "margin_ms", "window"):
+            rule[key] = float(value)
+    return rule["percentile"], rule["margin_ms"], int(rule["window"])
+
+
+def quantile(values, q: float) -> float:
+    """Nearest-rank q-quantile (as core::DurationHistogram and the jitter buffer's window)."""
+    v = sorted(values)
+    return v[max(0, min(len(v) - 1, math.ceil(q * len(v)) - 1))]
 
 
 def wait_up(path: Path, deadline: float) -> None:
@@ -71,21 +101,32 @@ def wait_up(path: Path, deadline: float) -> None:
     raise RuntimeError(f"{path}: the link never came up")
 
 
-def recovery(rows, pre_ms: float, resume: float, end: float):
-    """(seconds from resume until the link is up with T_d^max in the band for good, value at +2 s)."""
+def recovery(rows, pre_ms: float, resume: float, end: float, rule):
+    """(seconds from resume until the link is up with T_d^max back for good, value at +2 s,
+    the measured rule's value at +2 s)."""
+    percentile, margin_ms, window = rule
+    ts_ms = 1e3 * T_S_S
     last_bad = resume
-    at2 = None
-    for t, st, _, p in rows:
+    at2 = ref2 = None
+    # One-way delays of received frames since the resume (and the buffer's guard), over the
+    # window's span in time: the log may keep every n-th tick only.
+    delays = collections.deque()
+    for t, st, _, p, d in rows:
         if t < resume or t > end - 0.5:  # the run's own stop (bye, ramp down) is no stall
             continue
+        if st == UP and d > 0 and t >= resume + STALL_GUARD_S:
+            delays.append((t, d))
+        while delays and delays[0][0] <= t - window * T_S_S:
+            delays.popleft()
+        ref = math.ceil((quantile([x for _, x in delays], percentile) + margin_ms) / ts_ms - 1e-9) * ts_ms if delays else 0.0
         if at2 is None and t >= resume + 2.0 and st == UP:
-            at2 = p
+            at2, ref2 = p, ref
         # Above the band only: T_d^max below its pre-stall value is the measured quantile plus
         # margin (the issue's other allowed end); T_d^max moves in whole T_s, so the band is
         # 10 % or one T_s, whichever is wider (10 % of 4 ms is less than one step).
-        if st != UP or p > max(1.1 * pre_ms, pre_ms + 1e3 * T_S_S):
+        if st != UP or p > max(1.1 * pre_ms, pre_ms + ts_ms, ref):
             last_bad = t
-    return last_bad - resume, at2
+    return last_bad - resume, at2, ref2
 
 
 def start_pair(build: Path, work: Path, duration: float, seed: int, configs: Path = ROOT / "configs"):
@@ -143,24 +184,25 @@ def one_run(build: Path, stall_s: float, seed: int, work: Path, pre_s: float, po
     # snapshot ("up", stale: the controller saw its own gap and applies zero), then the link
     # thread's verdict (down, handshaking), then up again after the fresh handshake.
     after = [row for row in tr if row[0] >= resume - 0.001]
-    not_up = next((t for t, st, _, _ in after if st != UP), float("inf"))
-    up_again = next((t for t, st, _, _ in after if st == UP and t > not_up), float("inf"))
+    not_up = next((t for t, st, *_ in after if st != UP), float("inf"))
+    up_again = next((t for t, st, *_ in after if st == UP and t > not_up), float("inf"))
     res["local_stalls"] = stats["trainee"]["link"]["detail"]["local_stalls"]
     res["detected_ms"] = 1e3 * (not_up - resume)
     res["stalled_down"] = res["local_stalls"] >= 1 and not_up < resume + 0.1
     res["up_again_s"] = up_again - resume
     pre = {}
     for r, rows in logs.items():
-        window = [p for t, st, _, p in rows if stop - 1.0 <= t < stop and st == UP]
+        window = [p for t, st, _, p, _ in rows if stop - 1.0 <= t < stop and st == UP]
         pre[r] = statistics.median(window) if window else float("nan")
     bound = M_TS_S + pre["mentor"] / 1e3 + 0.002
     during = [row for row in logs["mentor"] if stop + bound <= row[0] < resume]
     res["peer_down_frac"] = (sum(1 for row in during if row[1] != UP) / len(during)) if during else 1.0
-    res["force_stall_n"] = max([f for t, _, f, _ in logs["mentor"] if stop + bound <= t < resume + res["up_again_s"]] +
-                               [f for t, _, f, _ in tr if resume <= t < up_again] + [0.0])
+    res["force_stall_n"] = max([f for t, _, f, *_ in logs["mentor"] if stop + bound <= t < resume + res["up_again_s"]] +
+                               [f for t, _, f, *_ in tr if resume <= t < up_again] + [0.0])
+    rule = jitter_rule(ROOT / "configs")
     for r, rows in logs.items():
-        back, at2 = recovery(rows, pre[r], resume, end)
-        res[f"{r}_pre_ms"], res[f"{r}_back_s"], res[f"{r}_at2_ms"] = pre[r], back, at2
+        back, at2, ref2 = recovery(rows, pre[r], resume, end, rule)
+        res[f"{r}_pre_ms"], res[f"{r}_back_s"], res[f"{r}_at2_ms"], res[f"{r}_rule2_ms"] = pre[r], back, at2, ref2
     res["ok"] = (res["stalled_down"] and res["peer_down_frac"] == 1.0 and res["force_stall_n"] == 0.0 and
                  res["trainee_back_s"] <= 2.0 and res["mentor_back_s"] <= 2.0)
     return res
@@ -186,13 +228,13 @@ def main() -> int:
             print(json.dumps(runs[-1]), file=sys.stderr, flush=True)
     fmt = lambda v, n=0: "never" if v == float("inf") else ("–" if v is None else f"{v:.{n}f}")
     print("| stall s | run | stalled site down (after ms) | up again s | peer not up | F during, N | T_d before ms (m/t) "
-          "| up, T_d back within 10 % s (m/t) | T_d +2 s ms (m/t) |")
-    print("|---|---|---|---|---|---|---|---|---|")
+          "| up, T_d back s (m/t) | T_d +2 s ms (m/t) | quantile + margin +2 s ms (m/t) |")
+    print("|---|---|---|---|---|---|---|---|---|---|")
     for i, r in enumerate(runs):
         print(f"| {r['stall_s']:g} | {i % a.repeat + 1} | {'yes' if r['stalled_down'] else 'NO'} ({fmt(r['detected_ms'])}) "
               f"| {fmt(r['up_again_s'], 2)} | {100 * r['peer_down_frac']:.0f} % | {r['force_stall_n']:.3f} "
               f"| {fmt(r['mentor_pre_ms'])}/{fmt(r['trainee_pre_ms'])} | {fmt(r['mentor_back_s'], 2)}/{fmt(r['trainee_back_s'], 2)} "
-              f"| {fmt(r['mentor_at2_ms'])}/{fmt(r['trainee_at2_ms'])} |")
+              f"| {fmt(r['mentor_at2_ms'])}/{fmt(r['trainee_at2_ms'])} | {fmt(r['mentor_rule2_ms'])}/{fmt(r['trainee_rule2_ms'])} |")
     if a.json:
         Path(a.json).write_text(json.dumps(runs, indent=1))
     return 0 if all(r["ok"] for r in runs) else 1
