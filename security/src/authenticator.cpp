@@ -10,8 +10,9 @@
 
 namespace telementor::security {
 
-static_assert(kTagBytes == crypto_auth_hmacsha512256_BYTES);
-static_assert(kKeyBytes == crypto_auth_hmacsha512256_KEYBYTES);
+static_assert(kTagBytes >= crypto_generichash_blake2b_BYTES_MIN && kTagBytes <= crypto_generichash_blake2b_BYTES_MAX);
+static_assert(kKeyBytes >= crypto_generichash_blake2b_KEYBYTES_MIN && kKeyBytes <= crypto_generichash_blake2b_KEYBYTES_MAX);
+static_assert(kTagBytes == 32);  // crypto_verify_32
 static_assert(kKeyBytes >= crypto_kdf_BYTES_MIN && kKeyBytes <= crypto_kdf_BYTES_MAX);
 static_assert(kKeyBytes == crypto_kdf_KEYBYTES);
 
@@ -26,11 +27,19 @@ void init_sodium() {
 std::array<std::uint8_t, kKeyBytes> derive(const SessionKey& master, std::uint32_t session, std::uint8_t sender) {
   std::array<std::uint8_t, kKeyBytes> sub{};
   const std::uint64_t subkey_id = (static_cast<std::uint64_t>(session) << 8) | sender;
-  static constexpr char kContext[crypto_kdf_CONTEXTBYTES] = {'t', 'm', 'h', 'a', 'p', 't', 'i', 'c'};
+  // Wire version 2 (keyed BLAKE2b) has its own context: no key ever MACs with both algorithms.
+  static constexpr char kContext[crypto_kdf_CONTEXTBYTES] = {'t', 'm', 'h', 'a', 'p', 'b', '2', 'b'};
   if (crypto_kdf_derive_from_key(sub.data(), sub.size(), subkey_id, kContext, master.bytes().data()) != 0) {
     throw IoError("libsodium crypto_kdf_derive_from_key failed");
   }
   return sub;
+}
+
+// The tag: keyed BLAKE2b-256 over the header and payload (docs/security.md, "Which MAC").
+void tag_of(const std::byte* bytes, std::size_t n, const std::array<std::uint8_t, kKeyBytes>& key,
+            std::uint8_t* tag) noexcept {
+  (void)crypto_generichash_blake2b(tag, kTagBytes, reinterpret_cast<const unsigned char*>(bytes), n, key.data(),
+                                   key.size());
 }
 
 void put_be32(std::byte* p, std::uint32_t v) noexcept {
@@ -50,7 +59,6 @@ std::uint64_t get_be64(const std::byte* p) noexcept {
   return v;
 }
 const unsigned char* uc(const std::byte* p) noexcept { return reinterpret_cast<const unsigned char*>(p); }
-unsigned char* uc(std::byte* p) noexcept { return reinterpret_cast<unsigned char*>(p); }
 
 class SecurityCategory final : public std::error_category {
  public:
@@ -238,7 +246,7 @@ SecurityStatus Authenticator::seal(std::span<const std::byte> payload, std::span
   // memmove: callers may seal a payload already sitting at out + kHeaderBytes.
   if (!payload.empty()) std::memmove(p + kHeaderBytes, payload.data(), payload.size());
   const std::size_t body = kHeaderBytes + payload.size();
-  crypto_auth_hmacsha512256(uc(p + body), uc(p), body, slots_[0].send_key.data());
+  tag_of(p, body, slots_[0].send_key, reinterpret_cast<std::uint8_t*>(p + body));
   ++next_seq_;
   written = body + kTagBytes;
   sealed_.fetch_add(1, std::memory_order_relaxed);
@@ -274,7 +282,9 @@ SecurityStatus Authenticator::open(std::span<const std::byte> datagram, const co
     case ReplayWindow::Verdict::fresh: break;
   }
   const std::size_t body = datagram.size() - kTagBytes;
-  if (crypto_auth_hmacsha512256_verify(uc(p + body), uc(p), body, slot->recv_key.data()) != 0) {
+  std::array<std::uint8_t, kTagBytes> expected;
+  tag_of(p, body, slot->recv_key, expected.data());
+  if (crypto_verify_32(uc(p + body), expected.data()) != 0) {  // constant time
     return drop(SecurityStatus::bad_mac);
   }
   slot->window.accept(seq);

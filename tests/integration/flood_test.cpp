@@ -29,6 +29,7 @@
 #include "session.hpp"
 #include "telementor/hrtc/report.hpp"
 #include "telementor/predictor/csv.hpp"
+#include "telementor/security/authenticator.hpp"
 
 using namespace telementor::integration;
 
@@ -187,7 +188,7 @@ TEST(Flood, TenToTheFiveRandomForgedAndReplayedDatagramsAreDroppedAndCountedByRe
       // Well-formed header from "the mentor", fresh sequence number, random payload and tag.
       n = 52 + rng() % 100;
       for (std::size_t k = 0; k < n; ++k) d[k] = static_cast<std::uint8_t>(rng());
-      d[0] = 'T', d[1] = 'M', d[2] = 1, d[3] = 1;
+      d[0] = 'T', d[1] = 'M', d[2] = telementor::security::kWireVersion, d[3] = 1;
       const std::uint32_t session = kind == 33 ? kSessionId ^ 0x100u : kSessionId;
       const std::uint32_t key = kind == 34 ? 7u : kKeyId;
       put_be32(d + 4, session);

@@ -9,9 +9,9 @@
 //   at +333 µs  pushes one sample into the mentor's HapticLink (the servo call; its
 //               timestamp is the sample's send time) — the stack path is the hrtc's own
 //               (link/stack.hpp):
-//                 push -> spsc queue -> mentor channel thread -> encode -> seal (HMAC) ->
+//                 push -> spsc queue -> mentor channel thread -> encode -> seal (MAC) ->
 //                 NetemTransport (zero delay) -> AsioUdpTransport::send -> kernel ->
-//                 trainee's socket -> receive -> verify (HMAC, replay window) ->
+//                 trainee's socket -> receive -> verify (MAC, replay window) ->
 //                 decode/validate -> jitter buffer (playout-ready)
 //               and "playout-ready" is taken on the trainee's channel thread the moment the
 //               sample sits in the playout buffer (HapticChannel's on_sample_received): from

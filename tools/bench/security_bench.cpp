@@ -1,8 +1,8 @@
 // Cost of authenticating one haptic datagram: seal, seal+open, and the drop paths an attacker
 // can trigger (a replay, dropped before the MAC; a forgery, dropped by the MAC); and the
 // candidate MACs side by side, verifying a forged tag on the datagram sizes we send (a
-// forgery flood pays exactly one verify per datagram): today's HMAC-SHA-512-256, keyed
-// BLAKE2b (crypto_generichash), Poly1305 under a per-datagram ChaCha20 key (the
+// forgery flood pays exactly one verify per datagram): HMAC-SHA-512-256 (wire version 1), keyed
+// BLAKE2b (crypto_generichash, wire version 2: what Authenticator uses), Poly1305 under a per-datagram ChaCha20 key (the
 // crypto_onetimeauth construction, and the same as ChaCha20-Poly1305 AEAD with the datagram
 // as associated data) and SipHash-2-4 (crypto_shorthash, 64-bit tag) for scale.
 //   build/dev/tools/security_bench --benchmark_repetitions=5 --benchmark_report_aggregates_only=true

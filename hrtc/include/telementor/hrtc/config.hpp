@@ -44,7 +44,7 @@ struct NetworkConfig {
   double send_rate_hz = 1000.0;           ///< haptic samples per second (≤ servo rate)
   double handshake_timeout_s = 0.5;       ///< hello retry interval
   double clock_sync_interval_s = 1.0;     ///< how often to re-run clock sync
-  /// Seal every haptic/clock-sync datagram with an HMAC and drop unauthentic ones
+  /// Seal every haptic/clock-sync datagram with a MAC (keyed BLAKE2b) and drop unauthentic ones
   /// (docs/security.md). false = plain datagrams, for trusted test networks only.
   bool authenticate = true;
   /// Who hands the local samples to the socket: the servo thread itself after its tick (the
