@@ -92,7 +92,8 @@ controller:               # guiding force F = Kp (x_remote - x_local) + Kd (v_re
   passivity: tdpa         # time-domain passivity on top of the schedule: tdpa (observer + damping of the energy the
                           #   channel would create, docs/telementoring.md) | off (books and observer reported only)
   damping_cap_n_s_mm: 0.02  # largest damping the passivity controller adds per axis (> 0), N*s/mm
-  observer_window_s: 0.1  # the observer forgets its energy reserve with this time constant (> 0), s
+  observer_window_s: 1.0  # the observer forgets its energy reserve with this time constant (> 0), s, ...
+  observer_window_delay_ms: 45  # ... shortened as 1/T_d^max beyond this T_d^max (0: never): 0.3 s at 150 ms
   passivity_release_s: 0.02  # a force the controller scaled down returns to full no faster than 0 -> 1 in this (0..1, 0: at once), s
   oscillation_threshold_n: 0.3  # force RMS above oscillation_min_hz over 2 s in a row = a sustained oscillation, N
   oscillation_min_hz: 2.5 # the oscillation detector's high-pass corner (the hand's strokes lie below), Hz

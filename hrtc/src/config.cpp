@@ -175,6 +175,9 @@ void read_controller(YamlMap& top, HrtcConfig& hc) {
   double window_s = core::to_seconds(p.window);
   ctl.positive("observer_window_s", window_s, 60.0, "s");
   p.window = core::from_seconds(window_s);
+  double window_delay_ms = core::to_ms(p.window_delay);
+  ctl.number("observer_window_delay_ms", window_delay_ms, 0.0, 60000.0, "ms");
+  p.window_delay = core::from_seconds(window_delay_ms / 1e3);
   double release_s = core::to_seconds(p.release);
   ctl.number("passivity_release_s", release_s, 0.0, 1.0, "s");
   p.release = core::from_seconds(release_s);

@@ -26,6 +26,8 @@ void PassivityConfig::validate() const {
     throw InvalidArgument("passivity: window must be > 0 s and <= 60 s");
   if (period <= core::Nanos{0}) throw InvalidArgument("passivity: period must be > 0");
   if (window < period) throw InvalidArgument("passivity: window must be at least one servo period");
+  if (window_delay < core::Nanos{0} || window_delay > std::chrono::seconds(60))
+    throw InvalidArgument("passivity: window_delay must be >= 0 s and <= 60 s");
   if (release < core::Nanos{0} || release > std::chrono::seconds(1))
     throw InvalidArgument("passivity: release must be >= 0 s and <= 1 s");
 }
@@ -50,13 +52,21 @@ double PassivityController::tick_s(double dt_s) const noexcept {
   return std::min(dt_s, 4.0 * core::to_seconds(config_.period));
 }
 
+double PassivityController::window_s(core::Nanos playout_delay) const noexcept {
+  const double full = core::to_seconds(config_.window);
+  if (config_.window_delay <= core::Nanos{0} || playout_delay <= config_.window_delay) return full;
+  // Never below one servo period: the reserve must outlive the tick that books it.
+  return std::max(full * core::to_seconds(config_.window_delay) / core::to_seconds(playout_delay),
+                  core::to_seconds(config_.period));
+}
+
 Vec3 PassivityController::apply(double dt_in_s, const Vec3& velocity_mm_s, const Vec3& force_n,
                                 const link::RemoteView& remote) noexcept {
   const double dt_s = tick_s(dt_in_s);
   damping_n_.setZero();
   if (dt_s > 0.0) {
     // The reserve forgets (only ever loses input: still a lower bound of the true one)...
-    const double keep = std::exp(-dt_s / core::to_seconds(config_.window));
+    const double keep = std::exp(-dt_s / window_s(remote.playout_delay));
     for (int i = 0; i < 3; ++i)
       if (w_[i] > 0.0) w_[i] *= keep;
   }

@@ -165,6 +165,9 @@ TEST(ConfigErrors, Passivity) {
   }
   EXPECT_EQ(error_of("controller:\n  observer_window_s: 0\n").key(), "controller.observer_window_s");
   EXPECT_EQ(error_of("controller:\n  observer_window_s: 0.0001\n").key(), "controller.observer_window_s");
+  EXPECT_EQ(error_of("controller:\n  observer_window_delay_ms: -5\n").key(), "controller.observer_window_delay_ms");
+  EXPECT_EQ(error_of("controller:\n  observer_window_delay_ms: .nan\n").key(), "controller.observer_window_delay_ms");
+  EXPECT_EQ(parse_config("controller:\n  observer_window_delay_ms: 0\n", "p.yaml").passivity.window_delay, core::Nanos{0});
   EXPECT_EQ(error_of("controller:\n  passivity: maybe\n").key(), "controller.passivity");
   EXPECT_EQ(error_of("controller:\n  oscillation_threshold_n: -1\n").key(), "controller.oscillation_threshold_n");
   // Through --set as well.

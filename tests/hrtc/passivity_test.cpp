@@ -267,6 +267,35 @@ TEST(RemoteEnergyBooks, CountsWhatArrivedOnceWhateverTheOrder) {
   EXPECT_EQ(b.received_mj(), Vec3(7.0, 14.0, 0.0));
 }
 
+TEST(Passivity, TheReserveIsForgottenFasterAtLongPlayoutDelays) {
+  // The window is 1 s up to 45 ms of T_d^max and shortens as 1/T_d^max beyond: 0.3 s at 150 ms.
+  PassivityController probe(PassivityConfig{});
+  EXPECT_DOUBLE_EQ(probe.window_s(std::chrono::milliseconds(10)), 1.0);
+  EXPECT_DOUBLE_EQ(probe.window_s(std::chrono::milliseconds(45)), 1.0);
+  EXPECT_NEAR(probe.window_s(std::chrono::milliseconds(150)), 0.3, 1e-12);
+  EXPECT_NEAR(probe.window_s(std::chrono::milliseconds(500)), 0.09, 1e-12);
+  EXPECT_DOUBLE_EQ(probe.window_s(std::chrono::seconds(1000)), 0.001);  // never below one period
+  PassivityConfig fixed;
+  fixed.window_delay = core::Nanos{0};
+  EXPECT_DOUBLE_EQ(PassivityController(fixed).window_s(std::chrono::milliseconds(500)), 1.0);
+  // 10 mJ of the peer's input arrive, then 0.3 s of ticks with the device at rest.
+  for (const auto& [delay, expected] : {std::pair{std::chrono::milliseconds(10), 10.0 * std::exp(-0.3)},
+                                        std::pair{std::chrono::milliseconds(150), 10.0 * std::exp(-1.0)}}) {
+    PassivityController pc(PassivityConfig{}, 1);
+    link::RemoteView rv;
+    rv.status = core::LinkState::up;
+    rv.playout_delay = delay;
+    rv.remote_energy_in_mj = Vec3(10.0, 0.0, 0.0);
+    rv.remote_energy_samples = 1;
+    for (int k = 0; k < 300; ++k) {
+      (void)pc.apply(0.001, Vec3::Zero(), Vec3::Zero(), rv);
+      pc.book(0.001, Vec3::Zero(), Vec3::Zero());
+    }
+    // The first tick's gain arrives after that tick's forgetting: 299 ticks of decay.
+    EXPECT_NEAR(pc.books().observer_mj.x(), expected * std::exp(0.001 / pc.window_s(delay)), 1e-6) << delay.count();
+  }
+}
+
 TEST(Passivity, BadConfigurationIsRefused) {
   PassivityConfig c;
   c.damping_cap_n_s_mm = -0.1;
@@ -280,6 +309,9 @@ TEST(Passivity, BadConfigurationIsRefused) {
   c.release = std::chrono::milliseconds(-1);
   EXPECT_THROW(PassivityController{c}, InvalidArgument);
   c.release = std::chrono::seconds(2);
+  EXPECT_THROW(PassivityController{c}, InvalidArgument);
+  c = {};
+  c.window_delay = -std::chrono::milliseconds(1);
   EXPECT_THROW(PassivityController{c}, InvalidArgument);
 }
 

@@ -60,8 +60,16 @@ struct PassivityConfig {
   /// Largest damping the controller adds per axis, N·s/mm: what the device renders stably
   /// at the servo rate (> 0).
   double damping_cap_n_s_mm = 0.02;
-  /// Observer window: time constant of the reserve's forgetting (> 0, ≤ 60 s).
-  core::Nanos window{std::chrono::milliseconds(100)};  // 0.1 s: at 2 s a 5-8 Hz oscillation outlived the reserve at 150 ms (docs/telementoring.md)
+  /// Observer window: time constant of the reserve's forgetting (> 0, ≤ 60 s), at playout
+  /// delays up to `window_delay`.
+  core::Nanos window{std::chrono::seconds(1)};
+  /// Beyond this T_d^max the window shortens as window · window_delay / T_d^max (0: never):
+  /// 1 s up to 45 ms, 0.3 s at 150 ms, 0.09 s at 500 ms. A long reserve lets a loop mode live
+  /// off it at long delays (an 8 Hz oscillation at 150 ms with 0.7 s and longer), a short one
+  /// withholds force at short delays the channel did not need (x RMSE up to 1.3x at 0-100 ms
+  /// with 0.1 s everywhere); docs/telementoring.md. Any window keeps W a lower bound of the
+  /// true reserve, so the schedule changes how much is withheld, never the guarantee.
+  core::Nanos window_delay{std::chrono::milliseconds(45)};
   /// Release of the withheld output: after the controller scaled an axis' force down, the
   /// scale may return to 1 no faster than from 0 to 1 in this time (0: at once). Scaling
   /// down is immediate (passivity needs it); only the return is slowed, which withholds a
@@ -114,6 +122,8 @@ class PassivityController {
   /// The damping force added on the last tick, N.
   [[nodiscard]] const Vec3& damping_n() const noexcept { return damping_n_; }
   [[nodiscard]] const PassivityConfig& config() const noexcept { return config_; }
+  /// The observer window in use at playout delay (T_d^max) `playout_delay`, s.
+  [[nodiscard]] double window_s(core::Nanos playout_delay) const noexcept;
   [[nodiscard]] PassivityMode mode() const noexcept { return mode_.load(std::memory_order_relaxed); }
   /// Switches at run time (safe at any instant: the books keep running in both modes).
   void set_mode(PassivityMode m) noexcept { mode_.store(m, std::memory_order_relaxed); }
