@@ -53,6 +53,7 @@ set(TELEMENTOR_TIMING_TESTS
   integration timing Faults.FiveSecondBlackout                  # outage lengths in ms
   integration timing Faults.GilbertElliottBurstsOfThirtyPercent # link up >= 97 % of ticks
   ve_station timing WebServer.APageThatStopsReadingHasFramesDroppedThenIsClosedAndOthersGoOn  # > 200 frames in 3 s
+  ve_station timing WebServer.NewsGoesOutAtOnceButNeverFasterThanTheFrameRate  # news-to-frame median < 8 ms
   # Issue 19: each refusal of a file that is not a file within 1 s of the program's start.
   integration timing NotAFile.AsTheConfig
   integration timing NotAFile.AsTheKeyFile

@@ -152,6 +152,12 @@ void VeBridge::service() {
   out.local.velocity_mm_s = to_array(s.tick.local.velocity_mm_s);
   out.predicted_remote.position_mm = to_array(s.tick.remote.state.position_mm);
   out.predicted_remote.velocity_mm_s = to_array(s.tick.remote.state.velocity_mm_s);
+  if (s.tick.remote.has_received) {
+    out.has_received_remote = true;
+    out.received_remote.position_mm = to_array(s.tick.remote.received.position_mm);
+    out.received_remote.velocity_mm_s = to_array(s.tick.remote.received.velocity_mm_s);
+    out.received_remote_age_ms = core::to_seconds(s.tick.now - s.tick.remote.received_sent_at) * 1e3;
+  }
   out.guiding_force_n = to_array(s.tick.sent_n);
   const link::LinkCounters& k = s.tick.remote.counters;
   out.link.packets_sent = k.sent;

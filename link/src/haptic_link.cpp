@@ -355,6 +355,9 @@ RemoteView view_of(core::Nanos now, core::LinkState state, bool have_frame, cons
   v.fresh = frame.source == PlayoutFrame::Source::received && now - frame.due_time <= bridge_limit * 2;
   v.one_way_delay = frame.one_way_delay > core::Nanos{0} ? frame.one_way_delay : mean_delay;
   v.playout_delay = frame.max_delay;
+  v.has_received = true;
+  v.received = frame.received_state;
+  v.received_sent_at = frame.received_sent_local;
   return v;
 }
 

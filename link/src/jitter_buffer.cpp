@@ -346,6 +346,8 @@ void JitterBuffer::advance(core::Nanos now, PlayoutSink& sink) noexcept {
     frame.release_time = now;
     frame.max_delay = max_delay_;
     frame.state = predictor_.predict(relative_seconds(send + max_delay_));
+    frame.received_state = last_observed_.state;
+    frame.received_sent_local = last_observed_.send_time - offset_;
     frame.force_n = last_observed_.force_n;
     frame.flags = last_observed_.flags;
     playout_error_.add(now - due);

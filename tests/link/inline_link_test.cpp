@@ -92,6 +92,38 @@ TEST(InlineLink, WithoutPredictionTheViewLagsByThePlayoutDelay) {
   EXPECT_NEAR(lag_mm, kSpeedMmS * 0.030, kSpeedMmS * 0.003);
 }
 
+TEST(InlineLink, TheViewCarriesTheSampleAsReceivedBeforeItsPrediction) {
+  Sites s;  // first-order prediction over T_d^max = 30 ms, 20 ms one way
+  s.tick();
+  EXPECT_FALSE(s.trainee_view.has_received);  // nothing played out yet
+  s.run(milliseconds(1500));
+  ASSERT_EQ(s.trainee_view.status, core::LinkState::up);
+  ASSERT_TRUE(s.trainee_view.has_received);
+  // The mentor's own sample, as it was when sent (clock-sync corrected onto our clock), not
+  // the prediction: the view 30 ms + the playout-to-servo phase after it.
+  const core::Nanos age = s.clock.now() - s.trainee_view.received_sent_at;
+  EXPECT_GE(age, milliseconds(30));
+  EXPECT_LE(age, milliseconds(32));
+  const MotionState then = moving(s.trainee_view.received_sent_at);
+  EXPECT_LT((s.trainee_view.received.position_mm - then.position_mm).norm(), 0.05);
+  EXPECT_NEAR(s.trainee_view.received.velocity_mm_s.x(), kSpeedMmS, 1e-6);
+  // ... while the tracked state is predicted ahead of it by that age.
+  EXPECT_NEAR(s.trainee_view.state.position_mm.x() - s.trainee_view.received.position_mm.x(),
+              kSpeedMmS * core::to_seconds(age), 0.1);
+  // The peer goes quiet: concealed slots still show the last sample that came, growing
+  // older (not a made-up one), and once the link is down nothing is shown as received.
+  const core::Nanos last_push = s.clock.now();
+  s.run(milliseconds(60), /*mentor_pushes=*/false);
+  ASSERT_EQ(s.trainee_view.status, core::LinkState::up);
+  ASSERT_TRUE(s.trainee_view.has_received);
+  EXPECT_FALSE(s.trainee_view.fresh);
+  EXPECT_LE(s.trainee_view.received_sent_at, last_push);
+  EXPECT_GE(s.clock.now() - s.trainee_view.received_sent_at, milliseconds(60));
+  for (int i = 0; i < 500 && s.trainee_view.status == core::LinkState::up; ++i) s.tick(/*mentor_pushes=*/false);
+  ASSERT_NE(s.trainee_view.status, core::LinkState::up);
+  EXPECT_FALSE(s.trainee_view.has_received);
+}
+
 TEST(InlineLink, SetMethodSwitchesThePredictor) {
   Sites s;
   EXPECT_EQ(s.trainee.method(), predictor::Method::first_order);

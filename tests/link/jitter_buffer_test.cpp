@@ -223,6 +223,29 @@ TEST(JitterBuffer, CaseIIIOutOfOrderInTimeIsRestoredAndLateIsDropped) {
   EXPECT_EQ(c.played, 99U);
 }
 
+TEST(JitterBuffer, FramesCarryTheSampleAsReceivedAndWhenItWasSentOnOurClock) {
+  Harness h(preset(milliseconds(30)));
+  const core::Nanos remote_ahead = std::chrono::seconds(5);
+  h.buffer.set_clock_offset(remote_ahead);
+  h.buffer.set_clock_offset_valid(true);
+  h.buffer.start(core::Nanos{0});
+  for (std::uint64_t k = 1; k <= 40; ++k)
+    if (k != 20) h.arrive(k, milliseconds(static_cast<std::int64_t>(k) + 10), remote_ahead);  // 20 is lost
+  h.run_until(milliseconds(70));
+  const auto frames = h.frames_upto(40);
+  ASSERT_EQ(frames.size(), 40U);
+  for (const PlayoutFrame& f : frames) {
+    // A concealed slot shows the last sample that did arrive (19), not a made-up one.
+    const std::uint64_t k = f.source == PlayoutFrame::Source::received ? f.sequence : f.sequence - 1;
+    EXPECT_EQ(f.received_sent_local, milliseconds(static_cast<std::int64_t>(k))) << f.sequence;
+    EXPECT_DOUBLE_EQ(f.received_state.position_mm.x(), 0.1 * static_cast<double>(k)) << f.sequence;
+    if (f.source == PlayoutFrame::Source::received) EXPECT_EQ(f.received_sent_local, f.due_time - f.max_delay);
+  }
+  EXPECT_EQ(frames[19].source, PlayoutFrame::Source::concealed);
+  // The prediction moved on (to send + T_d^max); the received sample did not.
+  EXPECT_NEAR(frames[10].state.position_mm.x() - frames[10].received_state.position_mm.x(), 100.0 * 0.030, 1e-9);
+}
+
 TEST(JitterBuffer, CaseIIILossGapsAreFilledByPrediction) {
   Harness h(preset(milliseconds(20)));
   h.buffer.start(core::Nanos{0});

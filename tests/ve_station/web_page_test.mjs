@@ -2,7 +2,7 @@
 // puppeteer-core, against a running `telementor pair --web`.
 //   node web_page_test.mjs BUILD_DIR SOURCE_DIR OUT_DIR
 // Checks: the mentor's page loads with no console error, shows both styluses, receives
-// frames at >= 30 Hz; a predictor switch made with the page's controls reaches the hrtc (the
+// frames at >= 30 Hz, with the remote as the hrtc received it; a predictor switch made with the page's controls reaches the hrtc (the
 // hrtc's own status, in the frames, shows the new predictor); the observer's page offers no
 // commands and the station refuses one sent over its socket anyway, as it does for a site
 // page without the token; a page reconnects by itself when its station is killed and pair
@@ -125,6 +125,13 @@ async function main() {
   const rate = ((await ve(mentor)).frames - f0) / ((Date.now() - t0) / 1000);
   console.log(`frames received by the mentor's page: ${rate.toFixed(1)} Hz`);
   check(rate >= 30, `the mentor's page receives >= 30 frames/s (${rate.toFixed(1)})`);
+
+  // The remote as received is the hrtc's own played-out sample (measured, not rebuilt by the
+  // page): about T_d^max old when the status was taken (+ the playout-to-servo phase).
+  const rx = await mentor.evaluate(() => ({ r: window.__ve.received, h: window.__ve.frame && window.__ve.frame.hrtc }));
+  const tdMax = rx.h?.link?.td_max_ms;
+  check(rx.r?.source === 'measured' && rx.r.age_ms >= tdMax - 1 && rx.r.age_ms <= tdMax + 10,
+        `the mentor's page shows the trainee as its hrtc received it (${JSON.stringify(rx.r)}, T_d^max ${tdMax} ms)`);
 
   // A predictor switch from the page's controls reaches the hrtc.
   const before = (await ve(mentor)).hrtc?.predictor;

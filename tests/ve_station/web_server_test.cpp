@@ -2,6 +2,7 @@
 // rights, and a page that stops reading (frames dropped for it, counted, then closed).
 #include <utility>  // before Asio: GCC 12 + Boost 1.74 need std::exchange declared first
 
+#include <telementor/ve_link/proto_convert.hpp>
 #include <telementor/ve_station/web_frame.hpp>
 #include <telementor/ve_station/web_server.hpp>
 #include <telementor/ve_station/web_station.hpp>
@@ -15,8 +16,11 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
+#include <algorithm>
 #include <atomic>
 #include <filesystem>
+#include <mutex>
+#include <vector>
 #include <fstream>
 #include <thread>
 
@@ -200,6 +204,65 @@ TEST(WebServer, APageThatStopsReadingHasFramesDroppedThenIsClosedAndOthersGoOn) 
   EXPECT_GT(read, 200u);         // and got frames all along (200 Hz over 3 s, less the load)
 }
 
+TEST(WebServer, NewsGoesOutAtOnceButNeverFasterThanTheFrameRate) {
+  using Clock = std::chrono::steady_clock;
+  telementor::core::Doorbell bell;
+  std::mutex m;
+  std::vector<Clock::time_point> built;  // when each frame was built
+  tv::WebServerConfig c;
+  c.root = page_dir();
+  c.frame_rate_hz = 30;  // a period of 33 ms: the timer alone would hold news up to that long
+  c.news = &bell;
+  tv::WebServer server(
+      c,
+      [&] {
+        std::lock_guard lock(m);
+        built.push_back(Clock::now());
+        return std::string("{}");
+      },
+      [](const std::string&, std::function<void(const std::string&)>) { return std::string(); });
+  server.start();
+  auto frames_since = [&](Clock::time_point t) {
+    std::lock_guard lock(m);
+    return std::count_if(built.begin(), built.end(), [&](auto b) { return b >= t; });
+  };
+  // News every millisecond for 1 s: still at most 30 frames a second (+1 for the edges).
+  const auto flood_start = Clock::now();
+  while (Clock::now() < flood_start + std::chrono::seconds(1)) {
+    bell.ring();
+    std::this_thread::sleep_for(std::chrono::milliseconds(1));
+  }
+  const auto flood_end = Clock::now();
+  {
+    std::lock_guard lock(m);
+    const auto n = std::count_if(built.begin(), built.end(), [&](auto b) { return b >= flood_start && b < flood_end; });
+    EXPECT_LE(n, 31) << "frames in 1 s of news at 1 kHz";
+    EXPECT_GE(n, 10);
+  }
+  // News a period after the last frame: its frame follows at once, not at the next tick
+  // (which, the scene being still otherwise, is a period later still).
+  std::vector<double> delays_ms;
+  for (int i = 0; i < 15; ++i) {
+    Clock::time_point last;
+    {
+      std::lock_guard lock(m);
+      last = built.back();
+    }
+    std::this_thread::sleep_until(last + std::chrono::milliseconds(40));
+    const auto rung = Clock::now();
+    bell.ring();
+    while (frames_since(rung) == 0 && Clock::now() < rung + std::chrono::seconds(1))
+      std::this_thread::sleep_for(std::chrono::microseconds(200));
+    std::lock_guard lock(m);
+    const auto it = std::find_if(built.begin(), built.end(), [&](auto b) { return b >= rung; });
+    ASSERT_NE(it, built.end());
+    delays_ms.push_back(std::chrono::duration<double, std::milli>(*it - rung).count());
+  }
+  std::sort(delays_ms.begin(), delays_ms.end());
+  EXPECT_LT(delays_ms[delays_ms.size() / 2], 8.0) << "median news-to-frame delay, ms (the timer: ~26 ms)";
+  server.stop();
+}
+
 TEST(WebFrame, AFrameHasBothSitesTheHrtcAndTheSessionAsThePageReadsThem) {
   tv::SceneSnapshot s;
   tv::ParticipantView m;
@@ -231,4 +294,32 @@ TEST(WebFrame, AFrameHasBothSitesTheHrtcAndTheSessionAsThePageReadsThem) {
   EXPECT_EQ(j["hrtc"]["predictor"], "adaptive");
   EXPECT_TRUE(j["tracking_error_mm"].is_null());
   EXPECT_TRUE(j["session"]["mentor"].is_null());
+  // An HRTC that does not report the remote as received (older than the field): null, so
+  // the page knows to fall back rather than show a zero.
+  EXPECT_TRUE(j["hrtc"]["received_remote_mm"].is_null());
+  EXPECT_TRUE(j["hrtc"]["received_remote_age_ms"].is_null());
+}
+
+TEST(WebFrame, TheRemoteAsReceivedIsTheOneTheHrtcReportsThroughTheVeChannel) {
+  // The HRTC's snapshot, through the VE channel's wire form, into the page's frame.
+  telementor::ve_link::StatusSnapshot snap;
+  snap.role = telementor::core::Role::trainee;
+  snap.predicted_remote.position_mm = {10.0, 0.0, 0.0};
+  snap.has_received_remote = true;
+  snap.received_remote.position_mm = {7.0, 1.0, -2.0};
+  snap.received_remote_age_ms = 31.5;
+  telementor::proto::VeStatus wire;
+  telementor::ve_link::to_proto(snap, wire);
+  telementor::proto::VeStatus back;
+  ASSERT_TRUE(back.ParseFromString(wire.SerializeAsString()));
+  tv::SceneSnapshot s;
+  s.hrtc = back;
+  const auto j = tv::scene_frame_json(s, {"trainee", "t", false, true}, 1, 0);
+  EXPECT_EQ(j["hrtc"]["received_remote_mm"], nlohmann::json::array({7.0, 1.0, -2.0}));
+  EXPECT_EQ(j["hrtc"]["received_remote_age_ms"], 31.5);
+  EXPECT_EQ(j["hrtc"]["predicted_remote_mm"][0], 10.0);
+  // Not reported (no sample played out yet): absent on the wire, null on the page.
+  snap.has_received_remote = false;
+  telementor::ve_link::to_proto(snap, wire);
+  EXPECT_FALSE(wire.has_received_remote());
 }

@@ -107,6 +107,13 @@ void to_proto(const StatusSnapshot& s, proto::VeStatus& out) {
   out.set_role(to_proto(s.role));
   tool_to_proto(s.local, *out.mutable_local());
   tool_to_proto(s.predicted_remote, *out.mutable_predicted_remote());
+  if (s.has_received_remote) {
+    auto& r = *out.mutable_received_remote();
+    tool_to_proto(s.received_remote, *r.mutable_tool());
+    r.set_age_ms(s.received_remote_age_ms);
+  } else {
+    out.clear_received_remote();
+  }
   to_proto(s.guiding_force_n, *out.mutable_guiding_force_n());
   auto& l = *out.mutable_link();
   l.set_packets_sent(s.link.packets_sent);

@@ -4,7 +4,11 @@
 // CLOCK_MONOTONIC of this host, to the frame carrying it being read by a client) p50/p99/max,
 // the station's CPU in each phase (--pid), and the servo timing both hrtcs reported in the
 // frames of each phase (tick compute mean/max, overruns added). Same host only (one clock).
-//   ve_web_load --port P --clients 20 --phase 10s [--pid STATION_PID]
+// --stalled N adds a third phase: N clients that open the socket (a 4 KB receive buffer) and
+// never read, beside the monitor: the station's RSS before, at its peak during and after
+// (--pid), the frames it dropped for them and the pages it closed (its own counters, from
+// the frames' "web" object), and the monitor's frame rate meanwhile (not held up).
+//   ve_web_load --port P --clients 20 --phase 10s [--pid STATION_PID] [--stalled 20]
 #include <utility>  // before Asio: GCC 12 + Boost 1.74 need std::exchange declared first
 
 #include <telementor/core/clock.hpp>
@@ -21,6 +25,7 @@
 #include <time.h>
 #include <unistd.h>
 
+#include <atomic>
 #include <cstdio>
 #include <fstream>
 #include <map>
@@ -68,21 +73,35 @@ struct Shared {
   tc::DurationHistogram latency;
   std::map<std::string, Servo> servo;  // by role, for the current phase
   bool record_servo = false;
+  nlohmann::json web;                  // the station's page-server counters, newest frame
 };
+
+// Resident set size of a process, kB (VmRSS); -1 when unknown.
+long rss_kb(int pid) {
+  std::ifstream in("/proc/" + std::to_string(pid) + "/status");
+  std::string line;
+  while (std::getline(in, line))
+    if (line.rfind("VmRSS:", 0) == 0) return std::stol(line.substr(6));
+  return -1;
+}
 
 class Client : public std::enable_shared_from_this<Client> {
  public:
   Client(asio::io_context& ioc, Shared& shared, bool monitor) : ws_(ioc), shared_(shared), monitor_(monitor) {}
-  void start(std::uint16_t port) {
-    ws_.next_layer().connect({asio::ip::make_address("127.0.0.1"), port});
+  /// stalled: a small receive buffer and no read, ever (a page that hangs).
+  void start(std::uint16_t port, bool stalled = false) {
+    auto& sock = ws_.next_layer();
+    sock.open(tcp::v4());
+    if (stalled) sock.set_option(asio::socket_base::receive_buffer_size(4096));
+    sock.connect({asio::ip::make_address("127.0.0.1"), port});
     ws_.handshake("127.0.0.1:" + std::to_string(port), "/ws");
-    read();
+    if (!stalled) read();
   }
   void stop() {
     beast::error_code ec;
     ws_.next_layer().close(ec);
   }
-  std::uint64_t frames = 0;
+  std::atomic<std::uint64_t> frames{0};
   std::int64_t first_ns = 0, last_ns = 0;
 
  private:
@@ -100,6 +119,7 @@ class Client : public std::enable_shared_from_this<Client> {
     if (frames++ == 0) first_ns = now;
     last_ns = now;
     std::lock_guard lock(shared_.m);
+    if (monitor_ && j.contains("web")) shared_.web = j["web"];
     for (const auto& p : j["participants"]) {
       const auto id = p["id"].get<std::uint64_t>();
       const auto src = p["source_ns"].get<std::int64_t>();
@@ -134,17 +154,57 @@ void print_servo(const char* phase, Shared& sh) {
   sh.servo.clear();
 }
 
+std::uint64_t web_count(Shared& sh, const char* key) {
+  std::lock_guard lock(sh.m);
+  return sh.web.contains(key) ? sh.web[key].get<std::uint64_t>() : 0;
+}
+
+// Phase 3: `n` pages that never read, beside the monitor, for `len`.
+void run_stalled(asio::io_context& ioc, Shared& sh, Client& monitor, std::uint16_t port, int n, tc::Nanos len, int pid) {
+  std::this_thread::sleep_for(std::chrono::milliseconds(500));  // the phase-2 clients' closes are in
+  const long rss_before = pid ? rss_kb(pid) : -1;
+  const std::uint64_t dropped0 = web_count(sh, "frames_dropped"), closed0 = web_count(sh, "clients_closed_slow");
+  const std::uint64_t mon0 = monitor.frames;
+  const std::int64_t t0 = mono_ns();
+  std::vector<std::shared_ptr<Client>> list;
+  for (int i = 0; i < n; ++i) {
+    list.push_back(std::make_shared<Client>(ioc, sh, false));
+    list.back()->start(port, /*stalled=*/true);
+  }
+  std::uint64_t peak_clients = 0;
+  long rss_peak = rss_before;
+  while (mono_ns() - t0 < len.count()) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    if (pid) rss_peak = std::max(rss_peak, rss_kb(pid));
+    peak_clients = std::max(peak_clients, web_count(sh, "clients"));
+  }
+  const double mon_hz = static_cast<double>(monitor.frames - mon0) / (static_cast<double>(mono_ns() - t0) * 1e-9);
+  const std::uint64_t dropped = web_count(sh, "frames_dropped") - dropped0;
+  const std::uint64_t closed = web_count(sh, "clients_closed_slow") - closed0;
+  const std::uint64_t open_now = web_count(sh, "clients");
+  for (const auto& c : list) c->stop();
+  std::this_thread::sleep_for(std::chrono::milliseconds(500));
+  const long rss_after = pid ? rss_kb(pid) : -1;
+  std::printf("phase 3 (%d stalled clients + monitor): station dropped %llu frames for them and closed %llu of %d as "
+              "slow; pages open at most %llu, at the end %llu (the monitor among them); monitor %.1f frames/s\n",
+              n, static_cast<unsigned long long>(dropped), static_cast<unsigned long long>(closed), n,
+              static_cast<unsigned long long>(peak_clients), static_cast<unsigned long long>(open_now), mon_hz);
+  if (pid)
+    std::printf("  station RSS: before %ld kB, peak during %ld kB, after %ld kB\n", rss_before, rss_peak, rss_after);
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
   CLI::App app{"N WebSocket clients on a VE station's page: frame rates, DDS-to-socket latency, CPU"};
   std::uint16_t port = 0;
-  int clients = 20, pid = 0;
+  int clients = 20, pid = 0, stalled = 0;
   std::string phase = "10s";
   app.add_option("--port", port, "the station's --web port (127.0.0.1)")->required();
   app.add_option("--clients", clients, "clients in the second phase")->check(CLI::Range(1, 1000));
   app.add_option("--phase", phase, "length of each phase, e.g. 10s");
-  app.add_option("--pid", pid, "the station's pid, for its CPU");
+  app.add_option("--pid", pid, "the station's pid, for its CPU and memory");
+  app.add_option("--stalled", stalled, "a third phase: this many clients that never read")->check(CLI::Range(0, 1000));
   if (const std::optional<int> done = telementor::core::parse_command_line(app, argc, argv, "ve_web_load")) return *done;
   std::string why;
   const auto len = tc::parse_duration(phase, {}, &why);
@@ -187,6 +247,7 @@ int main(int argc, char** argv) {
     const auto s = [&] { std::lock_guard lock(sh.m); return sh.latency.summary(); }();
     std::printf("DDS-to-socket latency over all %d clients: n=%llu p50 %.2f ms, p99 %.2f ms, max %.2f ms\n", clients,
                 static_cast<unsigned long long>(s.count), tc::to_ms(s.p50), tc::to_ms(s.p99), tc::to_ms(s.max));
+    if (stalled > 0) run_stalled(ioc, sh, *monitor, port, stalled, *len, pid);
     monitor->stop();
   } catch (const std::exception& e) {
     std::fprintf(stderr, "ve_web_load: %s\n", e.what());

@@ -50,6 +50,7 @@ VeStation::VeStation(VeStationConfig config)
         std::int64_t none = -1;
         first_pose_after_ns_.compare_exchange_strong(none, receive_ns - started_ns_);
         view_.on_pose(pose, receive_ns);
+        changes_.ring();
         if (recorder_) recorder_->record(pose, receive_ns);
       },
       [this](const proto::VeSessionState& s, std::int64_t receive_ns) {
@@ -57,6 +58,7 @@ VeStation::VeStation(VeStationConfig config)
         std::int64_t none = -1;
         first_session_after_ns_.compare_exchange_strong(none, receive_ns - started_ns_);
         view_.on_session(s);
+        changes_.ring();
       });
 
   if (!config_.observe) {
@@ -121,6 +123,7 @@ void VeStation::on_status(const proto::VeStatus& s) {
   bus_->publish_pose(pose);
   view_.on_pose(pose, pose.source_time_ns(), /*local=*/true);
   view_.on_hrtc_status(s, pose.source_time_ns());
+  changes_.ring();
 
   bool changed = false;
   {

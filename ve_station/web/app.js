@@ -127,8 +127,9 @@ function updateTrail(site, t, p) {
   tr.line.geometry.attributes.position.needsUpdate = true;
 }
 
-// Where the link delivers `site` now: its pose T_d^max ago (the jitter buffer plays out at
-// that constant delay), from this page's own history of the site's poses.
+// Where the link delivers `site` now, when the HRTC does not say (an HRTC older than
+// VeStatus.received_remote): its pose T_d^max ago (the jitter buffer plays out at that
+// constant delay), from this page's own history of the site's poses.
 function delayedPosition(site, t, delayS) {
   const h = site.history;
   for (let i = h.length - 1; i >= 0; --i) if (h[i].t <= t - delayS) return h[i].p;
@@ -188,9 +189,11 @@ function onFrame(f) {
     el(`${role}-overruns`).textContent = p ? `${p.servo.overruns}` : '-';
     el(`${role}-dds`).textContent = p && !p.local ? `${fmt(p.rate_hz, 0)} Hz / ${fmt(p.dds_latency_ms.p99, 2)} ms` : p ? 'local' : '-';
   }
-  // The remote as this site's HRTC receives it (delayed by T_d^max) and predicts it.
+  // The remote as this site's HRTC receives it (measured: the sample its playout released,
+  // before prediction) and as it predicts it.
   const h = f.hrtc;
   const remoteRole = h ? (h.role === 'mentor' ? 'trainee' : 'mentor') : null;
+  ve.received = null;
   for (const role of ROLES) {
     const site = sites[role];
     const isRemote = role === remoteRole;
@@ -198,11 +201,19 @@ function onFrame(f) {
     site.ghost.visible = false;
     if (!isRemote) continue;
     site.predicted.position.set(...h.predicted_remote_mm);
-    const delayed = delayedPosition(site, t, (h.link.td_max_ms || h.link.delay_ms || 0) * 1e-3);
+    let delayed = h.received_remote_mm;
+    ve.received = delayed ? { source: 'measured', position_mm: delayed, age_ms: h.received_remote_age_ms } : null;
+    if (!delayed) {
+      delayed = delayedPosition(site, t, (h.link.td_max_ms || h.link.delay_ms || 0) * 1e-3);
+      if (delayed) ve.received = { source: 'reconstructed', position_mm: delayed, age_ms: null };
+    }
     if (delayed) { site.ghost.position.set(...delayed); site.ghost.visible = true; }
   }
   ve.fps = frameTimes.length;
   if (!hudDue) return;
+  el('received').textContent = !ve.received ? '-' : ve.received.source === 'measured'
+    ? `${fmt(ve.received.age_ms, 1)} ms old (as the HRTC received it)`
+    : 'reconstructed (this HRTC does not report it)';
   el('station').textContent = `telementor VE · ${f.station.role} '${f.station.name}'` +
     (f.station.observe ? ' (observer)' : f.station.hrtc_connected ? ' · HRTC connected' : ' · HRTC NOT connected');
   const s = f.session;

@@ -35,6 +35,12 @@ nlohmann::json session_entry(const std::optional<proto::VeSessionState>& e) {
 
 }  // namespace
 
+nlohmann::json web_stats_json(const WebServerStats& s) {
+  return {{"clients", s.clients_now},          {"clients_total", s.clients_total},
+          {"frames_sent", s.frames_sent},      {"frames_dropped", s.frames_dropped},
+          {"clients_closed_slow", s.clients_closed_slow}};
+}
+
 nlohmann::json scene_frame_json(const SceneSnapshot& s, const WebStationInfo& info, std::uint64_t seq,
                                 std::int64_t now_ns) {
   nlohmann::json j;
@@ -76,6 +82,10 @@ nlohmann::json scene_frame_json(const SceneSnapshot& s, const WebStationInfo& in
                  {"local_mm", vec(h.local().position_mm())},
                  {"predicted_remote_mm", vec(h.predicted_remote().position_mm())},
                  {"predicted_remote_velocity_mm_s", vec(h.predicted_remote().velocity_mm_s())},
+                 {"received_remote_mm", h.has_received_remote() ? vec(h.received_remote().tool().position_mm())
+                                                                : nlohmann::json(nullptr)},
+                 {"received_remote_age_ms", h.has_received_remote() ? nlohmann::json(h.received_remote().age_ms())
+                                                                    : nlohmann::json(nullptr)},
                  {"force_n", vec(h.guiding_force_n())},
                  {"link_status", link_name(h.link_status())},
                  {"predictor", predictor_name(h.predictor())},

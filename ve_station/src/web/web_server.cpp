@@ -456,19 +456,32 @@ struct WebServer::Impl {
       if (auto s = w.lock()) s->push_frame(frame);
   }
 
+  // A frame at most every `period` (the rate limit), sent as soon as news comes after that;
+  // without news, one a period later anyway (frame_rate_hz / 2 while the scene is still). A
+  // timer alone adds up to a period (10 ms at 100 Hz) between a pose's arrival and its
+  // frame: the DDS-to-socket latency p99 (ve_web_load). With no doorbell: the timer.
   void push_loop() {
     const auto period = std::chrono::duration_cast<Clock::duration>(
         std::chrono::duration<double>(1.0 / shared.config.frame_rate_hz));
-    auto next = Clock::now();
+    core::Doorbell* news = shared.config.news;
+    std::uint32_t seen = news != nullptr ? news->token() : 0;
     std::unique_lock lock(stop_mutex);
     while (!stopping) {
-      next += period;
-      if (next < Clock::now()) next = Clock::now();  // after a stall: no burst
+      const auto sent = Clock::now();
       lock.unlock();
+      // Taken before the frame is built: news while it is built makes the next one due.
+      if (news != nullptr) seen = news->token();
       auto frame = std::make_shared<const std::string>(frames());
       asio::post(ioc, [this, frame = std::move(frame)]() mutable { broadcast(std::move(frame)); });
       lock.lock();
-      stop_cv.wait_until(lock, next, [this] { return stopping; });
+      // The rate limit; after a stall (now past it) no burst: one frame, then the limit.
+      if (stop_cv.wait_until(lock, sent + period, [this] { return stopping; })) break;
+      if (news == nullptr || Clock::now() >= sent + 2 * period) continue;
+      // Up to one more period for news (the futex wait; stop() rings the bell too).
+      lock.unlock();
+      if (!news->pending(seen))
+        news->wait(seen, std::chrono::duration_cast<core::Nanos>(sent + 2 * period - Clock::now()));
+      lock.lock();
     }
   }
 };
@@ -518,6 +531,7 @@ void WebServer::stop() {
     impl_->stopping = true;
   }
   impl_->stop_cv.notify_all();
+  if (impl_->shared.config.news != nullptr) impl_->shared.config.news->ring();
   if (impl_->push_thread.joinable()) impl_->push_thread.join();
   asio::post(impl_->ioc, [this] {
     beast::error_code ec;

@@ -44,18 +44,24 @@ std::unique_ptr<WebServer> start_station_web(VeStation& station, const WebOption
   c.commands = !station.config().observe;
   c.frame_rate_hz = options.frame_rate_hz;
   c.token = options.token;
+  c.news = &station.changes();
   auto seq = std::make_shared<std::atomic<std::uint64_t>>(0);
+  // The server's own counters go into its frames (set once it exists; frames start after).
+  auto self = std::make_shared<std::atomic<const WebServer*>>(nullptr);
   auto server = std::make_unique<WebServer>(
       std::move(c),
-      [&station, seq] {
+      [&station, seq, self] {
         const auto& cfg = station.config();
         const WebStationInfo info{cfg.observe ? std::string("observer") : std::string(core::to_string(cfg.role)),
                                   cfg.name, cfg.observe, station.hrtc_connected()};
-        return scene_frame_json(station.snapshot(), info, ++*seq, monotonic_now_ns()).dump();
+        nlohmann::json j = scene_frame_json(station.snapshot(), info, ++*seq, monotonic_now_ns());
+        if (const WebServer* s = self->load(std::memory_order_acquire)) j["web"] = web_stats_json(s->stats());
+        return j.dump();
       },
       [&station](const std::string& line, std::function<void(const std::string&)> reply) {
         return station.submit(line, std::move(reply));
       });
+  self->store(server.get(), std::memory_order_release);
   server->start();
   if (!options.url_file.empty()) {
     // Written whole, then renamed: a reader never sees half a URL.

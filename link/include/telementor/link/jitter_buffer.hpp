@@ -85,6 +85,12 @@ struct PlayoutFrame {
   core::Nanos max_delay{0};      ///< T_d^max used
   core::Nanos one_way_delay{0};  ///< received: arrival - (send - offset); concealed: 0
   MotionState state;       ///< remote state predicted to send_time + max_delay (remote clock)
+  /// The newest sample played out so far as it was received, before prediction (this
+  /// frame's own sample when received; the last one before it when concealed), and when the
+  /// peer sent it on OUR clock (its send_time - clock offset). What the link delivered, not
+  /// what it predicts: the VE station shows both (issue 18).
+  MotionState received_state;
+  core::Nanos received_sent_local{0};
   Vec3 force_n = Vec3::Zero();  ///< of the newest observed sample
   std::uint32_t flags = 0;
 };

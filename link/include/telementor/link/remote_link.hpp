@@ -44,6 +44,12 @@ struct RemoteView {
   /// follows it.
   core::Nanos playout_delay{0};
   LinkCounters counters{};
+  /// The newest remote sample as received, before prediction (PlayoutFrame::received_state),
+  /// and when the peer sent it, servo clock (clock-sync corrected); only while has_received
+  /// (a frame played out and the link up). For display: `state` is what the servo tracks.
+  bool has_received = false;
+  MotionState received{};
+  core::Nanos received_sent_at{0};
   /// The remote input energy that has arrived so far, per axis, mJ, monotone over the
   /// session (RemoteEnergyBooks::received_mj; it keeps counting across down and up).
   Vec3 remote_energy_in_mj = Vec3::Zero();

@@ -53,6 +53,11 @@ struct StatusSnapshot {
   core::Role role = core::Role::unspecified;
   ToolState local{};              ///< this site's tool
   ToolState predicted_remote{};   ///< the other site's tool as predicted now
+  /// The other site's tool as the link delivered it, before prediction (link::RemoteView::
+  /// received), sent received_remote_age_ms before hrtc_time_ns; only while has_received_remote.
+  bool has_received_remote = false;
+  ToolState received_remote{};
+  double received_remote_age_ms = 0.0;
   Vec3d guiding_force_n{};        ///< force commanded to the local device
   LinkReport link{};
   core::LinkState link_status = core::LinkState::down;

@@ -6,6 +6,7 @@
 #include <telementor/ve_station/scene_bus.hpp>
 #include <telementor/ve_station/scene_view.hpp>
 #include <telementor/ve_link/ve_link_types.hpp>
+#include "telementor/core/doorbell.hpp"
 #include "telementor/security/authenticator.hpp"
 
 #include <atomic>
@@ -76,6 +77,9 @@ class VeStation {
   [[nodiscard]] std::int64_t first_pose_after_ns() const noexcept;
   /// Title line for the view: who and where.
   [[nodiscard]] std::string title() const;
+  /// Rung (any thread) after each pose, HRTC status or session entry reaches the view: the
+  /// web page's push thread waits on it (WebServerConfig::news) instead of only a timer.
+  [[nodiscard]] core::Doorbell& changes() noexcept { return changes_; }
 
  private:
   void on_status(const proto::VeStatus& status);
@@ -88,6 +92,7 @@ class VeStation {
   std::atomic<std::int64_t> first_session_after_ns_{-1};
   std::atomic<std::int64_t> first_pose_after_ns_{-1};
   SceneView view_;
+  core::Doorbell changes_;  // before bus_ and client_: their threads ring it until they are destroyed
   std::unique_ptr<PoseRecorder> recorder_;
   std::unique_ptr<SceneBus> bus_;
   std::unique_ptr<ve_link::VeLinkClient> client_;

@@ -12,10 +12,15 @@
 //  "session":{"mentoring", "mentor":{"name","predictor","mentoring"}|null, "trainee":...},
 //  "tracking_error_mm": number|null,
 //  "hrtc": null | {"role","local_mm","predicted_remote_mm","predicted_remote_velocity_mm_s",
+//                  "received_remote_mm": [x,y,z]|null, "received_remote_age_ms": number|null
+//                  (the remote as the link delivered it; null from an HRTC that does not say),
 //                  "force_n","link_status","predictor","mentoring","kp_n_mm","kd_n_s_mm",
-//                  "link":{...},"servo":{...},"status_dropped"}}
+//                  "link":{...},"servo":{...},"status_dropped"},
+//  "web": {"clients","clients_total","frames_sent","frames_dropped","clients_closed_slow"}}
+//  ("web": the page server's own counters, added by start_station_web)
 
 #include <telementor/ve_station/scene_view.hpp>
+#include <telementor/ve_station/web_server.hpp>
 
 #include <nlohmann/json.hpp>
 
@@ -31,6 +36,9 @@ struct WebStationInfo {
   bool observe = false;
   bool hrtc_connected = false;
 };
+
+/// The page server's counters as the frame's "web" object (what ve_web_load reads).
+[[nodiscard]] nlohmann::json web_stats_json(const WebServerStats& s);
 
 /// The frame for `s`, numbered `seq`, taken at `now_ns`.
 [[nodiscard]] nlohmann::json scene_frame_json(const SceneSnapshot& s, const WebStationInfo& info, std::uint64_t seq,

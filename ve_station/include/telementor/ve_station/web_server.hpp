@@ -1,7 +1,10 @@
 #pragma once
 // The VE station's web page server (issue 18): HTTP for the page's files and one WebSocket
 // per page, on Boost.Beast, on one I/O thread of its own plus one push thread. Frames (JSON
-// text from the FrameSource) are pushed to every page at frame_rate_hz; a page sends
+// text from the FrameSource) are pushed to every page at most frame_rate_hz times a second:
+// as soon as the scene changes (the `news` doorbell rings: a pose or an HRTC status came in)
+// once 1/frame_rate_hz has passed since the last frame, and one more 1/frame_rate_hz later
+// when nothing changes (frame_rate_hz / 2 for a still scene: liveness); a page sends
 // commands as {"type":"command","id":N,"line":"predictor kf4"} and gets
 // {"type":"reply","id":N,"ok":bool,"text":...} back.
 //
@@ -14,6 +17,7 @@
 // Not real-time code; the servo never waits on it (it runs in the VE station process).
 
 #include <telementor/core/allow_list.hpp>
+#include <telementor/core/doorbell.hpp>
 
 #include <chrono>
 #include <cstdint>
@@ -31,7 +35,10 @@ struct WebServerConfig {
   core::AddressAllowList allowed_peers{std::vector<core::IpNetwork>{}};
   bool commands = true;               ///< false: read-only (observer)
   std::string token;                  ///< command rights; empty: a fresh random one per run
-  double frame_rate_hz = 100.0;       ///< frames pushed per second (30..500)
+  double frame_rate_hz = 100.0;       ///< frames pushed per second, at most (30..500)
+  /// Rung by the producer when the scene changed (VeStation::changes()); nullptr: frames go
+  /// out on the timer only, up to 1/frame_rate_hz after the change. Outlives the server.
+  core::Doorbell* news = nullptr;
   std::size_t max_queued_frames = 8;  ///< per page; a frame beyond is dropped for that page
   std::chrono::milliseconds stall_close_after{2000};  ///< a page with frames pending and none written for this long is closed
   std::size_t max_clients = 64;       ///< WebSocket pages at once; more are refused (503)
