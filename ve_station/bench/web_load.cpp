@@ -182,13 +182,18 @@ void run_stalled(asio::io_context& ioc, Shared& sh, Client& monitor, std::uint16
   const std::uint64_t dropped = web_count(sh, "frames_dropped") - dropped0;
   const std::uint64_t closed = web_count(sh, "clients_closed_slow") - closed0;
   const std::uint64_t open_now = web_count(sh, "clients");
+  const bool reported = [&] { std::lock_guard lock(sh.m); return sh.web.is_object(); }();
   for (const auto& c : list) c->stop();
   std::this_thread::sleep_for(std::chrono::milliseconds(500));
   const long rss_after = pid ? rss_kb(pid) : -1;
-  std::printf("phase 3 (%d stalled clients + monitor): station dropped %llu frames for them and closed %llu of %d as "
-              "slow; pages open at most %llu, at the end %llu (the monitor among them); monitor %.1f frames/s\n",
-              n, static_cast<unsigned long long>(dropped), static_cast<unsigned long long>(closed), n,
-              static_cast<unsigned long long>(peak_clients), static_cast<unsigned long long>(open_now), mon_hz);
+  if (reported)
+    std::printf("phase 3 (%d stalled clients + monitor): station dropped %llu frames for them and closed %llu of %d as "
+                "slow; pages open at most %llu, at the end %llu (the monitor among them); monitor %.1f frames/s\n",
+                n, static_cast<unsigned long long>(dropped), static_cast<unsigned long long>(closed), n,
+                static_cast<unsigned long long>(peak_clients), static_cast<unsigned long long>(open_now), mon_hz);
+  else
+    std::printf("phase 3 (%d stalled clients + monitor): the station's frames carry no \"web\" counters (an older "
+                "ve_station): drops and closes unknown; monitor %.1f frames/s\n", n, mon_hz);
   if (pid)
     std::printf("  station RSS: before %ld kB, peak during %ld kB, after %ld kB\n", rss_before, rss_peak, rss_after);
 }

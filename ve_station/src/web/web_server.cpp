@@ -392,7 +392,17 @@ class HttpSession : public std::enable_shared_from_this<HttpSession> {
       return send(make_response(req, http::status::service_unavailable, "too many pages open\n", "text/plain"));
     const bool rights = shared_.config.commands && same_token(query_value(target, "token"), shared_.token);
     stream_.expires_never();
-    std::make_shared<WsSession>(stream_.release_socket(), shared_, rights)->run(std::move(req));
+    tcp::socket socket = stream_.release_socket();
+    // Frames are small writes back to back: with Nagle's algorithm one waits for the page's
+    // delayed ACK (40 ms on Linux) whenever the previous one is unacknowledged. That was the
+    // 37 ms DDS-to-socket p99 of ve_web_load (docs/ve_station.md).
+    // And a fixed send buffer: autotuned, the kernel takes up to tcp_wmem's max (4 MB) from
+    // a page that stopped reading, 10+ s of frames, before the page's queue below ever fills
+    // and the page is seen stalled. 128 KB (the kernel doubles it) is about 1 s of frames.
+    beast::error_code opt_ec;  // best effort, both: a socket without them still works
+    socket.set_option(tcp::no_delay(true), opt_ec);
+    socket.set_option(asio::socket_base::send_buffer_size(128 * 1024), opt_ec);
+    std::make_shared<WsSession>(std::move(socket), shared_, rights)->run(std::move(req));
   }
 
   void send(http::response<http::string_body> res) {
