@@ -17,7 +17,7 @@ telementor_add_test(ve_station_opaque_cdr_test
   SOURCES opaque_cdr_test.cpp ${PROJECT_SOURCE_DIR}/ve_station/src/dds/opaque_cdr.cpp LIBS fastcdr LABELS ve_station)
 target_include_directories(ve_station_opaque_cdr_test PRIVATE ${PROJECT_SOURCE_DIR}/ve_station/src/dds)
 
-# The page in Debian's headless chromium against `telementor pair --web` (~15 s; node and
+# The page in Debian's headless chromium against `telementor pair --web` (~20 s; node and
 # puppeteer-core from ve_station/web/node_modules). Real time (frames >= 30 Hz, a restart),
 # so `timing`: the sanitizer trees leave it out. Exit 77 = skipped, with the reason printed.
 find_program(NODE_EXECUTABLE node REQUIRED)

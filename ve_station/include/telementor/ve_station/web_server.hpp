@@ -13,7 +13,9 @@
 // commands = true (a site station; an observer is read-only); a WebSocket from a page of
 // another origin is refused. A page that reads too slowly has frames dropped for it (counted)
 // and is closed once it has written nothing for stall_close_after: a slow page never holds
-// the station up, and its queue never exceeds max_queued_frames.
+// the station up, and its queue never exceeds max_queued_frames. Page sockets are
+// TCP_NODELAY (no frame waits for a delayed ACK) with a fixed 128 KB send buffer (the kernel
+// holds about 1 s of frames for a page, not the autotuned 4 MB).
 // Not real-time code; the servo never waits on it (it runs in the VE station process).
 
 #include <telementor/core/allow_list.hpp>
