@@ -239,7 +239,9 @@ TEST(JitterBuffer, FramesCarryTheSampleAsReceivedAndWhenItWasSentOnOurClock) {
     const std::uint64_t k = f.source == PlayoutFrame::Source::received ? f.sequence : f.sequence - 1;
     EXPECT_EQ(f.received_sent_local, milliseconds(static_cast<std::int64_t>(k))) << f.sequence;
     EXPECT_DOUBLE_EQ(f.received_state.position_mm.x(), 0.1 * static_cast<double>(k)) << f.sequence;
-    if (f.source == PlayoutFrame::Source::received) EXPECT_EQ(f.received_sent_local, f.due_time - f.max_delay);
+    if (f.source == PlayoutFrame::Source::received) {
+      EXPECT_EQ(f.received_sent_local, f.due_time - f.max_delay);
+    }
   }
   EXPECT_EQ(frames[19].source, PlayoutFrame::Source::concealed);
   // The prediction moved on (to send + T_d^max); the received sample did not.
