@@ -8,7 +8,11 @@
 // never read, beside the monitor: the station's RSS before, at its peak during and after
 // (--pid), the frames it dropped for them and the pages it closed (its own counters, from
 // the frames' "web" object), and the monitor's frame rate meanwhile (not held up).
-//   ve_web_load --port P --clients 20 --phase 10s [--pid STATION_PID] [--stalled 20]
+// --servo-log FILE (repeatable; an hrtc's position log, `telementor pair --out-dir D` writes
+// D/mentor.csv and D/trainee.csv, one row per servo tick with log.every_n_ticks 1): the
+// servo's period percentiles in each phase, from the rows' own tick times (t, CLOCK_MONOTONIC
+// of the same host), and phase 2 minus phase 1: the clients' effect on the servo, in one run.
+//   ve_web_load --port P --clients 20 --phase 10s [--pid STATION_PID] [--stalled 20] [--servo-log F]...
 #include <utility>  // before Asio: GCC 12 + Boost 1.74 need std::exchange declared first
 
 #include <telementor/core/clock.hpp>
@@ -26,6 +30,9 @@
 #include <unistd.h>
 
 #include <atomic>
+#include <cstdlib>
+#include <stdexcept>
+#include <string>
 #include <cstdio>
 #include <fstream>
 #include <map>
@@ -144,6 +151,43 @@ class Client : public std::enable_shared_from_this<Client> {
   std::map<std::uint64_t, std::int64_t> seen_;
 };
 
+// The servo periods in [t0_ns, t1_ns) of a position log's tick times (first column, s).
+tc::DurationSummary log_periods(const std::string& path, std::int64_t t0_ns, std::int64_t t1_ns) {
+  std::ifstream in(path);
+  if (!in) throw std::runtime_error("--servo-log " + path + ": cannot open");
+  tc::DurationHistogram h;
+  std::string line;
+  std::getline(in, line);  // the header
+  std::int64_t last = -1;
+  while (std::getline(in, line)) {
+    if (in.eof()) break;  // a row the hrtc is still writing
+    char* end = nullptr;
+    const double t_s = std::strtod(line.c_str(), &end);
+    if (end == line.c_str() || *end != ',') continue;
+    const auto t = static_cast<std::int64_t>(t_s * 1e9);
+    if (t >= t0_ns && t < t1_ns && last >= t0_ns) h.add(tc::Nanos{t - last});
+    last = t;
+  }
+  return h.summary();
+}
+
+void print_periods(const std::vector<std::string>& logs, const std::vector<std::pair<std::string, std::pair<std::int64_t, std::int64_t>>>& phases) {
+  for (const std::string& path : logs) {
+    std::vector<tc::DurationSummary> by_phase;
+    for (const auto& [name, window] : phases) {
+      const tc::DurationSummary s = log_periods(path, window.first, window.second);
+      by_phase.push_back(s);
+      std::printf("servo period, %s, %s: n=%llu p50 %.1f us, p99 %.1f, p99.9 %.1f, max %.1f\n", path.c_str(), name.c_str(),
+                  static_cast<unsigned long long>(s.count), tc::to_us(s.p50), tc::to_us(s.p99), tc::to_us(s.p999),
+                  tc::to_us(s.max));
+    }
+    if (by_phase.size() >= 2 && by_phase[0].count > 0 && by_phase[1].count > 0)
+      std::printf("servo period, %s, phase 2 minus phase 1: p50 %+.1f us, p99 %+.1f, p99.9 %+.1f\n", path.c_str(),
+                  tc::to_us(by_phase[1].p50 - by_phase[0].p50), tc::to_us(by_phase[1].p99 - by_phase[0].p99),
+                  tc::to_us(by_phase[1].p999 - by_phase[0].p999));
+  }
+}
+
 void print_servo(const char* phase, Shared& sh) {
   std::lock_guard lock(sh.m);
   for (const auto& [role, s] : sh.servo)
@@ -210,6 +254,10 @@ int main(int argc, char** argv) {
   app.add_option("--phase", phase, "length of each phase, e.g. 10s");
   app.add_option("--pid", pid, "the station's pid, for its CPU and memory");
   app.add_option("--stalled", stalled, "a third phase: this many clients that never read")->check(CLI::Range(0, 1000));
+  std::vector<std::string> servo_logs;
+  app.add_option("--servo-log", servo_logs, "an hrtc position log (pair --out-dir D: D/mentor.csv): servo periods per phase")
+      ->check(CLI::ExistingFile);
+  std::vector<std::pair<std::string, std::pair<std::int64_t, std::int64_t>>> phases;
   if (const std::optional<int> done = telementor::core::parse_command_line(app, argc, argv, "ve_web_load")) return *done;
   std::string why;
   const auto len = tc::parse_duration(phase, {}, &why);
@@ -227,7 +275,9 @@ int main(int argc, char** argv) {
     auto run_phase = [&](const char* name) {
       { std::lock_guard lock(sh.m); sh.record_servo = true; }
       const double c0 = pid ? cpu_s(pid) : 0.0;
+      const std::int64_t t0 = mono_ns();
       std::this_thread::sleep_for(*len);
+      phases.push_back({name, {t0, mono_ns()}});
       const double c1 = pid ? cpu_s(pid) : 0.0;
       if (pid) std::printf("%s: station CPU %.1f %% of one core\n", name, 100.0 * (c1 - c0) / tc::to_seconds(*len));
       print_servo(name, sh);
@@ -254,6 +304,10 @@ int main(int argc, char** argv) {
                 static_cast<unsigned long long>(s.count), tc::to_ms(s.p50), tc::to_ms(s.p99), tc::to_ms(s.max));
     if (stalled > 0) run_stalled(ioc, sh, *monitor, port, stalled, *len, pid);
     monitor->stop();
+    if (!servo_logs.empty()) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(100));  // the logs' writers drain every 20 ms
+      print_periods(servo_logs, phases);
+    }
   } catch (const std::exception& e) {
     std::fprintf(stderr, "ve_web_load: %s\n", e.what());
     guard.reset();
