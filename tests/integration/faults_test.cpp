@@ -11,6 +11,9 @@
 // "integration-serial". About 35 s in all.
 #include <gtest/gtest.h>
 
+#include <fstream>
+#include <iterator>
+
 #include <functional>
 
 #include "site.hpp"
@@ -289,14 +292,31 @@ TEST(Faults, VeStationKilledAndRestarted) {
                                       source("configs/dds_profile.xml").string(), "--stats-json",
                                       (r.dir / (name + ".json")).string()};
     };
-    auto station = std::make_unique<Process>(ve_exe, station_args("station1"), r.dir / "station1.out");
-    sleep_s(2.0);
+    // Each station draws a plain view, so the test sees when its HRTC's statuses arrive
+    // (readiness: under TSan, DDS and the handshake take seconds), then runs 2 s more.
+    auto start_served = [&](const std::string& name) {
+      std::vector<std::string> args = station_args(name);
+      for (std::size_t i = 0; i + 1 < args.size(); ++i)
+        if (args[i] == "--view") args[i + 1] = "plain";
+      args.insert(args.end(), {"--refresh-hz", "10"});
+      const fs::path out = r.dir / (name + ".out");
+      auto p = std::make_unique<Process>(ve_exe, args, out);
+      const auto served = [&] {
+        std::ifstream in(out);
+        const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+        return text.find("HRTC: predicted remote") != std::string::npos;
+      };
+      EXPECT_EQ(wait_until(served, std::chrono::seconds(30), p.get()), WaitResult::ready)
+          << name << " never showed its HRTC's status";
+      sleep_s(2.0);
+      return p;
+    };
+    auto station = start_served("station1");
     kill_s = monotonic_s();
     station->signal(SIGKILL);
     ASSERT_TRUE(station->wait(std::chrono::seconds(2)));
     sleep_s(0.5);
-    station = std::make_unique<Process>(ve_exe, station_args("station2"), r.dir / "station2.out");
-    sleep_s(2.0);
+    station = start_served("station2");
     stop_cleanly(*station, "restarted VE station");
     station_stop_s = monotonic_s();
   }));
@@ -310,7 +330,8 @@ TEST(Faults, VeStationKilledAndRestarted) {
   EXPECT_EQ(ve["connections_accepted"].get<int>(), 2) << ve;
   EXPECT_EQ(ve["protocol_errors"].get<int>(), 0) << ve;
   EXPECT_FALSE(ve["client_connected"].get<bool>()) << ve;
-  // The restarted station was served: 100 status frames/s for its 2 s (less on a loaded host).
+  // The restarted station was served: 100 status frames/s for the 2 s after it first showed
+  // one (less on a loaded host).
   const nlohmann::json s2 = read_json(r.dir / "station2.json");
   if (!s2.is_null()) {
     EXPECT_GT(s2["hrtc"]["status_received"].get<int>(), 50) << s2;
