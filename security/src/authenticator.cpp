@@ -35,13 +35,6 @@ std::array<std::uint8_t, kKeyBytes> derive(const SessionKey& master, std::uint32
   return sub;
 }
 
-// The tag: keyed BLAKE2b-256 over the header and payload (docs/security.md, "Which MAC").
-void tag_of(const std::byte* bytes, std::size_t n, const std::array<std::uint8_t, kKeyBytes>& key,
-            std::uint8_t* tag) noexcept {
-  (void)crypto_generichash_blake2b(tag, kTagBytes, reinterpret_cast<const unsigned char*>(bytes), n, key.data(),
-                                   key.size());
-}
-
 void put_be32(std::byte* p, std::uint32_t v) noexcept {
   for (int i = 3; i >= 0; --i, v >>= 8) p[i] = static_cast<std::byte>(v & 0xff);
 }
@@ -59,6 +52,13 @@ std::uint64_t get_be64(const std::byte* p) noexcept {
   return v;
 }
 const unsigned char* uc(const std::byte* p) noexcept { return reinterpret_cast<const unsigned char*>(p); }
+unsigned char* uc(std::byte* p) noexcept { return reinterpret_cast<unsigned char*>(p); }
+
+// The tag: keyed BLAKE2b-256 over the header and payload (docs/security.md, "Which MAC").
+void tag_of(const std::byte* bytes, std::size_t n, const std::array<std::uint8_t, kKeyBytes>& key,
+            unsigned char* tag) noexcept {
+  (void)crypto_generichash_blake2b(tag, kTagBytes, uc(bytes), n, key.data(), key.size());
+}
 
 class SecurityCategory final : public std::error_category {
  public:
@@ -246,7 +246,7 @@ SecurityStatus Authenticator::seal(std::span<const std::byte> payload, std::span
   // memmove: callers may seal a payload already sitting at out + kHeaderBytes.
   if (!payload.empty()) std::memmove(p + kHeaderBytes, payload.data(), payload.size());
   const std::size_t body = kHeaderBytes + payload.size();
-  tag_of(p, body, slots_[0].send_key, reinterpret_cast<std::uint8_t*>(p + body));
+  tag_of(p, body, slots_[0].send_key, uc(p + body));
   ++next_seq_;
   written = body + kTagBytes;
   sealed_.fetch_add(1, std::memory_order_relaxed);
@@ -282,7 +282,7 @@ SecurityStatus Authenticator::open(std::span<const std::byte> datagram, const co
     case ReplayWindow::Verdict::fresh: break;
   }
   const std::size_t body = datagram.size() - kTagBytes;
-  std::array<std::uint8_t, kTagBytes> expected;
+  std::array<unsigned char, kTagBytes> expected;
   tag_of(p, body, slot->recv_key, expected.data());
   if (crypto_verify_32(uc(p + body), expected.data()) != 0) {  // constant time
     return drop(SecurityStatus::bad_mac);
