@@ -35,6 +35,13 @@ Json difference_us(const core::DurationSummary& a, const core::DurationSummary& 
   return {{"p50", core::to_us(a.p50 - b.p50)}, {"p99", core::to_us(a.p99 - b.p99)}, {"p999", core::to_us(a.p999 - b.p999)}};
 }
 
+// servo.period_us.excess_over_host (the JSON and the text say the same): the servo's
+// periods in the baseline's own windows against the baseline's. The same stretches of time,
+// so a hypervisor stall or a burst of load is on both sides of the difference; against the
+// whole run, the half the baseline never saw moved the p99.9 by hundreds of µs between runs
+// on a VM (docs/realtime.md).
+Json excess_over_host_us(const HostReport& h) { return difference_us(h.servo_with, h.period); }
+
 }  // namespace
 
 void add_passivity(SiteReport& r, const PassivityController& passivity, const OscillationDetector& oscillation) {
@@ -57,11 +64,7 @@ std::string to_json(const SiteReport& r) {
                 {"faults", {{"bad_position", r.faults.bad_position}, {"bad_estimate", r.faults.bad_estimate}}}};
   if (r.host.measured) {
     const HostReport& h = r.host;
-    // The servo's periods in the baseline's own windows against the baseline's: the same
-    // stretches of time, so a hypervisor stall or a burst of load is on both sides of the
-    // difference. Against the whole run, the half the baseline never saw moved the p99.9
-    // by hundreds of µs between runs on a VM (docs/realtime.md).
-    servo["period_us"]["excess_over_host"] = difference_us(h.servo_with, h.period);
+    servo["period_us"]["excess_over_host"] = excess_over_host_us(h);
     servo["host_baseline_us"] = latency_us(h.period);
     servo["host"] = {{"holds_rate", h.holds}, {"verdict", h.verdict}, {"realtime", h.realtime},
                      {"window_s", h.window_s}, {"lateness_us", latency_us(h.lateness)}};
@@ -129,8 +132,9 @@ std::string to_text(const SiteReport& r) {
   if (r.host.measured) {
     const HostReport& h = r.host;
     lat("host   ", h.period);
-    o << "  servo excess over host (same windows): p99 " << num(core::to_us(h.servo_with.p99 - h.period.p99))
-      << " us, p99.9 " << num(core::to_us(h.servo_with.p999 - h.period.p999)) << "; servo period p99 with the baseline running "
+    const Json excess = excess_over_host_us(h);
+    o << "  servo excess over host (same windows): p99 " << num(excess["p99"].get<double>()) << " us, p99.9 "
+      << num(excess["p999"].get<double>()) << "; servo period p99 with the baseline running "
       << num(core::to_us(h.servo_with.p99)) << " us, without " << num(core::to_us(h.servo_without.p99)) << "\n";
     o << "  " << h.verdict << "\n";
   }
