@@ -151,11 +151,14 @@ class Client : public std::enable_shared_from_this<Client> {
   std::map<std::uint64_t, std::int64_t> seen_;
 };
 
-// The servo periods in [t0_ns, t1_ns) of a position log's tick times (first column, s).
-tc::DurationSummary log_periods(const std::string& path, std::int64_t t0_ns, std::int64_t t1_ns) {
+using PhaseWindows = std::vector<std::pair<std::string, std::pair<std::int64_t, std::int64_t>>>;
+
+// The servo periods of a position log's tick times (first column, s) in each phase's window
+// [t0, t1), the file read once.
+std::vector<tc::DurationSummary> log_periods(const std::string& path, const PhaseWindows& phases) {
   std::ifstream in(path);
   if (!in) throw std::runtime_error("--servo-log " + path + ": cannot open");
-  tc::DurationHistogram h;
+  std::vector<tc::DurationHistogram> h(phases.size());
   std::string line;
   std::getline(in, line);  // the header
   std::int64_t last = -1;
@@ -165,21 +168,25 @@ tc::DurationSummary log_periods(const std::string& path, std::int64_t t0_ns, std
     const double t_s = std::strtod(line.c_str(), &end);
     if (end == line.c_str() || *end != ',') continue;
     const auto t = static_cast<std::int64_t>(t_s * 1e9);
-    if (t >= t0_ns && t < t1_ns && last >= t0_ns) h.add(tc::Nanos{t - last});
+    for (std::size_t i = 0; i < phases.size(); ++i) {
+      const auto [t0, t1] = phases[i].second;
+      if (t >= t0 && t < t1 && last >= t0) h[i].add(tc::Nanos{t - last});
+    }
     last = t;
   }
-  return h.summary();
+  std::vector<tc::DurationSummary> out;
+  for (const tc::DurationHistogram& x : h) out.push_back(x.summary());
+  return out;
 }
 
-void print_periods(const std::vector<std::string>& logs, const std::vector<std::pair<std::string, std::pair<std::int64_t, std::int64_t>>>& phases) {
+void print_periods(const std::vector<std::string>& logs, const PhaseWindows& phases) {
   for (const std::string& path : logs) {
-    std::vector<tc::DurationSummary> by_phase;
-    for (const auto& [name, window] : phases) {
-      const tc::DurationSummary s = log_periods(path, window.first, window.second);
-      by_phase.push_back(s);
-      std::printf("servo period, %s, %s: n=%llu p50 %.1f us, p99 %.1f, p99.9 %.1f, max %.1f\n", path.c_str(), name.c_str(),
-                  static_cast<unsigned long long>(s.count), tc::to_us(s.p50), tc::to_us(s.p99), tc::to_us(s.p999),
-                  tc::to_us(s.max));
+    const std::vector<tc::DurationSummary> by_phase = log_periods(path, phases);
+    for (std::size_t i = 0; i < phases.size(); ++i) {
+      const tc::DurationSummary& s = by_phase[i];
+      std::printf("servo period, %s, %s: n=%llu p50 %.1f us, p99 %.1f, p99.9 %.1f, max %.1f\n", path.c_str(),
+                  phases[i].first.c_str(), static_cast<unsigned long long>(s.count), tc::to_us(s.p50), tc::to_us(s.p99),
+                  tc::to_us(s.p999), tc::to_us(s.max));
     }
     if (by_phase.size() >= 2 && by_phase[0].count > 0 && by_phase[1].count > 0)
       std::printf("servo period, %s, phase 2 minus phase 1: p50 %+.1f us, p99 %+.1f, p99.9 %+.1f\n", path.c_str(),
@@ -257,7 +264,7 @@ int main(int argc, char** argv) {
   std::vector<std::string> servo_logs;
   app.add_option("--servo-log", servo_logs, "an hrtc position log (pair --out-dir D: D/mentor.csv): servo periods per phase")
       ->check(CLI::ExistingFile);
-  std::vector<std::pair<std::string, std::pair<std::int64_t, std::int64_t>>> phases;
+  PhaseWindows phases;
   if (const std::optional<int> done = telementor::core::parse_command_line(app, argc, argv, "ve_web_load")) return *done;
   std::string why;
   const auto len = tc::parse_duration(phase, {}, &why);
