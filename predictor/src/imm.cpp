@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <utility>
 
 #include "telementor/error.hpp"
 #include "telementor/predictor/models.hpp"
@@ -10,25 +11,16 @@ namespace telementor::predictor {
 
 namespace {
 
-// P ← Φ·P·Φᵀ + q·Q₁ for the upper triangular Φ of the jerk chain, on the upper triangle only
-// (then mirrored): about half the multiplications of the dense product, and exactly symmetric.
-void predict_covariance(Eigen::Matrix4d& P, const Eigen::Matrix4d& phi, const Eigen::Matrix4d& unit_noise,
-                        double q) noexcept {
-  Eigen::Matrix4d a;  // Φ·P
-  for (int i = 0; i < 4; ++i)
-    for (int k = 0; k < 4; ++k) {
-      double sum = 0.0;
-      for (int j = i; j < 4; ++j) sum += phi(i, j) * P(j, k);
-      a(i, k) = sum;
-    }
-  for (int k = 0; k < 4; ++k)
-    for (int i = 0; i <= k; ++i) {
-      double sum = q * unit_noise(i, k);
-      for (int j = k; j < 4; ++j) sum += a(i, j) * phi(k, j);
-      P(i, k) = sum;
-      P(k, i) = sum;
-    }
+// Index of element (i, j) of a symmetric 4×4 in the 10-entry upper-triangle storage.
+constexpr int sym(int i, int j) noexcept {
+  if (i > j) std::swap(i, j);
+  return i * 4 - i * (i + 1) / 2 + j;
 }
+static_assert(sym(0, 0) == 0 && sym(0, 3) == 3 && sym(1, 1) == 4 && sym(2, 3) == 8 && sym(3, 3) == 9 && sym(3, 1) == 6);
+
+// The loops over the 4 states and 10 covariance entries are unrolled so that every sym()
+// index folds to a constant: left as loops, the index arithmetic costs as much as the math.
+#define TM_UNROLL_4 _Pragma("GCC unroll 4")
 
 }  // namespace
 
@@ -59,7 +51,10 @@ void ImmStepModel::prepare(double dt, double alpha_per_s) noexcept {
   unit_noise = markov_process_noise_unit<4>(dt, alpha_per_s);
 }
 
-ImmJerkFilter::ImmJerkFilter(const ImmConfig& config) : config_(config), models_(config.models) {
+namespace detail {
+
+template <int L>
+ImmBank<L>::ImmBank(const ImmConfig& config) : config_(config), models_(config.models) {
   if (const std::string err = config.validate(); !err.empty()) throw InvalidArgument("IMM config: " + err);
   r_ = config_.measurement_variance_mm2();
   for (int m = 0; m < models_; ++m) {
@@ -68,26 +63,31 @@ ImmJerkFilter::ImmJerkFilter(const ImmConfig& config) : config_(config), models_
   reset();
 }
 
-void ImmJerkFilter::reset() noexcept {
+template <int L>
+void ImmBank<L>::reset() noexcept {
   initialized_ = false;
-  combined_.setZero();
+  for (auto& e : combined_) e.setZero();
   for (int m = 0; m < kImmMaxModels; ++m) {
     const auto i = static_cast<std::size_t>(m);
-    x_[i].setZero();
-    p_[i].setZero();
-    mu_[i] = m < models_ ? 1.0 / models_ : 0.0;
+    for (auto& e : x_[i]) e.setZero();
+    for (auto& e : p_[i]) e.setZero();
+    mu_[i].setConstant(m < models_ ? 1.0 / models_ : 0.0);
   }
 }
 
-void ImmJerkFilter::start(double z_mm) noexcept {
+template <int L>
+void ImmBank<L>::start(const Lanes& z_mm) noexcept {
+  const double diag[4] = {r_, config_.initial_speed_mm_s * config_.initial_speed_mm_s,
+                          config_.initial_acceleration_mm_s2 * config_.initial_acceleration_mm_s2, 0.0};
   for (int m = 0; m < models_; ++m) {
     const auto i = static_cast<std::size_t>(m);
     const double s = config_.sigma_mm_s3(m);
-    x_[i] = Eigen::Vector4d(z_mm, 0.0, 0.0, 0.0);
-    p_[i] = Eigen::Vector4d(r_, config_.initial_speed_mm_s * config_.initial_speed_mm_s,
-                            config_.initial_acceleration_mm_s2 * config_.initial_acceleration_mm_s2, s * s)
-                .asDiagonal();
-    mu_[i] = 1.0 / models_;
+    x_[i] = {z_mm, Lanes::Zero(), Lanes::Zero(), Lanes::Zero()};
+    for (auto& e : p_[i]) e.setZero();
+    TM_UNROLL_4
+    for (int k = 0; k < 3; ++k) p_[i][sym(k, k)].setConstant(diag[k]);
+    p_[i][sym(3, 3)].setConstant(s * s);
+    mu_[i].setConstant(1.0 / models_);
   }
   combined_ = x_[0];
   initialized_ = true;
@@ -97,114 +97,188 @@ void ImmJerkFilter::start(double z_mm) noexcept {
 // leave probability p shared evenly (π_ij = a for i ≠ j, b = 1 − p on the diagonal), every sum
 // over i is a shared term plus model j's own, so mixing is O(M) instead of O(M²). Deviations
 // are taken from the combined mean so the spread terms do not cancel against mm² positions.
-void ImmJerkFilter::mix(double dt_s) noexcept {
+template <int L>
+void ImmBank<L>::mix(double dt_s) noexcept {
   const double p = -std::expm1(-config_.switch_rate_per_s * dt_s);
   const double a = p / static_cast<double>(models_ - 1);
   const double b = 1.0 - p;
-  Eigen::Vector4d mean = Eigen::Vector4d::Zero();
-  for (int m = 0; m < models_; ++m) mean += mu_[static_cast<std::size_t>(m)] * x_[static_cast<std::size_t>(m)];
-  std::array<Eigen::Vector4d, kImmMaxModels> d;
-  Eigen::Matrix4d shared = Eigen::Matrix4d::Zero();
+  State mean{};
+  for (auto& e : mean) e.setZero();
+  for (int m = 0; m < models_; ++m)
+    TM_UNROLL_4
+    for (int k = 0; k < 4; ++k) mean[k] += mu_[static_cast<std::size_t>(m)] * x_[static_cast<std::size_t>(m)][k];
+  std::array<State, kImmMaxModels> d;
+  Cov shared{};
+  for (auto& e : shared) e.setZero();
   for (int m = 0; m < models_; ++m) {
     const auto i = static_cast<std::size_t>(m);
-    d[i] = x_[i] - mean;
-    p_[i] += d[i] * d[i].transpose();  // P_i + d_i d_iᵀ, the model's second moment about the mean
-    shared += mu_[i] * p_[i];
+    TM_UNROLL_4
+    for (int k = 0; k < 4; ++k) d[i][k] = x_[i][k] - mean[k];
+    // P_i + d_i d_iᵀ, the model's second moment about the mean.
+    TM_UNROLL_4
+    for (int r = 0; r < 4; ++r)
+      TM_UNROLL_4
+      for (int k = r; k < 4; ++k) {
+        Lanes& e = p_[i][sym(r, k)];
+        e += d[i][r] * d[i][k];
+        shared[sym(r, k)] += mu_[i] * e;
+      }
   }
+  for (auto& e : shared) e *= a;  // only a·shared is used below
   for (int m = 0; m < models_; ++m) {
     const auto i = static_cast<std::size_t>(m);
-    const double own = (b - a) * mu_[i];
-    const double c = a + own;  // Σ_i π_ij μ_i (Σ μ = 1)
-    const Eigen::Vector4d e = (own / c) * d[i];
-    x_[i] = mean + e;
-    p_[i] = (a * shared + own * p_[i]) / c - e * e.transpose();
+    const Lanes own = (b - a) * mu_[i];
+    const Lanes c = a + own;  // Σ_i π_ij μ_i (Σ μ = 1)
+    const Lanes inv_c = c.inverse();
+    const Lanes f = own * inv_c;
+    State e;
+    TM_UNROLL_4
+    for (int k = 0; k < 4; ++k) {
+      e[k] = f * d[i][k];
+      x_[i][k] = mean[k] + e[k];
+    }
+    TM_UNROLL_4
+    for (int r = 0; r < 4; ++r)
+      TM_UNROLL_4
+      for (int k = r; k < 4; ++k) {
+        Lanes& v = p_[i][sym(r, k)];
+        v = (shared[sym(r, k)] + own * v) * inv_c - e[r] * e[k];
+      }
     mu_[i] = c;  // the predicted model probability, weighted by the likelihood below
   }
 }
 
-UpdateStatus ImmJerkFilter::update(double z_mm, double dt_s) noexcept {
-  if (initialized_ && std::isfinite(dt_s) && dt_s > 0.0) model_.prepare(dt_s, config_.alpha_per_s);
-  return update(z_mm, dt_s, model_);
-}
-
-UpdateStatus ImmJerkFilter::update(double z_mm, double dt_s, const ImmStepModel& step) noexcept {
-  if (!std::isfinite(z_mm) || !std::isfinite(dt_s) || dt_s < 0.0) return UpdateStatus::rejected;
+template <int L>
+UpdateStatus ImmBank<L>::update(const Lanes& z_mm, double dt_s, const ImmStepModel& step) noexcept {
+  if (!z_mm.allFinite() || !std::isfinite(dt_s) || dt_s < 0.0) return UpdateStatus::rejected;
   if (!initialized_) {
     start(z_mm);
     return UpdateStatus::initialized;
   }
   const bool predict = dt_s > 0.0;
   if (predict) mix(dt_s);
-  // The likelihood N(ν; 0, s) as e^{−ν²/2s − max}/√s: one exp and one sqrt per model (no log),
-  // the max taken out of the exponents so the best model never underflows.
-  std::array<double, kImmMaxModels> exponent{};
-  std::array<double, kImmMaxModels> inv_sqrt_s{};
-  double best = -INFINITY;
+  const Eigen::Matrix4d& phi = step.phi;
+  const Eigen::Matrix4d& unit_noise = step.unit_noise;
+  // The likelihood N(ν; 0, s) as e^{−ν²/2s − max}/√s, the max taken out of the exponents so the
+  // best model never underflows.
+  std::array<Lanes, kImmMaxModels> exponent;
+  std::array<Lanes, kImmMaxModels> inv_sqrt_s;
+  Lanes best = Lanes::Constant(-INFINITY);
   for (int m = 0; m < models_; ++m) {
     const auto i = static_cast<std::size_t>(m);
-    Eigen::Vector4d& x = x_[i];
-    Eigen::Matrix4d& P = p_[i];
+    State& x = x_[i];
+    Cov& P = p_[i];
     if (predict) {
-      x = step.phi.triangularView<Eigen::Upper>() * x;
-      predict_covariance(P, step.phi, step.unit_noise, q_[i]);
+      // x ← Φx, Φ upper triangular: row r reads only rows ≥ r, so in place from the top.
+      // Φ's first three diagonal entries are exactly 1 (the Taylor terms T⁰/0!), only the
+      // jerk's decays: those multiplications are left out.
+      TM_UNROLL_4
+      for (int r = 0; r < 3; ++r)
+        TM_UNROLL_4
+        for (int k = r + 1; k < 4; ++k) x[r] += phi(r, k) * x[k];
+      x[3] *= phi(3, 3);
+      // P ← Φ·P·Φᵀ + q·Q₁ on the upper triangle: A = Φ·P, then P' = A·Φᵀ.
+      std::array<Lanes, 16> A;
+      TM_UNROLL_4
+      for (int r = 0; r < 4; ++r)
+        TM_UNROLL_4
+        for (int k = 0; k < 4; ++k) {
+          Lanes v = r < 3 ? P[sym(r, k)] : phi(3, 3) * P[sym(3, k)];
+          TM_UNROLL_4
+          for (int j = r + 1; j < 4; ++j) v += phi(r, j) * P[sym(j, k)];
+          A[r * 4 + k] = v;
+        }
+      TM_UNROLL_4
+      for (int k = 0; k < 4; ++k)
+        TM_UNROLL_4
+        for (int r = 0; r <= k; ++r) {
+          Lanes v = q_[i] * unit_noise(r, k) + (k < 3 ? A[r * 4 + k] : phi(3, 3) * A[r * 4 + 3]);
+          TM_UNROLL_4
+          for (int j = k + 1; j < 4; ++j) v += A[r * 4 + j] * phi(k, j);
+          P[sym(r, k)] = v;
+        }
     }
-    const double nu = z_mm - x(kPosition);
-    const double s = P(0, 0) + r_;
-    const Eigen::Vector4d ph = P.col(0);
-    const Eigen::Vector4d gain = ph / s;
-    x += nu * gain;
-    for (int k = 0; k < 4; ++k)
-      for (int j = 0; j <= k; ++j) {
-        P(j, k) -= gain(j) * ph(k);
-        P(k, j) = P(j, k);
-      }
-    exponent[i] = -0.5 * nu * nu / s;
-    inv_sqrt_s[i] = 1.0 / std::sqrt(s);
-    best = std::max(best, exponent[i]);
+    const Lanes nu = z_mm - x[kPosition];
+    const Lanes s = P[sym(0, 0)] + r_;
+    const Lanes inv_s = s.inverse();
+    const State ph{P[sym(0, 0)], P[sym(0, 1)], P[sym(0, 2)], P[sym(0, 3)]};
+    TM_UNROLL_4
+    for (int k = 0; k < 4; ++k) x[k] += nu * (ph[k] * inv_s);
+    TM_UNROLL_4
+    for (int r = 0; r < 4; ++r)
+      TM_UNROLL_4
+      for (int k = r; k < 4; ++k) P[sym(r, k)] -= (ph[r] * inv_s) * ph[k];
+    exponent[i] = -0.5 * nu * nu * inv_s;
+    inv_sqrt_s[i] = s.rsqrt();
+    best = best.max(exponent[i]);
   }
-  double total = 0.0;
+  Lanes total = Lanes::Zero();
   for (int m = 0; m < models_; ++m) {
     const auto i = static_cast<std::size_t>(m);
-    mu_[i] *= std::exp(exponent[i] - best) * inv_sqrt_s[i];
+    mu_[i] *= (exponent[i] - best).exp() * inv_sqrt_s[i];
     total += mu_[i];
   }
-  if (!(total > 0.0) || !std::isfinite(total)) {
-    // Every likelihood underflowed (a jump far outside all models): start the weights afresh.
-    for (int m = 0; m < models_; ++m) mu_[static_cast<std::size_t>(m)] = 1.0;
-    total = static_cast<double>(models_);
+  // A lane whose every likelihood underflowed (a jump far outside all models) starts its
+  // weights afresh.
+  const auto good = (total > 0.0) && total.isFinite();
+  const Lanes inv_total = total.inverse();
+  const Lanes uniform = Lanes::Constant(1.0 / models_);
+  for (int m = 0; m < models_; ++m) {
+    const auto i = static_cast<std::size_t>(m);
+    mu_[i] = good.select(mu_[i] * inv_total, uniform);
   }
-  for (int m = 0; m < models_; ++m) mu_[static_cast<std::size_t>(m)] /= total;
-  combined_.setZero();
-  for (int m = 0; m < models_; ++m) combined_ += mu_[static_cast<std::size_t>(m)] * x_[static_cast<std::size_t>(m)];
+  TM_UNROLL_4
+  for (int k = 0; k < 4; ++k) {
+    combined_[k].setZero();
+    for (int m = 0; m < models_; ++m) combined_[k] += mu_[static_cast<std::size_t>(m)] * x_[static_cast<std::size_t>(m)][k];
+  }
   return UpdateStatus::ok;
+}
+
+template <int L>
+Eigen::Vector4d ImmBank<L>::state(int lane) const noexcept {
+  return {combined_[0](lane), combined_[1](lane), combined_[2](lane), combined_[3](lane)};
+}
+
+template <int L>
+double ImmBank<L>::effective_sigma_mm_s3(int lane) const noexcept {
+  double log_sigma = 0.0;
+  for (int m = 0; m < models_; ++m)
+    log_sigma += mu_[static_cast<std::size_t>(m)](lane) * std::log(config_.sigma_mm_s3(m));
+  return std::exp(log_sigma);
+}
+
+template class ImmBank<1>;
+template class ImmBank<4>;
+
+}  // namespace detail
+
+ImmJerkFilter::ImmJerkFilter(const ImmConfig& config) : bank_(config) {}
+
+void ImmJerkFilter::reset() noexcept {
+  bank_.reset();
+  combined_.setZero();
+}
+
+UpdateStatus ImmJerkFilter::update(double z_mm, double dt_s) noexcept {
+  if (bank_.initialized() && std::isfinite(dt_s) && dt_s > 0.0) model_.prepare(dt_s, config().alpha_per_s);
+  const UpdateStatus status = bank_.update(detail::ImmBank<1>::Lanes::Constant(z_mm), dt_s, model_);
+  if (status != UpdateStatus::rejected) combined_ = bank_.state(0);
+  return status;
 }
 
 Eigen::Vector4d ImmJerkFilter::predict(double horizon_s) const noexcept {
   if (!(horizon_s > 0.0)) return combined_;
-  return markov_transition<4>(horizon_s, config_.alpha_per_s) * combined_;
+  return markov_transition<4>(horizon_s, config().alpha_per_s) * combined_;
 }
 
-double ImmJerkFilter::effective_sigma_mm_s3() const noexcept {
-  double log_sigma = 0.0;
-  for (int m = 0; m < models_; ++m) log_sigma += mu_[static_cast<std::size_t>(m)] * std::log(config_.sigma_mm_s3(m));
-  return std::exp(log_sigma);
-}
+ImmJerkFilter3::ImmJerkFilter3(const ImmConfig& config) : bank_(config) {}
 
-ImmJerkFilter3::ImmJerkFilter3(const ImmConfig& config)
-    : axes_{ImmJerkFilter(config), ImmJerkFilter(config), ImmJerkFilter(config)} {}
-
-void ImmJerkFilter3::reset() noexcept {
-  for (auto& a : axes_) a.reset();
-}
+void ImmJerkFilter3::reset() noexcept { bank_.reset(); }
 
 UpdateStatus ImmJerkFilter3::update(const Eigen::Vector3d& z_mm, double dt_s) noexcept {
-  if (axes_[0].initialized() && std::isfinite(dt_s) && dt_s > 0.0) model_.prepare(dt_s, axes_[0].config().alpha_per_s);
-  UpdateStatus status = UpdateStatus::ok;
-  for (int i = 0; i < 3; ++i) {
-    const UpdateStatus s = axes_[static_cast<std::size_t>(i)].update(z_mm(i), dt_s, model_);
-    if (i == 0 || s == UpdateStatus::rejected) status = s;
-  }
-  return status;
+  if (bank_.initialized() && std::isfinite(dt_s) && dt_s > 0.0) model_.prepare(dt_s, config().alpha_per_s);
+  return bank_.update(detail::ImmBank<4>::Lanes(z_mm.x(), z_mm.y(), z_mm.z(), z_mm.x()), dt_s, model_);
 }
 
 namespace {
@@ -221,14 +295,14 @@ MotionState pack(const std::array<Eigen::Vector4d, 3>& s) noexcept {
 }
 }  // namespace
 
-MotionState ImmJerkFilter3::state() const noexcept {
-  return pack({axes_[0].state(), axes_[1].state(), axes_[2].state()});
-}
+MotionState ImmJerkFilter3::state() const noexcept { return pack({bank_.state(0), bank_.state(1), bank_.state(2)}); }
 
 MotionState ImmJerkFilter3::predict(double horizon_s) const noexcept {
   if (!(horizon_s > 0.0)) return state();
-  const Eigen::Matrix4d phi = markov_transition<4>(horizon_s, axes_[0].config().alpha_per_s);
-  return pack({phi * axes_[0].state(), phi * axes_[1].state(), phi * axes_[2].state()});
+  const Eigen::Matrix4d phi = markov_transition<4>(horizon_s, config().alpha_per_s);
+  return pack({phi * bank_.state(0), phi * bank_.state(1), phi * bank_.state(2)});
 }
+
+#undef TM_UNROLL_4
 
 }  // namespace telementor::predictor

@@ -5,7 +5,9 @@
 
 #include <gtest/gtest.h>
 
+#include <array>
 #include <cmath>
+#include <numbers>
 #include <vector>
 
 #include "telementor/predictor/estimation.hpp"
@@ -79,7 +81,7 @@ TEST(Imm, EffectiveSigmaFollowsTheMotion) {
     for (int k = 0; k * (1.0 / rate_hz) <= duration_s; ++k) {
       f.update(path.evaluate(k / rate_hz).position_mm + noise.vector(), k == 0 ? 0.0 : 1.0 / rate_hz);
       if (k / rate_hz > 0.2) {
-        log_sigma += std::log(f.axis(0).effective_sigma_mm_s3());
+        log_sigma += std::log(f.effective_sigma_mm_s3(0));
         ++n;
       }
     }
@@ -90,4 +92,46 @@ TEST(Imm, EffectiveSigmaFollowsTheMotion) {
     const double fast = run(300.0, 0.6, rate);  // ~1.2 m/s
     EXPECT_GT(fast, 5.0 * calm) << rate << " Hz";
   }
+}
+
+// The three axes run side by side on SIMD lanes: each must give exactly what a single-axis bank
+// gives on that axis alone, at fixed and irregular steps (the lanes share only dt and Φ).
+TEST(Imm, EachLaneIsTheSingleAxisBank) {
+  tp::ImmConfig c;
+  c.resolution_mm = 0.02;
+  tp::ImmJerkFilter3 three(c);
+  std::array<tp::ImmJerkFilter, 3> single{tp::ImmJerkFilter(c), tp::ImmJerkFilter(c), tp::ImmJerkFilter(c)};
+  tp::UniformNoise noise(0.02, 11);
+  double t = 0.0;
+  for (int k = 0; k < 3000; ++k) {
+    const double dt = k == 0 ? 0.0 : (k % 7 == 0 ? 0.0017 : 0.001);
+    t += dt;
+    // Different motion per axis: a slow drift, a fast reach, a decaying 40 Hz vibration.
+    const Vec3 z = Vec3(5.0 * t, 200.0 * std::tanh(4.0 * (t - 1.0)), 0.5 * std::exp(-2.0 * t) * std::sin(80.0 * std::numbers::pi * t)) +
+                   noise.vector();
+    ASSERT_EQ(three.update(z, dt), single[0].update(z.x(), dt));
+    for (int i = 1; i < 3; ++i) single[static_cast<std::size_t>(i)].update(z(i), dt);
+  }
+  const tp::MotionState s = three.state();
+  for (int i = 0; i < 3; ++i) {
+    const Eigen::Vector4d& x = single[static_cast<std::size_t>(i)].state();
+    EXPECT_NEAR(s.position_mm(i), x(0), 1e-9 * (1.0 + std::abs(x(0)))) << i;
+    EXPECT_NEAR(s.velocity_mm_s(i), x(1), 1e-9 * (1.0 + std::abs(x(1)))) << i;
+    EXPECT_NEAR(s.acceleration_mm_s2(i), x(2), 1e-9 * (1.0 + std::abs(x(2)))) << i;
+    EXPECT_NEAR(s.jerk_mm_s3(i), x(3), 1e-9 * (1.0 + std::abs(x(3)))) << i;
+    for (int m = 0; m < c.models; ++m)
+      EXPECT_NEAR(three.probability(i, m), single[static_cast<std::size_t>(i)].probability(m), 1e-9) << i << " " << m;
+  }
+  // The three axes moved differently, so their banks lean on different models.
+  EXPECT_GT(three.effective_sigma_mm_s3(1), 3.0 * three.effective_sigma_mm_s3(0));
+}
+
+// A position with one bad coordinate is not a position: no axis takes it.
+TEST(Imm, ANonFiniteCoordinateRejectsTheWholeSample) {
+  tp::ImmJerkFilter3 f;
+  for (int k = 0; k < 100; ++k) f.update(Vec3(0.1 * k, -0.2 * k, 0.05 * k), k == 0 ? 0.0 : 0.001);
+  const tp::MotionState before = f.state();
+  EXPECT_EQ(f.update(Vec3(10.0, std::nan(""), 3.0), 0.001), tp::UpdateStatus::rejected);
+  EXPECT_EQ(f.state().position_mm, before.position_mm);
+  EXPECT_EQ(f.state().velocity_mm_s, before.velocity_mm_s);
 }

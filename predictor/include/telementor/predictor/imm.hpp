@@ -15,7 +15,7 @@
 // transient, and at high rate and low noise the innovations are mostly R, so q wanders. The
 // IMM's likelihoods weigh every σ_j at once: median 1.0/1.1 on the same members.
 //
-// Covariance form per model (4×4, double): the models stay well conditioned for the rates
+// Covariance form per model (symmetric 4×4, double, the axes side by side on SIMD lanes): the models stay well conditioned for the rates
 // and noises a haptic sensor gives (R ≥ 1e-8 mm², dt ≤ 0.1 s), and the mixing step needs P.
 //
 // Units: mm, s; σ_j in mm/s³. Real-time safety: construction validates and may throw
@@ -23,6 +23,7 @@
 
 #include <Eigen/Core>
 #include <array>
+#include <cstddef>
 #include <cstdint>
 #include <string>
 
@@ -76,6 +77,55 @@ struct ImmStepModel {
   double alpha_ = -1.0;
 };
 
+namespace detail {
+
+/// The IMM bank on L lanes at once, one axis per lane, in structure-of-arrays form: every
+/// element of every model's state and (symmetric, 10-entry) covariance is an L-wide array, so
+/// each step of the algorithm is one SIMD operation for all the axes (they share dt, Φ, Q and
+/// the models; only the data differ). L = 4 carries x, y, z and a spare lane (2 SSE2 packets);
+/// L = 1 is the single-axis filter. The arithmetic per lane is the same as a scalar bank's.
+/// Real-time safety: after construction, noexcept, fixed-size, allocation-free.
+template <int L>
+class ImmBank {
+ public:
+  using Lanes = Eigen::Array<double, L, 1>;
+  /// Throws InvalidArgument if config.validate() fails.
+  explicit ImmBank(const ImmConfig& config);
+  void reset() noexcept;
+  /// One sample on every lane; a non-finite z on any lane, a non-finite or negative dt: rejected,
+  /// nothing changes. dt_s = 0 corrects without predicting; `step` must be prepared for dt_s.
+  UpdateStatus update(const Lanes& z_mm, double dt_s, const ImmStepModel& step) noexcept;
+  [[nodiscard]] bool initialized() const noexcept { return initialized_; }
+  /// The combined estimate [p, v, a, j] of one lane.
+  [[nodiscard]] Eigen::Vector4d state(int lane) const noexcept;
+  [[nodiscard]] double probability(int lane, int m) const noexcept {
+    return mu_[static_cast<std::size_t>(m)](lane);
+  }
+  [[nodiscard]] double effective_sigma_mm_s3(int lane) const noexcept;
+  [[nodiscard]] const ImmConfig& config() const noexcept { return config_; }
+
+ private:
+  using State = std::array<Lanes, 4>;   // p, v, a, j
+  using Cov = std::array<Lanes, 10>;    // upper triangle, row by row: 00 01 02 03 11 12 13 22 23 33
+  void start(const Lanes& z_mm) noexcept;
+  void mix(double dt_s) noexcept;
+
+  ImmConfig config_;
+  int models_;
+  double r_;
+  std::array<double, kImmMaxModels> q_{};  ///< spectral density 2ασ² per model
+  std::array<State, kImmMaxModels> x_{};
+  std::array<Cov, kImmMaxModels> p_{};
+  std::array<Lanes, kImmMaxModels> mu_{};
+  State combined_{};
+  bool initialized_ = false;
+};
+
+extern template class ImmBank<1>;
+extern template class ImmBank<4>;
+
+}  // namespace detail
+
 /// The IMM bank for one Cartesian axis.
 class ImmJerkFilter {
  public:
@@ -87,54 +137,47 @@ class ImmJerkFilter {
   /// Folds in a position z_mm taken dt_s after the previous sample (ignored for the first).
   /// dt_s = 0 after the first sample corrects without predicting.
   UpdateStatus update(double z_mm, double dt_s) noexcept;
-  /// As update(z, dt) with a shared step model already prepared for dt_s.
-  UpdateStatus update(double z_mm, double dt_s, const ImmStepModel& step) noexcept;
 
-  [[nodiscard]] bool initialized() const noexcept { return initialized_; }
+  [[nodiscard]] bool initialized() const noexcept { return bank_.initialized(); }
   /// The combined estimate [p, v, a, j], mm, mm/s, mm/s², mm/s³.
   [[nodiscard]] const Eigen::Vector4d& state() const noexcept { return combined_; }
   /// The combined estimate extrapolated horizon_s ahead (≥ 0), state unchanged.
   [[nodiscard]] Eigen::Vector4d predict(double horizon_s) const noexcept;
   /// Probability of model m (0 = calmest).
-  [[nodiscard]] double probability(int m) const noexcept { return mu_[static_cast<std::size_t>(m)]; }
+  [[nodiscard]] double probability(int m) const noexcept { return bank_.probability(0, m); }
   /// exp(Σ μ_m ln σ_m): the σ_j the bank currently behaves like, mm/s³.
-  [[nodiscard]] double effective_sigma_mm_s3() const noexcept;
-  [[nodiscard]] const ImmConfig& config() const noexcept { return config_; }
+  [[nodiscard]] double effective_sigma_mm_s3() const noexcept { return bank_.effective_sigma_mm_s3(0); }
+  [[nodiscard]] const ImmConfig& config() const noexcept { return bank_.config(); }
 
  private:
-  void start(double z_mm) noexcept;
-  void mix(double dt_s) noexcept;
-
-  ImmConfig config_;
-  int models_;
-  double r_;
-  std::array<double, kImmMaxModels> q_{};  ///< spectral density 2ασ² per model
-  std::array<Eigen::Vector4d, kImmMaxModels> x_{};
-  std::array<Eigen::Matrix4d, kImmMaxModels> p_{};
-  std::array<double, kImmMaxModels> mu_{};
-  Eigen::Vector4d combined_ = Eigen::Vector4d::Zero();
+  detail::ImmBank<1> bank_;
   ImmStepModel model_;
-  bool initialized_ = false;
+  Eigen::Vector4d combined_ = Eigen::Vector4d::Zero();
 };
 
-/// Three independent IMM banks (x, y, z) sharing one step model per dt; the same interface
-/// as KinematicKalmanFilter3 so the sender and the tools can take either.
+/// Three IMM banks (x, y, z), run side by side on SIMD lanes with one step model per dt; the
+/// same interface as KinematicKalmanFilter3 so the sender and the tools can take either.
+/// Each axis' result is what a single-axis ImmJerkFilter would give on that axis.
 class ImmJerkFilter3 {
  public:
   /// Throws InvalidArgument on a bad config.
   explicit ImmJerkFilter3(const ImmConfig& config = {});
   void reset() noexcept;
-  /// One 3-D sample dt_s after the previous; the x axis' status (or rejected if any axis was).
+  /// One 3-D sample dt_s after the previous. A non-finite coordinate rejects the whole sample
+  /// (no axis changes): a position with a bad coordinate is not a position.
   UpdateStatus update(const Eigen::Vector3d& z_mm, double dt_s) noexcept;
   /// The combined estimate now (device frame).
   [[nodiscard]] MotionState state() const noexcept;
   /// The estimate extrapolated horizon_s ahead, state unchanged.
   [[nodiscard]] MotionState predict(double horizon_s) const noexcept;
-  [[nodiscard]] bool initialized() const noexcept { return axes_[0].initialized(); }
-  [[nodiscard]] const ImmJerkFilter& axis(int i) const noexcept { return axes_[static_cast<std::size_t>(i)]; }
+  [[nodiscard]] bool initialized() const noexcept { return bank_.initialized(); }
+  /// Per axis (0 = x): the σ_j the axis' bank behaves like, mm/s³, and model m's probability.
+  [[nodiscard]] double effective_sigma_mm_s3(int axis) const noexcept { return bank_.effective_sigma_mm_s3(axis); }
+  [[nodiscard]] double probability(int axis, int m) const noexcept { return bank_.probability(axis, m); }
+  [[nodiscard]] const ImmConfig& config() const noexcept { return bank_.config(); }
 
  private:
-  std::array<ImmJerkFilter, 3> axes_;
+  detail::ImmBank<4> bank_;  // lanes x, y, z and a spare that mirrors x
   ImmStepModel model_;
 };
 
