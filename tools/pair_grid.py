@@ -17,7 +17,7 @@ Exits 1 if a TDPA run clamped, oscillated or took its observer below the bound.
                      [--losses 0%,5%] [--predictors none,first-order,kf4,adaptive,auto]
                      [--passivity tdpa|off] [--duration 20s] [--json out.json]
 Each run takes its duration plus a few seconds of start-up: the full grid (6 x 2 x 2 x 5 = 120
-runs of 20 s) is about 45 minutes. Run it on an otherwise idle machine: both sites' servos
+runs of 20 s) took 42 minutes on this VM. Run it on an otherwise idle machine: both sites' servos
 share its cores with whatever else runs.
 """
 import argparse

@@ -187,7 +187,15 @@ void OscillationDetector::add(double dt_s, const Vec3& force_n) noexcept {
     summary_.band_rms_n = rms;
     summary_.dominant_hz = hz;
   }
-  if (rms > config_.threshold_n) {
+  // Over only on the axes whose force also swings at min_hz or faster: the two-stage
+  // high-pass lets a quarter of a 1.5 Hz stroke through, and sharp, fast strokes (the letters
+  // "MWZV") put more than the threshold there with no oscillation at all. A loop's own mode
+  // (5–9 Hz measured) crosses zero at its own rate, the hand's strokes at theirs; per axis, so
+  // a stroke on one axis neither hides nor makes a mode on another.
+  double fast_sq = 0.0;
+  for (int i = 0; i < 3; ++i)
+    if (crossings_[i] / (2.0 * block_s_) >= config_.min_hz) fast_sq += block_sq_[i];
+  if (std::sqrt(fast_sq / block_s_) > config_.threshold_n) {
     ++summary_.blocks_over;
     summary_.longest_run = std::max(summary_.longest_run, ++run_);
   } else {

@@ -343,5 +343,35 @@ TEST(Oscillation, SlowStrokesAndABriefBumpAreNotOne) {
   EXPECT_FALSE(d.summary().detected);
 }
 
+// The hand's own strokes can put more than the threshold through the high-pass: a strong
+// 1.5 Hz stroke, and sharp minimum-jerk strokes (a letter written fast) with their harmonics.
+// Neither swings at the loop's frequencies, so neither is an oscillation; the same strokes
+// with an 8 Hz mode on top are.
+TEST(Oscillation, StrongOrSharpStrokesAreNotOneButAModeOnTopOfThemIs) {
+  const double dt = 1e-3;
+  auto stroke = [](double t) {  // back and forth, 0.2 s per minimum-jerk stroke, 0.4 s holds
+    const double period = 1.2, s = std::fmod(t, period);
+    auto mj = [](double u) { return u <= 0 ? 0.0 : u >= 1 ? 1.0 : u * u * u * (10 - 15 * u + 6 * u * u); };
+    return 4.0 * (mj(s / 0.2) - mj((s - 0.6) / 0.2));
+  };
+  for (const bool mode : {false, true}) {
+    OscillationDetector slow, sharp;
+    for (int n = 0; n < 8000; ++n) {
+      const double t = n * dt;
+      const double m = mode ? 0.8 * std::sin(2 * std::numbers::pi * 8.0 * t) : 0.0;
+      slow.add(dt, Vec3(3.0 * std::sin(2 * std::numbers::pi * 1.5 * t), m, 0.0));
+      sharp.add(dt, Vec3(stroke(t), 0.0, m));
+    }
+    // The strokes alone do pass the threshold through the high-pass (so this tests the
+    // frequency rule, not a threshold the strokes never reach).
+    if (!mode) {
+      EXPECT_GT(slow.summary().band_rms_n, slow.config().threshold_n);
+      EXPECT_GT(sharp.summary().band_rms_n, sharp.config().threshold_n);
+    }
+    EXPECT_EQ(slow.summary().detected, mode) << "1.5 Hz, mode " << mode;
+    EXPECT_EQ(sharp.summary().detected, mode) << "sharp strokes, mode " << mode;
+  }
+}
+
 }  // namespace
 }  // namespace telementor::hrtc

@@ -141,8 +141,9 @@ class PassivityController {
 
 /// The oscillation detector: the force sent to the device, high-passed above `min_hz`
 /// (the hand's own strokes live below it), its RMS and dominant frequency over blocks of
-/// `block`. An oscillation is detected when the high-passed RMS of `sustained_blocks`
-/// consecutive blocks exceeds `threshold_n`.
+/// `block`. A block is over when the high-passed RMS of the axes that cross zero at `min_hz`
+/// or faster exceeds `threshold_n` (a slow stroke the high-pass lets through is not an
+/// oscillation); an oscillation is detected after `sustained_blocks` consecutive blocks over.
 struct OscillationConfig {
   double min_hz = 2.5;       ///< high-pass corner, Hz
   double threshold_n = 0.3;  ///< RMS of the high-passed force, N
@@ -156,7 +157,7 @@ struct OscillationSummary {
   double band_rms_n = 0.0;       ///< largest high-passed RMS of a block
   double dominant_hz = 0.0;      ///< of that block (zero crossings of its strongest axis)
   std::uint64_t blocks = 0;
-  std::uint64_t blocks_over = 0; ///< blocks above threshold
+  std::uint64_t blocks_over = 0; ///< blocks over the threshold (axes at min_hz or faster)
   std::uint64_t longest_run = 0; ///< most consecutive blocks above threshold
   bool detected = false;         ///< longest_run >= sustained_blocks
 };
