@@ -3,7 +3,9 @@
 # device identification and the hardness study. Pure computation on Eigen.
 add_library(telementor_rendering
   src/freedom6s.cpp
+  src/hand.cpp
   src/identification.cpp
+  src/live_session.cpp
   src/renderer.cpp
   src/scene.cpp
   src/study.cpp)

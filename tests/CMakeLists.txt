@@ -61,6 +61,7 @@ set(TELEMENTOR_TIMING_TESTS
   integration timing NotAFile.AsACsvInput
   hrtc tsan_alloc ServoAlloc.TenThousandTicksAllocateNothing
   rendering tsan_alloc RenderingAlloc.TenThousandTicksOfEveryMethodAllocateNothing
+  rendering tsan_alloc RenderingAlloc.TenThousandLiveSessionTicksAllocateNothing
 )
 set(timing_dirs)
 while(TELEMENTOR_TIMING_TESTS)

@@ -10,49 +10,6 @@ namespace telementor::rendering {
 
 namespace {
 
-/// The simulated user's hand: a pinch grasp at the holding point following a planned
-/// straight, accelerating path down onto the ball. Before contact the plan already carries
-/// the force the device's own mass, damping, friction and spring ask for (the user has
-/// adapted to them, §4.3.1), so the approach is steady; the first 50 ms after contact are
-/// shorter than a voluntary reaction, so the plan does not change.
-class Hand final : public StylusLoad {
- public:
-  Hand(const HandImpedance& imp, double holding_m, const Freedom6SParams& dev, double v0, double a)
-      : imp_(imp), holding_m_(holding_m), dev_(dev), v0_(v0), a_(a) {}
-
-  Wrench wrench_at_control_point(double t, const Pose& pose, const Twist& tw) noexcept override {
-    const Vec3 r_ch = pose.rotation * Vec3(holding_m_, 0.0, 0.0);
-    const Vec3 v_h = tw.linear_m_s + tw.angular_rad_s.cross(r_ch);
-    const double s = v0_ * t + 0.5 * a_ * t * t;  // planned descent of the holding point
-    const double v = v0_ + a_ * t;
-    // The force the device asks for along y on the planned path (Newton at C), and its rate.
-    const double f = -(dev_.mass_kg.y() * a_ + dev_.damping_n_s_m.y() * v + dev_.coulomb_n.y() + dev_.spring_n_m.y() * s);
-    const double fdot = -(dev_.damping_n_s_m.y() * a_ + dev_.spring_n_m.y() * v);
-    // Grasp deflection Δ with kΔ + bΔ' = f for a linear f.
-    const double k = imp_.stiffness_n_m, b = imp_.damping_n_s_m;
-    const double delta = f / k - b * fdot / (k * k);
-    const Vec3 target(holding_m_, -s + delta, 0.0);
-    const Vec3 target_v(0.0, -v + fdot / k, 0.0);
-    const Vec3 f_g = k * (target - (pose.position_m + r_ch)) + b * (target_v - v_h);
-    // The grasp's torque cancels the moment of f about C on the plan (no rotation).
-    const double theta_target = -holding_m_ * f / imp_.rot_stiffness_nm_rad;
-    const Mat3 r_target = Eigen::AngleAxisd(theta_target, Vec3::UnitZ()).toRotationMatrix();
-    const Eigen::AngleAxisd err(r_target * pose.rotation.transpose());
-    const Vec3 tau_g = imp_.rot_stiffness_nm_rad * err.angle() * err.axis() - imp_.rot_damping_nm_s_rad * tw.angular_rad_s;
-    last_ = {f_g, tau_g};
-    return {f_g, r_ch.cross(f_g) + tau_g};
-  }
-  /// The wrench the hand applied to the stylus at the holding point (world).
-  [[nodiscard]] const Wrench& grasp() const noexcept { return last_; }
-
- private:
-  HandImpedance imp_;
-  double holding_m_;
-  const Freedom6SParams& dev_;
-  double v0_, a_;
-  Wrench last_;
-};
-
 double slope(const std::vector<double>& t, const std::vector<double>& x) {
   const auto n = static_cast<double>(t.size());
   double st = 0, sx = 0, stt = 0, stx = 0;
@@ -74,13 +31,38 @@ double log_normal_95(std::mt19937_64& rng, double lo, double hi) {
 
 double uniform(std::mt19937_64& rng, double lo, double hi) { return std::uniform_real_distribution<double>(lo, hi)(rng); }
 
-std::mt19937_64 stream(std::uint64_t seed, std::uint64_t a, std::uint64_t b, std::uint64_t c) {
+}  // namespace
+
+std::mt19937_64 draw_stream(std::uint64_t seed, std::uint64_t a, std::uint64_t b, std::uint64_t c) {
   std::seed_seq seq{static_cast<std::uint32_t>(seed), static_cast<std::uint32_t>(seed >> 32), static_cast<std::uint32_t>(a),
                     static_cast<std::uint32_t>(b), static_cast<std::uint32_t>(c)};
   return std::mt19937_64(seq);
 }
 
-}  // namespace
+SimulatedUser draw_user(std::mt19937_64& rng, const Population& pop) noexcept {
+  SimulatedUser u;
+  u.hand = {uniform(rng, pop.stiffness_lo_n_m, pop.stiffness_hi_n_m), uniform(rng, pop.damping_lo_n_s_m, pop.damping_hi_n_s_m),
+            uniform(rng, pop.rot_stiffness_lo_nm_rad, pop.rot_stiffness_hi_nm_rad),
+            uniform(rng, pop.rot_damping_lo_nm_s_rad, pop.rot_damping_hi_nm_s_rad)};
+  u.holding_m = uniform(rng, pop.holding_lo_m, pop.holding_hi_m);
+  return u;
+}
+
+TapSpec draw_tap(std::mt19937_64& rng, const Population& pop, TapCase tap_case, const SimulatedUser& user) noexcept {
+  TapSpec s;
+  s.tap_case = tap_case;
+  s.holding_m = user.holding_m;
+  s.hand = user.hand;
+  s.velocity_m_s = log_normal_95(rng, pop.velocity_lo_m_s, pop.velocity_hi_m_s);
+  s.acceleration_m_s2 = log_normal_95(rng, pop.acceleration_lo_m_s2, pop.acceleration_hi_m_s2);
+  s.collision_m = tap_case == TapCase::one ? user.holding_m + uniform(rng, pop.case1_offset_lo_m, pop.case1_offset_hi_m)
+                                           : uniform(rng, pop.case2_margin_m, user.holding_m - pop.case2_margin_m);
+  return s;
+}
+
+double measured_holding_m(const StudyConfig& c, double holding_m) noexcept {
+  return c.holding_quantum_m > 0 ? std::round(holding_m / c.holding_quantum_m) * c.holding_quantum_m : holding_m;
+}
 
 std::string Population::validate(double stylus_length_m) const {
   auto range = [](double lo, double hi) { return std::isfinite(lo) && std::isfinite(hi) && lo > 0.0 && hi >= lo; };
@@ -123,26 +105,20 @@ void StudyConfig::validate() const {
 TapResult simulate_tap(const StudyConfig& c, Method m, double stiffness, const TapSpec& tap, TapTrace* trace, double trace_after_s) {
   TapResult out;
   const double dt = 1.0 / c.servo_rate_hz;
-  double t_pre = 0.05;
-  double v0 = tap.velocity_m_s - tap.acceleration_m_s2 * t_pre;
-  if (v0 < 0.5 * tap.velocity_m_s) {
-    t_pre = 0.5 * tap.velocity_m_s / tap.acceleration_m_s2;
-    v0 = 0.5 * tap.velocity_m_s;
-  }
-  const double s_contact = v0 * t_pre + 0.5 * tap.acceleration_m_s2 * t_pre * t_pre;
+  const TapPlan plan = plan_tap(tap.velocity_m_s, tap.acceleration_m_s2);
+  const double t_pre = plan.lead_s, v0 = plan.start_velocity_m_s;
   RendererConfig rc = c.renderer;
-  rc.scene.ball_centre_m = Vec3(tap.collision_m, -s_contact - rc.scene.ball_radius_m - rc.scene.capsule_radius_m, 0.0);
+  rc.scene.ball_centre_m = ball_under_tap(rc.scene, plan, tap.collision_m);
   Renderer renderer(rc);
   renderer.set_method(m);
   if (!renderer.set_stiffness(stiffness)) throw InvalidArgument("stiffness " + std::to_string(stiffness) + " N/m refused");
   SimulatedFreedom6S dev(c.device);
-  Hand hand(tap.hand, tap.holding_m, c.device, v0, tap.acceleration_m_s2);
+  PinchHand hand(tap.hand, tap.holding_m, c.device, v0, tap.acceleration_m_s2);
   dev.set_load(&hand);
   Twist start;
   start.linear_m_s = Vec3(0.0, -v0, 0.0);
   dev.reset(Pose{}, start, core::Nanos{0});
-  const double measured_holding =
-      c.holding_quantum_m > 0 ? std::round(tap.holding_m / c.holding_quantum_m) * c.holding_quantum_m : tap.holding_m;
+  const double measured_holding = measured_holding_m(c, tap.holding_m);
 
   const double end_s = t_pre + 0.05 + std::max(c.window_s, trace_after_s);
   const auto ticks = static_cast<long>(std::ceil(end_s / dt));
@@ -242,31 +218,20 @@ StudyResult run_study(const StudyConfig& c) {
   result.counts.assign(c.methods.size(), {0, 0, 0, 0, 0});
   result.mean_score.assign(c.methods.size(), std::vector<double>(c.stiffness_n_m.size(), 0.0));
   for (int user = 0; user < pop.users; ++user) {
-    std::mt19937_64 urng = stream(c.seed, static_cast<std::uint64_t>(user), 0xFFFF, 1);
-    HandImpedance hand{uniform(urng, pop.stiffness_lo_n_m, pop.stiffness_hi_n_m), uniform(urng, pop.damping_lo_n_s_m, pop.damping_hi_n_s_m),
-                       uniform(urng, pop.rot_stiffness_lo_nm_rad, pop.rot_stiffness_hi_nm_rad),
-                       uniform(urng, pop.rot_damping_lo_nm_s_rad, pop.rot_damping_hi_nm_s_rad)};
-    const double holding = uniform(urng, pop.holding_lo_m, pop.holding_hi_m);
+    std::mt19937_64 urng = draw_stream(c.seed, static_cast<std::uint64_t>(user), 0xFFFF, 1);
+    const SimulatedUser who = draw_user(urng, pop);
+    const HandImpedance& hand = who.hand;
+    const double holding = who.holding_m;
     std::normal_distribution<double> spread(0.0, pop.jnd_spread);
     const double jnd_f = pop.jnd_force * std::exp(spread(urng));
     const double jnd_t = pop.jnd_torque * std::exp(spread(urng));
     for (std::size_t li = 0; li < c.stiffness_n_m.size(); ++li) {
       const double level = c.stiffness_n_m[li];
       // The same taps for every method (common random numbers): the methods differ, the user does not.
-      std::mt19937_64 trng = stream(c.seed, static_cast<std::uint64_t>(user), li, 2);
+      std::mt19937_64 trng = draw_stream(c.seed, static_cast<std::uint64_t>(user), li, 2);
       std::vector<TapSpec> taps;
       for (int cs = 0; cs < 2; ++cs)
-        for (int i = 0; i < pop.taps_per_case; ++i) {
-          TapSpec s;
-          s.tap_case = cs == 0 ? TapCase::one : TapCase::two;
-          s.holding_m = holding;
-          s.hand = hand;
-          s.velocity_m_s = log_normal_95(trng, pop.velocity_lo_m_s, pop.velocity_hi_m_s);
-          s.acceleration_m_s2 = log_normal_95(trng, pop.acceleration_lo_m_s2, pop.acceleration_hi_m_s2);
-          s.collision_m = cs == 0 ? holding + uniform(trng, pop.case1_offset_lo_m, pop.case1_offset_hi_m)
-                                  : uniform(trng, pop.case2_margin_m, holding - pop.case2_margin_m);
-          taps.push_back(s);
-        }
+        for (int i = 0; i < pop.taps_per_case; ++i) taps.push_back(draw_tap(trng, pop, cs == 0 ? TapCase::one : TapCase::two, who));
       for (std::size_t mi = 0; mi < c.methods.size(); ++mi) {
         Trial tr;
         tr.user = user + 1;

@@ -6,6 +6,7 @@
 #include <memory>
 
 #include "support/allocation_counter.hpp"
+#include "telementor/rendering/live_session.hpp"
 #include "telementor/rendering/renderer.hpp"
 
 namespace telementor::rendering {
@@ -53,6 +54,30 @@ TEST(RenderingAlloc, TenThousandTicksOfEveryMethodAllocateNothing) {
     EXPECT_EQ(window.allocations(), 0u);
     EXPECT_GT(contact, 9000);  // the stylus rests on the ball: the contact path ran
   }
+}
+
+// The live session's tick adds the script (taps drawn from the seeded population, the device
+// reset at each tap and lift, the ball moved) and the method switches: still nothing allocated.
+TEST(RenderingAlloc, TenThousandLiveSessionTicksAllocateNothing) {
+  {
+    const test::LimitMalloc check;
+    auto p = std::make_unique<int>(1);
+    EXPECT_GE(check.allocations(), 1u);
+  }
+  LiveConfig c;
+  c.tap_period = std::chrono::milliseconds(200);
+  for (int i = 1; i < 10; ++i) c.switches.push_back({std::chrono::seconds(i), kMethods[i % 4]});
+  LiveSession s(c);
+  (void)s.tick(core::Nanos{0});
+  const test::LimitMalloc window;
+  for (int i = 1; i <= 10000; ++i) {
+    if (i % 777 == 0) s.set_method(kMethods[(i / 777) % 4]);  // as a stdin command would
+    (void)s.tick(std::chrono::milliseconds(i));
+  }
+  EXPECT_EQ(window.allocations(), 0u);
+  EXPECT_GE(s.counters().taps, 49u);
+  EXPECT_EQ(s.counters().taps_without_contact, 0u);
+  EXPECT_GT(s.counters().contact_ticks, 49u * 20u);
 }
 
 }  // namespace

@@ -102,6 +102,9 @@ class Renderer {
   /// and at most the device's linear stiffness limit.
   bool set_stiffness(double k_n_m) noexcept;
   [[nodiscard]] double stiffness() const noexcept { return k_; }
+  /// Moves the ball's centre (world, m, finite): the live session puts the ball under each
+  /// scripted tap. noexcept.
+  void set_ball_centre(const Vec3& centre_m) noexcept { config_.scene.ball_centre_m = centre_m; }
   /// Forgets the filter's state (a new session or tap).
   void reset() noexcept;
   [[nodiscard]] TickOutput tick(const TickInput& in) noexcept;

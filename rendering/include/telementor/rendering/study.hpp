@@ -15,22 +15,15 @@
 
 #include <array>
 #include <cstdint>
+#include <random>
 #include <string>
 #include <vector>
 
 #include "telementor/rendering/freedom6s.hpp"
+#include "telementor/rendering/hand.hpp"
 #include "telementor/rendering/renderer.hpp"
 
 namespace telementor::rendering {
-
-/// A pinch grasp: spring-dampers between the hand's intended motion and the stylus at the
-/// holding point (translation) and about it (rotation).
-struct HandImpedance {
-  double stiffness_n_m = 400.0;
-  double damping_n_s_m = 3.0;
-  double rot_stiffness_nm_rad = 0.3;
-  double rot_damping_nm_s_rad = 0.006;
-};
 
 /// The simulated population. Ranges are uniform per user unless said otherwise.
 struct Population {
@@ -111,6 +104,24 @@ struct TapTrace {
   std::vector<double> torque_nm;  ///< about the holding point, along the expected direction
   std::vector<double> contact_force_n;  ///< the rendered contact force k·d
 };
+
+/// A simulated user: the grasp's impedance and where they hold the stylus.
+struct SimulatedUser {
+  HandImpedance hand;
+  double holding_m = 0.065;
+};
+
+/// The study's seeded random stream for (seed, a, b, c): per user (user, 0xFFFF, 1) and per
+/// user and stiffness level (user, level, 2); the live session draws from its own.
+[[nodiscard]] std::mt19937_64 draw_stream(std::uint64_t seed, std::uint64_t a, std::uint64_t b, std::uint64_t c);
+/// One user from the population: hand impedance, then holding point (uniform in the ranges).
+[[nodiscard]] SimulatedUser draw_user(std::mt19937_64& rng, const Population& pop) noexcept;
+/// One tap of `user` in `tap_case`: incoming velocity and acceleration (log-normal, 95 % in
+/// the ranges), then the collision point (Case I beyond the holding point, Case II between
+/// the margins). noexcept and allocation-free (the live session draws inside its tick).
+[[nodiscard]] TapSpec draw_tap(std::mt19937_64& rng, const Population& pop, TapCase tap_case, const SimulatedUser& user) noexcept;
+/// The holding point as the membrane potentiometer reports it (rounded to holding_quantum_m).
+[[nodiscard]] double measured_holding_m(const StudyConfig& c, double holding_m) noexcept;
 
 /// Simulates one tap; `trace` (optional) gets the felt wrench from 30 ms before to
 /// `trace_after_s` after the first contact.
