@@ -18,7 +18,10 @@ Vec3 clamp_norm(const Vec3& v, double limit, bool& clamped) noexcept {
   const double n = v.norm();
   if (n <= limit) return v;
   clamped = true;
-  return v * (limit / n);
+  // Scaled, then guarded: rounding can leave the norm a hair (an ulp) over the limit.
+  Vec3 out = v * (limit / n);
+  if (const double m = out.norm(); m > limit) out *= limit / m * (1.0 - 1e-15);
+  return out;
 }
 double quantize(double x, double q) noexcept { return q > 0.0 ? std::round(x / q) * q : x; }
 }  // namespace

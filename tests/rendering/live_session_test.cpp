@@ -81,11 +81,11 @@ TEST(LiveSession, TheForceSentNeverExceedsTheDeviceLimit) {
   c.study.population.velocity_hi_m_s = 0.45;
   LiveSession s(c);
   for (const LiveSample& r : run(s, 1500)) {
-    ASSERT_LE(r.sent_force_n.norm(), 0.3 + 1e-12) << "tick " << r.tick;
-    ASSERT_LE(r.sent_torque_nm.norm(), c.study.device.limits.torque_nm + 1e-12);
+    ASSERT_LE(r.sent_force_n.norm(), 0.3) << "tick " << r.tick;  // not a hair over: the seam's clamp guards its rounding
+    ASSERT_LE(r.sent_torque_nm.norm(), c.study.device.limits.torque_nm);
   }
   EXPECT_GT(s.counters().wrench_clamps, 0u);  // the limit was reached, so the bound was tested
-  EXPECT_LE(s.counters().peak_sent_force_n, 0.3 + 1e-12);
+  EXPECT_LE(s.counters().peak_sent_force_n, 0.3);
 }
 
 TEST(LiveSession, IsDeterministicOnASeedAndTheSeedMatters) {

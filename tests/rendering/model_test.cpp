@@ -161,6 +161,15 @@ TEST(SimulatedFreedom6S, EffectiveMassDampingGravityAndTheOneClamp) {
   EXPECT_NEAR(sent.force_n.norm(), 2.5, 1e-12);
   EXPECT_NEAR(sent.torque_nm.norm(), 0.25, 1e-12);
   EXPECT_EQ(dev.counters().clamped, 1u);
+  // Never a hair over the limit, whatever the direction and size (rounding of the scale).
+  std::mt19937_64 rng(7);
+  std::uniform_real_distribution<double> u(-1.0, 1.0), e(0.0, 6.0);
+  for (int i = 0; i < 100000; ++i) {
+    const Vec3 f = Vec3(u(rng), u(rng), u(rng)) * std::pow(10.0, e(rng)), t = Vec3(u(rng), u(rng), u(rng)) * std::pow(10.0, e(rng));
+    const Wrench w = clamp_wrench({f, t}, WrenchLimits{});
+    ASSERT_LE(w.force_n.norm(), WrenchLimits{}.force_n) << i;
+    ASSERT_LE(w.torque_nm.norm(), WrenchLimits{}.torque_nm) << i;
+  }
   const Wrench nan = dev.write_wrench({Vec3(std::nan(""), 0, 0), Vec3::Zero()}, Joints::Zero());
   EXPECT_EQ(nan.force_n.norm(), 0.0);
   EXPECT_EQ(dev.counters().non_finite, 1u);
