@@ -48,7 +48,7 @@ add_subdirectory(tools)
 include(GNUInstallDirs)
 install(TARGETS hrtc telementor ve_station RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 install(DIRECTORY configs/ DESTINATION ${CMAKE_INSTALL_DATADIR}/telementor/configs)
-install(PROGRAMS tools/plot_session.py tools/plot_sweep.py tools/plot_hardness.py DESTINATION ${CMAKE_INSTALL_DATADIR}/telementor)
+install(PROGRAMS tools/plot_session.py tools/plot_sweep.py tools/plot_hardness.py tools/plot_live.py DESTINATION ${CMAKE_INSTALL_DATADIR}/telementor)
 
 if(TELEMENTOR_BUILD_TESTS)
   enable_testing()

@@ -15,6 +15,7 @@ add_executable(telementor
   cli/main.cpp
   cli/pair.cpp
   cli/passivity_grid.cpp
+  cli/render_session.cpp
   cli/stick_on_ball_config.cpp
   cli/report.cpp
   cli/rt_check.cpp
@@ -23,7 +24,7 @@ add_executable(telementor
   cli/trajectory.cpp)
 target_link_libraries(telementor PRIVATE
   telementor::core telementor::predictor telementor::netem telementor::security telementor::link
-  telementor::hrtc telementor::rendering telementor::sweep CLI11::CLI11 nlohmann_json::nlohmann_json)
+  telementor::hrtc telementor::rendering telementor::sweep CLI11::CLI11 nlohmann_json::nlohmann_json Boost::headers)
 telementor_add_warnings(telementor)
 # One file per subcommand, nearly all of them parse CLI11 and nlohmann::json: about 5 s of
 # a sanitizer build's CPU per file, once with a precompiled header.

@@ -25,11 +25,6 @@ using Json = nlohmann::ordered_json;
 // Not-a-number (no figure) as null, as JSON has no NaN.
 Json number(double v) { return std::isfinite(v) ? Json(v) : Json(nullptr); }
 
-Json latency_us(const core::DurationSummary& s) {
-  return {{"p50", core::to_us(s.p50)}, {"p99", core::to_us(s.p99)}, {"p999", core::to_us(s.p999)},
-          {"max", core::to_us(s.max)}, {"mean", core::to_us(s.mean)}, {"count", s.count}};
-}
-
 // servo.period_us.excess_over_host and friends: a minus b at each quantile, µs.
 Json difference_us(const core::DurationSummary& a, const core::DurationSummary& b) {
   return {{"p50", core::to_us(a.p50 - b.p50)}, {"p99", core::to_us(a.p99 - b.p99)}, {"p999", core::to_us(a.p999 - b.p999)}};
@@ -43,6 +38,11 @@ Json difference_us(const core::DurationSummary& a, const core::DurationSummary& 
 Json excess_over_host_us(const HostReport& h) { return difference_us(h.servo_with, h.period); }
 
 }  // namespace
+
+nlohmann::ordered_json latency_us(const core::DurationSummary& s) {
+  return {{"p50", core::to_us(s.p50)}, {"p99", core::to_us(s.p99)}, {"p999", core::to_us(s.p999)},
+          {"max", core::to_us(s.max)}, {"mean", core::to_us(s.mean)}, {"count", s.count}};
+}
 
 void add_passivity(SiteReport& r, const PassivityController& passivity, const OscillationDetector& oscillation) {
   r.passivity = to_string(passivity.mode());

@@ -11,6 +11,10 @@ telementor_add_tests(LABELS integration
 # Start-up refusals only (no servo runs, a few seconds): not serialised with the sessions.
 telementor_add_tests(LABELS integration LIBS telementor::hrtc TESTS not_a_file_test)
 add_dependencies(integration_not_a_file_test hrtc telementor ve_station)
+# One 1.5 s live 6-DOF session (no network, one loop thread): its criteria are on the log,
+# not on timing, so it runs beside the others.
+telementor_add_tests(LABELS integration LIBS telementor::core nlohmann_json::nlohmann_json TESTS render_session_test)
+add_dependencies(integration_render_session_test telementor)
 # Each may spawn any of the programs.
 foreach(name ${integration_tests})
   add_dependencies(integration_${name} hrtc telementor ve_station)

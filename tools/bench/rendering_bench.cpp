@@ -1,8 +1,13 @@
 // The cost of the 6-DOF rendering's per-tick path (scene, collision, k_max, wrench, the
 // compensation with its 4-state filter, the Jacobian and τ = Jᵀ F), per method; the target
-// is under 2 µs per 1 kHz tick. Run: build/release/tools/rendering_bench
+// is under 2 µs per 1 kHz tick. And one tick of the live session (render-session's loop
+// body: the script, the simulated device's ten 0.1 ms steps, the renderer, the write).
+// Run: build/release/tools/rendering_bench
 #include <benchmark/benchmark.h>
 
+#include <chrono>
+
+#include "telementor/rendering/live_session.hpp"
 #include "telementor/rendering/renderer.hpp"
 
 namespace tr = telementor::rendering;
@@ -28,5 +33,18 @@ static void BM_RenderTick(benchmark::State& state) {
   state.SetLabel(std::string(tr::to_string(tr::kMethods[state.range(0)])));
 }
 BENCHMARK(BM_RenderTick)->DenseRange(0, 3);
+
+// Over whole tap cycles (200 ms: approach, contact, lift, hold), so the average is the
+// session's, contact and free motion mixed as they come.
+static void BM_LiveSessionTick(benchmark::State& state) {
+  tr::LiveConfig c;
+  c.tap_period = std::chrono::milliseconds(200);
+  c.method = tr::kMethods[state.range(0)];
+  tr::LiveSession s(c);
+  std::int64_t ms = 0;
+  for (auto _ : state) benchmark::DoNotOptimize(s.tick(std::chrono::milliseconds(ms++)));
+  state.SetLabel(std::string(tr::to_string(c.method)));
+}
+BENCHMARK(BM_LiveSessionTick)->DenseRange(0, 3);
 
 BENCHMARK_MAIN();

@@ -59,6 +59,10 @@ struct SiteReport {
   HostReport host{};
 };
 
+/// A duration summary as {"p50","p99","p999","max","mean" (µs),"count"}, the layout of every
+/// timing figure in the reports.
+[[nodiscard]] nlohmann::ordered_json latency_us(const core::DurationSummary& s);
+
 /// {"role":..,"servo":{"period_us":{"p50":..,"p99":..,"p999":..,"max":..,"mean":..,"count":..},..},
 /// with a host baseline also servo.host_baseline_us (p50, p99, p999, max, mean, count),
 /// servo.period_us.excess_over_host (p50, p99, p999: servo minus baseline), servo.host
