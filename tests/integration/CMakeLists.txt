@@ -9,8 +9,9 @@ telementor_add_tests(LABELS integration
   LIBS telementor::hrtc telementor::ve_link nlohmann_json::nlohmann_json
   TESTS ${integration_tests} SERIAL ${integration_tests})
 # Start-up refusals only (no servo runs, a few seconds): not serialised with the sessions.
-telementor_add_tests(LABELS integration LIBS telementor::hrtc TESTS not_a_file_test)
+telementor_add_tests(LABELS integration LIBS telementor::hrtc TESTS not_a_file_test bad_input_test)
 add_dependencies(integration_not_a_file_test hrtc telementor ve_station)
+add_dependencies(integration_bad_input_test telementor)
 # One 1.5 s live 6-DOF session (no network, one loop thread): its criteria are on the log,
 # not on timing, so it runs beside the others.
 telementor_add_tests(LABELS integration LIBS telementor::core nlohmann_json::nlohmann_json TESTS render_session_test)
