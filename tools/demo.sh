@@ -6,7 +6,8 @@
 #   2. the default delay sweep (offline, simulated time), written to out/sweep/
 #      (sweep.csv, summary.json and rmse.png),
 #   3. the uniform-hardness study of Chapter 4 (simulated users, Table 4.4, Fig. 4.10), written
-#      to out/hardness/ (trials.csv, taps.csv, summary.json, hardness.png, taps.png).
+#      to out/hardness/ (trials.csv, taps.csv, summary.json, hardness.png, taps.png),
+#   4. a 2 s live 6-DOF session (telementor render-session), its log out/hardness/live.csv.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 tools/install-deps.sh
@@ -27,9 +28,14 @@ echo "== telementor hardness: Case I against Case II per method (Table 4.4, Fig.
 "$bin" hardness --config configs/stick_on_ball.yaml --out out/hardness
 
 echo
+echo "== telementor render-session: 2 s live at 1 kHz, none then direct at 1 s, written to out/hardness/live.csv =="
+"$bin" render-session --duration 2s --switch 1s:direct --no-stdin --out out/hardness/live.csv --plot out/hardness/live.png
+
+echo
 echo "== where the results are =="
 echo "session report:   $PWD/out/session/report.md"
 echo "session pictures: $PWD/out/session/{tracking,path,forces,link,servo_period}.png"
 echo "sweep:            $PWD/out/sweep/sweep.csv, summary.json, rmse.png"
 echo "hardness study:   $PWD/out/hardness/ (trials.csv, summary.json, hardness.png, taps.png)"
+echo "live session:     $PWD/out/hardness/live.csv, live.png"
 echo "(again from the logs: $bin report out/session)"
