@@ -126,13 +126,7 @@ LiveSample LiveSession::tick(core::Nanos now) noexcept {
   last_now_ = now;
   ticked_ = true;
   device_.begin_frame(now);
-  TickInput in;
-  in.pose = device_.read_pose();
-  in.joints = device_.read_joints();
-  in.twist = device_.read_twist();
-  in.holding_along_m = measured_holding_m_;
-  in.dt_s = dt;
-  const TickOutput o = renderer_.tick(in);
+  const TickOutput o = renderer_.tick(read_input(device_, measured_holding_m_, dt));
   const std::uint64_t clamps_before = device_.counters().clamped;
   const Wrench sent = device_.write_wrench(o.wrench_tool, o.extra_joint_torque_nm);
   device_.end_frame();

@@ -24,6 +24,16 @@ std::optional<Method> parse_method(std::string_view name) noexcept {
 
 std::string method_list() { return "none, direct, fixed-origin or variable-stiffness"; }
 
+TickInput read_input(SixDofDevice& device, double holding_along_m, double dt_s) noexcept {
+  TickInput in;
+  in.pose = device.read_pose();
+  in.joints = device.read_joints();
+  in.twist = device.read_twist();
+  in.holding_along_m = holding_along_m;
+  in.dt_s = dt_s;
+  return in;
+}
+
 std::string Compensation::validate() const {
   if (!mass_kg.allFinite() || (mass_kg.array() < 0.0).any()) return "compensation.mass_kg: must be >= 0";
   if (!damping_n_s_m.allFinite() || (damping_n_s_m.array() < 0.0).any()) return "compensation.damping_n_s_m: must be >= 0";

@@ -131,13 +131,7 @@ TapResult simulate_tap(const StudyConfig& c, Method m, double stiffness, const T
   for (long k = 0; k <= ticks; ++k) {
     const double t = static_cast<double>(k) * dt;
     dev.begin_frame(std::chrono::duration_cast<core::Nanos>(std::chrono::duration<double>(t)));
-    TickInput in;
-    in.pose = dev.read_pose();
-    in.joints = dev.read_joints();
-    in.twist = dev.read_twist();
-    in.holding_along_m = measured_holding;
-    in.dt_s = dt;
-    const TickOutput o = renderer.tick(in);
+    const TickOutput o = renderer.tick(read_input(dev, measured_holding, dt));
     if (contact_tick < 0 && o.contact.touching) {
       contact_tick = k;
       n = o.contact.normal;
@@ -220,7 +214,6 @@ StudyResult run_study(const StudyConfig& c) {
   for (int user = 0; user < pop.users; ++user) {
     std::mt19937_64 urng = draw_stream(c.seed, static_cast<std::uint64_t>(user), 0xFFFF, 1);
     const SimulatedUser who = draw_user(urng, pop);
-    const HandImpedance& hand = who.hand;
     const double holding = who.holding_m;
     std::normal_distribution<double> spread(0.0, pop.jnd_spread);
     const double jnd_f = pop.jnd_force * std::exp(spread(urng));

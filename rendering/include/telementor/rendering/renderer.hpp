@@ -72,6 +72,11 @@ struct TickInput {
   double dt_s = 1e-3;             ///< since the previous tick
 };
 
+/// The input of one tick as `device` reports it this frame (after begin_frame): its pose,
+/// joints and twist, with the measured holding point and the time since the last tick.
+/// noexcept, allocation-free.
+[[nodiscard]] TickInput read_input(SixDofDevice& device, double holding_along_m, double dt_s) noexcept;
+
 /// What one tick decided.
 struct TickOutput {
   Wrench wrench_tool;               ///< at the control point, tool frame: write_wrench's argument
