@@ -72,6 +72,11 @@ struct TickInput {
   double dt_s = 1e-3;             ///< since the previous tick
 };
 
+/// The input of one tick as `device` reports it this frame (after begin_frame): its pose,
+/// joints and twist, with the measured holding point and the time since the last tick.
+/// noexcept, allocation-free.
+[[nodiscard]] TickInput read_input(SixDofDevice& device, double holding_along_m, double dt_s) noexcept;
+
 /// What one tick decided.
 struct TickOutput {
   Wrench wrench_tool;               ///< at the control point, tool frame: write_wrench's argument
@@ -102,6 +107,9 @@ class Renderer {
   /// and at most the device's linear stiffness limit.
   bool set_stiffness(double k_n_m) noexcept;
   [[nodiscard]] double stiffness() const noexcept { return k_; }
+  /// Moves the ball's centre (world, m, finite): the live session puts the ball under each
+  /// scripted tap. noexcept.
+  void set_ball_centre(const Vec3& centre_m) noexcept { config_.scene.ball_centre_m = centre_m; }
   /// Forgets the filter's state (a new session or tap).
   void reset() noexcept;
   [[nodiscard]] TickOutput tick(const TickInput& in) noexcept;
