@@ -2,6 +2,9 @@
 // compensation (Case II felt softer: most ratings D/E), repeatability, and the refusals.
 #include <gtest/gtest.h>
 
+#include <array>
+#include <cmath>
+
 #include "telementor/error.hpp"
 #include "telementor/rendering/study.hpp"
 
@@ -35,6 +38,36 @@ TEST(Study, WithoutCompensationCaseIIIsFeltSofterThanCaseI) {
     }
   EXPECT_LT(z_force / 9, -1.0);
   EXPECT_LT(z_torque / 9, -1.0);
+}
+
+// What each compensation does to the two cues in this model (docs/hardness.md, "What comes out
+// and what does not"): held so that a change of the physics that moves them is seen, whichever
+// way. Fixed origin fixes the torque cue and collapses the force cue; variable stiffness
+// narrows the torque gap; direct, switched on with the approach's a and v, widens both.
+TEST(Study, WhatEachCompensationDoesToTheCues) {
+  const StudyResult r = run_study(small());
+  std::array<double, 4> zf{}, zt{};
+  std::array<int, 4> n{};
+  for (const Trial& t : r.trials) {
+    const auto m = static_cast<std::size_t>(t.method);
+    zf[m] += t.z_force;
+    zt[m] += t.z_torque;
+    ++n[m];
+  }
+  for (std::size_t m = 0; m < 4; ++m) {
+    ASSERT_EQ(n[m], 9);
+    zf[m] /= n[m];
+    zt[m] /= n[m];
+  }
+  const auto none = static_cast<std::size_t>(Method::none), direct = static_cast<std::size_t>(Method::direct),
+             fixed = static_cast<std::size_t>(Method::fixed_origin),
+             variable = static_cast<std::size_t>(Method::variable_stiffness);
+  EXPECT_LT(std::abs(zt[fixed]), 3.0) << zt[fixed];
+  EXPECT_LT(zf[fixed], zf[none] - 10.0) << zf[fixed] << " vs " << zf[none];
+  EXPECT_GT(zt[variable], zt[none] + 3.0) << zt[variable] << " vs " << zt[none];
+  EXPECT_LT(zt[variable], -2.0) << zt[variable];
+  EXPECT_LT(zf[direct], zf[none]) << zf[direct] << " vs " << zf[none];
+  EXPECT_LT(zt[direct], zt[none]) << zt[direct] << " vs " << zt[none];
 }
 
 TEST(Study, IsRepeatableOnASeedAndChangesWithIt) {
