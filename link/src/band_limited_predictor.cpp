@@ -1,8 +1,8 @@
 #include "telementor/link/band_limited_predictor.hpp"
 
 #include <algorithm>
-#include <cmath>
-#include <numbers>
+
+#include "telementor/predictor/band_limit.hpp"
 
 namespace telementor::link {
 
@@ -37,8 +37,7 @@ void BandLimitedPredictor::observe(double t_s, const predictor::MotionState& sta
 }
 
 double BandLimitedPredictor::cutoff_hz(double horizon_s) const noexcept {
-  if (!(max_cycles_ > 0.0) || !(horizon_s > 0.0)) return bandwidth_hz_;
-  return std::min(bandwidth_hz_, max_cycles_ / horizon_s);
+  return predictor::band_cutoff_hz(bandwidth_hz_, max_cycles_, horizon_s);
 }
 
 predictor::MotionState BandLimitedPredictor::predict(double t_s) const noexcept {
@@ -57,17 +56,14 @@ predictor::MotionState BandLimitedPredictor::predict(double t_s) const noexcept 
   } else if (t_s > last_predict_t_s_) {
     const double dt = t_s - last_predict_t_s_;
     last_predict_t_s_ = t_s;
-    // Each stage at 2·f_c·… so the cascade's −3 dB point is at bandwidth_hz (factor √(√2−1)).
-    const double wc = 2.0 * std::numbers::pi * cutoff_hz(t_s - last_t_s_) / 0.6436;
-    const double w = 1.0 - std::exp(-wc * dt);
+    const double w = predictor::band_stage_weight(cutoff_hz(t_s - last_t_s_), dt);
     blend(stage1_, increment, w);
     blend(stage2_, stage1_, w);
   }
   // The compensation never claims more displacement than the newest speed could make over
   // the horizon (×1.5, + 0.5 mm): when the remote stops, the filtered increment must not go
   // on carrying it, which is what sends a nearly free, passively held stylus flying.
-  const double horizon_s = std::max(0.0, t_s - last_t_s_);
-  const double cap_mm = 1.5 * last_.velocity_mm_s.norm() * horizon_s + 0.5;
+  const double cap_mm = predictor::band_cap_mm(last_.velocity_mm_s.norm(), t_s - last_t_s_);
   const double dp = stage2_.position_mm.norm();
   const double scale = dp > cap_mm ? cap_mm / dp : 1.0;
   predictor::MotionState out = last_;

@@ -118,7 +118,9 @@ struct HapticLink::Impl final : PlayoutSink {
        StatePredictor* given, PlayoutSink* observer_)
       : clock(clock_),
         config(config_),
-        predictor(choose(given, own_predictor, config_.predictor)),
+        predictor(choose(given, own_predictor,
+                         scored_through_band(config_.predictor, config_.prediction_bandwidth_hz,
+                                             config_.prediction_bandwidth_cycles))),
         band(config_.prediction_bandwidth_hz > 0.0
                  ? std::make_unique<BandLimitedPredictor>(*predictor, config_.prediction_bandwidth_hz,
                                                          config_.prediction_bandwidth_cycles)

@@ -5,7 +5,7 @@ namespace telementor::link {
 
 InlineLink::InlineLink(core::DatagramTransport& transport, const HapticLinkConfig& config)
     : config_(config),
-      predictor_(config.predictor),
+      predictor_(scored_through_band(config.predictor, config.prediction_bandwidth_hz, config.prediction_bandwidth_cycles)),
       band_(predictor_, config.prediction_bandwidth_hz, config.prediction_bandwidth_cycles),
       channel_(transport, band_, config.channel, this) {}
 

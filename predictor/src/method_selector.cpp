@@ -32,6 +32,10 @@ void validate(const AutoSelectConfig& c) {
   require(std::isfinite(c.ridge) && c.ridge >= 0.0, "ridge", "finite and >= 0", c.ridge);
   require(std::isfinite(c.high_order_after_horizons) && c.high_order_after_horizons >= 0.0, "high_order_after_horizons",
           "finite and >= 0", c.high_order_after_horizons);
+  require(std::isfinite(c.scored_band_hz) && c.scored_band_hz >= 0.0, "scored_band_hz", "finite and >= 0 Hz",
+          c.scored_band_hz);
+  require(std::isfinite(c.scored_band_cycles) && c.scored_band_cycles >= 0.0, "scored_band_cycles", "finite and >= 0",
+          c.scored_band_cycles);
 }
 
 std::string_view candidate_name(std::size_t candidate) noexcept {

@@ -1,6 +1,7 @@
 #include "telementor/error.hpp"
 #include "telementor/predictor/remote_predictor.hpp"
 
+#include "telementor/predictor/band_limit.hpp"
 #include "telementor/predictor/models.hpp"
 
 #include <Eigen/Core>
@@ -66,6 +67,7 @@ void RemotePredictor::reset() noexcept {
   snapshots_.clear();
   last_scored_s_ = 0.0;
   full_horizon_scored_ = false;
+  band_started_ = false;
   horizon_open_ = false;
   if (!horizon_fixed_) horizon_s_ = 0.0;
 }
@@ -131,15 +133,39 @@ void RemotePredictor::score_and_store(double t_s, double dt_s) noexcept {
     // restarted): their errors would stay in the averages for a forgetting time.
     if (from != nullptr && from->t_s < first_time_s_ + config_.auto_select.settle_s) from = nullptr;
     if (from != nullptr) {
+      const double h = t_s - from->t_s;
       std::array<MotionState, kBasisMethods> b;
-      basis(*from, t_s - from->t_s, 0xfu, b);
+      basis(*from, h, 0xfu, b);
+      const double span = last_scored_s_ > 0.0 && t_s > last_scored_s_ ? t_s - last_scored_s_ : dt_s;
+      std::array<Vec3, kBasisMethods> position;
+      for (std::size_t m = 0; m < kBasisMethods; ++m) position[m] = b[m].position_mm;
+      const AutoSelectConfig& as = config_.auto_select;
+      if (as.scored_band_hz > 0.0) {
+        // What the loop renders for this instant: the newest state then plus the increment
+        // through the band limit, stepped in the order the playout would have stepped it
+        // (each scored instant was a playout target about τ earlier).
+        const double w = band_stage_weight(band_cutoff_hz(as.scored_band_hz, as.scored_band_cycles, h), span);
+        const double cap = band_cap_mm(from->state.velocity_mm_s.norm(), h);
+        for (std::size_t m = 0; m < kBasisMethods; ++m) {
+          const Vec3 increment = position[m] - from->state.position_mm;
+          if (!band_started_) {
+            band1_[m].setZero();  // as the live band limiter, from no compensation
+            band2_[m].setZero();
+          } else {
+            band1_[m] += w * (increment - band1_[m]);
+            band2_[m] += w * (band1_[m] - band2_[m]);
+          }
+          const double dp = band2_[m].norm();
+          position[m] = from->state.position_mm + (dp > cap ? cap / dp : 1.0) * band2_[m];
+        }
+        band_started_ = true;
+      }
       MethodSelector::Predictions p;
       for (std::size_t c = 0; c < kCandidates; ++c) {
         p[c].setZero();
         for (std::size_t m = 0; m < kBasisMethods; ++m)
-          if (kCandidateMix[c][m] != 0.0) p[c] += kCandidateMix[c][m] * b[m].position_mm;
+          if (kCandidateMix[c][m] != 0.0) p[c] += kCandidateMix[c][m] * position[m];
       }
-      const double span = last_scored_s_ > 0.0 && t_s > last_scored_s_ ? t_s - last_scored_s_ : dt_s;
       selector_.score(p, last_.position_mm, span, tau, full_horizon_scored_);
       last_scored_s_ = t_s;
     }

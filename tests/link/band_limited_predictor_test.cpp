@@ -5,6 +5,8 @@
 #include <cmath>
 #include <numbers>
 
+#include "telementor/predictor/band_limit.hpp"
+
 using namespace telementor;
 using namespace telementor::link;
 using Vec3 = Eigen::Vector3d;
@@ -112,3 +114,21 @@ TEST(BandLimitedPredictor, EasesInAfterReset) {
 }
 
 }  // namespace
+
+// Every link that band-limits a RemotePredictor tells its auto method the same band, so auto
+// scores what the loop renders; no band, no scoring band.
+TEST(BandLimitedPredictor, AutoIsToldTheBandItsPredictionsPassThrough) {
+  const predictor::RemotePredictorConfig base;
+  const auto banded = scored_through_band(base, 1.5, 0.25);
+  EXPECT_EQ(banded.auto_select.scored_band_hz, 1.5);
+  EXPECT_EQ(banded.auto_select.scored_band_cycles, 0.25);
+  const auto off = scored_through_band(base, 0.0, 0.25);
+  EXPECT_EQ(off.auto_select.scored_band_hz, 0.0);
+  EXPECT_EQ(off.auto_select.scored_band_cycles, 0.0);
+  // The same cutoff rule as the limiter's own.
+  RemoteStatePredictor inner(banded);
+  BandLimitedPredictor band(inner, 1.5, 0.25);
+  for (double h : {0.01, 0.1, 0.2, 0.5})
+    EXPECT_EQ(band.cutoff_hz(h), predictor::band_cutoff_hz(banded.auto_select.scored_band_hz,
+                                                           banded.auto_select.scored_band_cycles, h));
+}

@@ -614,3 +614,52 @@ TEST(RemotePredictorAuto, ChangesOfChoiceAreCrossFaded) {
     EXPECT_LT(worst_step, 0.1 + 0.04 * 5.0 + 0.05);
   }
 }
+
+// With the loop's band limit given (AutoSelectConfig::scored_band_hz), auto scores what the
+// band lets through: above the band a candidate's increment is mostly filtered away, so it
+// scores about like `none`; inside it the extrapolation keeps its advantage. Raw scores credit
+// the cubic at 8 Hz with gains the loop never renders, which is what made auto's mixture wrong
+// for a band-limited loop.
+TEST(RemotePredictorAuto, ScoresThroughTheLoopsBandLimitWhenGivenOne) {
+  auto sine = [](double hz, double t) {
+    const double w = 2.0 * std::numbers::pi * hz;
+    MotionState s;
+    s.position_mm = Vec3(std::sin(w * t), 0.0, 0.0);
+    s.velocity_mm_s = Vec3(w * std::cos(w * t), 0.0, 0.0);
+    s.acceleration_mm_s2 = Vec3(-w * w * std::sin(w * t), 0.0, 0.0);
+    s.jerk_mm_s3 = Vec3(-w * w * w * std::cos(w * t), 0.0, 0.0);
+    return s;
+  };
+  // mse(kf4) / mse(none) on x after 4 s at `hz`, with or without the band.
+  auto ratio = [&](double hz, bool band) {
+    tp::RemotePredictorConfig c = with_method(Method::auto_select);
+    if (band) {
+      c.auto_select.scored_band_hz = 1.5;
+      c.auto_select.scored_band_cycles = 0.25;
+    }
+    tp::RemotePredictor p(c);
+    const double tau = 0.05;
+    for (int k = 0; k < 4000; ++k) {
+      const double t = k * 0.001;
+      EXPECT_TRUE(p.observe(t, sine(hz, t)));
+      (void)p.predict(t + tau);
+    }
+    return p.selector().mse_mm2(2).x() / p.selector().mse_mm2(0).x();
+  };
+  // 8 Hz, τ = 50 ms: raw, the cubic's error is a third below none's (0.65 measured), so raw
+  // scores pull auto onto it; through the band its increment is mostly filtered away and what
+  // is left lags, so it is no better than holding (1.16 measured).
+  const double above_band = ratio(8.0, true), above_raw = ratio(8.0, false);
+  EXPECT_LT(above_raw, 0.8);
+  EXPECT_GT(above_band, 0.95);
+  EXPECT_LT(above_band, 1.3);
+  EXPECT_LT(ratio(0.2, true), 0.5);
+  EXPECT_LT(ratio(0.2, false), 0.01);  // exact derivatives of a slow sine: the cubic is nearly exact
+
+  tp::RemotePredictorConfig bad = with_method(Method::auto_select);
+  bad.auto_select.scored_band_hz = -1.0;
+  EXPECT_THROW(tp::RemotePredictor{bad}, telementor::InvalidArgument);
+  bad.auto_select.scored_band_hz = 1.5;
+  bad.auto_select.scored_band_cycles = std::nan("");
+  EXPECT_THROW(tp::RemotePredictor{bad}, telementor::InvalidArgument);
+}

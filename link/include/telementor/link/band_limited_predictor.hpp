@@ -49,4 +49,14 @@ class BandLimitedPredictor final : public StatePredictor {
   mutable bool have_filter_ = false;
 };
 
+/// `config` with auto told the band limit its predictions pass through
+/// (AutoSelectConfig::scored_band_hz / _cycles), so it scores what the loop renders. Every
+/// link that puts a BandLimitedPredictor over a RemotePredictor builds its config with this.
+[[nodiscard]] inline predictor::RemotePredictorConfig scored_through_band(predictor::RemotePredictorConfig config,
+                                                                          double bandwidth_hz, double max_cycles) {
+  config.auto_select.scored_band_hz = bandwidth_hz > 0.0 ? bandwidth_hz : 0.0;
+  config.auto_select.scored_band_cycles = bandwidth_hz > 0.0 && max_cycles > 0.0 ? max_cycles : 0.0;
+  return config;
+}
+
 }  // namespace telementor::link

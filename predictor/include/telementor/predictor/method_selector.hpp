@@ -7,7 +7,8 @@
 // arrives, each candidate predicts it from the state received at t − τ, τ being the horizon
 // the predictor is actually asked to predict over (T_d^max behind the jitter buffer, so the
 // choice follows the measured latency): exactly the prediction that candidate made for t, made
-// causally. The errors against the received position fold into exponentially weighted means
+// causally (through the loop's band limit when the link has one: scored_band_hz). The errors
+// against the received position fold into exponentially weighted means
 // per axis (forgetting time `forgetting_s` of sender time): each candidate's squared error, and
 // the cross-products of the four basis methods' errors. Until the first τ has passed (link
 // start) the oldest state stands in over its shorter horizon, so the choice is informed from
@@ -88,6 +89,14 @@ struct AutoSelectConfig {
   /// acceleration and jerk of its first tens of ms are a transient that would weigh in the
   /// averages for a whole forgetting time.
   double settle_s = 0.2;
+  /// The band limit the loop puts on the prediction (link::BandLimitedPredictor, band_limit.hpp),
+  /// Hz and cycles per horizon (0 = none). The candidates are then scored through the same
+  /// low-pass, so the mixture is fitted to what the loop renders: raw, a cubic extrapolation's
+  /// error is mostly high-frequency, which the band removes, and a mixture fitted to raw errors
+  /// leans on `none` and under-compensates the delay. Set by the link from
+  /// HapticLinkConfig::prediction_bandwidth_hz / prediction_bandwidth_cycles (≥ 0).
+  double scored_band_hz = 0.0;
+  double scored_band_cycles = 0.0;
 };
 
 /// Throws std::invalid_argument naming the first bad field.

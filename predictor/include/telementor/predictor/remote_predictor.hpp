@@ -145,6 +145,10 @@ class RemotePredictor {
   double last_scored_s_ = 0.0;
   bool full_horizon_scored_ = false;  // since the last reset
   double first_time_s_ = 0.0;         // the first sample's time since the last reset
+  // auto's scores through the loop's band limit (AutoSelectConfig::scored_band_hz): the two
+  // low-pass stages per basis method, on the candidates' increments in scoring order.
+  std::array<Vec3, kBasisMethods> band1_{}, band2_{};
+  bool band_started_ = false;
   // Learnt from predict() (const: the record of the horizon asked for is bookkeeping, not state
   // of the prediction); single-threaded like the rest of the predictor.
   mutable double horizon_s_ = 0.0;
