@@ -5,19 +5,11 @@
 #include <cmath>
 #include <stdexcept>
 
+#include "telementor/core/norm_clamp.hpp"
+
 namespace telementor::hrtc {
 
-Vec3 clamp_force(const Vec3& force_n, double limit_n) noexcept {
-  if (!std::isfinite(limit_n) || limit_n <= 0.0 || !force_n.allFinite()) return Vec3::Zero();
-  const double norm = force_n.norm();  // finite components can still overflow the norm
-  if (!std::isfinite(norm)) return Vec3::Zero();
-  if (norm <= limit_n) return force_n;
-  // Scale, then guard against rounding pushing the norm a hair over the limit.
-  Vec3 out = force_n * (limit_n / norm);
-  const double out_norm = out.norm();
-  if (out_norm > limit_n) out *= limit_n / out_norm * (1.0 - 1e-15);
-  return out;
-}
+Vec3 clamp_force(const Vec3& force_n, double limit_n) noexcept { return core::clamp_norm(force_n, limit_n); }
 
 HapticDevice::HapticDevice(double force_limit_n) noexcept
     : force_limit_n_(std::isfinite(force_limit_n) && force_limit_n > 0.0 ? force_limit_n : 0.0) {}

@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <cmath>
 
+#include "telementor/core/norm_clamp.hpp"
 #include "telementor/error.hpp"
 
 namespace telementor::rendering {
@@ -14,15 +15,6 @@ Mat3 rot_y(double a) { return Eigen::AngleAxisd(a, Vec3::UnitY()).toRotationMatr
 Mat3 rot_z(double a) { return Eigen::AngleAxisd(a, Vec3::UnitZ()).toRotationMatrix(); }
 double asin_clamped(double x) noexcept { return std::asin(std::clamp(x, -1.0, 1.0)); }
 bool finite(const Vec3& v) noexcept { return v.allFinite(); }
-Vec3 clamp_norm(const Vec3& v, double limit, bool& clamped) noexcept {
-  const double n = v.norm();
-  if (n <= limit) return v;
-  clamped = true;
-  // Scaled, then guarded: rounding can leave the norm a hair (an ulp) over the limit.
-  Vec3 out = v * (limit / n);
-  if (const double m = out.norm(); m > limit) out *= limit / m * (1.0 - 1e-15);
-  return out;
-}
 double quantize(double x, double q) noexcept { return q > 0.0 ? std::round(x / q) * q : x; }
 }  // namespace
 
@@ -81,8 +73,8 @@ Wrench clamp_wrench(const Wrench& w, const WrenchLimits& limits, bool* clamped, 
   if (!finite(w.force_n) || !finite(w.torque_nm)) {
     nf = true;
   } else {
-    out.force_n = clamp_norm(w.force_n, std::max(0.0, limits.force_n), c);
-    out.torque_nm = clamp_norm(w.torque_nm, std::max(0.0, limits.torque_nm), c);
+    out.force_n = core::clamp_norm(w.force_n, limits.force_n, &c);
+    out.torque_nm = core::clamp_norm(w.torque_nm, limits.torque_nm, &c);
   }
   if (clamped != nullptr) *clamped = c;
   if (non_finite != nullptr) *non_finite = nf;
