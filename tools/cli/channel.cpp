@@ -16,6 +16,7 @@
 #include <vector>
 
 #include "command.hpp"
+#include "flags.hpp"
 #include "telementor/core/duration.hpp"
 #include "telementor/core/histogram.hpp"
 #include "telementor/core/thread_priority.hpp"
@@ -45,14 +46,6 @@ struct Options {
   bool no_auth = false;
 };
 
-// A duration flag by the one rule (core/duration.hpp: a unit is required), > 0 unless said.
-core::Nanos parse_duration(const std::string& flag, const std::string& text, core::DurationRule rule = {.allow_zero = false}) {
-  std::string why;
-  const std::optional<core::Nanos> d = core::parse_duration(text, rule, &why);
-  if (!d) throw telementor::UsageError(flag + ": " + why);
-  return *d;
-}
-
 netem::NetemConfig parse_netem(const std::string& flag, const std::string& text) {
   try {
     return netem::NetemConfig::parse(text);
@@ -72,7 +65,7 @@ struct Plan {
 
 Plan plan_of(const Options& o) {
   Plan p;
-  p.duration = parse_duration("--duration", o.duration);
+  p.duration = duration_flag("--duration", o.duration, {.allow_zero = false});
   if (!(o.rate_hz >= 10 && o.rate_hz <= 10'000)) {
     throw telementor::UsageError("--rate: expected a sample rate in 10..10000 Hz, got " + std::to_string(o.rate_hz));
   }
@@ -86,7 +79,7 @@ Plan plan_of(const Options& o) {
   m.predictor.method = *method;
   if (o.max_delay != "auto") {
     m.channel.jitter.mode = lk::DelayBudgetMode::preset;
-    m.channel.jitter.preset_max_delay = parse_duration("--max-delay", o.max_delay);
+    m.channel.jitter.preset_max_delay = duration_flag("--max-delay", o.max_delay, {.allow_zero = false});
   }
   try {
     m.channel.validate();
@@ -101,7 +94,7 @@ Plan plan_of(const Options& o) {
     throw telementor::UsageError("--receive: expected caller or io_thread, got '" + o.receive + "'");
   }
   m.realtime_priority = o.rt_priority;
-  m.wake_ahead = parse_duration("--wake-ahead", o.wake_ahead, {.allow_zero = true});
+  m.wake_ahead = duration_flag("--wake-ahead", o.wake_ahead, {.allow_zero = true});
   p.trainee = m;
   m.channel.role = core::Role::mentor;
   p.trainee.channel.role = core::Role::trainee;

@@ -37,6 +37,7 @@
 #include <vector>
 
 #include "command.hpp"
+#include "flags.hpp"
 #include "files.hpp"
 #include "session.hpp"
 #include "telementor/core/duration.hpp"
@@ -54,13 +55,8 @@ namespace {
 
 namespace fs = std::filesystem;
 
-// A duration flag, by the one rule (core/duration.hpp: a unit is required), in seconds.
-double parse_duration_s(const std::string& text, const char* flag) {
-  std::string why;
-  const std::optional<core::Nanos> d = core::parse_duration(text, {}, &why);
-  if (!d) throw telementor::UsageError(std::string(flag) + ": " + why);
-  return core::to_seconds(*d);
-}
+// A duration flag (flags.hpp), in seconds.
+double parse_duration_s(const std::string& text, const char* flag) { return core::to_seconds(duration_flag(flag, text)); }
 
 // "1%", "1" → percent.
 double parse_percent(const std::string& text, const char* flag) {

@@ -21,6 +21,7 @@
 #include <vector>
 
 #include "command.hpp"
+#include "flags.hpp"
 #include "telementor/core/duration.hpp"
 #include "telementor/hrtc/config.hpp"
 #include "telementor/hrtc/simulated_pair.hpp"
@@ -41,12 +42,7 @@ struct Options {
   bool json = false;
 };
 
-double seconds_of(const std::string& text, const char* flag) {
-  std::string why;
-  const auto d = core::parse_duration(text, {}, &why);
-  if (!d) throw UsageError(std::string(flag) + ": " + why + " ('" + text + "')");
-  return core::to_seconds(*d);
-}
+double seconds_of(const std::string& text, const char* flag) { return core::to_seconds(duration_flag(flag, text)); }
 
 double percent_of(const std::string& text) {
   std::size_t used = 0;

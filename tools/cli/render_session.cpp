@@ -39,6 +39,7 @@
 #include <vector>
 
 #include "command.hpp"
+#include "flags.hpp"
 #include "files.hpp"
 #include "stick_on_ball_config.hpp"
 #include "telementor/core/duration.hpp"
@@ -73,13 +74,6 @@ struct Options {
   int cpu = -1;
 };
 
-core::Nanos duration_flag(const std::string& text, const char* flag, bool allow_zero) {
-  std::string why;
-  const std::optional<core::Nanos> d = core::parse_duration(text, {.allow_zero = allow_zero}, &why);
-  if (!d) throw UsageError(std::string(flag) + " " + text + ": " + why);
-  return *d;
-}
-
 r::Method method_flag(const std::string& name, const std::string& flag) {
   const auto m = r::parse_method(name);
   if (!m) throw UsageError(flag + ": unknown method '" + name + "' (expected " + r::method_list() + ")");
@@ -101,12 +95,12 @@ r::LiveConfig live_config(const Options& o, core::Nanos duration) {
   if (o.holding_mm != 0.0 && !(o.holding_mm > 0.0 && o.holding_mm < length_mm))
     throw UsageError("--holding-mm " + fixed(o.holding_mm, 1) + ": the holding point is off the stylus (0 to " + fixed(length_mm, 1) +
                      " mm, scene.stylus_length_mm)");
-  c.tap_period = duration_flag(o.tap_period, "--tap-period", false);
+  c.tap_period = duration_flag("--tap-period", o.tap_period, {.allow_zero = false});
   c.method = method_flag(o.method, "--method");
   for (const std::string& s : o.switches) {
     const std::size_t colon = s.find(':');
     if (colon == std::string::npos) throw UsageError("--switch " + s + ": expected TIME:METHOD, e.g. 3s:direct");
-    const core::Nanos at = duration_flag(s.substr(0, colon), "--switch", true);
+    const core::Nanos at = duration_flag("--switch", s.substr(0, colon), {.allow_zero = true});
     if (at >= duration) throw UsageError("--switch " + s + ": after the end of the session (--duration " + o.duration + ")");
     c.switches.push_back({at, method_flag(s.substr(colon + 1), "--switch " + s)});
   }
@@ -342,7 +336,7 @@ std::string text(const nlohmann::ordered_json& j) {
 }
 
 int run(const Options& o) {
-  const core::Nanos duration = duration_flag(o.duration, "--duration", false);
+  const core::Nanos duration = duration_flag("--duration", o.duration, {.allow_zero = false});
   if (duration > 1h) throw UsageError("--duration " + o.duration + ": at most 1h");
   if (o.priority < 0 || o.priority > 99) throw UsageError("--priority: expected 0 (no SCHED_FIFO) to 99");
   if (o.cpu < -1) throw UsageError("--cpu: expected -1 (none) or a CPU number");

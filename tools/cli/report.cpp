@@ -17,6 +17,7 @@
 #include <vector>
 
 #include "command.hpp"
+#include "flags.hpp"
 #include "files.hpp"
 #include "session.hpp"
 #include "telementor/core/duration.hpp"
@@ -49,9 +50,7 @@ std::optional<nlohmann::json> stats_beside(const fs::path& csv) {
 }
 
 int run(const Options& o) {
-  std::string why;
-  const std::optional<core::Nanos> skip = core::parse_duration(o.skip, {.allow_zero = true}, &why);
-  if (!skip) throw UsageError("--skip: " + why);
+  const core::Nanos skip = duration_flag("--skip", o.skip, {.allow_zero = true});
   SiteLogs mentor{"mentor", {}, {}}, trainee{"trainee", {}, {}};
   fs::path out;
   if (o.inputs.size() == 1) {
@@ -77,7 +76,7 @@ int run(const Options& o) {
   mentor.stats = stats_beside(mentor.csv);
   trainee.stats = stats_beside(trainee.csv);
 
-  const SessionFigures f = score_session(mentor, trainee, core::to_seconds(*skip));
+  const SessionFigures f = score_session(mentor, trainee, core::to_seconds(skip));
   const std::string plotted = write_report(out, mentor, trainee, f, {"skip: " + o.skip}, !o.no_plot);
   if (const std::string untrusted = untrusted_because(f); !untrusted.empty())
     throw RunError(untrusted + " (report with pictures: " + (out / "report.md").string() + ")");

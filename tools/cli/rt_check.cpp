@@ -15,8 +15,10 @@
 #include <thread>
 
 #include "command.hpp"
+#include "flags.hpp"
 #include "telementor/core/duration.hpp"
 #include "telementor/hrtc/host_baseline.hpp"
+#include "telementor/hrtc/report.hpp"
 
 namespace telementor::cli {
 namespace {
@@ -29,21 +31,9 @@ struct Options {
   bool require = false;
 };
 
-core::Nanos duration_of(const std::string& text, const char* flag) {
-  std::string why;
-  const std::optional<core::Nanos> d = core::parse_duration(text, {}, &why);
-  if (!d) throw UsageError(std::string(flag) + ": " + why);
-  return *d;
-}
-
-nlohmann::ordered_json summary_us(const core::DurationSummary& s) {
-  return {{"p50", core::to_us(s.p50)}, {"p99", core::to_us(s.p99)}, {"p999", core::to_us(s.p999)},
-          {"max", core::to_us(s.max)}, {"mean", core::to_us(s.mean)}, {"count", s.count}};
-}
-
 int run(const Options& o) {
-  const core::Nanos duration = duration_of(o.duration, "--duration");
-  const core::Nanos period = duration_of(o.period, "--period");
+  const core::Nanos duration = duration_flag("--duration", o.duration);
+  const core::Nanos period = duration_flag("--period", o.period);
   if (duration < period * 100) throw UsageError("--duration: at least 100 periods (" + o.period + " each)");
   if (o.priority < 1 || o.priority > 99) throw UsageError("--priority: expected 1..99");
   if (o.cpu < -1) throw UsageError("--cpu: expected -1 (none) or a CPU number");
@@ -65,8 +55,8 @@ int run(const Options& o) {
                                 {"rate_hz", 1e9 / static_cast<double>(period.count())},
                                 {"duration_s", ran_s},
                                 {"realtime", rt.granted() ? rt.granted_text() : "refused " + rt.refused_text()},
-                                {"period_us", summary_us(p)},
-                                {"lateness_us", summary_us(baseline.timing().lateness().summary())},
+                                {"period_us", hrtc::latency_us(p)},
+                                {"lateness_us", hrtc::latency_us(baseline.timing().lateness().summary())},
                                 {"missed", baseline.timing().missed()}};
     if (before.have_steal && after.have_steal) j["steal_s"] = after.steal_s - before.steal_s;
     if (before.have_throttle && after.have_throttle) j["throttled_periods"] = after.throttled_periods - before.throttled_periods;

@@ -19,6 +19,7 @@
 #include <vector>
 
 #include "command.hpp"
+#include "flags.hpp"
 #include "files.hpp"
 #include "telementor/core/duration.hpp"
 #include "telementor/error.hpp"
@@ -75,10 +76,7 @@ std::vector<std::string> split(const std::string& s, char sep) {
 
 // A duration flag by the one rule (core/duration.hpp: a unit is required), in ms.
 double duration_ms(std::string_view text, std::string_view option, core::DurationRule rule = {}) {
-  std::string why;
-  const std::optional<core::Nanos> d = core::parse_duration(text, rule, &why);
-  if (!d) throw telementor::UsageError(std::string(option) + ": " + why);
-  return static_cast<double>(d->count()) / 1e6;  // exact for whole ms: 10ms is 10.0, not 10.000000000000002
+  return static_cast<double>(duration_flag(option, text, rule).count()) / 1e6;  // exact for whole ms: 10ms is 10.0, not 10.000000000000002
 }
 
 // "10ms:100ms:10ms" (start:stop:step, stop included) or "10ms,20ms,50ms".
