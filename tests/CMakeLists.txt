@@ -41,7 +41,7 @@ endforeach()
 # so the count proves nothing there and --sanitize thread leaves it out (the plain and ASan
 # trees run it).
 set(TELEMENTOR_TIMING_TESTS
-  tools timing Sweep.LoopbackAgreesWithOffline                 # late < sent/4 in a real-time loopback
+  tools timing Sweep.LoopbackAgreesWithOffline                 # within 10 % of offline, late < sent/4, 4 s of real time
   integration timing VePair.ObserverRecordsBothSitesAndAKilledStationComesBackWhileTheHrtcsServo  # >= 90 % uptime
   # Under TSan (5-15x slower) these missed their real-time budgets in CI with no race
   # reported: playout p99 2.5 ms > 1 ms, a link down at the end, outage timings.

@@ -8,8 +8,8 @@
 # (e.g. -- --jobs 2 link_decoder site_config).
 # Under a sanitizer, tests labelled `timing` (real-time budgets a 2-20x slower sanitized build
 # cannot keep; see tests/CMakeLists.txt) are left out; everything else runs.
-# Prints one line with the wall and CPU (user+sys) time of the build and of the tests, and
-# appends it to $TELEMENTOR_TIMING_FILE when that is set (.ci/run does).
+# Prints one line with the wall and CPU (user+sys) time of the build and of the tests, then a
+# line per failed test, and appends them to $TELEMENTOR_TIMING_FILE when that is set (.ci/run does).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -98,4 +98,10 @@ timed ctest "${ctest_args[@]}" "${extra_args[@]}" || test_rc=$?
 cd - >/dev/null
 report "$(printf '%-5s build %5.0f s wall, %5.0f s cpu; tests %4.0f s wall, %5.0f s cpu; exit %d' \
   "$preset:" "$build_wall" "$build_cpu" "$wall_s" "$cpu_s" "$test_rc")"
+# The failed tests' names go into the summary too: CI keeps only the tail of its output, and
+# an earlier stage's "The following tests FAILED" is long scrolled away by then.
+failed_log="build/$preset/Testing/Temporary/LastTestsFailed.log"
+if [ $test_rc -ne 0 ] && [ -s "$failed_log" ]; then
+  while IFS= read -r line; do report "       $preset FAILED: $line"; done <"$failed_log"
+fi
 exit $test_rc

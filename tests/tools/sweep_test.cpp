@@ -179,10 +179,12 @@ TEST(Sweep, EveryMethodOnTheSharedLinkGivesItsOwnLinksNumbers) {
 }
 
 TEST(Sweep, LoopbackAgreesWithOffline) {
-  // Two seconds of real time over UDP on 127.0.0.1; the sender's ticks and the receiver's
+  // Four seconds of real time over UDP on 127.0.0.1; the sender's ticks and the receiver's
   // wake-ups jitter by tens of µs on a shared machine, the RMSE must stay within 10%. auto too:
   // its averages see the link's start, which both modes play from the first sample on.
-  const sw::Trajectory traj = sw::load_trajectory("hand3d", 1000.0, 2.0);
+  // Why four: over 2 s one scheduling hiccup weighs on a whole axis. Measured unloaded, 20
+  // runs of 2 s were off by up to 6.8 % (z, auto; CI saw > 10 %), 16 runs of 4 s by up to 3.7 %.
+  const sw::Trajectory traj = sw::load_trajectory("hand3d", 1000.0, 4.0);
   sw::SweepConfig c;
   c.delays_ms = {40};
   c.methods = {"first-order", "kf4", "auto"};
