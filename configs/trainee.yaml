@@ -115,6 +115,7 @@ predictor:                # receive-side prediction of the remote stylus (§3.6.
   bandwidth_cycles: 0.25  # past a horizon of bandwidth_cycles / bandwidth_hz the band falls as this / horizon (0 = off)
   auto:                   # method auto (predictor/method_selector.hpp; tools/sweep/README.md for the figures)
     combination: min_variance  # min_variance (least-error convex mixture) | softmin (weights by own errors)
+    initial: first-order  # the method used before the first score: none | first-order | kf4 | adaptive
     forgetting_s: 6       # memory of the error averages, s of sender time
     settle_s: 0.2         # predictions from the link's first states are not scored (the sender's filter settles)
     high_order_after_horizons: 3  # kf4/adaptive carry weight only after this many horizons of evidence

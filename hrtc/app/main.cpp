@@ -120,12 +120,7 @@ std::string yaml_quoted(const std::string& text) {
 std::vector<ConfigOverride> overrides_of(const Flags& f) {
   const std::string duration_s =
       f.duration.empty() ? std::string() : std::to_string(core::to_seconds(duration_flag("--duration", f.duration)));
-  std::vector<ConfigOverride> overrides;
-  for (const std::string& s : f.sets) {
-    const auto eq = s.find('=');
-    if (eq == std::string::npos) throw UsageError("--set " + s + ": expected key=value");
-    overrides.push_back({s.substr(0, eq), s.substr(eq + 1)});
-  }
+  std::vector<ConfigOverride> overrides = parse_overrides(f.sets);
   auto set = [&](const char* key, const std::string& v) {
     if (!v.empty()) overrides.push_back({key, v});
   };

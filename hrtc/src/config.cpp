@@ -195,8 +195,12 @@ void read_controller(YamlMap& top, HrtcConfig& hc) {
 }
 
 // Method auto's mixture (predictor/method_selector.hpp); the defaults are the sweep's best.
-void read_auto(YamlMap& pred, predictor::AutoSelectConfig& a) {
+void read_auto(YamlMap& pred, predictor::RemotePredictorConfig& pc) {
   YamlMap au = pred.map("auto");
+  predictor::AutoSelectConfig& a = pc.auto_select;
+  au.choice("initial", pc.auto_initial,
+            {{"none", predictor::Method::none}, {"first-order", predictor::Method::first_order},
+             {"kf4", predictor::Method::kf4}, {"adaptive", predictor::Method::adaptive}});
   au.choice("combination", a.combination,
             {{"min_variance", predictor::Combination::min_variance}, {"softmin", predictor::Combination::softmin}});
   au.positive("forgetting_s", a.forgetting_s, 3600.0, "s");
@@ -227,7 +231,7 @@ void read_predictor(YamlMap& top, PredictorSection& p) {
   pred.integer("ls_window", pc.adaptive.ls_window, 2, 1000);
   pred.number("bandwidth_hz", p.bandwidth_hz, 0.0, 500.0, "Hz");
   pred.number("bandwidth_cycles", p.bandwidth_cycles, 0.0, 100.0, "cycles");
-  read_auto(pred, pc.auto_select);
+  read_auto(pred, pc);
   pred.done();
 }
 

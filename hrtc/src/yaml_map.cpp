@@ -212,6 +212,18 @@ std::string YamlMap::describe(const YAML::Node& n) {
   return "nothing";
 }
 
+std::vector<ConfigOverride> parse_overrides(const std::vector<std::string>& texts, std::string_view flag) {
+  std::vector<ConfigOverride> out;
+  out.reserve(texts.size());
+  for (const std::string& s : texts) {
+    const std::size_t eq = s.find('=');
+    if (eq == std::string::npos || eq == 0)
+      throw UsageError(std::string(flag) + " " + s + ": expected key=value, e.g. predictor.method=kf4");
+    out.push_back({s.substr(0, eq), s.substr(eq + 1)});
+  }
+  return out;
+}
+
 void apply_config_overrides(YAML::Node root, const std::vector<ConfigOverride>& overrides) {
   for (const ConfigOverride& o : overrides) {
     const std::string where = "--set " + o.key + "=" + o.value;

@@ -86,6 +86,30 @@ TEST(CliErrors, BadViaSyntaxNamesTheFlag) {
   EXPECT_NE(r.output.find("--via"), std::string::npos) << r.output;
 }
 
+TEST(CliErrors, SweepSetsOnlyThePredictorItModelsAndChecksItAsTheConfigDoes) {
+  const std::string base = "sweep --delays 50ms --duration 1s --methods auto --runs 1 --no-plot ";
+  struct Case {
+    const char* set;
+    const char* says;
+  };
+  for (const Case& c : {Case{"network.peer=1.2.3.4:5", "predictor.* keys only"},
+                        Case{"predictor.method=kf4", "--methods"},
+                        Case{"predictor.bandwidth_hz=2", "no band limit"},
+                        Case{"predictor.auto.settle_s=-1", "predictor.auto.settle_s: must be in [0, 60] s"},
+                        Case{"predictor.auto.initial=auto", "predictor.auto.initial"},
+                        Case{"predictor.auto.settle", "expected key=value"}}) {
+    const Result r = run(base + "--set " + c.set);
+    EXPECT_EQ(r.exit_code, 2) << c.set << ": " << r.output;
+    EXPECT_NE(r.output.find(c.says), std::string::npos) << c.set << ": " << r.output;
+  }
+  // A setting that is taken changes auto's figures, and nothing else's.
+  const Result plain = run(base + "--json");
+  const Result set = run(base + "--json --set predictor.auto.forgetting_s=0.05 --set predictor.auto.initial=none");
+  ASSERT_EQ(plain.exit_code, 0) << plain.output;
+  ASSERT_EQ(set.exit_code, 0) << set.output;
+  EXPECT_NE(plain.output, set.output);
+}
+
 TEST(CliErrors, UnknownFlagFails) {
   const Result r = run("estimate-bench --no-such-flag");
   EXPECT_NE(r.exit_code, 0);

@@ -142,7 +142,7 @@ int run(Options o, CLI::App& sub) {
                                dir / "taps.png"},
                               "--out");
   }
-  std::vector<hrtc::ConfigOverride> sets = parse_sets(o.sets);
+  std::vector<hrtc::ConfigOverride> sets = hrtc::parse_overrides(o.sets);
   StickOnBallConfig cfg = load_stick_on_ball(o.config, sets);
   r::StudyConfig& c = cfg.study;
   if (sub.count("--methods") > 0) {

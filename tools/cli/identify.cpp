@@ -41,7 +41,7 @@ std::string row(const char* name, const r::JointParams& p) {
 }
 
 int run(const Options& o) {
-  const StickOnBallConfig cfg = load_stick_on_ball(o.config, parse_sets(o.sets));
+  const StickOnBallConfig cfg = load_stick_on_ball(o.config, hrtc::parse_overrides(o.sets));
   const IdentifyConfig& ic = cfg.identify;
   // Recorded excitations per joint, if any.
   std::map<int, std::vector<std::string>> recorded;

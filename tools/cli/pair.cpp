@@ -268,22 +268,11 @@ void check_flags(const Options& o, Plan& p) {
                                  predictor::method_names(", ", " or ") + ")");
 }
 
-// The --mentor-set / --trainee-set overrides as hrtc takes them.
-std::vector<hrtc::ConfigOverride> overrides_of(const std::vector<std::string>& sets, const char* flag) {
-  std::vector<hrtc::ConfigOverride> out;
-  for (const std::string& s : sets) {
-    const auto eq = s.find('=');
-    if (eq == std::string::npos) throw telementor::UsageError(std::string(flag) + " " + s + ": expected key=value");
-    out.push_back({s.substr(0, eq), s.substr(eq + 1)});
-  }
-  return out;
-}
-
 // Each site's config with its overrides, loaded as its hrtc will load it: a bad file, key or
 // value is refused here, before any process starts (ConfigError, exit 2).
 void check_configs(const Options& o, const Plan& p) {
-  std::vector<hrtc::ConfigOverride> mentor = overrides_of(o.mentor_sets, "--mentor-set");
-  std::vector<hrtc::ConfigOverride> trainee = overrides_of(o.trainee_sets, "--trainee-set");
+  std::vector<hrtc::ConfigOverride> mentor = hrtc::parse_overrides(o.mentor_sets, "--mentor-set");
+  std::vector<hrtc::ConfigOverride> trainee = hrtc::parse_overrides(o.trainee_sets, "--trainee-set");
   mentor.push_back({"hand.script", o.script});
   if (!o.text.empty()) mentor.push_back({"hand.text", o.text});
   (void)hrtc::load_config(p.mentor_config, mentor);

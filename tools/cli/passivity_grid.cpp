@@ -89,12 +89,7 @@ int run(const Options& o) {
   po.duration_s = seconds_of(o.duration, "--duration");
   po.skip_s = seconds_of(o.skip, "--skip");
   const std::filesystem::path dir = find_configs(o.configs);
-  std::vector<hrtc::ConfigOverride> base;
-  for (const std::string& s : o.sets) {
-    const auto eq = s.find('=');
-    if (eq == std::string::npos || eq == 0) throw UsageError("--set: expected key=value, got '" + s + "'");
-    base.push_back({s.substr(0, eq), s.substr(eq + 1)});
-  }
+  const std::vector<hrtc::ConfigOverride> base = hrtc::parse_overrides(o.sets);
   std::vector<std::string> modes;
   if (o.passivity != "off") modes.push_back("tdpa");
   if (o.passivity != "tdpa") modes.push_back("off");

@@ -82,7 +82,7 @@ r::Method method_flag(const std::string& name, const std::string& flag) {
 
 // Everything the user typed, checked against the config before anything is opened or written.
 r::LiveConfig live_config(const Options& o, core::Nanos duration) {
-  const StickOnBallConfig cfg = load_stick_on_ball(o.config, parse_sets(o.sets));
+  const StickOnBallConfig cfg = load_stick_on_ball(o.config, hrtc::parse_overrides(o.sets));
   r::LiveConfig c;
   c.study = cfg.study;
   const double k_lin_n_mm = c.study.renderer.limits.linear_n_m / 1e3;

@@ -206,16 +206,6 @@ void read_identify(YamlMap& top, IdentifyConfig& c) {
 
 }  // namespace
 
-std::vector<hrtc::ConfigOverride> parse_sets(const std::vector<std::string>& sets) {
-  std::vector<hrtc::ConfigOverride> out;
-  for (const std::string& s : sets) {
-    const std::size_t eq = s.find('=');
-    if (eq == std::string::npos || eq == 0) throw UsageError("--set " + s + ": expected key=value");
-    out.push_back({s.substr(0, eq), s.substr(eq + 1)});
-  }
-  return out;
-}
-
 StickOnBallConfig load_stick_on_ball(const std::filesystem::path& path, const std::vector<hrtc::ConfigOverride>& overrides) {
   StickOnBallConfig c;
   c.source = path.empty() ? std::string("(defaults)") : path.string();

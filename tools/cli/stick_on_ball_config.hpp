@@ -36,7 +36,4 @@ struct StickOnBallConfig {
 [[nodiscard]] StickOnBallConfig load_stick_on_ball(const std::filesystem::path& path,
                                                    const std::vector<hrtc::ConfigOverride>& overrides);
 
-/// "key=value" strings of --set into overrides; throws UsageError.
-[[nodiscard]] std::vector<hrtc::ConfigOverride> parse_sets(const std::vector<std::string>& sets);
-
 }  // namespace telementor::cli

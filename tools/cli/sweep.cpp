@@ -23,6 +23,7 @@
 #include "files.hpp"
 #include "telementor/core/duration.hpp"
 #include "telementor/error.hpp"
+#include "telementor/hrtc/config.hpp"
 #include "telementor/sweep/experiment.hpp"
 #include "telementor/sweep/plot.hpp"
 
@@ -51,6 +52,7 @@ struct Options {
   bool no_plot = false;
   bool log_rmse = false;
   bool no_auth = false;
+  std::vector<std::string> sets;
 };
 
 double number(std::string_view text, std::string_view option, std::string_view unit) {
@@ -144,8 +146,26 @@ std::string axis_table(const sw::SweepResult& r) {
   return s.str();
 }
 
+// The receive-side predictor's settings by the site config's own keys and checks
+// (`--set predictor.auto.settle_s=0.1`, as in configs/*.yaml), over the built-in defaults. Keys
+// the sweep does not model are refused, not ignored: a figure must not claim a setting it ran
+// without.
+predictor::RemotePredictorConfig predictor_settings(const std::vector<std::string>& sets) {
+  const std::vector<hrtc::ConfigOverride> overrides = hrtc::parse_overrides(sets);
+  for (const hrtc::ConfigOverride& s : overrides) {
+    const std::string what = "--set " + s.key + "=" + s.value + ": ";
+    if (s.key.rfind("predictor.", 0) != 0)
+      throw telementor::UsageError(what + "the sweep takes predictor.* keys only (it models the receive side)");
+    if (s.key == "predictor.method") throw telementor::UsageError(what + "the sweep runs the --methods given");
+    if (s.key.rfind("predictor.bandwidth", 0) == 0)
+      throw telementor::UsageError(what + "the sweep has no band limit (it scores the raw prediction)");
+  }
+  return hrtc::parse_config("", "(sweep defaults)", {}, overrides).predictor.config;
+}
+
 int run(const Options& o) {
   sw::SweepConfig c;
+  c.predictor = predictor_settings(o.sets);
   c.delays_ms = parse_delays(o.delays);
   c.jitter_ms = duration_ms(o.jitter, "--jitter");
   c.loss_percent = number(o.loss, "--loss", "%");
@@ -258,6 +278,9 @@ const bool registered = register_command(
            ->capture_default_str();
        sub.add_option("--out", o->out, "directory for sweep.csv, summary.json and rmse.png");
        sub.add_flag("--json", o->json, "print the RMSE curves and crossovers as JSON on stdout");
+       sub.add_option("--set", o->sets,
+                      "a receive-side predictor setting by its site-config key, e.g. predictor.auto.settle_s=0.1 "
+                      "(repeatable)");
        sub.add_option("--duration", o->duration,
                       "trajectory length, e.g. 4s (0s: 20 s presets / whole CSV offline, 5 s loopback)")
            ->capture_default_str();

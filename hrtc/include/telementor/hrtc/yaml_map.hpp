@@ -31,6 +31,12 @@ struct ConfigOverride {
   std::string value;
 };
 
+/// The "key=value" texts of a repeatable `flag` (--set, --mentor-set, ...) as overrides: the
+/// one parser of them for every program. Throws UsageError "FLAG TEXT: expected key=value"
+/// for a text without '=' or with an empty key; the value is checked when it is applied.
+[[nodiscard]] std::vector<ConfigOverride> parse_overrides(const std::vector<std::string>& texts,
+                                                          std::string_view flag = "--set");
+
 /// Applies `--set key=value` overrides to a parsed config tree (creating sections as needed);
 /// used by every config reader with --set (the site config, configs/stick_on_ball.yaml).
 /// Throws ConfigError naming the --set.
