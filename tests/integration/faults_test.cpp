@@ -43,11 +43,22 @@ std::string describe(const std::vector<Outage>& v) {
   return o.str();
 }
 
-/// The stats' time down agrees with the log (the servo sees the link state within its
-/// 10 ms publication period; the log starts a little after the link thread).
-void expect_time_down_matches(const SiteResult& r, const std::string& site) {
+/// The stats' time down agrees with the log: within 0.1 s (the servo sees the link state
+/// within its 10 ms publication period), plus what the log cannot see. The stats count from
+/// the link thread's start to the stats' writing at exit; the log runs from the servo's first
+/// tick to its last. Down at either end, the stats hold more: up to the time from the launch
+/// (`spawned_s`, monotonic) to the first tick and from the last tick to the exit (`exited_s`).
+/// On a loaded machine the start alone took 0.2 s (CI: 1.964 s against 1.748 s logged).
+void expect_time_down_matches(const SiteResult& r, const std::string& site, double spawned_s, double exited_s) {
   const double stats_s = r.stats["link"]["detail"]["time_down_s"].get<double>();
-  EXPECT_NEAR(stats_s, logged_down_s(r.log), 0.1) << site;
+  const double logged_s = logged_down_s(r.log);
+  ASSERT_GT(r.log.size(), 1u) << site;
+  const double unseen_s = (r.log.status.front() == 0 ? std::max(0.0, r.log.t.front() - spawned_s) : 0.0) +
+                          (r.log.status.back() == 0 ? std::max(0.0, exited_s - r.log.t.back()) : 0.0);
+  EXPECT_GE(stats_s, logged_s - 0.1) << site << ": the stats miss time down the log shows";
+  EXPECT_LE(stats_s, logged_s + unseen_s + 0.1)
+      << site << ": the stats count more time down than the log shows, " << unseen_s << " s of it unseen";
+  ::testing::Test::RecordProperty(site + "_unlogged_s", std::to_string(unseen_s));
 }
 
 /// The passivity books (TDPA on, the shipped default) under the fault: every figure finite
@@ -80,6 +91,7 @@ TEST(Faults, PeerKilledAndRestarted) {
   m.netem = t.netem = netem;
   t.csv = dir / "trainee.csv";
   t.stats = dir / "trainee.json";
+  const double trainee_spawn_s = monotonic_s();
   Process trainee(hrtc_exe(), hrtc_args(t), dir / "trainee.out");
   wait_running(trainee, "trainee");
   SiteOptions m1 = m;
@@ -100,6 +112,7 @@ TEST(Faults, PeerKilledAndRestarted) {
   const double mentor_stop_s = monotonic_s();
   sleep_s(0.3);
   stop_cleanly(trainee, "trainee");
+  const double trainee_exit_s = monotonic_s();
 
   const SiteResult tr = collect(t, "trainee");
   const SiteResult mr = collect(m2, "restarted mentor");
@@ -144,7 +157,7 @@ TEST(Faults, PeerKilledAndRestarted) {
   // The stats tell it: up, down, handshaking, up, and down once the mentor stopped.
   const auto& td = tr.stats["link"]["detail"];
   EXPECT_GE(td["state_changes"].get<int>(), 5) << td;
-  expect_time_down_matches(tr, "trainee");
+  expect_time_down_matches(tr, "trainee", trainee_spawn_s, trainee_exit_s);
   RecordProperty("trainee_time_down_s", std::to_string(td["time_down_s"].get<double>()));
 
   // Books: the killed mentor's counters died with it, so only the survivors' own books
@@ -192,7 +205,8 @@ TEST(Faults, FiveSecondBlackout) {
     RecordProperty(site + "_outage_s", std::to_string(out[0].duration_s()));
     const auto& d = s->stats["link"]["detail"];
     EXPECT_GE(d["state_changes"].get<int>(), 4) << site << d;
-    expect_time_down_matches(*s, site);
+    expect_time_down_matches(*s, site, s == &tr ? r.trainee_start_s : r.mentor_spawn_s,
+                             s == &tr ? r.trainee_stop_s : r.mentor_stop_s);
     RecordProperty(site + "_time_down_s", std::to_string(d["time_down_s"].get<double>()));
     // The trainee still follows once the link is back.
     const auto [n, up] = s->log.ticks_up(out[0].to_s + 0.6, mentor_stop_s - 0.1);
@@ -252,7 +266,8 @@ TEST(Faults, GilbertElliottBurstsOfThirtyPercent) {
     for (const Outage& o : out) EXPECT_TRUE(o.recovered) << site << ": " << describe(out);
     RecordProperty(site + "_outages", std::to_string(out.size()));
     RecordProperty(site + "_up_fraction", std::to_string(static_cast<double>(up) / static_cast<double>(n)));
-    expect_time_down_matches(*s, site);
+    expect_time_down_matches(*s, site, s == &tr ? r.trainee_start_s : r.mentor_spawn_s,
+                             s == &tr ? r.trainee_stop_s : r.mentor_stop_s);
   }
   // Guided through it: the trainee felt a force on most ticks with the link up.
   const auto [n, up] = tr.log.ticks_up(mentor_start_s + 1.5, mentor_stop_s - 0.1);

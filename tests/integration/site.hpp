@@ -408,7 +408,8 @@ struct PairRun {
       [](const SiteOptions& o, const std::filesystem::path& out) {
         return std::make_unique<Process>(hrtc_exe(), hrtc_args(o), out);
       };
-  double trainee_start_s = 0, mentor_start_s = 0, mentor_stop_s = 0, trainee_stop_s = 0;
+  /// Monotonic s: each site's launch, the mentor bound (start), each site's exit (stop).
+  double trainee_start_s = 0, mentor_spawn_s = 0, mentor_start_s = 0, mentor_stop_s = 0, trainee_stop_s = 0;
   SiteResult tr, mr;
 
   explicit PairRun(const std::string& name) : dir(temp_dir("telementor-fault-" + name)) {
@@ -425,6 +426,7 @@ struct PairRun {
     trainee_start_s = monotonic_s();
     const std::unique_ptr<Process> trainee = launch(t, dir / "trainee.out");
     wait_running(*trainee, "trainee");
+    mentor_spawn_s = monotonic_s();
     const std::unique_ptr<Process> mentor = launch(m, dir / "mentor.out");
     wait_running(*mentor, "mentor");
     mentor_start_s = monotonic_s();  // after its socket is bound: bounds what the trainee sent unheard
