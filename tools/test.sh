@@ -93,6 +93,7 @@ if [ $build_rc -ne 0 ]; then
   exit $build_rc
 fi
 cd "build/$preset"
+rm -f Testing/Temporary/LastTestsFailed.log  # ctest leaves an old one in place when all pass
 test_rc=0
 timed ctest "${ctest_args[@]}" "${extra_args[@]}" || test_rc=$?
 cd - >/dev/null

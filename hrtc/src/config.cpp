@@ -209,6 +209,7 @@ void read_auto(YamlMap& pred, predictor::RemotePredictorConfig& pc) {
   au.number("crossfade_s", a.crossfade_s, 0.0, 10.0, "s");
   au.positive("horizon_change_keep", a.horizon_change_keep, 1.0);
   au.number("ridge", a.ridge, 0.0, 1.0);
+  au.number("adaptive_ridge", a.adaptive_ridge, 1.0, 1e9);
   au.number("softmin_temperature", a.softmin_temperature, 0.0, 100.0);
   au.number("hysteresis", a.hysteresis, 0.0, 0.99);
   au.number("floor_mm2", a.floor_mm2, 0.0, 1e6, "mm²");

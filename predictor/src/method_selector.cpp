@@ -30,6 +30,8 @@ void validate(const AutoSelectConfig& c) {
           "horizon_change_keep", "in (0, 1]", c.horizon_change_keep);
   require(std::isfinite(c.settle_s) && c.settle_s >= 0.0, "settle_s", "finite and >= 0 s", c.settle_s);
   require(std::isfinite(c.ridge) && c.ridge >= 0.0, "ridge", "finite and >= 0", c.ridge);
+  require(std::isfinite(c.adaptive_ridge) && c.adaptive_ridge >= 1.0, "adaptive_ridge", "finite and >= 1",
+          c.adaptive_ridge);
   require(std::isfinite(c.high_order_after_horizons) && c.high_order_after_horizons >= 0.0, "high_order_after_horizons",
           "finite and >= 0", c.high_order_after_horizons);
   require(std::isfinite(c.scored_band_hz) && c.scored_band_hz >= 0.0, "scored_band_hz", "finite and >= 0 Hz",
@@ -187,7 +189,13 @@ void MethodSelector::min_variance_target(int i, const std::array<double, kCandid
   if (allowed == 0) return;
   // Relative to the best candidate's error, so an exact candidate keeps (almost) all the weight.
   const double ridge = config_.ridge * least + 1e-12 * most + 1e-300;
-  const Eigen::Matrix4d cr = c + ridge * Eigen::Matrix4d::Identity();
+  Eigen::Matrix4d cr = c + ridge * Eigen::Matrix4d::Identity();
+  // adaptive is kf4 until its switch engages, so over calm evidence the two are one candidate
+  // and an even ridge would split the weight between them: the first fast deceleration then
+  // costs half of the switch's correction, which nothing has vouched for (a short fast path:
+  // 2.3 mm at 50 ms where kf4 alone erred 0.07). The weight stays with kf4 until the errors
+  // tell them apart: only then do the cross-products outweigh this ridge.
+  cr(3, 3) += (config_.adaptive_ridge - 1.0) * ridge;
   // The equality-constrained optimum on support S, w ∝ C_S⁻¹·1; false unless w ≥ 0 on S.
   const auto solve = [&](unsigned support, Eigen::Vector4d& w) noexcept {
     Eigen::Matrix4d m = Eigen::Matrix4d::Identity();

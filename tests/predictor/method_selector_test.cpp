@@ -55,6 +55,7 @@ TEST(MethodSelector, ValidatesEveryField) {
   };
   bad([](tp::AutoSelectConfig& c) { c.forgetting_s = -1.0; });
   bad([](tp::AutoSelectConfig& c) { c.ridge = -1e-3; });
+  bad([](tp::AutoSelectConfig& c) { c.adaptive_ridge = 0.5; });
   bad([](tp::AutoSelectConfig& c) { c.horizon_change_keep = 0.0; });
   bad([](tp::AutoSelectConfig& c) { c.horizon_change_keep = 1.5; });
   bad([](tp::AutoSelectConfig& c) { c.crossfade_s = NAN; });
@@ -132,7 +133,8 @@ TEST(MethodSelector, MinVarianceFindsTheSameMixtureAsTryingEverySupport) {
     if (k % 50 != 49) continue;
     const Eigen::Matrix4d c = sum / weight;
     const double ridge = config.ridge * c.diagonal().minCoeff() + 1e-12 * c.diagonal().maxCoeff() + 1e-300;
-    const Eigen::Matrix4d cr = c + ridge * Eigen::Matrix4d::Identity();
+    Eigen::Matrix4d cr = c + ridge * Eigen::Matrix4d::Identity();
+    cr(3, 3) += (config.adaptive_ridge - 1.0) * ridge;
     double best = INFINITY;
     for (unsigned support = 1; support < 16; ++support) {
       Eigen::Matrix4d m = Eigen::Matrix4d::Identity();
@@ -166,6 +168,33 @@ TEST(MethodSelector, MinVarianceKeepsToOneMethodWhenItIsBestEverywhere) {
   feed(s, {2.0, 0.5, 1.0, 1.5}, 3000);
   EXPECT_EQ(s.choice()[0], 1);
   EXPECT_NEAR(s.basis_weights()[1].x(), 1.0, 1e-6);
+}
+
+TEST(MethodSelector, AdaptiveThatHasErredAsKf4LeavesTheWeightToKf4) {
+  // While the speed switch is off, adaptive's errors are kf4's: the weight must not be split
+  // (the first fast deceleration would then cost half of a correction nothing vouched for).
+  tp::AutoSelectConfig config;
+  config.crossfade_s = 0.0;
+  config.high_order_after_horizons = 0.0;
+  config.adaptive_ridge = 10.0;  // not 1: an even split must fail
+  MethodSelector s(config);
+  tp::UniformNoise noise(1.0, 5);
+  for (int k = 0; k < 3000; ++k) {
+    const Vec3 n = noise.vector();
+    s.score(predictions({3.0 + n.x(), 1.0 + n.y(), 0.2 * n.z(), 0.2 * n.z()}), Vec3::Zero(), kSpan_s, kHorizon_s, true);
+    s.update(kSpan_s);
+  }
+  // Identical errors: w ∝ C⁻¹·1 with C = e·eᵀ + the ridges, so w_adaptive / w_kf4 = 1 / adaptive_ridge.
+  EXPECT_GT(s.basis_weights()[2].x() + s.basis_weights()[3].x(), 0.99);
+  EXPECT_NEAR(s.basis_weights()[3].x() / s.basis_weights()[2].x(), 1.0 / config.adaptive_ridge, 0.01);
+  // Once adaptive errs less than kf4, its own errors carry it.
+  for (int k = 0; k < 3000; ++k) {
+    const Vec3 n = noise.vector();
+    s.score(predictions({3.0 + n.x(), 1.0 + n.y(), 0.5 + 0.2 * n.z(), 0.1 * n.z()}), Vec3::Zero(), kSpan_s, kHorizon_s,
+            true);
+    s.update(kSpan_s);
+  }
+  EXPECT_GT(s.basis_weights()[3].x(), 0.9);
 }
 
 TEST(MethodSelector, LowOrderOnlyUntilEnoughFullHorizonEvidence) {

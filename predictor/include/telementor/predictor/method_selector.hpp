@@ -55,6 +55,12 @@ struct AutoSelectConfig {
   /// squared error among the candidates (≥ 0), so identical candidates (kf4 = adaptive while
   /// the switch is off) stay solvable.
   double ridge = 1e-6;
+  /// min_variance: the ridge on adaptive's diagonal, in units of `ridge` (≥ 1; the others get
+  /// one). adaptive is kf4 until its speed switch engages: while the two have erred identically
+  /// they share the weight 1 : 1/adaptive_ridge instead of evenly, so the switch's correction
+  /// carries weight only once its own errors have vouched for it. 10: judged by leave-one-out
+  /// over 1, 10 and 1000 (tools/auto_loo.py, tools/sweep/README.md).
+  double adaptive_ridge = 10.0;
   /// Time constant of the error averages, s of sender time (> 0). Long: the mixture converges
   /// to the best over the recent motion; short: follows changes of motion faster but chases
   /// calm spells (a mixture leaning on the cubic after 2 s of smooth motion pays for the next
