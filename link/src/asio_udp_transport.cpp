@@ -90,6 +90,19 @@ struct AsioUdpTransport::Impl {
   };
   Batch batch;
   bool kernel_timestamps = false;
+  // The wall clock minus ours, ns, at the previous read (or when stamping was switched on).
+  // The kernel stamps on the wall clock, which a VM's time agent may step (this host: +0.5 ms
+  // every 100 ms). A step between a datagram's arrival and its read leaves its age ambiguous by
+  // the step, so each stamp is converted with both offsets and the later result is kept: never
+  // before the true arrival, late by at most the step.
+  std::int64_t wall_minus_clock_ns = 0;
+
+  /// The wall clock minus ours, now, ns.
+  std::int64_t wall_offset_now(core::Nanos now) const noexcept {
+    timespec wall{};
+    (void)::clock_gettime(CLOCK_REALTIME, &wall);
+    return static_cast<std::int64_t>(wall.tv_sec) * 1'000'000'000 + wall.tv_nsec - now.count();
+  }
   std::atomic<std::uint64_t> receive_batches{0}, kernel_stamped{0}, stamp_fallbacks{0};
 
   // Reads what the socket holds, up to kReceiveBatch, with one non-blocking recvmmsg. False
@@ -124,11 +137,14 @@ struct AsioUdpTransport::Impl {
       }
       bump(receive_batches);
       // One read time and one wall-clock reading for the batch: a datagram's time on our
-      // clock is the read time minus its age, the age measured on the kernel's (wall) clock.
+      // clock is its stamp less the wall clock's offset from ours (as at this read, or at the
+      // previous one if the wall clock stepped in between: the later of the two), and its age
+      // on the kernel's clock must be plausible.
       const core::Nanos now = clock.now();
-      timespec wall{};
-      (void)::clock_gettime(CLOCK_REALTIME, &wall);
-      const std::int64_t wall_ns = static_cast<std::int64_t>(wall.tv_sec) * 1'000'000'000 + wall.tv_nsec;
+      const std::int64_t offset_ns = wall_offset_now(now);
+      const std::int64_t wall_ns = now.count() + offset_ns;
+      const std::int64_t previous_offset_ns = wall_minus_clock_ns;
+      wall_minus_clock_ns = offset_ns;
       std::uint64_t stamped = 0, fallbacks = 0, from_peer = 0, truncated_n = 0, foreign_n = 0;
       for (std::size_t i = 0; i < static_cast<std::size_t>(r); ++i) {
         const msghdr& m = b.msgs[i].msg_hdr;
@@ -144,9 +160,11 @@ struct AsioUdpTransport::Impl {
           } else if (c->cmsg_type == SCM_TIMESTAMPNS) {
             timespec ts{};
             std::memcpy(&ts, CMSG_DATA(c), sizeof ts);
-            const std::int64_t age = wall_ns - (static_cast<std::int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec);
+            const std::int64_t stamp_ns = static_cast<std::int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
+            const std::int64_t age = wall_ns - stamp_ns;
             if (age >= 0 && age <= kMaxStampAge.count()) {
-              t = now - core::Nanos{age};
+              const std::int64_t later = std::max(stamp_ns - offset_ns, stamp_ns - previous_offset_ns);
+              t = core::Nanos{std::min(later, now.count())};
               ++stamped;
             } else {
               ++fallbacks;
@@ -260,6 +278,7 @@ AsioUdpTransport::AsioUdpTransport(const AsioUdpConfig& config, const core::Cloc
     (void)::setsockopt(im.fd, SOL_SOCKET, SO_RXQ_OVFL, &on, sizeof on);
     if (config.kernel_timestamps) {
       im.kernel_timestamps = ::setsockopt(im.fd, SOL_SOCKET, SO_TIMESTAMPNS, &on, sizeof on) == 0;
+      im.wall_minus_clock_ns = im.wall_offset_now(im.clock.now());
     }
     doorbell_.watch(im.fd);
     return;
