@@ -89,6 +89,18 @@ void check_against_expm() {
 }
 
 template <int N>
+void check_series_against_quadrature() {
+  // Q̃(x) by its series (x ≤ 0.25, every servo step) and by the quadrature agree to rounding,
+  // from x = 0 (the pure chain) to the switch between them.
+  for (double x : {0.0, 1e-9, 1e-6, 1e-4, 1e-3, 3.7e-3, 0.01, 0.05, 0.1, 0.2, tp::detail::kNoiseSeriesMaxX}) {
+    const auto a = tp::detail::markov_unit_noise_series<N>(x);
+    const auto b = tp::detail::markov_unit_noise_quadrature<N>(x);
+    for (int i = 0; i < N; ++i)
+      for (int j = 0; j < N; ++j) EXPECT_NEAR(a[i][j] / b[i][j], 1.0, 2e-15) << "x=" << x << " [" << i << "][" << j << "]";
+  }
+}
+
+template <int N>
 void check_symmetric_psd() {
   for (double T : {1e-4, 1e-3, 0.02, 1.0}) {
     for (double alpha : {0.0, 0.01, 1.0, 50.0, 1000.0}) {
@@ -190,6 +202,10 @@ TEST(Models, JerkMatchesMatrixExponential) { check_against_expm<4>(); }
 TEST(Models, AccelMatchesMatrixExponential) { check_against_expm<3>(); }
 TEST(Models, JerkNoiseSymmetricPsd) { check_symmetric_psd<4>(); }
 TEST(Models, AccelNoiseSymmetricPsd) { check_symmetric_psd<3>(); }
+TEST(Models, NoiseSeriesMatchesTheQuadratureUpToItsSwitch) {
+  check_series_against_quadrature<4>();
+  check_series_against_quadrature<3>();
+}
 TEST(Models, JerkConvergesToLimitForms) { check_limit_convergence<4>(); }
 TEST(Models, AccelConvergesToLimitForms) { check_limit_convergence<3>(); }
 

@@ -10,10 +10,12 @@
 //
 // Numerics: the exact forms are written with E_k(x) = Σ_m (-x)^m / (m+k)!, x = αT, which is
 // what (e^{-x} − Σ_{i<k} (-x)^i/i!)/(-x)^k equals without the catastrophic cancellation of
-// the textbook closed forms at small αT. Φ uses E_k directly; Q = q·∫₀ᵀ Φ(s)GGᵀΦ(s)ᵀ ds is
-// integrated in the dimensionless time u = s/T with composite 8-point Gauss–Legendre panels
-// no wider than 1/x (error far below double rounding for the degree-6-polynomial-times-
-// exponential integrand); the tests check both against Van Loan's matrix exponential.
+// the textbook closed forms at small αT. Φ uses E_k directly; Q = q·∫₀ᵀ Φ(s)GGᵀΦ(s)ᵀ ds is,
+// for αT ≤ 0.25 (every servo step), its Taylor series in αT with precomputed coefficients,
+// and past that integrated in the dimensionless time u = s/T with composite 8-point
+// Gauss–Legendre panels no wider than 1/x (error far below double rounding for the
+// degree-6-polynomial-times-exponential integrand); the tests check both against Van Loan's
+// matrix exponential and each other.
 //
 // Real-time safety: every function here is noexcept, allocation-free, fixed-size.
 
@@ -92,9 +94,55 @@ inline constexpr double kGlWeight[8] = {0.1012285362903763, 0.2223810344533745, 
                                         0.3626837833783620, 0.3626837833783620, 0.3137066458778873,
                                         0.2223810344533745, 0.1012285362903763};
 
-/// Q̃(x) = ∫₀¹ c(u)c(u)ᵀ du in the "a = N-1-i" ordering (entry [a][b]).
+/// Taylor coefficients of Q̃ about x = 0: Q̃_ab(x) = Σ_k (−x)^k s[k][a][b] with
+/// s[k][a][b] = Σ_{n=0..k} 1 / ((a+n)! (b+k−n)! (a+b+k+1)), from c_a(u) = Σ_n (−xu)^n u^a/(a+n)!
+/// integrated term by term. All terms are positive, so the alternating sum has no cancellation
+/// for x < 1.
+inline constexpr int kNoiseSeriesTerms = 16;
+/// The series is used up to this x = αT: there its 16th term is below 1e-16 of the sum.
+inline constexpr double kNoiseSeriesMaxX = 0.25;
+
 template <int N>
-inline std::array<std::array<double, N>, N> markov_unit_noise(double x) noexcept {
+struct NoiseSeries {
+  std::array<std::array<std::array<double, N>, N>, kNoiseSeriesTerms> s{};
+  constexpr NoiseSeries() {
+    double fact[N + kNoiseSeriesTerms] = {};
+    fact[0] = 1.0;
+    for (int i = 1; i < N + kNoiseSeriesTerms; ++i) fact[i] = fact[i - 1] * i;
+    for (int k = 0; k < kNoiseSeriesTerms; ++k)
+      for (int a = 0; a < N; ++a)
+        for (int b = 0; b < N; ++b) {
+          double sum = 0.0;
+          for (int n = 0; n <= k; ++n) sum += 1.0 / (fact[a + n] * fact[b + k - n] * (a + b + k + 1));
+          s[k][a][b] = sum;
+        }
+  }
+};
+template <int N>
+inline constexpr NoiseSeries<N> kNoiseSeries{};
+
+/// Q̃(x) = ∫₀¹ c(u)c(u)ᵀ du in the "a = N-1-i" ordering (entry [a][b]), by its series;
+/// 0 ≤ x ≤ kNoiseSeriesMaxX. Terms beyond x^k < 1e-17 do not change the sum (every s[k] ≤ s[0]).
+template <int N>
+inline std::array<std::array<double, N>, N> markov_unit_noise_series(double x) noexcept {
+  std::array<std::array<double, N>, N> acc{};
+  {
+    int terms = 1;
+    for (double xk = x; terms < kNoiseSeriesTerms && xk > 1e-17; xk *= x) ++terms;
+    const auto& s = kNoiseSeries<N>.s;
+    for (int a = 0; a < N; ++a)
+      for (int b = a; b < N; ++b) {
+        double v = 0.0;
+        for (int k = terms - 1; k >= 0; --k) v = s[k][a][b] - x * v;
+        acc[a][b] = acc[b][a] = v;
+      }
+  }
+  return acc;
+}
+
+/// The same by composite Gauss–Legendre quadrature; any x ≥ 0.
+template <int N>
+inline std::array<std::array<double, N>, N> markov_unit_noise_quadrature(double x) noexcept {
   std::array<std::array<double, N>, N> acc{};
   auto panel = [&](double lo, double hi) noexcept {
     const double half = 0.5 * (hi - lo);
@@ -124,6 +172,13 @@ inline std::array<std::array<double, N>, N> markov_unit_noise(double x) noexcept
   for (int a = 0; a < N; ++a)
     for (int b = 0; b < a; ++b) acc[a][b] = acc[b][a];
   return acc;
+}
+
+/// Q̃(x): the series for the servo's steps (αT ~ 1e-3, where the sender recomputes Q at every
+/// tick from the measured interval and the series is a few multiply-adds), the quadrature past.
+template <int N>
+inline std::array<std::array<double, N>, N> markov_unit_noise(double x) noexcept {
+  return x <= kNoiseSeriesMaxX ? markov_unit_noise_series<N>(x) : markov_unit_noise_quadrature<N>(x);
 }
 
 }  // namespace detail
