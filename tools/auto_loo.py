@@ -38,10 +38,6 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 FIXED = ["none", "first-order", "kf4", "adaptive"]
 DEFAULT_GRID = "settle_s=0.05,0.1,0.2;high_order_after_horizons=0,1,3;forgetting_s=2,6;initial=first-order,kf4"
-# The defaults of predictor::AutoSelectConfig / RemotePredictorConfig (configs/*.yaml).
-DEFAULTS = {"settle_s": "0.2", "high_order_after_horizons": "3", "forgetting_s": "6", "initial": "first-order",
-            "crossfade_s": "0.03", "horizon_change_keep": "0.1", "combination": "min_variance",
-            "adaptive_ridge": "10"}
 TARGET = {"preset": 1.05, "recording": 1.05, "short": 1.10}
 
 
@@ -115,7 +111,7 @@ def geo_mean(values) -> float:
 
 
 def label(setting: dict) -> str:
-    return " ".join(f"{k}={v}" for k, v in setting.items())
+    return " ".join(f"{k}={v}" for k, v in setting.items()) or "(the defaults: no --set)"
 
 
 def main() -> int:
@@ -134,14 +130,13 @@ def main() -> int:
     ap.add_argument("--keep", help="write the generated family here (default: a temporary folder)")
     args = ap.parse_args()
 
-    telementor = (ROOT / args.build / "tools/telementor") if not Path(args.build).is_absolute() else Path(args.build) / "tools/telementor"
+    telementor = ROOT / args.build / "tools/telementor"  # an absolute --build stays itself
     if not telementor.exists():
         raise SystemExit(f"{telementor}: not built (cmake --build {args.build} --target telementor)")
-    grid = parse_grid(args.grid)
-    # The defaults, restricted to the keys the grid varies, must be one of its settings.
-    default = {k: DEFAULTS[k] for k in grid[0] if k in DEFAULTS}
-    if default not in grid:
-        grid.append(default)
+    # The defaults are scored as the sweep runs them without --set, not as a copy of their
+    # values here (which could drift from AutoSelectConfig's).
+    default = {}
+    grid = parse_grid(args.grid) + [default]
 
     with tempfile.TemporaryDirectory(prefix="auto_loo_") as tmp:
         items = [{"name": p, "trajectory": p, "family": "preset"} for p in ("hand3d", "drawing", "handwriting")]

@@ -2,6 +2,7 @@
 #include "telementor/hrtc/config.hpp"
 
 #include <cmath>
+#include <optional>
 #include <utility>
 
 #include "telementor/core/transport.hpp"
@@ -198,9 +199,14 @@ void read_controller(YamlMap& top, HrtcConfig& hc) {
 void read_auto(YamlMap& pred, predictor::RemotePredictorConfig& pc) {
   YamlMap au = pred.map("auto");
   predictor::AutoSelectConfig& a = pc.auto_select;
-  au.choice("initial", pc.auto_initial,
-            {{"none", predictor::Method::none}, {"first-order", predictor::Method::first_order},
-             {"kf4", predictor::Method::kf4}, {"adaptive", predictor::Method::adaptive}});
+  // The methods' one name table (predictor::parse_method), less auto itself.
+  au.named(
+      "initial", pc.auto_initial,
+      [](const std::string& t) -> std::optional<predictor::Method> {
+        const std::optional<predictor::Method> m = predictor::parse_method(t);
+        return m && *m != predictor::Method::auto_select ? m : std::nullopt;
+      },
+      "none, first-order, kf4 or adaptive");
   au.choice("combination", a.combination,
             {{"min_variance", predictor::Combination::min_variance}, {"softmin", predictor::Combination::softmin}});
   au.positive("forgetting_s", a.forgetting_s, 3600.0, "s");

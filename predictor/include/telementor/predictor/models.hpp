@@ -126,17 +126,15 @@ inline constexpr NoiseSeries<N> kNoiseSeries{};
 template <int N>
 inline std::array<std::array<double, N>, N> markov_unit_noise_series(double x) noexcept {
   std::array<std::array<double, N>, N> acc{};
-  {
-    int terms = 1;
-    for (double xk = x; terms < kNoiseSeriesTerms && xk > 1e-17; xk *= x) ++terms;
-    const auto& s = kNoiseSeries<N>.s;
-    for (int a = 0; a < N; ++a)
-      for (int b = a; b < N; ++b) {
-        double v = 0.0;
-        for (int k = terms - 1; k >= 0; --k) v = s[k][a][b] - x * v;
-        acc[a][b] = acc[b][a] = v;
-      }
-  }
+  int terms = 1;
+  for (double xk = x; terms < kNoiseSeriesTerms && xk > 1e-17; xk *= x) ++terms;
+  const auto& s = kNoiseSeries<N>.s;
+  for (int a = 0; a < N; ++a)
+    for (int b = a; b < N; ++b) {
+      double v = 0.0;
+      for (int k = terms - 1; k >= 0; --k) v = s[k][a][b] - x * v;
+      acc[a][b] = acc[b][a] = v;
+    }
   return acc;
 }
 
