@@ -15,7 +15,8 @@ score over them, each score divided by its family's target: 1.05 for presets and
 1.10 for the short family; ties by the geometric mean of the ratios) is scored on the one
 left out. Prints the grid's best and the defaults' figures, the leave-one-out table (the
 chosen setting, the held-out worst ratio and where, the held-out geometric mean), and the
-overall geometric mean of the held-out ratios. --json writes everything.
+overall geometric mean of the held-out ratios. --json writes everything. Exit status 1 when a
+trajectory left out misses its target, 0 when none does.
 
   tools/auto_loo.py --build build/ci [--recordings tests/data/fmkit-leap ../shared/data/fmkit-leap]
                     [--family 12] [--seed 2026] [--delays 10ms:100ms:10ms] [--runs 1]
@@ -142,7 +143,10 @@ def main() -> int:
         items = [{"name": p, "trajectory": p, "family": "preset"} for p in ("hand3d", "drawing", "handwriting")]
         seen = set()
         for folder in args.recordings:
-            for f in sorted(Path(folder).glob("*.csv")):
+            csvs = sorted(Path(folder).glob("*.csv"))
+            if not csvs:
+                raise SystemExit(f"--recordings {folder}: no folder with t,x,y,z .csv files there")
+            for f in csvs:
                 if f.name in seen:
                     continue
                 seen.add(f.name)
