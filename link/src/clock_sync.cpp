@@ -112,7 +112,6 @@ core::Nanos ClockSync::robust_min(std::size_t count) noexcept {
   const auto begin = scratch_.begin();
   const auto end = begin + static_cast<std::ptrdiff_t>(count);
   std::sort(begin, end);
-  if (count < 8) return *begin;
   const core::Nanos median = scratch_[count / 2];
   const core::Nanos quartile = scratch_[count / 4];
   const auto spread = static_cast<double>((median - quartile).count());
@@ -128,6 +127,17 @@ void ClockSync::recompute() noexcept {
   rtt_ = best->rtt();
   if (config_.filter == OffsetFilter::min_rtt) {
     offset_ = best->offset();
+    return;
+  }
+  if (count_ < kFenceMinSamples) {
+    // Too few samples for the fence: the minimum would be any outlier's, and one reordered
+    // (undelayed) datagram puts a whole path delay into one direction's minimum (a channel
+    // saw 17-24 ms for a true 0 from the replies still in flight after its link went down).
+    // The median of the samples' own offsets is what one outlier cannot move far.
+    for (std::size_t i = 0; i < count_; ++i) scratch_[i] = window_[i].offset();
+    const auto mid = scratch_.begin() + static_cast<std::ptrdiff_t>(count_ / 2);
+    std::nth_element(scratch_.begin(), mid, scratch_.begin() + static_cast<std::ptrdiff_t>(count_));
+    offset_ = *mid;
     return;
   }
   for (std::size_t i = 0; i < count_; ++i) scratch_[i] = window_[i].t2 - window_[i].t1;  // d_forward + offset

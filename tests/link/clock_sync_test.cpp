@@ -6,6 +6,7 @@
 
 #include <gtest/gtest.h>
 
+#include <array>
 #include <cmath>
 #include <map>
 #include <random>
@@ -108,6 +109,31 @@ TEST(ClockSync, RttAndOffsetOfOneExchange) {
   sync.reset();
   EXPECT_FALSE(sync.valid());
   EXPECT_TRUE(sync.poll(milliseconds(133)));  // a reset asks again at once
+}
+
+// tc-netem's `reorder` sends a datagram with no delay at all. In a full window the outlier
+// fence drops it; with the handful of samples a link has just after coming up or after a
+// reset, one such exchange made a channel on one host report a 24 ms offset for a true 0.
+TEST(ClockSync, AFewSamplesAreNotPulledByOneUndelayedDatagram) {
+  ClockSync sync;
+  const core::Nanos true_offset = seconds(2);
+  // (forward, backward) delays in ms; the second exchange's request was not delayed.
+  const std::array<std::pair<int, int>, 5> delays{{{48, 52}, {0, 47}, {51, 49}, {53, 50}, {46, 51}}};
+  core::Nanos now = milliseconds(10);
+  for (std::size_t i = 0; i < delays.size(); ++i) {
+    const auto request = sync.poll(now);
+    ASSERT_TRUE(request) << i;
+    const core::Nanos t2 = now + milliseconds(delays[i].first) + true_offset;
+    const core::Nanos arrival = now + milliseconds(delays[i].first + delays[i].second);
+    ASSERT_TRUE(sync.on_reply(ClockSync::make_reply(*request, t2, t2), arrival)) << i;
+    // The samples' own offsets are -2, -23.5, +1, +1.5, -2.5 ms: the median is what one
+    // outlier cannot move; the per-direction minima would give -23.5.
+    if (i >= 2) {
+      EXPECT_LT(std::abs(core::to_ms(sync.offset() - true_offset)), 2.6) << "after " << i + 1 << " samples";
+    }
+    now = arrival + milliseconds(10);
+  }
+  EXPECT_EQ(sync.offset() - true_offset, -milliseconds(2));
 }
 
 // Long links: every reply must still find its request. A ring that forgets requests older

@@ -15,7 +15,9 @@
 //    uncorrelated, so picking the min-rtt sample helps little. Values below a robust fence
 //    (median - outlier_fence · (median - lower quartile)) are ignored: tc-netem's `reorder`
 //    sends a packet at once, with no delay at all, which would otherwise pull one
-//    direction's minimum to 0 and bias the offset by half the path delay.
+//    direction's minimum to 0 and bias the offset by half the path delay. With fewer than
+//    kFenceMinSamples samples (a link just up, or the replies in flight after a reset) the
+//    estimate is the median of the samples' own offsets instead.
 //  Both assume symmetric fixed delays, as any two-way method must; under wide Gaussian
 //  jitter (σ = 10 ms) the minimum is noisy and the offset error is a few ms.
 //
@@ -117,7 +119,10 @@ class ClockSync {
 
  private:
   void recompute() noexcept;
-  [[nodiscard]] core::Nanos robust_min(std::size_t count) noexcept;  // of scratch_[0, count)
+  /// Below this many samples min_one_way takes the median of the samples' offsets: a
+  /// quartile of fewer cannot place the outlier fence.
+  static constexpr std::size_t kFenceMinSamples = 8;
+  [[nodiscard]] core::Nanos robust_min(std::size_t count) noexcept;  // of scratch_[0, count), count >= kFenceMinSamples
 
   ClockSyncConfig config_;
   std::array<SyncSample, ClockSyncConfig::kMaxWindow> window_{};
