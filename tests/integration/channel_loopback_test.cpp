@@ -7,6 +7,7 @@
 
 #include <algorithm>
 #include <array>
+#include <cmath>
 #include <cstdio>
 #include <nlohmann/json.hpp>
 #include <string>
@@ -126,10 +127,24 @@ TEST(ChannelLoopback, ImpairedLinkPlaysOutAtConstantDelayWithEveryPacketAccounte
   // Playout strictly in order (sequence +1, release time non-decreasing), constant delay.
   EXPECT_EQ(j["playout_order_violations"], 0);
   EXPECT_GT(j["playout_frames"].get<int>(), 2500);
-  // The budget is measured: p99 of N(50, 10) ms plus a margin.
-  EXPECT_GT(j["max_delay_ms"].get<double>(), 65.0);
-  EXPECT_LT(j["max_delay_ms"].get<double>(), 100.0);
-  EXPECT_NEAR(j["delay_ms"]["p50"].get<double>(), 50.0, 5.0);
+  // The delays are measured on the clock-sync estimate; both sites share this host's clock,
+  // so the estimate's error is what the playout error on the true clock adds to the one on
+  // the estimate (due = send - offset + T_d^max). The netem's delay and the budget are judged
+  // on the true clock, the estimate against what two-way sync can do here: offset error =
+  // (e_forward - e_backward) / 2 of each direction's minimum over the 128-sample window,
+  // whose spread for N(0, 10 ms) jitter is about 0.41 sigma (the minimum of 128 normals), so
+  // about 2.9 ms for the offset; 12 ms is four of those.
+  const double sync_error_ms =
+      j["playout_error_ms"]["p50"].get<double>() - j["playout_error_true_clock_ms"]["p50"].get<double>();
+  const double delay_p50_true_ms = j["delay_ms"]["p50"].get<double>() - sync_error_ms;
+  const double budget_true_ms = j["max_delay_ms"].get<double>() - sync_error_ms;
+  std::printf("delay p50 %.2f ms on the true clock (%.2f ms on the estimate), budget %.1f ms on the true clock\n",
+              delay_p50_true_ms, j["delay_ms"]["p50"].get<double>(), budget_true_ms);
+  EXPECT_LT(std::abs(sync_error_ms), 12.0);
+  // The budget is measured: p99 of N(50, 10) ms (73 ms) plus a margin.
+  EXPECT_GT(budget_true_ms, 65.0);
+  EXPECT_LT(budget_true_ms, 100.0);
+  EXPECT_NEAR(delay_p50_true_ms, 50.0, 5.0);
 }
 
 TEST(ChannelLoopback, BadFlagsNameTheFlag) {
