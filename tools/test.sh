@@ -103,6 +103,17 @@ report "$(printf '%-5s build %5.0f s wall, %5.0f s cpu; tests %4.0f s wall, %5.0
 # an earlier stage's "The following tests FAILED" is long scrolled away by then.
 failed_log="build/$preset/Testing/Temporary/LastTestsFailed.log"
 if [ $test_rc -ne 0 ] && [ -s "$failed_log" ]; then
-  while IFS= read -r line; do report "       $preset FAILED: $line"; done <"$failed_log"
+  while IFS= read -r line; do
+    report "       $preset FAILED: $line"
+    # and what it said: gtest's failure blocks (from "file:line: Failure" to the blank line
+    # after it) and the lines the test printed about its own retries, at most 30 lines each.
+    awk -v name="${line#*:}" '
+      $0 ~ "^[0-9]+/[0-9]+ Test: " && substr($0, index($0, ": ") + 2) == name { on = 1; next }
+      on && /^<end of output>/ { exit }
+      on && /: Failure$/ { block = 1 }
+      on && (block || / run [0-9]+: |^run [0-9]+: /) { if (++n <= 30) print "         | " $0 }
+      block && /^$/ { block = 0 }
+    ' "build/$preset/Testing/Temporary/LastTest.log" | while IFS= read -r said; do report "$said"; done
+  done <"$failed_log"
 fi
 exit $test_rc
