@@ -212,6 +212,7 @@ void read_auto(YamlMap& pred, predictor::RemotePredictorConfig& pc) {
   au.positive("forgetting_s", a.forgetting_s, 3600.0, "s");
   au.number("settle_s", a.settle_s, 0.0, 60.0, "s");
   au.number("high_order_after_horizons", a.high_order_after_horizons, 0.0, 1000.0);
+  au.number("unseen_motion_ratio", a.unseen_motion_ratio, 0.0, 1e6);
   au.number("crossfade_s", a.crossfade_s, 0.0, 10.0, "s");
   au.positive("horizon_change_keep", a.horizon_change_keep, 1.0);
   au.number("ridge", a.ridge, 0.0, 1.0);

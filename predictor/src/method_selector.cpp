@@ -32,6 +32,8 @@ void validate(const AutoSelectConfig& c) {
   require(std::isfinite(c.ridge) && c.ridge >= 0.0, "ridge", "finite and >= 0", c.ridge);
   require(std::isfinite(c.adaptive_ridge) && c.adaptive_ridge >= 1.0, "adaptive_ridge", "finite and >= 1",
           c.adaptive_ridge);
+  require(std::isfinite(c.unseen_motion_ratio) && c.unseen_motion_ratio >= 0.0, "unseen_motion_ratio", "finite and >= 0",
+          c.unseen_motion_ratio);
   require(std::isfinite(c.high_order_after_horizons) && c.high_order_after_horizons >= 0.0, "high_order_after_horizons",
           "finite and >= 0", c.high_order_after_horizons);
   require(std::isfinite(c.scored_band_hz) && c.scored_band_hz >= 0.0, "scored_band_hz", "finite and >= 0 Hz",
@@ -70,6 +72,12 @@ void MethodSelector::reset() noexcept {
   choice_.fill(initial_);
   scored_ = switches_ = 0;
   full_horizon_s_ = horizon_s_ = evidence_horizon_s_ = 0.0;
+  evidence_reach_mm_.setZero();
+  speed_mm_s_.setZero();
+}
+
+void MethodSelector::set_motion(const Vec3& velocity_mm_s) noexcept {
+  if (velocity_mm_s.allFinite()) speed_mm_s_ = velocity_mm_s.cwiseAbs();
 }
 
 Vec3 MethodSelector::mse_mm2(std::size_t candidate) const noexcept {
@@ -100,6 +108,10 @@ void MethodSelector::score(const Predictions& predicted_mm, const Vec3& received
   }
   if (full_horizon) full_horizon_s_ += span_s;
   const double lambda = -std::expm1(-span_s / config_.forgetting_s);
+  // "none" holds the state the prediction was made from: its error is the displacement over
+  // the horizon scored (shorter than τ for the stand-ins at link start: the gate errs shut).
+  const Vec3 reach = (predicted_mm[0] - received_mm).cwiseAbs();
+  if (reach.allFinite()) evidence_reach_mm_ = (evidence_reach_mm_ * (1.0 - lambda)).cwiseMax(reach);
   for (std::size_t c = 0; c < kCandidates; ++c) {
     if (!enabled(c)) continue;
     const Vec3 e = predicted_mm[c] - received_mm;
@@ -130,8 +142,11 @@ void MethodSelector::choose(double beta) noexcept {
   for (int i = 0; i < 3; ++i) {
     const auto iu = static_cast<std::size_t>(i);
     std::array<double, kCandidates> mse{};
+    const bool seen = config_.unseen_motion_ratio <= 0.0 ||
+                      speed_mm_s_(i) * horizon_s_ <= config_.unseen_motion_ratio * evidence_reach_mm_(i);
+    const bool high_order = seen && full_horizon_s_ >= config_.high_order_after_horizons * horizon_s_;
     for (std::size_t c = 0; c < kCandidates; ++c)
-      mse[c] = enabled(c) && (kLowOrder[c] || full_horizon_s_ >= config_.high_order_after_horizons * horizon_s_) && weight_[c](i) > 0.0
+      mse[c] = enabled(c) && (kLowOrder[c] || high_order) && weight_[c](i) > 0.0
                    ? sum_[c](i) / weight_[c](i)
                    : INFINITY;
     if (config_.combination == Combination::min_variance && cross_weight_(i) > 0.0) {

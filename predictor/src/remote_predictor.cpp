@@ -170,7 +170,10 @@ void RemotePredictor::score_and_store(double t_s, double dt_s) noexcept {
       last_scored_s_ = t_s;
     }
   }
-  if (config_.method == Method::auto_select) selector_.update(dt_s);
+  if (config_.method == Method::auto_select) {
+    selector_.set_motion(last_.velocity_mm_s);
+    selector_.update(dt_s);
+  }
   // Spread the stored states over at least one horizon.
   const double spacing = tau > 0.0 ? tau / static_cast<double>(kScoreHistory - 8) : 0.0;
   if (snapshots_.empty() || t_s - snapshots_[0].t_s >= spacing) snapshots_.push(current());

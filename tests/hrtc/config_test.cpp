@@ -200,6 +200,10 @@ TEST(Config, AutoSettingsAreReadAndValidated) {
   EXPECT_EQ(error_of("predictor:\n  auto:\n    forgetting_s: 0\n").key(), "predictor.auto.forgetting_s");
   EXPECT_EQ(error_of("predictor:\n  auto:\n    horizon_change_keep: 1.5\n").key(), "predictor.auto.horizon_change_keep");
   EXPECT_EQ(error_of("predictor:\n  auto:\n    combination: vote\n").key(), "predictor.auto.combination");
+  EXPECT_EQ(error_of("predictor:\n  auto:\n    unseen_motion_ratio: -1\n").key(), "predictor.auto.unseen_motion_ratio");
+  EXPECT_EQ(parse_config("predictor:\n  auto:\n    unseen_motion_ratio: 0\n", "ok.yaml")
+                .predictor.config.auto_select.unseen_motion_ratio,
+            0.0);
   EXPECT_EQ(error_of("predictor:\n  auto:\n    initial: auto\n").key(), "predictor.auto.initial");
   EXPECT_EQ(parse_config("predictor:\n  auto:\n    initial: kf4\n", "ok.yaml").predictor.config.auto_initial,
             predictor::Method::kf4);
@@ -212,6 +216,7 @@ TEST(Config, AutoSettingsAreReadAndValidated) {
   EXPECT_EQ(shipped.predictor.config.auto_select.forgetting_s, d.forgetting_s);
   EXPECT_EQ(shipped.predictor.config.auto_select.settle_s, d.settle_s);
   EXPECT_EQ(shipped.predictor.config.auto_select.high_order_after_horizons, d.high_order_after_horizons);
+  EXPECT_EQ(shipped.predictor.config.auto_select.unseen_motion_ratio, d.unseen_motion_ratio);
   EXPECT_EQ(shipped.predictor.config.auto_select.crossfade_s, d.crossfade_s);
   EXPECT_EQ(shipped.predictor.config.auto_select.combination, d.combination);
   EXPECT_EQ(shipped.predictor.config.auto_initial, predictor::RemotePredictorConfig{}.auto_initial);

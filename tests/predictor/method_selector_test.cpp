@@ -60,6 +60,8 @@ TEST(MethodSelector, ValidatesEveryField) {
   bad([](tp::AutoSelectConfig& c) { c.horizon_change_keep = 1.5; });
   bad([](tp::AutoSelectConfig& c) { c.crossfade_s = NAN; });
   bad([](tp::AutoSelectConfig& c) { c.settle_s = -0.1; });
+  bad([](tp::AutoSelectConfig& c) { c.unseen_motion_ratio = -1.0; });
+  bad([](tp::AutoSelectConfig& c) { c.unseen_motion_ratio = INFINITY; });
   EXPECT_NO_THROW(MethodSelector{tp::AutoSelectConfig{}});
 }
 
@@ -202,6 +204,7 @@ TEST(MethodSelector, LowOrderOnlyUntilEnoughFullHorizonEvidence) {
   // full-horizon evidence.
   tp::AutoSelectConfig config;
   config.crossfade_s = 0.0;
+  config.high_order_after_horizons = 3.0;
   MethodSelector s(config, 1);
   const std::array<double, tp::kBasisMethods> err{2.0, 1.0, 0.0, 0.0};
   const int before = static_cast<int>(config.high_order_after_horizons * kHorizon_s / kSpan_s) - 2;
@@ -209,6 +212,37 @@ TEST(MethodSelector, LowOrderOnlyUntilEnoughFullHorizonEvidence) {
   EXPECT_EQ(s.basis_weights()[2].x() + s.basis_weights()[3].x(), 0.0);
   feed(s, err, 10);
   EXPECT_NEAR(s.basis_weights()[2].x() + s.basis_weights()[3].x(), 1.0, 1e-6);
+}
+
+TEST(MethodSelector, MotionFasterThanAnythingScoredIsLeftToTheLowOrderCandidates) {
+  // kf4 exact over evidence whose displacement over a horizon was 2 mm ("none" erred by it).
+  tp::AutoSelectConfig config;
+  config.crossfade_s = 0.0;
+  config.high_order_after_horizons = 0.0;
+  config.unseen_motion_ratio = 2.0;
+  MethodSelector s(config, 1);
+  const std::array<double, tp::kBasisMethods> err{2.0, 1.0, 0.0, 0.0};
+  const auto high_order = [&] { return s.basis_weights()[2].x() + s.basis_weights()[3].x(); };
+  s.set_motion(Vec3(40.0, 0.0, 0.0));  // reach 40 mm/s · 50 ms = 2 mm: as scored
+  feed(s, err, 200);
+  EXPECT_NEAR(high_order(), 1.0, 1e-6);
+  const double resting_y = s.basis_weights()[2].y() + s.basis_weights()[3].y();
+  // A stroke reaching 5 mm over τ, more than twice anything scored: the low-order candidates
+  // take it (first-order, the better of them here); the resting axes are not touched.
+  s.set_motion(Vec3(100.0, 0.0, 0.0));
+  s.update(kSpan_s);
+  EXPECT_EQ(high_order(), 0.0);
+  EXPECT_NEAR(s.basis_weights()[1].x(), 1.0, 1e-6);
+  EXPECT_EQ(s.basis_weights()[2].y() + s.basis_weights()[3].y(), resting_y);
+  // Once a displacement of that size has been scored, kf4 may carry it again.
+  feed(s, {5.0, 1.0, 0.0, 0.0}, 1);
+  EXPECT_NEAR(high_order(), 1.0, 1e-6);
+  // The gate off (0): the speed does not matter.
+  config.unseen_motion_ratio = 0.0;
+  MethodSelector off(config, 1);
+  off.set_motion(Vec3(1e4, 0.0, 0.0));
+  feed(off, err, 200);
+  EXPECT_NEAR(off.basis_weights()[2].x() + off.basis_weights()[3].x(), 1.0, 1e-6);
 }
 
 TEST(MethodSelector, AChangeOfHorizonDiscountsTheOldEvidence) {

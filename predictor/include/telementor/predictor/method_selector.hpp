@@ -85,7 +85,18 @@ struct AutoSelectConfig {
   /// or jerk terms (kf4, adaptive, none+kf4) may carry weight (≥ 0). At link start the motion
   /// seen is short and often slow, where the cubic extrapolation looks best, and the error of a
   /// choice is known only τ later: a burst of fast motion then costs a kf4-sized error for τ.
-  double high_order_after_horizons = 3.0;
+  /// 0: unseen_motion_ratio guards that case without holding a short fast path on the low-order
+  /// candidates for its first horizons (judged by leave-one-out, tools/sweep/README.md).
+  double high_order_after_horizons = 0.0;
+  /// Unseen motion: on an axis, the candidates with acceleration or jerk terms carry weight only
+  /// while the motion's reach over the horizon there, |v|·τ (set_motion), is at most this
+  /// multiple of the largest displacement over a horizon among the scored instants (each
+  /// decaying with forgetting_s); 0 = no such gate (≥ 0). A calm stretch cannot show what a
+  /// cubic extrapolation costs in a stroke faster than anything scored: such a stroke is
+  /// predicted by the low-order candidates until its own errors are in the evidence. 1.5:
+  /// judged by leave-one-out over 0–2 with settle_s and high_order_after_horizons
+  /// (tools/auto_loo.py --rule real-first, tools/sweep/README.md).
+  double unseen_motion_ratio = 1.5;
   /// Weight left to the evidence gathered over the old horizon when τ changes by more than a
   /// quarter (and 5 ms) from the horizon it was gathered over, in (0, 1]: errors over 20 ms say
   /// little about which method predicts best over 100 ms.
@@ -93,8 +104,8 @@ struct AutoSelectConfig {
   /// Predictions made from the states of the link's first settle_s s (since a reset) are not
   /// scored (≥ 0): the sender's estimator may have started with the link, and the
   /// acceleration and jerk of its first tens of ms are a transient that would weigh in the
-  /// averages for a whole forgetting time.
-  double settle_s = 0.2;
+  /// averages for a whole forgetting time. 0.1: judged by leave-one-out (unseen_motion_ratio).
+  double settle_s = 0.1;
   /// The band limit the loop puts on the prediction (link::BandLimitedPredictor, band_limit.hpp),
   /// Hz and cycles per horizon (0 = none). The candidates are then scored through the same
   /// low-pass, so the mixture is fitted to what the loop renders: raw, a cubic extrapolation's
@@ -149,6 +160,10 @@ class MethodSelector {
   void score(const Predictions& predicted_mm, const Vec3& received_mm, double span_s, double horizon_s,
              bool full_horizon) noexcept;
 
+  /// The motion now (the newest received velocity, mm/s), for unseen_motion_ratio. Until it is
+  /// set the gate stays open.
+  void set_motion(const Vec3& velocity_mm_s) noexcept;
+
   /// Updates the choice from the averages and cross-fades the output weights over dt_s.
   void update(double dt_s) noexcept;
   /// Updates the choice and moves the output weights onto it at once (no cross-fade): for a
@@ -186,6 +201,8 @@ class MethodSelector {
   std::array<Vec3, kBasisMethods> basis_weight_{};
   std::array<std::uint8_t, 3> choice_{};
   std::uint64_t scored_ = 0, switches_ = 0;
+  Vec3 evidence_reach_mm_ = Vec3::Zero();  // largest |received − held| scored per axis, decaying
+  Vec3 speed_mm_s_ = Vec3::Zero();         // |v| per axis, from set_motion
   double full_horizon_s_ = 0.0;  // full-horizon evidence since the last reset, s
   double horizon_s_ = 0.0;       // τ of the last score
   double evidence_horizon_s_ = 0.0;  // τ the current evidence was gathered over
