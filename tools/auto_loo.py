@@ -12,15 +12,17 @@ it (the whole trajectory after its 0.25 s warm-up, so the start counts).
 
 Leave-one-out: for each trajectory in turn, the setting chosen on all the others (least worst
 score over them, each score divided by its family's target: 1.05 for presets and recordings,
-1.10 for the short family; ties by the geometric mean of the ratios) is scored on the one
-left out. Prints the grid's best and the defaults' figures, the leave-one-out table (the
+1.10 for the short family; ties by the geometric mean of the ratios; with --rule real-first,
+settings that miss a preset's or a recording's target rank after those that meet them all) is
+scored on the one left out. Prints the grid's best and the defaults' figures, the leave-one-out table (the
 chosen setting, the held-out worst ratio and where, the held-out geometric mean), and the
 overall geometric mean of the held-out ratios. --json writes everything. Exit status 1 when a
 trajectory left out misses its target, 0 when none does.
 
   tools/auto_loo.py --build build/ci [--recordings tests/data/fmkit-leap ../shared/data/fmkit-leap]
                     [--family 12] [--seed 2026] [--delays 10ms:100ms:10ms] [--runs 1]
-                    [--grid "settle_s=0.05,0.2;high_order_after_horizons=0,1,3"] [--json FILE]
+                    [--grid "settle_s=0.05,0.2;high_order_after_horizons=0,1,3"]
+                    [--rule minimax|real-first] [--json FILE]
 About 0.2-1 s of one core per sweep; the default grid (36 settings) over 23 trajectories
 takes a few minutes on 2 cores.
 """
@@ -127,6 +129,9 @@ def main() -> int:
     ap.add_argument("--preset-duration", default="20s")
     ap.add_argument("--grid", default=DEFAULT_GRID, help="key=v1,v2;key=... over predictor.auto.*")
     ap.add_argument("--jobs", type=int, default=os.cpu_count() or 1)
+    ap.add_argument("--rule", choices=["minimax", "real-first"], default="minimax",
+                    help="how a fold chooses: minimax = least worst score/target over the others; "
+                         "real-first = first meet the target on every preset and recording, then minimax")
     ap.add_argument("--json", help="write every score here")
     ap.add_argument("--keep", help="write the generated family here (default: a temporary folder)")
     args = ap.parse_args()
@@ -173,8 +178,14 @@ def main() -> int:
 
     def objective(s: int, exclude: int) -> tuple:
         others = [i for i in range(n) if i != exclude]
-        return (max(worst[(i, s)][0] / TARGET[items[i]["family"]] for i in others),
-                geo_mean(r for i in others for r, _, _ in score[(i, s)]))
+        overall = (max(worst[(i, s)][0] / TARGET[items[i]["family"]] for i in others),
+                   geo_mean(r for i in others for r, _, _ in score[(i, s)]))
+        if args.rule == "minimax":
+            return overall
+        # real-first: a setting that buys a short synthetic path's ratio with a real hand's is
+        # no gain to a user of the hrtc, so misses on presets and recordings rank first.
+        real = [worst[(i, s)][0] / TARGET[items[i]["family"]] for i in others if items[i]["family"] != "short"]
+        return (max([1.0] + real),) + overall
 
     d_index = grid.index(default)
     best_all = min(range(g), key=lambda s: objective(s, -1))
@@ -184,7 +195,7 @@ def main() -> int:
           f"{args.runs} run(s)")
     for name, s in (("defaults", d_index), ("best on all", best_all)):
         o = objective(s, -1)
-        print(f"{name:12s} {label(grid[s])}: worst/target {o[0]:.3f}, geometric mean {o[1]:.3f}")
+        print(f"{name:12s} {label(grid[s])}: worst/target {o[-2]:.3f}, geometric mean {o[-1]:.3f}")
 
     print()
     print("| left out | family | chosen on the others | held-out worst | where | held-out geo-mean | defaults' worst |")
