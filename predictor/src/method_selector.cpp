@@ -72,12 +72,12 @@ void MethodSelector::reset() noexcept {
   choice_.fill(initial_);
   scored_ = switches_ = 0;
   full_horizon_s_ = horizon_s_ = evidence_horizon_s_ = 0.0;
-  evidence_reach_mm_.setZero();
-  speed_mm_s_.setZero();
+  scored_correction_mm_.setZero();
+  correction_mm_.setZero();
 }
 
-void MethodSelector::set_motion(const Vec3& velocity_mm_s) noexcept {
-  if (velocity_mm_s.allFinite()) speed_mm_s_ = velocity_mm_s.cwiseAbs();
+void MethodSelector::set_high_order_correction(const Vec3& correction_mm) noexcept {
+  if (correction_mm.allFinite()) correction_mm_ = correction_mm.cwiseAbs();
 }
 
 Vec3 MethodSelector::mse_mm2(std::size_t candidate) const noexcept {
@@ -91,7 +91,7 @@ Vec3 MethodSelector::mse_mm2(std::size_t candidate) const noexcept {
 }
 
 void MethodSelector::score(const Predictions& predicted_mm, const Vec3& received_mm, double span_s, double horizon_s,
-                           bool full_horizon) noexcept {
+                           bool full_horizon, const Vec3* raw_correction_mm) noexcept {
   if (!received_mm.allFinite() || !std::isfinite(span_s) || span_s <= 0.0) return;
   horizon_s_ = horizon_s;
   if (evidence_horizon_s_ <= 0.0) evidence_horizon_s_ = horizon_s;
@@ -108,10 +108,11 @@ void MethodSelector::score(const Predictions& predicted_mm, const Vec3& received
   }
   if (full_horizon) full_horizon_s_ += span_s;
   const double lambda = -std::expm1(-span_s / config_.forgetting_s);
-  // "none" holds the state the prediction was made from: its error is the displacement over
-  // the horizon scored (shorter than τ for the stand-ins at link start: the gate errs shut).
-  const Vec3 reach = (predicted_mm[0] - received_mm).cwiseAbs();
-  if (reach.allFinite()) evidence_reach_mm_ = (evidence_reach_mm_ * (1.0 - lambda)).cwiseMax(reach);
+  // What kf4 added to first-order in the predictions scored (over a shorter horizon than τ for
+  // the stand-ins at link start, so the gate errs shut there).
+  const Vec3 correction = (raw_correction_mm != nullptr ? *raw_correction_mm : predicted_mm[2] - predicted_mm[1]).cwiseAbs();
+  if (correction.allFinite())
+    scored_correction_mm_ = (scored_correction_mm_ * (1.0 - lambda)).cwiseMax(correction);
   for (std::size_t c = 0; c < kCandidates; ++c) {
     if (!enabled(c)) continue;
     const Vec3 e = predicted_mm[c] - received_mm;
@@ -143,7 +144,7 @@ void MethodSelector::choose(double beta) noexcept {
     const auto iu = static_cast<std::size_t>(i);
     std::array<double, kCandidates> mse{};
     const bool seen = config_.unseen_motion_ratio <= 0.0 ||
-                      speed_mm_s_(i) * horizon_s_ <= config_.unseen_motion_ratio * evidence_reach_mm_(i);
+                      correction_mm_(i) <= config_.unseen_motion_ratio * scored_correction_mm_(i);
     const bool high_order = seen && full_horizon_s_ >= config_.high_order_after_horizons * horizon_s_;
     for (std::size_t c = 0; c < kCandidates; ++c)
       mse[c] = enabled(c) && (kLowOrder[c] || high_order) && weight_[c](i) > 0.0

@@ -140,6 +140,7 @@ void RemotePredictor::score_and_store(double t_s, double dt_s) noexcept {
       std::array<Vec3, kBasisMethods> position;
       for (std::size_t m = 0; m < kBasisMethods; ++m) position[m] = b[m].position_mm;
       const AutoSelectConfig& as = config_.auto_select;
+      const Vec3 raw_correction = position[2] - position[1];  // before the band, as the gate's
       if (as.scored_band_hz > 0.0) {
         // What the loop renders for this instant: the newest state then plus the increment
         // through the band limit, stepped in the order the playout would have stepped it
@@ -166,12 +167,16 @@ void RemotePredictor::score_and_store(double t_s, double dt_s) noexcept {
         for (std::size_t m = 0; m < kBasisMethods; ++m)
           if (kCandidateMix[c][m] != 0.0) p[c] += kCandidateMix[c][m] * position[m];
       }
-      selector_.score(p, last_.position_mm, span, tau, full_horizon_scored_);
+      selector_.score(p, last_.position_mm, span, tau, full_horizon_scored_, &raw_correction);
       last_scored_s_ = t_s;
     }
   }
   if (config_.method == Method::auto_select) {
-    selector_.set_motion(last_.velocity_mm_s);
+    if (config_.auto_select.unseen_motion_ratio > 0.0) {
+      std::array<MotionState, kBasisMethods> b;
+      basis(current(), tau, (1u << 1) | (1u << 2), b);  // first-order, kf4
+      selector_.set_high_order_correction(b[2].position_mm - b[1].position_mm);
+    }
     selector_.update(dt_s);
   }
   // Spread the stored states over at least one horizon.

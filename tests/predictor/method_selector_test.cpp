@@ -214,33 +214,33 @@ TEST(MethodSelector, LowOrderOnlyUntilEnoughFullHorizonEvidence) {
   EXPECT_NEAR(s.basis_weights()[2].x() + s.basis_weights()[3].x(), 1.0, 1e-6);
 }
 
-TEST(MethodSelector, MotionFasterThanAnythingScoredIsLeftToTheLowOrderCandidates) {
-  // kf4 exact over evidence whose displacement over a horizon was 2 mm ("none" erred by it).
+TEST(MethodSelector, ACorrectionBeyondAnythingScoredIsLeftToTheLowOrderCandidates) {
+  // kf4 exact over evidence where it corrected first-order by 1 mm (first-order erred by 1).
   tp::AutoSelectConfig config;
   config.crossfade_s = 0.0;
   config.high_order_after_horizons = 0.0;
-  config.unseen_motion_ratio = 2.0;
+  config.unseen_motion_ratio = 3.0;
   MethodSelector s(config, 1);
   const std::array<double, tp::kBasisMethods> err{2.0, 1.0, 0.0, 0.0};
   const auto high_order = [&] { return s.basis_weights()[2].x() + s.basis_weights()[3].x(); };
-  s.set_motion(Vec3(40.0, 0.0, 0.0));  // reach 40 mm/s · 50 ms = 2 mm: as scored
+  s.set_high_order_correction(Vec3(2.5, 0.0, 0.0));  // within 3 × 1 mm
   feed(s, err, 200);
   EXPECT_NEAR(high_order(), 1.0, 1e-6);
   const double resting_y = s.basis_weights()[2].y() + s.basis_weights()[3].y();
-  // A stroke reaching 5 mm over τ, more than twice anything scored: the low-order candidates
-  // take it (first-order, the better of them here); the resting axes are not touched.
-  s.set_motion(Vec3(100.0, 0.0, 0.0));
+  // The newest state asks kf4 for 4 mm, more than 3 × anything scored: the low-order
+  // candidates take it (first-order, the better of them here); the resting axes are not touched.
+  s.set_high_order_correction(Vec3(-4.0, 0.0, 0.0));
   s.update(kSpan_s);
   EXPECT_EQ(high_order(), 0.0);
   EXPECT_NEAR(s.basis_weights()[1].x(), 1.0, 1e-6);
   EXPECT_EQ(s.basis_weights()[2].y() + s.basis_weights()[3].y(), resting_y);
-  // Once a displacement of that size has been scored, kf4 may carry it again.
-  feed(s, {5.0, 1.0, 0.0, 0.0}, 1);
+  // Once a correction of 4 / 3 mm or more has been scored, kf4 may carry it again.
+  feed(s, {2.0, 1.5, 0.0, 0.0}, 1);
   EXPECT_NEAR(high_order(), 1.0, 1e-6);
-  // The gate off (0): the speed does not matter.
+  // The gate off (0): the correction does not matter.
   config.unseen_motion_ratio = 0.0;
   MethodSelector off(config, 1);
-  off.set_motion(Vec3(1e4, 0.0, 0.0));
+  off.set_high_order_correction(Vec3(1e4, 0.0, 0.0));
   feed(off, err, 200);
   EXPECT_NEAR(off.basis_weights()[2].x() + off.basis_weights()[3].x(), 1.0, 1e-6);
 }

@@ -89,14 +89,16 @@ struct AutoSelectConfig {
   /// candidates for its first horizons (judged by leave-one-out, tools/sweep/README.md).
   double high_order_after_horizons = 0.0;
   /// Unseen motion: on an axis, the candidates with acceleration or jerk terms carry weight only
-  /// while the motion's reach over the horizon there, |v|·τ (set_motion), is at most this
-  /// multiple of the largest displacement over a horizon among the scored instants (each
-  /// decaying with forgetting_s); 0 = no such gate (≥ 0). A calm stretch cannot show what a
-  /// cubic extrapolation costs in a stroke faster than anything scored: such a stroke is
-  /// predicted by the low-order candidates until its own errors are in the evidence. 1.5:
-  /// judged by leave-one-out over 0–2 with settle_s and high_order_after_horizons
-  /// (tools/auto_loo.py --rule real-first, tools/sweep/README.md).
-  double unseen_motion_ratio = 1.5;
+  /// while the correction kf4 adds to first-order over the horizon from the newest state
+  /// (set_high_order_correction) is at most this multiple of the largest such correction among
+  /// the scored instants (each decaying with forgetting_s); 0 = no such gate (≥ 0). A calm
+  /// stretch cannot show what a cubic extrapolation costs in a stroke unlike anything scored: a
+  /// first fast stroke after a calm start (luduo_03 x @ 100 ms: 329 mm with no guard) is then
+  /// predicted by the low-order candidates until corrections of its size have been scored,
+  /// while a smooth path whose correction grows gradually keeps kf4. Through the loop's band
+  /// limit (scored_band_hz) both corrections are taken before the band. 3: judged by leave-one-out over 1.5–20 with settle_s
+  /// (tools/auto_loo.py --rule real-first, tools/sweep/README.md); it failed from 10 on.
+  double unseen_motion_ratio = 3.0;
   /// Weight left to the evidence gathered over the old horizon when τ changes by more than a
   /// quarter (and 5 ms) from the horizon it was gathered over, in (0, 1]: errors over 20 ms say
   /// little about which method predicts best over 100 ms.
@@ -104,8 +106,8 @@ struct AutoSelectConfig {
   /// Predictions made from the states of the link's first settle_s s (since a reset) are not
   /// scored (≥ 0): the sender's estimator may have started with the link, and the
   /// acceleration and jerk of its first tens of ms are a transient that would weigh in the
-  /// averages for a whole forgetting time. 0.1: judged by leave-one-out (unseen_motion_ratio).
-  double settle_s = 0.1;
+  /// averages for a whole forgetting time. 0.075: judged by leave-one-out (unseen_motion_ratio).
+  double settle_s = 0.075;
   /// The band limit the loop puts on the prediction (link::BandLimitedPredictor, band_limit.hpp),
   /// Hz and cycles per horizon (0 = none). The candidates are then scored through the same
   /// low-pass, so the mixture is fitted to what the loop renders: raw, a cubic extrapolation's
@@ -157,12 +159,16 @@ class MethodSelector {
   /// `full_horizon`: false for the stand-in scores over a shorter horizon at link start; until
   /// high_order_after_horizons · τ of full-horizon scores only the kLowOrder candidates count.
   /// `horizon_s` is τ (the full horizon).
+  /// `raw_correction_mm`: kf4's correction beyond first-order in this instant's predictions
+  /// before the loop's band limit (nullptr: taken from predicted_mm), so it compares with
+  /// set_high_order_correction's, which is before the band too.
   void score(const Predictions& predicted_mm, const Vec3& received_mm, double span_s, double horizon_s,
-             bool full_horizon) noexcept;
+             bool full_horizon, const Vec3* raw_correction_mm = nullptr) noexcept;
 
-  /// The motion now (the newest received velocity, mm/s), for unseen_motion_ratio. Until it is
-  /// set the gate stays open.
-  void set_motion(const Vec3& velocity_mm_s) noexcept;
+  /// kf4's correction beyond first-order over the horizon from the newest state (kf4's
+  /// prediction minus first-order's), mm, for unseen_motion_ratio. Until it is set (or while
+  /// it is 0) the gate stays open.
+  void set_high_order_correction(const Vec3& correction_mm) noexcept;
 
   /// Updates the choice from the averages and cross-fades the output weights over dt_s.
   void update(double dt_s) noexcept;
@@ -201,8 +207,8 @@ class MethodSelector {
   std::array<Vec3, kBasisMethods> basis_weight_{};
   std::array<std::uint8_t, 3> choice_{};
   std::uint64_t scored_ = 0, switches_ = 0;
-  Vec3 evidence_reach_mm_ = Vec3::Zero();  // largest |received − held| scored per axis, decaying
-  Vec3 speed_mm_s_ = Vec3::Zero();         // |v| per axis, from set_motion
+  Vec3 scored_correction_mm_ = Vec3::Zero();  // largest |kf4 − first-order| scored per axis, decaying
+  Vec3 correction_mm_ = Vec3::Zero();         // the newest state's, from set_high_order_correction
   double full_horizon_s_ = 0.0;  // full-horizon evidence since the last reset, s
   double horizon_s_ = 0.0;       // τ of the last score
   double evidence_horizon_s_ = 0.0;  // τ the current evidence was gathered over
