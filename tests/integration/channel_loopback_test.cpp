@@ -65,6 +65,10 @@ TEST(ChannelLoopback, ImpairedLinkPlaysOutAtConstantDelayWithEveryPacketAccounte
     j = nlohmann::json::parse(r.out);
     EXPECT_TRUE(j["accounted"].get<bool>()) << "run " << runs;
     EXPECT_EQ(j["playout_order_violations"], 0) << "run " << runs;
+    // A stalled sender makes the jitter buffer restart its sequence count (a reschedule); the
+    // frames stay in time order, and each restart must be one the buffer counted.
+    EXPECT_LE(j["playout_sequence_restarts"].get<std::uint64_t>(), j["rescheduled"].get<std::uint64_t>())
+        << "run " << runs;
     const double p50 = j["playout_error_ms"]["p50"].get<double>(), p99 = j["playout_error_ms"]["p99"].get<double>();
     const double servo_late_ms = j["servo_loop"]["max_lateness_ms"].get<double>();
     EXPECT_LE(p50, 0.5) << "run " << runs;

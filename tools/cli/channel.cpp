@@ -156,17 +156,32 @@ class PlayoutWatch final : public lk::PlayoutSink {
     // (the frame's due time), and the same on the (shared) true clock.
     error_.add(f.release_time - f.due_time);
     true_error_.add(f.release_time - (f.send_time + f.max_delay));
-    if (frames_ > 0 && (f.sequence != last_sequence_ + 1 || f.release_time < last_release_)) ++order_violations_;
+    if (frames_ > 0) {
+      // Release times never fall. Within one playout (a link down, e.g. after a local stall,
+      // ends it) each frame is the next sequence, except after a reschedule (a stalled sender:
+      // JitterCounters::rescheduled), where the count restarts lower at a sample still sent
+      // after every frame so far.
+      if (f.release_time < last_release_) {
+        ++order_violations_;
+      } else if (!restarted_ && f.sequence != last_sequence_ + 1) {
+        if (f.sequence <= last_sequence_) ++sequence_restarts_; else ++order_violations_;
+      }
+    }
+    restarted_ = false;
     last_sequence_ = f.sequence;
     last_release_ = f.release_time;
     ++frames_;
   }
   void on_max_delay_changed(core::Nanos, core::Nanos, core::Nanos) noexcept override { ++budget_changes_; }
-  void on_link_down(core::Nanos) noexcept override { ++downs_; }
+  void on_link_down(core::Nanos) noexcept override {
+    ++downs_;
+    restarted_ = true;
+  }
   core::DurationHistogram error_, true_error_;
-  std::uint64_t frames_ = 0, order_violations_ = 0, budget_changes_ = 0, downs_ = 0;
+  std::uint64_t frames_ = 0, order_violations_ = 0, sequence_restarts_ = 0, budget_changes_ = 0, downs_ = 0;
   std::uint64_t last_sequence_ = 0;
   core::Nanos last_release_{0};
+  bool restarted_ = false;
 };
 
 // One site's stack: its socket, the emulator on its egress and, unless --no-auth, the
@@ -325,7 +340,7 @@ struct Report {
   Expected expected;
   bool complete = false, identity = false, agree = false;
   core::DurationSummary playout_error, playout_error_true;
-  std::uint64_t frames = 0, order_violations = 0;
+  std::uint64_t frames = 0, order_violations = 0, sequence_restarts = 0;
   ServoFigures servo;
 };
 
@@ -355,6 +370,7 @@ Report report_of(Sites& s, const ServoFigures& servo) {
   r.playout_error_true = s.watch.true_error_.summary();
   r.frames = s.watch.frames_;
   r.order_violations = s.watch.order_violations_;
+  r.sequence_restarts = s.watch.sequence_restarts_;
   r.servo = servo;
   return r;
 }
@@ -399,6 +415,7 @@ void print_json(const Report& r, const Options& o, const Plan& p, const std::vec
   j["playout_error_true_clock_ms"] = error_json(r.playout_error_true);
   j["playout_frames"] = r.frames;
   j["playout_order_violations"] = r.order_violations;
+  j["playout_sequence_restarts"] = r.sequence_restarts;  // at reschedules, counted in "rescheduled"
   j["max_delay_ms"] = ms(st.max_delay);
   j["max_delay_changes"] = c.samples.max_delay_changes;
   j["clock_offset_ms"] = ms(st.clock_offset);  // truth: 0 (one host)
