@@ -3,8 +3,8 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
-#include <cstdio>
 #include <cmath>
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
@@ -184,6 +184,16 @@ TEST(Sweep, LoopbackAgreesWithOffline) {
   // its averages see the link's start, which both modes play from the first sample on.
   // Why four: over 2 s one scheduling hiccup weighs on a whole axis. Measured unloaded, 20
   // runs of 2 s were off by up to 6.8 % (z, auto; CI saw > 10 %), 16 runs of 4 s by up to 3.7 %.
+  // The run carries its own control: a platform stall (this VM stalls even SCHED_FIFO threads
+  // for up to tens of ms, see channel_loopback_test.cpp) makes the sender late, and the samples
+  // due meanwhile leave in a burst that no offline run has; CI once saw kf4 1.54x offline
+  // (first-order within 10 %) in one run. The sender is late by some ms all the time here:
+  // 24 runs on an idle host were up to 11.2 ms late with up to 266 samples bunched, and all
+  // within 4 % of offline. A run whose sender was over kStall late is not judged but run again
+  // (four runs at most, the reason printed); the first run under it is judged, and a host
+  // that stalls every run fails the test.
+  constexpr double kStall_ms = 20.0;
+  constexpr int kMaxRuns = 4;
   const sw::Trajectory traj = sw::load_trajectory("hand3d", 1000.0, 4.0);
   sw::SweepConfig c;
   c.delays_ms = {40};
@@ -191,14 +201,33 @@ TEST(Sweep, LoopbackAgreesWithOffline) {
   c.runs = 1;
   const sw::SweepResult off = sw::run_sweep(traj, c);
   c.mode = sw::Mode::loopback;
-  const sw::SweepResult loop = sw::run_sweep(traj, c);
-  for (const std::string m : {"first-order", "kf4", "auto"})
-    for (int i = 0; i < 3; ++i) {
-      const double a = off.stat(0, m, i).mean, b = loop.stat(0, m, i).mean;
-      EXPECT_NEAR(b / a, 1.0, 0.10) << m << " axis " << i << ": offline " << a << " loopback " << b;
+  int runs = 0;
+  for (; runs < kMaxRuns; ++runs) {
+    const sw::SweepResult loop = sw::run_sweep(traj, c);
+    double late_ms = 0.0;
+    std::uint64_t bunched = 0;
+    for (const sw::RunResult& r : loop.runs) late_ms = std::max(late_ms, r.sender_late_max_ms);
+    for (const sw::RunResult& r : loop.runs) bunched = std::max(bunched, r.sender_bunched);
+    double worst = 0.0;
+    for (const std::string m : {"first-order", "kf4", "auto"})
+      for (int i = 0; i < 3; ++i) worst = std::max(worst, std::abs(loop.stat(0, m, i).mean / off.stat(0, m, i).mean - 1.0));
+    std::printf("run %d: sender at most %.2f ms late, %llu samples bunched; worst RMSE ratio off by %.3f\n", runs + 1, late_ms,
+                static_cast<unsigned long long>(bunched), worst);
+    if (late_ms > kStall_ms) {
+      std::fprintf(stderr, "Sweep loopback run %d: stalled by the platform (sender %.2f ms late): not judged\n",
+                   runs + 1, late_ms);
+      continue;
     }
-  // Real scheduling: a few samples may miss their slot, never a large share.
-  EXPECT_LT(loop.runs.front().late, loop.runs.front().sent / 4);
+    for (const std::string m : {"first-order", "kf4", "auto"})
+      for (int i = 0; i < 3; ++i) {
+        const double a = off.stat(0, m, i).mean, b = loop.stat(0, m, i).mean;
+        EXPECT_NEAR(b / a, 1.0, 0.10) << m << " axis " << i << ": offline " << a << " loopback " << b;
+      }
+    // Real scheduling: a few samples may miss their slot, never a large share.
+    EXPECT_LT(loop.runs.front().late, loop.runs.front().sent / 4);
+    break;
+  }
+  if (runs == kMaxRuns) ADD_FAILURE() << "all " << kMaxRuns << " loopback runs were stalled by the platform: not judged";
 }
 
 TEST(Sweep, BadInputIsRefusedWithAClearMessage) {

@@ -213,6 +213,8 @@ std::vector<RunResult> run_point(const Trajectory& trajectory, const SweepConfig
     r.late = rx.late;
     r.lost = rx.lost;
     r.max_delay_ms = out.max_delay_ms;
+    r.sender_late_max_ms = out.sender_late_max_ms;
+    r.sender_bunched = out.sender_bunched;
     results.push_back(std::move(r));
   }
   return results;

@@ -280,6 +280,8 @@ PipelineOutput run_loopback(const PipelineSetup& s) {
   };
   // The mentor side on its own thread: one sample per period at its actual time; the
   // channels (and their emulators) polled at their next events in between.
+  core::Nanos sender_late{0};  // written by the mentor's thread, read after its join
+  std::uint64_t sender_bunched = 0;
   std::thread mentor_thread([&] {
     SenderEstimator est(c, s.seed);
     core::Nanos previous{0};
@@ -290,6 +292,8 @@ PipelineOutput run_loopback(const PipelineSetup& s) {
       l->mentor.poll(now);
       const core::Nanos tick = epoch + period * static_cast<std::int64_t>(k);
       if (k < n && now >= tick) {
+        sender_late = std::max(sender_late, now - tick);
+        if (now - tick > period) ++sender_bunched;
         const double dt = k == 0 ? 0.0 : core::to_seconds(now - previous);
         previous = now;
         const tp::MotionState state = est.sample(traj.at(core::to_seconds(now - epoch)), dt);
@@ -315,6 +319,8 @@ PipelineOutput run_loopback(const PipelineSetup& s) {
   PipelineOutput out;
   out.sent = l->mentor.counters().samples_sent;
   out.max_delay_ms = core::to_seconds(l->trainee.jitter_buffer().max_delay()) * 1e3;
+  out.sender_late_max_ms = core::to_seconds(sender_late) * 1e3;
+  out.sender_bunched = sender_bunched;
   out.receivers = l->receiver.finish(l->trainee.counters().samples);
   return out;
 }

@@ -119,6 +119,8 @@ struct RunResult {
   std::uint64_t frames_scored = 0;
   std::uint64_t sent = 0, played = 0, concealed = 0, late = 0, lost = 0;
   double max_delay_ms = 0.0;  ///< T_d^max used
+  double sender_late_max_ms = 0.0;  ///< loopback: PipelineOutput::sender_late_max_ms
+  std::uint64_t sender_bunched = 0;  ///< loopback: PipelineOutput::sender_bunched
 };
 
 /// One run. Throws std::invalid_argument for a bad netem profile or config.

@@ -34,6 +34,11 @@ struct PipelineOutput {
   std::vector<ReceiverOutput> receivers;  ///< in setup.methods order
   std::uint64_t sent = 0;
   double max_delay_ms = 0.0;  ///< T_d^max
+  /// Loopback: the latest any sample left after its tick, ms (0 offline). A platform stall
+  /// shows here: the samples due meanwhile leave in a burst, which no offline run has.
+  double sender_late_max_ms = 0.0;
+  /// Loopback: samples that left more than one period after their tick.
+  std::uint64_t sender_bunched = 0;
 };
 
 /// Simulated time: SimulatedClock, a MemoryTransport pair as the wire under each site's
