@@ -96,8 +96,9 @@ struct AutoSelectConfig {
   /// first fast stroke after a calm start (luduo_03 x @ 100 ms: 329 mm with no guard) is then
   /// predicted by the low-order candidates until corrections of its size have been scored,
   /// while a smooth path whose correction grows gradually keeps kf4. Through the loop's band
-  /// limit (scored_band_hz) both corrections are taken before the band. 3: judged by leave-one-out over 1.5–20 with settle_s
-  /// (tools/auto_loo.py --rule real-first, tools/sweep/README.md); it failed from 10 on.
+  /// limit (scored_band_hz) both corrections are taken before the band. 3: judged by
+  /// leave-one-out over 1.5–20 with settle_s (tools/auto_loo.py --rule real-first,
+  /// tools/sweep/README.md); it failed from 10 on.
   double unseen_motion_ratio = 3.0;
   /// Weight left to the evidence gathered over the old horizon when τ changes by more than a
   /// quarter (and 5 ms) from the horizon it was gathered over, in (0, 1]: errors over 20 ms say
