@@ -117,11 +117,12 @@ predictor:                # receive-side prediction of the remote stylus (§3.6.
     combination: min_variance  # min_variance (least-error convex mixture) | softmin (weights by own errors)
     initial: first-order  # the method used before the first score: none | first-order | kf4 | adaptive
     forgetting_s: 6       # memory of the error averages, s of sender time
-    settle_s: 0.075       # predictions from the link's first states are not scored (the sender's filter settles)
+    settle_s: 0.1         # predictions from the link's first states are not scored (the sender's filter settles)
     high_order_after_horizons: 0  # kf4/adaptive carry weight only after this many horizons of evidence
     unseen_motion_ratio: 3  # kf4/adaptive carry weight on an axis only while kf4's correction to first-order
                             # is within this multiple of the largest one scored there (0 = off)
-    crossfade_s: 0.03     # a change of mixture fades in over this, s
+    crossfade_s: 0.01     # a change of mixture fades in over this, s
+    adaptive_ridge: 1000  # adaptive shares kf4's weight 1 : 1/this until their errors differ
 
 jitter_buffer:            # playout of remote samples (Appendix C.4)
   mode: measured          # measured (T_d^max from the delay quantile) | preset

@@ -119,19 +119,27 @@ void RemotePredictor::score_and_store(double t_s, double dt_s) noexcept {
       const std::size_t mid = (lo + hi) / 2;
       if (snapshots_[mid].t_s <= cutoff) hi = mid; else lo = mid + 1;
     }
+    // The sender's estimates may still be settling (its filter started with the link, or
+    // restarted): their errors would stay in the averages for a forgetting time, so no state
+    // from the first settle_s is scored from.
+    const double settled_s = first_time_s_ + config_.auto_select.settle_s;
     const Snapshot* from = nullptr;
-    if (lo < snapshots_.size()) {
+    if (lo < snapshots_.size() && snapshots_[lo].t_s >= settled_s) {
       // Not much older than τ (a gap in the samples): a score for a much longer horizon misleads.
       if (t_s - snapshots_[lo].t_s <= tau + std::max(0.25 * tau, 0.002)) from = &snapshots_[lo];
       full_horizon_scored_ = full_horizon_scored_ || from != nullptr;
-    } else if (!full_horizon_scored_) {
-      // Link start: nothing τ old yet; the oldest state over its shorter horizon stands in.
-      const Snapshot& oldest = snapshots_[snapshots_.size() - 1];
-      if (t_s - oldest.t_s >= 0.2 * tau) from = &oldest;
     }
-    // The sender's estimates may still be settling (its filter started with the link, or
-    // restarted): their errors would stay in the averages for a forgetting time.
-    if (from != nullptr && from->t_s < first_time_s_ + config_.auto_select.settle_s) from = nullptr;
+    if (from == nullptr && !full_horizon_scored_) {
+      // Link start: no settled state τ old yet; the oldest settled one stands in over its
+      // shorter horizon. (Only a settled state counts as the full horizon's: a τ-old state from
+      // the settling time would end the stand-ins before a single score.)
+      std::size_t a = 0, z = snapshots_.size();  // first index (newest first) older than settled_s
+      while (a < z) {
+        const std::size_t mid = (a + z) / 2;
+        if (snapshots_[mid].t_s < settled_s) z = mid; else a = mid + 1;
+      }
+      if (a > 0 && t_s - snapshots_[a - 1].t_s >= 0.2 * tau) from = &snapshots_[a - 1];
+    }
     if (from != nullptr) {
       const double h = t_s - from->t_s;
       std::array<MotionState, kBasisMethods> b;
@@ -140,7 +148,10 @@ void RemotePredictor::score_and_store(double t_s, double dt_s) noexcept {
       std::array<Vec3, kBasisMethods> position;
       for (std::size_t m = 0; m < kBasisMethods; ++m) position[m] = b[m].position_mm;
       const AutoSelectConfig& as = config_.auto_select;
-      const Vec3 raw_correction = position[2] - position[1];  // before the band, as the gate's
+      // kf4's correction beyond first-order, before the band, as the gate's. A stand-in's is over
+      // h < τ: kf4 − first-order = a·h²/2 + j·h³/6 grows at least like h², so (τ/h)² brings it
+      // to the gate's horizon without overstating it (the gate still errs shut).
+      const Vec3 raw_correction = (position[2] - position[1]) * (h < tau ? (tau / h) * (tau / h) : 1.0);
       if (as.scored_band_hz > 0.0) {
         // What the loop renders for this instant: the newest state then plus the increment
         // through the band limit, stepped in the order the playout would have stepped it

@@ -566,6 +566,30 @@ TEST(RemotePredictorAuto, TheLinksFirstStatesAreNotScored) {
   EXPECT_GT(kf4_mse_after(0.0), 1e-4);  // (0.135 mm for 50 of 1000 ms: 9e-4 mm²)
 }
 
+TEST(RemotePredictorAuto, LearnsFromStandInsBeforeASettledStateIsAHorizonOld) {
+  // τ = 100 ms after a 100 ms settling time: no settled state is τ old before 0.2 s. Until
+  // then the oldest settled state stands in over its shorter horizon, so on a cubic (where kf4
+  // is exact) the weight is on kf4 well before 0.2 s. Were the first τ-old state from the
+  // settling time taken as the end of the stand-ins, nothing would be scored before 0.2 s.
+  tp::RemotePredictorConfig c = with_method(Method::auto_select);
+  c.auto_select.settle_s = 0.1;
+  tp::RemotePredictor p(c);
+  const double tau = 0.1;
+  std::uint64_t scored_at_150ms = 0;
+  for (int k = 0; k <= 190; ++k) {
+    const double t = k * 0.001;
+    ASSERT_TRUE(p.observe(t, cubic_state(t)));
+    (void)p.predict(t + tau);
+    if (k == 150) scored_at_150ms = p.selector().scored();
+  }
+  EXPECT_GT(scored_at_150ms, 20u);  // stand-ins from 0.1 s + τ/5 on
+  for (int i = 0; i < 3; ++i) {
+    EXPECT_GT(p.selector().basis_weights()[2](i) + p.selector().basis_weights()[3](i), 0.9) << "axis " << i;
+  }
+  const double t_last = p.last_time_s();
+  EXPECT_LT((p.predict(t_last + tau).position_mm - cubic_state(t_last + tau).position_mm).norm(), 0.05);
+}
+
 TEST(RemotePredictorAuto, ScoresAreKeptWhateverTheMethodSoSwitchingToAutoIsWarm) {
   tp::RemotePredictor p(with_method(Method::kf4));
   tp::UniformNoise noise(1.0, 5);

@@ -10,10 +10,10 @@
 // causally (through the loop's band limit when the link has one: scored_band_hz). The errors
 // against the received position fold into exponentially weighted means
 // per axis (forgetting time `forgetting_s` of sender time): each candidate's squared error, and
-// the cross-products of the four basis methods' errors. Until the first τ has passed (link
-// start) the oldest state stands in over its shorter horizon, so the choice is informed from
-// the first few samples on. The error of a prediction is known τ after it was made: only past
-// arrivals are used.
+// the cross-products of the four basis methods' errors. Until a state past the settling time
+// (settle_s) is τ old (link start), the oldest such state stands in over its shorter horizon,
+// so the choice is informed a fifth of τ after the settling time. The error of a prediction is
+// known τ after it was made: only past arrivals are used.
 //
 // Per axis the output is, by default (Combination::min_variance), the convex mixture of the
 // basis methods with the least recent squared error: min wᵀCw over w ≥ 0, Σw = 1, C the errors'
@@ -58,9 +58,10 @@ struct AutoSelectConfig {
   /// min_variance: the ridge on adaptive's diagonal, in units of `ridge` (≥ 1; the others get
   /// one). adaptive is kf4 until its speed switch engages: while the two have erred identically
   /// they share the weight 1 : 1/adaptive_ridge instead of evenly, so the switch's correction
-  /// carries weight only once its own errors have vouched for it. 10: judged by leave-one-out
-  /// over 1, 10 and 1000 (tools/auto_loo.py, tools/sweep/README.md).
-  double adaptive_ridge = 10.0;
+  /// carries weight only once its own errors have vouched for it. 1000: judged by leave-one-out
+  /// over 10 and 1000 (tools/auto_loo.py, tools/sweep/README.md); at 10 the switch's share
+  /// (about 1/11) cost short fast paths up to 1.6× kf4's error at 10 ms.
+  double adaptive_ridge = 1000.0;
   /// Time constant of the error averages, s of sender time (> 0). Long: the mixture converges
   /// to the best over the recent motion; short: follows changes of motion faster but chases
   /// calm spells (a mixture leaning on the cubic after 2 s of smooth motion pays for the next
@@ -76,8 +77,9 @@ struct AutoSelectConfig {
   /// exp(−(mse/mse_best − 1)/T), T this temperature (the relative excess error that costs a
   /// factor e of weight).
   double softmin_temperature = 0.1;
-  /// Cross-fade time between choices, s (≥ 0; 0 = switch at once).
-  double crossfade_s = 0.03;
+  /// Cross-fade time between choices, s (≥ 0; 0 = switch at once). 0.01: judged by
+  /// leave-one-out over 0.01 and 0.03; the loop's band limit smooths the output further.
+  double crossfade_s = 0.01;
   /// softmin: score the blends (none/first-order, none/kf4 halves) as candidates too
   /// (min_variance mixes the basis methods freely).
   bool blends = true;
@@ -107,8 +109,10 @@ struct AutoSelectConfig {
   /// Predictions made from the states of the link's first settle_s s (since a reset) are not
   /// scored (≥ 0): the sender's estimator may have started with the link, and the
   /// acceleration and jerk of its first tens of ms are a transient that would weigh in the
-  /// averages for a whole forgetting time. 0.075: judged by leave-one-out (unseen_motion_ratio).
-  double settle_s = 0.075;
+  /// averages for a whole forgetting time. 0.1: judged by leave-one-out over 0.05–0.2 with
+  /// unseen_motion_ratio. Until a settled state is τ old, the oldest settled one stands in over
+  /// its shorter horizon, so the evidence starts 0.2 τ after settle_s, not τ after it.
+  double settle_s = 0.1;
   /// The band limit the loop puts on the prediction (link::BandLimitedPredictor, band_limit.hpp),
   /// Hz and cycles per horizon (0 = none). The candidates are then scored through the same
   /// low-pass, so the mixture is fitted to what the loop renders: raw, a cubic extrapolation's
