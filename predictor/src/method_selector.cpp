@@ -72,12 +72,12 @@ void MethodSelector::reset() noexcept {
   choice_.fill(initial_);
   scored_ = switches_ = 0;
   full_horizon_s_ = horizon_s_ = evidence_horizon_s_ = 0.0;
-  scored_correction_mm_.setZero();
-  correction_mm_.setZero();
+  scored_correction_ = correction_ = Corrections{};
 }
 
-void MethodSelector::set_high_order_correction(const Vec3& correction_mm) noexcept {
-  if (correction_mm.allFinite()) correction_mm_ = correction_mm.cwiseAbs();
+void MethodSelector::set_corrections(const Corrections& newest) noexcept {
+  if (newest.first_order_mm.allFinite()) correction_.first_order_mm = newest.first_order_mm.cwiseAbs();
+  if (newest.kf4_mm.allFinite()) correction_.kf4_mm = newest.kf4_mm.cwiseAbs();
 }
 
 Vec3 MethodSelector::mse_mm2(std::size_t candidate) const noexcept {
@@ -91,7 +91,7 @@ Vec3 MethodSelector::mse_mm2(std::size_t candidate) const noexcept {
 }
 
 void MethodSelector::score(const Predictions& predicted_mm, const Vec3& received_mm, double span_s, double horizon_s,
-                           bool full_horizon, const Vec3* raw_correction_mm) noexcept {
+                           bool full_horizon, const Corrections* raw_corrections) noexcept {
   if (!received_mm.allFinite() || !std::isfinite(span_s) || span_s <= 0.0) return;
   horizon_s_ = horizon_s;
   if (evidence_horizon_s_ <= 0.0) evidence_horizon_s_ = horizon_s;
@@ -108,11 +108,15 @@ void MethodSelector::score(const Predictions& predicted_mm, const Vec3& received
   }
   if (full_horizon) full_horizon_s_ += span_s;
   const double lambda = -std::expm1(-span_s / config_.forgetting_s);
-  // What kf4 added to first-order in the predictions scored (over a shorter horizon than τ for
-  // the stand-ins at link start, so the gate errs shut there).
-  const Vec3 correction = (raw_correction_mm != nullptr ? *raw_correction_mm : predicted_mm[2] - predicted_mm[1]).cwiseAbs();
-  if (correction.allFinite())
-    scored_correction_mm_ = (scored_correction_mm_ * (1.0 - lambda)).cwiseMax(correction);
+  // What first-order added to the hold and kf4 to first-order in the predictions scored.
+  const Corrections scored = raw_corrections != nullptr
+                                 ? *raw_corrections
+                                 : Corrections{predicted_mm[1] - predicted_mm[0], predicted_mm[2] - predicted_mm[1]};
+  const auto keep_largest = [lambda](Vec3& largest, const Vec3& correction) noexcept {
+    if (correction.allFinite()) largest = (largest * (1.0 - lambda)).cwiseMax(correction.cwiseAbs());
+  };
+  keep_largest(scored_correction_.first_order_mm, scored.first_order_mm);
+  keep_largest(scored_correction_.kf4_mm, scored.kf4_mm);
   for (std::size_t c = 0; c < kCandidates; ++c) {
     if (!enabled(c)) continue;
     const Vec3 e = predicted_mm[c] - received_mm;
@@ -143,11 +147,13 @@ void MethodSelector::choose(double beta) noexcept {
   for (int i = 0; i < 3; ++i) {
     const auto iu = static_cast<std::size_t>(i);
     std::array<double, kCandidates> mse{};
-    const bool seen = config_.unseen_motion_ratio <= 0.0 ||
-                      correction_mm_(i) <= config_.unseen_motion_ratio * scored_correction_mm_(i);
-    const bool high_order = seen && full_horizon_s_ >= config_.high_order_after_horizons * horizon_s_;
+    const double ratio = config_.unseen_motion_ratio;
+    const bool seen_kf4 = ratio <= 0.0 || correction_.kf4_mm(i) <= ratio * scored_correction_.kf4_mm(i);
+    const bool seen_speed = ratio <= 0.0 || correction_.first_order_mm(i) <= ratio * scored_correction_.first_order_mm(i);
+    const bool high_order = seen_kf4 && full_horizon_s_ >= config_.high_order_after_horizons * horizon_s_;
     for (std::size_t c = 0; c < kCandidates; ++c)
-      mse[c] = enabled(c) && (kLowOrder[c] || high_order) && weight_[c](i) > 0.0
+      mse[c] = enabled(c) && (kLowOrder[c] || high_order) && (seen_speed || kCandidateMix[c][0] == 0.0) &&
+                       weight_[c](i) > 0.0
                    ? sum_[c](i) / weight_[c](i)
                    : INFINITY;
     if (config_.combination == Combination::min_variance && cross_weight_(i) > 0.0) {

@@ -148,10 +148,12 @@ void RemotePredictor::score_and_store(double t_s, double dt_s) noexcept {
       std::array<Vec3, kBasisMethods> position;
       for (std::size_t m = 0; m < kBasisMethods; ++m) position[m] = b[m].position_mm;
       const AutoSelectConfig& as = config_.auto_select;
-      // kf4's correction beyond first-order, before the band, as the gate's. A stand-in's is over
-      // h < τ: kf4 − first-order = a·h²/2 + j·h³/6 grows at least like h², so (τ/h)² brings it
-      // to the gate's horizon without overstating it (the gate still errs shut).
-      const Vec3 raw_correction = (position[2] - position[1]) * (h < tau ? (tau / h) * (tau / h) : 1.0);
+      // The corrections before the band, as the gate's. A stand-in's are over h < τ: first-order
+      // − hold = v·h grows like h, kf4 − first-order = a·h²/2 + j·h³/6 at least like h², so τ/h
+      // and (τ/h)² bring them to the gate's horizon without overstating them (it errs shut).
+      const double stretch = h < tau ? tau / h : 1.0;
+      const Corrections raw_corrections{(position[1] - position[0]) * stretch,
+                                        (position[2] - position[1]) * (stretch * stretch)};
       if (as.scored_band_hz > 0.0) {
         // What the loop renders for this instant: the newest state then plus the increment
         // through the band limit, stepped in the order the playout would have stepped it
@@ -178,7 +180,7 @@ void RemotePredictor::score_and_store(double t_s, double dt_s) noexcept {
         for (std::size_t m = 0; m < kBasisMethods; ++m)
           if (kCandidateMix[c][m] != 0.0) p[c] += kCandidateMix[c][m] * position[m];
       }
-      selector_.score(p, last_.position_mm, span, tau, full_horizon_scored_, &raw_correction);
+      selector_.score(p, last_.position_mm, span, tau, full_horizon_scored_, &raw_corrections);
       last_scored_s_ = t_s;
     }
   }
@@ -186,7 +188,7 @@ void RemotePredictor::score_and_store(double t_s, double dt_s) noexcept {
     if (config_.auto_select.unseen_motion_ratio > 0.0) {
       std::array<MotionState, kBasisMethods> b;
       basis(current(), tau, (1u << 1) | (1u << 2), b);  // first-order, kf4
-      selector_.set_high_order_correction(b[2].position_mm - b[1].position_mm);
+      selector_.set_corrections({b[1].position_mm - last_.position_mm, b[2].position_mm - b[1].position_mm});
     }
     selector_.update(dt_s);
   }

@@ -223,13 +223,13 @@ TEST(MethodSelector, ACorrectionBeyondAnythingScoredIsLeftToTheLowOrderCandidate
   MethodSelector s(config, 1);
   const std::array<double, tp::kBasisMethods> err{2.0, 1.0, 0.0, 0.0};
   const auto high_order = [&] { return s.basis_weights()[2].x() + s.basis_weights()[3].x(); };
-  s.set_high_order_correction(Vec3(2.5, 0.0, 0.0));  // within 3 × 1 mm
+  s.set_corrections({Vec3::Zero(), Vec3(2.5, 0.0, 0.0)});  // within 3 × 1 mm
   feed(s, err, 200);
   EXPECT_NEAR(high_order(), 1.0, 1e-6);
   const double resting_y = s.basis_weights()[2].y() + s.basis_weights()[3].y();
   // The newest state asks kf4 for 4 mm, more than 3 × anything scored: the low-order
   // candidates take it (first-order, the better of them here); the resting axes are not touched.
-  s.set_high_order_correction(Vec3(-4.0, 0.0, 0.0));
+  s.set_corrections({Vec3::Zero(), Vec3(-4.0, 0.0, 0.0)});
   s.update(kSpan_s);
   EXPECT_EQ(high_order(), 0.0);
   EXPECT_NEAR(s.basis_weights()[1].x(), 1.0, 1e-6);
@@ -240,9 +240,38 @@ TEST(MethodSelector, ACorrectionBeyondAnythingScoredIsLeftToTheLowOrderCandidate
   // The gate off (0): the correction does not matter.
   config.unseen_motion_ratio = 0.0;
   MethodSelector off(config, 1);
-  off.set_high_order_correction(Vec3(1e4, 0.0, 0.0));
+  off.set_corrections({Vec3::Zero(), Vec3(1e4, 0.0, 0.0)});
   feed(off, err, 200);
   EXPECT_NEAR(off.basis_weights()[2].x() + off.basis_weights()[3].x(), 1.0, 1e-6);
+}
+
+TEST(MethodSelector, ASpeedBeyondAnythingScoredIsNotLeftToTheHold) {
+  // The hold erred least over evidence where first-order corrected it by 1 mm (a slow start):
+  // the weight is on none. Then the newest state asks first-order for 4 mm, more than 3 × any
+  // correction scored: the candidates with the hold in them are out and first-order, the better
+  // of the rest here, takes it. Resting axes are not touched; scored, such a speed lets the
+  // hold back in; with the gate off the speed does not matter.
+  tp::AutoSelectConfig config;
+  config.crossfade_s = 0.0;
+  config.unseen_motion_ratio = 3.0;
+  MethodSelector s(config, 1);
+  const std::array<double, tp::kBasisMethods> err{0.0, 1.0, 2.0, 2.0};  // none, first-order, kf4, adaptive
+  s.set_corrections({Vec3(2.5, 0.0, 0.0), Vec3::Zero()});  // within 3 × 1 mm
+  feed(s, err, 200);
+  EXPECT_NEAR(s.basis_weights()[0].x(), 1.0, 1e-6);
+  const double resting_y = s.basis_weights()[0].y();
+  s.set_corrections({Vec3(-4.0, 0.0, 0.0), Vec3::Zero()});
+  s.update(kSpan_s);
+  EXPECT_EQ(s.basis_weights()[0].x(), 0.0);
+  EXPECT_NEAR(s.basis_weights()[1].x(), 1.0, 1e-6);
+  EXPECT_EQ(s.basis_weights()[0].y(), resting_y);
+  feed(s, {0.0, 1.5, 3.0, 3.0}, 1);  // first-order corrected the hold by 1.5 mm: 4 ≤ 3 × 1.5
+  EXPECT_NEAR(s.basis_weights()[0].x(), 1.0, 1e-6);
+  config.unseen_motion_ratio = 0.0;
+  MethodSelector off(config, 1);
+  off.set_corrections({Vec3(1e4, 0.0, 0.0), Vec3::Zero()});
+  feed(off, err, 200);
+  EXPECT_NEAR(off.basis_weights()[0].x(), 1.0, 1e-6);
 }
 
 TEST(MethodSelector, AChangeOfHorizonDiscountsTheOldEvidence) {

@@ -573,6 +573,7 @@ TEST(RemotePredictorAuto, LearnsFromStandInsBeforeASettledStateIsAHorizonOld) {
   // settling time taken as the end of the stand-ins, nothing would be scored before 0.2 s.
   tp::RemotePredictorConfig c = with_method(Method::auto_select);
   c.auto_select.settle_s = 0.1;
+  c.auto_select.crossfade_s = 0.0;  // the weights are the evidence's at once
   tp::RemotePredictor p(c);
   const double tau = 0.1;
   std::uint64_t scored_at_150ms = 0;
@@ -634,8 +635,10 @@ TEST(RemotePredictorAuto, ChangesOfChoiceAreCrossFaded) {
     }
     EXPECT_GT(p.selector().switches(), 0u);
     // A 100 mm/s ramp moves 0.1 mm per sample; the blend adds at most a fraction of the gap
-    // between the candidates (≈ 100 mm/s · τ = 5 mm) per sample (dt / (dt + 30 ms) ≈ 3 %).
-    EXPECT_LT(worst_step, 0.1 + 0.04 * 5.0 + 0.05);
+    // between the candidates (≈ 100 mm/s · τ = 5 mm) per sample: dt / (dt + crossfade_s), 3 %
+    // at the default 30 ms. (Without the cross-fade a switch would jump the whole 5 mm.)
+    const double step_fraction = 0.001 / (0.001 + c.auto_select.crossfade_s);
+    EXPECT_LT(worst_step, 0.1 + step_fraction * 5.0 + 0.05);
   }
 }
 

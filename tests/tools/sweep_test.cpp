@@ -204,18 +204,20 @@ TEST(Sweep, LoopbackAgreesWithOffline) {
   int runs = 0;
   for (; runs < kMaxRuns; ++runs) {
     const sw::SweepResult loop = sw::run_sweep(traj, c);
-    double late_ms = 0.0;
+    double late_ms = 0.0, receiver_late_ms = 0.0;
     std::uint64_t bunched = 0;
     for (const sw::RunResult& r : loop.runs) late_ms = std::max(late_ms, r.sender_late_max_ms);
+    for (const sw::RunResult& r : loop.runs) receiver_late_ms = std::max(receiver_late_ms, r.receiver_late_max_ms);
     for (const sw::RunResult& r : loop.runs) bunched = std::max(bunched, r.sender_bunched);
     double worst = 0.0;
     for (const std::string m : {"first-order", "kf4", "auto"})
       for (int i = 0; i < 3; ++i) worst = std::max(worst, std::abs(loop.stat(0, m, i).mean / off.stat(0, m, i).mean - 1.0));
-    std::printf("run %d: sender at most %.2f ms late, %llu samples bunched; worst RMSE ratio off by %.3f\n", runs + 1, late_ms,
-                static_cast<unsigned long long>(bunched), worst);
-    if (late_ms > kStall_ms) {
-      std::fprintf(stderr, "Sweep loopback run %d: stalled by the platform (sender %.2f ms late): not judged\n",
-                   runs + 1, late_ms);
+    std::printf("run %d: sender at most %.2f ms late, %llu samples bunched, receiver at most %.2f ms late; worst RMSE ratio "
+                "off by %.3f\n",
+                runs + 1, late_ms, static_cast<unsigned long long>(bunched), receiver_late_ms, worst);
+    if (late_ms > kStall_ms || receiver_late_ms > kStall_ms) {
+      std::fprintf(stderr, "Sweep loopback run %d: stalled by the platform (sender %.2f, receiver %.2f ms late): not judged\n",
+                   runs + 1, late_ms, receiver_late_ms);
       continue;
     }
     for (const std::string m : {"first-order", "kf4", "auto"})

@@ -215,6 +215,7 @@ std::vector<RunResult> run_point(const Trajectory& trajectory, const SweepConfig
     r.max_delay_ms = out.max_delay_ms;
     r.sender_late_max_ms = out.sender_late_max_ms;
     r.sender_bunched = out.sender_bunched;
+    r.receiver_late_max_ms = out.receiver_late_max_ms;
     results.push_back(std::move(r));
   }
   return results;

@@ -306,14 +306,17 @@ PipelineOutput run_loopback(const PipelineSetup& s) {
     }
   });
   // The trainee side here: poll when a datagram or a playout slot is due.
-  for (;;) {
+  core::Nanos receiver_late{0};
+  for (core::Nanos planned{0};;) {
     const core::Nanos now = clock.now();
+    if (planned > core::Nanos{0}) receiver_late = std::max(receiver_late, now - planned);
     if (now >= end) break;
     l->trainee.poll(now);
     const core::Nanos next = std::min({end, now + period, l->trainee.next_event_time()});
     // No need to wake on arrivals: the I/O thread stamps them, and poll() takes every
     // waiting datagram before it plays the slots due.
     sleep_until(next);
+    planned = next;
   }
   mentor_thread.join();
   PipelineOutput out;
@@ -321,6 +324,7 @@ PipelineOutput run_loopback(const PipelineSetup& s) {
   out.max_delay_ms = core::to_seconds(l->trainee.jitter_buffer().max_delay()) * 1e3;
   out.sender_late_max_ms = core::to_seconds(sender_late) * 1e3;
   out.sender_bunched = sender_bunched;
+  out.receiver_late_max_ms = core::to_seconds(receiver_late) * 1e3;
   out.receivers = l->receiver.finish(l->trainee.counters().samples);
   return out;
 }

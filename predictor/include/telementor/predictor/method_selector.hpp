@@ -77,9 +77,9 @@ struct AutoSelectConfig {
   /// exp(−(mse/mse_best − 1)/T), T this temperature (the relative excess error that costs a
   /// factor e of weight).
   double softmin_temperature = 0.1;
-  /// Cross-fade time between choices, s (≥ 0; 0 = switch at once). 0.01: judged by
-  /// leave-one-out over 0.01 and 0.03; the loop's band limit smooths the output further.
-  double crossfade_s = 0.01;
+  /// Cross-fade time between choices, s (≥ 0; 0 = switch at once). 0.03: judged by
+  /// leave-one-out over 0.01 and 0.03 (tools/sweep/README.md).
+  double crossfade_s = 0.03;
   /// softmin: score the blends (none/first-order, none/kf4 halves) as candidates too
   /// (min_variance mixes the basis methods freely).
   bool blends = true;
@@ -92,15 +92,19 @@ struct AutoSelectConfig {
   double high_order_after_horizons = 0.0;
   /// Unseen motion: on an axis, the candidates with acceleration or jerk terms carry weight only
   /// while the correction kf4 adds to first-order over the horizon from the newest state
-  /// (set_high_order_correction) is at most this multiple of the largest such correction among
-  /// the scored instants (each decaying with forgetting_s); 0 = no such gate (≥ 0). A calm
-  /// stretch cannot show what a cubic extrapolation costs in a stroke unlike anything scored: a
-  /// first fast stroke after a calm start (luduo_03 x @ 100 ms: 329 mm with no guard) is then
-  /// predicted by the low-order candidates until corrections of its size have been scored,
-  /// while a smooth path whose correction grows gradually keeps kf4. Through the loop's band
-  /// limit (scored_band_hz) both corrections are taken before the band. 3: judged by
-  /// leave-one-out over 1.5–20 with settle_s (tools/auto_loo.py --rule real-first,
-  /// tools/sweep/README.md); it failed from 10 on.
+  /// (set_corrections) is at most this multiple of the largest such correction among the
+  /// scored instants (each decaying with forgetting_s); likewise the candidates with the hold
+  /// in them (none, none+first-order, none+kf4) only while first-order's correction to the hold
+  /// (v·τ) is; 0 = no such gate (≥ 0). A calm stretch cannot show what a cubic extrapolation
+  /// costs in a stroke unlike anything scored: a first fast stroke after a calm start (luduo_03
+  /// x @ 100 ms: 329 mm with no guard) is then predicted by the low-order candidates until
+  /// corrections of its size have been scored, while a smooth path whose correction grows
+  /// gradually keeps kf4. Nor can a slow start, where the hold erred little, show what holding
+  /// costs once the hand moves several times faster (a short fast path: 1.83 → 1.38× the best
+  /// fixed method at 100 ms): first-order then stands in. Through the loop's band limit
+  /// (scored_band_hz) the corrections are taken before the band. 3: judged by leave-one-out over
+  /// 1.5–20 with settle_s (tools/auto_loo.py --rule real-first, tools/sweep/README.md); it
+  /// failed from 10 on.
   double unseen_motion_ratio = 3.0;
   /// Weight left to the evidence gathered over the old horizon when τ changes by more than a
   /// quarter (and 5 ms) from the horizon it was gathered over, in (0, 1]: errors over 20 ms say
@@ -146,6 +150,13 @@ inline constexpr std::array<bool, kCandidates> kLowOrder{true, true, false, fals
 /// "none", "first-order", "kf4", "adaptive", "none+first-order", "none+kf4".
 [[nodiscard]] std::string_view candidate_name(std::size_t candidate) noexcept;
 
+/// What each order adds over the horizon, per axis, mm (for unseen_motion_ratio): first-order's
+/// prediction minus the hold's (v·τ), and kf4's minus first-order's (a·τ²/2 + j·τ³/6).
+struct Corrections {
+  Vec3 first_order_mm = Vec3::Zero();
+  Vec3 kf4_mm = Vec3::Zero();
+};
+
 /// Keeps the candidates' recent errors and mixes or chooses per axis. Fed by RemotePredictor, which
 /// makes the predictions (from its stored past states) and knows the horizon.
 class MethodSelector {
@@ -164,16 +175,15 @@ class MethodSelector {
   /// `full_horizon`: false for the stand-in scores over a shorter horizon at link start; until
   /// high_order_after_horizons · τ of full-horizon scores only the kLowOrder candidates count.
   /// `horizon_s` is τ (the full horizon).
-  /// `raw_correction_mm`: kf4's correction beyond first-order in this instant's predictions
-  /// before the loop's band limit (nullptr: taken from predicted_mm), so it compares with
-  /// set_high_order_correction's, which is before the band too.
+  /// `raw_corrections`: the corrections in this instant's predictions before the loop's band
+  /// limit, brought to the horizon τ (nullptr: taken from predicted_mm as they are), so they
+  /// compare with set_corrections', which are before the band too.
   void score(const Predictions& predicted_mm, const Vec3& received_mm, double span_s, double horizon_s,
-             bool full_horizon, const Vec3* raw_correction_mm = nullptr) noexcept;
+             bool full_horizon, const Corrections* raw_corrections = nullptr) noexcept;
 
-  /// kf4's correction beyond first-order over the horizon from the newest state (kf4's
-  /// prediction minus first-order's), mm, for unseen_motion_ratio. Until it is set (or while
-  /// it is 0) the gate stays open.
-  void set_high_order_correction(const Vec3& correction_mm) noexcept;
+  /// The corrections over the horizon from the newest state, for unseen_motion_ratio. Until
+  /// they are set (or while one is 0) its gate stays open.
+  void set_corrections(const Corrections& newest) noexcept;
 
   /// Updates the choice from the averages and cross-fades the output weights over dt_s.
   void update(double dt_s) noexcept;
@@ -212,8 +222,8 @@ class MethodSelector {
   std::array<Vec3, kBasisMethods> basis_weight_{};
   std::array<std::uint8_t, 3> choice_{};
   std::uint64_t scored_ = 0, switches_ = 0;
-  Vec3 scored_correction_mm_ = Vec3::Zero();  // largest |kf4 − first-order| scored per axis, decaying
-  Vec3 correction_mm_ = Vec3::Zero();         // the newest state's, from set_high_order_correction
+  Corrections scored_correction_;  // largest |correction| scored per axis, decaying
+  Corrections correction_;         // the newest state's, from set_corrections
   double full_horizon_s_ = 0.0;  // full-horizon evidence since the last reset, s
   double horizon_s_ = 0.0;       // τ of the last score
   double evidence_horizon_s_ = 0.0;  // τ the current evidence was gathered over

@@ -121,6 +121,7 @@ struct RunResult {
   double max_delay_ms = 0.0;  ///< T_d^max used
   double sender_late_max_ms = 0.0;  ///< loopback: PipelineOutput::sender_late_max_ms
   std::uint64_t sender_bunched = 0;  ///< loopback: PipelineOutput::sender_bunched
+  double receiver_late_max_ms = 0.0;  ///< loopback: PipelineOutput::receiver_late_max_ms
 };
 
 /// One run. Throws std::invalid_argument for a bad netem profile or config.

@@ -39,6 +39,9 @@ struct PipelineOutput {
   double sender_late_max_ms = 0.0;
   /// Loopback: samples that left more than one period after their tick.
   std::uint64_t sender_bunched = 0;
+  /// Loopback: the latest the receiving side woke after it meant to, ms (0 offline). A stall of
+  /// the receiver alone plays the slots due meanwhile late, with horizons no offline run has.
+  double receiver_late_max_ms = 0.0;
 };
 
 /// Simulated time: SimulatedClock, a MemoryTransport pair as the wire under each site's
