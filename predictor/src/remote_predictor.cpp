@@ -111,14 +111,19 @@ bool RemotePredictor::observe(double t_s, const MotionState& state) noexcept {
 void RemotePredictor::score_and_store(double t_s, double dt_s) noexcept {
   const double tau = horizon_s_;
   if (tau > 0.0 && !snapshots_.empty()) {
-    // The newest stored state at least τ old: its candidates' predictions for t_s are the ones
-    // they made (or would have made) τ ago. Binary search: index i is the i-th newest.
-    const double cutoff = t_s - tau + 1e-9;
-    std::size_t lo = 0, hi = snapshots_.size();  // first index with t ≤ cutoff in [lo, hi]
-    while (lo < hi) {
-      const std::size_t mid = (lo + hi) / 2;
-      if (snapshots_[mid].t_s <= cutoff) hi = mid; else lo = mid + 1;
-    }
+    // Index i is the i-th newest, so the times fall with i: the first index whose time is below
+    // a bound, by binary search (size() when none is).
+    const auto first_before = [this](double bound_s) noexcept {
+      std::size_t lo = 0, hi = snapshots_.size();
+      while (lo < hi) {
+        const std::size_t mid = (lo + hi) / 2;
+        if (snapshots_[mid].t_s < bound_s) hi = mid; else lo = mid + 1;
+      }
+      return lo;
+    };
+    // The newest stored state at least τ old (t ≤ t_s − τ + 1e-9, i.e. below the next double up):
+    // its candidates' predictions for t_s are the ones they made (or would have made) τ ago.
+    const std::size_t lo = first_before(std::nextafter(t_s - tau + 1e-9, INFINITY));
     // The sender's estimates may still be settling (its filter started with the link, or
     // restarted): their errors would stay in the averages for a forgetting time, so no state
     // from the first settle_s is scored from.
@@ -133,12 +138,8 @@ void RemotePredictor::score_and_store(double t_s, double dt_s) noexcept {
       // Link start: no settled state τ old yet; the oldest settled one stands in over its
       // shorter horizon. (Only a settled state counts as the full horizon's: a τ-old state from
       // the settling time would end the stand-ins before a single score.)
-      std::size_t a = 0, z = snapshots_.size();  // first index (newest first) older than settled_s
-      while (a < z) {
-        const std::size_t mid = (a + z) / 2;
-        if (snapshots_[mid].t_s < settled_s) z = mid; else a = mid + 1;
-      }
-      if (a > 0 && t_s - snapshots_[a - 1].t_s >= 0.2 * tau) from = &snapshots_[a - 1];
+      const std::size_t unsettled = first_before(settled_s);
+      if (unsettled > 0 && t_s - snapshots_[unsettled - 1].t_s >= 0.2 * tau) from = &snapshots_[unsettled - 1];
     }
     if (from != nullptr) {
       const double h = t_s - from->t_s;

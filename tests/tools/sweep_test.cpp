@@ -206,9 +206,11 @@ TEST(Sweep, LoopbackAgreesWithOffline) {
     const sw::SweepResult loop = sw::run_sweep(traj, c);
     double late_ms = 0.0, receiver_late_ms = 0.0;
     std::uint64_t bunched = 0;
-    for (const sw::RunResult& r : loop.runs) late_ms = std::max(late_ms, r.sender_late_max_ms);
-    for (const sw::RunResult& r : loop.runs) receiver_late_ms = std::max(receiver_late_ms, r.receiver_late_max_ms);
-    for (const sw::RunResult& r : loop.runs) bunched = std::max(bunched, r.sender_bunched);
+    for (const sw::RunResult& r : loop.runs) {
+      late_ms = std::max(late_ms, r.sender_late_max_ms);
+      receiver_late_ms = std::max(receiver_late_ms, r.receiver_late_max_ms);
+      bunched = std::max(bunched, r.sender_bunched);
+    }
     double worst = 0.0;
     for (const std::string m : {"first-order", "kf4", "auto"})
       for (int i = 0; i < 3; ++i) worst = std::max(worst, std::abs(loop.stat(0, m, i).mean / off.stat(0, m, i).mean - 1.0));
