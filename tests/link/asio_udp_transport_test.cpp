@@ -136,6 +136,22 @@ TEST(AsioUdpCaller, ABacklogKeepsItsKernelArrivalTimes) {
   cb.receive = Receive::caller;
   AsioUdpTransport b(cb, clock);
   AsioUdpTransport a(AsioUdpConfig{{kLoopback, 0}, b.local_endpoint()}, clock);
+  std::array<std::byte, core::kMaxDatagramBytes> buf{};
+  core::DatagramInfo info;
+  // Linux switches receive stamping on from a work queue when the first socket on the host
+  // asks for it (net_enable_timestamp), and a datagram that arrives before that work has run
+  // is stamped when it is read: run after the transport's other tests, 5 of 40 runs had all
+  // three stamps at the read (0 of 40 with this wait).
+  // So wait (bounded) until a datagram left 5 ms in the socket comes out stamped ≥ 4 ms old.
+  bool stamping = false;
+  for (int attempt = 0; attempt < 200 && !stamping; ++attempt) {
+    ASSERT_FALSE(a.send(std::array<std::byte, 1>{std::byte{0xff}}));
+    std::this_thread::sleep_for(milliseconds(5));
+    ASSERT_TRUE(receive_one(b, buf, info));
+    stamping = clock.now() - info.rx_time >= milliseconds(4);
+  }
+  ASSERT_TRUE(stamping) << "the kernel never stamped a datagram on arrival";
+  const std::uint64_t stamped_before = b.counters().kernel_stamped;
   const core::Nanos before = clock.now();
   for (int i = 0; i < 3; ++i) {
     const std::array<std::byte, 1> d{static_cast<std::byte>(i)};
@@ -143,8 +159,6 @@ TEST(AsioUdpCaller, ABacklogKeepsItsKernelArrivalTimes) {
   }
   const core::Nanos sent = clock.now();
   std::this_thread::sleep_for(milliseconds(50));
-  std::array<std::byte, core::kMaxDatagramBytes> buf{};
-  core::DatagramInfo info;
   for (int i = 0; i < 3; ++i) {
     ASSERT_TRUE(receive_one(b, buf, info)) << i;
     EXPECT_EQ(static_cast<int>(buf[0]), i);
@@ -155,7 +169,7 @@ TEST(AsioUdpCaller, ABacklogKeepsItsKernelArrivalTimes) {
     EXPECT_LE(info.rx_time, sent + milliseconds(25)) << i;
     EXPECT_GE(read - info.rx_time, milliseconds(25)) << i;
   }
-  EXPECT_EQ(b.counters().kernel_stamped, 3U);
+  EXPECT_EQ(b.counters().kernel_stamped - stamped_before, 3U);
   EXPECT_EQ(b.counters().stamp_fallbacks, 0U);
 
   // Without kernel stamps: the read time.

@@ -54,6 +54,9 @@ struct AsioUdpConfig {
   /// Receive::caller: stamp datagrams with the kernel's arrival time (SO_TIMESTAMPNS) instead
   /// of the time they were read. A stamp the wall clock makes implausible (older than
   /// kMaxStampAge, or in the future: the wall clock was stepped) falls back to the read time.
+  /// Linux switches stamping on from a work queue when the host's first stamping socket opens,
+  /// so datagrams that arrive in the first moments after that come stamped at their read
+  /// (indistinguishable here, and counted as stamped): a link's first datagrams, not its backlogs.
   bool kernel_timestamps = true;
 };
 
