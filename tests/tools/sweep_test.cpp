@@ -184,16 +184,12 @@ TEST(Sweep, LoopbackAgreesWithOffline) {
   // its averages see the link's start, which both modes play from the first sample on.
   // Why four: over 2 s one scheduling hiccup weighs on a whole axis. Measured unloaded, 20
   // runs of 2 s were off by up to 6.8 % (z, auto; CI saw > 10 %), 16 runs of 4 s by up to 3.7 %.
-  // The run carries its own control: a platform stall (this VM stalls even SCHED_FIFO threads
-  // for up to tens of ms, see channel_loopback_test.cpp) makes the sender late, and the samples
-  // due meanwhile leave in a burst that no offline run has; CI once saw kf4 1.54x offline
-  // (first-order within 10 %) in one run. The sender is late by some ms all the time here:
-  // 24 runs on an idle host were up to 11.2 ms late with up to 266 samples bunched, and all
-  // within 4 % of offline. A run whose sender was over kStall late is not judged but run again
-  // (four runs at most, the reason printed); the first run under it is judged, and a host
-  // that stalls every run fails the test.
-  constexpr double kStall_ms = 20.0;
-  constexpr int kMaxRuns = 4;
+  // A platform stall (this VM stalls even SCHED_FIFO threads for up to tens of ms, see
+  // channel_loopback_test.cpp) makes the sender or the receiver late, and the samples due
+  // meanwhile leave (or play) in a burst that no offline run has; CI once saw kf4 1.54x offline
+  // in such a run. The sweep itself runs a stalled run again (SweepConfig::max_late_ms, 20 ms;
+  // 24 runs on an idle host were up to 11.2 ms late, all within 4 % of offline) and fails when
+  // every attempt stalls, so what it returns is judged as it is.
   const sw::Trajectory traj = sw::load_trajectory("hand3d", 1000.0, 4.0);
   sw::SweepConfig c;
   c.delays_ms = {40};
@@ -201,37 +197,51 @@ TEST(Sweep, LoopbackAgreesWithOffline) {
   c.runs = 1;
   const sw::SweepResult off = sw::run_sweep(traj, c);
   c.mode = sw::Mode::loopback;
-  int runs = 0;
-  for (; runs < kMaxRuns; ++runs) {
-    const sw::SweepResult loop = sw::run_sweep(traj, c);
-    double late_ms = 0.0, receiver_late_ms = 0.0;
-    std::uint64_t bunched = 0;
-    for (const sw::RunResult& r : loop.runs) {
-      late_ms = std::max(late_ms, r.sender_late_max_ms);
-      receiver_late_ms = std::max(receiver_late_ms, r.receiver_late_max_ms);
-      bunched = std::max(bunched, r.sender_bunched);
+  const sw::SweepResult loop = sw::run_sweep(traj, c);
+  const sw::HostTiming t = sw::host_timing(loop);
+  std::printf("sender at most %.2f ms late, %llu samples bunched, receiver at most %.2f ms late, %llu runs repeated\n",
+              t.sender_late_max_ms, static_cast<unsigned long long>(t.sender_bunched_max), t.receiver_late_max_ms,
+              static_cast<unsigned long long>(t.runs_repeated));
+  EXPECT_LE(t.sender_late_max_ms, c.max_late_ms);
+  EXPECT_LE(t.receiver_late_max_ms, c.max_late_ms);
+  EXPECT_EQ(loop.runs.front().attempts, static_cast<int>(t.runs_repeated) + 1);
+  for (const std::string m : {"first-order", "kf4", "auto"})
+    for (int i = 0; i < 3; ++i) {
+      const double a = off.stat(0, m, i).mean, b = loop.stat(0, m, i).mean;
+      EXPECT_NEAR(b / a, 1.0, 0.10) << m << " axis " << i << ": offline " << a << " loopback " << b;
     }
-    double worst = 0.0;
-    for (const std::string m : {"first-order", "kf4", "auto"})
-      for (int i = 0; i < 3; ++i) worst = std::max(worst, std::abs(loop.stat(0, m, i).mean / off.stat(0, m, i).mean - 1.0));
-    std::printf("run %d: sender at most %.2f ms late, %llu samples bunched, receiver at most %.2f ms late; worst RMSE ratio "
-                "off by %.3f\n",
-                runs + 1, late_ms, static_cast<unsigned long long>(bunched), receiver_late_ms, worst);
-    if (late_ms > kStall_ms || receiver_late_ms > kStall_ms) {
-      std::fprintf(stderr, "Sweep loopback run %d: stalled by the platform (sender %.2f, receiver %.2f ms late): not judged\n",
-                   runs + 1, late_ms, receiver_late_ms);
-      continue;
-    }
-    for (const std::string m : {"first-order", "kf4", "auto"})
-      for (int i = 0; i < 3; ++i) {
-        const double a = off.stat(0, m, i).mean, b = loop.stat(0, m, i).mean;
-        EXPECT_NEAR(b / a, 1.0, 0.10) << m << " axis " << i << ": offline " << a << " loopback " << b;
-      }
-    // Real scheduling: a few samples may miss their slot, never a large share.
-    EXPECT_LT(loop.runs.front().late, loop.runs.front().sent / 4);
-    break;
+  // Real scheduling: a few samples may miss their slot, never a large share.
+  EXPECT_LT(loop.runs.front().late, loop.runs.front().sent / 4);
+  const nlohmann::json j = sw::summary_json(loop);
+  ASSERT_TRUE(j.contains("host_timing"));
+  EXPECT_EQ(j["host_timing"]["max_late_ms"], c.max_late_ms);
+  EXPECT_FALSE(sw::summary_json(off).contains("host_timing"));  // offline runs have no host timing
+}
+
+// A host that stalls every attempt gets an error naming the point, not a figure: with a limit
+// no real thread keeps (1 µs), every run counts as stalled.
+TEST(Sweep, LoopbackFailsWhenEveryAttemptStalls) {
+  const sw::Trajectory traj = sw::load_trajectory("hand3d", 1000.0, 0.3);
+  sw::SweepConfig c;
+  c.delays_ms = {20};
+  c.methods = {"kf4"};
+  c.runs = 1;
+  c.mode = sw::Mode::loopback;
+  c.max_late_ms = 0.001;
+  c.attempts = 2;
+  try {
+    (void)sw::run_sweep(traj, c);
+    ADD_FAILURE() << "a sweep whose every run was over the lateness limit returned figures";
+  } catch (const telementor::RunError& e) {
+    const std::string what = e.what();
+    EXPECT_NE(what.find("delay 20 ms, run 0"), std::string::npos) << what;
+    EXPECT_NE(what.find("2 attempts"), std::string::npos) << what;
   }
-  if (runs == kMaxRuns) ADD_FAILURE() << "all " << kMaxRuns << " loopback runs were stalled by the platform: not judged";
+  c.attempts = 0;
+  EXPECT_THROW(c.validate(), telementor::InvalidArgument);
+  c.attempts = 1;
+  c.max_late_ms = -1.0;
+  EXPECT_THROW(c.validate(), telementor::InvalidArgument);
 }
 
 TEST(Sweep, BadInputIsRefusedWithAClearMessage) {

@@ -52,6 +52,8 @@ struct Options {
   bool no_plot = false;
   bool log_rmse = false;
   bool no_auth = false;
+  std::string max_late = "20ms";
+  int attempts = 4;
   std::vector<std::string> sets;
 };
 
@@ -143,6 +145,15 @@ std::string axis_table(const sw::SweepResult& r) {
     s << std::setprecision(3) << "auto / best fixed RMSE: worst " << worst << " (" << axes[wa] << " at "
       << std::setprecision(0) << r.config.delays_ms[wd] << " ms)\n";
   }
+  if (r.config.mode == sw::Mode::loopback) {
+    // Whether the real-time figures can be trusted: how late the host ran the threads.
+    const sw::HostTiming t = sw::host_timing(r);
+    s << std::setprecision(2) << "host timing: sender at most " << t.sender_late_max_ms << " ms late ("
+      << t.sender_bunched_max << " samples bunched at most), receiver at most " << t.receiver_late_max_ms
+      << " ms late; " << t.runs_repeated << " of " << t.runs + t.runs_repeated << " runs repeated for a stall";
+    if (r.config.max_late_ms > 0.0) s << " over " << r.config.max_late_ms << " ms";
+    s << "\n";
+  }
   return s.str();
 }
 
@@ -184,6 +195,8 @@ int run(const Options& o) {
   c.margin_ms = duration_ms(o.margin, "--margin");
   c.threads = o.threads;
   c.authenticate = !o.no_auth;
+  c.max_late_ms = duration_ms(o.max_late, "--max-late");
+  c.attempts = o.attempts;
   try {
     c.validate();
     for (double d : c.delays_ms) (void)sw::netem_profile(c, d);
@@ -289,6 +302,12 @@ const bool registered = register_command(
        sub.add_option("--threads", o->threads, "offline worker threads (0 = all cores)")->capture_default_str();
        sub.add_flag("--no-plot", o->no_plot, "do not run tools/plot_sweep.py");
        sub.add_flag("--log-rmse", o->log_rmse, "plot the RMSE on a log axis (when one method climbs far above the rest)");
+       sub.add_option("--max-late", o->max_late,
+                      "loopback: run again a run whose sender or receiver woke later than this (a host stall), "
+                      "and fail when every attempt stalls; 0ms keeps every run")
+           ->capture_default_str();
+       sub.add_option("--attempts", o->attempts, "loopback: runs per point at most, to get one under --max-late")
+           ->capture_default_str();
        sub.add_flag("--no-auth", o->no_auth,
                     "leave the datagram authentication out of the link stack (the hrtc authenticates by default)");
        sub.footer("Example:\n  telementor sweep --trajectory handwriting --delays 10ms:100ms:10ms --jitter 5ms --runs 5 --out /tmp/sweep --log-rmse");

@@ -99,6 +99,8 @@ void SweepConfig::validate() const {
   if (!std::isfinite(warmup_s) || warmup_s < 0.0) fail("warmup must be >= 0 s");
   if (!std::isfinite(turn_prominence_mm) || turn_prominence_mm < 0.0) fail("turn prominence must be >= 0 mm");
   if (threads < 0) fail("threads must be >= 0");
+  if (!std::isfinite(max_late_ms) || max_late_ms < 0.0) fail("max_late_ms must be >= 0 ms (0: keep every run)");
+  if (attempts < 1 || attempts > 20) fail("attempts must be in [1, 20]");
   tp::validate(predictor);
 }
 
@@ -195,7 +197,29 @@ std::vector<RunResult> run_point(const Trajectory& trajectory, const SweepConfig
   setup.delay_ms = delay_ms;
   setup.methods = methods;
   setup.seed = config.seed + static_cast<std::uint64_t>(run);
-  const PipelineOutput out = config.mode == Mode::offline ? run_offline(setup) : run_loopback(setup);
+  PipelineOutput out;
+  int attempts = 1;
+  if (config.mode == Mode::offline) {
+    out = run_offline(setup);
+  } else {
+    const auto stalled = [&config](const PipelineOutput& o) {
+      return config.max_late_ms > 0.0 &&
+             (o.sender_late_max_ms > config.max_late_ms || o.receiver_late_max_ms > config.max_late_ms);
+    };
+    for (;; ++attempts) {
+      out = run_loopback(setup);
+      if (!stalled(out)) break;
+      if (attempts == config.attempts) {
+        std::ostringstream s;
+        s << "sweep: the host stalled every loopback run at delay " << delay_ms << " ms, run " << run << " ("
+          << attempts << " attempts; the last: sender " << out.sender_late_max_ms << " ms, receiver "
+          << out.receiver_late_max_ms << " ms late, limit " << config.max_late_ms
+          << " ms): its figures would measure the host, not the link. Run it with less load beside it, or raise "
+             "--max-late";
+        throw RunError(s.str());
+      }
+    }
+  }
   const auto first = static_cast<std::size_t>(std::ceil(config.warmup_s * trajectory.rate_hz));
   std::vector<RunResult> results;
   for (std::size_t m = 0; m < methods.size(); ++m) {
@@ -216,6 +240,7 @@ std::vector<RunResult> run_point(const Trajectory& trajectory, const SweepConfig
     r.sender_late_max_ms = out.sender_late_max_ms;
     r.sender_bunched = out.sender_bunched;
     r.receiver_late_max_ms = out.receiver_late_max_ms;
+    r.attempts = attempts;
     results.push_back(std::move(r));
   }
   return results;
@@ -386,6 +411,7 @@ nlohmann::json result_json(const SweepResult& result) {
   for (const Crossover& c : crossovers(result))
     cross[kAxisNames[c.axis]].push_back({{"from", c.from}, {"to", c.to}, {"delay_ms", c.delay_ms}});
   j["crossovers_ms"] = cross;
+  if (result.config.mode == Mode::loopback) j["host_timing"] = host_timing_json(result);
   return j;
 }
 
@@ -408,6 +434,30 @@ std::vector<std::array<double, 3>> auto_ratios(const SweepResult& result) {
     out.push_back(r);
   }
   return out;
+}
+
+HostTiming host_timing(const SweepResult& result) {
+  HostTiming t;
+  const SweepConfig& c = result.config;
+  for (const RunResult& r : result.runs) {
+    if (r.method != c.methods.front()) continue;  // one sender and one receiving side per run
+    t.sender_late_max_ms = std::max(t.sender_late_max_ms, r.sender_late_max_ms);
+    t.receiver_late_max_ms = std::max(t.receiver_late_max_ms, r.receiver_late_max_ms);
+    t.sender_bunched_max = std::max(t.sender_bunched_max, r.sender_bunched);
+    t.runs_repeated += static_cast<std::uint64_t>(r.attempts - 1);
+    ++t.runs;
+  }
+  return t;
+}
+
+nlohmann::json host_timing_json(const SweepResult& result) {
+  const HostTiming t = host_timing(result);
+  return {{"sender_late_max_ms", t.sender_late_max_ms},
+          {"receiver_late_max_ms", t.receiver_late_max_ms},
+          {"sender_bunched_max", t.sender_bunched_max},
+          {"runs", t.runs},
+          {"runs_repeated_for_a_stall", t.runs_repeated},
+          {"max_late_ms", result.config.max_late_ms}};
 }
 
 nlohmann::json summary_json(const SweepResult& result) {

@@ -95,6 +95,14 @@ struct SweepConfig {
   /// profile has a rate limit (the MAC makes datagrams 52 bytes longer) or corruption
   /// (caught by the MAC instead of the codec's CRC) or duplicates (replays to the MAC).
   bool authenticate = true;
+  /// Loopback: a run whose sender or receiver woke more than max_late_ms after it meant to (a
+  /// platform stall: the samples due meanwhile leave in a burst, the slots due meanwhile play
+  /// late, which no network does and no offline run has) is not kept but run again, up to
+  /// `attempts` runs in all; when every one stalls the sweep fails (RunError) naming the point,
+  /// rather than report a figure that measures the host. 0: keep every run as it came. The
+  /// default is about twice the worst of 24 runs on an idle 2-core host (11.2 ms).
+  double max_late_ms = 20.0;
+  int attempts = 4;
   /// method overridden per run; auto's settings are predictor.auto_select.
   predictor::RemotePredictorConfig predictor;
   /// Throws std::invalid_argument naming the field.
@@ -122,6 +130,7 @@ struct RunResult {
   double sender_late_max_ms = 0.0;  ///< loopback: PipelineOutput::sender_late_max_ms
   std::uint64_t sender_bunched = 0;  ///< loopback: PipelineOutput::sender_bunched
   double receiver_late_max_ms = 0.0;  ///< loopback: PipelineOutput::receiver_late_max_ms
+  int attempts = 1;  ///< loopback: runs it took to get one no later than SweepConfig::max_late_ms
 };
 
 /// One run. Throws std::invalid_argument for a bad netem profile or config.
@@ -162,11 +171,25 @@ struct Crossover {
 };
 [[nodiscard]] std::vector<Crossover> crossovers(const SweepResult& result, bool include_auto = false);
 
+/// Loopback: how late the host ran the sweep's real-time threads, over the kept runs (one
+/// sender and one receiving side per run), and how many runs were repeated for a stall.
+struct HostTiming {
+  double sender_late_max_ms = 0.0;
+  double receiver_late_max_ms = 0.0;
+  std::uint64_t sender_bunched_max = 0;
+  std::uint64_t runs = 0;
+  std::uint64_t runs_repeated = 0;
+};
+[[nodiscard]] HostTiming host_timing(const SweepResult& result);
+/// HostTiming as JSON with the limit it was held to (`host_timing` in result_json, loopback only).
+[[nodiscard]] nlohmann::json host_timing_json(const SweepResult& result);
+
 /// sweep.csv: delay_ms,method,axis,run,rmse_mm,max_error_mm,overshoot_mm (one row per
 /// delay × method × axis × run). Throws telementor::CsvError / std::runtime_error on I/O errors.
 void write_sweep_csv(const std::filesystem::path& path, const SweepResult& result);
 /// The --json document: {"delays_ms":[..],"methods":{m:{"rmse_mm":{"x":[..],..},"rmse_std_mm":..}},
-/// "crossovers_ms":{"x":[{"from":..,"to":..,"delay_ms":..}],..}}.
+/// "crossovers_ms":{"x":[{"from":..,"to":..,"delay_ms":..}],..}}, and for a loopback sweep
+/// "host_timing" (host_timing_json).
 [[nodiscard]] nlohmann::json result_json(const SweepResult& result);
 /// summary.json: result_json plus the configuration, max error, overshoot, link counters,
 /// and auto's ratio to the best fixed method per delay and axis.
