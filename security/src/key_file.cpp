@@ -188,7 +188,12 @@ void write_key_file(const std::filesystem::path& path, const SessionKey& key, bo
     throw KeyFileError(name + ": already exists; refusing to overwrite it (use --force to replace the key)");
   }
   const std::filesystem::path dir = path.has_parent_path() ? path.parent_path() : std::filesystem::path(".");
-  std::string tmpl = (dir / ("." + path.filename().string() + ".tmp-XXXXXX")).string();
+  // Appended, not `"." + name`: at -O3 (the release tree tools/demo.sh builds) GCC 12 warns
+  // -Wrestrict, a false positive, on the const char* + std::string&& that inserts at the front.
+  std::string hidden = ".";
+  hidden += path.filename().string();
+  hidden += ".tmp-XXXXXX";
+  std::string tmpl = (dir / hidden).string();
   // mkstemp creates the file with mode 0600 whatever the umask: the key never sits on disk
   // with wider permissions, not even briefly.
   Fd f{::mkstemp(tmpl.data())};
