@@ -5,6 +5,7 @@
 #include <unistd.h>
 
 #include <charconv>
+#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -52,8 +53,10 @@ struct Options {
   bool no_plot = false;
   bool log_rmse = false;
   bool no_auth = false;
-  std::string max_late = "20ms";
-  int attempts = 4;
+  // The library's defaults, so --help cannot drift from what a SweepConfig does.
+  std::string max_late = core::format_duration(
+      std::chrono::duration_cast<core::Nanos>(std::chrono::duration<double, std::milli>(sw::SweepConfig{}.max_late_ms)));
+  int attempts = sw::SweepConfig{}.attempts;
   std::vector<std::string> sets;
 };
 
