@@ -121,7 +121,8 @@ predictor:                # receive-side prediction of the remote stylus (§3.6.
     high_order_after_horizons: 0  # kf4/adaptive carry weight only after this many horizons of evidence
     unseen_motion_ratio: 3  # kf4/adaptive carry weight on an axis only while kf4's correction to first-order
                             # is within this multiple of the largest one scored there (0 = off)
-    crossfade_s: 0.03     # a change of mixture fades in over this, s
+    crossfade_s: 0.01     # a change of mixture fades in over this, s
+    gate_skips_crossfade: true  # a candidate the unseen-motion gate shuts leaves at once, not over crossfade_s
     adaptive_ridge: 1000  # adaptive shares kf4's weight 1 : 1/this until their errors differ
 
 jitter_buffer:            # playout of remote samples (Appendix C.4)

@@ -4,7 +4,8 @@
 The corpus: the three presets (hand3d, drawing, handwriting), every t,x,y,z recording in the
 --recordings folders, and a generated family of short fast 3-D paths (minimum-jerk through
 random via points, `telementor trajectory`, seeded: 1.5-3 s, 1 kHz, sensor noise +-0.01-0.1 mm
-added by the sweep, peaks of several hundred to ~2500 mm/s). For every trajectory the fixed methods (none,
+added by the sweep, peaks of several hundred to ~2500 mm/s), and the presets cut to --cut
+lengths (1.5 and 2 s: their start weighs as a short path's, target 1.10). For every trajectory the fixed methods (none,
 first-order, kf4, adaptive) are swept once, then `auto` once per setting of the grid
 (`telementor sweep --set predictor.auto.KEY=VALUE`); the score of a (trajectory, setting) is
 the worst auto / best-fixed RMSE ratio over the delays and axes, as `telementor sweep` scores
@@ -12,8 +13,8 @@ it (the whole trajectory after its 0.25 s warm-up, so the start counts).
 
 Leave-one-out: for each trajectory in turn, the setting chosen on all the others (least worst
 score over them, each score divided by its family's target: 1.05 for presets and recordings,
-1.10 for the short family; ties by the geometric mean of the ratios; with --rule real-first,
-settings that miss a preset's or a recording's target rank after those that meet them all) is
+1.10 for the short family and the cut presets; ties by the geometric mean of the ratios; with --rule real-first,
+settings that miss a whole preset's or a recording's target rank after those that meet them all) is
 scored on the one left out. Prints the grid's best and the defaults' figures, the leave-one-out table (the
 chosen setting, the held-out worst ratio and where, the held-out geometric mean), and the
 overall geometric mean of the held-out ratios. --json writes everything. Exit status 1 when a
@@ -41,7 +42,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 FIXED = ["none", "first-order", "kf4", "adaptive"]
 DEFAULT_GRID = "settle_s=0.05,0.1,0.2;high_order_after_horizons=0,1,3;forgetting_s=2,6;initial=first-order,kf4"
-TARGET = {"preset": 1.05, "recording": 1.05, "short": 1.10}
+TARGET = {"preset": 1.05, "recording": 1.05, "short": 1.10, "cut": 1.10}
 
 
 def parse_grid(text: str) -> list:
@@ -85,6 +86,8 @@ def sweep(telementor: Path, item: dict, args, methods: list, setting: dict) -> d
            "--json"]
     if item["family"] == "preset":
         cmd += ["--duration", args.preset_duration]
+    elif item["family"] == "cut":
+        cmd += ["--duration", item["duration"]]
     if "noise_mm" in item:
         cmd += ["--noise-mm", str(item["noise_mm"])]
     for key, value in setting.items():
@@ -127,6 +130,9 @@ def main() -> int:
     ap.add_argument("--delays", default="10ms:100ms:10ms")
     ap.add_argument("--runs", type=int, default=1)
     ap.add_argument("--preset-duration", default="20s")
+    ap.add_argument("--cut", default="1.5s,2s",
+                    help="the presets cut to these lengths join the corpus too (target 1.10, as the short "
+                         "family: the start weighs as much there); empty: none")
     ap.add_argument("--grid", default=DEFAULT_GRID, help="key=v1,v2;key=... over predictor.auto.*")
     ap.add_argument("--jobs", type=int, default=os.cpu_count() or 1)
     ap.add_argument("--rule", choices=["minimax", "real-first"], default="minimax",
@@ -159,6 +165,9 @@ def main() -> int:
         family_dir = Path(args.keep) if args.keep else Path(tmp)
         family_dir.mkdir(parents=True, exist_ok=True)
         items += short_family(telementor, args.family, args.seed, family_dir)
+        for length in filter(None, (c.strip() for c in args.cut.split(","))):
+            items += [{"name": f"{p}_{length}", "trajectory": p, "family": "cut", "duration": length}
+                      for p in ("hand3d", "drawing", "handwriting")]
 
         with cf.ThreadPoolExecutor(max_workers=max(1, args.jobs)) as pool:
             fixed_jobs = {i: pool.submit(sweep, telementor, it, args, FIXED, {}) for i, it in enumerate(items)}
@@ -184,14 +193,16 @@ def main() -> int:
             return overall
         # real-first: a setting that buys a short synthetic path's ratio with a real hand's is
         # no gain to a user of the hrtc, so misses on presets and recordings rank first.
-        real = [worst[(i, s)][0] / TARGET[items[i]["family"]] for i in others if items[i]["family"] != "short"]
+        real = [worst[(i, s)][0] / TARGET[items[i]["family"]] for i in others
+                if items[i]["family"] not in ("short", "cut")]
         return (max([1.0] + real),) + overall
 
     d_index = grid.index(default)
     best_all = min(range(g), key=lambda s: objective(s, -1))
     print(f"corpus: {n} trajectories ({sum(it['family'] == 'preset' for it in items)} presets, "
           f"{sum(it['family'] == 'recording' for it in items)} recordings, "
-          f"{sum(it['family'] == 'short' for it in items)} short generated), {g} settings, delays {args.delays}, "
+          f"{sum(it['family'] == 'short' for it in items)} short generated, "
+          f"{sum(it['family'] == 'cut' for it in items)} presets cut short), {g} settings, delays {args.delays}, "
           f"{args.runs} run(s)")
     for name, s in (("defaults", d_index), ("best on all", best_all)):
         o = objective(s, -1)

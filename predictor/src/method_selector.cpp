@@ -170,6 +170,16 @@ void MethodSelector::choose(double beta) noexcept {
       softmin_target(i, mse, best);
     }
     for (std::size_t c = 0; c < kCandidates; ++c) output_[c](i) += beta * (target_[c](i) - output_[c](i));
+    if (config_.gate_skips_crossfade) {
+      // A scored candidate the gates shut has no evidence for this motion: its share leaves the
+      // output now, not over the cross-fade; the rest keep their proportions.
+      double kept = 0.0;
+      for (std::size_t c = 0; c < kCandidates; ++c) {
+        if (!std::isfinite(mse[c]) && enabled(c) && weight_[c](i) > 0.0) output_[c](i) = 0.0;
+        kept += output_[c](i);
+      }
+      for (std::size_t c = 0; c < kCandidates; ++c) output_[c](i) = kept > 1e-12 ? output_[c](i) / kept : target_[c](i);
+    }
   }
   for (std::size_t b = 0; b < kBasisMethods; ++b) {
     basis_weight_[b].setZero();

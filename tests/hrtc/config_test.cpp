@@ -218,11 +218,15 @@ TEST(Config, AutoSettingsAreReadAndValidated) {
   EXPECT_EQ(shipped.predictor.config.auto_select.high_order_after_horizons, d.high_order_after_horizons);
   EXPECT_EQ(shipped.predictor.config.auto_select.unseen_motion_ratio, d.unseen_motion_ratio);
   EXPECT_EQ(shipped.predictor.config.auto_select.crossfade_s, d.crossfade_s);
+  EXPECT_EQ(shipped.predictor.config.auto_select.gate_skips_crossfade, d.gate_skips_crossfade);
   EXPECT_EQ(shipped.predictor.config.auto_select.adaptive_ridge, d.adaptive_ridge);
   EXPECT_EQ(shipped.predictor.config.auto_select.combination, d.combination);
   EXPECT_EQ(shipped.predictor.config.auto_initial, predictor::RemotePredictorConfig{}.auto_initial);
   const HrtcConfig overridden = load_config(kConfigs / "trainee.yaml", {{"predictor.auto.forgetting_s", "4"}});
   EXPECT_EQ(overridden.predictor.config.auto_select.forgetting_s, 4.0);
+  EXPECT_FALSE(parse_config("predictor:\n  auto:\n    gate_skips_crossfade: false\n", "ok.yaml")
+                   .predictor.config.auto_select.gate_skips_crossfade);
+  EXPECT_EQ(error_of("predictor:\n  auto:\n    gate_skips_crossfade: 2\n").key(), "predictor.auto.gate_skips_crossfade");
 }
 
 TEST(ConfigErrors, GainSchedule) {

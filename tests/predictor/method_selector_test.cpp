@@ -274,6 +274,34 @@ TEST(MethodSelector, ASpeedBeyondAnythingScoredIsNotLeftToTheHold) {
   EXPECT_NEAR(off.basis_weights()[0].x(), 1.0, 1e-6);
 }
 
+TEST(MethodSelector, ACandidateTheGateShutsLeavesWithoutTheCrossFade) {
+  // The hold is best over a slow start; then a speed beyond anything scored shuts it. With a
+  // 1 s cross-fade it would keep most of its weight for the first samples of the stroke; with
+  // gate_skips_crossfade its share is gone at the next update, and what replaces it still
+  // fades in (first-order takes the rest at once only because it is the one left with weight).
+  // Without the option the old fade is kept: a change the evidence made, not the gate, fades.
+  for (const bool skip : {true, false}) {
+    tp::AutoSelectConfig config;
+    config.crossfade_s = 1.0;
+    config.unseen_motion_ratio = 3.0;
+    config.gate_skips_crossfade = skip;
+    MethodSelector s(config, 1);
+    s.set_corrections({Vec3(2.5, 0.0, 0.0), Vec3::Zero()});
+    feed(s, {0.0, 1.0, 2.0, 2.0}, 20000);  // 20 s: the fade has long reached the hold
+    ASSERT_GT(s.basis_weights()[0].x(), 0.99);
+    s.set_corrections({Vec3(-4.0, 0.0, 0.0), Vec3::Zero()});
+    s.update(kSpan_s);
+    double total = 0.0;
+    for (std::size_t b = 0; b < tp::kBasisMethods; ++b) total += s.basis_weights()[b].x();
+    EXPECT_NEAR(total, 1.0, 1e-12);
+    if (skip) {
+      EXPECT_EQ(s.basis_weights()[0].x(), 0.0);
+    } else {
+      EXPECT_GT(s.basis_weights()[0].x(), 0.98);  // one step of a 1 s fade
+    }
+  }
+}
+
 TEST(MethodSelector, AChangeOfHorizonDiscountsTheOldEvidence) {
   // 20 s at τ = 20 ms with kf4 best, then τ = 100 ms where first-order is: with the discount
   // the choice follows within a fraction of the forgetting time, without it takes longer.

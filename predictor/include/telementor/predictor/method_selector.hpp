@@ -77,9 +77,18 @@ struct AutoSelectConfig {
   /// exp(−(mse/mse_best − 1)/T), T this temperature (the relative excess error that costs a
   /// factor e of weight).
   double softmin_temperature = 0.1;
-  /// Cross-fade time between choices, s (≥ 0; 0 = switch at once). 0.03: judged by
-  /// leave-one-out over 0.01 and 0.03 (tools/sweep/README.md).
-  double crossfade_s = 0.03;
+  /// Cross-fade time between choices, s (≥ 0; 0 = switch at once). 0.01: judged by
+  /// leave-one-out over 0.01 and 0.03 with gate_skips_crossfade, on a corpus with the presets
+  /// cut to 1.5 and 2 s (tools/auto_loo.py, tools/sweep/README.md): there the start weighs, and
+  /// the mixture's targets move fast while its evidence is short. The loop's band limit
+  /// (scored_band_hz) smooths what the device renders either way.
+  double crossfade_s = 0.01;
+  /// A candidate that the unseen-motion gate (unseen_motion_ratio) shuts leaves the output at
+  /// once instead of over crossfade_s, the others keeping their proportions: the gate says its
+  /// evidence does not cover the motion now, and a hold fading out over the first tens of ms
+  /// of a stroke costs v·τ the whole time (hand3d cut to 2 s: 1.39 → 0.97× the best fixed
+  /// method at 10–30 ms). Judged by leave-one-out with crossfade_s.
+  bool gate_skips_crossfade = true;
   /// softmin: score the blends (none/first-order, none/kf4 halves) as candidates too
   /// (min_variance mixes the basis methods freely).
   bool blends = true;
