@@ -209,7 +209,7 @@ UpdateStatus ImmBank<L>::update(const Lanes& z_mm, double dt_s, const ImmStepMod
       TM_UNROLL_4
       for (int k = r; k < 4; ++k) P[sym(r, k)] -= (ph[r] * inv_s) * ph[k];
     exponent[i] = -0.5 * nu * nu * inv_s;
-    inv_sqrt_s[i] = s.rsqrt();
+    inv_sqrt_s[i] = inv_s.sqrt();  // 1/√s from 1/s: one division per model, not two
     best = best.max(exponent[i]);
   }
   Lanes total = Lanes::Zero();
