@@ -4,6 +4,13 @@
 #include <cmath>
 #include <utility>
 
+#if defined(__GNUC__) && defined(__x86_64__)
+#include <immintrin.h>
+#define TM_IMM_AVX 1
+#else
+#define TM_IMM_AVX 0
+#endif
+
 #include "telementor/error.hpp"
 #include "telementor/predictor/models.hpp"
 
@@ -53,9 +60,170 @@ void ImmStepModel::prepare(double dt, double alpha_per_s) noexcept {
 
 namespace detail {
 
+namespace {
+bool avx_allowed = true;
+}  // namespace
+
+bool imm_avx_available() noexcept {
+#if TM_IMM_AVX
+  static const bool has = __builtin_cpu_supports("avx") != 0;
+  return has;
+#else
+  return false;
+#endif
+}
+
+void set_imm_avx_allowed(bool allowed) noexcept { avx_allowed = allowed; }
+
+#if TM_IMM_AVX
+// ImmBank<4>'s mixing and per-model steps on 256-bit registers: one lane per axis, one
+// operation for all four where SSE2 needs two. These functions carry the AVX target themselves
+// (only they are compiled for it, and only called when the CPU has it), and they repeat the
+// generic code's operations in its order, without fused multiply-adds, so that the results
+// are bitwise the generic path's: only the width of the registers differs. What they inline
+// (Eigen's element access) stays inside them: no out-of-line function exists in two
+// instruction sets, so a CPU without AVX never meets an AVX instruction.
+struct ImmBankAvx {
+  using Bank = ImmBank<4>;
+  using Lanes = Bank::Lanes;
+
+  __attribute__((target("avx"))) static __m256d ld(const Lanes& a) noexcept { return _mm256_loadu_pd(a.data()); }
+  __attribute__((target("avx"))) static void st(Lanes& a, __m256d v) noexcept { _mm256_storeu_pd(a.data(), v); }
+  __attribute__((target("avx"))) static __m256d set1(double v) noexcept { return _mm256_set1_pd(v); }
+  __attribute__((target("avx"))) static __m256d add(__m256d a, __m256d b) noexcept { return _mm256_add_pd(a, b); }
+  __attribute__((target("avx"))) static __m256d sub(__m256d a, __m256d b) noexcept { return _mm256_sub_pd(a, b); }
+  __attribute__((target("avx"))) static __m256d mul(__m256d a, __m256d b) noexcept { return _mm256_mul_pd(a, b); }
+
+  __attribute__((target("avx"))) static void mix(Bank& k, double dt_s) noexcept {
+    const int models = k.models_;
+    const double p = -std::expm1(-k.config_.switch_rate_per_s * dt_s);
+    const double a = p / static_cast<double>(models - 1);
+    const double b = 1.0 - p;
+    __m256d mean[4];
+    for (auto& e : mean) e = _mm256_setzero_pd();
+    for (int m = 0; m < models; ++m) {
+      const auto i = static_cast<std::size_t>(m);
+      const __m256d mu = ld(k.mu_[i]);
+      TM_UNROLL_4
+      for (int c = 0; c < 4; ++c) mean[c] = add(mean[c], mul(mu, ld(k.x_[i][static_cast<std::size_t>(c)])));
+    }
+    __m256d d[kImmMaxModels][4];
+    __m256d shared[10];
+    for (auto& e : shared) e = _mm256_setzero_pd();
+    for (int m = 0; m < models; ++m) {
+      const auto i = static_cast<std::size_t>(m);
+      const __m256d mu = ld(k.mu_[i]);
+      TM_UNROLL_4
+      for (int c = 0; c < 4; ++c) d[i][c] = sub(ld(k.x_[i][static_cast<std::size_t>(c)]), mean[c]);
+      TM_UNROLL_4
+      for (int r = 0; r < 4; ++r)
+        TM_UNROLL_4
+        for (int c = r; c < 4; ++c) {
+          Lanes& e = k.p_[i][static_cast<std::size_t>(sym(r, c))];
+          const __m256d v = add(ld(e), mul(d[i][r], d[i][c]));
+          st(e, v);
+          shared[sym(r, c)] = add(shared[sym(r, c)], mul(mu, v));
+        }
+    }
+    const __m256d av = set1(a);
+    for (auto& e : shared) e = mul(e, av);
+    for (int m = 0; m < models; ++m) {
+      const auto i = static_cast<std::size_t>(m);
+      const __m256d own = mul(set1(b - a), ld(k.mu_[i]));
+      const __m256d c = add(av, own);
+      const __m256d inv_c = _mm256_div_pd(set1(1.0), c);
+      const __m256d f = mul(own, inv_c);
+      __m256d e[4];
+      TM_UNROLL_4
+      for (int q = 0; q < 4; ++q) {
+        e[q] = mul(f, d[i][q]);
+        st(k.x_[i][static_cast<std::size_t>(q)], add(mean[q], e[q]));
+      }
+      TM_UNROLL_4
+      for (int r = 0; r < 4; ++r)
+        TM_UNROLL_4
+        for (int q = r; q < 4; ++q) {
+          Lanes& v = k.p_[i][static_cast<std::size_t>(sym(r, q))];
+          st(v, sub(mul(add(shared[sym(r, q)], mul(own, ld(v))), inv_c), mul(e[r], e[q])));
+        }
+      st(k.mu_[i], c);
+    }
+  }
+
+  // Every model's prediction over the step (when `predict`) and its correction by z; the
+  // likelihoods' exponents and 1/√s, and their maximum per lane. Φ's and Q's entries are
+  // broadcast once for all the models.
+  __attribute__((target("avx"))) static void step(Bank& k, const Lanes& z_mm, bool predict, const ImmStepModel& model,
+                                                  std::array<Lanes, kImmMaxModels>& exponent,
+                                                  std::array<Lanes, kImmMaxModels>& inv_sqrt_s, Lanes& best) noexcept {
+    const Eigen::Matrix4d& phi = model.phi;
+    __m256d f[4][4];  // Φ's upper triangle, broadcast
+    for (int r = 0; r < 4; ++r)
+      for (int c = r; c < 4; ++c) f[r][c] = set1(phi(r, c));
+    const __m256d z = ld(z_mm), r_noise = set1(k.r_), one = set1(1.0), half = set1(-0.5);
+    __m256d top = _mm256_set1_pd(-INFINITY);
+    for (int m = 0; m < k.models_; ++m) {
+      const auto i = static_cast<std::size_t>(m);
+      __m256d x[4], P[10];
+      TM_UNROLL_4
+      for (int c = 0; c < 4; ++c) x[c] = ld(k.x_[i][static_cast<std::size_t>(c)]);
+      for (int c = 0; c < 10; ++c) P[c] = ld(k.p_[i][static_cast<std::size_t>(c)]);
+      if (predict) {
+        TM_UNROLL_4
+        for (int r = 0; r < 3; ++r)
+          TM_UNROLL_4
+          for (int c = r + 1; c < 4; ++c) x[r] = add(x[r], mul(f[r][c], x[c]));
+        x[3] = mul(x[3], f[3][3]);
+        __m256d A[16];
+        TM_UNROLL_4
+        for (int r = 0; r < 4; ++r)
+          TM_UNROLL_4
+          for (int c = 0; c < 4; ++c) {
+            __m256d v = r < 3 ? P[sym(r, c)] : mul(f[3][3], P[sym(3, c)]);
+            TM_UNROLL_4
+            for (int j = r + 1; j < 4; ++j) v = add(v, mul(f[r][j], P[sym(j, c)]));
+            A[r * 4 + c] = v;
+          }
+        const double q = k.q_[i];
+        TM_UNROLL_4
+        for (int c = 0; c < 4; ++c)
+          TM_UNROLL_4
+          for (int r = 0; r <= c; ++r) {
+            __m256d v = add(set1(q * model.unit_noise(r, c)), c < 3 ? A[r * 4 + c] : mul(f[3][3], A[r * 4 + 3]));
+            TM_UNROLL_4
+            for (int j = c + 1; j < 4; ++j) v = add(v, mul(A[r * 4 + j], f[c][j]));
+            P[sym(r, c)] = v;
+          }
+      }
+      const __m256d nu = sub(z, x[kPosition]);
+      const __m256d s = add(P[sym(0, 0)], r_noise);
+      const __m256d inv_s = _mm256_div_pd(one, s);
+      const __m256d ph[4] = {P[sym(0, 0)], P[sym(0, 1)], P[sym(0, 2)], P[sym(0, 3)]};
+      TM_UNROLL_4
+      for (int c = 0; c < 4; ++c) x[c] = add(x[c], mul(nu, mul(ph[c], inv_s)));
+      TM_UNROLL_4
+      for (int r = 0; r < 4; ++r)
+        TM_UNROLL_4
+        for (int c = r; c < 4; ++c) P[sym(r, c)] = sub(P[sym(r, c)], mul(mul(ph[r], inv_s), ph[c]));
+      TM_UNROLL_4
+      for (int c = 0; c < 4; ++c) st(k.x_[i][static_cast<std::size_t>(c)], x[c]);
+      for (int c = 0; c < 10; ++c) st(k.p_[i][static_cast<std::size_t>(c)], P[c]);
+      const __m256d ex = mul(mul(mul(half, nu), nu), inv_s);
+      st(exponent[i], ex);
+      st(inv_sqrt_s[i], _mm256_sqrt_pd(inv_s));
+      // The generic best.max(e) is Eigen's maxpd(e, best): best when they are equal or one is
+      // NaN. The same operand order here.
+      top = _mm256_max_pd(ex, top);
+    }
+    st(best, top);
+  }
+};
+#endif
+
 template <int L>
 ImmBank<L>::ImmBank(const ImmConfig& config) : config_(config), models_(config.models) {
   if (const std::string err = config.validate(); !err.empty()) throw InvalidArgument("IMM config: " + err);
+  avx_ = L == 4 && avx_allowed && imm_avx_available();
   r_ = config_.measurement_variance_mm2();
   for (int m = 0; m < models_; ++m) {
     q_[static_cast<std::size_t>(m)] = spectral_density(config_.alpha_per_s, config_.sigma_mm_s3(m));
@@ -156,6 +324,19 @@ UpdateStatus ImmBank<L>::update(const Lanes& z_mm, double dt_s, const ImmStepMod
     return UpdateStatus::initialized;
   }
   const bool predict = dt_s > 0.0;
+#if TM_IMM_AVX
+  if constexpr (L == 4) {
+    if (avx_) {
+      if (predict) ImmBankAvx::mix(*this, dt_s);
+      std::array<Lanes, kImmMaxModels> exponent;
+      std::array<Lanes, kImmMaxModels> inv_sqrt_s;
+      Lanes best = Lanes::Constant(-INFINITY);
+      ImmBankAvx::step(*this, z_mm, predict, step, exponent, inv_sqrt_s, best);
+      weigh(exponent, inv_sqrt_s, best);
+      return UpdateStatus::ok;
+    }
+  }
+#endif
   if (predict) mix(dt_s);
   const Eigen::Matrix4d& phi = step.phi;
   const Eigen::Matrix4d& unit_noise = step.unit_noise;
@@ -212,6 +393,13 @@ UpdateStatus ImmBank<L>::update(const Lanes& z_mm, double dt_s, const ImmStepMod
     inv_sqrt_s[i] = inv_s.sqrt();  // 1/√s from 1/s: one division per model, not two
     best = best.max(exponent[i]);
   }
+  weigh(exponent, inv_sqrt_s, best);
+  return UpdateStatus::ok;
+}
+
+template <int L>
+void ImmBank<L>::weigh(const std::array<Lanes, kImmMaxModels>& exponent, const std::array<Lanes, kImmMaxModels>& inv_sqrt_s,
+                       const Lanes& best) noexcept {
   Lanes total = Lanes::Zero();
   for (int m = 0; m < models_; ++m) {
     const auto i = static_cast<std::size_t>(m);
@@ -232,7 +420,6 @@ UpdateStatus ImmBank<L>::update(const Lanes& z_mm, double dt_s, const ImmStepMod
     combined_[k].setZero();
     for (int m = 0; m < models_; ++m) combined_[k] += mu_[static_cast<std::size_t>(m)] * x_[static_cast<std::size_t>(m)][k];
   }
-  return UpdateStatus::ok;
 }
 
 template <int L>

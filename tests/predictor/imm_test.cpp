@@ -126,6 +126,36 @@ TEST(Imm, EachLaneIsTheSingleAxisBank) {
   EXPECT_GT(three.effective_sigma_mm_s3(1), 3.0 * three.effective_sigma_mm_s3(0));
 }
 
+// The 256-bit path (on a CPU with AVX) must be the SSE2 path, bit for bit: same operations in
+// the same order, only wider registers. Skipped where the CPU has no AVX (nothing to compare).
+TEST(Imm, TheAvxPathIsBitwiseTheGenericPath) {
+  if (!tp::detail::imm_avx_available()) GTEST_SKIP() << "this CPU has no AVX";
+  tp::ImmConfig c;
+  c.resolution_mm = 0.05;
+  tp::detail::set_imm_avx_allowed(false);
+  tp::ImmJerkFilter3 generic(c);
+  tp::detail::set_imm_avx_allowed(true);
+  tp::ImmJerkFilter3 avx(c);
+  tp::UniformNoise noise(0.05, 5);
+  double t = 0.0;
+  for (int k = 0; k < 4000; ++k) {
+    const double dt = k == 0 ? 0.0 : (k % 5 == 0 ? 0.0023 : (k % 11 == 0 ? 0.0 : 0.001));
+    t += dt;
+    const Vec3 z = Vec3(30.0 * std::sin(2.0 * t), 300.0 * std::tanh(5.0 * (t - 2.0)),
+                        0.8 * std::exp(-3.0 * t) * std::sin(120.0 * std::numbers::pi * t)) +
+                   noise.vector();
+    ASSERT_EQ(avx.update(z, dt), generic.update(z, dt));
+    const tp::MotionState a = avx.state(), g = generic.state();
+    for (int i = 0; i < 3; ++i) {
+      ASSERT_EQ(a.position_mm(i), g.position_mm(i)) << k << " " << i;
+      ASSERT_EQ(a.velocity_mm_s(i), g.velocity_mm_s(i)) << k << " " << i;
+      ASSERT_EQ(a.acceleration_mm_s2(i), g.acceleration_mm_s2(i)) << k << " " << i;
+      ASSERT_EQ(a.jerk_mm_s3(i), g.jerk_mm_s3(i)) << k << " " << i;
+      for (int m = 0; m < c.models; ++m) ASSERT_EQ(avx.probability(i, m), generic.probability(i, m)) << k;
+    }
+  }
+}
+
 // A position with one bad coordinate is not a position: no axis takes it.
 TEST(Imm, ANonFiniteCoordinateRejectsTheWholeSample) {
   tp::ImmJerkFilter3 f;

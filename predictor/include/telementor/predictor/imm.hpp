@@ -79,11 +79,24 @@ struct ImmStepModel {
 
 namespace detail {
 
+/// Whether ImmBank<4> runs its mixing and per-model steps on 256-bit AVX (four lanes per
+/// operation) instead of SSE2 (two): true when the CPU has AVX, checked once. Both paths do
+/// the same IEEE operations in the same order, so their results are bitwise the same (tested).
+[[nodiscard]] bool imm_avx_available() noexcept;
+/// For tests and benchmarks: banks constructed after this call use AVX only if `allowed` and
+/// the CPU has it. Not thread-safe; setup time only.
+void set_imm_avx_allowed(bool allowed) noexcept;
+
 /// The IMM bank on L lanes at once, one axis per lane, in structure-of-arrays form: every
 /// element of every model's state and (symmetric, 10-entry) covariance is an L-wide array, so
 /// each step of the algorithm is one SIMD operation for all the axes (they share dt, Φ, Q and
-/// the models; only the data differ). L = 4 carries x, y, z and a spare lane (2 SSE2 packets);
+/// the models; only the data differ). L = 4 carries x, y, z and a spare lane: one AVX register
+/// where the CPU has AVX, else 2 SSE2 packets, bitwise the same results (imm_avx_available);
 /// L = 1 is the single-axis filter. The arithmetic per lane is the same as a scalar bank's.
+/// Cost of ImmJerkFilter3's update + predict (`predictor_bench --benchmark_filter=BM_Imm`,
+/// release, medians of 7, one run alternating the two builds): 0.69–0.77 µs at fixed steps and
+/// 0.80–0.88 µs at irregular ones with AVX, 1.03–1.12 and 1.16–1.23 µs on SSE2 alone; the
+/// thesis' UD filter (BM_Ud<4>) took 0.41–0.50 µs in the same run.
 /// Real-time safety: after construction, noexcept, fixed-size, allocation-free.
 template <int L>
 class ImmBank {
@@ -107,8 +120,13 @@ class ImmBank {
  private:
   using State = std::array<Lanes, 4>;   // p, v, a, j
   using Cov = std::array<Lanes, 10>;    // upper triangle, row by row: 00 01 02 03 11 12 13 22 23 33
+  friend struct ImmBankAvx;
   void start(const Lanes& z_mm) noexcept;
   void mix(double dt_s) noexcept;
+  // The model probabilities from the likelihoods' exponents (less their maximum) and 1/√s;
+  // then the combined estimate.
+  void weigh(const std::array<Lanes, kImmMaxModels>& exponent, const std::array<Lanes, kImmMaxModels>& inv_sqrt_s,
+             const Lanes& best) noexcept;
 
   ImmConfig config_;
   int models_;
@@ -119,6 +137,7 @@ class ImmBank {
   std::array<Lanes, kImmMaxModels> mu_{};
   State combined_{};
   bool initialized_ = false;
+  bool avx_ = false;  ///< L = 4 on a CPU with AVX: the 256-bit path (imm_avx_available)
 };
 
 extern template class ImmBank<1>;
