@@ -1,6 +1,7 @@
 #include "telementor/predictor/imm.hpp"
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <utility>
 
@@ -61,7 +62,7 @@ void ImmStepModel::prepare(double dt, double alpha_per_s) noexcept {
 namespace detail {
 
 namespace {
-bool avx_allowed = true;
+std::atomic<bool> avx_allowed{true};  // read at construction only
 }  // namespace
 
 bool imm_avx_available() noexcept {
@@ -73,7 +74,7 @@ bool imm_avx_available() noexcept {
 #endif
 }
 
-void set_imm_avx_allowed(bool allowed) noexcept { avx_allowed = allowed; }
+void set_imm_avx_allowed(bool allowed) noexcept { avx_allowed.store(allowed, std::memory_order_relaxed); }
 
 #if TM_IMM_AVX
 // ImmBank<4>'s mixing and per-model steps on 256-bit registers: one lane per axis, one
@@ -223,7 +224,7 @@ struct ImmBankAvx {
 template <int L>
 ImmBank<L>::ImmBank(const ImmConfig& config) : config_(config), models_(config.models) {
   if (const std::string err = config.validate(); !err.empty()) throw InvalidArgument("IMM config: " + err);
-  avx_ = L == 4 && avx_allowed && imm_avx_available();
+  avx_ = L == 4 && avx_allowed.load(std::memory_order_relaxed) && imm_avx_available();
   r_ = config_.measurement_variance_mm2();
   for (int m = 0; m < models_; ++m) {
     q_[static_cast<std::size_t>(m)] = spectral_density(config_.alpha_per_s, config_.sigma_mm_s3(m));

@@ -84,7 +84,7 @@ namespace detail {
 /// the same IEEE operations in the same order, so their results are bitwise the same (tested).
 [[nodiscard]] bool imm_avx_available() noexcept;
 /// For tests and benchmarks: banks constructed after this call use AVX only if `allowed` and
-/// the CPU has it. Not thread-safe; setup time only.
+/// the CPU has it (a bank keeps the path it was built with). Setup time only.
 void set_imm_avx_allowed(bool allowed) noexcept;
 
 /// The IMM bank on L lanes at once, one axis per lane, in structure-of-arrays form: every
