@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <cstdio>
 #include <complex>
 #include <numbers>
 #include <random>
@@ -50,6 +51,7 @@ void check_applicable(const EstimatorOptions& o) {
   const bool kf = is_kf(o.method);
   const bool adaptive = is_adaptive_kf(o.method);
   require(kf || o.method == EstimatorMethod::imm || !o.alpha_per_s, "--alpha applies to imm and the kf methods, not " + m);
+  require(o.method == EstimatorMethod::imm || !o.vibration_split_hz, "--vibration-split-hz applies to imm, not " + m);
   require(adaptive || (!o.sigma_min && !o.sigma_max && !o.sigma_step && !o.threshold_mm),
           "--sigma-min/--sigma-max/--sigma-step/--threshold-mm apply to kf4-adaptive and kf3-adaptive, not " + m);
   require((kf && !adaptive) || !o.sigma, "--sigma applies to kf4 and kf3 (fixed sigma), not " + m);
@@ -100,8 +102,10 @@ void run_imm(const PositionTrack& track, const EstimatorOptions& o, EstimatedTra
   ImmConfig c;
   c.resolution_mm = o.noise_mm;
   if (o.alpha_per_s) c.alpha_per_s = *o.alpha_per_s;
+  if (o.vibration_split_hz) c.vibration_split_hz = *o.vibration_split_hz;
   if (std::string err = c.validate(); !err.empty()) {
     if (err.rfind("alpha_per_s", 0) == 0) err = "--alpha" + err.substr(11);
+    if (err.rfind("vibration_split_hz", 0) == 0) err = "--vibration-split-hz" + err.substr(18);
     throw InvalidArgument(err);
   }
   ImmJerkFilter3 f(c);
@@ -212,6 +216,11 @@ std::string display_name(const EstimatorOptions& o) {
   if (o.method == EstimatorMethod::ls_adaptive) {
     name += " M<=" + std::to_string(o.window);
     if (o.fit == WindowFit::best_fit) name += " best";
+  }
+  if (o.method == EstimatorMethod::imm && o.vibration_split_hz && *o.vibration_split_hz > 0.0) {
+    char split[32];
+    std::snprintf(split, sizeof split, " vib>%gHz", *o.vibration_split_hz);
+    name += split;
   }
   return name;
 }

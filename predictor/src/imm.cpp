@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <atomic>
 #include <cmath>
+#include <numbers>
 #include <utility>
 
 #if defined(__GNUC__) && defined(__x86_64__)
@@ -43,6 +44,9 @@ std::string ImmConfig::validate() const {
   if (!positive(switch_rate_per_s)) return "switch_rate_per_s must be finite and > 0";
   if (!positive(initial_speed_mm_s)) return "initial_speed_mm_s must be finite and > 0";
   if (!positive(initial_acceleration_mm_s2)) return "initial_acceleration_mm_s2 must be finite and > 0";
+  if (!(std::isfinite(vibration_split_hz) && vibration_split_hz >= 0.0)) return "vibration_split_hz must be finite and >= 0";
+  if (!positive(vibration_window_s)) return "vibration_window_s must be finite and > 0";
+  if (!positive(shadow_follow_s)) return "shadow_follow_s must be finite and > 0";
   return {};
 }
 
@@ -228,6 +232,7 @@ ImmBank<L>::ImmBank(const ImmConfig& config) : config_(config), models_(config.m
   r_ = config_.measurement_variance_mm2();
   for (int m = 0; m < models_; ++m) {
     q_[static_cast<std::size_t>(m)] = spectral_density(config_.alpha_per_s, config_.sigma_mm_s3(m));
+    log_sigma_[static_cast<std::size_t>(m)] = std::log(config_.sigma_mm_s3(m));
   }
   reset();
 }
@@ -236,6 +241,7 @@ template <int L>
 void ImmBank<L>::reset() noexcept {
   initialized_ = false;
   for (auto& e : combined_) e.setZero();
+  vibration_weight_.setZero();
   for (int m = 0; m < kImmMaxModels; ++m) {
     const auto i = static_cast<std::size_t>(m);
     for (auto& e : x_[i]) e.setZero();
@@ -259,6 +265,17 @@ void ImmBank<L>::start(const Lanes& z_mm) noexcept {
     mu_[i].setConstant(1.0 / models_);
   }
   combined_ = x_[0];
+  // The shadow starts as the calmest model: it follows the bank's σ_j only while no vibration
+  // is seen, and a start that looks like one (noise) must not leave it at an agile σ_j.
+  const double log_sigma = log_sigma_[0];
+  shadow_x_ = x_[0];
+  shadow_p_ = p_[0];
+  shadow_p_[sym(3, 3)].setConstant(std::exp(2.0 * log_sigma));
+  shadow_log_sigma_.setConstant(log_sigma);
+  shadow_low_.setZero();
+  energy_high_.setZero();
+  energy_low_.setZero();
+  vibration_weight_.setZero();
   initialized_ = true;
 }
 
@@ -334,13 +351,12 @@ UpdateStatus ImmBank<L>::update(const Lanes& z_mm, double dt_s, const ImmStepMod
       Lanes best = Lanes::Constant(-INFINITY);
       ImmBankAvx::step(*this, z_mm, predict, step, exponent, inv_sqrt_s, best);
       weigh(exponent, inv_sqrt_s, best);
+      if (config_.vibration_split_hz > 0.0) shadow_step(z_mm, dt_s, predict, step);
       return UpdateStatus::ok;
     }
   }
 #endif
   if (predict) mix(dt_s);
-  const Eigen::Matrix4d& phi = step.phi;
-  const Eigen::Matrix4d& unit_noise = step.unit_noise;
   // The likelihood N(ν; 0, s) as e^{−ν²/2s − max}/√s, the max taken out of the exponents so the
   // best model never underflows.
   std::array<Lanes, kImmMaxModels> exponent;
@@ -348,53 +364,14 @@ UpdateStatus ImmBank<L>::update(const Lanes& z_mm, double dt_s, const ImmStepMod
   Lanes best = Lanes::Constant(-INFINITY);
   for (int m = 0; m < models_; ++m) {
     const auto i = static_cast<std::size_t>(m);
-    State& x = x_[i];
-    Cov& P = p_[i];
-    if (predict) {
-      // x ← Φx, Φ upper triangular: row r reads only rows ≥ r, so in place from the top.
-      // Φ's first three diagonal entries are exactly 1 (the Taylor terms T⁰/0!), only the
-      // jerk's decays: those multiplications are left out.
-      TM_UNROLL_4
-      for (int r = 0; r < 3; ++r)
-        TM_UNROLL_4
-        for (int k = r + 1; k < 4; ++k) x[r] += phi(r, k) * x[k];
-      x[3] *= phi(3, 3);
-      // P ← Φ·P·Φᵀ + q·Q₁ on the upper triangle: A = Φ·P, then P' = A·Φᵀ.
-      std::array<Lanes, 16> A;
-      TM_UNROLL_4
-      for (int r = 0; r < 4; ++r)
-        TM_UNROLL_4
-        for (int k = 0; k < 4; ++k) {
-          Lanes v = r < 3 ? P[sym(r, k)] : phi(3, 3) * P[sym(3, k)];
-          TM_UNROLL_4
-          for (int j = r + 1; j < 4; ++j) v += phi(r, j) * P[sym(j, k)];
-          A[r * 4 + k] = v;
-        }
-      TM_UNROLL_4
-      for (int k = 0; k < 4; ++k)
-        TM_UNROLL_4
-        for (int r = 0; r <= k; ++r) {
-          Lanes v = q_[i] * unit_noise(r, k) + (k < 3 ? A[r * 4 + k] : phi(3, 3) * A[r * 4 + 3]);
-          TM_UNROLL_4
-          for (int j = k + 1; j < 4; ++j) v += A[r * 4 + j] * phi(k, j);
-          P[sym(r, k)] = v;
-        }
-    }
-    const Lanes nu = z_mm - x[kPosition];
-    const Lanes s = P[sym(0, 0)] + r_;
-    const Lanes inv_s = s.inverse();
-    const State ph{P[sym(0, 0)], P[sym(0, 1)], P[sym(0, 2)], P[sym(0, 3)]};
-    TM_UNROLL_4
-    for (int k = 0; k < 4; ++k) x[k] += nu * (ph[k] * inv_s);
-    TM_UNROLL_4
-    for (int r = 0; r < 4; ++r)
-      TM_UNROLL_4
-      for (int k = r; k < 4; ++k) P[sym(r, k)] -= (ph[r] * inv_s) * ph[k];
+    Lanes nu, inv_s;
+    kf_step(x_[i], p_[i], q_[i], z_mm, predict, step, nu, inv_s);
     exponent[i] = -0.5 * nu * nu * inv_s;
     inv_sqrt_s[i] = inv_s.sqrt();  // 1/√s from 1/s: one division per model, not two
     best = best.max(exponent[i]);
   }
   weigh(exponent, inv_sqrt_s, best);
+  if (config_.vibration_split_hz > 0.0) shadow_step(z_mm, dt_s, predict, step);
   return UpdateStatus::ok;
 }
 
@@ -421,6 +398,96 @@ void ImmBank<L>::weigh(const std::array<Lanes, kImmMaxModels>& exponent, const s
     combined_[k].setZero();
     for (int m = 0; m < models_; ++m) combined_[k] += mu_[static_cast<std::size_t>(m)] * x_[static_cast<std::size_t>(m)][k];
   }
+}
+
+// One jerk model's prediction over the step (when `predict`, with spectral density q: one
+// value for a model, one per lane for the shadow) and its correction by z; the innovation ν and
+// 1/s for the likelihood.
+template <int L>
+template <class Q>
+void ImmBank<L>::kf_step(State& x, Cov& P, const Q& q, const Lanes& z_mm, bool predict, const ImmStepModel& step,
+                         Lanes& nu, Lanes& inv_s) const noexcept {
+  const Eigen::Matrix4d& phi = step.phi;
+  const Eigen::Matrix4d& unit_noise = step.unit_noise;
+  if (predict) {
+    // x ← Φx, Φ upper triangular: row r reads only rows ≥ r, so in place from the top.
+    // Φ's first three diagonal entries are exactly 1 (the Taylor terms T⁰/0!), only the
+    // jerk's decays: those multiplications are left out.
+    TM_UNROLL_4
+    for (int r = 0; r < 3; ++r)
+      TM_UNROLL_4
+      for (int k = r + 1; k < 4; ++k) x[r] += phi(r, k) * x[k];
+    x[3] *= phi(3, 3);
+    // P ← Φ·P·Φᵀ + q·Q₁ on the upper triangle: A = Φ·P, then P' = A·Φᵀ.
+    std::array<Lanes, 16> A;
+    TM_UNROLL_4
+    for (int r = 0; r < 4; ++r)
+      TM_UNROLL_4
+      for (int k = 0; k < 4; ++k) {
+        Lanes v = r < 3 ? P[sym(r, k)] : phi(3, 3) * P[sym(3, k)];
+        TM_UNROLL_4
+        for (int j = r + 1; j < 4; ++j) v += phi(r, j) * P[sym(j, k)];
+        A[r * 4 + k] = v;
+      }
+    TM_UNROLL_4
+    for (int k = 0; k < 4; ++k)
+      TM_UNROLL_4
+      for (int r = 0; r <= k; ++r) {
+        Lanes v = q * unit_noise(r, k) + (k < 3 ? A[r * 4 + k] : phi(3, 3) * A[r * 4 + 3]);
+        TM_UNROLL_4
+        for (int j = k + 1; j < 4; ++j) v += A[r * 4 + j] * phi(k, j);
+        P[sym(r, k)] = v;
+      }
+  }
+  nu = z_mm - x[kPosition];
+  const Lanes s = P[sym(0, 0)] + r_;
+  inv_s = s.inverse();
+  const State ph{P[sym(0, 0)], P[sym(0, 1)], P[sym(0, 2)], P[sym(0, 3)]};
+  TM_UNROLL_4
+  for (int k = 0; k < 4; ++k) x[k] += nu * (ph[k] * inv_s);
+  TM_UNROLL_4
+  for (int r = 0; r < 4; ++r)
+    TM_UNROLL_4
+    for (int k = r; k < 4; ++k) P[sym(r, k)] -= (ph[r] * inv_s) * ph[k];
+}
+
+// The shadow: one jerk model outside the bank (never mixed), whose σ_j follows the bank's
+// effective σ_j (forgetting shadow_follow_s) except while a vibration is seen. The bank's
+// acceleration minus the shadow's is split at vibration_split_hz: smooth motion the bank
+// follows faster than the shadow leaves the difference below the split; a vibration the bank
+// chases leaves it above. The share r of the energy above (averaged over vibration_window_s)
+// sets w = r², and the output's acceleration is w · the shadow's + (1 − w) · the bank's.
+template <int L>
+void ImmBank<L>::shadow_step(const Lanes& z_mm, double dt_s, bool predict, const ImmStepModel& step) noexcept {
+  Lanes log_sigma = Lanes::Zero();
+  for (int m = 0; m < models_; ++m)
+    log_sigma += mu_[static_cast<std::size_t>(m)] * log_sigma_[static_cast<std::size_t>(m)];
+  const Lanes q = (2.0 * config_.alpha_per_s) * (2.0 * shadow_log_sigma_).exp();  // 2ασ²
+  Lanes nu, inv_s;
+  kf_step(shadow_x_, shadow_p_, q, z_mm, predict, step, nu, inv_s);
+  const Lanes diff = combined_[kAcceleration] - shadow_x_[kAcceleration];
+  if (dt_s != shadow_dt_s_) {  // the step's smoothing factors, recomputed only when dt changes
+    shadow_dt_s_ = dt_s;
+    // 1 − e^{−x} on one packet of exponentials: at dt ≤ 0.1 s every x ≥ 1e-4, where the
+    // rounding of the difference stays below 1e-12.
+    const Eigen::Array4d x(2.0 * std::numbers::pi * config_.vibration_split_hz * dt_s, dt_s / config_.vibration_window_s,
+                           dt_s / config_.shadow_follow_s, 0.0);
+    const Eigen::Array4d w = 1.0 - (-x).exp();
+    shadow_split_ = w(0);
+    shadow_window_ = w(1);
+    shadow_follow_ = w(2);
+  }
+  const double split = shadow_split_, window = shadow_window_, follow = shadow_follow_;
+  shadow_low_ += split * (diff - shadow_low_);
+  const Lanes high = diff - shadow_low_;
+  energy_high_ += window * (high * high - energy_high_);
+  energy_low_ += window * (shadow_low_ * shadow_low_ - energy_low_);
+  const Lanes total = energy_high_ + energy_low_;
+  const Lanes r = (total > 0.0).select(energy_high_ / total, Lanes::Zero());
+  vibration_weight_ = r * r;
+  shadow_log_sigma_ += follow * (1.0 - vibration_weight_) * (log_sigma - shadow_log_sigma_);
+  combined_[kAcceleration] =
+      vibration_weight_ * shadow_x_[kAcceleration] + (1.0 - vibration_weight_) * combined_[kAcceleration];
 }
 
 template <int L>

@@ -7,6 +7,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <string>
 #include <vector>
 
 #include "telementor/predictor/least_squares.hpp"
@@ -141,6 +142,19 @@ TEST(Estimation, RejectsOptionsThatDoNotApply) {
   o = {};
   o.fit = tp::WindowFit::best_fit;  // end-fit / best-fit is ls-adaptive's
   EXPECT_THROW((void)tp::estimate_track(track, o), telementor::InvalidArgument);
+  o = {};
+  o.method = tp::EstimatorMethod::kf4;
+  o.vibration_split_hz = 15.0;  // the shadow model is the IMM's
+  EXPECT_THROW((void)tp::estimate_track(track, o), telementor::InvalidArgument);
+  o.method = tp::EstimatorMethod::imm;
+  EXPECT_NO_THROW((void)tp::estimate_track(track, o));
+  o.vibration_split_hz = -1.0;
+  try {
+    (void)tp::estimate_track(track, o);
+    ADD_FAILURE() << "a negative split was taken";
+  } catch (const telementor::InvalidArgument& e) {
+    EXPECT_NE(std::string(e.what()).find("--vibration-split-hz"), std::string::npos) << e.what();
+  }
   o = {};
   track.t_s[5] = track.t_s[4];
   EXPECT_THROW((void)tp::estimate_track(track, o), telementor::InvalidArgument);

@@ -7,6 +7,7 @@
 
 #include <array>
 #include <cmath>
+#include <cstdio>
 #include <numbers>
 #include <vector>
 
@@ -154,6 +155,54 @@ TEST(Imm, TheAvxPathIsBitwiseTheGenericPath) {
       for (int m = 0; m < c.models; ++m) ASSERT_EQ(avx.probability(i, m), generic.probability(i, m)) << k;
     }
   }
+}
+
+// The shadow model (ImmConfig::vibration_split_hz): on a slow reach with decaying 40 Hz contact
+// vibrations the output's acceleration leaves the vibration the bank chases late, so it errs
+// less against the truth (vibration included); on the same reach without vibration it changes
+// the acceleration little. Position and velocity are the bank's either way.
+TEST(Imm, TheShadowKeepsTheMotionsAccelerationThroughAVibration) {
+  const auto a_rmse = [](double split_hz, bool vibrate, double* v_rmse) {
+    tp::ImmConfig c;
+    c.resolution_mm = 0.03;
+    c.vibration_split_hz = split_hz;
+    tp::ImmJerkFilter3 f(c);
+    tp::UniformNoise noise(0.03, 3);
+    double sa = 0.0, sv = 0.0;
+    int n = 0;
+    for (int k = 0; k <= 2000; ++k) {
+      const double t = 1e-3 * k;
+      // A 100 mm reach (smooth, peak 190 mm/s) and, when vibrating, 0.5 mm at 40 Hz decaying
+      // over 50 ms from t = 0.6 and 1.3 s, along x.
+      const double w = 2.0 * std::numbers::pi * 0.5;
+      double x = 50.0 * (1.0 - std::cos(w * t)), v = 50.0 * w * std::sin(w * t), a = 50.0 * w * w * std::cos(w * t);
+      if (vibrate) {
+        for (const double t0 : {0.6, 1.3}) {
+          if (t < t0) continue;
+          const double u = t - t0, om = 2.0 * std::numbers::pi * 40.0, e = std::exp(-u / 0.05), d = -1.0 / 0.05;
+          x += 0.5 * e * std::sin(om * u);
+          v += 0.5 * e * (d * std::sin(om * u) + om * std::cos(om * u));
+          a += 0.5 * e * ((d * d - om * om) * std::sin(om * u) + 2.0 * d * om * std::cos(om * u));
+        }
+      }
+      f.update(Vec3(x, 0.0, 0.0) + noise.vector(), k == 0 ? 0.0 : 1e-3);
+      if (t < 0.1) continue;
+      sa += std::pow(f.state().acceleration_mm_s2.x() - a, 2);
+      sv += std::pow(f.state().velocity_mm_s.x() - v, 2);
+      ++n;
+    }
+    *v_rmse = std::sqrt(sv / n);
+    return std::sqrt(sa / n);
+  };
+  double v_off = 0.0, v_on = 0.0;
+  const double vib_off = a_rmse(0.0, true, &v_off), vib_on = a_rmse(15.0, true, &v_on);
+  std::printf("vibrating: a RMSE %.1f -> %.1f mm/s^2 with the shadow\n", vib_off, vib_on);
+  EXPECT_LT(vib_on, 0.8 * vib_off);
+  EXPECT_EQ(v_on, v_off);
+  const double smooth_off = a_rmse(0.0, false, &v_off), smooth_on = a_rmse(15.0, false, &v_on);
+  std::printf("smooth: a RMSE %.1f -> %.1f mm/s^2 with the shadow\n", smooth_off, smooth_on);
+  EXPECT_LT(smooth_on, 1.1 * smooth_off);
+  EXPECT_EQ(v_on, v_off);
 }
 
 // A position with one bad coordinate is not a position: no axis takes it.

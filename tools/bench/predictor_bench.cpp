@@ -117,10 +117,19 @@ void BM_Imm(benchmark::State& state) {
   run_steps(state, f, make_input(state.range(0) != 0));
 }
 
+// The same with the shadow model for vibration on (ImmConfig::vibration_split_hz).
+void BM_ImmShadow(benchmark::State& state) {
+  tp::ImmConfig c;
+  c.vibration_split_hz = 15.0;
+  tp::ImmJerkFilter3 f(c);
+  run_steps(state, f, make_input(state.range(0) != 0));
+}
+
 }  // namespace
 
 // Arg 0: fixed 1 ms steps; arg 1: irregular 0.5–2 ms steps.
 BENCHMARK(BM_Imm)->ArgName("irregular")->Arg(0)->Arg(1);
+BENCHMARK(BM_ImmShadow)->ArgName("irregular")->Arg(0)->Arg(1);
 BENCHMARK_TEMPLATE(BM_Ud, 4)->ArgName("irregular")->Arg(0)->Arg(1);
 BENCHMARK_TEMPLATE(BM_UdAdaptive, 4)->ArgName("irregular")->Arg(0)->Arg(1);
 BENCHMARK_TEMPLATE(BM_Covariance, 4)->ArgName("irregular")->Arg(0)->Arg(1);

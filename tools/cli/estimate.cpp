@@ -37,7 +37,7 @@ struct Options {
   double noise_mm = 0.03;
   std::string fit = "end";
   CLI::Option* fit_option = nullptr;
-  Parameter alpha, sigma, sigma_min, sigma_max, sigma_step, threshold_mm;
+  Parameter alpha, sigma, sigma_min, sigma_max, sigma_step, threshold_mm, vibration_split_hz;
   std::string input;
   std::string output;
 };
@@ -66,6 +66,7 @@ int run(const Options& o) {
   options.sigma_max = o.sigma_max.get();
   options.sigma_step = o.sigma_step.get();
   options.threshold_mm = o.threshold_mm.get();
+  options.vibration_split_hz = o.vibration_split_hz.get();
 
   refuse_overwriting_inputs({o.input}, {o.output}, "-o");
   tp::PositionTrack track;
@@ -119,6 +120,8 @@ const bool registered = register_command(
        sub.add_option("--noise-mm", o->noise_mm, "sensor resolution: uniform +-noise per axis, mm (sets R = noise^2/3)")
            ->capture_default_str();
        add_parameter(sub, o->alpha, "--alpha", "imm/KF maneuver rate alpha, 1/s (default 1)");
+       add_parameter(sub, o->vibration_split_hz, "--vibration-split-hz",
+                     "imm: the acceleration leans on a shadow model while the bank's acceleration has most of its difference from it above this, Hz (e.g. 15; default 0 = off; predictor/imm.hpp)");
        add_parameter(sub, o->sigma, "--sigma", "kf4/kf3 fixed sigma: jerk mm/s^3 or acceleration mm/s^2");
        add_parameter(sub, o->sigma_min, "--sigma-min", "adaptive KF: lower sigma bound and start value");
        add_parameter(sub, o->sigma_max, "--sigma-max", "adaptive KF: upper sigma bound");

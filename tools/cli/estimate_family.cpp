@@ -6,6 +6,7 @@
 #include <iostream>
 #include <memory>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -23,6 +24,7 @@ struct Options {
   std::size_t members = 48;
   std::uint64_t seed = 2026;
   std::vector<std::string> methods;
+  std::optional<double> vibration_split_hz;
   bool json = false;
   bool quiet = false;
 };
@@ -60,11 +62,14 @@ int run(const Options& o) {
   tp::EstimateFamilyConfig cfg;
   cfg.members = o.members;
   cfg.seed = o.seed;
-  for (const auto& name : o.methods) {
+  std::vector<std::string> names = o.methods;
+  if (names.empty() && o.vibration_split_hz) names = {"imm", "kf4-adaptive"};  // the defaults, to set it on imm
+  for (const auto& name : names) {
     const auto m = tp::parse_estimator_method(name);
     if (!m) throw telementor::UsageError("--method: unknown method '" + name + "'");
     tp::EstimatorOptions opt;
     opt.method = *m;
+    if (*m == tp::EstimatorMethod::imm) opt.vibration_split_hz = o.vibration_split_hz;
     cfg.methods.push_back(opt);
   }
   tp::EstimateFamilyResult r;
@@ -131,6 +136,8 @@ const bool registered = register_command(
        sub.add_option("--members", o->members, "family size (odd members vibrate)")->capture_default_str();
        sub.add_option("--seed", o->seed, "family seed")->capture_default_str();
        sub.add_option("--method", o->methods, "methods to score (repeatable; default imm and kf4-adaptive)");
+       sub.add_option("--vibration-split-hz", o->vibration_split_hz,
+                      "imm: with the shadow model for vibration, split at this, Hz (e.g. 15; predictor/imm.hpp)");
        sub.add_flag("--json", o->json, "print the members and ratios as JSON");
        sub.add_flag("--quiet", o->quiet, "print the distribution only");
        return [o] { return run(*o); };

@@ -52,6 +52,7 @@ struct EstimatorOptions {
   std::optional<double> sigma_step;
   std::optional<double> sigma;  ///< σ for the fixed-σ KFs
   std::optional<double> threshold_mm;
+  std::optional<double> vibration_split_hz;  ///< imm: ImmConfig::vibration_split_hz (the shadow), Hz
 };
 
 /// Estimated kinematics per input sample.

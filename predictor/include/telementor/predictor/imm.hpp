@@ -57,6 +57,26 @@ struct ImmConfig {
   /// Prior standard deviations at the first sample, mm/s and mm/s² (the hand may already move).
   double initial_speed_mm_s = 1.0e3;
   double initial_acceleration_mm_s2 = 3.0e4;
+  /// Vibration (contact transients, 20–80 Hz, Chapter 4) against hand motion (below ~10 Hz):
+  /// the bank's agile models chase a vibration late, near anti-phase, so its acceleration errs
+  /// by about twice the vibration's own. A shadow model outside the bank, whose σ_j follows the
+  /// bank's but stops while a vibration is seen, keeps the motion's acceleration; the output's
+  /// acceleration leans on it by w = r², r the share of the bank − shadow difference above
+  /// vibration_split_hz, Hz (energy averaged over vibration_window_s). 0 = no shadow (the
+  /// default). Position and velocity are the bank's either way.
+  ///
+  /// Measured at 15 Hz (split, window and w = r² chosen on the family's seed 2026; seeds 1, 2,
+  /// 3, 4 and 77 held out): members over the 1.25 acceleration bound, vibrating + smooth, 15 + 1
+  /// → 5 + 1, 21 + 1 → 7 + 2, 21 + 1 → 9 + 0, 14 + 0 → 12 + 0, 14 + 2 → 3 + 0, 19 + 2 → 12 + 2;
+  /// velocity unchanged; Table 3.4's acceleration σ 102.6 → 101.7 mm/s². Off by default because
+  /// the sender's a feeds the receiver's `auto`, whose leave-one-out choice it moves (one short
+  /// path's worst ratio 1.72 → 1.87 makes the folds pick the older cross-fade settings);
+  /// tools/sweep/README.md. `telementor estimate --vibration-split-hz 15` turns it on. Cost
+  /// (BM_ImmShadow): about 0.1 µs at fixed steps, 0.2 µs at irregular ones.
+  double vibration_split_hz = 0.0;
+  double vibration_window_s = 0.01;
+  /// Time constant with which the shadow's log σ_j follows the bank's effective one, s.
+  double shadow_follow_s = 0.05;
 
   /// Empty if valid, else the field and what is expected.
   [[nodiscard]] std::string validate() const;
@@ -127,17 +147,29 @@ class ImmBank {
   // then the combined estimate.
   void weigh(const std::array<Lanes, kImmMaxModels>& exponent, const std::array<Lanes, kImmMaxModels>& inv_sqrt_s,
              const Lanes& best) noexcept;
+  template <class Q>
+  void kf_step(State& x, Cov& P, const Q& q, const Lanes& z_mm, bool predict, const ImmStepModel& step, Lanes& nu,
+               Lanes& inv_s) const noexcept;
+  void shadow_step(const Lanes& z_mm, double dt_s, bool predict, const ImmStepModel& step) noexcept;
 
   ImmConfig config_;
   int models_;
   double r_;
   std::array<double, kImmMaxModels> q_{};  ///< spectral density 2ασ² per model
+  std::array<double, kImmMaxModels> log_sigma_{};  ///< ln σ_j per model
   std::array<State, kImmMaxModels> x_{};
   std::array<Cov, kImmMaxModels> p_{};
   std::array<Lanes, kImmMaxModels> mu_{};
   State combined_{};
   bool initialized_ = false;
   bool avx_ = false;  ///< L = 4 on a CPU with AVX: the 256-bit path (imm_avx_available)
+  // The shadow model (ImmConfig::vibration_split_hz) and its vibration detector.
+  State shadow_x_{};
+  Cov shadow_p_{};
+  Lanes shadow_log_sigma_ = Lanes::Zero();
+  Lanes shadow_low_ = Lanes::Zero(), energy_high_ = Lanes::Zero(), energy_low_ = Lanes::Zero();
+  Lanes vibration_weight_ = Lanes::Zero();
+  double shadow_dt_s_ = -1.0, shadow_split_ = 0.0, shadow_window_ = 0.0, shadow_follow_ = 0.0;
 };
 
 extern template class ImmBank<1>;
