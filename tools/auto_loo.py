@@ -2,29 +2,29 @@
 """Judges `auto`'s guards and settings by leave-one-out (issue 13, item 3).
 
 The corpus: the three presets (hand3d, drawing, handwriting), every t,x,y,z recording in the
---recordings folders, and a generated family of short fast 3-D paths (minimum-jerk through
-random via points, `telementor trajectory`, seeded: 1.5-3 s, 1 kHz, sensor noise +-0.01-0.1 mm
-added by the sweep, peaks of several hundred to ~2500 mm/s), and the presets cut to --cut
-lengths (1.5 and 2 s: their start weighs as a short path's, target 1.10). For every trajectory the fixed methods (none,
-first-order, kf4, adaptive) are swept once, then `auto` once per setting of the grid
-(`telementor sweep --set predictor.auto.KEY=VALUE`); the score of a (trajectory, setting) is
-the worst auto / best-fixed RMSE ratio over the delays and axes, as `telementor sweep` scores
-it (the whole trajectory after its 0.25 s warm-up, so the start counts).
+--recordings folders, and a generated family of short fast 3-D paths (minimum-jerk through random
+via points, `telementor trajectory`, seeded: 1.5-3 s, 1 kHz, sensor noise +-0.01-0.1 mm added by
+the sweep, peaks of several hundred to ~2500 mm/s), and the presets cut to --cut lengths (1.5 and
+2 s: their start weighs as a short path's, target 1.10). For every trajectory the fixed methods
+(none, first-order, kf4, adaptive) are swept once, then `auto` once per setting of the grid
+(`telementor sweep --set predictor.auto.KEY=VALUE`); the score of a (trajectory, setting) is the
+worst auto / best-fixed RMSE ratio over the delays and axes, as `telementor sweep` scores it (the
+whole trajectory after its 0.25 s warm-up, so the start counts).
 
 Leave-one-out: for each trajectory in turn, the setting chosen on all the others (least worst
-score over them, each score divided by its family's target: 1.05 for presets and recordings,
-1.10 for the short family and the cut presets; ties by the geometric mean of the ratios; with --rule real-first,
-settings that miss a whole preset's or a recording's target rank after those that meet them all) is
-scored on the one left out. Prints the grid's best and the defaults' figures, the leave-one-out table (the
-chosen setting, the held-out worst ratio and where, the held-out geometric mean), and the
-overall geometric mean of the held-out ratios. --json writes everything. Exit status 1 when a
-trajectory left out misses its target, 0 when none does.
+score over them, each score divided by its family's target: 1.05 for presets and recordings, 1.10
+for the short family and the cut presets; ties by the geometric mean of the ratios; with --rule
+real-first, settings that miss a whole preset's or a recording's target rank after those that meet
+them all) is scored on the one left out. Prints the grid's best and the defaults' figures, the
+leave-one-out table (the chosen setting, the held-out worst ratio and where, the held-out
+geometric mean), and the overall geometric mean of the held-out ratios. --json writes everything.
+Exit status 1 when a trajectory left out misses its target, 0 when none does.
 
   tools/auto_loo.py --build build/ci [--recordings tests/data/fmkit-leap ../shared/data/fmkit-leap]
                     [--family 12] [--seed 2026] [--delays 10ms:100ms:10ms] [--runs 1]
                     [--grid "settle_s=0.05,0.2;high_order_after_horizons=0,1,3"]
-                    [--rule minimax|real-first] [--json FILE]
-About 0.2-1 s of one core per sweep; the default grid (36 settings) over 23 trajectories
+                    [--cut 1.5s,2s] [--rule minimax|real-first] [--json FILE]
+About 0.2-1 s of one core per sweep; the default grid (36 settings) over 29 trajectories
 takes a few minutes on 2 cores.
 """
 import argparse
