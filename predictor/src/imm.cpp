@@ -55,12 +55,20 @@ double ImmConfig::sigma_mm_s3(int m) const noexcept {
   return sigma_low_mm_s3 * std::pow(sigma_high_mm_s3 / sigma_low_mm_s3, f);
 }
 
-void ImmStepModel::prepare(double dt, double alpha_per_s) noexcept {
-  if (dt == dt_s && alpha_per_s == alpha_) return;
+void ImmStepModel::prepare(double dt, const ImmConfig& config) noexcept {
+  if (dt == dt_s) return;
   dt_s = dt;
-  alpha_ = alpha_per_s;
-  phi = markov_transition<4>(dt, alpha_per_s);
-  unit_noise = markov_process_noise_unit<4>(dt, alpha_per_s);
+  phi = markov_transition<4>(dt, config.alpha_per_s);
+  unit_noise = markov_process_noise_unit<4>(dt, config.alpha_per_s);
+  if (!(config.vibration_split_hz > 0.0)) return;
+  // 1 − e^{−x} on one packet of exponentials: at dt ≤ 0.1 s every x ≥ 1e-4, where the rounding
+  // of the difference stays below 1e-12.
+  const Eigen::Array4d x(2.0 * std::numbers::pi * config.vibration_split_hz * dt, dt / config.vibration_window_s,
+                         dt / config.shadow_follow_s, 0.0);
+  const Eigen::Array4d w = 1.0 - (-x).exp();
+  shadow_split = w(0);
+  shadow_window = w(1);
+  shadow_follow = w(2);
 }
 
 namespace detail {
@@ -267,11 +275,9 @@ void ImmBank<L>::start(const Lanes& z_mm) noexcept {
   combined_ = x_[0];
   // The shadow starts as the calmest model: it follows the bank's σ_j only while no vibration
   // is seen, and a start that looks like one (noise) must not leave it at an agile σ_j.
-  const double log_sigma = log_sigma_[0];
   shadow_x_ = x_[0];
   shadow_p_ = p_[0];
-  shadow_p_[sym(3, 3)].setConstant(std::exp(2.0 * log_sigma));
-  shadow_log_sigma_.setConstant(log_sigma);
+  shadow_log_sigma_.setConstant(log_sigma_[0]);
   shadow_low_.setZero();
   energy_high_.setZero();
   energy_low_.setZero();
@@ -351,7 +357,7 @@ UpdateStatus ImmBank<L>::update(const Lanes& z_mm, double dt_s, const ImmStepMod
       Lanes best = Lanes::Constant(-INFINITY);
       ImmBankAvx::step(*this, z_mm, predict, step, exponent, inv_sqrt_s, best);
       weigh(exponent, inv_sqrt_s, best);
-      if (config_.vibration_split_hz > 0.0) shadow_step(z_mm, dt_s, predict, step);
+      if (config_.vibration_split_hz > 0.0) shadow_step(z_mm, predict, step);
       return UpdateStatus::ok;
     }
   }
@@ -371,7 +377,7 @@ UpdateStatus ImmBank<L>::update(const Lanes& z_mm, double dt_s, const ImmStepMod
     best = best.max(exponent[i]);
   }
   weigh(exponent, inv_sqrt_s, best);
-  if (config_.vibration_split_hz > 0.0) shadow_step(z_mm, dt_s, predict, step);
+  if (config_.vibration_split_hz > 0.0) shadow_step(z_mm, predict, step);
   return UpdateStatus::ok;
 }
 
@@ -458,7 +464,7 @@ void ImmBank<L>::kf_step(State& x, Cov& P, const Q& q, const Lanes& z_mm, bool p
 // chases leaves it above. The share r of the energy above (averaged over vibration_window_s)
 // sets w = r², and the output's acceleration is w · the shadow's + (1 − w) · the bank's.
 template <int L>
-void ImmBank<L>::shadow_step(const Lanes& z_mm, double dt_s, bool predict, const ImmStepModel& step) noexcept {
+void ImmBank<L>::shadow_step(const Lanes& z_mm, bool predict, const ImmStepModel& step) noexcept {
   Lanes log_sigma = Lanes::Zero();
   for (int m = 0; m < models_; ++m)
     log_sigma += mu_[static_cast<std::size_t>(m)] * log_sigma_[static_cast<std::size_t>(m)];
@@ -466,18 +472,10 @@ void ImmBank<L>::shadow_step(const Lanes& z_mm, double dt_s, bool predict, const
   Lanes nu, inv_s;
   kf_step(shadow_x_, shadow_p_, q, z_mm, predict, step, nu, inv_s);
   const Lanes diff = combined_[kAcceleration] - shadow_x_[kAcceleration];
-  if (dt_s != shadow_dt_s_) {  // the step's smoothing factors, recomputed only when dt changes
-    shadow_dt_s_ = dt_s;
-    // 1 − e^{−x} on one packet of exponentials: at dt ≤ 0.1 s every x ≥ 1e-4, where the
-    // rounding of the difference stays below 1e-12.
-    const Eigen::Array4d x(2.0 * std::numbers::pi * config_.vibration_split_hz * dt_s, dt_s / config_.vibration_window_s,
-                           dt_s / config_.shadow_follow_s, 0.0);
-    const Eigen::Array4d w = 1.0 - (-x).exp();
-    shadow_split_ = w(0);
-    shadow_window_ = w(1);
-    shadow_follow_ = w(2);
-  }
-  const double split = shadow_split_, window = shadow_window_, follow = shadow_follow_;
+  // A correction without a step (dt = 0) moves none of the averages: 1 − e^0.
+  const double split = predict ? step.shadow_split : 0.0;
+  const double window = predict ? step.shadow_window : 0.0;
+  const double follow = predict ? step.shadow_follow : 0.0;
   shadow_low_ += split * (diff - shadow_low_);
   const Lanes high = diff - shadow_low_;
   energy_high_ += window * (high * high - energy_high_);
@@ -499,7 +497,7 @@ template <int L>
 double ImmBank<L>::effective_sigma_mm_s3(int lane) const noexcept {
   double log_sigma = 0.0;
   for (int m = 0; m < models_; ++m)
-    log_sigma += mu_[static_cast<std::size_t>(m)](lane) * std::log(config_.sigma_mm_s3(m));
+    log_sigma += mu_[static_cast<std::size_t>(m)](lane) * log_sigma_[static_cast<std::size_t>(m)];
   return std::exp(log_sigma);
 }
 
@@ -516,7 +514,7 @@ void ImmJerkFilter::reset() noexcept {
 }
 
 UpdateStatus ImmJerkFilter::update(double z_mm, double dt_s) noexcept {
-  if (bank_.initialized() && std::isfinite(dt_s) && dt_s > 0.0) model_.prepare(dt_s, config().alpha_per_s);
+  if (bank_.initialized() && std::isfinite(dt_s) && dt_s > 0.0) model_.prepare(dt_s, config());
   const UpdateStatus status = bank_.update(detail::ImmBank<1>::Lanes::Constant(z_mm), dt_s, model_);
   if (status != UpdateStatus::rejected) combined_ = bank_.state(0);
   return status;
@@ -532,7 +530,7 @@ ImmJerkFilter3::ImmJerkFilter3(const ImmConfig& config) : bank_(config) {}
 void ImmJerkFilter3::reset() noexcept { bank_.reset(); }
 
 UpdateStatus ImmJerkFilter3::update(const Eigen::Vector3d& z_mm, double dt_s) noexcept {
-  if (bank_.initialized() && std::isfinite(dt_s) && dt_s > 0.0) model_.prepare(dt_s, config().alpha_per_s);
+  if (bank_.initialized() && std::isfinite(dt_s) && dt_s > 0.0) model_.prepare(dt_s, config());
   return bank_.update(detail::ImmBank<4>::Lanes(z_mm.x(), z_mm.y(), z_mm.z(), z_mm.x()), dt_s, model_);
 }
 

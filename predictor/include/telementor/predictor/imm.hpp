@@ -85,16 +85,18 @@ struct ImmConfig {
   [[nodiscard]] double measurement_variance_mm2() const noexcept { return resolution_mm * resolution_mm / 3.0; }
 };
 
-/// Φ and the unit-q process noise for one step length, shared by the models and the axes.
+/// What depends on the step length only, shared by the models and the axes: Φ and the unit-q
+/// process noise, and the shadow's smoothing factors 1 − e^{−dt/τ} (ImmConfig::vibration_*).
 struct ImmStepModel {
   double dt_s = -1.0;  ///< < 0: not computed yet
   Eigen::Matrix4d phi = Eigen::Matrix4d::Identity();
   Eigen::Matrix4d unit_noise = Eigen::Matrix4d::Zero();  ///< Q / q
-  /// Recomputes for dt unless it is already for (dt, α). noexcept, no allocation.
-  void prepare(double dt, double alpha_per_s) noexcept;
-
- private:
-  double alpha_ = -1.0;
+  double shadow_split = 0.0;   ///< the low-pass at vibration_split_hz
+  double shadow_window = 0.0;  ///< the energies' average over vibration_window_s
+  double shadow_follow = 0.0;  ///< the shadow's σ_j following the bank's over shadow_follow_s
+  /// Recomputes for dt unless it is already for dt (a step model serves one filter, so one
+  /// config); the shadow's factors only when it is on. noexcept, no allocation.
+  void prepare(double dt, const ImmConfig& config) noexcept;
 };
 
 namespace detail {
@@ -150,7 +152,7 @@ class ImmBank {
   template <class Q>
   void kf_step(State& x, Cov& P, const Q& q, const Lanes& z_mm, bool predict, const ImmStepModel& step, Lanes& nu,
                Lanes& inv_s) const noexcept;
-  void shadow_step(const Lanes& z_mm, double dt_s, bool predict, const ImmStepModel& step) noexcept;
+  void shadow_step(const Lanes& z_mm, bool predict, const ImmStepModel& step) noexcept;
 
   ImmConfig config_;
   int models_;
@@ -169,7 +171,6 @@ class ImmBank {
   Lanes shadow_log_sigma_ = Lanes::Zero();
   Lanes shadow_low_ = Lanes::Zero(), energy_high_ = Lanes::Zero(), energy_low_ = Lanes::Zero();
   Lanes vibration_weight_ = Lanes::Zero();
-  double shadow_dt_s_ = -1.0, shadow_split_ = 0.0, shadow_window_ = 0.0, shadow_follow_ = 0.0;
 };
 
 extern template class ImmBank<1>;
