@@ -4,8 +4,8 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
-#include <cstdio>
 #include <complex>
+#include <cstdio>
 #include <numbers>
 #include <random>
 #include <stdexcept>
@@ -490,14 +490,14 @@ TrackErrors score_track(const FamilyMember& member, const EstimatedTrack& estima
   return {velocity.stats(), acceleration.stats()};
 }
 
+std::vector<EstimatorOptions> default_family_methods() {
+  return {method_options(EstimatorMethod::imm, 0.0), method_options(EstimatorMethod::kf4_adaptive, 0.0)};
+}
+
 EstimateFamilyResult run_estimate_family(const EstimateFamilyConfig& config) {
   require(config.oracle_log10_sigma_step > 0.0 && config.oracle_log10_sigma_hi >= config.oracle_log10_sigma_lo,
           "estimate family: the oracle's sigma grid must have step > 0 and hi >= lo");
-  std::vector<EstimatorOptions> methods = config.methods;
-  if (methods.empty()) {
-    methods.push_back(method_options(EstimatorMethod::imm, 0.0));
-    methods.push_back(method_options(EstimatorMethod::kf4_adaptive, 0.0));
-  }
+  const std::vector<EstimatorOptions> methods = config.methods.empty() ? default_family_methods() : config.methods;
   EstimateFamilyResult result;
   for (const auto& o : methods) result.methods.push_back(display_name(o));
   for (const FamilyMember& member : generate_estimate_family(config)) {

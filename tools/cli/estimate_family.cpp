@@ -62,15 +62,17 @@ int run(const Options& o) {
   tp::EstimateFamilyConfig cfg;
   cfg.members = o.members;
   cfg.seed = o.seed;
-  std::vector<std::string> names = o.methods;
-  if (names.empty() && o.vibration_split_hz) names = {"imm", "kf4-adaptive"};  // the defaults, to set it on imm
-  for (const auto& name : names) {
+  for (const auto& name : o.methods) {
     const auto m = tp::parse_estimator_method(name);
     if (!m) throw telementor::UsageError("--method: unknown method '" + name + "'");
     tp::EstimatorOptions opt;
     opt.method = *m;
-    if (*m == tp::EstimatorMethod::imm) opt.vibration_split_hz = o.vibration_split_hz;
     cfg.methods.push_back(opt);
+  }
+  if (o.vibration_split_hz) {
+    if (cfg.methods.empty()) cfg.methods = tp::default_family_methods();
+    for (auto& m : cfg.methods)
+      if (m.method == tp::EstimatorMethod::imm) m.vibration_split_hz = o.vibration_split_hz;
   }
   tp::EstimateFamilyResult r;
   try {

@@ -171,6 +171,9 @@ struct EstimateFamilyResult {
   std::vector<FamilyMemberResult> members;
 };
 
+/// The methods scored when EstimateFamilyConfig::methods is empty: imm and kf4-adaptive.
+[[nodiscard]] std::vector<EstimatorOptions> default_family_methods();
+
 /// Scores every method on every member against the hindsight-best fixed-σ kf4.
 [[nodiscard]] EstimateFamilyResult run_estimate_family(const EstimateFamilyConfig& config = {});
 
