@@ -217,9 +217,13 @@ std::string display_name(const EstimatorOptions& o) {
     name += " M<=" + std::to_string(o.window);
     if (o.fit == WindowFit::best_fit) name += " best";
   }
-  if (o.method == EstimatorMethod::imm && o.vibration_split_hz && *o.vibration_split_hz > 0.0) {
+  // The shadow is on by default (ImmConfig): only a split other than the default is named.
+  if (o.method == EstimatorMethod::imm && o.vibration_split_hz && *o.vibration_split_hz != ImmConfig{}.vibration_split_hz) {
     char split[32];
-    std::snprintf(split, sizeof split, " vib>%gHz", *o.vibration_split_hz);
+    if (*o.vibration_split_hz > 0.0)
+      std::snprintf(split, sizeof split, " vib>%gHz", *o.vibration_split_hz);
+    else
+      std::snprintf(split, sizeof split, " no-shadow");
     name += split;
   }
   return name;

@@ -47,6 +47,7 @@ std::string ImmConfig::validate() const {
   if (!(std::isfinite(vibration_split_hz) && vibration_split_hz >= 0.0)) return "vibration_split_hz must be finite and >= 0";
   if (!positive(vibration_window_s)) return "vibration_window_s must be finite and > 0";
   if (!positive(shadow_follow_s)) return "shadow_follow_s must be finite and > 0";
+  if (!positive(shadow_rise_s)) return "shadow_rise_s must be finite and > 0";
   return {};
 }
 
@@ -64,11 +65,12 @@ void ImmStepModel::prepare(double dt, const ImmConfig& config) noexcept {
   // 1 − e^{−x} on one packet of exponentials: at dt ≤ 0.1 s every x ≥ 1e-4, where the rounding
   // of the difference stays below 1e-12.
   const Eigen::Array4d x(2.0 * std::numbers::pi * config.vibration_split_hz * dt, dt / config.vibration_window_s,
-                         dt / config.shadow_follow_s, 0.0);
+                         dt / config.shadow_follow_s, dt / config.shadow_rise_s);
   const Eigen::Array4d w = 1.0 - (-x).exp();
   shadow_split = w(0);
   shadow_window = w(1);
   shadow_follow = w(2);
+  shadow_rise = w(3);
 }
 
 namespace detail {
@@ -458,7 +460,8 @@ void ImmBank<L>::kf_step(State& x, Cov& P, const Q& q, const Lanes& z_mm, bool p
 }
 
 // The shadow: one jerk model outside the bank (never mixed), whose σ_j follows the bank's
-// effective σ_j (forgetting shadow_follow_s) except while a vibration is seen. The bank's
+// effective σ_j (down over shadow_follow_s, up over the slower shadow_rise_s) except while a
+// vibration is seen. The bank's
 // acceleration minus the shadow's is split at vibration_split_hz: smooth motion the bank
 // follows faster than the shadow leaves the difference below the split; a vibration the bank
 // chases leaves it above. The share r of the energy above (averaged over vibration_window_s)
@@ -476,6 +479,7 @@ void ImmBank<L>::shadow_step(const Lanes& z_mm, bool predict, const ImmStepModel
   const double split = predict ? step.shadow_split : 0.0;
   const double window = predict ? step.shadow_window : 0.0;
   const double follow = predict ? step.shadow_follow : 0.0;
+  const double rise = predict ? step.shadow_rise : 0.0;
   shadow_low_ += split * (diff - shadow_low_);
   const Lanes high = diff - shadow_low_;
   energy_high_ += window * (high * high - energy_high_);
@@ -483,7 +487,8 @@ void ImmBank<L>::shadow_step(const Lanes& z_mm, bool predict, const ImmStepModel
   const Lanes total = energy_high_ + energy_low_;
   const Lanes r = (total > 0.0).select(energy_high_ / total, Lanes::Zero());
   vibration_weight_ = r * r;
-  shadow_log_sigma_ += follow * (1.0 - vibration_weight_) * (log_sigma - shadow_log_sigma_);
+  const Lanes towards = (log_sigma > shadow_log_sigma_).select(Lanes::Constant(rise), Lanes::Constant(follow));
+  shadow_log_sigma_ += towards * (1.0 - vibration_weight_) * (log_sigma - shadow_log_sigma_);
   combined_[kAcceleration] =
       vibration_weight_ * shadow_x_[kAcceleration] + (1.0 - vibration_weight_) * combined_[kAcceleration];
 }

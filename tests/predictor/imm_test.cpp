@@ -8,6 +8,7 @@
 #include <array>
 #include <cmath>
 #include <cstdio>
+#include <initializer_list>
 #include <numbers>
 #include <vector>
 
@@ -157,52 +158,84 @@ TEST(Imm, TheAvxPathIsBitwiseTheGenericPath) {
   }
 }
 
+namespace {
+
+// A slow 100 mm reach (peak 190 mm/s) along x, sampled at rate_hz with ±0.03 mm noise, and,
+// when vibration_hz > 0, vibrations of 0.5 mm at vibration_hz decaying over decay_s from each
+// onset. Returns the acceleration RMSE after 0.1 s and the velocity's in *v_rmse.
+double shadow_case_a_rmse(const tp::ImmConfig& config, double rate_hz, double vibration_hz, double decay_s,
+                          std::initializer_list<double> onsets_s, double* v_rmse) {
+  tp::ImmJerkFilter3 f(config);
+  tp::UniformNoise noise(0.03, 3);
+  double sa = 0.0, sv = 0.0;
+  int n = 0;
+  const int samples = static_cast<int>(2.0 * rate_hz);
+  for (int k = 0; k <= samples; ++k) {
+    const double t = k / rate_hz;
+    const double w = 2.0 * std::numbers::pi * 0.5;
+    double x = 50.0 * (1.0 - std::cos(w * t)), v = 50.0 * w * std::sin(w * t), a = 50.0 * w * w * std::cos(w * t);
+    if (vibration_hz > 0.0) {
+      for (const double t0 : onsets_s) {
+        if (t < t0) continue;
+        const double u = t - t0, om = 2.0 * std::numbers::pi * vibration_hz, e = std::exp(-u / decay_s), d = -1.0 / decay_s;
+        x += 0.5 * e * std::sin(om * u);
+        v += 0.5 * e * (d * std::sin(om * u) + om * std::cos(om * u));
+        a += 0.5 * e * ((d * d - om * om) * std::sin(om * u) + 2.0 * d * om * std::cos(om * u));
+      }
+    }
+    f.update(Vec3(x, 0.0, 0.0) + noise.vector(), k == 0 ? 0.0 : 1.0 / rate_hz);
+    if (t < 0.1) continue;
+    sa += std::pow(f.state().acceleration_mm_s2.x() - a, 2);
+    sv += std::pow(f.state().velocity_mm_s.x() - v, 2);
+    ++n;
+  }
+  *v_rmse = std::sqrt(sv / n);
+  return std::sqrt(sa / n);
+}
+
+tp::ImmConfig shadow_config(double split_hz) {
+  tp::ImmConfig c;
+  c.resolution_mm = 0.03;
+  c.vibration_split_hz = split_hz;
+  return c;
+}
+
+}  // namespace
+
 // The shadow model (ImmConfig::vibration_split_hz): on a slow reach with decaying 40 Hz contact
 // vibrations the output's acceleration leaves the vibration the bank chases late, so it errs
 // less against the truth (vibration included); on the same reach without vibration it changes
 // the acceleration little. Position and velocity are the bank's either way.
 TEST(Imm, TheShadowKeepsTheMotionsAccelerationThroughAVibration) {
-  const auto a_rmse = [](double split_hz, bool vibrate, double* v_rmse) {
-    tp::ImmConfig c;
-    c.resolution_mm = 0.03;
-    c.vibration_split_hz = split_hz;
-    tp::ImmJerkFilter3 f(c);
-    tp::UniformNoise noise(0.03, 3);
-    double sa = 0.0, sv = 0.0;
-    int n = 0;
-    for (int k = 0; k <= 2000; ++k) {
-      const double t = 1e-3 * k;
-      // A 100 mm reach (smooth, peak 190 mm/s) and, when vibrating, 0.5 mm at 40 Hz decaying
-      // over 50 ms from t = 0.6 and 1.3 s, along x.
-      const double w = 2.0 * std::numbers::pi * 0.5;
-      double x = 50.0 * (1.0 - std::cos(w * t)), v = 50.0 * w * std::sin(w * t), a = 50.0 * w * w * std::cos(w * t);
-      if (vibrate) {
-        for (const double t0 : {0.6, 1.3}) {
-          if (t < t0) continue;
-          const double u = t - t0, om = 2.0 * std::numbers::pi * 40.0, e = std::exp(-u / 0.05), d = -1.0 / 0.05;
-          x += 0.5 * e * std::sin(om * u);
-          v += 0.5 * e * (d * std::sin(om * u) + om * std::cos(om * u));
-          a += 0.5 * e * ((d * d - om * om) * std::sin(om * u) + 2.0 * d * om * std::cos(om * u));
-        }
-      }
-      f.update(Vec3(x, 0.0, 0.0) + noise.vector(), k == 0 ? 0.0 : 1e-3);
-      if (t < 0.1) continue;
-      sa += std::pow(f.state().acceleration_mm_s2.x() - a, 2);
-      sv += std::pow(f.state().velocity_mm_s.x() - v, 2);
-      ++n;
-    }
-    *v_rmse = std::sqrt(sv / n);
-    return std::sqrt(sa / n);
-  };
   double v_off = 0.0, v_on = 0.0;
-  const double vib_off = a_rmse(0.0, true, &v_off), vib_on = a_rmse(15.0, true, &v_on);
+  const double vib_off = shadow_case_a_rmse(shadow_config(0.0), 1000.0, 40.0, 0.05, {0.6, 1.3}, &v_off);
+  const double vib_on = shadow_case_a_rmse(shadow_config(15.0), 1000.0, 40.0, 0.05, {0.6, 1.3}, &v_on);
   std::printf("vibrating: a RMSE %.1f -> %.1f mm/s^2 with the shadow\n", vib_off, vib_on);
   EXPECT_LT(vib_on, 0.8 * vib_off);
   EXPECT_EQ(v_on, v_off);
-  const double smooth_off = a_rmse(0.0, false, &v_off), smooth_on = a_rmse(15.0, false, &v_on);
+  const double smooth_off = shadow_case_a_rmse(shadow_config(0.0), 1000.0, 0.0, 0.05, {}, &v_off);
+  const double smooth_on = shadow_case_a_rmse(shadow_config(15.0), 1000.0, 0.0, 0.05, {}, &v_on);
   std::printf("smooth: a RMSE %.1f -> %.1f mm/s^2 with the shadow\n", smooth_off, smooth_on);
   EXPECT_LT(smooth_on, 1.1 * smooth_off);
   EXPECT_EQ(v_on, v_off);
+}
+
+// At a low sampling rate (160 Hz, a 48 Hz vibration: 3.3 samples a period) a vibration turns
+// the bank agile within a sample or two, before the detector has seen an oscillation, and keeps
+// it agile while it lasts; a shadow whose σ_j rose as fast as it falls (shadow_rise_s =
+// shadow_follow_s, the first design) climbed with it through a train of vibrations decaying
+// over 0.1 s (the family's longest) and then chased them too. The slow rise keeps it calm.
+TEST(Imm, TheShadowStaysCalmThroughAVibrationsOnsetAtALowRate) {
+  double v = 0.0;
+  const double bank = shadow_case_a_rmse(shadow_config(0.0), 160.0, 48.0, 0.1, {0.6, 0.9, 1.2}, &v);
+  const double slow_rise = shadow_case_a_rmse(shadow_config(15.0), 160.0, 48.0, 0.1, {0.6, 0.9, 1.2}, &v);
+  tp::ImmConfig fast = shadow_config(15.0);
+  fast.shadow_rise_s = fast.shadow_follow_s;
+  const double fast_rise = shadow_case_a_rmse(fast, 160.0, 48.0, 0.1, {0.6, 0.9, 1.2}, &v);
+  std::printf("160 Hz, 48 Hz vibration: a RMSE bank %.1f, rise as fast as the fall %.1f, slow rise %.1f mm/s^2\n",
+              bank, fast_rise, slow_rise);
+  EXPECT_LT(slow_rise, 0.8 * fast_rise);
+  EXPECT_LT(slow_rise, 0.8 * bank);
 }
 
 // A position with one bad coordinate is not a position: no axis takes it.

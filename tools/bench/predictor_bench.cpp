@@ -111,16 +111,17 @@ void BM_Covariance(benchmark::State& state) {
   run_steps(state, f, make_input(state.range(0) != 0));
 }
 
-// The default sender estimator: the IMM bank (imm.hpp), 3 axes, update + predict.
+// The default sender estimator: the IMM bank with its vibration shadow (imm.hpp), 3 axes,
+// update + predict.
 void BM_Imm(benchmark::State& state) {
   tp::ImmJerkFilter3 f;
   run_steps(state, f, make_input(state.range(0) != 0));
 }
 
-// The same with the shadow model for vibration on (ImmConfig::vibration_split_hz).
-void BM_ImmShadow(benchmark::State& state) {
+// The bank alone (ImmConfig::vibration_split_hz = 0): what the shadow costs.
+void BM_ImmNoShadow(benchmark::State& state) {
   tp::ImmConfig c;
-  c.vibration_split_hz = 15.0;
+  c.vibration_split_hz = 0.0;
   tp::ImmJerkFilter3 f(c);
   run_steps(state, f, make_input(state.range(0) != 0));
 }
@@ -129,7 +130,7 @@ void BM_ImmShadow(benchmark::State& state) {
 
 // Arg 0: fixed 1 ms steps; arg 1: irregular 0.5–2 ms steps.
 BENCHMARK(BM_Imm)->ArgName("irregular")->Arg(0)->Arg(1);
-BENCHMARK(BM_ImmShadow)->ArgName("irregular")->Arg(0)->Arg(1);
+BENCHMARK(BM_ImmNoShadow)->ArgName("irregular")->Arg(0)->Arg(1);
 BENCHMARK_TEMPLATE(BM_Ud, 4)->ArgName("irregular")->Arg(0)->Arg(1);
 BENCHMARK_TEMPLATE(BM_UdAdaptive, 4)->ArgName("irregular")->Arg(0)->Arg(1);
 BENCHMARK_TEMPLATE(BM_Covariance, 4)->ArgName("irregular")->Arg(0)->Arg(1);

@@ -139,7 +139,7 @@ const bool registered = register_command(
        sub.add_option("--seed", o->seed, "family seed")->capture_default_str();
        sub.add_option("--method", o->methods, "methods to score (repeatable; default imm and kf4-adaptive)");
        sub.add_option("--vibration-split-hz", o->vibration_split_hz,
-                      "imm: with the shadow model for vibration, split at this, Hz (e.g. 15; predictor/imm.hpp)");
+                      "imm: the shadow model for vibration splits at this, Hz (default 15; 0 = no shadow; predictor/imm.hpp)");
        sub.add_flag("--json", o->json, "print the members and ratios as JSON");
        sub.add_flag("--quiet", o->quiet, "print the distribution only");
        return [o] { return run(*o); };

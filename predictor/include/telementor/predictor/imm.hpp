@@ -60,23 +60,28 @@ struct ImmConfig {
   /// Vibration (contact transients, 20–80 Hz, Chapter 4) against hand motion (below ~10 Hz):
   /// the bank's agile models chase a vibration late, near anti-phase, so its acceleration errs
   /// by about twice the vibration's own. A shadow model outside the bank, whose σ_j follows the
-  /// bank's but stops while a vibration is seen, keeps the motion's acceleration; the output's
-  /// acceleration leans on it by w = r², r the share of the bank − shadow difference above
-  /// vibration_split_hz, Hz (energy averaged over vibration_window_s). 0 = no shadow (the
-  /// default). Position and velocity are the bank's either way.
+  /// bank's (slowly up, shadow_rise_s) but stops while a vibration is seen, keeps the motion's
+  /// acceleration; the output's acceleration leans on it by w = r², r the share of the bank −
+  /// shadow difference above vibration_split_hz, Hz (energy averaged over vibration_window_s).
+  /// 0 = no shadow. Position and velocity are the bank's either way.
   ///
-  /// Measured at 15 Hz (split, window and w = r² chosen on the family's seed 2026; seeds 1, 2,
-  /// 3, 4 and 77 held out): members over the 1.25 acceleration bound, vibrating + smooth, 15 + 1
-  /// → 5 + 1, 21 + 1 → 7 + 2, 21 + 1 → 9 + 0, 14 + 0 → 12 + 0, 14 + 2 → 3 + 0, 19 + 2 → 12 + 2;
-  /// velocity unchanged; Table 3.4's acceleration σ 102.6 → 101.7 mm/s². Off by default because
-  /// the sender's a feeds the receiver's `auto`, whose leave-one-out choice it moves (one short
-  /// path's worst ratio 1.72 → 1.87 makes the folds pick the older cross-fade settings);
-  /// tools/sweep/README.md. `telementor estimate --vibration-split-hz 15` turns it on. Cost
-  /// (BM_ImmShadow): about 0.1 µs at fixed steps, 0.2 µs at irregular ones.
-  double vibration_split_hz = 0.0;
+  /// Measured with `telementor estimate-family --seed S [--vibration-split-hz 0]` (48 members;
+  /// split, window, w = r² and the rise chosen on seed 2026, seeds 1–4 and 77 used while
+  /// choosing, seeds 11–15 looked at once, after): members over the 1.25 acceleration bound
+  /// without the shadow → with it: seed 2026 16 → 3; 11–15: 17, 20, 21, 14, 19 → 3, 4, 2, 3, 3.
+  /// Velocity unchanged. A 10 Hz split leaves fewer over on the family (11–15: 0, 3, 0, 2, 0)
+  /// but misreads real hand motion as vibration: at the sender it moves `auto`'s leave-one-out
+  /// on a real recording from 1.017 to 1.101 of the best fixed method (tools/sweep/README.md);
+  /// at 15 Hz that leave-one-out holds (7 of 29 over, as without the shadow; geometric mean
+  /// 0.872 → 0.864). Cost: BM_Imm against BM_ImmNoShadow.
+  double vibration_split_hz = 15.0;
   double vibration_window_s = 0.01;
-  /// Time constant with which the shadow's log σ_j follows the bank's effective one, s.
+  /// Time constants with which the shadow's log σ_j follows the bank's effective one, s: down
+  /// (the bank calms) and up (the bank turns agile). Up is slow so that a vibration's onset,
+  /// which turns the bank agile within a few samples, leaves the shadow calm until the
+  /// detector has seen the oscillation.
   double shadow_follow_s = 0.05;
+  double shadow_rise_s = 0.4;
 
   /// Empty if valid, else the field and what is expected.
   [[nodiscard]] std::string validate() const;
@@ -93,7 +98,8 @@ struct ImmStepModel {
   Eigen::Matrix4d unit_noise = Eigen::Matrix4d::Zero();  ///< Q / q
   double shadow_split = 0.0;   ///< the low-pass at vibration_split_hz
   double shadow_window = 0.0;  ///< the energies' average over vibration_window_s
-  double shadow_follow = 0.0;  ///< the shadow's σ_j following the bank's over shadow_follow_s
+  double shadow_follow = 0.0;  ///< the shadow's σ_j following the bank's down, over shadow_follow_s
+  double shadow_rise = 0.0;    ///< and up, over shadow_rise_s
   /// Recomputes for dt unless it is already for dt (a step model serves one filter, so one
   /// config); the shadow's factors only when it is on. noexcept, no allocation.
   void prepare(double dt, const ImmConfig& config) noexcept;
