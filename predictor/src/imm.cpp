@@ -165,64 +165,87 @@ struct ImmBankAvx {
     }
   }
 
-  // Every model's prediction over the step (when `predict`) and its correction by z; the
-  // likelihoods' exponents and 1/√s, and their maximum per lane. Φ's and Q's entries are
-  // broadcast once for all the models.
-  __attribute__((target("avx"))) static void step(Bank& k, const Lanes& z_mm, bool predict, const ImmStepModel& model,
-                                                  std::array<Lanes, kImmMaxModels>& exponent,
-                                                  std::array<Lanes, kImmMaxModels>& inv_sqrt_s, Lanes& best) noexcept {
-    const Eigen::Matrix4d& phi = model.phi;
-    __m256d f[4][4];  // Φ's upper triangle, broadcast
+  // Φ's upper triangle, broadcast once for all the models.
+  struct Phi {
+    __m256d f[4][4];
+  };
+  __attribute__((target("avx"))) static Phi broadcast(const Eigen::Matrix4d& phi) noexcept {
+    Phi out;
     for (int r = 0; r < 4; ++r)
-      for (int c = r; c < 4; ++c) f[r][c] = set1(phi(r, c));
-    const __m256d z = ld(z_mm), r_noise = set1(k.r_), one = set1(1.0), half = set1(-0.5);
-    __m256d top = _mm256_set1_pd(-INFINITY);
-    for (int m = 0; m < k.models_; ++m) {
-      const auto i = static_cast<std::size_t>(m);
-      __m256d x[4], P[10];
+      for (int c = r; c < 4; ++c) out.f[r][c] = set1(phi(r, c));
+    return out;
+  }
+
+  // One jerk model's prediction over the step (when `predict`, with spectral density q per
+  // lane) and its correction by z, in place; the innovation ν and 1/s. The generic kf_step's
+  // operations in its order (q·Q₁ as q times the entry, which for a model's one q is the
+  // product the generic code forms before it broadcasts).
+  __attribute__((target("avx"))) static void kf(Bank::State& xs, Bank::Cov& Ps, __m256d q, __m256d z, double r_noise,
+                                                bool predict, const Phi& phi, const Eigen::Matrix4d& unit_noise,
+                                                __m256d& nu, __m256d& inv_s) noexcept {
+    const auto& f = phi.f;
+    __m256d x[4], P[10];
+    TM_UNROLL_4
+    for (int c = 0; c < 4; ++c) x[c] = ld(xs[static_cast<std::size_t>(c)]);
+    for (int c = 0; c < 10; ++c) P[c] = ld(Ps[static_cast<std::size_t>(c)]);
+    if (predict) {
       TM_UNROLL_4
-      for (int c = 0; c < 4; ++c) x[c] = ld(k.x_[i][static_cast<std::size_t>(c)]);
-      for (int c = 0; c < 10; ++c) P[c] = ld(k.p_[i][static_cast<std::size_t>(c)]);
-      if (predict) {
+      for (int r = 0; r < 3; ++r)
         TM_UNROLL_4
-        for (int r = 0; r < 3; ++r)
-          TM_UNROLL_4
-          for (int c = r + 1; c < 4; ++c) x[r] = add(x[r], mul(f[r][c], x[c]));
-        x[3] = mul(x[3], f[3][3]);
-        __m256d A[16];
-        TM_UNROLL_4
-        for (int r = 0; r < 4; ++r)
-          TM_UNROLL_4
-          for (int c = 0; c < 4; ++c) {
-            __m256d v = r < 3 ? P[sym(r, c)] : mul(f[3][3], P[sym(3, c)]);
-            TM_UNROLL_4
-            for (int j = r + 1; j < 4; ++j) v = add(v, mul(f[r][j], P[sym(j, c)]));
-            A[r * 4 + c] = v;
-          }
-        const double q = k.q_[i];
-        TM_UNROLL_4
-        for (int c = 0; c < 4; ++c)
-          TM_UNROLL_4
-          for (int r = 0; r <= c; ++r) {
-            __m256d v = add(set1(q * model.unit_noise(r, c)), c < 3 ? A[r * 4 + c] : mul(f[3][3], A[r * 4 + 3]));
-            TM_UNROLL_4
-            for (int j = c + 1; j < 4; ++j) v = add(v, mul(A[r * 4 + j], f[c][j]));
-            P[sym(r, c)] = v;
-          }
-      }
-      const __m256d nu = sub(z, x[kPosition]);
-      const __m256d s = add(P[sym(0, 0)], r_noise);
-      const __m256d inv_s = _mm256_div_pd(one, s);
-      const __m256d ph[4] = {P[sym(0, 0)], P[sym(0, 1)], P[sym(0, 2)], P[sym(0, 3)]};
-      TM_UNROLL_4
-      for (int c = 0; c < 4; ++c) x[c] = add(x[c], mul(nu, mul(ph[c], inv_s)));
+        for (int c = r + 1; c < 4; ++c) x[r] = add(x[r], mul(f[r][c], x[c]));
+      x[3] = mul(x[3], f[3][3]);
+      __m256d A[16];
       TM_UNROLL_4
       for (int r = 0; r < 4; ++r)
         TM_UNROLL_4
-        for (int c = r; c < 4; ++c) P[sym(r, c)] = sub(P[sym(r, c)], mul(mul(ph[r], inv_s), ph[c]));
+        for (int c = 0; c < 4; ++c) {
+          __m256d v = r < 3 ? P[sym(r, c)] : mul(f[3][3], P[sym(3, c)]);
+          TM_UNROLL_4
+          for (int j = r + 1; j < 4; ++j) v = add(v, mul(f[r][j], P[sym(j, c)]));
+          A[r * 4 + c] = v;
+        }
       TM_UNROLL_4
-      for (int c = 0; c < 4; ++c) st(k.x_[i][static_cast<std::size_t>(c)], x[c]);
-      for (int c = 0; c < 10; ++c) st(k.p_[i][static_cast<std::size_t>(c)], P[c]);
+      for (int c = 0; c < 4; ++c)
+        TM_UNROLL_4
+        for (int r = 0; r <= c; ++r) {
+          __m256d v = add(mul(q, set1(unit_noise(r, c))), c < 3 ? A[r * 4 + c] : mul(f[3][3], A[r * 4 + 3]));
+          TM_UNROLL_4
+          for (int j = c + 1; j < 4; ++j) v = add(v, mul(A[r * 4 + j], f[c][j]));
+          P[sym(r, c)] = v;
+        }
+    }
+    nu = sub(z, x[kPosition]);
+    const __m256d s = add(P[sym(0, 0)], set1(r_noise));
+    inv_s = _mm256_div_pd(set1(1.0), s);
+    const __m256d ph[4] = {P[sym(0, 0)], P[sym(0, 1)], P[sym(0, 2)], P[sym(0, 3)]};
+    TM_UNROLL_4
+    for (int c = 0; c < 4; ++c) x[c] = add(x[c], mul(nu, mul(ph[c], inv_s)));
+    TM_UNROLL_4
+    for (int r = 0; r < 4; ++r)
+      TM_UNROLL_4
+      for (int c = r; c < 4; ++c) P[sym(r, c)] = sub(P[sym(r, c)], mul(mul(ph[r], inv_s), ph[c]));
+    TM_UNROLL_4
+    for (int c = 0; c < 4; ++c) st(xs[static_cast<std::size_t>(c)], x[c]);
+    for (int c = 0; c < 10; ++c) st(Ps[static_cast<std::size_t>(c)], P[c]);
+  }
+
+  // Every model's step (kf); the likelihoods' exponents and 1/√s, and their maximum per lane.
+  __attribute__((target("avx"))) static void step(Bank& k, const Lanes& z_mm, bool predict, const ImmStepModel& model,
+                                                  std::array<Lanes, kImmMaxModels>& exponent,
+                                                  std::array<Lanes, kImmMaxModels>& inv_sqrt_s, Lanes& best) noexcept {
+    const Phi phi = broadcast(model.phi);
+    const __m256d z = ld(z_mm), half = set1(-0.5);
+    // The shadow first: its step needs nothing of this sample's bank, so its chain of
+    // dependent operations overlaps the models' instead of following them.
+    if (k.config_.vibration_split_hz > 0.0) {
+      __m256d nu, inv_s;
+      kf(k.shadow_x_, k.shadow_p_, ld(k.shadow_q_), z, k.r_, predict, phi, model.unit_noise, nu, inv_s);
+    }
+    __m256d top = _mm256_set1_pd(-INFINITY);
+    for (int m = 0; m < k.models_; ++m) {
+      const auto i = static_cast<std::size_t>(m);
+      __m256d nu, inv_s;
+      kf(k.x_[i], k.p_[i], set1(k.q_[i]), z, k.r_, predict, phi, model.unit_noise, nu, inv_s);
       const __m256d ex = mul(mul(mul(half, nu), nu), inv_s);
       st(exponent[i], ex);
       st(inv_sqrt_s[i], _mm256_sqrt_pd(inv_s));
@@ -232,6 +255,7 @@ struct ImmBankAvx {
     }
     st(best, top);
   }
+
 };
 #endif
 
@@ -280,6 +304,7 @@ void ImmBank<L>::start(const Lanes& z_mm) noexcept {
   shadow_x_ = x_[0];
   shadow_p_ = p_[0];
   shadow_log_sigma_.setConstant(log_sigma_[0]);
+  shadow_q_ = (2.0 * config_.alpha_per_s) * (2.0 * shadow_log_sigma_).exp();  // as shadow_step forms it
   shadow_low_.setZero();
   energy_high_.setZero();
   energy_low_.setZero();
@@ -359,7 +384,7 @@ UpdateStatus ImmBank<L>::update(const Lanes& z_mm, double dt_s, const ImmStepMod
       Lanes best = Lanes::Constant(-INFINITY);
       ImmBankAvx::step(*this, z_mm, predict, step, exponent, inv_sqrt_s, best);
       weigh(exponent, inv_sqrt_s, best);
-      if (config_.vibration_split_hz > 0.0) shadow_step(z_mm, predict, step);
+      if (config_.vibration_split_hz > 0.0) shadow_step(predict, step);
       return UpdateStatus::ok;
     }
   }
@@ -370,6 +395,10 @@ UpdateStatus ImmBank<L>::update(const Lanes& z_mm, double dt_s, const ImmStepMod
   std::array<Lanes, kImmMaxModels> exponent;
   std::array<Lanes, kImmMaxModels> inv_sqrt_s;
   Lanes best = Lanes::Constant(-INFINITY);
+  if (config_.vibration_split_hz > 0.0) {
+    Lanes nu, inv_s;
+    kf_step(shadow_x_, shadow_p_, shadow_q_, z_mm, predict, step, nu, inv_s);
+  }
   for (int m = 0; m < models_; ++m) {
     const auto i = static_cast<std::size_t>(m);
     Lanes nu, inv_s;
@@ -379,7 +408,7 @@ UpdateStatus ImmBank<L>::update(const Lanes& z_mm, double dt_s, const ImmStepMod
     best = best.max(exponent[i]);
   }
   weigh(exponent, inv_sqrt_s, best);
-  if (config_.vibration_split_hz > 0.0) shadow_step(z_mm, predict, step);
+  if (config_.vibration_split_hz > 0.0) shadow_step(predict, step);
   return UpdateStatus::ok;
 }
 
@@ -467,13 +496,10 @@ void ImmBank<L>::kf_step(State& x, Cov& P, const Q& q, const Lanes& z_mm, bool p
 // chases leaves it above. The share r of the energy above (averaged over vibration_window_s)
 // sets w = r², and the output's acceleration is w · the shadow's + (1 − w) · the bank's.
 template <int L>
-void ImmBank<L>::shadow_step(const Lanes& z_mm, bool predict, const ImmStepModel& step) noexcept {
+void ImmBank<L>::shadow_step(bool predict, const ImmStepModel& step) noexcept {
   Lanes log_sigma = Lanes::Zero();
   for (int m = 0; m < models_; ++m)
     log_sigma += mu_[static_cast<std::size_t>(m)] * log_sigma_[static_cast<std::size_t>(m)];
-  const Lanes q = (2.0 * config_.alpha_per_s) * (2.0 * shadow_log_sigma_).exp();  // 2ασ²
-  Lanes nu, inv_s;
-  kf_step(shadow_x_, shadow_p_, q, z_mm, predict, step, nu, inv_s);
   const Lanes diff = combined_[kAcceleration] - shadow_x_[kAcceleration];
   // A correction without a step (dt = 0) moves none of the averages: 1 − e^0.
   const double split = predict ? step.shadow_split : 0.0;
@@ -489,6 +515,7 @@ void ImmBank<L>::shadow_step(const Lanes& z_mm, bool predict, const ImmStepModel
   vibration_weight_ = r * r;
   const Lanes towards = (log_sigma > shadow_log_sigma_).select(Lanes::Constant(rise), Lanes::Constant(follow));
   shadow_log_sigma_ += towards * (1.0 - vibration_weight_) * (log_sigma - shadow_log_sigma_);
+  shadow_q_ = (2.0 * config_.alpha_per_s) * (2.0 * shadow_log_sigma_).exp();  // 2ασ², for the next sample
   combined_[kAcceleration] =
       vibration_weight_ * shadow_x_[kAcceleration] + (1.0 - vibration_weight_) * combined_[kAcceleration];
 }

@@ -5,6 +5,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <cstdio>
@@ -138,6 +139,12 @@ TEST(Imm, TheAvxPathIsBitwiseTheGenericPath) {
   tp::ImmJerkFilter3 generic(c);
   tp::detail::set_imm_avx_allowed(true);
   tp::ImmJerkFilter3 avx(c);
+  // The shadow (on by default) runs inside the AVX step: z's decaying 60 Hz vibration must
+  // move the acceleration away from the bank's alone, or its path was not exercised.
+  tp::ImmConfig bank_only = c;
+  bank_only.vibration_split_hz = 0.0;
+  tp::ImmJerkFilter3 bank(bank_only);
+  double shadow_moved_mm_s2 = 0.0;
   tp::UniformNoise noise(0.05, 5);
   double t = 0.0;
   for (int k = 0; k < 4000; ++k) {
@@ -147,7 +154,9 @@ TEST(Imm, TheAvxPathIsBitwiseTheGenericPath) {
                         0.8 * std::exp(-3.0 * t) * std::sin(120.0 * std::numbers::pi * t)) +
                    noise.vector();
     ASSERT_EQ(avx.update(z, dt), generic.update(z, dt));
+    bank.update(z, dt);
     const tp::MotionState a = avx.state(), g = generic.state();
+    shadow_moved_mm_s2 = std::max(shadow_moved_mm_s2, std::abs(a.acceleration_mm_s2.z() - bank.state().acceleration_mm_s2.z()));
     for (int i = 0; i < 3; ++i) {
       ASSERT_EQ(a.position_mm(i), g.position_mm(i)) << k << " " << i;
       ASSERT_EQ(a.velocity_mm_s(i), g.velocity_mm_s(i)) << k << " " << i;
@@ -156,6 +165,7 @@ TEST(Imm, TheAvxPathIsBitwiseTheGenericPath) {
       for (int m = 0; m < c.models; ++m) ASSERT_EQ(avx.probability(i, m), generic.probability(i, m)) << k;
     }
   }
+  EXPECT_GT(shadow_moved_mm_s2, 100.0);
 }
 
 namespace {

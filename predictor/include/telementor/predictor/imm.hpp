@@ -158,7 +158,9 @@ class ImmBank {
   template <class Q>
   void kf_step(State& x, Cov& P, const Q& q, const Lanes& z_mm, bool predict, const ImmStepModel& step, Lanes& nu,
                Lanes& inv_s) const noexcept;
-  void shadow_step(const Lanes& z_mm, bool predict, const ImmStepModel& step) noexcept;
+  // After the bank's step and the shadow's (which runs with the models): the vibration weight,
+  // the blended acceleration, the shadow's σ_j and its q for the next sample.
+  void shadow_step(bool predict, const ImmStepModel& step) noexcept;
 
   ImmConfig config_;
   int models_;
@@ -175,6 +177,7 @@ class ImmBank {
   State shadow_x_{};
   Cov shadow_p_{};
   Lanes shadow_log_sigma_ = Lanes::Zero();
+  Lanes shadow_q_ = Lanes::Zero();  ///< 2ασ² of shadow_log_sigma_
   Lanes shadow_low_ = Lanes::Zero(), energy_high_ = Lanes::Zero(), energy_low_ = Lanes::Zero();
   Lanes vibration_weight_ = Lanes::Zero();
 };
