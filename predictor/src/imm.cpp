@@ -48,6 +48,8 @@ std::string ImmConfig::validate() const {
   if (!positive(vibration_window_s)) return "vibration_window_s must be finite and > 0";
   if (!positive(shadow_follow_s)) return "shadow_follow_s must be finite and > 0";
   if (!positive(shadow_rise_s)) return "shadow_rise_s must be finite and > 0";
+  if (!positive(shadow_residual_window_s)) return "shadow_residual_window_s must be finite and > 0";
+  if (!(shadow_velocity_share >= 0.0 && shadow_velocity_share <= 1.0)) return "shadow_velocity_share must be in [0, 1]";
   return {};
 }
 
@@ -71,6 +73,7 @@ void ImmStepModel::prepare(double dt, const ImmConfig& config) noexcept {
   shadow_window = w(1);
   shadow_follow = w(2);
   shadow_rise = w(3);
+  shadow_residual = -std::expm1(-dt / config.shadow_residual_window_s);
 }
 
 namespace detail {
@@ -306,6 +309,8 @@ void ImmBank<L>::start(const Lanes& z_mm) noexcept {
   shadow_log_sigma_.setConstant(log_sigma_[0]);
   shadow_q_ = (2.0 * config_.alpha_per_s) * (2.0 * shadow_log_sigma_).exp();  // as shadow_step forms it
   shadow_low_.setZero();
+  residual_bank_.setZero();
+  residual_shadow_.setZero();
   energy_high_.setZero();
   energy_low_.setZero();
   vibration_weight_.setZero();
@@ -384,7 +389,7 @@ UpdateStatus ImmBank<L>::update(const Lanes& z_mm, double dt_s, const ImmStepMod
       Lanes best = Lanes::Constant(-INFINITY);
       ImmBankAvx::step(*this, z_mm, predict, step, exponent, inv_sqrt_s, best);
       weigh(exponent, inv_sqrt_s, best);
-      if (config_.vibration_split_hz > 0.0) shadow_step(predict, step);
+      if (config_.vibration_split_hz > 0.0) shadow_step(z_mm, predict, step);
       return UpdateStatus::ok;
     }
   }
@@ -408,7 +413,7 @@ UpdateStatus ImmBank<L>::update(const Lanes& z_mm, double dt_s, const ImmStepMod
     best = best.max(exponent[i]);
   }
   weigh(exponent, inv_sqrt_s, best);
-  if (config_.vibration_split_hz > 0.0) shadow_step(predict, step);
+  if (config_.vibration_split_hz > 0.0) shadow_step(z_mm, predict, step);
   return UpdateStatus::ok;
 }
 
@@ -496,7 +501,7 @@ void ImmBank<L>::kf_step(State& x, Cov& P, const Q& q, const Lanes& z_mm, bool p
 // chases leaves it above. The share r of the energy above (averaged over vibration_window_s)
 // sets w = r², and the output's acceleration is w · the shadow's + (1 − w) · the bank's.
 template <int L>
-void ImmBank<L>::shadow_step(bool predict, const ImmStepModel& step) noexcept {
+void ImmBank<L>::shadow_step(const Lanes& z_mm, bool predict, const ImmStepModel& step) noexcept {
   Lanes log_sigma = Lanes::Zero();
   for (int m = 0; m < models_; ++m)
     log_sigma += mu_[static_cast<std::size_t>(m)] * log_sigma_[static_cast<std::size_t>(m)];
@@ -518,6 +523,16 @@ void ImmBank<L>::shadow_step(bool predict, const ImmStepModel& step) noexcept {
   shadow_q_ = (2.0 * config_.alpha_per_s) * (2.0 * shadow_log_sigma_).exp();  // 2ασ², for the next sample
   combined_[kAcceleration] =
       vibration_weight_ * shadow_x_[kAcceleration] + (1.0 - vibration_weight_) * combined_[kAcceleration];
+  // The velocity leans on the shadow's only as far as the shadow still explains the samples:
+  // ρ, the bank's mean squared residual over the shadow's (≤ 1), is near 1 when the vibration
+  // is buried in the noise and near 0 when it stands out of it, where the bank tracks it.
+  const double residual = predict ? step.shadow_residual : 0.0;
+  const Lanes bank_res = z_mm - combined_[kPosition], shadow_res = z_mm - shadow_x_[kPosition];
+  residual_bank_ += residual * (bank_res * bank_res - residual_bank_);
+  residual_shadow_ += residual * (shadow_res * shadow_res - residual_shadow_);
+  const Lanes rho = (residual_shadow_ > 0.0).select((residual_bank_ / residual_shadow_).min(1.0), Lanes::Ones());
+  const Lanes wv = config_.shadow_velocity_share * vibration_weight_ * rho.sqrt().sqrt();
+  combined_[kVelocity] = wv * shadow_x_[kVelocity] + (1.0 - wv) * combined_[kVelocity];
 }
 
 template <int L>

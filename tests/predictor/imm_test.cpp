@@ -11,6 +11,7 @@
 #include <cstdio>
 #include <initializer_list>
 #include <numbers>
+#include <utility>
 #include <vector>
 
 #include "telementor/predictor/estimation.hpp"
@@ -170,42 +171,50 @@ TEST(Imm, TheAvxPathIsBitwiseTheGenericPath) {
 
 namespace {
 
-// A slow 100 mm reach (peak 190 mm/s) along x, sampled at rate_hz with ±0.03 mm noise, and,
-// when vibration_hz > 0, vibrations of 0.5 mm at vibration_hz decaying over decay_s from each
-// onset. Returns the acceleration RMSE after 0.1 s and the velocity's in *v_rmse.
-double shadow_case_a_rmse(const tp::ImmConfig& config, double rate_hz, double vibration_hz, double decay_s,
-                          std::initializer_list<double> onsets_s, double* v_rmse) {
+// A slow 100 mm reach (peak 190 mm/s) along x, sampled at rate_hz with uniform ±noise_mm, and
+// vibrations of vibration_mm at vibration_hz decaying over decay_s from each onset. The
+// acceleration and velocity RMSE after 0.1 s, against the truth (vibration included).
+struct ShadowCase {
+  double rate_hz = 1000.0;
+  double noise_mm = 0.03;
+  double vibration_mm = 0.5;
+  double vibration_hz = 40.0;
+  double decay_s = 0.05;
+  std::vector<double> onsets_s{0.6, 1.3};
+};
+struct ShadowCaseErrors {
+  double a_rmse = 0.0, v_rmse = 0.0;
+};
+ShadowCaseErrors run_shadow_case(const tp::ImmConfig& config, const ShadowCase& sc) {
   tp::ImmJerkFilter3 f(config);
-  tp::UniformNoise noise(0.03, 3);
+  tp::UniformNoise noise(sc.noise_mm, 3);
   double sa = 0.0, sv = 0.0;
   int n = 0;
-  const int samples = static_cast<int>(2.0 * rate_hz);
+  const int samples = static_cast<int>(2.0 * sc.rate_hz);
   for (int k = 0; k <= samples; ++k) {
-    const double t = k / rate_hz;
+    const double t = k / sc.rate_hz;
     const double w = 2.0 * std::numbers::pi * 0.5;
     double x = 50.0 * (1.0 - std::cos(w * t)), v = 50.0 * w * std::sin(w * t), a = 50.0 * w * w * std::cos(w * t);
-    if (vibration_hz > 0.0) {
-      for (const double t0 : onsets_s) {
-        if (t < t0) continue;
-        const double u = t - t0, om = 2.0 * std::numbers::pi * vibration_hz, e = std::exp(-u / decay_s), d = -1.0 / decay_s;
-        x += 0.5 * e * std::sin(om * u);
-        v += 0.5 * e * (d * std::sin(om * u) + om * std::cos(om * u));
-        a += 0.5 * e * ((d * d - om * om) * std::sin(om * u) + 2.0 * d * om * std::cos(om * u));
-      }
+    for (const double t0 : sc.onsets_s) {
+      if (t < t0) continue;
+      const double u = t - t0, om = 2.0 * std::numbers::pi * sc.vibration_hz, e = std::exp(-u / sc.decay_s),
+                   d = -1.0 / sc.decay_s, A = sc.vibration_mm;
+      x += A * e * std::sin(om * u);
+      v += A * e * (d * std::sin(om * u) + om * std::cos(om * u));
+      a += A * e * ((d * d - om * om) * std::sin(om * u) + 2.0 * d * om * std::cos(om * u));
     }
-    f.update(Vec3(x, 0.0, 0.0) + noise.vector(), k == 0 ? 0.0 : 1.0 / rate_hz);
+    f.update(Vec3(x, 0.0, 0.0) + noise.vector(), k == 0 ? 0.0 : 1.0 / sc.rate_hz);
     if (t < 0.1) continue;
     sa += std::pow(f.state().acceleration_mm_s2.x() - a, 2);
     sv += std::pow(f.state().velocity_mm_s.x() - v, 2);
     ++n;
   }
-  *v_rmse = std::sqrt(sv / n);
-  return std::sqrt(sa / n);
+  return {std::sqrt(sa / n), std::sqrt(sv / n)};
 }
 
-tp::ImmConfig shadow_config(double split_hz) {
+tp::ImmConfig shadow_config(double split_hz, double resolution_mm = 0.03) {
   tp::ImmConfig c;
-  c.resolution_mm = 0.03;
+  c.resolution_mm = resolution_mm;
   c.vibration_split_hz = split_hz;
   return c;
 }
@@ -215,19 +224,28 @@ tp::ImmConfig shadow_config(double split_hz) {
 // The shadow model (ImmConfig::vibration_split_hz): on a slow reach with decaying 40 Hz contact
 // vibrations the output's acceleration leaves the vibration the bank chases late, so it errs
 // less against the truth (vibration included); on the same reach without vibration it changes
-// the acceleration little. Position and velocity are the bank's either way.
+// the acceleration little. Position is the bank's either way, and so is the velocity when it
+// is not to lean on the shadow (shadow_velocity_share = 0).
 TEST(Imm, TheShadowKeepsTheMotionsAccelerationThroughAVibration) {
-  double v_off = 0.0, v_on = 0.0;
-  const double vib_off = shadow_case_a_rmse(shadow_config(0.0), 1000.0, 40.0, 0.05, {0.6, 1.3}, &v_off);
-  const double vib_on = shadow_case_a_rmse(shadow_config(15.0), 1000.0, 40.0, 0.05, {0.6, 1.3}, &v_on);
-  std::printf("vibrating: a RMSE %.1f -> %.1f mm/s^2 with the shadow\n", vib_off, vib_on);
-  EXPECT_LT(vib_on, 0.8 * vib_off);
-  EXPECT_EQ(v_on, v_off);
-  const double smooth_off = shadow_case_a_rmse(shadow_config(0.0), 1000.0, 0.0, 0.05, {}, &v_off);
-  const double smooth_on = shadow_case_a_rmse(shadow_config(15.0), 1000.0, 0.0, 0.05, {}, &v_on);
-  std::printf("smooth: a RMSE %.1f -> %.1f mm/s^2 with the shadow\n", smooth_off, smooth_on);
-  EXPECT_LT(smooth_on, 1.1 * smooth_off);
-  EXPECT_EQ(v_on, v_off);
+  // The errors without the shadow and with it.
+  const auto compare = [](const char* name, const ShadowCase& sc) {
+    const auto off = run_shadow_case(shadow_config(0.0), sc), on = run_shadow_case(shadow_config(15.0), sc);
+    std::printf("%s: a RMSE %.1f -> %.1f mm/s^2, v RMSE %.3f -> %.3f mm/s with the shadow\n", name, off.a_rmse,
+                on.a_rmse, off.v_rmse, on.v_rmse);
+    return std::pair{off, on};
+  };
+  const ShadowCase vibrating;
+  const auto [vib_off, vib_on] = compare("vibrating", vibrating);
+  EXPECT_LT(vib_on.a_rmse, 0.8 * vib_off.a_rmse);
+  EXPECT_LT(vib_on.v_rmse, 1.05 * vib_off.v_rmse);
+  tp::ImmConfig bank_velocity = shadow_config(15.0);
+  bank_velocity.shadow_velocity_share = 0.0;
+  EXPECT_EQ(run_shadow_case(bank_velocity, vibrating).v_rmse, vib_off.v_rmse);
+  ShadowCase smooth;
+  smooth.onsets_s.clear();
+  const auto [smooth_off, smooth_on] = compare("smooth", smooth);
+  EXPECT_LT(smooth_on.a_rmse, 1.1 * smooth_off.a_rmse);
+  EXPECT_LT(smooth_on.v_rmse, 1.1 * smooth_off.v_rmse);
 }
 
 // At a low sampling rate (160 Hz, a 48 Hz vibration: 3.3 samples a period) a vibration turns
@@ -236,16 +254,57 @@ TEST(Imm, TheShadowKeepsTheMotionsAccelerationThroughAVibration) {
 // shadow_follow_s, the first design) climbed with it through a train of vibrations decaying
 // over 0.1 s (the family's longest) and then chased them too. The slow rise keeps it calm.
 TEST(Imm, TheShadowStaysCalmThroughAVibrationsOnsetAtALowRate) {
-  double v = 0.0;
-  const double bank = shadow_case_a_rmse(shadow_config(0.0), 160.0, 48.0, 0.1, {0.6, 0.9, 1.2}, &v);
-  const double slow_rise = shadow_case_a_rmse(shadow_config(15.0), 160.0, 48.0, 0.1, {0.6, 0.9, 1.2}, &v);
+  ShadowCase train;
+  train.rate_hz = 160.0;
+  train.vibration_hz = 48.0;
+  train.decay_s = 0.1;
+  train.onsets_s = {0.6, 0.9, 1.2};
+  const double bank = run_shadow_case(shadow_config(0.0), train).a_rmse;
+  const double slow_rise = run_shadow_case(shadow_config(15.0), train).a_rmse;
   tp::ImmConfig fast = shadow_config(15.0);
   fast.shadow_rise_s = fast.shadow_follow_s;
-  const double fast_rise = shadow_case_a_rmse(fast, 160.0, 48.0, 0.1, {0.6, 0.9, 1.2}, &v);
+  const double fast_rise = run_shadow_case(fast, train).a_rmse;
   std::printf("160 Hz, 48 Hz vibration: a RMSE bank %.1f, rise as fast as the fall %.1f, slow rise %.1f mm/s^2\n",
               bank, fast_rise, slow_rise);
   EXPECT_LT(slow_rise, 0.8 * fast_rise);
   EXPECT_LT(slow_rise, 0.8 * bank);
+}
+
+// The velocity leans on the shadow (shadow_velocity_share) only as far as the shadow still
+// explains the samples. Through contact vibrations that stand out of the noise the bank's
+// velocity chases them late as its acceleration does, and leaning on the shadow errs less. On
+// FOAW's test signal the bank tracks the 80 Hz component, the shadow's residuals grow and the
+// velocity stays the bank's: without that gate (share · w alone) the signal's score went
+// 0.43 → 2.15 at 1 kHz.
+TEST(Imm, TheVelocityLeansOnTheShadowOnlyWhileTheShadowExplainsTheSamples) {
+  tp::ImmConfig share = shadow_config(15.0), bank_velocity = share;
+  bank_velocity.shadow_velocity_share = 0.0;
+  ShadowCase vibrating;
+  vibrating.rate_hz = 500.0;
+  vibrating.vibration_hz = 60.0;
+  vibrating.decay_s = 0.1;
+  vibrating.onsets_s = {0.4, 0.8, 1.2, 1.6};
+  const double vib_bank = run_shadow_case(bank_velocity, vibrating).v_rmse;
+  const double vib_share = run_shadow_case(share, vibrating).v_rmse;
+
+  const auto foaw = [](const tp::ImmConfig& config) {
+    const tp::FoawSignal signal = tp::foaw_signal(1000.0, true, 1);
+    tp::ImmConfig c = config;
+    c.resolution_mm = signal.noise_mm;
+    tp::ImmJerkFilter3 f(c);
+    tp::EstimatedTrack track;
+    for (std::size_t k = 0; k < signal.samples.size(); ++k) {
+      f.update(signal.samples.position_mm[k], k == 0 ? 0.0 : signal.samples.t_s[k] - signal.samples.t_s[k - 1]);
+      track.t_s.push_back(signal.samples.t_s[k]);
+      track.states.push_back(f.state());
+    }
+    return tp::foaw_score(signal, track);
+  };
+  const double foaw_bank = foaw(bank_velocity), foaw_share = foaw(share);
+  std::printf("velocity, the bank's -> leaning on the shadow: vibrating RMSE %.2f -> %.2f mm/s, FOAW's signal "
+              "%.3f -> %.3f\n", vib_bank, vib_share, foaw_bank, foaw_share);
+  EXPECT_LT(vib_share, 0.9 * vib_bank);
+  EXPECT_LE(foaw_share, foaw_bank);
 }
 
 // A position with one bad coordinate is not a position: no axis takes it.

@@ -121,7 +121,7 @@ const bool registered = register_command(
            ->capture_default_str();
        add_parameter(sub, o->alpha, "--alpha", "imm/KF maneuver rate alpha, 1/s (default 1)");
        add_parameter(sub, o->vibration_split_hz, "--vibration-split-hz",
-                     "imm: the acceleration leans on a shadow model while the bank's acceleration has most of its difference from it above this, Hz (default 15; 0 = no shadow; predictor/imm.hpp)");
+                     "imm: acceleration and velocity lean on a shadow model while the bank's acceleration has most of its difference from it above this, Hz (default 15; 0 = no shadow; predictor/imm.hpp)");
        add_parameter(sub, o->sigma, "--sigma", "kf4/kf3 fixed sigma: jerk mm/s^3 or acceleration mm/s^2");
        add_parameter(sub, o->sigma_min, "--sigma-min", "adaptive KF: lower sigma bound and start value");
        add_parameter(sub, o->sigma_max, "--sigma-max", "adaptive KF: upper sigma bound");

@@ -59,21 +59,22 @@ struct ImmConfig {
   double initial_acceleration_mm_s2 = 3.0e4;
   /// Vibration (contact transients, 20–80 Hz, Chapter 4) against hand motion (below ~10 Hz):
   /// the bank's agile models chase a vibration late, near anti-phase, so its acceleration errs
-  /// by about twice the vibration's own. A shadow model outside the bank, whose σ_j follows the
-  /// bank's (slowly up, shadow_rise_s) but stops while a vibration is seen, keeps the motion's
-  /// acceleration; the output's acceleration leans on it by w = r², r the share of the bank −
-  /// shadow difference above vibration_split_hz, Hz (energy averaged over vibration_window_s).
-  /// 0 = no shadow. Position and velocity are the bank's either way.
+  /// by about twice the vibration's own, and its velocity lags too. A shadow model outside the
+  /// bank, whose σ_j follows the bank's (slowly up, shadow_rise_s) but stops while a vibration
+  /// is seen, keeps the motion's; the output's acceleration leans on it by w = r², r the share
+  /// of the bank − shadow difference above vibration_split_hz, Hz (energy averaged over
+  /// vibration_window_s), and its velocity by shadow_velocity_share · w, gated (below).
+  /// 0 = no shadow. Position is the bank's either way.
   ///
   /// Measured with `telementor estimate-family --seed S [--vibration-split-hz 0]` (48 members;
-  /// split, window, w = r² and the rise chosen on seed 2026, seeds 1–4 and 77 used while
-  /// choosing, seeds 11–15 looked at once, after): members over the 1.25 acceleration bound
-  /// without the shadow → with it: seed 2026 16 → 3; 11–15: 17, 20, 21, 14, 19 → 3, 4, 2, 3, 3.
-  /// Velocity unchanged. A 10 Hz split leaves fewer over on the family (11–15: 0, 3, 0, 2, 0)
+  /// the constants chosen on seed 2026 and seeds 1–4 and 77, seeds 11–15 looked at once,
+  /// after): members over the 1.25 acceleration bound without the shadow → with it: seed 2026
+  /// 16 → 3; 11–15: 17, 20, 21, 14, 19 → 3, 4, 2, 3, 3. Over the 1.10 velocity bound: 2026
+  /// 7 → 1; 11–15: 7, 10, 9, 6, 8 → 1, 4, 1, 1, 0. A 10 Hz split leaves fewer over on the family
   /// but misreads real hand motion as vibration: at the sender it moves `auto`'s leave-one-out
   /// on a real recording from 1.017 to 1.101 of the best fixed method (tools/sweep/README.md);
   /// at 15 Hz that leave-one-out holds (7 of 29 over, as without the shadow; geometric mean
-  /// 0.872 → 0.864). Cost: BM_Imm against BM_ImmNoShadow.
+  /// 0.872 → 0.860). Cost: BM_Imm against BM_ImmNoShadow.
   double vibration_split_hz = 15.0;
   double vibration_window_s = 0.01;
   /// Time constants with which the shadow's log σ_j follows the bank's effective one, s: down
@@ -82,6 +83,12 @@ struct ImmConfig {
   /// detector has seen the oscillation.
   double shadow_follow_s = 0.05;
   double shadow_rise_s = 0.4;
+  /// The output's velocity leans on the shadow's by share · w · ρ^¼, ρ = the bank's mean squared
+  /// position residual over the shadow's (≤ 1, averaged over shadow_residual_window_s, s): a
+  /// vibration buried in the noise (ρ ≈ 1) is left out of the velocity too, one that stands out
+  /// (ρ ≪ 1, as on FOAW's test signal) is tracked. 0 = the bank's velocity.
+  double shadow_velocity_share = 0.7;
+  double shadow_residual_window_s = 0.05;
 
   /// Empty if valid, else the field and what is expected.
   [[nodiscard]] std::string validate() const;
@@ -100,6 +107,7 @@ struct ImmStepModel {
   double shadow_window = 0.0;  ///< the energies' average over vibration_window_s
   double shadow_follow = 0.0;  ///< the shadow's σ_j following the bank's down, over shadow_follow_s
   double shadow_rise = 0.0;    ///< and up, over shadow_rise_s
+  double shadow_residual = 0.0;  ///< the residuals' average over shadow_residual_window_s
   /// Recomputes for dt unless it is already for dt (a step model serves one filter, so one
   /// config); the shadow's factors only when it is on. noexcept, no allocation.
   void prepare(double dt, const ImmConfig& config) noexcept;
@@ -160,7 +168,7 @@ class ImmBank {
                Lanes& inv_s) const noexcept;
   // After the bank's step and the shadow's (which runs with the models): the vibration weight,
   // the blended acceleration, the shadow's σ_j and its q for the next sample.
-  void shadow_step(bool predict, const ImmStepModel& step) noexcept;
+  void shadow_step(const Lanes& z_mm, bool predict, const ImmStepModel& step) noexcept;
 
   ImmConfig config_;
   int models_;
@@ -180,6 +188,7 @@ class ImmBank {
   Lanes shadow_q_ = Lanes::Zero();  ///< 2ασ² of shadow_log_sigma_
   Lanes shadow_low_ = Lanes::Zero(), energy_high_ = Lanes::Zero(), energy_low_ = Lanes::Zero();
   Lanes vibration_weight_ = Lanes::Zero();
+  Lanes residual_bank_ = Lanes::Zero(), residual_shadow_ = Lanes::Zero();  ///< mean squared, mm²
 };
 
 extern template class ImmBank<1>;
