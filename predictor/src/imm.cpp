@@ -2,7 +2,9 @@
 
 #include <algorithm>
 #include <atomic>
+#include <bit>
 #include <cmath>
+#include <cstdint>
 #include <numbers>
 #include <utility>
 
@@ -30,6 +32,42 @@ static_assert(sym(0, 0) == 0 && sym(0, 3) == 3 && sym(1, 1) == 4 && sym(2, 3) ==
 // The loops over the 4 states and 10 covariance entries are unrolled so that every sym()
 // index folds to a constant: left as loops, the index arithmetic costs as much as the math.
 #define TM_UNROLL_4 _Pragma("GCC unroll 4")
+
+// e^x for the likelihood weights, x ≤ 0 (the exponents less their maximum), clamped at −700
+// where e^x ≈ 1e−304 is still a normal number. Our own, not Eigen's exp, so that the AVX path
+// (ImmBankAvx::likelihood_exp) can repeat it operation for operation, four lanes at once:
+// x = n·ln 2 + r (Cody–Waite, |r| ≤ ln 2 / 2), e^r by its Taylor polynomial to r¹¹ (relative
+// error < 1e−15), times 2^n built exactly (n ≥ −1010: normal).
+inline constexpr double kExpClamp = -700.0;
+inline constexpr double kLog2e = 1.4426950408889634074;
+inline constexpr double kLn2Hi = 0.693145751953125;           // ln 2's first 20 bits: n·kLn2Hi is exact
+inline constexpr double kLn2Lo = 1.42860682030941723212e-6;   // the rest
+inline constexpr double kExpTaylor[12] = {1.0,
+                                          1.0,
+                                          1.0 / 2.0,
+                                          1.0 / 6.0,
+                                          1.0 / 24.0,
+                                          1.0 / 120.0,
+                                          1.0 / 720.0,
+                                          1.0 / 5040.0,
+                                          1.0 / 40320.0,
+                                          1.0 / 362880.0,
+                                          1.0 / 3628800.0,
+                                          1.0 / 39916800.0};
+
+template <int L>
+Eigen::Array<double, L, 1> likelihood_exp(const Eigen::Array<double, L, 1>& x_in) noexcept {
+  using A = Eigen::Array<double, L, 1>;
+  const A x = x_in.max(kExpClamp);
+  const A n = (x * kLog2e + 0.5).floor();
+  const A r = (x - n * kLn2Hi) - n * kLn2Lo;
+  A p = A::Constant(kExpTaylor[11]);
+  for (int k = 10; k >= 0; --k) p = p * r + kExpTaylor[k];
+  A scale;
+  for (int l = 0; l < L; ++l)  // 2^n from its bits, as the AVX path builds it
+    scale(l) = std::bit_cast<double>(static_cast<std::uint64_t>(static_cast<std::int64_t>(n(l)) + 1023) << 52);
+  return p * scale;
+}
 
 }  // namespace
 
@@ -232,6 +270,36 @@ struct ImmBankAvx {
     for (int c = 0; c < 10; ++c) st(Ps[static_cast<std::size_t>(c)], P[c]);
   }
 
+  // likelihood_exp on four lanes, the same operations in the same order; 2^n from n's bits
+  // (AVX has no 256-bit integer shift: the two halves go through SSE's).
+  __attribute__((target("avx"))) static __m256d likelihood_exp(__m256d x) noexcept {
+    x = _mm256_max_pd(x, set1(kExpClamp));
+    const __m256d n = _mm256_floor_pd(add(mul(x, set1(kLog2e)), set1(0.5)));
+    const __m256d r = sub(sub(x, mul(n, set1(kLn2Hi))), mul(n, set1(kLn2Lo)));
+    __m256d p = set1(kExpTaylor[11]);
+    for (int k = 10; k >= 0; --k) p = add(mul(p, r), set1(kExpTaylor[k]));
+    const __m128i biased = _mm_add_epi32(_mm256_cvtpd_epi32(n), _mm_set1_epi32(1023));
+    const __m128i lo = _mm_slli_epi64(_mm_cvtepi32_epi64(biased), 52);
+    const __m128i hi = _mm_slli_epi64(_mm_cvtepi32_epi64(_mm_srli_si128(biased, 8)), 52);
+    const __m256d scale = _mm256_castsi256_pd(_mm256_insertf128_si256(_mm256_castsi128_si256(lo), hi, 1));
+    return mul(p, scale);
+  }
+
+  // weigh's first loop: μ_m ← μ_m · e^{exponent − best} / √s, and their sum.
+  __attribute__((target("avx"))) static void likelihoods(Bank& k, const std::array<Lanes, kImmMaxModels>& exponent,
+                                                         const std::array<Lanes, kImmMaxModels>& inv_sqrt_s,
+                                                         const Lanes& best, Lanes& total) noexcept {
+    const __m256d b = ld(best);
+    __m256d sum = _mm256_setzero_pd();
+    for (int m = 0; m < k.models_; ++m) {
+      const auto i = static_cast<std::size_t>(m);
+      const __m256d mu = mul(ld(k.mu_[i]), mul(likelihood_exp(sub(ld(exponent[i]), b)), ld(inv_sqrt_s[i])));
+      st(k.mu_[i], mu);
+      sum = add(sum, mu);
+    }
+    st(total, sum);
+  }
+
   // Every model's step (kf); the likelihoods' exponents and 1/√s, and their maximum per lane.
   __attribute__((target("avx"))) static void step(Bank& k, const Lanes& z_mm, bool predict, const ImmStepModel& model,
                                                   std::array<Lanes, kImmMaxModels>& exponent,
@@ -421,11 +489,17 @@ template <int L>
 void ImmBank<L>::weigh(const std::array<Lanes, kImmMaxModels>& exponent, const std::array<Lanes, kImmMaxModels>& inv_sqrt_s,
                        const Lanes& best) noexcept {
   Lanes total = Lanes::Zero();
-  for (int m = 0; m < models_; ++m) {
-    const auto i = static_cast<std::size_t>(m);
-    mu_[i] *= (exponent[i] - best).exp() * inv_sqrt_s[i];
-    total += mu_[i];
+#if TM_IMM_AVX
+  if constexpr (L == 4) {
+    if (avx_) ImmBankAvx::likelihoods(*this, exponent, inv_sqrt_s, best, total);
   }
+  if (!avx_)
+#endif
+    for (int m = 0; m < models_; ++m) {
+      const auto i = static_cast<std::size_t>(m);
+      mu_[i] *= likelihood_exp<L>(exponent[i] - best) * inv_sqrt_s[i];
+      total += mu_[i];
+    }
   // A lane whose every likelihood underflowed (a jump far outside all models) starts its
   // weights afresh.
   const auto good = (total > 0.0) && total.isFinite();

@@ -126,11 +126,20 @@ void BM_ImmNoShadow(benchmark::State& state) {
   run_steps(state, f, make_input(state.range(0) != 0));
 }
 
+// The default on the generic SSE2 path, as on a CPU without AVX.
+void BM_ImmGeneric(benchmark::State& state) {
+  tp::detail::set_imm_avx_allowed(false);
+  tp::ImmJerkFilter3 f;
+  tp::detail::set_imm_avx_allowed(true);
+  run_steps(state, f, make_input(state.range(0) != 0));
+}
+
 }  // namespace
 
 // Arg 0: fixed 1 ms steps; arg 1: irregular 0.5–2 ms steps.
 BENCHMARK(BM_Imm)->ArgName("irregular")->Arg(0)->Arg(1);
 BENCHMARK(BM_ImmNoShadow)->ArgName("irregular")->Arg(0)->Arg(1);
+BENCHMARK(BM_ImmGeneric)->ArgName("irregular")->Arg(0)->Arg(1);
 BENCHMARK_TEMPLATE(BM_Ud, 4)->ArgName("irregular")->Arg(0)->Arg(1);
 BENCHMARK_TEMPLATE(BM_UdAdaptive, 4)->ArgName("irregular")->Arg(0)->Arg(1);
 BENCHMARK_TEMPLATE(BM_Covariance, 4)->ArgName("irregular")->Arg(0)->Arg(1);

@@ -129,10 +129,12 @@ void set_imm_avx_allowed(bool allowed) noexcept;
 /// the models; only the data differ). L = 4 carries x, y, z and a spare lane: one AVX register
 /// where the CPU has AVX, else 2 SSE2 packets, bitwise the same results (imm_avx_available);
 /// L = 1 is the single-axis filter. The arithmetic per lane is the same as a scalar bank's.
-/// Cost of ImmJerkFilter3's update + predict (`predictor_bench --benchmark_filter=BM_Imm`,
-/// release, medians of 7, one run alternating the two builds): 0.69–0.77 µs at fixed steps and
-/// 0.80–0.88 µs at irregular ones with AVX, 1.03–1.12 and 1.16–1.23 µs on SSE2 alone; the
-/// thesis' UD filter (BM_Ud<4>) took 0.41–0.50 µs in the same run.
+/// The likelihood weights use our own e^x (likelihood_exp in imm.cpp) rather than Eigen's, so
+/// that the AVX path can repeat it four lanes wide. Cost of ImmJerkFilter3's update + predict
+/// with the shadow (`predictor_bench --benchmark_filter=BM_Imm`, release, medians of 36 in
+/// one run alternating with the bank alone of before): 0.78 µs at fixed steps and 0.91 µs at
+/// irregular ones with AVX (the bank alone, Eigen's exp: 0.72 and 0.81); the thesis' UD filter
+/// (BM_Ud<4>) took 0.42–0.44 µs in the same run. SSE2 alone: 1.03–1.23 µs (the bank alone).
 /// Real-time safety: after construction, noexcept, fixed-size, allocation-free.
 template <int L>
 class ImmBank {
