@@ -33,8 +33,8 @@ static_assert(sym(0, 0) == 0 && sym(0, 3) == 3 && sym(1, 1) == 4 && sym(2, 3) ==
 // index folds to a constant: left as loops, the index arithmetic costs as much as the math.
 #define TM_UNROLL_4 _Pragma("GCC unroll 4")
 
-// e^x for the likelihood weights, x ≤ 0 (the exponents less their maximum), clamped at −700
-// where e^x ≈ 1e−304 is still a normal number. Our own, not Eigen's exp, so that the AVX path
+// e^x for the likelihood weights, x ≤ 0 (the exponents less their maximum), clamped to
+// [−700, 0] (e^−700 ≈ 1e−304 is still a normal number; a NaN exponent counts as −700). Our own, not Eigen's exp, so that the AVX path
 // (ImmBankAvx::likelihood_exp) can repeat it operation for operation, four lanes at once:
 // x = n·ln 2 + r (Cody–Waite, |r| ≤ ln 2 / 2), e^r by its Taylor polynomial to r¹¹ (relative
 // error < 1e−15), times 2^n built exactly (n ≥ −1010: normal).
@@ -58,7 +58,10 @@ inline constexpr double kExpTaylor[12] = {1.0,
 template <int L>
 Eigen::Array<double, L, 1> likelihood_exp(const Eigen::Array<double, L, 1>& x_in) noexcept {
   using A = Eigen::Array<double, L, 1>;
-  const A x = x_in.max(kExpClamp);
+  // Into [kExpClamp, 0], NaN to kExpClamp (as AVX's max(x, c) then min(·, 0) take it): n stays
+  // a small integer whatever the exponent, so its conversion is defined.
+  A x = (x_in > kExpClamp).select(x_in, A::Constant(kExpClamp));
+  x = (x < 0.0).select(x, A::Zero());
   const A n = (x * kLog2e + 0.5).floor();
   const A r = (x - n * kLn2Hi) - n * kLn2Lo;
   A p = A::Constant(kExpTaylor[11]);
@@ -273,7 +276,7 @@ struct ImmBankAvx {
   // likelihood_exp on four lanes, the same operations in the same order; 2^n from n's bits
   // (AVX has no 256-bit integer shift: the two halves go through SSE's).
   __attribute__((target("avx"))) static __m256d likelihood_exp(__m256d x) noexcept {
-    x = _mm256_max_pd(x, set1(kExpClamp));
+    x = _mm256_min_pd(_mm256_max_pd(x, set1(kExpClamp)), _mm256_setzero_pd());
     const __m256d n = _mm256_floor_pd(add(mul(x, set1(kLog2e)), set1(0.5)));
     const __m256d r = sub(sub(x, mul(n, set1(kLn2Hi))), mul(n, set1(kLn2Lo)));
     __m256d p = set1(kExpTaylor[11]);
