@@ -103,7 +103,9 @@ int run(const Options& o) {
 }
 
 void add_parameter(CLI::App& sub, Parameter& p, const std::string& flag, const std::string& help) {
-  p.option = sub.add_option(flag, p.value, help);
+  // No captured default: unset means the estimator's own default (named in the help), not the
+  // 0 that `value` holds until the flag is given.
+  p.option = sub.add_option(flag, p.value, help)->default_str("");
 }
 
 const bool registered = register_command(
