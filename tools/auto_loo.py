@@ -13,9 +13,10 @@ whole trajectory after its 0.25 s warm-up, so the start counts).
 
 Leave-one-out: for each trajectory in turn, the setting chosen on all the others (least worst
 score over them, each score divided by its family's target: 1.05 for presets and recordings, 1.10
-for the short family and the cut presets; ties by the geometric mean of the ratios; with --rule
-real-first, settings that miss a whole preset's or a recording's target rank after those that meet
-them all) is scored on the one left out. Prints the grid's best and the defaults' figures, the
+for the short family and the cut presets; worst scores within --tie (0.01) of the least are a tie,
+decided by the geometric mean of the ratios; with --rule real-first, settings that miss a preset's
+or a recording's target rank after those that meet them all, and then those with more of the
+others over their target after those with fewer) is scored on the one left out. Prints the grid's best and the defaults' figures, the
 leave-one-out table (the chosen setting, the held-out worst ratio and where, the held-out
 geometric mean), and the overall geometric mean of the held-out ratios. --json writes everything.
 Exit status 1 when a trajectory left out misses its target, 0 when none does.
@@ -23,7 +24,7 @@ Exit status 1 when a trajectory left out misses its target, 0 when none does.
   tools/auto_loo.py --build build/ci [--recordings tests/data/fmkit-leap ../shared/data/fmkit-leap]
                     [--family 12] [--seed 2026] [--delays 10ms:100ms:10ms] [--runs 1]
                     [--grid "settle_s=0.05,0.2;high_order_after_horizons=0,1,3"]
-                    [--cut 1.5s,2s] [--rule minimax|real-first] [--json FILE]
+                    [--cut 1.5s,2s] [--rule minimax|real-first] [--tie 0.01] [--json FILE]
 About 0.2-1 s of one core per sweep; the default grid (36 settings) over 29 trajectories
 takes a few minutes on 2 cores.
 """
@@ -137,7 +138,12 @@ def main() -> int:
     ap.add_argument("--jobs", type=int, default=os.cpu_count() or 1)
     ap.add_argument("--rule", choices=["minimax", "real-first"], default="minimax",
                     help="how a fold chooses: minimax = least worst score/target over the others; "
-                         "real-first = first meet the target on every preset and recording, then minimax")
+                         "real-first = first meet the target on every preset and recording, then the fewest "
+                         "over their target, then minimax")
+    ap.add_argument("--tie", type=float, default=0.01,
+                    help="worst/target figures within this of the fold's least are a tie, decided by the "
+                         "geometric mean: a third-decimal difference on one trajectory must not pick the "
+                         "setting (it flipped 26 folds once); 0: plain order")
     ap.add_argument("--json", help="write every score here")
     ap.add_argument("--keep", help="write the generated family here (default: a temporary folder)")
     args = ap.parse_args()
@@ -186,19 +192,29 @@ def main() -> int:
     n, g = len(items), len(grid)
 
     def objective(s: int, exclude: int) -> tuple:
+        """(rank..., worst/target, geometric mean): the ranks order first, then choose() ties the
+        worst figures within --tie and lets the geometric mean decide."""
         others = [i for i in range(n) if i != exclude]
-        overall = (max(worst[(i, s)][0] / TARGET[items[i]["family"]] for i in others),
-                   geo_mean(r for i in others for r, _, _ in score[(i, s)]))
+        scaled = [worst[(i, s)][0] / TARGET[items[i]["family"]] for i in others]
+        overall = (max(scaled), geo_mean(r for i in others for r, _, _ in score[(i, s)]))
         if args.rule == "minimax":
             return overall
         # real-first: a setting that buys a short synthetic path's ratio with a real hand's is
-        # no gain to a user of the hrtc, so misses on presets and recordings rank first.
+        # no gain to a user of the hrtc, so misses on presets and recordings rank first, then
+        # how many of the others miss their target, and only then by how much the worst misses.
         real = [worst[(i, s)][0] / TARGET[items[i]["family"]] for i in others
                 if items[i]["family"] not in ("short", "cut")]
-        return (max([1.0] + real),) + overall
+        return (max([1.0] + real), sum(1 for x in scaled if x > 1.0)) + overall
+
+    def choose(exclude: int) -> int:
+        keys = {s: objective(s, exclude) for s in range(g)}
+        rank = min(k[:-2] for k in keys.values())
+        tied = [s for s in range(g) if keys[s][:-2] == rank]
+        least = min(keys[s][-2] for s in tied)
+        return min((s for s in tied if keys[s][-2] <= least + args.tie), key=lambda s: (keys[s][-1], keys[s][-2]))
 
     d_index = grid.index(default)
-    best_all = min(range(g), key=lambda s: objective(s, -1))
+    best_all = choose(-1)
     print(f"corpus: {n} trajectories ({sum(it['family'] == 'preset' for it in items)} presets, "
           f"{sum(it['family'] == 'recording' for it in items)} recordings, "
           f"{sum(it['family'] == 'short' for it in items)} short generated, "
@@ -213,7 +229,7 @@ def main() -> int:
     print("|---|---|---|---|---|---|---|")
     rows, held = [], []
     for h in range(n):
-        s = min(range(g), key=lambda c: objective(c, h))
+        s = choose(h)
         w = worst[(h, s)]
         gm = geo_mean(r for r, _, _ in score[(h, s)])
         held += [r for r, _, _ in score[(h, s)]]
