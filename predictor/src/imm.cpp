@@ -378,7 +378,7 @@ void ImmBank<L>::start(const Lanes& z_mm) noexcept {
   shadow_x_ = x_[0];
   shadow_p_ = p_[0];
   shadow_log_sigma_.setConstant(log_sigma_[0]);
-  shadow_q_ = (2.0 * config_.alpha_per_s) * (2.0 * shadow_log_sigma_).exp();  // as shadow_step forms it
+  shadow_q_ = shadow_q(shadow_log_sigma_);
   shadow_low_.setZero();
   residual_bank_.setZero();
   residual_shadow_.setZero();
@@ -579,9 +579,7 @@ void ImmBank<L>::kf_step(State& x, Cov& P, const Q& q, const Lanes& z_mm, bool p
 // sets w = r², and the output's acceleration is w · the shadow's + (1 − w) · the bank's.
 template <int L>
 void ImmBank<L>::shadow_step(const Lanes& z_mm, bool predict, const ImmStepModel& step) noexcept {
-  Lanes log_sigma = Lanes::Zero();
-  for (int m = 0; m < models_; ++m)
-    log_sigma += mu_[static_cast<std::size_t>(m)] * log_sigma_[static_cast<std::size_t>(m)];
+  const Lanes log_sigma = mean_log_sigma();
   const Lanes diff = combined_[kAcceleration] - shadow_x_[kAcceleration];
   // A correction without a step (dt = 0) moves none of the averages: 1 − e^0.
   const double split = predict ? step.shadow_split : 0.0;
@@ -597,7 +595,7 @@ void ImmBank<L>::shadow_step(const Lanes& z_mm, bool predict, const ImmStepModel
   vibration_weight_ = r * r;
   const Lanes towards = (log_sigma > shadow_log_sigma_).select(Lanes::Constant(rise), Lanes::Constant(follow));
   shadow_log_sigma_ += towards * (1.0 - vibration_weight_) * (log_sigma - shadow_log_sigma_);
-  shadow_q_ = (2.0 * config_.alpha_per_s) * (2.0 * shadow_log_sigma_).exp();  // 2ασ², for the next sample
+  shadow_q_ = shadow_q(shadow_log_sigma_);  // for the next sample
   combined_[kAcceleration] =
       vibration_weight_ * shadow_x_[kAcceleration] + (1.0 - vibration_weight_) * combined_[kAcceleration];
   // The velocity leans on the shadow's only as far as the shadow still explains the samples:
@@ -618,11 +616,16 @@ Eigen::Vector4d ImmBank<L>::state(int lane) const noexcept {
 }
 
 template <int L>
-double ImmBank<L>::effective_sigma_mm_s3(int lane) const noexcept {
-  double log_sigma = 0.0;
+typename ImmBank<L>::Lanes ImmBank<L>::mean_log_sigma() const noexcept {
+  Lanes log_sigma = Lanes::Zero();
   for (int m = 0; m < models_; ++m)
-    log_sigma += mu_[static_cast<std::size_t>(m)](lane) * log_sigma_[static_cast<std::size_t>(m)];
-  return std::exp(log_sigma);
+    log_sigma += mu_[static_cast<std::size_t>(m)] * log_sigma_[static_cast<std::size_t>(m)];
+  return log_sigma;
+}
+
+template <int L>
+double ImmBank<L>::effective_sigma_mm_s3(int lane) const noexcept {
+  return std::exp(mean_log_sigma()(lane));
 }
 
 template class ImmBank<1>;

@@ -171,6 +171,12 @@ class ImmBank {
   // After the bank's step and the shadow's (which runs with the models): the vibration weight,
   // the blended acceleration, the shadow's σ_j and its q for the next sample.
   void shadow_step(const Lanes& z_mm, bool predict, const ImmStepModel& step) noexcept;
+  // Σ_m μ_m ln σ_m per lane: the bank's σ_j on a log scale (what the shadow follows).
+  [[nodiscard]] Lanes mean_log_sigma() const noexcept;
+  // The shadow's spectral density 2ασ² from its ln σ.
+  [[nodiscard]] Lanes shadow_q(const Lanes& log_sigma) const noexcept {
+    return (2.0 * config_.alpha_per_s) * (2.0 * log_sigma).exp();
+  }
 
   ImmConfig config_;
   int models_;
