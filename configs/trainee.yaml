@@ -120,7 +120,10 @@ predictor:                # receive-side prediction of the remote stylus (§3.6.
     settle_s: 0.1         # predictions from the link's first states are not scored (the sender's filter settles)
     high_order_after_horizons: 0  # kf4/adaptive carry weight only after this many horizons of evidence
     unseen_motion_ratio: 3  # kf4/adaptive carry weight on an axis only while kf4's correction to first-order
-                            # is within this multiple of the largest one scored there (0 = off)
+                            # is within this multiple of the largest one scored there (0 = off); the hold
+                            # likewise while first-order's correction to it is
+    hold_gate_kf4_ratio: 3  # ... but the hold stays in while kf4's correction is this multiple of first-order's
+                            # (the velocity will not last the horizon; 0 = the hold's gate always applies)
     crossfade_s: 0.01     # a change of mixture fades in over this, s
     gate_skips_crossfade: true  # a candidate the unseen-motion gate shuts leaves at once, not over crossfade_s
     adaptive_ridge: 1000  # adaptive shares kf4's weight 1 : 1/this until their errors differ

@@ -34,6 +34,8 @@ void validate(const AutoSelectConfig& c) {
           c.adaptive_ridge);
   require(std::isfinite(c.unseen_motion_ratio) && c.unseen_motion_ratio >= 0.0, "unseen_motion_ratio", "finite and >= 0",
           c.unseen_motion_ratio);
+  require(std::isfinite(c.hold_gate_kf4_ratio) && c.hold_gate_kf4_ratio >= 0.0, "hold_gate_kf4_ratio", "finite and >= 0",
+          c.hold_gate_kf4_ratio);
   require(std::isfinite(c.high_order_after_horizons) && c.high_order_after_horizons >= 0.0, "high_order_after_horizons",
           "finite and >= 0", c.high_order_after_horizons);
   require(std::isfinite(c.scored_band_hz) && c.scored_band_hz >= 0.0, "scored_band_hz", "finite and >= 0 Hz",
@@ -149,7 +151,12 @@ void MethodSelector::choose(double beta) noexcept {
     std::array<double, kCandidates> mse{};
     const double ratio = config_.unseen_motion_ratio;
     const bool seen_kf4 = ratio <= 0.0 || correction_.kf4_mm(i) <= ratio * scored_correction_.kf4_mm(i);
-    const bool seen_speed = ratio <= 0.0 || correction_.first_order_mm(i) <= ratio * scored_correction_.first_order_mm(i);
+    // An acceleration whose share of the horizon's correction dwarfs the velocity's leaves
+    // first-order no safer than the hold: then the hold stays in.
+    const bool agile = config_.hold_gate_kf4_ratio > 0.0 &&
+                       correction_.kf4_mm(i) >= config_.hold_gate_kf4_ratio * correction_.first_order_mm(i);
+    const bool seen_speed =
+        ratio <= 0.0 || agile || correction_.first_order_mm(i) <= ratio * scored_correction_.first_order_mm(i);
     const bool high_order = seen_kf4 && full_horizon_s_ >= config_.high_order_after_horizons * horizon_s_;
     for (std::size_t c = 0; c < kCandidates; ++c)
       mse[c] = enabled(c) && (kLowOrder[c] || high_order) && (seen_speed || kCandidateMix[c][0] == 0.0) &&

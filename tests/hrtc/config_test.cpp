@@ -204,6 +204,10 @@ TEST(Config, AutoSettingsAreReadAndValidated) {
   EXPECT_EQ(parse_config("predictor:\n  auto:\n    unseen_motion_ratio: 0\n", "ok.yaml")
                 .predictor.config.auto_select.unseen_motion_ratio,
             0.0);
+  EXPECT_EQ(error_of("predictor:\n  auto:\n    hold_gate_kf4_ratio: -1\n").key(), "predictor.auto.hold_gate_kf4_ratio");
+  EXPECT_EQ(parse_config("predictor:\n  auto:\n    hold_gate_kf4_ratio: 0\n", "ok.yaml")
+                .predictor.config.auto_select.hold_gate_kf4_ratio,
+            0.0);
   EXPECT_EQ(error_of("predictor:\n  auto:\n    initial: auto\n").key(), "predictor.auto.initial");
   EXPECT_EQ(parse_config("predictor:\n  auto:\n    initial: kf4\n", "ok.yaml").predictor.config.auto_initial,
             predictor::Method::kf4);
@@ -217,6 +221,7 @@ TEST(Config, AutoSettingsAreReadAndValidated) {
   EXPECT_EQ(shipped.predictor.config.auto_select.settle_s, d.settle_s);
   EXPECT_EQ(shipped.predictor.config.auto_select.high_order_after_horizons, d.high_order_after_horizons);
   EXPECT_EQ(shipped.predictor.config.auto_select.unseen_motion_ratio, d.unseen_motion_ratio);
+  EXPECT_EQ(shipped.predictor.config.auto_select.hold_gate_kf4_ratio, d.hold_gate_kf4_ratio);
   EXPECT_EQ(shipped.predictor.config.auto_select.crossfade_s, d.crossfade_s);
   EXPECT_EQ(shipped.predictor.config.auto_select.gate_skips_crossfade, d.gate_skips_crossfade);
   EXPECT_EQ(shipped.predictor.config.auto_select.adaptive_ridge, d.adaptive_ridge);

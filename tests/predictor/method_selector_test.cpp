@@ -62,6 +62,8 @@ TEST(MethodSelector, ValidatesEveryField) {
   bad([](tp::AutoSelectConfig& c) { c.settle_s = -0.1; });
   bad([](tp::AutoSelectConfig& c) { c.unseen_motion_ratio = -1.0; });
   bad([](tp::AutoSelectConfig& c) { c.unseen_motion_ratio = INFINITY; });
+  bad([](tp::AutoSelectConfig& c) { c.hold_gate_kf4_ratio = -1.0; });
+  bad([](tp::AutoSelectConfig& c) { c.hold_gate_kf4_ratio = NAN; });
   EXPECT_NO_THROW(MethodSelector{tp::AutoSelectConfig{}});
 }
 
@@ -272,6 +274,30 @@ TEST(MethodSelector, ASpeedBeyondAnythingScoredIsNotLeftToTheHold) {
   off.set_corrections({Vec3(1e4, 0.0, 0.0), Vec3::Zero()});
   feed(off, err, 200);
   EXPECT_NEAR(off.basis_weights()[0].x(), 1.0, 1e-6);
+}
+
+TEST(MethodSelector, AnUnseenSpeedKeepsTheHoldWhileTheAccelerationDwarfsTheVelocity) {
+  // As above, the hold best over a slow start and then an unseen speed (first-order asks for
+  // 4 mm). But kf4 corrects first-order by 12 mm, 3 × that: the velocity will not last the
+  // horizon, first-order is no safer than the hold, and the hold keeps its weight. Just under
+  // 3 × it is shut as before, and with the ratio 0 (the gate always applies) too.
+  for (const double kf4_mm : {12.0, 11.9}) {
+    for (const double kf4_ratio : {3.0, 0.0}) {
+      tp::AutoSelectConfig config;
+      config.crossfade_s = 0.0;
+      config.unseen_motion_ratio = 3.0;
+      config.hold_gate_kf4_ratio = kf4_ratio;
+      MethodSelector s(config, 1);
+      s.set_corrections({Vec3(2.5, 0.0, 0.0), Vec3::Zero()});
+      feed(s, {0.0, 1.0, 2.0, 2.0}, 200);
+      ASSERT_NEAR(s.basis_weights()[0].x(), 1.0, 1e-6);
+      s.set_corrections({Vec3(-4.0, 0.0, 0.0), Vec3(kf4_mm, 0.0, 0.0)});
+      s.update(kSpan_s);
+      const bool kept = kf4_ratio > 0.0 && kf4_mm >= 12.0;
+      EXPECT_NEAR(s.basis_weights()[0].x(), kept ? 1.0 : 0.0, 1e-6) << kf4_mm << " mm, ratio " << kf4_ratio;
+      EXPECT_NEAR(s.basis_weights()[1].x(), kept ? 0.0 : 1.0, 1e-6) << kf4_mm << " mm, ratio " << kf4_ratio;
+    }
+  }
 }
 
 TEST(MethodSelector, ACandidateTheGateShutsLeavesWithoutTheCrossFade) {

@@ -165,6 +165,18 @@ TEST(Sweep, AutoIsWithinFivePercentOfTheBestFixedMethodOnRealRecordings) {
   }
 }
 
+TEST(Sweep, PastAHundredMillisecondsAutoStaysNearTheHoldOnRealRecordings) {
+  // At 250 ms the hold is the best fixed method on a real hand. An unseen speed used to shut the
+  // hold and leave first-order alone (fmhash_01 1.28, jisuanji_01 1.26× the best); now the hold
+  // stays in while the acceleration's correction dwarfs the velocity's (hold_gate_kf4_ratio).
+  // The 4 s recordings (luduo_01) still miss: their first stroke from rest is paid before any
+  // score can tell (tools/sweep/README.md, "Past 100 ms").
+  for (const char* name : {"fmkit_leap_luduo_jisuanji_01.csv", "fmkit_leap_fmhash_fmhash_01.csv"}) {
+    const auto path = std::filesystem::path(TELEMENTOR_SOURCE_DIR) / "tests/data/fmkit-leap" / name;
+    EXPECT_LE(worst_auto_ratio(path.string(), {250}), 1.15) << name;
+  }
+}
+
 TEST(Sweep, EveryMethodOnTheSharedLinkGivesItsOwnLinksNumbers) {
   // The sweep feeds all methods' predictors from one jitter buffer; a run with one method
   // alone (its own link, same seed) must give identical metrics.
