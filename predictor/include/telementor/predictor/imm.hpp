@@ -49,7 +49,14 @@ struct ImmConfig {
   /// σ_j of the calmest and the most agile model, mm/s³; the others are log-spaced between.
   double sigma_low_mm_s3 = 3.0e2;
   double sigma_high_mm_s3 = 1.0e8;
-  /// Number of models in the bank, 2…kImmMaxModels.
+  /// Number of models in the bank, 2…kImmMaxModels. Measured against 9 over the same range
+  /// (seeds 2026, 1–4, 77 and 11–15, 528 members): 9 leaves fewer over the velocity bound (24 →
+  /// 17) and Table 3.4's σ lower (v 1.079 → 1.045 mm/s), but at the sender it puts one more of
+  /// auto's leave-one-out trajectories over target (short_02 1.093 → 1.103) and flips the folds'
+  /// choice (7 → 9 held out over), for 6–9 % more time. Raising sigma_high_mm_s3 to 3e8 (with 9)
+  /// would track a sustained 80 Hz vibration at 10× FOAW's noise (their signal at ±0.05 mm,
+  /// 1 kHz: 2.41 → 1.31, the best fixed σ_j 1.32, FOAW 1.91) but puts 41 members over the
+  /// acceleration bound instead of 38 and 26 over the velocity bound instead of 24.
   int models = 8;
   /// Rate of leaving the current model, 1/s: the probability of a switch within dt is
   /// 1 − e^{−λ·dt}, shared evenly among the other models (the same at any sampling rate).
