@@ -152,11 +152,11 @@ void MethodSelector::choose(double beta) noexcept {
     const double ratio = config_.unseen_motion_ratio;
     const bool seen_kf4 = ratio <= 0.0 || correction_.kf4_mm(i) <= ratio * scored_correction_.kf4_mm(i);
     // An acceleration whose share of the horizon's correction dwarfs the velocity's leaves
-    // first-order no safer than the hold: then the hold stays in.
-    const bool agile = config_.hold_gate_kf4_ratio > 0.0 &&
-                       correction_.kf4_mm(i) >= config_.hold_gate_kf4_ratio * correction_.first_order_mm(i);
-    const bool seen_speed =
-        ratio <= 0.0 || agile || correction_.first_order_mm(i) <= ratio * scored_correction_.first_order_mm(i);
+    // first-order no safer than the hold: then the hold stays in (and shares below).
+    const double kf4_ratio = config_.hold_gate_kf4_ratio;
+    const bool agile = kf4_ratio > 0.0 && correction_.kf4_mm(i) >= kf4_ratio * correction_.first_order_mm(i);
+    const bool unseen_speed = ratio > 0.0 && correction_.first_order_mm(i) > ratio * scored_correction_.first_order_mm(i);
+    const bool seen_speed = !unseen_speed || agile;
     const bool high_order = seen_kf4 && full_horizon_s_ >= config_.high_order_after_horizons * horizon_s_;
     for (std::size_t c = 0; c < kCandidates; ++c)
       mse[c] = enabled(c) && (kLowOrder[c] || high_order) && (seen_speed || kCandidateMix[c][0] == 0.0) &&
@@ -175,6 +175,17 @@ void MethodSelector::choose(double beta) noexcept {
         ++switches_;
       }
       softmin_target(i, mse, best);
+    }
+    if (unseen_speed && agile) {
+      // Nothing scored tells the hold from first-order at this speed (their errors differed
+      // only by corrections far smaller), so the physics splits what the two carry: the
+      // velocity is extrapolated over kf4_ratio / q of the horizon, q = kf4's correction over
+      // first-order's, i.e. about the motion's own time scale 2·kf4_ratio·|v|/|a| rather than τ.
+      // At q = kf4_ratio that is all of it, as the gate leaves it just below.
+      const double share = std::min(1.0, kf4_ratio * correction_.first_order_mm(i) / correction_.kf4_mm(i));
+      const double low = target_[0](i) + target_[1](i);
+      target_[0](i) = low * (1.0 - share);
+      target_[1](i) = low * share;
     }
     for (std::size_t c = 0; c < kCandidates; ++c) output_[c](i) += beta * (target_[c](i) - output_[c](i));
     if (config_.gate_skips_crossfade) {

@@ -278,10 +278,11 @@ TEST(MethodSelector, ASpeedBeyondAnythingScoredIsNotLeftToTheHold) {
 
 TEST(MethodSelector, AnUnseenSpeedKeepsTheHoldWhileTheAccelerationDwarfsTheVelocity) {
   // As above, the hold best over a slow start and then an unseen speed (first-order asks for
-  // 4 mm). But kf4 corrects first-order by 12 mm, 3 × that: the velocity will not last the
-  // horizon, first-order is no safer than the hold, and the hold keeps its weight. Just under
-  // 3 × it is shut as before, and with the ratio 0 (the gate always applies) too.
-  for (const double kf4_mm : {12.0, 11.9}) {
+  // 4 mm). But kf4 corrects first-order by 24 mm, 6 × that: the velocity will not last the
+  // horizon, first-order is no safer than the hold, and the two split the weight by the
+  // physics, first-order's share 3 / 6. Just under 3 × (11.9 mm) the hold is shut as before,
+  // and with the ratio 0 (the gate always applies) too.
+  for (const double kf4_mm : {24.0, 11.9}) {
     for (const double kf4_ratio : {3.0, 0.0}) {
       tp::AutoSelectConfig config;
       config.crossfade_s = 0.0;
@@ -294,8 +295,8 @@ TEST(MethodSelector, AnUnseenSpeedKeepsTheHoldWhileTheAccelerationDwarfsTheVeloc
       s.set_corrections({Vec3(-4.0, 0.0, 0.0), Vec3(kf4_mm, 0.0, 0.0)});
       s.update(kSpan_s);
       const bool kept = kf4_ratio > 0.0 && kf4_mm >= 12.0;
-      EXPECT_NEAR(s.basis_weights()[0].x(), kept ? 1.0 : 0.0, 1e-6) << kf4_mm << " mm, ratio " << kf4_ratio;
-      EXPECT_NEAR(s.basis_weights()[1].x(), kept ? 0.0 : 1.0, 1e-6) << kf4_mm << " mm, ratio " << kf4_ratio;
+      EXPECT_NEAR(s.basis_weights()[0].x(), kept ? 0.5 : 0.0, 1e-6) << kf4_mm << " mm, ratio " << kf4_ratio;
+      EXPECT_NEAR(s.basis_weights()[1].x(), kept ? 0.5 : 1.0, 1e-6) << kf4_mm << " mm, ratio " << kf4_ratio;
     }
   }
 }

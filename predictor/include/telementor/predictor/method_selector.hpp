@@ -116,18 +116,20 @@ struct AutoSelectConfig {
   /// failed from 10 on.
   double unseen_motion_ratio = 3.0;
   /// The hold's gate (above) stays open on an axis while kf4's correction to first-order is at
-  /// least this multiple of first-order's correction to the hold, from the newest state (≥ 0;
+  /// least this multiple c of first-order's correction to the hold, from the newest state (≥ 0;
   /// 0 = the gate always applies). Why: the gate hands an unseen speed to first-order, whose
   /// error over τ grows like the acceleration's a·τ²/2 where the hold's grows like v·τ. When the
-  /// acceleration's share dwarfs the velocity's, the velocity will not last the horizon (τ is
-  /// long against the motion's own time scale, v/a), so first-order's extrapolation is no better
-  /// vouched for than the hold, and the evidence of both decides. At 10–100 ms this moves no
-  /// figure of the leave-one-out corpus by more than 0.01; past 100 ms on the real recordings,
-  /// where the hold is the best fixed method, it keeps auto from riding first-order into a fast
-  /// stroke (worst over 10–300 ms: luduo_jisuanji_02 1.52 → 1.19, fmhash_01 1.36 → 1.11× the
-  /// best fixed method). 3: of 0, 1, 3 and 10 (tools/auto_loo.py, tools/sweep/README.md), 1 is
-  /// better on the recordings past 100 ms but puts one more trajectory over its target at
-  /// 10–100 ms (short_08, the presets cut to 1.5 s); 10 gains less past 100 ms.
+  /// acceleration's share dwarfs the velocity's (q = kf4's correction / first-order's ≥ c), the
+  /// velocity will not last the horizon: τ is long against the motion's own time scale v/a. Then
+  /// nothing scored tells the two apart at this speed, and the weight they carry is split by
+  /// the physics instead: first-order's share c/q, the velocity extrapolated over about
+  /// 2c·|v|/|a| rather than τ (all of it at q = c, as the gate leaves it just below).
+  /// At 10–100 ms this moves no short path's or cut preset's figure and the recordings' worst
+  /// from 1.026 to 1.014 (luduo_jisuanji_02); over 10–300 ms, where the hold is the best fixed
+  /// method on a real hand, the recordings' worst goes from 1.888 to 1.374 (luduo_01; luduo_03
+  /// 1.888 → 1.328). 3, of 0, 1, 3 and 10 (tools/auto_loo.py, tools/sweep/README.md): 1 is
+  /// better on the recordings past 100 ms but worse on the short family and the cut presets at
+  /// 10–100 ms (short_08 1.30 → 1.40); 10 gains less.
   double hold_gate_kf4_ratio = 3.0;
   /// Weight left to the evidence gathered over the old horizon when τ changes by more than a
   /// quarter (and 5 ms) from the horizon it was gathered over, in (0, 1]: errors over 20 ms say
