@@ -156,8 +156,9 @@ TEST(Sweep, AutoIsWithinTenPercentOfTheBestFixedMethodOnPresetsCutTo2s) {
 }
 
 TEST(Sweep, AutoIsWithinFivePercentOfTheBestFixedMethodOnRealRecordings) {
-  // fmhash_01 at 40 ms is auto's worst point over all recordings (1.023, tools/sweep/README.md):
-  // bursts after calm spells, where a mixture leaning on the cubic pays.
+  // fmhash_01 has bursts after calm spells, where a mixture leaning on the cubic pays (1.023 at
+  // 40 ms under earlier defaults, 0.962 now); the worst over all eight recordings is now
+  // jisuanji_02 z @ 100 ms (1.015, tools/sweep/README.md).
   for (const char* name :
        {"fmkit_leap_luduo_luduo_01.csv", "fmkit_leap_luduo_jisuanji_01.csv", "fmkit_leap_fmhash_fmhash_01.csv"}) {
     const auto path = std::filesystem::path(TELEMENTOR_SOURCE_DIR) / "tests/data/fmkit-leap" / name;
