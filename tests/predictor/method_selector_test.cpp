@@ -45,6 +45,19 @@ double mixed_error(const MethodSelector& s, const std::array<double, tp::kBasisM
   return out;
 }
 
+// The hold tests share a slow start: the hold erred least (none 0, first-order 1, kf4 and
+// adaptive 2 mm on x), so the corrections scored are 1 mm of first-order over the hold, and the
+// newest state's 2.5 mm stays within 3 × that. Then a speed beyond anything scored: the newest
+// state asks first-order for 4 mm, and kf4 for kf4_mm on top.
+void slow_start_on_the_hold(MethodSelector& s, int samples) {
+  s.set_corrections({Vec3(2.5, 0.0, 0.0), Vec3::Zero()});
+  feed(s, {0.0, 1.0, 2.0, 2.0}, samples);
+}
+void unseen_speed(MethodSelector& s, double kf4_mm = 0.0) {
+  s.set_corrections({Vec3(-4.0, 0.0, 0.0), Vec3(kf4_mm, 0.0, 0.0)});
+  s.update(kSpan_s);
+}
+
 }  // namespace
 
 TEST(MethodSelector, ValidatesEveryField) {
@@ -257,13 +270,10 @@ TEST(MethodSelector, ASpeedBeyondAnythingScoredIsNotLeftToTheHold) {
   config.crossfade_s = 0.0;
   config.unseen_motion_ratio = 3.0;
   MethodSelector s(config, 1);
-  const std::array<double, tp::kBasisMethods> err{0.0, 1.0, 2.0, 2.0};  // none, first-order, kf4, adaptive
-  s.set_corrections({Vec3(2.5, 0.0, 0.0), Vec3::Zero()});  // within 3 × 1 mm
-  feed(s, err, 200);
+  slow_start_on_the_hold(s, 200);
   EXPECT_NEAR(s.basis_weights()[0].x(), 1.0, 1e-6);
   const double resting_y = s.basis_weights()[0].y();
-  s.set_corrections({Vec3(-4.0, 0.0, 0.0), Vec3::Zero()});
-  s.update(kSpan_s);
+  unseen_speed(s);
   EXPECT_EQ(s.basis_weights()[0].x(), 0.0);
   EXPECT_NEAR(s.basis_weights()[1].x(), 1.0, 1e-6);
   EXPECT_EQ(s.basis_weights()[0].y(), resting_y);
@@ -272,7 +282,7 @@ TEST(MethodSelector, ASpeedBeyondAnythingScoredIsNotLeftToTheHold) {
   config.unseen_motion_ratio = 0.0;
   MethodSelector off(config, 1);
   off.set_corrections({Vec3(1e4, 0.0, 0.0), Vec3::Zero()});
-  feed(off, err, 200);
+  feed(off, {0.0, 1.0, 2.0, 2.0}, 200);
   EXPECT_NEAR(off.basis_weights()[0].x(), 1.0, 1e-6);
 }
 
@@ -289,11 +299,9 @@ TEST(MethodSelector, AnUnseenSpeedKeepsTheHoldWhileTheAccelerationDwarfsTheVeloc
       config.unseen_motion_ratio = 3.0;
       config.hold_gate_kf4_ratio = kf4_ratio;
       MethodSelector s(config, 1);
-      s.set_corrections({Vec3(2.5, 0.0, 0.0), Vec3::Zero()});
-      feed(s, {0.0, 1.0, 2.0, 2.0}, 200);
+      slow_start_on_the_hold(s, 200);
       ASSERT_NEAR(s.basis_weights()[0].x(), 1.0, 1e-6);
-      s.set_corrections({Vec3(-4.0, 0.0, 0.0), Vec3(kf4_mm, 0.0, 0.0)});
-      s.update(kSpan_s);
+      unseen_speed(s, kf4_mm);
       const bool kept = kf4_ratio > 0.0 && kf4_mm >= 12.0;
       EXPECT_NEAR(s.basis_weights()[0].x(), kept ? 0.5 : 0.0, 1e-6) << kf4_mm << " mm, ratio " << kf4_ratio;
       EXPECT_NEAR(s.basis_weights()[1].x(), kept ? 0.5 : 1.0, 1e-6) << kf4_mm << " mm, ratio " << kf4_ratio;
@@ -313,11 +321,9 @@ TEST(MethodSelector, ACandidateTheGateShutsLeavesWithoutTheCrossFade) {
     config.unseen_motion_ratio = 3.0;
     config.gate_skips_crossfade = skip;
     MethodSelector s(config, 1);
-    s.set_corrections({Vec3(2.5, 0.0, 0.0), Vec3::Zero()});
-    feed(s, {0.0, 1.0, 2.0, 2.0}, 20000);  // 20 s: the fade has long reached the hold
+    slow_start_on_the_hold(s, 20000);  // 20 s: the fade has long reached the hold
     ASSERT_GT(s.basis_weights()[0].x(), 0.99);
-    s.set_corrections({Vec3(-4.0, 0.0, 0.0), Vec3::Zero()});
-    s.update(kSpan_s);
+    unseen_speed(s);
     double total = 0.0;
     for (std::size_t b = 0; b < tp::kBasisMethods; ++b) total += s.basis_weights()[b].x();
     EXPECT_NEAR(total, 1.0, 1e-12);
