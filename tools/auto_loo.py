@@ -16,9 +16,10 @@ score over them, each score divided by its family's target: 1.05 for presets and
 for the short family and the cut presets; worst scores within --tie (0.01) of the least are a tie,
 decided by the geometric mean of the ratios; with --rule real-first, settings that miss a preset's
 or a recording's target rank after those that meet them all, and then those with more of the
-others over their target after those with fewer) is scored on the one left out. Prints the grid's best and the defaults' figures, the
-leave-one-out table (the chosen setting, the held-out worst ratio and where, the held-out
-geometric mean), and the overall geometric mean of the held-out ratios. --json writes everything.
+others over their target after those with fewer) is scored on the one left out. Prints the grid's
+best and the defaults' figures, the leave-one-out table (the chosen setting, the held-out worst
+ratio and where, the held-out geometric mean), and the overall geometric mean of the held-out
+ratios. --json writes everything.
 Exit status 1 when a trajectory left out misses its target, 0 when none does.
 
   tools/auto_loo.py --build build/ci [--recordings tests/data/fmkit-leap ../shared/data/fmkit-leap]

@@ -34,8 +34,9 @@ static_assert(sym(0, 0) == 0 && sym(0, 3) == 3 && sym(1, 1) == 4 && sym(2, 3) ==
 #define TM_UNROLL_4 _Pragma("GCC unroll 4")
 
 // e^x for the likelihood weights, x ≤ 0 (the exponents less their maximum), clamped to
-// [−700, 0] (e^−700 ≈ 1e−304 is still a normal number; a NaN exponent counts as −700). Our own, not Eigen's exp, so that the AVX path
-// (ImmBankAvx::likelihood_exp) can repeat it operation for operation, four lanes at once:
+// [−700, 0] (e^−700 ≈ 1e−304 is still a normal number; a NaN exponent counts as −700). Our
+// own, not Eigen's exp, so that the AVX path (ImmBankAvx::likelihood_exp) can repeat it
+// operation for operation, four lanes at once:
 // x = n·ln 2 + r (Cody–Waite, |r| ≤ ln 2 / 2), e^r by its Taylor polynomial to r¹¹ (relative
 // error < 1e−15), times 2^n built exactly (n ≥ −1010: normal).
 inline constexpr double kExpClamp = -700.0;

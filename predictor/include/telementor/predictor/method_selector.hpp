@@ -125,9 +125,9 @@ struct AutoSelectConfig {
   /// the physics instead: first-order's share c/q, the velocity extrapolated over about
   /// 2c·|v|/|a| rather than τ (all of it at q = c, as the gate leaves it just below).
   /// At 10–100 ms this moves no short path's or cut preset's figure and the recordings' worst
-  /// from 1.026 (luduo_jisuanji_02) to 1.013 (luduo_jisuanji_01); over 10–300 ms, where the hold is the best fixed
-  /// method on a real hand, the recordings' worst goes from 1.888 to 1.374 (luduo_01; luduo_03
-  /// 1.888 → 1.328). 3, of 0, 1, 3 and 10 (tools/auto_loo.py, tools/sweep/README.md): 1 is
+  /// from 1.026 (luduo_jisuanji_02) to 1.013 (luduo_jisuanji_01); over 10–300 ms, where the
+  /// hold is the best fixed method on a real hand, the recordings' worst goes from 1.888 to
+  /// 1.374 (luduo_01; luduo_03 1.888 → 1.328). 3, of 0, 1, 3 and 10 (tools/auto_loo.py, tools/sweep/README.md): 1 is
   /// better on the recordings past 100 ms but worse on the short family and the cut presets at
   /// 10–100 ms (short_08 1.30 → 1.40); 10 gains less.
   double hold_gate_kf4_ratio = 3.0;
