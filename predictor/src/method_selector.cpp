@@ -80,6 +80,7 @@ void MethodSelector::reset() noexcept {
 void MethodSelector::set_corrections(const Corrections& newest) noexcept {
   if (newest.first_order_mm.allFinite()) correction_.first_order_mm = newest.first_order_mm.cwiseAbs();
   if (newest.kf4_mm.allFinite()) correction_.kf4_mm = newest.kf4_mm.cwiseAbs();
+  if (newest.switch_mm.allFinite()) correction_.switch_mm = newest.switch_mm.cwiseAbs();
 }
 
 Vec3 MethodSelector::mse_mm2(std::size_t candidate) const noexcept {
@@ -110,15 +111,18 @@ void MethodSelector::score(const Predictions& predicted_mm, const Vec3& received
   }
   if (full_horizon) full_horizon_s_ += span_s;
   const double lambda = -std::expm1(-span_s / config_.forgetting_s);
-  // What first-order added to the hold and kf4 to first-order in the predictions scored.
+  // What first-order added to the hold, kf4 to first-order and the switch to kf4 in the
+  // predictions scored.
   const Corrections scored = raw_corrections != nullptr
                                  ? *raw_corrections
-                                 : Corrections{predicted_mm[1] - predicted_mm[0], predicted_mm[2] - predicted_mm[1]};
+                                 : Corrections{predicted_mm[1] - predicted_mm[0], predicted_mm[2] - predicted_mm[1],
+                                               predicted_mm[3] - predicted_mm[2]};
   const auto keep_largest = [lambda](Vec3& largest, const Vec3& correction) noexcept {
     if (correction.allFinite()) largest = (largest * (1.0 - lambda)).cwiseMax(correction.cwiseAbs());
   };
   keep_largest(scored_correction_.first_order_mm, scored.first_order_mm);
   keep_largest(scored_correction_.kf4_mm, scored.kf4_mm);
+  keep_largest(scored_correction_.switch_mm, scored.switch_mm);
   for (std::size_t c = 0; c < kCandidates; ++c) {
     if (!enabled(c)) continue;
     const Vec3 e = predicted_mm[c] - received_mm;
@@ -158,8 +162,12 @@ void MethodSelector::choose(double beta) noexcept {
     const bool unseen_speed = ratio > 0.0 && correction_.first_order_mm(i) > ratio * scored_correction_.first_order_mm(i);
     const bool seen_speed = !unseen_speed || agile;
     const bool high_order = seen_kf4 && full_horizon_s_ >= config_.high_order_after_horizons * horizon_s_;
+    // The speed switch's change to kf4 likewise: a switch that engaged briefly over the
+    // evidence, and helped there, says nothing of a change several times that size.
+    const bool seen_switch = ratio <= 0.0 || correction_.switch_mm(i) <= ratio * scored_correction_.switch_mm(i);
     for (std::size_t c = 0; c < kCandidates; ++c)
       mse[c] = enabled(c) && (kLowOrder[c] || high_order) && (seen_speed || kCandidateMix[c][0] == 0.0) &&
+                       (seen_switch || kCandidateMix[c][3] == 0.0) &&
                        weight_[c](i) > 0.0
                    ? sum_[c](i) / weight_[c](i)
                    : INFINITY;

@@ -150,11 +150,13 @@ void RemotePredictor::score_and_store(double t_s, double dt_s) noexcept {
       for (std::size_t m = 0; m < kBasisMethods; ++m) position[m] = b[m].position_mm;
       const AutoSelectConfig& as = config_.auto_select;
       // The corrections before the band, as the gate's. A stand-in's are over h < τ: first-order
-      // − hold = v·h grows like h, kf4 − first-order = a·h²/2 + j·h³/6 at least like h², so τ/h
-      // and (τ/h)² bring them to the gate's horizon without overstating them (it errs shut).
+      // − hold = v·h grows like h, kf4 − first-order = a·h²/2 + j·h³/6 at least like h², the
+      // switch's (the LS velocity's h-term less kf4's) at least like h, so τ/h and (τ/h)² bring
+      // them to the gate's horizon without overstating them (it errs shut).
       const double stretch = h < tau ? tau / h : 1.0;
       const Corrections raw_corrections{(position[1] - position[0]) * stretch,
-                                        (position[2] - position[1]) * (stretch * stretch)};
+                                        (position[2] - position[1]) * (stretch * stretch),
+                                        (position[3] - position[2]) * stretch};
       if (as.scored_band_hz > 0.0) {
         // What the loop renders for this instant: the newest state then plus the increment
         // through the band limit, stepped in the order the playout would have stepped it
@@ -188,8 +190,9 @@ void RemotePredictor::score_and_store(double t_s, double dt_s) noexcept {
   if (config_.method == Method::auto_select) {
     if (config_.auto_select.unseen_motion_ratio > 0.0) {
       std::array<MotionState, kBasisMethods> b;
-      basis(current(), tau, (1u << 1) | (1u << 2), b);  // first-order, kf4
-      selector_.set_corrections({b[1].position_mm - last_.position_mm, b[2].position_mm - b[1].position_mm});
+      basis(current(), tau, (1u << 1) | (1u << 2) | (1u << 3), b);  // first-order, kf4, adaptive
+      selector_.set_corrections({b[1].position_mm - last_.position_mm, b[2].position_mm - b[1].position_mm,
+                                 b[3].position_mm - b[2].position_mm});
     }
     selector_.update(dt_s);
   }

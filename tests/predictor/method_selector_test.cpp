@@ -260,6 +260,35 @@ TEST(MethodSelector, ACorrectionBeyondAnythingScoredIsLeftToTheLowOrderCandidate
   EXPECT_NEAR(off.basis_weights()[2].x() + off.basis_weights()[3].x(), 1.0, 1e-6);
 }
 
+TEST(MethodSelector, ASwitchChangeBeyondAnythingScoredIsLeftToKf4) {
+  // adaptive exact over evidence where its switch changed kf4's prediction by 1 mm (kf4 erred
+  // by 1): the weight is on adaptive. Then the newest state's switch asks for 4 mm, more than
+  // 3 × anything scored: adaptive is out and kf4, the better of the rest, takes it. Once such a
+  // change has been scored adaptive is back; with the gate off the change does not matter.
+  tp::AutoSelectConfig config;
+  config.crossfade_s = 0.0;
+  config.unseen_motion_ratio = 3.0;
+  MethodSelector s(config, 2);
+  const std::array<double, tp::kBasisMethods> err{2.0, 1.5, 1.0, 0.0};
+  // First-order's and kf4's own corrections (0.5 mm each, scored) stay within the gate.
+  s.set_corrections({Vec3(1.0, 0.0, 0.0), Vec3(1.0, 0.0, 0.0), Vec3(2.5, 0.0, 0.0)});
+  feed(s, err, 200);
+  EXPECT_GT(s.basis_weights()[3].x(), 0.99);
+  const double resting_y = s.basis_weights()[3].y();
+  s.set_corrections({Vec3(1.0, 0.0, 0.0), Vec3(1.0, 0.0, 0.0), Vec3(-4.0, 0.0, 0.0)});
+  s.update(kSpan_s);
+  EXPECT_EQ(s.basis_weights()[3].x(), 0.0);
+  EXPECT_NEAR(s.basis_weights()[2].x(), 1.0, 1e-6);
+  EXPECT_EQ(s.basis_weights()[3].y(), resting_y);
+  feed(s, {2.0, 1.5, 1.5, 0.0}, 1);  // a 1.5 mm change scored: 4 ≤ 3 × 1.5
+  EXPECT_GT(s.basis_weights()[3].x(), 0.99);
+  config.unseen_motion_ratio = 0.0;
+  MethodSelector off(config, 2);
+  off.set_corrections({Vec3::Zero(), Vec3::Zero(), Vec3(1e4, 0.0, 0.0)});
+  feed(off, err, 200);
+  EXPECT_GT(off.basis_weights()[3].x(), 0.99);
+}
+
 TEST(MethodSelector, ASpeedBeyondAnythingScoredIsNotLeftToTheHold) {
   // The hold erred least over evidence where first-order corrected it by 1 mm (a slow start):
   // the weight is on none. Then the newest state asks first-order for 4 mm, more than 3 × any

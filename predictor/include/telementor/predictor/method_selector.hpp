@@ -110,7 +110,11 @@ struct AutoSelectConfig {
   /// corrections of its size have been scored, while a smooth path whose correction grows
   /// gradually keeps kf4. Nor can a slow start, where the hold erred little, show what holding
   /// costs once the hand moves several times faster (a short fast path: 1.83 → 1.38× the best
-  /// fixed method at 100 ms): first-order then stands in. Through the loop's band limit
+  /// fixed method at 100 ms): first-order then stands in. The same holds for adaptive while
+  /// the change its speed switch makes to kf4 is beyond this multiple of the largest scored: a
+  /// switch that engaged briefly over the evidence and helped there (a short fast path at
+  /// 90 ms: adaptive's error 20× kf4's in the next 100 ms, auto 1.71× the best fixed method)
+  /// vouches for nothing larger; kf4 then stands in (1.71 → 1.02). Through the loop's band limit
   /// (scored_band_hz) the corrections are taken before the band. 3: judged by leave-one-out over
   /// 1.5–20 with settle_s (tools/auto_loo.py --rule real-first, tools/sweep/README.md); it
   /// failed from 10 on.
@@ -176,10 +180,12 @@ inline constexpr std::array<bool, kCandidates> kLowOrder{true, true, false, fals
 [[nodiscard]] std::string_view candidate_name(std::size_t candidate) noexcept;
 
 /// What each order adds over the horizon, per axis, mm (for unseen_motion_ratio): first-order's
-/// prediction minus the hold's (v·τ), and kf4's minus first-order's (a·τ²/2 + j·τ³/6).
+/// prediction minus the hold's (v·τ), kf4's minus first-order's (a·τ²/2 + j·τ³/6), and
+/// adaptive's minus kf4's (what the speed switch changes; 0 while it is off).
 struct Corrections {
   Vec3 first_order_mm = Vec3::Zero();
   Vec3 kf4_mm = Vec3::Zero();
+  Vec3 switch_mm = Vec3::Zero();
 };
 
 /// Keeps the candidates' recent errors and mixes or chooses per axis. Fed by RemotePredictor, which
