@@ -124,6 +124,8 @@ predictor:                # receive-side prediction of the remote stylus (§3.6.
                             # likewise while first-order's correction to it is
     hold_gate_kf4_ratio: 3  # ... but the hold stays in while kf4's correction is this multiple of first-order's
                             # (the velocity will not last the horizon; 0 = the hold's gate always applies)
+    mixture_shrink_horizons: 2  # min_variance: k / (k + n) of the weight goes to the single best method,
+                                # n the evidence in horizons (a mixture needs evidence to be trusted)
     crossfade_s: 0.01     # a change of mixture fades in over this, s
     gate_skips_crossfade: true  # a candidate the unseen-motion gate shuts leaves at once, not over crossfade_s
     adaptive_ridge: 1000  # adaptive shares kf4's weight 1 : 1/this until their errors differ

@@ -214,6 +214,7 @@ void read_auto(YamlMap& pred, predictor::RemotePredictorConfig& pc) {
   au.number("high_order_after_horizons", a.high_order_after_horizons, 0.0, 1000.0);
   au.number("unseen_motion_ratio", a.unseen_motion_ratio, 0.0, 1e6);
   au.number("hold_gate_kf4_ratio", a.hold_gate_kf4_ratio, 0.0, 1e6);
+  au.number("mixture_shrink_horizons", a.mixture_shrink_horizons, 0.0, 1e6);
   au.number("crossfade_s", a.crossfade_s, 0.0, 10.0, "s");
   au.positive("horizon_change_keep", a.horizon_change_keep, 1.0);
   au.number("ridge", a.ridge, 0.0, 1.0);

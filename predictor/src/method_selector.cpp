@@ -36,6 +36,8 @@ void validate(const AutoSelectConfig& c) {
           c.unseen_motion_ratio);
   require(std::isfinite(c.hold_gate_kf4_ratio) && c.hold_gate_kf4_ratio >= 0.0, "hold_gate_kf4_ratio", "finite and >= 0",
           c.hold_gate_kf4_ratio);
+  require(std::isfinite(c.mixture_shrink_horizons) && c.mixture_shrink_horizons >= 0.0, "mixture_shrink_horizons",
+          "finite and >= 0", c.mixture_shrink_horizons);
   require(std::isfinite(c.high_order_after_horizons) && c.high_order_after_horizons >= 0.0, "high_order_after_horizons",
           "finite and >= 0", c.high_order_after_horizons);
   require(std::isfinite(c.scored_band_hz) && c.scored_band_hz >= 0.0, "scored_band_hz", "finite and >= 0 Hz",
@@ -73,7 +75,7 @@ void MethodSelector::reset() noexcept {
   for (std::size_t b = 0; b < kBasisMethods; ++b) basis_weight_[b].setConstant(b == initial_ ? 1.0 : 0.0);
   choice_.fill(initial_);
   scored_ = switches_ = 0;
-  full_horizon_s_ = horizon_s_ = evidence_horizon_s_ = 0.0;
+  full_horizon_s_ = horizon_s_ = evidence_horizon_s_ = evidence_s_ = 0.0;
   scored_correction_ = correction_ = Corrections{};
 }
 
@@ -107,9 +109,11 @@ void MethodSelector::score(const Predictions& predicted_mm, const Vec3& received
     }
     for (auto& m : cross_) m *= k;
     cross_weight_ *= k;
+    evidence_s_ *= k;
     evidence_horizon_s_ = horizon_s;
   }
   if (full_horizon) full_horizon_s_ += span_s;
+  evidence_s_ += span_s;
   const double lambda = -std::expm1(-span_s / config_.forgetting_s);
   // What first-order added to the hold, kf4 to first-order and the switch to kf4 in the
   // predictions scored.
@@ -306,6 +310,19 @@ void MethodSelector::min_variance_target(int i, const std::array<double, kCandid
   support_[iu] = best_support;
   if (best_support == 0) return;  // nothing feasible: keep the previous target
   best_w = best_w.cwiseMax(0.0);
+  if (config_.mixture_shrink_horizons > 0.0 && horizon_s_ > 0.0) {
+    // Errors within a horizon of each other are correlated, so the evidence holds about
+    // n = its span / τ independent scores (the averages span at most the forgetting time): a
+    // mixture fitted to a few of them is fitted to their noise. Shrink it towards the single
+    // candidate with the least error, k / (k + n) of the weight.
+    int single = -1;
+    for (int b = 0; b < 4; ++b)
+      if ((allowed & (1u << b)) && (single < 0 || c(b, b) < c(single, single))) single = b;
+    const double n = std::min(evidence_s_, config_.forgetting_s) / horizon_s_;
+    const double prior = config_.mixture_shrink_horizons / (config_.mixture_shrink_horizons + n);
+    best_w *= 1.0 - prior;
+    best_w(single) += prior;
+  }
   std::size_t top = 0;
   for (std::size_t c2 = 0; c2 < kCandidates; ++c2)
     target_[c2](i) = c2 < kBasisMethods ? best_w(static_cast<int>(c2)) : 0.0;

@@ -77,6 +77,8 @@ TEST(MethodSelector, ValidatesEveryField) {
   bad([](tp::AutoSelectConfig& c) { c.unseen_motion_ratio = INFINITY; });
   bad([](tp::AutoSelectConfig& c) { c.hold_gate_kf4_ratio = -1.0; });
   bad([](tp::AutoSelectConfig& c) { c.hold_gate_kf4_ratio = NAN; });
+  bad([](tp::AutoSelectConfig& c) { c.mixture_shrink_horizons = -1.0; });
+  bad([](tp::AutoSelectConfig& c) { c.mixture_shrink_horizons = INFINITY; });
   EXPECT_NO_THROW(MethodSelector{tp::AutoSelectConfig{}});
 }
 
@@ -86,6 +88,7 @@ TEST(MethodSelector, MinVarianceMixesErrorsOfOppositeSignToBeatEveryMethod) {
   tp::UniformNoise noise(1.0, 11);
   tp::AutoSelectConfig config;
   config.crossfade_s = 0.0;
+  config.mixture_shrink_horizons = 0.0;  // the mixture itself
   MethodSelector mv(config);
   config.combination = tp::Combination::softmin;
   MethodSelector softmin(config);
@@ -126,6 +129,7 @@ TEST(MethodSelector, MinVarianceFindsTheSameMixtureAsTryingEverySupport) {
   config.crossfade_s = 0.0;
   config.high_order_after_horizons = 0.0;
   config.forgetting_s = 0.2;  // the mixture moves: the support changes along the way
+  config.mixture_shrink_horizons = 0.0;  // the solver's optimum itself
   MethodSelector s(config);
   Eigen::Matrix4d sum = Eigen::Matrix4d::Zero();
   double weight = 0.0;
@@ -212,6 +216,30 @@ TEST(MethodSelector, AdaptiveThatHasErredAsKf4LeavesTheWeightToKf4) {
     s.update(kSpan_s);
   }
   EXPECT_GT(s.basis_weights()[3].x(), 0.9);
+}
+
+TEST(MethodSelector, AMixtureOnLittleEvidenceIsShrunkTowardsTheBestSingleMethod) {
+  // first-order lags by e where kf4 overshoots by e / 2 (e = 1 ± 1 mm): the mixture 1/3 : 2/3
+  // errs by nothing. After 2 horizons of evidence (n = 2) k = 2 leaves half the weight to kf4,
+  // the better alone; after 6 s (the forgetting time, n = 120) 2 / 122 of it; k = 0 none.
+  for (const double k : {2.0, 0.0}) {
+    tp::AutoSelectConfig config;
+    config.crossfade_s = 0.0;
+    config.mixture_shrink_horizons = k;
+    MethodSelector s(config, 1);
+    tp::UniformNoise noise(1.0, 11);
+    const auto run = [&](int samples) {
+      for (int n = 0; n < samples; ++n) {
+        const double e = 1.0 + noise.vector().x();
+        feed(s, {3.0, e, -0.5 * e, -0.5 * e}, 1);
+      }
+    };
+    run(100);
+    EXPECT_NEAR(s.basis_weights()[1].x(), (1.0 - k / (k + 2.0)) / 3.0, 1e-3) << k;
+    run(5900);
+    EXPECT_NEAR(s.basis_weights()[1].x(), (1.0 - k / (k + 120.0)) / 3.0, 1e-3) << k;
+    EXPECT_NEAR(s.basis_weights()[1].x() + s.basis_weights()[2].x() + s.basis_weights()[3].x(), 1.0, 1e-6);
+  }
 }
 
 TEST(MethodSelector, LowOrderOnlyUntilEnoughFullHorizonEvidence) {

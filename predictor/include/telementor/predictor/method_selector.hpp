@@ -92,6 +92,17 @@ struct AutoSelectConfig {
   /// softmin: score the blends (none/first-order, none/kf4 halves) as candidates too
   /// (min_variance mixes the basis methods freely).
   bool blends = true;
+  /// min_variance: the mixture is shrunk towards the single basis method with the least recent
+  /// error, by k / (k + n) of the weight, k this many horizons and n the evidence's span in
+  /// horizons τ (at most forgetting_s / τ) (≥ 0; 0 = no shrinkage). Why: errors less than a
+  /// horizon apart are correlated, so n counts the evidence's independent scores, and a mixture
+  /// fitted to a few of them is fitted to their noise. Over the first strokes of a short path
+  /// the errors of kf4 and first-order looked anti-correlated (one overshoots where the other
+  /// lags) and the mixture gave first-order a third of the weight for the next half second,
+  /// where it erred 20× kf4 (1.29× the best fixed method at 100 ms, 1.01 with 2). After a
+  /// forgetting time at 100 ms it leaves 1/31 of the weight. 2: judged by leave-one-out over 0,
+  /// 1, 2 and 4 (tools/auto_loo.py, tools/sweep/README.md).
+  double mixture_shrink_horizons = 2.0;
   /// Full-horizon evidence, in horizons τ of sender time, before a candidate with acceleration
   /// or jerk terms (kf4, adaptive, none+kf4) may carry weight (≥ 0). At link start the motion
   /// seen is short and often slow, where the cubic extrapolation looks best, and the error of a
@@ -258,6 +269,7 @@ class MethodSelector {
   double full_horizon_s_ = 0.0;  // full-horizon evidence since the last reset, s
   double horizon_s_ = 0.0;       // τ of the last score
   double evidence_horizon_s_ = 0.0;  // τ the current evidence was gathered over
+  double evidence_s_ = 0.0;          // the evidence's span, s (discounted with it on a change of τ)
 };
 
 }  // namespace telementor::predictor
