@@ -279,6 +279,27 @@ TEST(Sweep, BadInputIsRefusedWithAClearMessage) {
   EXPECT_THROW((void)sw::run_sweep(traj, c), telementor::InvalidArgument);
 }
 
+TEST(Sweep, APathTheLinkRefusesIsAnErrorNotAFigure) {
+  // Past the link's 1000 mm workspace bound the receiver refuses the samples and plays none of
+  // them: scored over the rest, the figures would not be the link's.
+  sw::Trajectory traj = sw::load_trajectory("drawing", 1000.0, 1.0);
+  traj.name = "drawing moved out";
+  for (std::size_t k = traj.position_mm.size() / 2; k < traj.position_mm.size(); ++k) traj.position_mm[k].x() += 1200.0;
+  sw::SweepConfig c;
+  c.delays_ms = {20};
+  c.methods = {"kf4"};
+  c.runs = 1;
+  try {
+    (void)sw::run_sweep(traj, c);
+    ADD_FAILURE() << "no error";
+  } catch (const telementor::RunError& e) {
+    EXPECT_NE(std::string(e.what()).find("position_out_of_range"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("drawing moved out"), std::string::npos) << e.what();
+  }
+  traj = sw::load_trajectory("drawing", 1000.0, 1.0);
+  EXPECT_NO_THROW((void)sw::run_sweep(traj, c));
+}
+
 TEST(Presets, HandIsFastWithSharpTurnsAndDrawingIsSlow) {
   const auto peak = [](const tp::StrokeTrajectory& t) {
     double v = 0.0;

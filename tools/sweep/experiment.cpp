@@ -220,6 +220,15 @@ std::vector<RunResult> run_point(const Trajectory& trajectory, const SweepConfig
       }
     }
   }
+  if (out.refused > 0) {
+    // The receiver never played what it refused: the scores would be over the rest alone.
+    std::ostringstream s;
+    s << "sweep: trajectory '" << trajectory.name << "': the receiving link refused " << out.refused << " of "
+      << out.sent << " samples at delay " << delay_ms << " ms, run " << run << " (" << out.refused_why
+      << "): the path or its estimates leave the link's plausibility bounds, so its figures would not be the "
+         "link's. Move or scale it inside them";
+    throw RunError(s.str());
+  }
   const auto first = static_cast<std::size_t>(std::ceil(config.warmup_s * trajectory.rate_hz));
   std::vector<RunResult> results;
   for (std::size_t m = 0; m < methods.size(); ++m) {

@@ -7,11 +7,13 @@
 #include <chrono>
 #include <cmath>
 #include <memory>
+#include <sstream>
 #include <thread>
 
 #include "telementor/core/memory_transport.hpp"
 #include "telementor/hrtc/site.hpp"
 #include "telementor/link/haptic_channel.hpp"
+#include "telementor/link/link_codec.hpp"
 #include "telementor/link/stack.hpp"
 #include "telementor/link/state_predictor.hpp"
 #include "telementor/predictor/sensor.hpp"
@@ -157,6 +159,20 @@ std::size_t queue_capacity(const PipelineSetup& s) {
   return static_cast<std::size_t>(4.0 * per_period) + 1024;
 }
 
+void note_refused(const link::RejectCounters& r, PipelineOutput& out) {
+  out.refused = r.rejected();
+  if (out.refused == 0) return;
+  std::size_t most = 0;
+  for (std::size_t k = 1; k < link::kRejectReasonCount; ++k)
+    if (r.by_reason[k] > r.by_reason[most]) most = k;
+  const link::ValidationLimits limits;
+  std::ostringstream s;
+  s << "mostly " << link::to_string(static_cast<link::RejectReason>(most)) << "; the bounds: |p| <= "
+    << limits.max_abs_position_mm << " mm per axis, |v| <= " << limits.max_speed_mm_s << " mm/s, |a| <= "
+    << limits.max_acceleration_mm_s2 << " mm/s^2, |j| <= " << limits.max_jerk_mm_s3 << " mm/s^3";
+  out.refused_why = s.str();
+}
+
 netem::NetemConfig netem_config(const PipelineSetup& s) { return netem::NetemConfig::parse(netem_profile(*s.config, s.delay_ms)); }
 
 // One site's link stack (link/stack.hpp), as the hrtc builds it: the emulator on its egress
@@ -256,6 +272,7 @@ PipelineOutput run_offline(const PipelineSetup& s) {
   out.sent = l->mentor.counters().samples_sent;
   out.max_delay_ms = core::to_seconds(l->trainee.jitter_buffer().max_delay()) * 1e3;
   out.receivers = l->receiver.finish(l->trainee.counters().samples);
+  note_refused(l->trainee.counters().reject_reasons, out);
   return out;
 }
 
@@ -326,6 +343,7 @@ PipelineOutput run_loopback(const PipelineSetup& s) {
   out.sender_bunched = sender_bunched;
   out.receiver_late_max_ms = core::to_seconds(receiver_late) * 1e3;
   out.receivers = l->receiver.finish(l->trainee.counters().samples);
+  note_refused(l->trainee.counters().reject_reasons, out);
   return out;
 }
 

@@ -8,6 +8,7 @@
 // Used by experiment.cpp; public so tests can look at the raw series.
 
 #include <cstdint>
+#include <string>
 #include <vector>
 
 #include "telementor/sweep/experiment.hpp"
@@ -42,6 +43,11 @@ struct PipelineOutput {
   /// Loopback: the latest the receiving side woke after it meant to, ms (0 offline). A stall of
   /// the receiver alone plays the slots due meanwhile late, with horizons no offline run has.
   double receiver_late_max_ms = 0.0;
+  /// Samples the receiving channel refused (link::ValidationLimits: a path or its estimates
+  /// outside the link's plausibility bounds are not played, so the figures would not be the
+  /// link's; run_point fails on any), and why most of them were, with the bounds.
+  std::uint64_t refused = 0;
+  std::string refused_why;
 };
 
 /// Simulated time: SimulatedClock, a MemoryTransport pair as the wire under each site's
