@@ -58,6 +58,18 @@ def parse_grid(text: str) -> list:
     return [dict(c) for c in itertools.product(*axes)]
 
 
+# The link refuses samples past 1000 mm on an axis (link::ValidationLimits), and the sweep then
+# fails: via points are reflected into +-WORKSPACE_MM, which leaves room for the path's overshoot
+# between them. Reflection draws nothing, so a family that stays inside is unchanged.
+WORKSPACE_MM = 900.0
+
+
+def reflect(c: float) -> float:
+    while abs(c) > WORKSPACE_MM:
+        c = math.copysign(2.0 * WORKSPACE_MM, c) - c
+    return c
+
+
 def short_family(telementor: Path, n: int, seed: int, folder: Path) -> list:
     rng = random.Random(seed)
     out = []
@@ -69,7 +81,7 @@ def short_family(telementor: Path, n: int, seed: int, folder: Path) -> list:
         points = [(0.0, 0.0, 0.0)]
         for _ in range(segments):
             x, y, z = points[-1]
-            points.append(tuple(c + rng.uniform(-reach, reach) for c in (x, y, z)))
+            points.append(tuple(reflect(c + rng.uniform(-reach, reach)) for c in (x, y, z)))
         via = ";".join(f"{p[0]:.1f},{p[1]:.1f},{p[2]:.1f}@{t:.3f}" for p, t in zip(points, times))
         path = folder / f"short_{i:02d}.csv"
         noise = 10 ** rng.uniform(-2.0, -1.0)
