@@ -296,8 +296,14 @@ TEST(Sweep, APathTheLinkRefusesIsAnErrorNotAFigure) {
     EXPECT_NE(std::string(e.what()).find("position_out_of_range"), std::string::npos) << e.what();
     EXPECT_NE(std::string(e.what()).find("drawing moved out"), std::string::npos) << e.what();
   }
+  // Allowed, the refusals are reported, as the link counts them.
+  c.max_refused_percent = 100.0;
+  const sw::SweepResult allowed = sw::run_sweep(traj, c);
+  ASSERT_EQ(allowed.runs.size(), 1u);
+  EXPECT_GT(allowed.runs[0].refused, allowed.runs[0].sent / 4);
+  c.max_refused_percent = sw::SweepConfig{}.max_refused_percent;
   traj = sw::load_trajectory("drawing", 1000.0, 1.0);
-  EXPECT_NO_THROW((void)sw::run_sweep(traj, c));
+  EXPECT_EQ(sw::run_sweep(traj, c).runs[0].refused, 0u);
 }
 
 TEST(Presets, HandIsFastWithSharpTurnsAndDrawingIsSlow) {

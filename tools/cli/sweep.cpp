@@ -57,6 +57,7 @@ struct Options {
   std::string max_late = core::format_duration(
       std::chrono::duration_cast<core::Nanos>(std::chrono::duration<double, std::milli>(sw::SweepConfig{}.max_late_ms)));
   int attempts = sw::SweepConfig{}.attempts;
+  std::string max_refused = (std::ostringstream{} << sw::SweepConfig{}.max_refused_percent << '%').str();
   std::vector<std::string> sets;
 };
 
@@ -200,6 +201,7 @@ int run(const Options& o) {
   c.authenticate = !o.no_auth;
   c.max_late_ms = duration_ms(o.max_late, "--max-late");
   c.attempts = o.attempts;
+  c.max_refused_percent = number(o.max_refused, "--max-refused", "%");
   try {
     c.validate();
     for (double d : c.delays_ms) (void)sw::netem_profile(c, d);
@@ -310,6 +312,10 @@ const bool registered = register_command(
                       "and fail when every attempt stalls; 0ms keeps every run")
            ->capture_default_str();
        sub.add_option("--attempts", o->attempts, "loopback: runs per point at most, to get one under --max-late")
+           ->capture_default_str();
+       sub.add_option("--max-refused", o->max_refused,
+                      "fail when the receiving link refuses more than this share of the samples (the path or its "
+                      "estimates outside its plausibility bounds), e.g. 1%")
            ->capture_default_str();
        sub.add_flag("--no-auth", o->no_auth,
                     "leave the datagram authentication out of the link stack (the hrtc authenticates by default)");

@@ -101,6 +101,8 @@ void SweepConfig::validate() const {
   if (threads < 0) fail("threads must be >= 0");
   if (!std::isfinite(max_late_ms) || max_late_ms < 0.0) fail("max_late_ms must be >= 0 ms (0: keep every run)");
   if (attempts < 1 || attempts > 20) fail("attempts must be in [1, 20]");
+  if (!std::isfinite(max_refused_percent) || max_refused_percent < 0.0 || max_refused_percent > 100.0)
+    fail("max_refused_percent must be in [0, 100] %");
   tp::validate(predictor);
 }
 
@@ -220,13 +222,14 @@ std::vector<RunResult> run_point(const Trajectory& trajectory, const SweepConfig
       }
     }
   }
-  if (out.refused > 0) {
+  if (static_cast<double>(out.refused) > 0.01 * config.max_refused_percent * static_cast<double>(out.sent)) {
     // The receiver never played what it refused: the scores would be over the rest alone.
     std::ostringstream s;
     s << "sweep: trajectory '" << trajectory.name << "': the receiving link refused " << out.refused << " of "
       << out.sent << " samples at delay " << delay_ms << " ms, run " << run << " (" << out.refused_why
-      << "): the path or its estimates leave the link's plausibility bounds, so its figures would not be the "
-         "link's. Move or scale it inside them";
+      << "), more than the " << config.max_refused_percent
+      << " % allowed (--max-refused): the path or its estimates leave the link's plausibility bounds, so its "
+         "figures would describe concealment, not prediction. Move or scale it inside them";
     throw RunError(s.str());
   }
   const auto first = static_cast<std::size_t>(std::ceil(config.warmup_s * trajectory.rate_hz));
@@ -245,6 +248,7 @@ std::vector<RunResult> run_point(const Trajectory& trajectory, const SweepConfig
     r.concealed = rx.concealed;
     r.late = rx.late;
     r.lost = rx.lost;
+    r.refused = out.refused;
     r.max_delay_ms = out.max_delay_ms;
     r.sender_late_max_ms = out.sender_late_max_ms;
     r.sender_bunched = out.sender_bunched;
@@ -519,7 +523,7 @@ nlohmann::json summary_json(const SweepResult& result) {
     }
     j["auto_vs_best_fixed"] = {{"ratio", r}, {"worst", worst}};
   }
-  std::uint64_t sent = 0, played = 0, concealed = 0, late = 0, lost = 0;
+  std::uint64_t sent = 0, played = 0, concealed = 0, late = 0, lost = 0, refused = 0;
   for (const RunResult& r : result.runs) {
     if (r.method != c.methods.front()) continue;  // one sender feeds every method's receiver
     sent += r.sent;
@@ -527,8 +531,10 @@ nlohmann::json summary_json(const SweepResult& result) {
     concealed += r.concealed;
     late += r.late;
     lost += r.lost;
+    refused += r.refused;
   }
-  j["link"] = {{"samples_sent", sent}, {"played", played}, {"concealed", concealed}, {"late", late}, {"lost", lost}};
+  j["link"] = {{"samples_sent", sent}, {"played", played}, {"concealed", concealed},
+               {"late", late},         {"lost", lost},     {"refused", refused}};
   return j;
 }
 

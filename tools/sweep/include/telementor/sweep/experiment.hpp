@@ -103,6 +103,14 @@ struct SweepConfig {
   /// default is about twice the worst of 24 runs on an idle 2-core host (11.2 ms).
   double max_late_ms = 20.0;
   int attempts = 4;
+  /// The share of the samples sent that the receiving link may refuse (its plausibility bounds,
+  /// link::ValidationLimits), %, in [0, 100]. A refused sample is never played and the receiver
+  /// conceals it as a lost one: a real recording's glitch (fmhash_01: 18 of 8187, an
+  /// acceleration estimate past 1e6 mm/s²) is the link's behaviour and is reported
+  /// (RunResult::refused, summary.json's link.refused). A path that leaves the workspace loses
+  /// whole strokes (a generated one: 1231 of 2813), and scored over the rest its figures
+  /// describe concealment, not prediction: past this share the sweep fails (RunError).
+  double max_refused_percent = 1.0;
   /// method overridden per run; auto's settings are predictor.auto_select.
   predictor::RemotePredictorConfig predictor;
   /// Throws std::invalid_argument naming the field.
@@ -126,6 +134,7 @@ struct RunResult {
   std::array<AxisMetrics, 3> axes{};
   std::uint64_t frames_scored = 0;
   std::uint64_t sent = 0, played = 0, concealed = 0, late = 0, lost = 0;
+  std::uint64_t refused = 0;  ///< samples the receiving link refused (PipelineOutput::refused)
   double max_delay_ms = 0.0;  ///< T_d^max used
   double sender_late_max_ms = 0.0;  ///< loopback: PipelineOutput::sender_late_max_ms
   std::uint64_t sender_bunched = 0;  ///< loopback: PipelineOutput::sender_bunched

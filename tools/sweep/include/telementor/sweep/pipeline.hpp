@@ -44,8 +44,8 @@ struct PipelineOutput {
   /// the receiver alone plays the slots due meanwhile late, with horizons no offline run has.
   double receiver_late_max_ms = 0.0;
   /// Samples the receiving channel refused (link::ValidationLimits: a path or its estimates
-  /// outside the link's plausibility bounds are not played, so the figures would not be the
-  /// link's; run_point fails on any), and why most of them were, with the bounds.
+  /// outside the link's plausibility bounds are not played; SweepConfig::max_refused_percent),
+  /// and why most of them were, with the bounds.
   std::uint64_t refused = 0;
   std::string refused_why;
 };
