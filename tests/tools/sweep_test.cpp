@@ -13,6 +13,7 @@
 
 #include "telementor/error.hpp"
 #include "telementor/predictor/presets.hpp"
+#include "telementor/predictor/trajectory.hpp"
 #include "telementor/sweep/experiment.hpp"
 #include "telementor/sweep/pipeline.hpp"
 
@@ -153,6 +154,28 @@ TEST(Sweep, AutoIsWithinTenPercentOfTheBestFixedMethodOnPresetsCutTo2s) {
   // 100 ms (tools/sweep/README.md), so it is not held here.
   for (const std::string preset : {"hand3d", "handwriting"})
     EXPECT_LE(worst_auto_ratio(preset, {10, 30, 60}, 2.0), 1.10) << preset;
+}
+
+TEST(Sweep, AutoIsWithinTenPercentOfTheBestFixedMethodOnTheIssuesShortFastPath) {
+  // Issue 13's 1.9 s path (peak 830 mm/s), where auto was once 5.6× the best fixed method at
+  // 80 ms: the start-up guards kept it near first-order while kf4 was best. The issue's bound
+  // for any trajectory of 1.5 s or more, the start counted (0.97 now).
+  const std::vector<tp::ViaPoint> via{{tp::Vec3(0, 0, 0), 0.0},
+                                      {tp::Vec3(300, 150, -100), 0.5},
+                                      {tp::Vec3(100, 350, 50), 1.0},
+                                      {tp::Vec3(-200, 100, 0), 1.5},
+                                      {tp::Vec3(0, 0, 0), 1.9}};
+  const tp::MinimumJerkTrajectory path(via);
+  const auto file = std::filesystem::path(testing::TempDir()) / "issue13_short_fast.csv";
+  {
+    std::ofstream out(file);
+    out << "t,x,y,z\n";
+    for (int k = 0; k <= 1900; ++k) {
+      const tp::Vec3 p = path.evaluate(k * 1e-3).position_mm;
+      out << k * 1e-3 << ',' << p.x() << ',' << p.y() << ',' << p.z() << '\n';
+    }
+  }
+  EXPECT_LE(worst_auto_ratio(file.string(), {10, 50, 80, 100}), 1.10);
 }
 
 TEST(Sweep, AutoIsWithinFivePercentOfTheBestFixedMethodOnRealRecordings) {
