@@ -19,7 +19,9 @@
 // basis methods with the least recent squared error: min wᵀCw over w ≥ 0, Σw = 1, C the errors'
 // recent cross-products (Bates & Granger's combination of forecasts). The methods' errors are
 // far from perfectly correlated (the cubic overshoots where the hold lags), so the mixture
-// beats the best single method, most at long delays. Combination::softmin instead weighs the
+// beats the best single method, most at long delays; while the evidence spans few horizons the
+// mixture is shrunk towards the single best method (mixture_shrink_horizons), since errors less
+// than τ apart are correlated and a few of them fit noise. Combination::softmin instead weighs the
 // candidates by their own error averages. Either way the output weights are cross-faded over
 // `crossfade_s`, so a change of mixture never jumps the force on the device, and a change of
 // τ by more than a quarter discounts the evidence gathered over the old horizon.
