@@ -122,6 +122,7 @@ predictor:                # receive-side prediction of the remote stylus (§3.6.
     unseen_motion_ratio: 3  # kf4/adaptive carry weight on an axis only while kf4's correction to first-order
                             # is within this multiple of the largest one scored there (0 = off); the hold
                             # likewise while first-order's correction to it is
+    gate_trusts_skill: true  # kf4's gate allows s times more, s = first-order's RMS error / kf4's (when > 1)
     hold_gate_kf4_ratio: 3  # ... but the hold stays in while kf4's correction is this multiple of first-order's
                             # (the velocity will not last the horizon; 0 = the hold's gate always applies)
     mixture_shrink_horizons: 2  # min_variance: k / (k + n) of the weight goes to the single best method,

@@ -224,6 +224,7 @@ void read_auto(YamlMap& pred, predictor::RemotePredictorConfig& pc) {
   au.number("floor_mm2", a.floor_mm2, 0.0, 1e6, "mm²");
   au.boolean("blends", a.blends);
   au.boolean("gate_skips_crossfade", a.gate_skips_crossfade);
+  au.boolean("gate_trusts_skill", a.gate_trusts_skill);
   au.done();
 }
 

@@ -158,7 +158,16 @@ void MethodSelector::choose(double beta) noexcept {
     const auto iu = static_cast<std::size_t>(i);
     std::array<double, kCandidates> mse{};
     const double ratio = config_.unseen_motion_ratio;
-    const bool seen_kf4 = ratio <= 0.0 || correction_.kf4_mm(i) <= ratio * scored_correction_.kf4_mm(i);
+    // kf4 erring s times less than first-order over the evidence has got that share of the
+    // corrections right; a correction s times larger is then no more unseen than one within
+    // the ratio was (gate_trusts_skill).
+    double kf4_ratio_allowed = ratio;
+    if (config_.gate_trusts_skill && weight_[1](i) > 0.0 && weight_[2](i) > 0.0) {
+      const double first_order_mse = sum_[1](i) / weight_[1](i), kf4_mse = sum_[2](i) / weight_[2](i);
+      if (first_order_mse > kf4_mse)  // an exact kf4 (kf4_mse 0) has vouched for any size
+        kf4_ratio_allowed = kf4_mse > 0.0 ? ratio * std::sqrt(first_order_mse / kf4_mse) : INFINITY;
+    }
+    const bool seen_kf4 = ratio <= 0.0 || correction_.kf4_mm(i) <= kf4_ratio_allowed * scored_correction_.kf4_mm(i);
     // An acceleration whose share of the horizon's correction dwarfs the velocity's leaves
     // first-order no safer than the hold: then the hold stays in (and shares below).
     const double kf4_ratio = config_.hold_gate_kf4_ratio;

@@ -208,6 +208,7 @@ TEST(Config, AutoSettingsAreReadAndValidated) {
   EXPECT_EQ(parse_config("predictor:\n  auto:\n    hold_gate_kf4_ratio: 0\n", "ok.yaml")
                 .predictor.config.auto_select.hold_gate_kf4_ratio,
             0.0);
+  EXPECT_EQ(error_of("predictor:\n  auto:\n    gate_trusts_skill: maybe\n").key(), "predictor.auto.gate_trusts_skill");
   EXPECT_EQ(error_of("predictor:\n  auto:\n    mixture_shrink_horizons: -1\n").key(),
             "predictor.auto.mixture_shrink_horizons");
   EXPECT_EQ(error_of("predictor:\n  auto:\n    initial: auto\n").key(), "predictor.auto.initial");
@@ -225,6 +226,7 @@ TEST(Config, AutoSettingsAreReadAndValidated) {
   EXPECT_EQ(shipped.predictor.config.auto_select.unseen_motion_ratio, d.unseen_motion_ratio);
   EXPECT_EQ(shipped.predictor.config.auto_select.hold_gate_kf4_ratio, d.hold_gate_kf4_ratio);
   EXPECT_EQ(shipped.predictor.config.auto_select.mixture_shrink_horizons, d.mixture_shrink_horizons);
+  EXPECT_EQ(shipped.predictor.config.auto_select.gate_trusts_skill, d.gate_trusts_skill);
   EXPECT_EQ(shipped.predictor.config.auto_select.crossfade_s, d.crossfade_s);
   EXPECT_EQ(shipped.predictor.config.auto_select.gate_skips_crossfade, d.gate_skips_crossfade);
   EXPECT_EQ(shipped.predictor.config.auto_select.adaptive_ridge, d.adaptive_ridge);

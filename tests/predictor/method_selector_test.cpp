@@ -259,10 +259,12 @@ TEST(MethodSelector, LowOrderOnlyUntilEnoughFullHorizonEvidence) {
 
 TEST(MethodSelector, ACorrectionBeyondAnythingScoredIsLeftToTheLowOrderCandidates) {
   // kf4 exact over evidence where it corrected first-order by 1 mm (first-order erred by 1).
+  // Without gate_trusts_skill: an exact kf4 would have vouched for any size (the next test).
   tp::AutoSelectConfig config;
   config.crossfade_s = 0.0;
   config.high_order_after_horizons = 0.0;
   config.unseen_motion_ratio = 3.0;
+  config.gate_trusts_skill = false;
   MethodSelector s(config, 1);
   const std::array<double, tp::kBasisMethods> err{2.0, 1.0, 0.0, 0.0};
   const auto high_order = [&] { return s.basis_weights()[2].x() + s.basis_weights()[3].x(); };
@@ -286,6 +288,29 @@ TEST(MethodSelector, ACorrectionBeyondAnythingScoredIsLeftToTheLowOrderCandidate
   off.set_corrections({Vec3::Zero(), Vec3(1e4, 0.0, 0.0)});
   feed(off, err, 200);
   EXPECT_NEAR(off.basis_weights()[2].x() + off.basis_weights()[3].x(), 1.0, 1e-6);
+}
+
+TEST(MethodSelector, KF4sGateAllowsAsMuchMoreAsKf4WasBetterThanFirstOrder) {
+  // kf4 erred 0.25 mm where first-order erred 1 (s = 4) and corrected it by 0.75 mm: with
+  // gate_trusts_skill a correction up to 3 × 4 × 0.75 = 9 mm is seen (8 mm keeps kf4, 10 mm
+  // does not); without it the gate stays at 3 × 0.75 = 2.25 mm and 8 mm already shuts kf4.
+  for (const bool trust : {true, false}) {
+    for (const double newest_mm : {8.0, 10.0}) {
+      tp::AutoSelectConfig config;
+      config.crossfade_s = 0.0;
+      config.unseen_motion_ratio = 3.0;
+      config.gate_trusts_skill = trust;
+      MethodSelector s(config, 1);
+      s.set_corrections({Vec3(1.0, 0.0, 0.0), Vec3(1.0, 0.0, 0.0)});
+      feed(s, {2.0, 1.0, 0.25, 0.25}, 200);
+      ASSERT_GT(s.basis_weights()[2].x() + s.basis_weights()[3].x(), 0.99);
+      s.set_corrections({Vec3(1.0, 0.0, 0.0), Vec3(newest_mm, 0.0, 0.0)});
+      s.update(kSpan_s);
+      const bool kept = trust && newest_mm <= 9.0;
+      EXPECT_NEAR(s.basis_weights()[2].x() + s.basis_weights()[3].x(), kept ? 1.0 : 0.0, 1e-6)
+          << "trust " << trust << ", " << newest_mm << " mm";
+    }
+  }
 }
 
 TEST(MethodSelector, ASwitchChangeBeyondAnythingScoredIsLeftToKf4) {

@@ -132,6 +132,16 @@ struct AutoSelectConfig {
   /// 1.5–20 with settle_s (tools/auto_loo.py --rule real-first, tools/sweep/README.md); it
   /// failed from 10 on.
   double unseen_motion_ratio = 3.0;
+  /// kf4's gate (above) allows s × unseen_motion_ratio × the largest scored correction, s the
+  /// ratio of first-order's RMS error to kf4's over the evidence on that axis (when s > 1). Why:
+  /// first-order's error is about the correction the motion needed and kf4's what it left, so
+  /// s says how much of the corrections kf4 got right; on a smooth path where kf4 erred 4× less
+  /// a stroke from rest 10× anything scored is no more unseen than a 3× one was, while on a real
+  /// hand, where kf4 is no better than first-order at the delays the gate matters at, s ≈ 1
+  /// leaves the gate as it was. A short path at 100 ms: 1.29 → 1.15× the best fixed method; drawing
+  /// cut to 2 s 1.59 → 1.38; no recording moves. Judged by leave-one-out (tools/auto_loo.py,
+  /// tools/sweep/README.md).
+  bool gate_trusts_skill = true;
   /// The hold's gate (above) stays open on an axis while kf4's correction to first-order is at
   /// least this multiple c of first-order's correction to the hold, from the newest state (≥ 0;
   /// 0 = the gate always applies). Why: the gate hands an unseen speed to first-order, whose
