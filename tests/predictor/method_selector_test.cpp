@@ -45,6 +45,15 @@ double mixed_error(const MethodSelector& s, const std::array<double, tp::kBasisM
   return out;
 }
 
+// The gate tests' settings: no cross-fade, so a weight is where the gate puts it at once, and
+// the unseen-motion gate at 3 × the largest correction scored.
+tp::AutoSelectConfig gate_config() {
+  tp::AutoSelectConfig config;
+  config.crossfade_s = 0.0;
+  config.unseen_motion_ratio = 3.0;
+  return config;
+}
+
 // The hold tests share a slow start: the hold erred least (none 0, first-order 1, kf4 and
 // adaptive 2 mm on x), so the corrections scored are 1 mm of first-order over the hold, and the
 // newest state's 2.5 mm stays within 3 × that. Then a speed beyond anything scored: the newest
@@ -296,9 +305,7 @@ TEST(MethodSelector, KF4sGateAllowsAsMuchMoreAsKf4WasBetterThanFirstOrder) {
   // does not); without it the gate stays at 3 × 0.75 = 2.25 mm and 8 mm already shuts kf4.
   for (const bool trust : {true, false}) {
     for (const double newest_mm : {8.0, 10.0}) {
-      tp::AutoSelectConfig config;
-      config.crossfade_s = 0.0;
-      config.unseen_motion_ratio = 3.0;
+      tp::AutoSelectConfig config = gate_config();
       config.gate_trusts_skill = trust;
       MethodSelector s(config, 1);
       s.set_corrections({Vec3(1.0, 0.0, 0.0), Vec3(1.0, 0.0, 0.0)});
@@ -318,9 +325,7 @@ TEST(MethodSelector, ASwitchChangeBeyondAnythingScoredIsLeftToKf4) {
   // by 1): the weight is on adaptive. Then the newest state's switch asks for 4 mm, more than
   // 3 × anything scored: adaptive is out and kf4, the better of the rest, takes it. Once such a
   // change has been scored adaptive is back; with the gate off the change does not matter.
-  tp::AutoSelectConfig config;
-  config.crossfade_s = 0.0;
-  config.unseen_motion_ratio = 3.0;
+  tp::AutoSelectConfig config = gate_config();
   MethodSelector s(config, 2);
   const std::array<double, tp::kBasisMethods> err{2.0, 1.5, 1.0, 0.0};
   // First-order's and kf4's own corrections (0.5 mm each, scored) stay within the gate.
@@ -348,9 +353,7 @@ TEST(MethodSelector, ASpeedBeyondAnythingScoredIsNotLeftToTheHold) {
   // correction scored: the candidates with the hold in them are out and first-order, the better
   // of the rest here, takes it. Resting axes are not touched; scored, such a speed lets the
   // hold back in; with the gate off the speed does not matter.
-  tp::AutoSelectConfig config;
-  config.crossfade_s = 0.0;
-  config.unseen_motion_ratio = 3.0;
+  tp::AutoSelectConfig config = gate_config();
   MethodSelector s(config, 1);
   slow_start_on_the_hold(s, 200);
   EXPECT_NEAR(s.basis_weights()[0].x(), 1.0, 1e-6);
@@ -376,9 +379,7 @@ TEST(MethodSelector, AnUnseenSpeedKeepsTheHoldWhileTheAccelerationDwarfsTheVeloc
   // and with the ratio 0 (the gate always applies) too.
   for (const double kf4_mm : {24.0, 11.9}) {
     for (const double kf4_ratio : {3.0, 0.0}) {
-      tp::AutoSelectConfig config;
-      config.crossfade_s = 0.0;
-      config.unseen_motion_ratio = 3.0;
+      tp::AutoSelectConfig config = gate_config();
       config.hold_gate_kf4_ratio = kf4_ratio;
       MethodSelector s(config, 1);
       slow_start_on_the_hold(s, 200);
