@@ -158,26 +158,31 @@ void MethodSelector::choose(double beta) noexcept {
     const auto iu = static_cast<std::size_t>(i);
     std::array<double, kCandidates> mse{};
     const double ratio = config_.unseen_motion_ratio;
+    // The unseen-motion gate, one rule for every correction: the newest state's is within
+    // `allowed` × the largest scored (always, with the gate off).
+    const auto seen = [ratio](double newest_mm, double largest_mm, double allowed) noexcept {
+      return ratio <= 0.0 || newest_mm <= allowed * largest_mm;
+    };
     // kf4 erring s times less than first-order over the evidence has got that share of the
     // corrections right; a correction s times larger is then no more unseen than one within
     // the ratio was (gate_trusts_skill).
-    double kf4_ratio_allowed = ratio;
+    double kf4_allowed = ratio;
     if (config_.gate_trusts_skill && weight_[1](i) > 0.0 && weight_[2](i) > 0.0) {
       const double first_order_mse = sum_[1](i) / weight_[1](i), kf4_mse = sum_[2](i) / weight_[2](i);
       if (first_order_mse > kf4_mse)  // an exact kf4 (kf4_mse 0) has vouched for any size
-        kf4_ratio_allowed = kf4_mse > 0.0 ? ratio * std::sqrt(first_order_mse / kf4_mse) : INFINITY;
+        kf4_allowed = kf4_mse > 0.0 ? ratio * std::sqrt(first_order_mse / kf4_mse) : INFINITY;
     }
-    const bool seen_kf4 = ratio <= 0.0 || correction_.kf4_mm(i) <= kf4_ratio_allowed * scored_correction_.kf4_mm(i);
+    const bool seen_kf4 = seen(correction_.kf4_mm(i), scored_correction_.kf4_mm(i), kf4_allowed);
     // An acceleration whose share of the horizon's correction dwarfs the velocity's leaves
     // first-order no safer than the hold: then the hold stays in (and shares below).
     const double kf4_ratio = config_.hold_gate_kf4_ratio;
     const bool agile = kf4_ratio > 0.0 && correction_.kf4_mm(i) >= kf4_ratio * correction_.first_order_mm(i);
-    const bool unseen_speed = ratio > 0.0 && correction_.first_order_mm(i) > ratio * scored_correction_.first_order_mm(i);
+    const bool unseen_speed = !seen(correction_.first_order_mm(i), scored_correction_.first_order_mm(i), ratio);
     const bool seen_speed = !unseen_speed || agile;
     const bool high_order = seen_kf4 && full_horizon_s_ >= config_.high_order_after_horizons * horizon_s_;
     // The speed switch's change to kf4 likewise: a switch that engaged briefly over the
     // evidence, and helped there, says nothing of a change several times that size.
-    const bool seen_switch = ratio <= 0.0 || correction_.switch_mm(i) <= ratio * scored_correction_.switch_mm(i);
+    const bool seen_switch = seen(correction_.switch_mm(i), scored_correction_.switch_mm(i), ratio);
     for (std::size_t c = 0; c < kCandidates; ++c)
       mse[c] = enabled(c) && (kLowOrder[c] || high_order) && (seen_speed || kCandidateMix[c][0] == 0.0) &&
                        (seen_switch || kCandidateMix[c][3] == 0.0) &&
