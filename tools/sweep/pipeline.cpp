@@ -159,13 +159,15 @@ std::size_t queue_capacity(const PipelineSetup& s) {
   return static_cast<std::size_t>(4.0 * per_period) + 1024;
 }
 
-void note_refused(const link::RejectCounters& r, PipelineOutput& out) {
+// The receiving channel's refusals, and its own bounds (not the defaults) to name in the error.
+void note_refused(const link::HapticChannel& receiver, PipelineOutput& out) {
+  const link::RejectCounters& r = receiver.counters().reject_reasons;
   out.refused = r.rejected();
   if (out.refused == 0) return;
   std::size_t most = 0;
   for (std::size_t k = 1; k < link::kRejectReasonCount; ++k)
     if (r.by_reason[k] > r.by_reason[most]) most = k;
-  const link::ValidationLimits limits;
+  const link::ValidationLimits& limits = receiver.config().limits;
   std::ostringstream s;
   s << "mostly " << link::to_string(static_cast<link::RejectReason>(most)) << "; the bounds: |p| <= "
     << limits.max_abs_position_mm << " mm per axis, |v| <= " << limits.max_speed_mm_s << " mm/s, |a| <= "
@@ -272,7 +274,7 @@ PipelineOutput run_offline(const PipelineSetup& s) {
   out.sent = l->mentor.counters().samples_sent;
   out.max_delay_ms = core::to_seconds(l->trainee.jitter_buffer().max_delay()) * 1e3;
   out.receivers = l->receiver.finish(l->trainee.counters().samples);
-  note_refused(l->trainee.counters().reject_reasons, out);
+  note_refused(l->trainee, out);
   return out;
 }
 
@@ -343,7 +345,7 @@ PipelineOutput run_loopback(const PipelineSetup& s) {
   out.sender_bunched = sender_bunched;
   out.receiver_late_max_ms = core::to_seconds(receiver_late) * 1e3;
   out.receivers = l->receiver.finish(l->trainee.counters().samples);
-  note_refused(l->trainee.counters().reject_reasons, out);
+  note_refused(l->trainee, out);
   return out;
 }
 
