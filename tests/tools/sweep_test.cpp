@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "telementor/error.hpp"
+#include "telementor/predictor/csv.hpp"
 #include "telementor/predictor/presets.hpp"
 #include "telementor/predictor/trajectory.hpp"
 #include "telementor/sweep/experiment.hpp"
@@ -166,15 +167,13 @@ TEST(Sweep, AutoIsWithinTenPercentOfTheBestFixedMethodOnTheIssuesShortFastPath) 
                                       {tp::Vec3(-200, 100, 0), 1.5},
                                       {tp::Vec3(0, 0, 0), 1.9}};
   const tp::MinimumJerkTrajectory path(via);
-  const auto file = std::filesystem::path(testing::TempDir()) / "issue13_short_fast.csv";
-  {
-    std::ofstream out(file);
-    out << "t,x,y,z\n";
-    for (int k = 0; k <= 1900; ++k) {
-      const tp::Vec3 p = path.evaluate(k * 1e-3).position_mm;
-      out << k * 1e-3 << ',' << p.x() << ',' << p.y() << ',' << p.z() << '\n';
-    }
+  tp::PositionTrack track;
+  for (int k = 0; k <= 1900; ++k) {
+    track.t_s.push_back(k * 1e-3);
+    track.position_mm.push_back(path.evaluate(k * 1e-3).position_mm);
   }
+  const auto file = std::filesystem::path(testing::TempDir()) / "issue13_short_fast.csv";
+  tp::write_position_csv(file, track);
   EXPECT_LE(worst_auto_ratio(file.string(), {10, 50, 80, 100}), 1.10);
 }
 
