@@ -108,14 +108,29 @@ void ImmStepModel::prepare(double dt, const ImmConfig& config) noexcept {
   if (!(config.vibration_split_hz > 0.0)) return;
   // 1 − e^{−x} on one packet of exponentials: at dt ≤ 0.1 s every x ≥ 1e-4, where the rounding
   // of the difference stays below 1e-12.
-  const Eigen::Array4d x(2.0 * std::numbers::pi * config.vibration_split_hz * dt, dt / config.vibration_window_s,
+  const Eigen::Array4d x(dt / config.shadow_residual_window_s, dt / config.vibration_window_s,
                          dt / config.shadow_follow_s, dt / config.shadow_rise_s);
   const Eigen::Array4d w = 1.0 - (-x).exp();
-  shadow_split = w(0);
+  shadow_residual = w(0);
   shadow_window = w(1);
   shadow_follow = w(2);
   shadow_rise = w(3);
-  shadow_residual = -std::expm1(-dt / config.shadow_residual_window_s);
+  // The split. The matched one-pole it replaces (y += (1 − e^{−ω_c·dt})·(x − y)) is the analog
+  // filter only far below Nyquist: at 105 Hz it passed half of a 31 Hz vibration as motion, so
+  // the detector saw a vibration's share of the energy as about 0.56 (weight 0.31) where the
+  // analog split sees 0.9, and the family's vibrating members at 100–150 Hz erred up to 2× the
+  // best fixed σ_j in acceleration (ImmConfig::vibration_split_hz). Prewarped Tustin keeps the
+  // cutoff where it is set at every rate and puts its zero at Nyquist.
+  const double cycles = config.vibration_split_hz * dt;  // the cutoff in cycles per sample; Nyquist is 0.5
+  split_passes_all = !(cycles < 0.45);
+  if (split_passes_all) {
+    split_gain = 1.0;
+    split_feedback = 0.0;
+    return;
+  }
+  const double k = std::tan(std::numbers::pi * cycles);
+  split_gain = k / (1.0 + k);
+  split_feedback = (k - 1.0) / (1.0 + k);
 }
 
 namespace detail {
@@ -381,6 +396,7 @@ void ImmBank<L>::start(const Lanes& z_mm) noexcept {
   shadow_log_sigma_.setConstant(log_sigma_[0]);
   shadow_q_ = shadow_q(shadow_log_sigma_);
   shadow_low_.setZero();
+  split_input_.setZero();
   residual_bank_.setZero();
   residual_shadow_.setZero();
   energy_high_.setZero();
@@ -582,12 +598,17 @@ template <int L>
 void ImmBank<L>::shadow_step(const Lanes& z_mm, bool predict, const ImmStepModel& step) noexcept {
   const Lanes log_sigma = mean_log_sigma();
   const Lanes diff = combined_[kAcceleration] - shadow_x_[kAcceleration];
-  // A correction without a step (dt = 0) moves none of the averages: 1 − e^0.
-  const double split = predict ? step.shadow_split : 0.0;
+  // A correction without a step (dt = 0) moves none of the averages (1 − e^0) nor the split's
+  // state: its output is recomputed from the same previous input and output.
   const double window = predict ? step.shadow_window : 0.0;
   const double follow = predict ? step.shadow_follow : 0.0;
   const double rise = predict ? step.shadow_rise : 0.0;
-  shadow_low_ += split * (diff - shadow_low_);
+  if (step.split_passes_all) {
+    shadow_low_ = diff;
+  } else if (predict) {
+    shadow_low_ = step.split_gain * (diff + split_input_) - step.split_feedback * shadow_low_;
+    split_input_ = diff;
+  }
   const Lanes high = diff - shadow_low_;
   energy_high_ += window * (high * high - energy_high_);
   energy_low_ += window * (shadow_low_ * shadow_low_ - energy_low_);

@@ -243,8 +243,10 @@ TEST(FoawSignal, EndFitAndBestFitDifferOnAWindowThatBends) {
 
 // The generated family (`telementor estimate-family`), a seeded sample of it that is not the
 // CLI's. On the smooth members the default meets issue 13's per-member bounds (velocity ≤ 1.1×,
-// acceleration ≤ 1.25× the hindsight-best fixed σ_j); on the vibrating ones it meets the
-// velocity bound in the median only, and not the acceleration one (see the CLI's figures).
+// acceleration ≤ 1.25× the hindsight-best fixed σ_j). On the vibrating ones it meets the
+// acceleration bound per member (with the matched one-pole split before the Tustin one, two of
+// this sample's six were over it) and the velocity bound in the median: an adaptive bank's
+// velocity through a decaying vibration is not held to a stationary oracle's per member.
 TEST(EstimateFamily, DefaultMeetsTheBoundsOnSmoothMembers) {
   tp::EstimateFamilyConfig cfg;
   cfg.members = 12;
@@ -264,6 +266,7 @@ TEST(EstimateFamily, DefaultMeetsTheBoundsOnSmoothMembers) {
       // No floor here: on a decaying vibration the motion is not stationary, and an adaptive
       // bank can beat every fixed σ_j by more than 2x (clang's build saw 0.47 on m03).
       vibrating_velocity.push_back(m.velocity_ratio[0]);
+      EXPECT_LE(m.acceleration_ratio[0], 1.25);
       continue;
     }
     EXPECT_GE(m.velocity_ratio[0], 0.5);  // smooth motion: the best fixed σ_j is near-optimal, nothing far below it

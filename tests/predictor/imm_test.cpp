@@ -8,6 +8,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <complex>
 #include <cstdio>
 #include <initializer_list>
 #include <numbers>
@@ -253,6 +254,10 @@ TEST(Imm, TheShadowKeepsTheMotionsAccelerationThroughAVibration) {
 // it agile while it lasts; a shadow whose σ_j rose as fast as it falls (shadow_rise_s =
 // shadow_follow_s, the first design) climbed with it through a train of vibrations decaying
 // over 0.1 s (the family's longest) and then chased them too. The slow rise keeps it calm.
+// With the matched one-pole split the fast rise erred 20153 and the slow one 12380 mm/s²; the
+// Tustin split sees the vibration sooner, so the fast rise does less harm (10691 against 8777),
+// and on the generated family the slow rise still matters: shadow_rise_s = 0.05 s puts 25 of
+// seeds 1–6's 288 members over the acceleration bound, 0.4 s puts 1.
 TEST(Imm, TheShadowStaysCalmThroughAVibrationsOnsetAtALowRate) {
   ShadowCase train;
   train.rate_hz = 160.0;
@@ -266,8 +271,41 @@ TEST(Imm, TheShadowStaysCalmThroughAVibrationsOnsetAtALowRate) {
   const double fast_rise = run_shadow_case(fast, train).a_rmse;
   std::printf("160 Hz, 48 Hz vibration: a RMSE bank %.1f, rise as fast as the fall %.1f, slow rise %.1f mm/s^2\n",
               bank, fast_rise, slow_rise);
-  EXPECT_LT(slow_rise, 0.8 * fast_rise);
-  EXPECT_LT(slow_rise, 0.8 * bank);
+  EXPECT_LT(slow_rise, 0.9 * fast_rise);
+  EXPECT_LT(slow_rise, 0.5 * bank);
+}
+
+// The vibration detector's split (ImmStepModel::split_*) is the analog one-pole at
+// vibration_split_hz at every rate: 1/√2 at the cutoff, and a vibration at 0.3× the sampling
+// rate (the family's highest) attenuated at least as much as the analog filter would. The
+// matched one-pole it replaced passed 0.50 of a 31.5 Hz vibration at 105 Hz where the analog
+// filter passes 0.43, so the detector read half of it as motion.
+TEST(Imm, TheVibrationSplitKeepsItsCutoffAtEveryRate) {
+  const tp::ImmConfig config;  // 15 Hz
+  const double fc = config.vibration_split_hz;
+  for (const double rate_hz : {100.0, 105.0, 160.0, 500.0, 1000.0, 4000.0}) {
+    SCOPED_TRACE(rate_hz);
+    tp::ImmStepModel step;
+    step.prepare(1.0 / rate_hz, config);
+    ASSERT_FALSE(step.split_passes_all);
+    // H(z) = g (1 + z⁻¹) / (1 + f z⁻¹) on the unit circle.
+    const auto gain = [&](double hz) {
+      const double w = 2.0 * std::numbers::pi * hz / rate_hz;
+      const std::complex<double> zi = std::polar(1.0, -w);
+      return std::abs(step.split_gain * (1.0 + zi) / (1.0 + step.split_feedback * zi));
+    };
+    EXPECT_NEAR(gain(0.0), 1.0, 1e-12);
+    EXPECT_NEAR(gain(fc), std::numbers::sqrt2 / 2.0, 1e-9);
+    const double vibration_hz = 0.3 * rate_hz;
+    EXPECT_LE(gain(vibration_hz), 1.0 / std::hypot(1.0, vibration_hz / fc) + 1e-12);
+    EXPECT_LT(gain(0.5 * rate_hz), 1e-9);  // the zero at Nyquist
+  }
+  // Sampled at 30 Hz, 15 Hz is Nyquist: nothing can be told apart, everything is motion.
+  tp::ImmStepModel coarse;
+  coarse.prepare(1.0 / 30.0, config);
+  EXPECT_TRUE(coarse.split_passes_all);
+  EXPECT_EQ(coarse.split_gain, 1.0);
+  EXPECT_EQ(coarse.split_feedback, 0.0);
 }
 
 // The velocity leans on the shadow (shadow_velocity_share) only as far as the shadow still

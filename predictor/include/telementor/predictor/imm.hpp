@@ -82,6 +82,16 @@ struct ImmConfig {
   /// on a real recording from 1.017 to 1.101 of the best fixed method (tools/sweep/README.md);
   /// at 15 Hz that leave-one-out holds (7 of 29 over, as without the shadow; geometric mean
   /// 0.872 → 0.860). Cost: BM_Imm against BM_ImmNoShadow.
+  ///
+  /// The split is the bilinear one-pole prewarped to this cutoff (ImmStepModel::split_gain),
+  /// so it means the same at every rate. The matched one-pole of the figures above is the
+  /// analog filter only far below Nyquist: at the family's low rates (100–150 Hz, vibrations
+  /// up to 0.3× the rate) it passed half of a vibration as motion, and the vibrating members
+  /// there erred up to 2× the best fixed σ_j in acceleration. Over seeds 1–15 and 77 with 2026
+  /// (816 members, none chosen on; the 15 Hz and every time constant kept): over the
+  /// acceleration bound 57 → 3, over the velocity bound 36 → 17, medians v 0.927 → 0.895 and
+  /// a 0.975 → 0.967. A 10 or 12 Hz split would leave more over the acceleration bound (18, 11),
+  /// 20 Hz more over the velocity one (26). Held-out `auto` moves by ≤ 0.005 (0.836 → 0.834).
   double vibration_split_hz = 15.0;
   double vibration_window_s = 0.01;
   /// Time constants with which the shadow's log σ_j follows the bank's effective one, s: down
@@ -105,12 +115,19 @@ struct ImmConfig {
 };
 
 /// What depends on the step length only, shared by the models and the axes: Φ and the unit-q
-/// process noise, and the shadow's smoothing factors 1 − e^{−dt/τ} (ImmConfig::vibration_*).
+/// process noise, the shadow's split filter and its smoothing factors 1 − e^{−dt/τ}
+/// (ImmConfig::vibration_*).
 struct ImmStepModel {
   double dt_s = -1.0;  ///< < 0: not computed yet
   Eigen::Matrix4d phi = Eigen::Matrix4d::Identity();
   Eigen::Matrix4d unit_noise = Eigen::Matrix4d::Zero();  ///< Q / q
-  double shadow_split = 0.0;   ///< the low-pass at vibration_split_hz
+  /// The low-pass at vibration_split_hz, y_k = split_gain·(x_k + x_{k−1}) − split_feedback·y_{k−1}:
+  /// the bilinear (Tustin) one-pole with its cutoff prewarped, so that its response is the
+  /// analog one's at the cutoff and falls to 0 at Nyquist at any rate. A cutoff within a tenth
+  /// of Nyquist or above passes everything (gain 1, feedback 0, no vibration can be told apart).
+  double split_gain = 1.0;
+  double split_feedback = 0.0;
+  bool split_passes_all = true;
   double shadow_window = 0.0;  ///< the energies' average over vibration_window_s
   double shadow_follow = 0.0;  ///< the shadow's σ_j following the bank's down, over shadow_follow_s
   double shadow_rise = 0.0;    ///< and up, over shadow_rise_s
@@ -201,6 +218,7 @@ class ImmBank {
   Cov shadow_p_{};
   Lanes shadow_log_sigma_ = Lanes::Zero();
   Lanes shadow_q_ = Lanes::Zero();  ///< 2ασ² of shadow_log_sigma_
+  Lanes split_input_ = Lanes::Zero();  ///< the split filter's previous input, mm/s²
   Lanes shadow_low_ = Lanes::Zero(), energy_high_ = Lanes::Zero(), energy_low_ = Lanes::Zero();
   Lanes vibration_weight_ = Lanes::Zero();
   Lanes residual_bank_ = Lanes::Zero(), residual_shadow_ = Lanes::Zero();  ///< mean squared, mm²
