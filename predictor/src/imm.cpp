@@ -598,8 +598,8 @@ template <int L>
 void ImmBank<L>::shadow_step(const Lanes& z_mm, bool predict, const ImmStepModel& step) noexcept {
   const Lanes log_sigma = mean_log_sigma();
   const Lanes diff = combined_[kAcceleration] - shadow_x_[kAcceleration];
-  // A correction without a step (dt = 0) moves none of the averages (1 − e^0) nor the split's
-  // state: its output is recomputed from the same previous input and output.
+  // A correction without a step (dt = 0) moves none of the averages (1 − e^0) and leaves the
+  // split's state as it is; a split that passes everything reads the whole difference as motion.
   const double window = predict ? step.shadow_window : 0.0;
   const double follow = predict ? step.shadow_follow : 0.0;
   const double rise = predict ? step.shadow_rise : 0.0;
