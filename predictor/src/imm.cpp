@@ -116,11 +116,12 @@ void ImmStepModel::prepare(double dt, const ImmConfig& config) noexcept {
   shadow_follow = w(2);
   shadow_rise = w(3);
   // The split. The matched one-pole it replaces (y += (1 − e^{−ω_c·dt})·(x − y)) is the analog
-  // filter only far below Nyquist: at 105 Hz it passed half of a 31 Hz vibration as motion, so
-  // the detector saw a vibration's share of the energy as about 0.56 (weight 0.31) where the
-  // analog split sees 0.9, and the family's vibrating members at 100–150 Hz erred up to 2× the
-  // best fixed σ_j in acceleration (ImmConfig::vibration_split_hz). Prewarped Tustin keeps the
-  // cutoff where it is set at every rate and puts its zero at Nyquist.
+  // filter only far below Nyquist: at 105 Hz it passed half of a 31.5 Hz vibration as motion,
+  // so the detector saw a vibration's share of the energy as 0.55 (weight 0.31) where the
+  // analog split sees 0.82 (0.66), and the family's vibrating members at 100–150 Hz erred up to
+  // 2× the best fixed σ_j in acceleration (ImmConfig::vibration_split_hz). Prewarped Tustin
+  // keeps the cutoff where it is set at every rate and puts its zero at Nyquist (here 0.89,
+  // weight 0.79).
   const double cycles = config.vibration_split_hz * dt;  // the cutoff in cycles per sample; Nyquist is 0.5
   split_passes_all = !(cycles < 0.45);
   if (split_passes_all) {
