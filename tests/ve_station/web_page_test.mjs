@@ -127,11 +127,19 @@ async function main() {
   check(rate >= 30, `the mentor's page receives >= 30 frames/s (${rate.toFixed(1)})`);
 
   // The remote as received is the hrtc's own played-out sample (measured, not rebuilt by the
-  // page): about T_d^max old when the status was taken (+ the playout-to-servo phase).
-  const rx = await mentor.evaluate(() => ({ r: window.__ve.received, h: window.__ve.frame && window.__ve.frame.hrtc }));
-  const tdMax = rx.h?.link?.td_max_ms;
-  check(rx.r?.source === 'measured' && rx.r.age_ms >= tdMax - 1 && rx.r.age_ms <= tdMax + 10,
-        `the mentor's page shows the trainee as its hrtc received it (${JSON.stringify(rx.r)}, T_d^max ${tdMax} ms)`);
+  // page): about T_d^max old when the status was taken (+ the playout-to-servo phase). The
+  // link measures T_d^max and moves it: right after it grows, the samples still playing were
+  // scheduled under the old value and are younger than the new one by the step (CI saw 92.6 ms
+  // against a fresh 94 under load). So the check looks for a frame that shows it, over 5 s;
+  // a page that showed anything else would never pass.
+  let rx = null;
+  const received = await until('a frame whose remote is the hrtc\'s played-out sample', async () => {
+    rx = await mentor.evaluate(() => ({ r: window.__ve.received, h: window.__ve.frame && window.__ve.frame.hrtc }));
+    const tdMax = rx.h?.link?.td_max_ms;
+    return rx.r?.source === 'measured' && rx.r.age_ms >= tdMax - 1 && rx.r.age_ms <= tdMax + 10 ? rx : null;
+  }, 5000).catch(() => null);
+  check(received !== null,
+        `the mentor's page shows the trainee as its hrtc received it (${JSON.stringify(rx?.r)}, T_d^max ${rx?.h?.link?.td_max_ms} ms)`);
 
   // A predictor switch from the page's controls reaches the hrtc.
   const before = (await ve(mentor)).hrtc?.predictor;
