@@ -79,13 +79,10 @@ std::string ImmConfig::validate() const {
   auto positive = [](double v) { return std::isfinite(v) && v > 0.0; };
   if (!positive(resolution_mm)) return "resolution_mm must be finite and > 0";
   if (!positive(alpha_per_s)) return "alpha_per_s must be finite and > 0";
+  if (!positive(sigma_low_mm_s3)) return "sigma_low_mm_s3 must be finite and > 0";
+  if (!positive(sigma_high_mm_s3) || sigma_high_mm_s3 < sigma_low_mm_s3)
+    return "sigma_high_mm_s3 must be finite and >= sigma_low_mm_s3";
   if (models < 2 || models > kImmMaxModels) return "models must be between 2 and " + std::to_string(kImmMaxModels);
-  for (int m = 0; m < models; ++m) {
-    const double s = sigmas_mm_s3[static_cast<std::size_t>(m)];
-    if (!positive(s)) return "sigmas_mm_s3[" + std::to_string(m) + "] must be finite and > 0";
-    if (m > 0 && !(s > sigmas_mm_s3[static_cast<std::size_t>(m - 1)]))
-      return "sigmas_mm_s3[" + std::to_string(m) + "] must be greater than sigmas_mm_s3[" + std::to_string(m - 1) + "]";
-  }
   if (!positive(switch_rate_per_s)) return "switch_rate_per_s must be finite and > 0";
   if (!positive(initial_speed_mm_s)) return "initial_speed_mm_s must be finite and > 0";
   if (!positive(initial_acceleration_mm_s2)) return "initial_acceleration_mm_s2 must be finite and > 0";
@@ -99,7 +96,8 @@ std::string ImmConfig::validate() const {
 }
 
 double ImmConfig::sigma_mm_s3(int m) const noexcept {
-  return sigmas_mm_s3[static_cast<std::size_t>(std::clamp(m, 0, kImmMaxModels - 1))];
+  const double f = models > 1 ? static_cast<double>(m) / static_cast<double>(models - 1) : 0.0;
+  return sigma_low_mm_s3 * std::pow(sigma_high_mm_s3 / sigma_low_mm_s3, f);
 }
 
 void ImmStepModel::prepare(double dt, const ImmConfig& config) noexcept {

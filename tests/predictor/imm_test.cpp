@@ -28,15 +28,8 @@ TEST(ImmConfig, NamesTheBadField) {
   EXPECT_NE(c.validate().find("models"), std::string::npos);
   EXPECT_THROW(tp::ImmJerkFilter{c}, telementor::InvalidArgument);
   c = {};
-  c.sigmas_mm_s3[3] = c.sigmas_mm_s3[2];  // the bank must ascend
-  EXPECT_NE(c.validate().find("sigmas_mm_s3[3]"), std::string::npos);
-  c = {};
-  c.sigmas_mm_s3[0] = 0.0;
-  EXPECT_NE(c.validate().find("sigmas_mm_s3[0]"), std::string::npos);
-  c = {};
-  c.models = 3;
-  c.sigmas_mm_s3[5] = -1.0;  // past `models`: not used, not checked
-  EXPECT_TRUE(c.validate().empty());
+  c.sigma_high_mm_s3 = c.sigma_low_mm_s3 / 2;
+  EXPECT_NE(c.validate().find("sigma_high_mm_s3"), std::string::npos);
   c = {};
   c.switch_rate_per_s = 0.0;
   EXPECT_NE(c.validate().find("switch_rate_per_s"), std::string::npos);
@@ -44,11 +37,10 @@ TEST(ImmConfig, NamesTheBadField) {
   c.resolution_mm = std::nan("");
   EXPECT_NE(c.validate().find("resolution_mm"), std::string::npos);
   EXPECT_TRUE(tp::ImmConfig{}.validate().empty());
-  // The default bank: half a decade apart over hand motion's 3e2–3e4, then up to FOAW's tremor.
+  // The bank spans its range evenly in log σ.
   const tp::ImmConfig d;
-  EXPECT_EQ(d.sigma_mm_s3(0), 3.0e2);
-  EXPECT_EQ(d.sigma_mm_s3(d.models - 1), 1.0e8);
-  for (int m = 1; m <= 4; ++m) EXPECT_NEAR(std::log10(d.sigma_mm_s3(m) / d.sigma_mm_s3(m - 1)), 0.5, 0.03) << m;
+  EXPECT_DOUBLE_EQ(d.sigma_mm_s3(0), d.sigma_low_mm_s3);
+  EXPECT_NEAR(d.sigma_mm_s3(d.models - 1), d.sigma_high_mm_s3, 1e-6 * d.sigma_high_mm_s3);
 }
 
 TEST(Imm, RejectsNonFiniteSamplesAndKeepsItsState) {
@@ -116,7 +108,6 @@ TEST(Imm, EachLaneIsTheSingleAxisBank) {
   std::array<tp::ImmJerkFilter, 3> single{tp::ImmJerkFilter(c), tp::ImmJerkFilter(c), tp::ImmJerkFilter(c)};
   tp::UniformNoise noise(0.02, 11);
   double t = 0.0;
-  double reach_over_drift = 0.0;  // the largest ratio of the reach's bank σ_j to the drift's
   for (int k = 0; k < 3000; ++k) {
     const double dt = k == 0 ? 0.0 : (k % 7 == 0 ? 0.0017 : 0.001);
     t += dt;
@@ -125,7 +116,6 @@ TEST(Imm, EachLaneIsTheSingleAxisBank) {
                    noise.vector();
     ASSERT_EQ(three.update(z, dt), single[0].update(z.x(), dt));
     for (int i = 1; i < 3; ++i) single[static_cast<std::size_t>(i)].update(z(i), dt);
-    reach_over_drift = std::max(reach_over_drift, three.effective_sigma_mm_s3(1) / three.effective_sigma_mm_s3(0));
   }
   const tp::MotionState s = three.state();
   for (int i = 0; i < 3; ++i) {
@@ -137,10 +127,8 @@ TEST(Imm, EachLaneIsTheSingleAxisBank) {
     for (int m = 0; m < c.models; ++m)
       EXPECT_NEAR(three.probability(i, m), single[static_cast<std::size_t>(i)].probability(m), 1e-9) << i << " " << m;
   }
-  // The three axes moved differently, so their banks leaned on different models: the reach's
-  // on agile ones while it lasted (both settle on the calmest once it is over).
-  std::printf("reach/drift sigma ratio, largest: %.1f\n", reach_over_drift);
-  EXPECT_GT(reach_over_drift, 3.0);
+  // The three axes moved differently, so their banks lean on different models.
+  EXPECT_GT(three.effective_sigma_mm_s3(1), 3.0 * three.effective_sigma_mm_s3(0));
 }
 
 // The 256-bit path (on a CPU with AVX) must be the SSE2 path, bit for bit: same operations in

@@ -38,35 +38,22 @@ inline constexpr int kImmMaxModels = 8;
 /// Configuration of the IMM jerk-model bank. Defaults were chosen on the generated family
 /// (100 Hz–1 kHz, ±0.01–0.1 mm, peak 50–2500 mm/s, with and without 20–80 Hz decaying
 /// vibration): the bank reaches down to slow 100 Hz drifts (σ_j ≈ 3e2) and up to the 80 Hz
-/// tremor of FOAW's test signal (σ_j ≈ 5e7), half a decade apart where hand motion lives; a
-/// slow switch rate keeps the agile models' noise out of calm motion while their likelihood
-/// still wins within a few samples of a transient. Only resolution_mm should need setting, to
-/// the sensor's Δ.
+/// tremor of FOAW's test signal (σ_j ≈ 5e7); a slow switch rate keeps the agile models'
+/// noise out of calm motion while their likelihood still wins within a few samples of a
+/// transient. Only resolution_mm should need setting, to the sensor's Δ.
 struct ImmConfig {
   /// Δ of the sensor's uniform ±Δ position error, mm; R = Δ²/3 (Eq. 3.4).
   double resolution_mm = 0.03;
   /// Decay rate α of the jerk Markov process, 1/s (as the thesis' kf4).
   double alpha_per_s = 1.0;
-  /// σ_j of the bank's models, mm/s³, strictly ascending; the first `models` are used.
-  ///
-  /// Why these: on smooth motion the bank's probability settles on one model (its effective
-  /// σ_j sits on the model grid), so its velocity errs like a fixed-σ_j filter up to half a
-  /// grid step from the best one. Log-even over 3e2–1e8 (a step of 0.79 decades, the bank of
-  /// the figures below) left 17 of 816 family members over the velocity bound (seeds 2026,
-  /// 1–15, 77), nearly all smooth ones a step from their best σ_j. Half-decade steps over the
-  /// band of hand motion (3e2–3e4: the family's smooth members' best σ_j) and three wider
-  /// ones up to the 80 Hz tremor leave 3 over (worst 1.228 → 1.164), 4 over the acceleration
-  /// bound instead of 3 (worst 1.481 → 1.322), and FOAW's signal as it was (0.403 / 0.350 /
-  /// 0.421). Chosen among five such banks on seeds 1–6 and checked on the other 11; a bank
-  /// that stops at 1e7 or 3e7 loses FOAW's tremor (1.85 / 0.81 at 500 Hz). At the sender
-  /// (auto's leave-one-out, tools/sweep/README.md) the held-out geometric mean goes 0.834 →
-  /// 0.820 on seed 2026 and stays 0.828 on seed 7, the same trajectories over.
-  std::array<double, kImmMaxModels> sigmas_mm_s3 = {3.0e2, 1.0e3, 3.0e3, 1.0e4, 3.0e4, 1.8e5, 3.0e6, 1.0e8};
-  /// Number of models in the bank, 2…kImmMaxModels. Measured (log-even over 3e2–1e8) against 9 over the same range
+  /// σ_j of the calmest and the most agile model, mm/s³; the others are log-spaced between.
+  double sigma_low_mm_s3 = 3.0e2;
+  double sigma_high_mm_s3 = 1.0e8;
+  /// Number of models in the bank, 2…kImmMaxModels. Measured against 9 over the same range
   /// (seeds 2026, 1–4, 77 and 11–15, 528 members): 9 leaves fewer over the velocity bound (24 →
   /// 17) and Table 3.4's σ lower (v 1.079 → 1.045 mm/s), but at the sender it puts one more of
   /// auto's leave-one-out trajectories over target (short_02 1.093 → 1.103) and flips the folds'
-  /// choice (7 → 9 held out over), for 6–9 % more time. Raising the top σ_j to 3e8 (with 9)
+  /// choice (7 → 9 held out over), for 6–9 % more time. Raising sigma_high_mm_s3 to 3e8 (with 9)
   /// would track a sustained 80 Hz vibration at 10× FOAW's noise (their signal at ±0.05 mm,
   /// 1 kHz: 2.41 → 1.31, the best fixed σ_j 1.32, FOAW 1.91) but puts 41 members over the
   /// acceleration bound instead of 38 and 26 over the velocity bound instead of 24.
