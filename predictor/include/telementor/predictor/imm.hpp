@@ -88,10 +88,13 @@ struct ImmConfig {
   /// analog filter only far below Nyquist: at the family's low rates (100–150 Hz, vibrations
   /// up to 0.3× the rate) it passed half of a vibration as motion, and the vibrating members
   /// there erred up to 2× the best fixed σ_j in acceleration. Over seeds 1–15 and 77 with 2026
-  /// (816 members, none chosen on; the 15 Hz and every time constant kept): over the
-  /// acceleration bound 57 → 3, over the velocity bound 36 → 17, medians v 0.927 → 0.895 and
-  /// a 0.975 → 0.967. A 10 or 12 Hz split would leave more over the acceleration bound (18, 11),
-  /// 20 Hz more over the velocity one (26). Held-out `auto` moves by ≤ 0.005 (0.836 → 0.834).
+  /// (816 members, whose misses located the cause; the 15 Hz and every time constant kept):
+  /// over the acceleration bound 57 → 3, over the velocity bound 36 → 17, medians v 0.927 →
+  /// 0.895 and a 0.975 → 0.967. On seeds 16–25 (480 members, run only after): 40 → 10 and
+  /// 26 → 18; what is left there is mostly low-noise vibration that the bank could have
+  /// tracked (the best fixed σ_j 6e6–3e7) and slow smooth paths. A 10 or 12 Hz split would
+  /// leave more over the acceleration bound (18, 11), 20 Hz more over the velocity one (26).
+  /// Held-out `auto` moves by ≤ 0.005 (0.836 → 0.834).
   double vibration_split_hz = 15.0;
   double vibration_window_s = 0.01;
   /// Time constants with which the shadow's log σ_j follows the bank's effective one, s: down
