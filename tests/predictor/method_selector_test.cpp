@@ -269,10 +269,8 @@ TEST(MethodSelector, LowOrderOnlyUntilEnoughFullHorizonEvidence) {
 TEST(MethodSelector, ACorrectionBeyondAnythingScoredIsLeftToTheLowOrderCandidates) {
   // kf4 exact over evidence where it corrected first-order by 1 mm (first-order erred by 1).
   // Without gate_trusts_skill: an exact kf4 would have vouched for any size (the next test).
-  tp::AutoSelectConfig config;
-  config.crossfade_s = 0.0;
+  tp::AutoSelectConfig config = gate_config();
   config.high_order_after_horizons = 0.0;
-  config.unseen_motion_ratio = 3.0;
   config.gate_trusts_skill = false;
   MethodSelector s(config, 1);
   const std::array<double, tp::kBasisMethods> err{2.0, 1.0, 0.0, 0.0};
